@@ -1,0 +1,178 @@
+"""Improved (fuzzy) and conventional ant colony optimisation on the layered graph.
+
+Paper, sections 3 and 4.  Every ant walks from the start plane to the goal plane choosing the
+next point by roulette over its Allowed set with
+
+* improved, Eq. 1:      p(P_i -> P_{i+1}) ~ tau_{i+1} / d(P_i, P_{i+1}) * D,
+  with the distance factor D = 1 - PL_{i+1} / sum(PL_{i+1}) over the Allowed set, PL the
+  distance from the candidate to the straight line L through start and goal;
+* conventional:         p(P_i -> P_{i+1}) ~ tau_{i+1} / d(P_i, P_{i+1})   (alpha = beta = 1).
+
+Pheromone lives on points.  After each iteration every point evaporates and every ant that
+reached the goal deposits on the points it passed (Eq. 2)::
+
+    tau(t + n) = (1 - rho) tau(t) + sum over ants of Q / Nt
+
+with Nt the number of points the ant passed and Q from the fuzzy controller F(NC, d)
+(improved) or fixed (conventional).  Where the formula breaks, D is taken as 1: a single
+candidate (the formula gives 0) or candidates all on L (0 / 0).
+
+Options beyond the paper (off in the ``paper`` preset): a pheromone floor
+``tau_min_ratio * max(tau)`` (MAX-MIN ant system) and an ``elitist_weight`` deposit on the
+best-so-far path.  Ants are simulated together, one vectorised step per plane; every random
+number comes from the one ``numpy.random.Generator`` passed in.
+"""
+
+from dataclasses import dataclass, field
+import time
+from typing import List, Optional
+
+import numpy as np
+
+from .fuzzy import FuzzyQ
+from .layered import LayeredGraph
+from .params import PlannerConfig
+
+
+@dataclass
+class AcoRun:
+    """Outcome of one ACO run on a layered graph."""
+
+    best_nodes: Optional[np.ndarray]
+    best_length: float
+    iterations: int
+    best_iteration: int
+    history_best: List[float] = field(default_factory=list)
+    history_mean: List[float] = field(default_factory=list)
+    dead_ants: int = 0
+    timed_out: bool = False
+    pheromone: Optional[np.ndarray] = None      # (T + 1, Nl), layered
+
+
+def distance_factor(graph: LayeredGraph, pl: np.ndarray) -> np.ndarray:
+    """Return D of Eq. 1 for every edge, shape (T, Nl, K); 0 where not Allowed.
+
+    ``pl`` (T + 1, Nl) is the distance [m] from every node to the line L.
+    """
+    pl_next = pl[1:][:, graph.nbr]                           # (T, Nl, K)
+    m = graph.mask
+    total = np.where(m, pl_next, 0.0).sum(axis=2, keepdims=True)
+    count = m.sum(axis=2, keepdims=True)
+    with np.errstate(invalid='ignore', divide='ignore'):
+        d = 1.0 - pl_next / total
+    d = np.where((count <= 1) | (total <= 0.0), 1.0, d)       # the formula breaks: D = 1
+    return np.where(m, d, 0.0)
+
+
+def line_distance(points: np.ndarray, a, b) -> np.ndarray:
+    """Distance [m] from points (..., 3) to the infinite straight line through a and b."""
+    a = np.asarray(a, float)
+    u = np.asarray(b, float) - a
+    n = np.linalg.norm(u)
+    if n == 0.0:
+        return np.linalg.norm(points - a, axis=-1)
+    return np.linalg.norm(np.cross(points - a, u / n), axis=-1)
+
+
+def run_aco(graph: LayeredGraph, config: PlannerConfig, rng: np.random.Generator, *,
+            improved: bool, pl: Optional[np.ndarray], straight: float,
+            deadline: float = float('inf'), extra_nodes: int = 0,
+            initial_pheromone: Optional[np.ndarray] = None) -> AcoRun:
+    """Run the improved or the conventional ACO (paper section 4, steps 1-4).
+
+    Parameters
+    ----------
+    graph : LayeredGraph
+        The Allowed sets (already pruned of dead ends when that option is on).
+    config : PlannerConfig
+        Ants, iterations, rho, Q, fuzzy breakpoints, stopping, options.
+    rng : numpy.random.Generator
+        The source of every random draw.
+    improved : bool
+        Eq. 1 with D and fuzzy Q (True), or the conventional ACO (False).
+    pl : ndarray (T + 1, Nl) or None
+        Distance of every node to L (needed when ``improved``).
+    straight : float
+        The straight-line distance start-goal [m]: the lower end of the d universe.
+    deadline : float
+        ``time.perf_counter()`` value after which the run stops (status TIMEOUT).
+    extra_nodes : int
+        Points of the path outside the layered graph (start/goal joins), counted in Nt.
+    initial_pheromone : ndarray (T + 1, Nl), optional
+        Warm start; ``config.tau0`` everywhere otherwise.
+
+    """
+    steps, nl, kk = graph.mask.shape
+    ants = config.ants
+    rho = config.rho
+    nt = steps + 1 + extra_nodes                                  # points passed by an ant
+    dist = graph.dist
+    if improved:
+        eta = distance_factor(graph, pl) / dist[None]             # D / d
+        fuzzy = FuzzyQ(nc_max=config.iterations, d_min=straight,
+                       d_max=max(straight * config.d_max_factor, straight + 1e-9),
+                       q_max=config.q_max, nc_points=config.fuzzy_nc_points,
+                       d_points=config.fuzzy_d_points, q_points=config.fuzzy_q_points)
+    else:
+        eta = np.where(graph.mask, 1.0 / dist[None], 0.0)
+        fuzzy = None
+    eta_flat = eta.reshape(steps, nl * kk)
+    nbr = graph.nbr
+    if initial_pheromone is not None:
+        tau = np.array(initial_pheromone, dtype=float, copy=True)
+    else:
+        tau = np.full((steps + 1, nl), config.tau0)
+    layer_rows = np.arange(steps + 1)[:, None]
+    arange_ants = np.arange(ants)
+    koff = np.arange(kk)[None, :]
+    best_nodes, best_len, best_iter = None, np.inf, 0
+    run = AcoRun(best_nodes=None, best_length=np.inf, iterations=0, best_iteration=0)
+    for it in range(1, config.iterations + 1):
+        rand = rng.random((steps, ants))
+        cur = np.full(ants, graph.start_node, dtype=np.int64)
+        visited = np.empty((steps + 1, ants), dtype=np.int64)
+        visited[0] = cur
+        length = np.zeros(ants)
+        alive = np.ones(ants, dtype=bool)
+        for t in range(steps):
+            cand = nbr[cur]                                       # (A, K)
+            w = eta_flat[t][cur[:, None] * kk + koff] * tau[t + 1][cand]
+            cs = np.cumsum(w, axis=1)
+            total = cs[:, -1]
+            alive &= total > 0.0                                  # dead end: the ant is dropped
+            r = (1.0 - rand[t]) * total                           # roulette, r in (0, total]
+            k = np.minimum((cs < r[:, None]).sum(axis=1), kk - 1)
+            length += dist[cur, k]
+            cur = cand[arange_ants, k]
+            visited[t + 1] = cur
+        run.dead_ants += int((~alive).sum())
+        tau *= (1.0 - rho)                                        # Eq. 2: evaporation everywhere
+        if alive.any():
+            lens = length[alive]
+            q = fuzzy(it, lens) if improved else np.full(len(lens), config.q_fixed)
+            dep = np.broadcast_to(q / nt, (steps + 1, len(lens)))
+            np.add.at(tau, (np.broadcast_to(layer_rows, dep.shape), visited[:, alive]), dep)
+            j = int(np.argmin(lens))
+            if lens[j] < best_len - 1e-12:
+                best_len = float(lens[j])
+                best_nodes = visited[:, alive][:, j].copy()
+                best_iter = it
+            run.history_mean.append(float(lens.mean()))
+        else:
+            run.history_mean.append(float('nan'))
+        if best_nodes is not None and config.elitist_weight > 0.0:
+            q_best = fuzzy(it, best_len) if improved else config.q_fixed
+            tau[np.arange(steps + 1), best_nodes] += config.elitist_weight * q_best / nt
+        if config.tau_min_ratio > 0.0:
+            np.maximum(tau, config.tau_min_ratio * tau.max(), out=tau)
+        run.history_best.append(best_len)
+        run.iterations = it
+        if (config.stall_iterations and best_nodes is not None
+                and it - best_iter >= config.stall_iterations):
+            break
+        if time.perf_counter() > deadline:
+            run.timed_out = it < config.iterations
+            break
+    run.best_nodes, run.best_length, run.best_iteration = best_nodes, best_len, best_iter
+    run.pheromone = tau
+    return run

@@ -1,0 +1,128 @@
+"""Command line of aco_planner: the core called from argparse, never a second implementation.
+
+``python -m aco_planner plan --world FILE ...`` plans once and prints the result;
+``python -m aco_planner perf ...`` measures loading and planning on a world.
+Every planner parameter of :mod:`aco_planner.params` is an option (``--max-lateral-step``,
+``--rho``, ...), generated from the schema.
+"""
+
+import argparse
+import json
+import sys
+
+from .params import PlannerConfig, PRESETS, schema
+from .world import bundled_world_path, load_world, WorldError
+
+EXIT_OK, EXIT_NO_PATH, EXIT_USAGE = 0, 1, 2
+
+
+def add_config_options(parser: argparse.ArgumentParser):
+    """Add one option per schema parameter (default: unset, i.e. the preset's value)."""
+    group = parser.add_argument_group('planner parameters (defaults: the preset)')
+    group.add_argument('--preset', choices=sorted(PRESETS), default='default',
+                       help='default: the best measured settings; paper: the paper-faithful ones')
+    for name, default, description, meta in schema():
+        flag = '--' + name.replace('_', '-')
+        kw = {'dest': name, 'default': None, 'help': f'{description} (default {default!r})'}
+        if isinstance(default, bool):
+            kw['action'] = argparse.BooleanOptionalAction
+        elif isinstance(default, tuple):
+            kw.update(type=float, nargs=3, metavar=('F0', 'F1', 'F2'))
+        elif meta['choices']:
+            kw['choices'] = meta['choices']
+        else:
+            kw['type'] = type(default)
+        group.add_argument(flag, **kw)
+
+
+def config_from_args(args) -> PlannerConfig:
+    """Build the PlannerConfig of a preset with the options given on the command line."""
+    changes = {}
+    for name, default, _, _ in schema():
+        value = getattr(args, name, None)
+        if value is not None:
+            changes[name] = tuple(value) if isinstance(default, tuple) else value
+    return PlannerConfig.preset(args.preset, **changes)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Return the argument parser of ``python -m aco_planner``."""
+    parser = argparse.ArgumentParser(prog='python -m aco_planner', description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest='command', required=True)
+
+    plan = sub.add_parser('plan', help='plan one path and print it')
+    plan.add_argument('--world', default=None,
+                      help='world YAML file (default: the bundled paper_terrain world)')
+    plan.add_argument('--start', nargs=3, type=float, metavar=('X', 'Y', 'Z'),
+                      help='start [m] (default: the world file\'s)')
+    plan.add_argument('--goal', nargs=3, type=float, metavar=('X', 'Y', 'Z'),
+                      help='goal [m] (default: the world file\'s)')
+    plan.add_argument('--json', action='store_true', help='print one JSON object')
+    plan.add_argument('--plot', metavar='FILE.png', help='write the world, path and convergence')
+    add_config_options(plan)
+
+    perf = sub.add_parser('perf', help='measure loading and planning times and path lengths')
+    perf.add_argument('--world', default=None, help='world YAML file (default: paper_terrain)')
+    perf.add_argument('--repeats', type=int, default=10, help='timed repetitions (median)')
+    perf.add_argument('--seeds', type=int, default=10, help='seeds per variant')
+    perf.add_argument('--json', action='store_true', help='print one JSON object')
+    add_config_options(perf)
+    return parser
+
+
+def _load(world_arg):
+    return load_world(world_arg if world_arg else bundled_world_path())
+
+
+def cmd_plan(args) -> int:
+    """Run ``plan``: load the world, plan, print, optionally plot."""
+    from .planner import Planner
+    cfg = config_from_args(args)
+    spec = _load(args.world)
+    planner = Planner(spec, cfg)
+    result = planner.plan(args.start, args.goal)
+    if args.plot:
+        from .plotting import plot_result
+        plot_result(planner, result, args.plot)
+    if args.json:
+        print(json.dumps(result.to_dict()))
+    else:
+        print(summary(result, spec.source))
+    return EXIT_OK if result.ok else EXIT_NO_PATH
+
+
+def summary(result, source='') -> str:
+    """Return a short human-readable account of a result."""
+    lines = [f'world: {source}', f'variant: {result.variant}  seed: {result.seed}  '
+             f'status: {result.status.value}']
+    if result.error:
+        lines.append(f'error: {result.error}')
+    if result.ok:
+        gap = result.gap_percent
+        lines.append(f'length: {result.length:.3f} m  optimum: {result.optimum:.3f} m  '
+                     f'gap: {gap:.2f} %  points: {len(result.path)}')
+        lines.append(f'iterations: {result.iterations}  best found at: '
+                     f'{result.best_iteration}  dead ants: {result.dead_ants}  '
+                     f'sweep axis: {result.sweep_axis}  allowed edges: {result.allowed_edges}')
+    phases = '  '.join(f'{k} {v * 1e3:.1f} ms' for k, v in result.phase_times_s.items())
+    lines.append(f'planning time: {result.planning_time_s * 1e3:.1f} ms  ({phases})')
+    return '\n'.join(lines)
+
+
+def main(argv=None) -> int:
+    """Entry point of ``python -m aco_planner``; returns the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        if args.command == 'plan':
+            return cmd_plan(args)
+        if args.command == 'perf':
+            from .perf import run_perf
+            return run_perf(args, config_from_args(args), _load(args.world))
+    except (WorldError, ValueError) as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return EXIT_USAGE
+    parser.error(f'unknown command {args.command}')
+    return EXIT_USAGE
+

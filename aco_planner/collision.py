@@ -1,0 +1,357 @@
+"""Collision world: every FCL call of aco_planner lives in this module.
+
+Obstacles become FCL objects in a broadphase manager (``DynamicAABBTreeCollisionManager``):
+boxes, spheres and cylinders as FCL primitives, voxels as boxes, and a terrain as the exact
+union of convex vertical prisms, one under each triangle of its height mesh, so that points
+below the surface are solid (an FCL triangle mesh alone only reports surface crossings).
+
+The robot is a sphere of ``robot_radius`` at a point and a capsule of that radius swept along
+a segment.  Batch queries (:meth:`CollisionWorld.segments_free`) give the same answers as
+one-by-one ``fcl.collide`` calls (:meth:`CollisionWorld.segments_free_reference`) but first
+apply pre-screens that are exact:
+
+* an occupancy count of the obstacles' axis-aligned boxes (a summed-volume table): a capsule
+  whose bounding box meets no obstacle's bounding box is free;
+* for a terrain with a zero robot radius, an analytic test of the segment against the
+  piecewise-linear height mesh (both are linear on each triangle, so the segment is below the
+  surface somewhere iff it is below at a triangle-edge crossing or an endpoint); with a
+  radius, segments above the highest vertex are free and segments with an endpoint under the
+  surface collide, and the rest go to FCL.
+
+The terrain surface is lowered by ``TERRAIN_CONTACT_EPS`` so that a point lying on the ground
+(z = h) is free, as the world format requires, while FCL counts touching as contact.
+"""
+
+import math
+
+import fcl
+import numpy as np
+
+from .world import Box, Cylinder, Sphere, Terrain, Voxels, WorldSpec
+
+TERRAIN_CONTACT_EPS = 1e-6  # [m] the ground is walkable: points on it are free
+
+
+def rpy_to_matrix(rpy):
+    """Return the rotation matrix of roll, pitch, yaw [rad] (R = Rz(yaw) Ry(pitch) Rx(roll))."""
+    r, p, y = rpy
+    cr, sr, cp, sp, cy, sy = (math.cos(r), math.sin(r), math.cos(p), math.sin(p),
+                              math.cos(y), math.sin(y))
+    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                     [-sp, cp * sr, cp * cr]])
+
+
+def _segment_rotations(d):
+    """Quaternions (w, x, y, z) turning the z axis onto each unit direction of ``d`` (N, 3).
+
+    A capsule is symmetric, so directions are flipped to dz >= 0, which avoids the singular
+    case d = -z.
+    """
+    d = np.where((d[:, 2:3] < 0.0), -d, d)
+    q = np.stack([1.0 + d[:, 2], -d[:, 1], d[:, 0], np.zeros(len(d))], axis=1)
+    return q / np.linalg.norm(q, axis=1, keepdims=True)
+
+
+class TerrainField:
+    """The height mesh of one terrain: vertex heights on a regular (x, y) lattice.
+
+    Each lattice cell is split along its (i, j)-(i+1, j+1) diagonal; the surface is the
+    linear interpolation of the vertex heights on each triangle.
+    """
+
+    def __init__(self, terrain: Terrain, xy_min, xy_max, spacing: float):
+        self.spacing = float(spacing)
+        self.origin = np.asarray(xy_min, dtype=float)
+        n = np.ceil((np.asarray(xy_max, float) - self.origin) / spacing - 1e-9).astype(int)
+        self.shape = (int(n[0]) + 1, int(n[1]) + 1)
+        xs = self.origin[0] + spacing * np.arange(self.shape[0])
+        ys = self.origin[1] + spacing * np.arange(self.shape[1])
+        self.heights = terrain.height(xs[:, None], ys[None, :]) - TERRAIN_CONTACT_EPS
+        self.max_height = float(self.heights.max())
+
+    def height_at(self, x, y):
+        """Return the mesh height [m] at arrays x, y (points off the mesh: -inf)."""
+        u = (np.asarray(x, float) - self.origin[0]) / self.spacing
+        v = (np.asarray(y, float) - self.origin[1]) / self.spacing
+        nu, nv = self.shape[0] - 1, self.shape[1] - 1
+        outside = (u < 0) | (v < 0) | (u > nu) | (v > nv)
+        i = np.clip(np.floor(u).astype(np.int64), 0, nu - 1)
+        j = np.clip(np.floor(v).astype(np.int64), 0, nv - 1)
+        fu = np.clip(u - i, 0.0, 1.0)
+        fv = np.clip(v - j, 0.0, 1.0)
+        hh = self.heights
+        h00, h10, h01, h11 = hh[i, j], hh[i + 1, j], hh[i, j + 1], hh[i + 1, j + 1]
+        lower = h00 + fu * (h10 - h00) + fv * (h11 - h10)   # triangle (i,j),(i+1,j),(i+1,j+1)
+        upper = h00 + fv * (h01 - h00) + fu * (h11 - h01)   # triangle (i,j),(i,j+1),(i+1,j+1)
+        h = np.where(fu >= fv, lower, upper)
+        return np.where(outside, -np.inf, h)
+
+    def segments_below(self, p0, p1, chunk=200_000):
+        """Return True where the segment p0-p1 (N, 3) dips below the surface (radius 0).
+
+        Exact for the mesh: on each triangle both the segment's z and the surface are linear
+        in the segment parameter t, so the minimum of z - h lies at an endpoint or where the
+        segment's (x, y) projection crosses a lattice line (u or v integer) or a diagonal
+        (u - v integer).
+        """
+        out = np.zeros(len(p0), dtype=bool)
+        for s in range(0, len(p0), chunk):
+            out[s:s + chunk] = self._below_chunk(p0[s:s + chunk], p1[s:s + chunk])
+        return out
+
+    def _below_chunk(self, p0, p1):
+        u0 = (p0[:, 0] - self.origin[0]) / self.spacing
+        v0 = (p0[:, 1] - self.origin[1]) / self.spacing
+        u1 = (p1[:, 0] - self.origin[0]) / self.spacing
+        v1 = (p1[:, 1] - self.origin[1]) / self.spacing
+        ts = [np.zeros_like(u0), np.ones_like(u0)]
+        for w0, w1 in ((u0, u1), (v0, v1), (u0 - v0, u1 - v1)):
+            dw = w1 - w0
+            lo = np.minimum(w0, w1)
+            hi = np.maximum(w0, w1)
+            kmax = int(np.ceil(np.max(hi - lo, initial=0.0))) + 1
+            safe = np.where(dw == 0.0, 1.0, dw)
+            base = np.floor(lo) + 1.0
+            for k in range(kmax):
+                n = base + k
+                t = (n - w0) / safe
+                ts.append(np.where((n < hi) & (dw != 0.0), t, 0.0))
+        t = np.clip(np.stack(ts, axis=1), 0.0, 1.0)                 # (N, M)
+        d = (p1 - p0)[:, None, :]
+        pts = p0[:, None, :] + t[..., None] * d
+        h = self.height_at(pts[..., 0], pts[..., 1])
+        return np.any(pts[..., 2] < h, axis=1)
+
+    def prisms(self, z_low: float, z_cut: float):
+        """Return FCL convex prisms from ``z_low`` up to each triangle above ``z_cut``."""
+        out = []
+        hh = self.heights
+        s = self.spacing
+        x0, y0 = self.origin
+        faces = np.array([3, 0, 2, 1, 3, 3, 4, 5, 4, 0, 1, 4, 3, 4, 1, 2, 5, 4, 4, 2, 0, 3, 5])
+        for i in range(self.shape[0] - 1):
+            for j in range(self.shape[1] - 1):
+                corners = {(0, 0): hh[i, j], (1, 0): hh[i + 1, j], (0, 1): hh[i, j + 1],
+                           (1, 1): hh[i + 1, j + 1]}
+                for tri in (((0, 0), (1, 0), (1, 1)), ((0, 0), (1, 1), (0, 1))):
+                    tops = [corners[c] for c in tri]
+                    if max(tops) <= z_cut:
+                        continue
+                    xy = [(x0 + (i + a) * s, y0 + (j + b) * s) for a, b in tri]
+                    verts = np.array([[x, y, z_low] for x, y in xy]
+                                     + [[x, y, h] for (x, y), h in zip(xy, tops)])
+                    out.append(fcl.CollisionObject(fcl.Convex(verts, 5, faces),
+                                                   fcl.Transform()))
+        return out
+
+
+class CollisionWorld:
+    """FCL collision world of a :class:`~aco_planner.world.WorldSpec` with a robot radius.
+
+    Parameters
+    ----------
+    spec : WorldSpec
+        The validated world.
+    robot_radius : float, optional
+        Overrides ``spec.robot_radius`` [m].
+    terrain_spacing : float, optional
+        Lattice spacing of terrain height meshes [m]; defaults to ``spec.resolution``.
+
+    Examples
+    --------
+    >>> from aco_planner.world import parse_world
+    >>> w = CollisionWorld(parse_world({'bounds': {'min': [0, 0, 0], 'max': [4, 4, 4]},
+    ...     'resolution': 1, 'obstacles': [{'type': 'box', 'center': [2, 2, 2],
+    ...     'size': [1, 1, 1]}]}))
+    >>> w.points_free([[2, 2, 2], [0, 0, 0]]).tolist()
+    [False, True]
+
+    """
+
+    def __init__(self, spec: WorldSpec, robot_radius=None, terrain_spacing=None):
+        self.spec = spec
+        self.radius = float(spec.robot_radius if robot_radius is None else robot_radius)
+        if self.radius < 0 or not math.isfinite(self.radius):
+            raise ValueError(f'robot_radius must be finite and >= 0, got {self.radius}')
+        spacing = float(terrain_spacing or spec.resolution)
+        self._request = fcl.CollisionRequest()
+        bmin = np.asarray(spec.bounds_min, float)
+        bmax = np.asarray(spec.bounds_max, float)
+        margin = self.radius + 2.0 * spacing
+        self.terrains = []
+        terrain_objects, prim_objects, prim_boxes = [], [], []
+        for obs in spec.obstacles:
+            if isinstance(obs, Terrain):
+                field = TerrainField(obs, bmin[:2] - margin, bmax[:2] + margin, spacing)
+                self.terrains.append(field)
+                prisms = field.prisms(z_low=min(bmin[2], 0.0) - margin,
+                                      z_cut=bmin[2] - self.radius - 1e-9)
+                terrain_objects.extend(prisms)
+                continue
+            for obj, lo, hi in _primitive_objects(obs):
+                prim_objects.append(obj)
+                prim_boxes.append((lo, hi))
+        self.objects = terrain_objects + prim_objects   # every FCL object of the world
+        self._terrain_manager = _manager(terrain_objects)
+        self._prim_manager = _manager(prim_objects)
+        self._prim_table = _BoxCountTable(prim_boxes, bmin - margin, bmax + margin,
+                                          spec.resolution) if prim_boxes else None
+        self._capsules = {}
+
+    # ------------------------------------------------------------------ queries
+    def points_free(self, points) -> np.ndarray:
+        """Return, for each point (N, 3) [m], whether a sphere of the robot radius is free."""
+        p = np.asarray(points, dtype=float).reshape(-1, 3)
+        return self.segments_free(p, p)
+
+    def point_free(self, point) -> bool:
+        """Return whether a sphere of the robot radius at ``point`` [m] is free."""
+        return bool(self.points_free([point])[0])
+
+    def segment_free(self, p0, p1) -> bool:
+        """Return whether a capsule of the robot radius along p0-p1 [m] is free."""
+        return bool(self.segments_free([p0], [p1])[0])
+
+    def segments_free(self, p0, p1) -> np.ndarray:
+        """Return, for each segment p0[i]-p1[i] (N, 3) [m], whether its capsule is free.
+
+        Equals :meth:`segments_free_reference` (one ``fcl.collide`` per object) up to
+        contacts of zero measure; exact pre-screens skip most FCL calls.
+        """
+        p0 = np.asarray(p0, dtype=float).reshape(-1, 3)
+        p1 = np.asarray(p1, dtype=float).reshape(-1, 3)
+        free = np.ones(len(p0), dtype=bool)
+        if len(p0) == 0:
+            return free
+        r = self.radius
+        for field in self.terrains:
+            cand = np.flatnonzero(free & (np.minimum(p0[:, 2], p1[:, 2]) - r < field.max_height))
+            if len(cand) == 0:
+                continue
+            if r == 0.0:
+                free[cand] &= ~field.segments_below(p0[cand], p1[cand])
+            else:
+                h0 = field.height_at(p0[cand, 0], p0[cand, 1])
+                h1 = field.height_at(p1[cand, 0], p1[cand, 1])
+                inside = (p0[cand, 2] < h0) | (p1[cand, 2] < h1)
+                free[cand[inside]] = False
+                rest = cand[~inside]
+                free[rest] = ~self._fcl_hits(p0[rest], p1[rest], self._terrain_manager)
+        if self._prim_table is not None:
+            lo = np.minimum(p0, p1) - r
+            hi = np.maximum(p0, p1) + r
+            cand = np.flatnonzero(free & self._prim_table.any_overlap(lo, hi))
+            if len(cand):
+                free[cand] = ~self._fcl_hits(p0[cand], p1[cand], self._prim_manager)
+        return free
+
+    def segments_free_reference(self, p0, p1) -> np.ndarray:
+        """Answer :meth:`segments_free` by one ``fcl.collide`` per (segment, object) pair."""
+        p0 = np.asarray(p0, dtype=float).reshape(-1, 3)
+        p1 = np.asarray(p1, dtype=float).reshape(-1, 3)
+        out = np.ones(len(p0), dtype=bool)
+        for n, obj in enumerate(self._swept_objects(p0, p1, np.arange(len(p0)))):
+            for o in self.objects:
+                if fcl.collide(obj, o, self._request, fcl.CollisionResult()):
+                    out[n] = False
+                    break
+        return out
+
+    # ------------------------------------------------------------------ internals
+    def _swept_objects(self, p0, p1, idx):
+        """Yield one FCL object per segment p0[idx]-p1[idx], reusing cached geometries."""
+        d = p1[idx] - p0[idx]
+        length = np.linalg.norm(d, axis=1)
+        unit = d / np.where(length > 0, length, 1.0)[:, None]
+        unit[length == 0] = (0.0, 0.0, 1.0)
+        quats = _segment_rotations(unit)
+        centres = 0.5 * (p0[idx] + p1[idx])
+        for n in range(len(idx)):
+            key = round(float(length[n]), 9)
+            obj = self._capsules.get(key)
+            if obj is None:
+                geom = fcl.Capsule(self.radius, key) if key > 0 else fcl.Sphere(self.radius)
+                obj = fcl.CollisionObject(geom, fcl.Transform())
+                if len(self._capsules) < 4096:
+                    self._capsules[key] = obj
+            obj.setTransform(fcl.Transform(quats[n], centres[n]))
+            yield obj
+
+    def _fcl_hits(self, p0, p1, manager):
+        hits = np.zeros(len(p0), dtype=bool)
+        if manager is None or len(p0) == 0:
+            return hits
+        for n, obj in enumerate(self._swept_objects(p0, p1, np.arange(len(p0)))):
+            data = fcl.CollisionData(self._request, fcl.CollisionResult())
+            manager.collide(obj, data, fcl.defaultCollisionCallback)
+            hits[n] = data.result.is_collision
+        return hits
+
+
+def _manager(objects):
+    if not objects:
+        return None
+    m = fcl.DynamicAABBTreeCollisionManager()
+    m.registerObjects(list(objects))
+    m.setup()
+    return m
+
+
+def _primitive_objects(obs):
+    """Yield (FCL object, aabb_min, aabb_max) for a non-terrain obstacle."""
+    if isinstance(obs, Sphere):
+        c = np.asarray(obs.center, float)
+        yield (fcl.CollisionObject(fcl.Sphere(obs.radius), fcl.Transform(c)),
+               c - obs.radius, c + obs.radius)
+    elif isinstance(obs, (Box, Cylinder)):
+        c = np.asarray(obs.center, float)
+        rot = rpy_to_matrix(obs.rpy)
+        if isinstance(obs, Box):
+            half = 0.5 * np.asarray(obs.size, float)
+            geom = fcl.Box(*obs.size)
+        else:
+            half = np.array([obs.radius, obs.radius, 0.5 * obs.height])
+            geom = fcl.Cylinder(obs.radius, obs.height)
+        ext = np.abs(rot) @ half
+        yield fcl.CollisionObject(geom, fcl.Transform(rot, c)), c - ext, c + ext
+    elif isinstance(obs, Voxels):
+        half = 0.5 * obs.size
+        geom = fcl.Box(obs.size, obs.size, obs.size)
+        for c in obs.centers:
+            yield fcl.CollisionObject(geom, fcl.Transform(np.asarray(c, float))), c - half, c + half
+    else:  # pragma: no cover - parse_world admits no other type
+        raise TypeError(f'unknown obstacle {obs!r}')
+
+
+class _BoxCountTable:
+    """Summed-volume table of obstacle bounding boxes rasterised on a lattice.
+
+    ``any_overlap`` is conservative in the safe direction: a query box that meets no
+    obstacle box always counts zero, so "no overlap" proves the capsule free.
+    """
+
+    def __init__(self, boxes, lo, hi, cell):
+        self.lo = np.asarray(lo, float)
+        self.cell = float(cell)
+        n = np.maximum(np.ceil((np.asarray(hi, float) - self.lo) / cell).astype(int), 1)
+        occ = np.zeros(n, dtype=np.int64)
+        for blo, bhi in boxes:
+            a = np.clip(np.floor((np.asarray(blo) - self.lo) / cell).astype(int), 0, n - 1)
+            b = np.clip(np.floor((np.asarray(bhi) - self.lo) / cell).astype(int), 0, n - 1)
+            occ[a[0]:b[0] + 1, a[1]:b[1] + 1, a[2]:b[2] + 1] += 1
+        sat = np.zeros(n + 1, dtype=np.int64)
+        sat[1:, 1:, 1:] = occ.cumsum(0).cumsum(1).cumsum(2)
+        self.sat = sat
+        self.n = n
+
+    def any_overlap(self, qlo, qhi):
+        n = self.n
+        a = np.clip(np.floor((qlo - self.lo) / self.cell).astype(np.int64), 0, n - 1)
+        b = np.clip(np.floor((qhi - self.lo) / self.cell).astype(np.int64), 0, n - 1) + 1
+        s = self.sat
+        total = (s[b[:, 0], b[:, 1], b[:, 2]] - s[a[:, 0], b[:, 1], b[:, 2]]
+                 - s[b[:, 0], a[:, 1], b[:, 2]] - s[b[:, 0], b[:, 1], a[:, 2]]
+                 + s[a[:, 0], a[:, 1], b[:, 2]] + s[a[:, 0], b[:, 1], a[:, 2]]
+                 + s[b[:, 0], a[:, 1], a[:, 2]] - s[a[:, 0], a[:, 1], a[:, 2]])
+        return total > 0

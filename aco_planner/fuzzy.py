@@ -1,0 +1,129 @@
+"""Fuzzy control of the pheromone amount Q (paper, section 3.2, Table 1).
+
+Mamdani inference with triangular membership functions.  Inputs: NC, the iteration
+(universe [0, nc_max], the paper's 0..100) and d, the ant's path length (universe
+[d_min, d_max]; the paper's 20..200, generalised as [straight-line distance, 10x it]).
+Output: Q over [0, q_max].  Each variable has three sets S, M, B placed by three breakpoints
+given as fractions of its universe, ``(f0, f1, f2)``::
+
+    S = tri(P0, P0, P1)   M = tri(P0, P1, P2)   B = tri(P1, P2, P2),   P_i = lo + f_i (hi - lo)
+
+Rules (Table 1)::
+
+              dS   dM   dB
+        NCS   QM   QS   QS
+        NCM   QM   QS   QS
+        NCB   QB   QM   QS
+
+AND is min, implication min (clipping), aggregation max, defuzzification the centroid of the
+aggregate, computed exactly (the aggregate is piecewise linear).  The controller is
+built once and evaluated vectorised over all ants of an iteration.
+"""
+
+import numpy as np
+
+# Table 1: RULES[nc_set][d_set] -> Q set, with sets indexed S=0, M=1, B=2
+RULES = ((1, 0, 0),
+         (1, 0, 0),
+         (2, 1, 0))
+
+
+def tri_memberships(x, lo, hi, fractions):
+    """Return the S, M, B memberships of x (any shape) as an array of shape x.shape + (3,)."""
+    p0, p1, p2 = (lo + f * (hi - lo) for f in fractions)
+    x = np.clip(np.asarray(x, dtype=float), lo, hi)
+    s = np.where(x <= p0, 1.0, np.clip((p1 - x) / max(p1 - p0, 1e-300), 0.0, 1.0))
+    m_up = np.where(p1 > p0, (x - p0) / max(p1 - p0, 1e-300), 1.0)
+    m_dn = np.where(p2 > p1, (p2 - x) / max(p2 - p1, 1e-300), 1.0)
+    m = np.clip(np.where(x <= p1, m_up, m_dn), 0.0, 1.0)
+    b = np.where(x >= p2, 1.0, np.clip((x - p1) / max(p2 - p1, 1e-300), 0.0, 1.0))
+    return np.stack([s, m, b], axis=-1)
+
+
+def _check_fractions(name, f):
+    f = tuple(float(v) for v in f)
+    if len(f) != 3 or not (0.0 <= f[0] <= f[1] <= f[2] <= 1.0) or f[0] == f[2]:
+        raise ValueError(f'{name} must be 3 fractions 0 <= f0 <= f1 <= f2 <= 1 with f0 < f2, '
+                         f'got {list(f)}')
+    return f
+
+
+class FuzzyQ:
+    """Mamdani controller Q = F(NC, d) of the paper's Table 1.
+
+    Parameters
+    ----------
+    nc_max : float
+        Upper end of the NC universe (the paper: 100 iterations).
+    d_min, d_max : float
+        The d universe [m].
+    q_max : float
+        Upper end of the Q universe.
+    nc_points, d_points, q_points : tuple of 3 floats
+        Breakpoints (f0, f1, f2) of the S/M/B triangles as fractions of each universe.
+
+    Examples
+    --------
+    >>> f = FuzzyQ(nc_max=100, d_min=20, d_max=200, q_max=10)
+    >>> round(float(f(100, 20)), 3)   # (NCB, dS) -> QB: the centroid of the B triangle
+    8.333
+
+    """
+
+    def __init__(self, nc_max=100.0, d_min=20.0, d_max=200.0, q_max=10.0,
+                 nc_points=(0.0, 0.5, 1.0), d_points=(0.0, 0.5, 1.0),
+                 q_points=(0.0, 0.5, 1.0)):
+        if not (nc_max > 0 and d_max > d_min and q_max > 0):
+            raise ValueError(f'fuzzy universes need nc_max > 0, d_max > d_min, q_max > 0 '
+                             f'(got nc_max={nc_max}, d=[{d_min}, {d_max}], q_max={q_max})')
+        self.nc_max, self.d_min, self.d_max, self.q_max = (float(nc_max), float(d_min),
+                                                           float(d_max), float(q_max))
+        self.nc_points = _check_fractions('fuzzy_nc_points', nc_points)
+        self.d_points = _check_fractions('fuzzy_d_points', d_points)
+        self.q_points = _check_fractions('fuzzy_q_points', q_points)
+        q0, q1, q2 = (self.q_max * f for f in self.q_points)
+        self._fixed = np.array([0.0, q0, q1, q2, 0.5 * (q0 + q1), 0.5 * (q1 + q2), self.q_max])
+        # slopes of the output sets as (x where the value is 0, x where it is 1)
+        self._slopes = np.array([(q1, q0), (q0, q1), (q2, q1), (q1, q2)])
+
+    def __call__(self, nc, d):
+        """Return Q for arrays (or scalars) of NC and d, broadcast together."""
+        nc, d = np.broadcast_arrays(np.asarray(nc, float), np.asarray(d, float))
+        mu_nc = tri_memberships(nc.ravel(), 0.0, self.nc_max, self.nc_points)      # (N, 3)
+        mu_d = tri_memberships(d.ravel(), self.d_min, self.d_max, self.d_points)   # (N, 3)
+        strength = np.zeros((nc.size, 3))     # firing strength of each output set
+        for i in range(3):
+            for j in range(2):                # rows dS, dM of Table 1: min for AND
+                o = RULES[i][j]
+                strength[:, o] = np.maximum(strength[:, o], np.minimum(mu_nc[:, i], mu_d[:, j]))
+        strength[:, 0] = np.maximum(strength[:, 0], mu_d[:, 2])   # (NC any, dB) -> QS
+        q = self._centroid(strength)
+        return q.reshape(nc.shape) if nc.shape else float(q[0])
+
+    def _centroid(self, strength):
+        """Centroid of the max-aggregate of the clipped output sets, exactly.
+
+        The aggregate is piecewise linear; its kinks lie at the sets' breakpoints, where
+        adjacent sets cross, or where a slope reaches a firing strength.  Sampling it there
+        and integrating each linear piece gives the continuous centroid.
+        """
+        n = len(strength)
+        zero, one = self._slopes[:, 0], self._slopes[:, 1]
+        lv = strength[:, None, :]                                            # (N, 1, 3)
+        cuts = zero[None, :, None] + lv * (one - zero)[None, :, None]        # (N, 4, 3)
+        x = np.sort(np.concatenate([np.broadcast_to(self._fixed, (n, len(self._fixed))),
+                                    cuts.reshape(n, -1)], axis=1), axis=1)
+        x = np.clip(x, 0.0, self.q_max)
+        mu = tri_memberships(x, 0.0, self.q_max, self.q_points)              # (N, M, 3)
+        y = np.max(np.minimum(mu, strength[:, None, :]), axis=2)             # (N, M)
+        return _centroid(x, y)
+
+
+def _centroid(x, y):
+    """Centroid of piecewise-linear functions y (N, M) sampled at x (N, M), row by row."""
+    dx = np.diff(x, axis=1)
+    y1, y2 = y[:, :-1], y[:, 1:]
+    area = 0.5 * dx * (y1 + y2)
+    moment = 0.5 * dx * (x[:, :-1] * (y1 + y2) + dx * (y1 + 2.0 * y2) / 3.0)
+    a = area.sum(axis=1)
+    return moment.sum(axis=1) / np.maximum(a, np.finfo(float).eps)

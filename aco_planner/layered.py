@@ -1,0 +1,124 @@
+"""The layered graph of one plan, and its exact shortest path by dynamic programming.
+
+Layer t (t = 0..T) is the plane Pi_{p_s + t s} between the start's plane p_s and the goal's
+p_g (s = +1 or -1).  Layer 0 holds only the start, layer T only the goal ("the last plane
+admits only the goal").  Edge (t, n, k) joins node n of layer t to node ``nbr[n, k]`` of
+layer t + 1 when it lies in Allowed(P) (a free segment within the lateral window).
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .workspace import AxisAllowed, Grid, lateral_axes
+
+
+@dataclass
+class LayeredGraph:
+    """Allowed sets of one plan, as arrays.
+
+    Attributes
+    ----------
+    mask : ndarray (T, Nl, K) of bool
+        Allowed edges.
+    nbr : ndarray (Nl, K) of int
+        Candidate node on the next layer (clamped to 0 where off the plane; see ``mask``).
+    dist : ndarray (Nl, K)
+        d(P_i, P_next) [m].
+    points : ndarray (T + 1, Nl, 3)
+        Position [m] of every node.
+    grid_flat : ndarray (T + 1, Nl) of int
+        Flat grid index of every node (pheromone lives on grid points).
+    start_node, goal_node : int
+        Lateral node of the start (layer 0) and the goal (layer T).
+
+    """
+
+    mask: np.ndarray
+    nbr: np.ndarray
+    dist: np.ndarray
+    points: np.ndarray
+    grid_flat: np.ndarray
+    start_node: int
+    goal_node: int
+
+    @property
+    def steps(self) -> int:
+        """Number of plane-to-plane steps T."""
+        return self.mask.shape[0]
+
+    @property
+    def edge_count(self) -> int:
+        """Number of Allowed edges of the plan."""
+        return int(self.mask.sum())
+
+    @classmethod
+    def build(cls, grid: Grid, allowed: AxisAllowed, start_idx, goal_idx) -> 'LayeredGraph':
+        """Build the graph from the start's plane to the goal's along ``allowed.axis``.
+
+        ``start_idx`` and ``goal_idx`` are grid indices (i, j, k) on different planes.
+        """
+        a = allowed.axis
+        b, c = lateral_axes(a)
+        nc = grid.shape[c]
+        ps, pg = int(start_idx[a]), int(goal_idx[a])
+        if ps == pg:
+            raise ValueError('start and goal lie on the same plane')
+        step = 1 if pg > ps else -1
+        planes = np.arange(ps, pg + step, step)
+        steps = len(planes) - 1
+        if step > 0:
+            mask = allowed.forward[planes[:-1]].copy()
+        else:
+            mask = np.stack([allowed.backward(p - 1) for p in planes[:-1]])
+        start_node = int(start_idx[b]) * nc + int(start_idx[c])
+        goal_node = int(goal_idx[b]) * nc + int(goal_idx[c])
+        nbr = np.where(allowed.nbr >= 0, allowed.nbr, 0)
+        only_start = np.zeros(mask.shape[1], dtype=bool)
+        only_start[start_node] = True
+        mask[0] &= only_start[:, None]
+        mask[steps - 1] &= (nbr == goal_node)
+        nl = mask.shape[1]
+        ib, ic = np.divmod(np.arange(nl), nc)
+        idx = np.zeros((steps + 1, nl, 3), dtype=np.int64)
+        idx[..., a] = planes[:, None]
+        idx[..., b] = ib[None, :]
+        idx[..., c] = ic[None, :]
+        points = grid.point(idx)
+        grid_flat = np.ravel_multi_index(tuple(np.moveaxis(idx, -1, 0)), grid.shape)
+        return cls(mask=mask, nbr=nbr, dist=allowed.dist, points=points,
+                   grid_flat=grid_flat, start_node=start_node, goal_node=goal_node)
+
+    def cost_to_go(self):
+        """Backward dynamic programming over the layers.
+
+        Returns
+        -------
+        ctg : ndarray (T + 1, Nl)
+            Shortest length [m] from each node to the goal (inf when the goal is unreachable).
+        choice : ndarray (T, Nl) of int
+            The candidate index k of the shortest continuation.
+
+        """
+        steps, nl, _ = self.mask.shape
+        ctg = np.full((steps + 1, nl), np.inf)
+        ctg[steps, self.goal_node] = 0.0
+        choice = np.zeros((steps, nl), dtype=np.int64)
+        for t in range(steps - 1, -1, -1):
+            vals = np.where(self.mask[t], self.dist + ctg[t + 1][self.nbr], np.inf)
+            choice[t] = np.argmin(vals, axis=1)
+            ctg[t] = np.take_along_axis(vals, choice[t][:, None], axis=1)[:, 0]
+        return ctg, choice
+
+    def follow(self, choice) -> np.ndarray:
+        """Return the node of each layer along the choices from the start, shape (T + 1,)."""
+        nodes = np.empty(self.steps + 1, dtype=np.int64)
+        nodes[0] = n = self.start_node
+        for t in range(self.steps):
+            n = self.nbr[n, choice[t][n]]
+            nodes[t + 1] = n
+        return nodes
+
+    def path_points(self, nodes) -> np.ndarray:
+        """Return the positions [m] of a node sequence, one node per layer."""
+        return self.points[np.arange(len(nodes)), nodes]

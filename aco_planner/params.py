@@ -1,0 +1,156 @@
+"""The one parameter schema of aco_planner.
+
+:class:`PlannerConfig` is a frozen dataclass; each field's metadata carries its description
+and its valid range (or choices).  The core validates at construction and raises a
+``ValueError`` that names the bad parameter and value; the CLI builds its options from the
+same fields.
+
+Presets
+-------
+``default``
+    The best settings measured on the paper world (see the README's performance section).
+``paper``
+    The paper-faithful settings: rho = 0.7, whole-plane Allowed sets, no dead-end pruning,
+    no pheromone floor, no elitist deposit, no shortcutting, stop on the iteration count only.
+"""
+
+from dataclasses import asdict, dataclass, field, fields, replace
+import math
+from typing import Tuple
+
+
+def _p(default, description, *, lo=None, hi=None, lo_open=False, hi_open=False, choices=None):
+    return field(default=default, metadata={
+        'description': description, 'lo': lo, 'hi': hi, 'lo_open': lo_open,
+        'hi_open': hi_open, 'choices': choices})
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """Planning settings (ACO, fuzzy Q, Allowed sets, stopping) with validation."""
+
+    variant: str = _p('improved', 'planner: improved (fuzzy ACO, Eq. 1 with the distance factor '
+                      'and Eq. 2 with fuzzy Q), conventional (no distance factor, fixed Q) or '
+                      'exact (shortest path of the layered graph by dynamic programming)',
+                      choices=('improved', 'conventional', 'exact'))
+    ants: int = _p(20, 'ants per iteration', lo=1, hi=100000)
+    iterations: int = _p(100, 'maximum number of iterations (NC)', lo=1, hi=1000000)
+    stall_iterations: int = _p(25, 'stop after this many iterations without a shorter best '
+                               'path (0: never)', lo=0, hi=1000000)
+    max_planning_time: float = _p(5.0, 'time limit of one plan [s]; on expiry the best path so '
+                                  'far is returned with status TIMEOUT', lo=0.0, lo_open=True,
+                                  hi=86400.0)
+    seed: int = _p(0, 'seed of the numpy.random.Generator that draws every random number',
+                   lo=0, hi=2 ** 63 - 1)
+    rho: float = _p(0.7, 'pheromone evaporation rate of Eq. 2 (the paper: 0.7)', lo=0.0,
+                    hi=1.0, lo_open=True, hi_open=True)
+    tau0: float = _p(1.0, 'initial pheromone on every point', lo=0.0, lo_open=True)
+    q_max: float = _p(10.0, 'upper end of the fuzzy Q universe [0, q_max]', lo=0.0, lo_open=True)
+    q_fixed: float = _p(5.0, 'the fixed Q of the conventional ACO', lo=0.0, lo_open=True)
+    fuzzy_nc_points: Tuple[float, float, float] = _p(
+        (0.0, 0.5, 1.0), 'breakpoints of the NC S/M/B triangles as fractions of [0, iterations]')
+    fuzzy_d_points: Tuple[float, float, float] = _p(
+        (0.0, 0.5, 1.0), 'breakpoints of the d S/M/B triangles as fractions of '
+        '[L, d_max_factor * L], L the straight-line distance')
+    fuzzy_q_points: Tuple[float, float, float] = _p(
+        (0.0, 0.5, 1.0), 'breakpoints of the Q S/M/B triangles as fractions of [0, q_max]')
+    d_max_factor: float = _p(10.0, 'upper end of the d universe as a multiple of the '
+                             'straight-line distance (the paper: 200 / 20)', lo=1.0,
+                             lo_open=True, hi=1000.0)
+    max_lateral_step: int = _p(2, 'Allowed-set window: the lateral offset in cells from one '
+                               'plane to the next (-1: the whole plane, as the paper reads)',
+                               lo=-1, hi=100000)
+    sweep_axis: str = _p('auto', 'axis perpendicular to the planes: x (the paper), y, z, or auto '
+                         '(the axis along which start and goal differ most)',
+                         choices=('auto', 'x', 'y', 'z'))
+    prune_dead_ends: bool = _p(True, 'drop from the Allowed sets the points from which the goal '
+                               'cannot be reached (beyond the paper: no ant dead-ends)')
+    tau_min_ratio: float = _p(0.0, 'pheromone floor as a fraction of the largest pheromone, as '
+                              'in MAX-MIN ant systems (0: off, as in the paper)', lo=0.0, hi=1.0,
+                              hi_open=True)
+    elitist_weight: float = _p(0.0, 'extra deposit on the best-so-far path, in units of one '
+                               "ant's deposit (0: off, as in the paper)", lo=0.0, hi=1000.0)
+    shortcut: bool = _p(False, 'shorten the final path by FCL line-of-sight shortcuts (the '
+                        'result then leaves the layered graph)')
+    goal_tolerance: float = _p(0.0, 'if the goal is occupied, use the nearest free grid point '
+                               'within this distance [m] (3D)', lo=0.0)
+    max_grid_points: int = _p(4_000_000, 'refuse worlds whose grid has more points', lo=1)
+
+    def __post_init__(self):
+        """Validate every field against its range or choices."""
+        for f in fields(self):
+            value = getattr(self, f.name)
+            meta = f.metadata
+            expected = f.type if isinstance(f.type, type) else None
+            if f.name.startswith('fuzzy_'):
+                try:
+                    value = tuple(float(v) for v in value)
+                except (TypeError, ValueError):
+                    raise ValueError(f'{f.name} must be 3 numbers, got {value!r}') from None
+                if len(value) != 3 or not all(math.isfinite(v) for v in value) or not (
+                        0.0 <= value[0] <= value[1] <= value[2] <= 1.0 and value[0] < value[2]):
+                    raise ValueError(f'{f.name} must be 3 fractions 0 <= f0 <= f1 <= f2 <= 1 '
+                                     f'with f0 < f2, got {list(value)}')
+                object.__setattr__(self, f.name, value)
+                continue
+            if expected is bool or f.type == 'bool':
+                if not isinstance(value, bool):
+                    raise ValueError(f'{f.name} must be true or false, got {value!r}')
+                continue
+            if meta['choices'] is not None:
+                if value not in meta['choices']:
+                    raise ValueError(f'{f.name} must be one of {list(meta["choices"])}, '
+                                     f'got {value!r}')
+                continue
+            if f.type in (int, 'int'):
+                if isinstance(value, bool) or not isinstance(value, int):
+                    raise ValueError(f'{f.name} must be an integer, got {value!r}')
+            else:
+                if isinstance(value, bool) or not isinstance(value, (int, float)):
+                    raise ValueError(f'{f.name} must be a number, got {value!r}')
+                if not math.isfinite(value):
+                    raise ValueError(f'{f.name} must be finite, got {value!r}')
+                object.__setattr__(self, f.name, float(value))
+            check_range(f.name, value, meta)
+
+    def replace(self, **changes) -> 'PlannerConfig':
+        """Return a copy with some fields changed (validated)."""
+        return replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        """Return the settings as a plain dict (tuples as lists)."""
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+
+    @classmethod
+    def preset(cls, name: str = 'default', **changes) -> 'PlannerConfig':
+        """Return the settings of a preset (``default`` or ``paper``), with changes."""
+        if name not in PRESETS:
+            raise ValueError(f'preset must be one of {sorted(PRESETS)}, got {name!r}')
+        return cls(**{**PRESETS[name], **changes})
+
+
+def check_range(name, value, meta):
+    """Raise ValueError when ``value`` lies outside the range in ``meta``."""
+    lo, hi = meta.get('lo'), meta.get('hi')
+    if lo is not None and (value <= lo if meta.get('lo_open') else value < lo):
+        raise ValueError(f'{name} must be {">" if meta.get("lo_open") else ">="} {lo}, '
+                         f'got {value!r}')
+    if hi is not None and (value >= hi if meta.get('hi_open') else value > hi):
+        raise ValueError(f'{name} must be {"<" if meta.get("hi_open") else "<="} {hi}, '
+                         f'got {value!r}')
+
+
+def schema():
+    """Yield (name, default, description, metadata) for every planner parameter."""
+    for f in fields(PlannerConfig):
+        yield f.name, f.default, f.metadata['description'], f.metadata
+
+
+# The defaults are the best settings measured with `python -m aco_planner bench`; `paper`
+# switches every departure from the paper off.
+PRESETS = {
+    'default': {},
+    'paper': {'rho': 0.7, 'max_lateral_step': -1, 'prune_dead_ends': False,
+              'tau_min_ratio': 0.0, 'elitist_weight': 0.0, 'shortcut': False,
+              'stall_iterations': 0},
+}

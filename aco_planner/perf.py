@@ -1,0 +1,90 @@
+"""``python -m aco_planner perf``: loading and planning times, and lengths over seeds.
+
+Prints, for one world and one configuration: the median time to load the world (FCL objects,
+free-point mask and the Allowed sets a later plan reuses), the median time of a plan on the
+loaded world split into its phases, and, per variant, the length over ``--seeds`` seeds
+beside the exact layered optimum.  A measurement, not a test: nothing here passes or fails.
+"""
+
+import json
+import statistics
+import time
+
+from .planner import Planner
+
+
+def _median(values):
+    return statistics.median(values) if values else float('nan')
+
+
+def run_perf(args, cfg, spec) -> int:
+    """Measure and print; returns the exit code 0."""
+    loads = []
+    planner = None
+    for _ in range(max(args.repeats, 1) + 1):
+        t0 = time.perf_counter()
+        planner = Planner(spec, cfg)
+        loads.append(time.perf_counter() - t0)
+    loads = loads[1:]                  # the first load also pays imports and first calls
+    phases, totals = {}, []
+    planner.plan(config=cfg)
+    for r in range(max(args.repeats, 1)):
+        res = planner.plan(config=cfg.replace(seed=cfg.seed + r))
+        totals.append(res.planning_time_s)
+        for k, v in res.phase_times_s.items():
+            phases.setdefault(k, []).append(v)
+    variants = {}
+    for variant in ('improved', 'conventional', 'exact'):
+        lengths, iters, times, gaps = [], [], [], []
+        for s in range(args.seeds if variant != 'exact' else 1):
+            res = planner.plan(config=cfg.replace(variant=variant, seed=s))
+            if res.ok:
+                lengths.append(res.length)
+                gaps.append(res.gap_percent)
+            iters.append(res.best_iteration)
+            times.append(res.planning_time_s)
+            optimum = res.optimum
+        variants[variant] = {
+            'best_length': min(lengths) if lengths else None,
+            'median_length': _median(lengths) if lengths else None,
+            'median_gap_percent': _median(gaps) if gaps else None,
+            'max_gap_percent': max(gaps) if gaps else None,
+            'median_best_iteration': _median(iters),
+            'median_time_ms': 1e3 * _median(times),
+            'solved': len(lengths),
+            'runs': len(times),
+            'optimum': optimum,
+        }
+    out = {
+        'world': spec.source,
+        'grid_points': planner.grid.size,
+        'grid_shape': list(planner.grid.shape),
+        'ants': cfg.ants,
+        'iterations': cfg.iterations,
+        'load_ms_median': 1e3 * _median(loads),
+        'plan_ms_median': 1e3 * _median(totals),
+        'phase_ms_median': {k: 1e3 * _median(v) for k, v in phases.items()},
+        'variants': variants,
+        'config': cfg.to_dict(),
+    }
+    if args.json:
+        print(json.dumps(out, indent=2))
+        return 0
+    print(f"world {out['world']}: grid {out['grid_shape']} = {out['grid_points']} points, "
+          f"{cfg.ants} ants, up to {cfg.iterations} iterations, "
+          f'max_lateral_step {cfg.max_lateral_step}')
+    print(f"load (median of {len(loads)}): {out['load_ms_median']:.1f} ms")
+    ph = ', '.join(f'{k} {v:.1f} ms' for k, v in out['phase_ms_median'].items())
+    print(f"plan, {cfg.variant} (median of {len(totals)}): {out['plan_ms_median']:.1f} ms "
+          f'({ph})')
+    print(f"{'variant':<13}{'best':>9}{'median':>9}{'gap med':>9}{'gap max':>9}"
+          f"{'best it':>9}{'time ms':>9}  solved")
+    for name, v in variants.items():
+        def f(x, spec='9.3f'):
+            return format(x, spec) if x is not None else format('-', '>9')
+        print(f"{name:<13}{f(v['best_length'])}{f(v['median_length'])}"
+              f"{f(v['median_gap_percent'], '8.2f')}%{f(v['max_gap_percent'], '8.2f')}%"
+              f"{v['median_best_iteration']:>9.1f}{v['median_time_ms']:>9.1f}"
+              f"  {v['solved']}/{v['runs']}")
+    print(f"exact layered optimum: {variants['exact']['optimum']:.3f} m")
+    return 0

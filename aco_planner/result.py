@@ -1,0 +1,93 @@
+"""The one result type that every planner of aco_planner returns."""
+
+from dataclasses import dataclass, field
+import enum
+from typing import Dict, List, Optional
+
+import numpy as np
+
+
+class PlanStatus(enum.Enum):
+    """Outcome of a plan, after OMPL's planner status and Nav2's error codes."""
+
+    EXACT = 'EXACT'                  # a path from start to goal was found
+    TIMEOUT = 'TIMEOUT'              # the time limit expired; the path is the best so far
+    INVALID_START = 'INVALID_START'  # start outside the bounds or not a finite point
+    INVALID_GOAL = 'INVALID_GOAL'    # goal outside the bounds or not a finite point
+    START_OCCUPIED = 'START_OCCUPIED'
+    GOAL_OCCUPIED = 'GOAL_OCCUPIED'
+    NO_VALID_PATH = 'NO_VALID_PATH'  # the layered graph has no path from start to goal
+
+    @property
+    def has_path(self) -> bool:
+        """Return whether a result with this status may carry a path."""
+        return self in (PlanStatus.EXACT, PlanStatus.TIMEOUT)
+
+
+@dataclass
+class PlanResult:
+    """A plan: status, path [m], length [m], convergence and timing figures.
+
+    ``history_best[i]`` is the best-so-far length after iteration i + 1 and
+    ``history_mean[i]`` the mean length of that iteration's ants that reached the goal.
+    ``optimum`` is the shortest path of the same layered graph (start and goal joins included)
+    and ``gap_percent`` is ``100 (length - optimum) / optimum``.
+    """
+
+    status: PlanStatus
+    variant: str
+    path: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    length: float = float('nan')
+    iterations: int = 0
+    best_iteration: int = 0
+    history_best: List[float] = field(default_factory=list)
+    history_mean: List[float] = field(default_factory=list)
+    dead_ants: int = 0
+    ants: int = 0
+    allowed_edges: int = 0
+    optimum: Optional[float] = None
+    planning_time_s: float = 0.0
+    phase_times_s: Dict[str, float] = field(default_factory=dict)
+    seed: int = 0
+    error: Optional[str] = None
+    sweep_axis: str = ''
+    pheromone: Optional[np.ndarray] = field(default=None, repr=False)
+
+    @property
+    def ok(self) -> bool:
+        """Return whether the result carries a path."""
+        return self.status.has_path and len(self.path) > 0
+
+    @property
+    def gap_percent(self) -> Optional[float]:
+        """Return the gap to the layered optimum in percent (None without both)."""
+        if self.optimum is None or not self.ok or not np.isfinite(self.length):
+            return None
+        if self.optimum <= 0:
+            return 0.0
+        return 100.0 * (self.length - self.optimum) / self.optimum
+
+    def to_dict(self) -> dict:
+        """Return a JSON-ready dict (the CLI's ``--json`` output)."""
+        def num(v):
+            return None if v is None or not np.isfinite(v) else float(v)
+        return {
+            'status': self.status.value,
+            'variant': self.variant,
+            'path': [[float(c) for c in p] for p in self.path],
+            'length': num(self.length),
+            'iterations': int(self.iterations),
+            'best_iteration': int(self.best_iteration),
+            'history': [num(v) for v in self.history_best],
+            'history_mean': [num(v) for v in self.history_mean],
+            'optimum': num(self.optimum),
+            'gap_percent': num(self.gap_percent),
+            'dead_ants': int(self.dead_ants),
+            'ants': int(self.ants),
+            'allowed_edges': int(self.allowed_edges),
+            'planning_time_s': float(self.planning_time_s),
+            'phase_times_s': {k: float(v) for k, v in self.phase_times_s.items()},
+            'sweep_axis': self.sweep_axis,
+            'seed': int(self.seed),
+            'error': self.error,
+        }

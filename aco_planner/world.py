@@ -1,0 +1,314 @@
+"""World description: the YAML file that the CLI, the node and the tests all read.
+
+A world file holds the planning volume and the obstacles in it::
+
+    frame_id: map
+    bounds: {min: [0, 0, 0], max: [20, 20, 20]}   # [m]
+    resolution: 1.0                              # grid spacing [m]
+    robot_radius: 0.0                            # [m]
+    start: [0, 10, 0]                            # optional [m]
+    goal: [20, 8, 0]                             # optional [m]
+    obstacles:
+      - {type: box, center: [x, y, z], size: [sx, sy, sz], rpy: [r, p, y]}
+      - {type: sphere, center: [x, y, z], radius: r}
+      - {type: cylinder, center: [x, y, z], radius: r, height: h, rpy: [r, p, y]}
+      - {type: terrain, floor: 0.5, peaks: [{center: [x, y], height: h, sigma: s}]}
+      - {type: voxels, size: e, centers: [[x, y, z], ...]}
+
+Terrain is the sum of Gaussian peaks, h(x, y) = sum height * exp(-((x-cx)^2 + (y-cy)^2) /
+(2 sigma^2)), with heights below ``floor`` taken as 0; everything below the surface is solid
+and a point is free when z >= h(x, y), so the ground itself is walkable.
+
+Every error is a :class:`WorldError` whose message names the file and the field.
+"""
+
+from dataclasses import dataclass, field
+import math
+from pathlib import Path
+from typing import Optional, Tuple, Union
+
+import numpy as np
+import yaml
+
+Vec3 = Tuple[float, float, float]
+
+
+class WorldError(ValueError):
+    """A world description that cannot be used; the message names the source and field."""
+
+
+@dataclass(frozen=True)
+class Box:
+    """An oriented box: centre [m], edge lengths [m], roll-pitch-yaw [rad]."""
+
+    center: Vec3
+    size: Vec3
+    rpy: Vec3 = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class Sphere:
+    """A sphere: centre [m] and radius [m]."""
+
+    center: Vec3
+    radius: float
+
+
+@dataclass(frozen=True)
+class Cylinder:
+    """A cylinder along its local z axis: centre [m], radius [m], height [m], rpy [rad]."""
+
+    center: Vec3
+    radius: float
+    height: float
+    rpy: Vec3 = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class Peak:
+    """One Gaussian peak of a terrain: centre (x, y) [m], height [m], sigma [m]."""
+
+    center: Tuple[float, float]
+    height: float
+    sigma: float
+
+
+@dataclass(frozen=True)
+class Terrain:
+    """A Gaussian-peak terrain; heights below ``floor`` [m] are taken as 0."""
+
+    peaks: Tuple[Peak, ...]
+    floor: float = 0.5
+
+    def height(self, x, y):
+        """Return h(x, y) [m] for scalars or arrays (the floor applied)."""
+        x = np.asarray(x, dtype=float)
+        y = np.asarray(y, dtype=float)
+        h = np.zeros(np.broadcast(x, y).shape)
+        for p in self.peaks:
+            r2 = (x - p.center[0]) ** 2 + (y - p.center[1]) ** 2
+            h = h + p.height * np.exp(-r2 / (2.0 * p.sigma ** 2))
+        return np.where(h < self.floor, 0.0, h)
+
+
+@dataclass(frozen=True)
+class Voxels:
+    """Occupied cubic cells: their centres [m] (an (N, 3) array) and edge length [m]."""
+
+    centers: np.ndarray
+    size: float
+
+    def __eq__(self, other):
+        """Compare by value (the centres are an array)."""
+        return (isinstance(other, Voxels) and self.size == other.size
+                and np.array_equal(self.centers, other.centers))
+
+    def __hash__(self):
+        """Hash by edge length and cell count."""
+        return hash((self.size, len(self.centers)))
+
+
+Obstacle = Union[Box, Sphere, Cylinder, Terrain, Voxels]
+
+
+@dataclass(frozen=True)
+class WorldSpec:
+    """A validated world: planning volume, robot radius, optional start/goal, obstacles."""
+
+    bounds_min: Vec3
+    bounds_max: Vec3
+    resolution: float
+    robot_radius: float = 0.0
+    frame_id: str = 'map'
+    start: Optional[Vec3] = None
+    goal: Optional[Vec3] = None
+    obstacles: Tuple[Obstacle, ...] = field(default_factory=tuple)
+    source: str = '<world>'
+
+    def contains(self, point) -> bool:
+        """Return True when ``point`` [m] lies inside the bounds (inclusive)."""
+        p = np.asarray(point, dtype=float)
+        return bool(np.all(p >= np.asarray(self.bounds_min) - 1e-9)
+                    and np.all(p <= np.asarray(self.bounds_max) + 1e-9))
+
+
+_TOP_KEYS = {'frame_id', 'bounds', 'resolution', 'robot_radius', 'start', 'goal', 'obstacles'}
+_OBSTACLE_KEYS = {
+    'box': ({'type', 'center', 'size'}, {'rpy'}),
+    'sphere': ({'type', 'center', 'radius'}, set()),
+    'cylinder': ({'type', 'center', 'radius', 'height'}, {'rpy'}),
+    'terrain': ({'type', 'peaks'}, {'floor'}),
+    'voxels': ({'type', 'size', 'centers'}, set()),
+}
+
+
+class _Reader:
+    """Typed field access that raises WorldError naming the source and the field."""
+
+    def __init__(self, source: str):
+        self.source = source
+
+    def fail(self, where: str, why: str):
+        raise WorldError(f'{self.source}: field {where!r}: {why}')
+
+    def number(self, value, where, *, positive=False, non_negative=False):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            self.fail(where, f'expected a number, got {type(value).__name__} {value!r}')
+        value = float(value)
+        if not math.isfinite(value):
+            self.fail(where, f'must be finite, got {value}')
+        if positive and value <= 0.0:
+            self.fail(where, f'must be > 0, got {value}')
+        if non_negative and value < 0.0:
+            self.fail(where, f'must be >= 0, got {value}')
+        return value
+
+    def vector(self, value, where, n, **kw):
+        if not isinstance(value, (list, tuple)) or len(value) != n:
+            self.fail(where, f'expected a list of {n} numbers, got {value!r}')
+        return tuple(self.number(v, f'{where}[{i}]', **kw) for i, v in enumerate(value))
+
+    def mapping(self, value, where, required, optional):
+        if not isinstance(value, dict):
+            self.fail(where, f'expected a mapping, got {type(value).__name__}')
+        keys = set(value)
+        unknown = sorted(str(k) for k in keys - required - optional)
+        if unknown:
+            self.fail(where, f'unknown key(s) {unknown}; allowed: {sorted(required | optional)}')
+        missing = sorted(required - keys)
+        if missing:
+            self.fail(where, f'missing key(s) {missing}')
+        return value
+
+
+def parse_world(data, source: str = '<world>') -> WorldSpec:
+    """Validate a world given as a mapping (e.g. parsed YAML) and return a WorldSpec.
+
+    Parameters
+    ----------
+    data : dict
+        The world description (see the module docstring).
+    source : str
+        The name used in error messages, normally the file path.
+
+    Raises
+    ------
+    WorldError
+        With the source and the field when anything is malformed.
+
+    Examples
+    --------
+    >>> w = parse_world({'bounds': {'min': [0, 0, 0], 'max': [4, 4, 4]}, 'resolution': 1})
+    >>> w.bounds_max, w.resolution
+    ((4.0, 4.0, 4.0), 1.0)
+
+    """
+    rd = _Reader(source)
+    if data is None:
+        rd.fail('<root>', 'the file is empty')
+    rd.mapping(data, '<root>', {'bounds', 'resolution'}, _TOP_KEYS - {'bounds', 'resolution'})
+    bounds = rd.mapping(data['bounds'], 'bounds', {'min', 'max'}, set())
+    bmin = rd.vector(bounds['min'], 'bounds.min', 3)
+    bmax = rd.vector(bounds['max'], 'bounds.max', 3)
+    for a in range(3):
+        if bmax[a] <= bmin[a]:
+            rd.fail(f'bounds.max[{a}]', f'must be > bounds.min[{a}] ({bmin[a]}), got {bmax[a]}')
+    resolution = rd.number(data['resolution'], 'resolution', positive=True)
+    radius = rd.number(data.get('robot_radius', 0.0), 'robot_radius', non_negative=True)
+    frame_id = data.get('frame_id', 'map')
+    if not isinstance(frame_id, str) or not frame_id:
+        rd.fail('frame_id', f'expected a non-empty string, got {frame_id!r}')
+    ends = {}
+    for key in ('start', 'goal'):
+        if data.get(key) is not None:
+            p = rd.vector(data[key], key, 3)
+            if not all(bmin[a] - 1e-9 <= p[a] <= bmax[a] + 1e-9 for a in range(3)):
+                rd.fail(key, f'{list(p)} lies outside the bounds {list(bmin)}..{list(bmax)}')
+            ends[key] = p
+    raw_obstacles = data.get('obstacles') or []
+    if not isinstance(raw_obstacles, list):
+        rd.fail('obstacles', f'expected a list, got {type(raw_obstacles).__name__}')
+    obstacles = tuple(_parse_obstacle(rd, o, f'obstacles[{i}]')
+                      for i, o in enumerate(raw_obstacles))
+    return WorldSpec(bounds_min=bmin, bounds_max=bmax, resolution=resolution,
+                     robot_radius=radius, frame_id=frame_id, start=ends.get('start'),
+                     goal=ends.get('goal'), obstacles=obstacles, source=source)
+
+
+def _parse_obstacle(rd: _Reader, o, where: str) -> Obstacle:
+    if not isinstance(o, dict):
+        rd.fail(where, f'expected a mapping, got {type(o).__name__}')
+    kind = o.get('type')
+    if kind not in _OBSTACLE_KEYS:
+        rd.fail(f'{where}.type', f'expected one of {sorted(_OBSTACLE_KEYS)}, got {kind!r}')
+    required, optional = _OBSTACLE_KEYS[kind]
+    rd.mapping(o, where, required, optional)
+    if kind == 'box':
+        return Box(center=rd.vector(o['center'], f'{where}.center', 3),
+                   size=rd.vector(o['size'], f'{where}.size', 3, positive=True),
+                   rpy=rd.vector(o.get('rpy', [0, 0, 0]), f'{where}.rpy', 3))
+    if kind == 'sphere':
+        return Sphere(center=rd.vector(o['center'], f'{where}.center', 3),
+                      radius=rd.number(o['radius'], f'{where}.radius', positive=True))
+    if kind == 'cylinder':
+        return Cylinder(center=rd.vector(o['center'], f'{where}.center', 3),
+                        radius=rd.number(o['radius'], f'{where}.radius', positive=True),
+                        height=rd.number(o['height'], f'{where}.height', positive=True),
+                        rpy=rd.vector(o.get('rpy', [0, 0, 0]), f'{where}.rpy', 3))
+    if kind == 'terrain':
+        peaks_raw = o['peaks']
+        if not isinstance(peaks_raw, list):
+            rd.fail(f'{where}.peaks', f'expected a list, got {type(peaks_raw).__name__}')
+        peaks = []
+        for i, p in enumerate(peaks_raw):
+            pw = f'{where}.peaks[{i}]'
+            rd.mapping(p, pw, {'center', 'height', 'sigma'}, set())
+            peaks.append(Peak(center=rd.vector(p['center'], f'{pw}.center', 2),
+                              height=rd.number(p['height'], f'{pw}.height', non_negative=True),
+                              sigma=rd.number(p['sigma'], f'{pw}.sigma', positive=True)))
+        floor = rd.number(o.get('floor', 0.5), f'{where}.floor', non_negative=True)
+        return Terrain(peaks=tuple(peaks), floor=floor)
+    size = rd.number(o['size'], f'{where}.size', positive=True)
+    centers = o['centers']
+    if not isinstance(centers, list):
+        rd.fail(f'{where}.centers', f'expected a list of [x, y, z], got {type(centers).__name__}')
+    pts = np.array([rd.vector(c, f'{where}.centers[{i}]', 3) for i, c in enumerate(centers)],
+                   dtype=float).reshape(-1, 3)
+    return Voxels(centers=pts, size=size)
+
+
+def load_world(path) -> WorldSpec:
+    """Read and validate a world YAML file (safe loader only).
+
+    Raises
+    ------
+    WorldError
+        When the file cannot be read, is not YAML, or has a malformed field.
+
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding='utf-8')
+    except OSError as exc:
+        raise WorldError(f'{path}: cannot read the world file: {exc.strerror or exc}') from exc
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise WorldError(f'{path}: not valid YAML: {exc}') from exc
+    return parse_world(data, source=str(path))
+
+
+def bundled_world_path(name: str = 'paper_terrain') -> Path:
+    """Return the path of a world shipped in ``config/worlds`` (source tree or install)."""
+    here = Path(__file__).resolve().parent
+    candidates = [here.parent / 'config' / 'worlds' / f'{name}.yaml']
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        candidates.append(Path(get_package_share_directory('aco_planner'))
+                          / 'config' / 'worlds' / f'{name}.yaml')
+    except Exception:  # noqa: BLE001 - ament index absent or package not installed
+        pass
+    for c in candidates:
+        if c.is_file():
+            return c
+    raise WorldError(f'bundled world {name!r} not found (looked in {[str(c) for c in candidates]})')

@@ -1,0 +1,32 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>aco_planner</name>
+  <version>0.1.0</version>
+  <description>
+    Collision-free 3D path planning with the fuzzy ant colony optimisation of
+    "Robot Three Dimensional Space Path-planning Applying the Improved Ant Colony
+    Optimization": a ROS-free core (gridded workspace, FCL collision world, Allowed sets,
+    fuzzy Q, improved and conventional ACO, exact layered optimum) and an rclpy node.
+  </description>
+  <maintainer email="aco_planner@example.com">aco_planner developers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+
+  <test_depend>ament_flake8</test_depend>
+  <test_depend>ament_pep257</test_depend>
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>
