@@ -1,4 +1,5 @@
-"""aco_planner: 3D path planning with the fuzzy ant colony optimisation of the paper.
+"""
+aco_planner: 3D path planning with the fuzzy ant colony optimisation of the paper.
 
 The core (this package minus ``node``) imports no rclpy and no message types.
 """

@@ -1,4 +1,5 @@
-"""Improved (fuzzy) and conventional ant colony optimisation on the layered graph.
+"""
+Improved (fuzzy) and conventional ant colony optimisation on the layered graph.
 
 Paper, sections 3 and 4.  Every ant walks from the start plane to the goal plane choosing the
 next point by roulette over its Allowed set with
@@ -18,9 +19,12 @@ with Nt the number of points the ant passed and Q from the fuzzy controller F(NC
 candidate (the formula gives 0) or candidates all on L (0 / 0).
 
 Options beyond the paper (off in the ``paper`` preset): a pheromone floor
-``tau_min_ratio * max(tau)`` (MAX-MIN ant system) and an ``elitist_weight`` deposit on the
-best-so-far path.  Ants are simulated together, one vectorised step per plane; every random
-number comes from the one ``numpy.random.Generator`` passed in.
+``tau_min_ratio * max(tau)`` (MAX-MIN ant system), an ``elitist_weight`` deposit on the
+best-so-far path, and a ``local_search`` that replaces each iteration's best ant by the
+shortest path within one cell of it (:func:`corridor_improve`) before the deposit.
+
+Ants are simulated together, one vectorised step per plane; every random number comes from
+the one ``numpy.random.Generator`` passed in.
 """
 
 from dataclasses import dataclass, field
@@ -50,7 +54,8 @@ class AcoRun:
 
 
 def distance_factor(graph: LayeredGraph, pl: np.ndarray) -> np.ndarray:
-    """Return D of Eq. 1 for every edge, shape (T, Nl, K); 0 where not Allowed.
+    """
+    Return D of Eq. 1 for every edge, shape (T, Nl, K); 0 where not Allowed.
 
     ``pl`` (T + 1, Nl) is the distance [m] from every node to the line L.
     """
@@ -62,6 +67,56 @@ def distance_factor(graph: LayeredGraph, pl: np.ndarray) -> np.ndarray:
         d = 1.0 - pl_next / total
     d = np.where((count <= 1) | (total <= 0.0), 1.0, d)       # the formula breaks: D = 1
     return np.where(m, d, 0.0)
+
+
+_TUBE = np.array([(u, v) for u in (-1, 0, 1) for v in (-1, 0, 1)])
+_CENTRE = 4
+
+
+def corridor_improve(graph: LayeredGraph, nodes: np.ndarray, length: float, rounds: int = 4):
+    """
+    Local search: the shortest path of the layered graph within one cell of ``nodes``.
+
+    Dynamic programming over the 3 x 3 lateral neighbourhood ("corridor") of the path on every
+    plane, repeated up to ``rounds`` times while it shortens the path.  The result uses only
+    Allowed edges of ``graph``.  Returns ``(nodes, length)``.
+    """
+    nb, nc = graph.lateral_shape
+    steps = graph.steps
+    m = len(_TUBE)
+    t_idx = np.arange(steps)[:, None, None]
+    cols = np.arange(m)
+    for _ in range(rounds):
+        tb = nodes[:, None] // nc + _TUBE[None, :, 0]
+        tc = nodes[:, None] % nc + _TUBE[None, :, 1]
+        valid = (tb >= 0) & (tb < nb) & (tc >= 0) & (tc < nc)
+        valid[0] = valid[-1] = False
+        valid[0, _CENTRE] = valid[-1, _CENTRE] = True        # start and goal stay fixed
+        tn = np.where(valid, tb * nc + tc, 0)
+        frm = tn[:-1, :, None]
+        to = tn[1:, None, :]
+        k = graph.candidate_index(frm, to)                      # (T, M, M)
+        ks = np.where(k >= 0, k, 0)
+        ok = valid[:-1, :, None] & valid[1:, None, :] & (k >= 0) & graph.mask[t_idx, frm, ks]
+        cost = np.where(ok, graph.dist[frm, ks], np.inf)
+        acc = np.full(m, np.inf)
+        acc[_CENTRE] = 0.0
+        back = np.empty((steps, m), dtype=np.int64)
+        for t in range(steps):
+            tot = acc[:, None] + cost[t]
+            back[t] = np.argmin(tot, axis=0)
+            acc = tot[back[t], cols]
+        new_len = float(acc[_CENTRE])
+        if not new_len < length - 1e-9:
+            break
+        j = _CENTRE
+        out = np.empty_like(nodes)
+        out[steps] = tn[steps, j]
+        for t in range(steps - 1, -1, -1):
+            j = back[t, j]
+            out[t] = tn[t, j]
+        nodes, length = out, new_len
+    return nodes, length
 
 
 def line_distance(points: np.ndarray, a, b) -> np.ndarray:
@@ -78,7 +133,8 @@ def run_aco(graph: LayeredGraph, config: PlannerConfig, rng: np.random.Generator
             improved: bool, pl: Optional[np.ndarray], straight: float,
             deadline: float = float('inf'), extra_nodes: int = 0,
             initial_pheromone: Optional[np.ndarray] = None) -> AcoRun:
-    """Run the improved or the conventional ACO (paper section 4, steps 1-4).
+    """
+    Run the improved or the conventional ACO (paper section 4, steps 1-4).
 
     Parameters
     ----------
@@ -149,6 +205,10 @@ def run_aco(graph: LayeredGraph, config: PlannerConfig, rng: np.random.Generator
         tau *= (1.0 - rho)                                        # Eq. 2: evaporation everywhere
         if alive.any():
             lens = length[alive]
+            if config.local_search:
+                j = int(np.argmin(lens))
+                col = np.flatnonzero(alive)[j]
+                visited[:, col], lens[j] = corridor_improve(graph, visited[:, col], lens[j])
             q = fuzzy(it, lens) if improved else np.full(len(lens), config.q_fixed)
             dep = np.broadcast_to(q / nt, (steps + 1, len(lens)))
             np.add.at(tau, (np.broadcast_to(layer_rows, dep.shape), visited[:, alive]), dep)

@@ -1,4 +1,5 @@
-"""Command line of aco_planner: the core called from argparse, never a second implementation.
+"""
+Command line of aco_planner: the core called from argparse, never a second implementation.
 
 ``python -m aco_planner plan --world FILE ...`` plans once and prints the result;
 ``python -m aco_planner perf ...`` measures loading and planning on a world.
@@ -55,9 +56,9 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument('--world', default=None,
                       help='world YAML file (default: the bundled paper_terrain world)')
     plan.add_argument('--start', nargs=3, type=float, metavar=('X', 'Y', 'Z'),
-                      help='start [m] (default: the world file\'s)')
+                      help="start [m] (default: the world file's)")
     plan.add_argument('--goal', nargs=3, type=float, metavar=('X', 'Y', 'Z'),
-                      help='goal [m] (default: the world file\'s)')
+                      help="goal [m] (default: the world file's)")
     plan.add_argument('--json', action='store_true', help='print one JSON object')
     plan.add_argument('--plot', metavar='FILE.png', help='write the world, path and convergence')
     add_config_options(plan)
@@ -67,6 +68,9 @@ def build_parser() -> argparse.ArgumentParser:
     perf.add_argument('--repeats', type=int, default=10, help='timed repetitions (median)')
     perf.add_argument('--seeds', type=int, default=10, help='seeds per variant')
     perf.add_argument('--json', action='store_true', help='print one JSON object')
+    perf.add_argument('--ablation', action='store_true',
+                      help='instead: switch the departures from the paper on one at a time, '
+                           'from the paper preset to the defaults, and print the effects')
     add_config_options(perf)
     return parser
 
@@ -118,11 +122,11 @@ def main(argv=None) -> int:
         if args.command == 'plan':
             return cmd_plan(args)
         if args.command == 'perf':
-            from .perf import run_perf
-            return run_perf(args, config_from_args(args), _load(args.world))
+            from .perf import run_ablation, run_perf
+            run = run_ablation if args.ablation else run_perf
+            return run(args, config_from_args(args), _load(args.world))
     except (WorldError, ValueError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         return EXIT_USAGE
     parser.error(f'unknown command {args.command}')
     return EXIT_USAGE
-

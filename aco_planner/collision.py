@@ -1,4 +1,5 @@
-"""Collision world: every FCL call of aco_planner lives in this module.
+"""
+Collision world: every FCL call of aco_planner lives in this module.
 
 Obstacles become FCL objects in a broadphase manager (``DynamicAABBTreeCollisionManager``):
 boxes, spheres and cylinders as FCL primitives, voxels as boxes, and a terrain as the exact
@@ -43,7 +44,8 @@ def rpy_to_matrix(rpy):
 
 
 def _segment_rotations(d):
-    """Quaternions (w, x, y, z) turning the z axis onto each unit direction of ``d`` (N, 3).
+    """
+    Quaternions (w, x, y, z) turning the z axis onto each unit direction of ``d`` (N, 3).
 
     A capsule is symmetric, so directions are flipped to dz >= 0, which avoids the singular
     case d = -z.
@@ -54,7 +56,8 @@ def _segment_rotations(d):
 
 
 class TerrainField:
-    """The height mesh of one terrain: vertex heights on a regular (x, y) lattice.
+    """
+    The height mesh of one terrain: vertex heights on a regular (x, y) lattice.
 
     Each lattice cell is split along its (i, j)-(i+1, j+1) diagonal; the surface is the
     linear interpolation of the vertex heights on each triangle.
@@ -88,7 +91,8 @@ class TerrainField:
         return np.where(outside, -np.inf, h)
 
     def segments_below(self, p0, p1, chunk=200_000):
-        """Return True where the segment p0-p1 (N, 3) dips below the surface (radius 0).
+        """
+        Return True where the segment p0-p1 (N, 3) dips below the surface (radius 0).
 
         Exact for the mesh: on each triangle both the segment's z and the surface are linear
         in the segment parameter t, so the minimum of z - h lies at an endpoint or where the
@@ -147,7 +151,8 @@ class TerrainField:
 
 
 class CollisionWorld:
-    """FCL collision world of a :class:`~aco_planner.world.WorldSpec` with a robot radius.
+    """
+    FCL collision world of a :class:`~aco_planner.world.WorldSpec` with a robot radius.
 
     Parameters
     ----------
@@ -214,7 +219,8 @@ class CollisionWorld:
         return bool(self.segments_free([p0], [p1])[0])
 
     def segments_free(self, p0, p1) -> np.ndarray:
-        """Return, for each segment p0[i]-p1[i] (N, 3) [m], whether its capsule is free.
+        """
+        Return, for each segment p0[i]-p1[i] (N, 3) [m], whether its capsule is free.
 
         Equals :meth:`segments_free_reference` (one ``fcl.collide`` per object) up to
         contacts of zero measure; exact pre-screens skip most FCL calls.
@@ -319,13 +325,15 @@ def _primitive_objects(obs):
         half = 0.5 * obs.size
         geom = fcl.Box(obs.size, obs.size, obs.size)
         for c in obs.centers:
-            yield fcl.CollisionObject(geom, fcl.Transform(np.asarray(c, float))), c - half, c + half
+            obj = fcl.CollisionObject(geom, fcl.Transform(np.asarray(c, float)))
+            yield obj, c - half, c + half
     else:  # pragma: no cover - parse_world admits no other type
         raise TypeError(f'unknown obstacle {obs!r}')
 
 
 class _BoxCountTable:
-    """Summed-volume table of obstacle bounding boxes rasterised on a lattice.
+    """
+    Summed-volume table of obstacle bounding boxes rasterised on a lattice.
 
     ``any_overlap`` is conservative in the safe direction: a query box that meets no
     obstacle box always counts zero, so "no overlap" proves the capsule free.

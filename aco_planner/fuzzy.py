@@ -1,4 +1,5 @@
-"""Fuzzy control of the pheromone amount Q (paper, section 3.2, Table 1).
+"""
+Fuzzy control of the pheromone amount Q (paper, section 3.2, Table 1).
 
 Mamdani inference with triangular membership functions.  Inputs: NC, the iteration
 (universe [0, nc_max], the paper's 0..100) and d, the ant's path length (universe
@@ -7,6 +8,10 @@ Output: Q over [0, q_max].  Each variable has three sets S, M, B placed by three
 given as fractions of its universe, ``(f0, f1, f2)``::
 
     S = tri(P0, P0, P1)   M = tri(P0, P1, P2)   B = tri(P1, P2, P2),   P_i = lo + f_i (hi - lo)
+
+S and B are shoulders (S is 1 below P0, B is 1 above P2), so every input fires a rule; with
+the default breakpoints (0, 0.5, 1) P0 and P2 are the universe's ends and the sets are the
+plain triangles.
 
 Rules (Table 1)::
 
@@ -49,7 +54,8 @@ def _check_fractions(name, f):
 
 
 class FuzzyQ:
-    """Mamdani controller Q = F(NC, d) of the paper's Table 1.
+    """
+    Mamdani controller Q = F(NC, d) of the paper's Table 1.
 
     Parameters
     ----------
@@ -101,7 +107,8 @@ class FuzzyQ:
         return q.reshape(nc.shape) if nc.shape else float(q[0])
 
     def _centroid(self, strength):
-        """Centroid of the max-aggregate of the clipped output sets, exactly.
+        """
+        Centroid of the max-aggregate of the clipped output sets, exactly.
 
         The aggregate is piecewise linear; its kinks lie at the sets' breakpoints, where
         adjacent sets cross, or where a slope reaches a firing strength.  Sampling it there

@@ -1,4 +1,5 @@
-"""The layered graph of one plan, and its exact shortest path by dynamic programming.
+"""
+The layered graph of one plan, and its exact shortest path by dynamic programming.
 
 Layer t (t = 0..T) is the plane Pi_{p_s + t s} between the start's plane p_s and the goal's
 p_g (s = +1 or -1).  Layer 0 holds only the start, layer T only the goal ("the last plane
@@ -15,7 +16,8 @@ from .workspace import AxisAllowed, Grid, lateral_axes
 
 @dataclass
 class LayeredGraph:
-    """Allowed sets of one plan, as arrays.
+    """
+    Allowed sets of one plan, as arrays.
 
     Attributes
     ----------
@@ -31,6 +33,10 @@ class LayeredGraph:
         Flat grid index of every node (pheromone lives on grid points).
     start_node, goal_node : int
         Lateral node of the start (layer 0) and the goal (layer T).
+    lateral_shape : (int, int)
+        Grid points of a plane along its two axes (nb, nc).
+    window : int
+        ``max_lateral_step`` of the Allowed sets (-1: whole plane, candidate k is node k).
 
     """
 
@@ -41,20 +47,23 @@ class LayeredGraph:
     grid_flat: np.ndarray
     start_node: int
     goal_node: int
+    lateral_shape: tuple = (0, 0)
+    window: int = -1
 
     @property
     def steps(self) -> int:
-        """Number of plane-to-plane steps T."""
+        """Return the number of plane-to-plane steps T."""
         return self.mask.shape[0]
 
     @property
     def edge_count(self) -> int:
-        """Number of Allowed edges of the plan."""
+        """Return the number of Allowed edges of the plan."""
         return int(self.mask.sum())
 
     @classmethod
     def build(cls, grid: Grid, allowed: AxisAllowed, start_idx, goal_idx) -> 'LayeredGraph':
-        """Build the graph from the start's plane to the goal's along ``allowed.axis``.
+        """
+        Build the graph from the start's plane to the goal's along ``allowed.axis``.
 
         ``start_idx`` and ``goal_idx`` are grid indices (i, j, k) on different planes.
         """
@@ -87,10 +96,25 @@ class LayeredGraph:
         points = grid.point(idx)
         grid_flat = np.ravel_multi_index(tuple(np.moveaxis(idx, -1, 0)), grid.shape)
         return cls(mask=mask, nbr=nbr, dist=allowed.dist, points=points,
-                   grid_flat=grid_flat, start_node=start_node, goal_node=goal_node)
+                   grid_flat=grid_flat, start_node=start_node, goal_node=goal_node,
+                   lateral_shape=(grid.shape[b], nc), window=allowed.window)
+
+    def candidate_index(self, frm, to):
+        """Return k such that ``nbr[frm, k] == to`` (arrays), or -1 when not a candidate."""
+        frm = np.asarray(frm)
+        to = np.asarray(to)
+        if self.window < 0:
+            return to.copy()
+        nc = self.lateral_shape[1]
+        w = self.window
+        db = to // nc - frm // nc
+        dc = to % nc - frm % nc
+        ok = (np.abs(db) <= w) & (np.abs(dc) <= w)
+        return np.where(ok, (db + w) * (2 * w + 1) + (dc + w), -1)
 
     def cost_to_go(self):
-        """Backward dynamic programming over the layers.
+        """
+        Backward dynamic programming over the layers.
 
         Returns
         -------

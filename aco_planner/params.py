@@ -1,4 +1,5 @@
-"""The one parameter schema of aco_planner.
+"""
+The one parameter schema of aco_planner.
 
 :class:`PlannerConfig` is a frozen dataclass; each field's metadata carries its description
 and its valid range (or choices).  The core validates at construction and raises a
@@ -35,7 +36,7 @@ class PlannerConfig:
                       choices=('improved', 'conventional', 'exact'))
     ants: int = _p(20, 'ants per iteration', lo=1, hi=100000)
     iterations: int = _p(100, 'maximum number of iterations (NC)', lo=1, hi=1000000)
-    stall_iterations: int = _p(25, 'stop after this many iterations without a shorter best '
+    stall_iterations: int = _p(15, 'stop after this many iterations without a shorter best '
                                'path (0: never)', lo=0, hi=1000000)
     max_planning_time: float = _p(5.0, 'time limit of one plan [s]; on expiry the best path so '
                                   'far is returned with status TIMEOUT', lo=0.0, lo_open=True,
@@ -65,11 +66,13 @@ class PlannerConfig:
                          choices=('auto', 'x', 'y', 'z'))
     prune_dead_ends: bool = _p(True, 'drop from the Allowed sets the points from which the goal '
                                'cannot be reached (beyond the paper: no ant dead-ends)')
-    tau_min_ratio: float = _p(0.0, 'pheromone floor as a fraction of the largest pheromone, as '
+    tau_min_ratio: float = _p(0.02, 'pheromone floor as a fraction of the largest pheromone, as '
                               'in MAX-MIN ant systems (0: off, as in the paper)', lo=0.0, hi=1.0,
                               hi_open=True)
     elitist_weight: float = _p(0.0, 'extra deposit on the best-so-far path, in units of one '
                                "ant's deposit (0: off, as in the paper)", lo=0.0, hi=1000.0)
+    local_search: bool = _p(True, "improve each iteration's best ant to the shortest path within "
+                            'one cell of it before the deposit (beyond the paper)')
     shortcut: bool = _p(False, 'shorten the final path by FCL line-of-sight shortcuts (the '
                         'result then leaves the layered graph)')
     goal_tolerance: float = _p(0.0, 'if the goal is occupied, use the nearest free grid point '
@@ -123,7 +126,7 @@ class PlannerConfig:
 
     @classmethod
     def preset(cls, name: str = 'default', **changes) -> 'PlannerConfig':
-        """Return the settings of a preset (``default`` or ``paper``), with changes."""
+        """Build the settings of a named preset, ``default`` or ``paper``, with changes."""
         if name not in PRESETS:
             raise ValueError(f'preset must be one of {sorted(PRESETS)}, got {name!r}')
         return cls(**{**PRESETS[name], **changes})
@@ -152,5 +155,6 @@ PRESETS = {
     'default': {},
     'paper': {'rho': 0.7, 'max_lateral_step': -1, 'prune_dead_ends': False,
               'tau_min_ratio': 0.0, 'elitist_weight': 0.0, 'shortcut': False,
+              'local_search': False,
               'stall_iterations': 0},
 }

@@ -1,4 +1,5 @@
-"""``python -m aco_planner perf``: loading and planning times, and lengths over seeds.
+"""
+``python -m aco_planner perf``: loading and planning times, and lengths over seeds.
 
 Prints, for one world and one configuration: the median time to load the world (FCL objects,
 free-point mask and the Allowed sets a later plan reuses), the median time of a plan on the
@@ -71,7 +72,7 @@ def run_perf(args, cfg, spec) -> int:
         print(json.dumps(out, indent=2))
         return 0
     print(f"world {out['world']}: grid {out['grid_shape']} = {out['grid_points']} points, "
-          f"{cfg.ants} ants, up to {cfg.iterations} iterations, "
+          f'{cfg.ants} ants, up to {cfg.iterations} iterations, '
           f'max_lateral_step {cfg.max_lateral_step}')
     print(f"load (median of {len(loads)}): {out['load_ms_median']:.1f} ms")
     ph = ', '.join(f'{k} {v:.1f} ms' for k, v in out['phase_ms_median'].items())
@@ -87,4 +88,68 @@ def run_perf(args, cfg, spec) -> int:
               f"{v['median_best_iteration']:>9.1f}{v['median_time_ms']:>9.1f}"
               f"  {v['solved']}/{v['runs']}")
     print(f"exact layered optimum: {variants['exact']['optimum']:.3f} m")
+    return 0
+
+
+ABLATION_STEPS = (
+    ('paper preset (whole-plane Allowed sets)', {}),
+    ('+ max_lateral_step 2', {'max_lateral_step': 2}),
+    ('+ prune_dead_ends', {'prune_dead_ends': True}),
+    ('+ stall_iterations 15', {'stall_iterations': 15}),
+    ('+ tau_min_ratio 0.02', {'tau_min_ratio': 0.02}),
+    ('+ local_search (= default)', {'local_search': True}),
+    ('  default + elitist_weight 5', {'elitist_weight': 5.0}),
+    ('  default + rho 0.3', {'rho': 0.3, 'elitist_weight': 0.0}),
+    ('  default + shortcut', {'rho': 0.7, 'shortcut': True}),
+)
+
+
+def run_ablation(args, cfg, spec) -> int:
+    """
+    Print the effect of each departure from the paper, switched on one after another.
+
+    Starts from the ``paper`` preset (with the command line's other options) and applies the
+    steps of ``ABLATION_STEPS`` cumulatively; the rows after the defaults each change one
+    setting of the defaults.  For each: the improved and conventional variants over
+    ``--seeds`` seeds, median gap to the layered optimum, median best iteration and time.
+    """
+    from .params import PlannerConfig
+    base = PlannerConfig.preset('paper', seed=0, ants=cfg.ants, iterations=cfg.iterations)
+    rows = []
+    planners = {}
+    current = base
+    for label, change in ABLATION_STEPS:
+        current = current.replace(**change)
+        key = current.max_lateral_step
+        if key not in planners:
+            planners[key] = Planner(spec, current)
+        row = {'step': label, 'config': current.to_dict()}
+        for variant in ('improved', 'conventional'):
+            gaps, iters, times, dead = [], [], [], []
+            for s in range(args.seeds):
+                res = planners[key].plan(config=current.replace(variant=variant, seed=s))
+                gaps.append(res.gap_percent if res.ok else float('nan'))
+                iters.append(res.best_iteration)
+                times.append(res.planning_time_s)
+                dead.append(res.dead_ants)
+            row[variant] = {'median_gap_percent': _median(gaps), 'max_gap_percent': max(gaps),
+                            'median_best_iteration': _median(iters),
+                            'median_time_ms': 1e3 * _median(times),
+                            'median_dead_ants': _median(dead)}
+        rows.append(row)
+    if args.json:
+        print(json.dumps({'world': spec.source, 'seeds': args.seeds, 'rows': rows}, indent=2))
+        return 0
+    print(f'world {spec.source}: {args.seeds} seeds, {base.ants} ants, up to '
+          f'{base.iterations} iterations; gap = median (max) % above the layered optimum')
+    print(f"{'settings':<42}{'improved gap':>16}{'it':>5}{'ms':>7}{'dead':>6}"
+          f"{'conventional gap':>19}{'it':>5}{'ms':>7}")
+    for row in rows:
+        i, c = row['improved'], row['conventional']
+        print(f"{row['step']:<42}"
+              f"{i['median_gap_percent']:>7.2f} ({i['max_gap_percent']:>6.2f})"
+              f"{i['median_best_iteration']:>5.0f}"
+              f"{i['median_time_ms']:>7.1f}{i['median_dead_ants']:>6.0f}"
+              f"{c['median_gap_percent']:>10.2f} ({c['max_gap_percent']:>6.2f})"
+              f"{c['median_best_iteration']:>5.0f}{c['median_time_ms']:>7.1f}")
     return 0

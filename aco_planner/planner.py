@@ -1,4 +1,5 @@
-"""The planning facade: load a world once, then plan between any start and goal.
+"""
+The planning facade: load a world once, then plan between any start and goal.
 
 :class:`Planner` owns the FCL collision world, the grid, the free-point mask and a cache of
 Allowed sets per (sweep axis, window), all built once per world ("loading").  A plan snaps
@@ -33,7 +34,8 @@ AXIS_NAMES = 'xyz'
 
 
 class Planner:
-    """Plans on one loaded world.
+    """
+    Plans on one loaded world.
 
     Parameters
     ----------
@@ -87,7 +89,8 @@ class Planner:
         return [int(a) for a in np.argsort(-diff, kind='stable')]
 
     def snap(self, point, search_cells: int = 2):
-        """Return the nearest free grid index whose join segment from ``point`` is free.
+        """
+        Return the nearest free grid index whose join segment from ``point`` is free.
 
         Grid points within ``search_cells`` cells are tried in order of distance; None when
         none qualifies.
@@ -127,7 +130,8 @@ class Planner:
     # ------------------------------------------------------------------ planning
     def plan(self, start=None, goal=None, config: Optional[PlannerConfig] = None, *,
              initial_pheromone: Optional[np.ndarray] = None) -> PlanResult:
-        """Plan from ``start`` to ``goal`` [m] (default: the world's own).
+        """
+        Plan from ``start`` to ``goal`` [m] (default: the world's own).
 
         ``initial_pheromone`` (an array of the grid's shape, e.g. a previous result's
         ``pheromone``) warm-starts the ACO.  Never raises on bad start or goal: the result's
@@ -202,8 +206,8 @@ class Planner:
         joins = float(np.linalg.norm(s_pt - start) + np.linalg.norm(goal - g_pt))
         layered_opt = float(ctg[0, graph.start_node])
         phases['exact'] = time.perf_counter() - t1
-        base = dict(variant=cfg.variant, seed=cfg.seed, ants=cfg.ants,
-                    sweep_axis=AXIS_NAMES[axis], allowed_edges=graph.edge_count)
+        base = {'variant': cfg.variant, 'seed': cfg.seed, 'ants': cfg.ants,
+                'sweep_axis': AXIS_NAMES[axis], 'allowed_edges': graph.edge_count}
         if not np.isfinite(layered_opt):
             res = fail(PlanStatus.NO_VALID_PATH,
                        f'no collision-free path through the planes along {AXIS_NAMES[axis]} '
@@ -280,7 +284,8 @@ def _length(path) -> float:
 
 
 def shortcut_path(path, segments_free):
-    """Greedy line-of-sight shortcutting: from each kept point jump to the farthest visible.
+    """
+    Greedy line-of-sight shortcutting: from each kept point jump to the farthest visible.
 
     ``segments_free(p0, p1)`` must be the FCL check with the robot radius, so the result is
     collision-free whenever the input is.

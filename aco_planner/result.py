@@ -26,7 +26,8 @@ class PlanStatus(enum.Enum):
 
 @dataclass
 class PlanResult:
-    """A plan: status, path [m], length [m], convergence and timing figures.
+    """
+    A plan: status, path [m], length [m], convergence and timing figures.
 
     ``history_best[i]`` is the best-so-far length after iteration i + 1 and
     ``history_mean[i]`` the mean length of that iteration's ants that reached the goal.

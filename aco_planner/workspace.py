@@ -1,4 +1,5 @@
-"""Gridded workspace, planes and Allowed sets (paper, section 2).
+"""
+Gridded workspace, planes and Allowed sets (paper, section 2).
 
 The bounds are sampled at ``resolution`` into grid points P(i, j, k).  Planes Pi_i are the
 grid slices perpendicular to a sweep axis (x in the paper).  A path visits one point on each
@@ -19,7 +20,8 @@ AXES = {'x': 0, 'y': 1, 'z': 2}
 
 
 class Grid:
-    """Grid points over the bounds at a given spacing.
+    """
+    Grid points over the bounds at a given spacing.
 
     Examples
     --------
@@ -62,7 +64,8 @@ def lateral_axes(axis: int):
 
 @dataclass
 class AxisAllowed:
-    """Allowed sets between every pair of consecutive planes along one sweep axis.
+    """
+    Allowed sets between every pair of consecutive planes along one sweep axis.
 
     Attributes
     ----------
@@ -101,13 +104,14 @@ class AxisAllowed:
 
     @property
     def edge_count(self) -> int:
-        """Number of free edges between consecutive planes along the axis."""
+        """Return the number of free edges between consecutive planes along the axis."""
         return int(self.forward.sum())
 
 
 def build_axis_allowed(grid: Grid, point_free: np.ndarray, segments_free, axis: int,
                        window: int) -> AxisAllowed:
-    """Compute the Allowed sets along ``axis`` for every pair of consecutive planes.
+    """
+    Compute the Allowed sets along ``axis`` for every pair of consecutive planes.
 
     Parameters
     ----------

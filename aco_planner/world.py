@@ -1,4 +1,5 @@
-"""World description: the YAML file that the CLI, the node and the tests all read.
+"""
+World description: the YAML file that the CLI, the node and the tests all read.
 
 A world file holds the planning volume and the obstacles in it::
 
@@ -182,7 +183,8 @@ class _Reader:
 
 
 def parse_world(data, source: str = '<world>') -> WorldSpec:
-    """Validate a world given as a mapping (e.g. parsed YAML) and return a WorldSpec.
+    """
+    Validate a world given as a mapping (e.g. parsed YAML) and return a WorldSpec.
 
     Parameters
     ----------
@@ -278,7 +280,8 @@ def _parse_obstacle(rd: _Reader, o, where: str) -> Obstacle:
 
 
 def load_world(path) -> WorldSpec:
-    """Read and validate a world YAML file (safe loader only).
+    """
+    Read and validate a world YAML file (safe loader only).
 
     Raises
     ------
@@ -311,4 +314,5 @@ def bundled_world_path(name: str = 'paper_terrain') -> Path:
     for c in candidates:
         if c.is_file():
             return c
-    raise WorldError(f'bundled world {name!r} not found (looked in {[str(c) for c in candidates]})')
+    looked = [str(c) for c in candidates]
+    raise WorldError(f'bundled world {name!r} not found (looked in {looked})')

@@ -1,0 +1,8 @@
+#!/usr/bin/env bash
+# The test suite: ament linters, the core's unit tests, the command line.
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+source "$ROOT/scripts/bootstrap.sh"
+cd "$ROOT"
+export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( (RANDOM % 100) + 100 ))}"
+exec "$PY" -m pytest -q test "$@"

@@ -1,0 +1,73 @@
+"""The command line, run as a user would: ``python -m aco_planner ...`` in a subprocess."""
+
+import json
+from pathlib import Path
+import subprocess
+import sys
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def run(*args):
+    return subprocess.run([sys.executable, '-m', 'aco_planner', *args], cwd=ROOT,
+                          capture_output=True, text=True, timeout=120)
+
+
+def test_plan_json_on_the_default_world():
+    out = run('plan', '--json', '--seed', '3')
+    assert out.returncode == 0, out.stderr
+    d = json.loads(out.stdout)
+    for key in ('status', 'path', 'length', 'iterations', 'best_iteration', 'history',
+                'optimum', 'planning_time_s', 'variant', 'seed', 'error'):
+        assert key in d
+    assert d['status'] == 'EXACT' and d['seed'] == 3 and d['error'] is None
+    assert d['path'][0] == [0.0, 10.0, 0.0] and d['path'][-1] == [20.0, 8.0, 0.0]
+    assert d['length'] >= d['optimum'] - 1e-9
+
+
+def test_options_reach_the_core(world_path):
+    out = run('plan', '--json', '--world', str(world_path('one_box')), '--variant',
+              'conventional', '--ants', '5', '--iterations', '7', '--stall-iterations', '0',
+              '--start', '0', '3', '3', '--goal', '8', '2', '3')
+    d = json.loads(out.stdout)
+    assert d['variant'] == 'conventional' and d['iterations'] == 7 and d['ants'] == 5
+    assert d['path'][-1] == [8.0, 2.0, 3.0]
+
+
+def test_failure_exit_code_and_error(world_path):
+    out = run('plan', '--json', '--world', str(world_path('sealed_goal')))
+    assert out.returncode == 1
+    d = json.loads(out.stdout)
+    assert d['status'] == 'NO_VALID_PATH' and d['path'] == [] and d['error']
+
+
+def test_bad_world_names_file_and_field(tmp_path):
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('bounds: {min: [0, 0, 0], max: [1, 1, 1]}\nresolution: -2\n')
+    out = run('plan', '--world', str(bad))
+    assert out.returncode == 2
+    assert str(bad) in out.stderr and "'resolution'" in out.stderr
+
+
+def test_bad_parameter_is_refused():
+    out = run('plan', '--rho', '1.5')
+    assert out.returncode == 2 and 'rho must be < 1' in out.stderr
+
+
+def test_plot_writes_a_png(tmp_path, world_path):
+    png = tmp_path / 'plan.png'
+    out = run('plan', '--world', str(world_path('mixed')), '--plot', str(png))
+    assert out.returncode == 0, out.stderr
+    assert png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+
+
+@pytest.mark.parametrize('preset', ['default', 'paper'])
+def test_perf_command_runs(world_path, preset):
+    out = run('perf', '--world', str(world_path('one_box')), '--repeats', '1', '--seeds', '2',
+              '--preset', preset, '--json')
+    assert out.returncode == 0, out.stderr
+    d = json.loads(out.stdout)
+    assert d['variants']['exact']['optimum'] == pytest.approx(9.65685, abs=1e-4)
+    assert set(d['phase_ms_median']) >= {'allowed_sets', 'exact', 'aco'}

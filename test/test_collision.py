@@ -1,0 +1,78 @@
+"""FCL collision world: batch answers equal one-by-one fcl.collide answers."""
+
+from aco_planner.collision import CollisionWorld
+from aco_planner.world import load_world, parse_world
+import numpy as np
+import pytest
+
+
+def random_segments(spec, n, rng, max_len=3.0):
+    lo, hi = np.asarray(spec.bounds_min), np.asarray(spec.bounds_max)
+    p0 = rng.uniform(lo, hi, (n, 3))
+    p1 = np.clip(p0 + rng.uniform(-max_len, max_len, (n, 3)), lo, hi)
+    p1[: n // 10] = p0[: n // 10]          # some points (zero-length segments)
+    return p0, p1
+
+
+@pytest.mark.parametrize('name', ['mixed', 'paper_terrain', 'wall_hole'])
+@pytest.mark.parametrize('radius', [0.0, 0.3])
+def test_batch_equals_one_by_one(world_path, name, radius):
+    spec = load_world(world_path(name))
+    world = CollisionWorld(spec, robot_radius=radius)
+    rng = np.random.default_rng(7)
+    p0, p1 = random_segments(spec, 600, rng)
+    batch = world.segments_free(p0, p1)
+    reference = world.segments_free_reference(p0, p1)
+    np.testing.assert_array_equal(batch, reference)
+    assert 0.05 < batch.mean() < 0.98          # both answers occur
+
+
+def test_primitives_by_hand():
+    spec = parse_world({'bounds': {'min': [0, 0, 0], 'max': [10, 10, 10]}, 'resolution': 1,
+                        'obstacles': [
+                            {'type': 'box', 'center': [2, 2, 2], 'size': [2, 2, 2],
+                             'rpy': [0, 0, np.pi / 4]},
+                            {'type': 'sphere', 'center': [7, 7, 7], 'radius': 1},
+                            {'type': 'cylinder', 'center': [7, 2, 5], 'radius': 1,
+                             'height': 4, 'rpy': [np.pi / 2, 0, 0]}]})
+    w = CollisionWorld(spec)
+    # the box turned 45 degrees reaches sqrt(2) along x
+    assert w.points_free([[3.3, 2, 2], [3.5, 2, 2], [7, 7, 7.9], [7, 7, 8.1]]).tolist() == \
+        [False, True, False, True]
+    # the cylinder's axis now lies along y: (7, 3.9, 5) inside, (7, 2, 6.2) outside
+    assert w.points_free([[7, 3.9, 5], [7, 2, 6.2]]).tolist() == [False, True]
+    # a segment through the sphere collides, one beside it does not
+    assert w.segments_free([[5, 7, 7], [5, 5, 9]], [[9, 7, 7], [9, 5, 9]]).tolist() == \
+        [False, True]
+    # the robot radius inflates everything: a sphere of 0.3 at 0.25 from the sphere's surface
+    assert not CollisionWorld(spec, robot_radius=0.3).point_free([7, 7, 8.25])
+
+
+def test_terrain_solid_below_and_ground_walkable(world_path):
+    world = CollisionWorld(load_world(world_path('paper_terrain')))
+    # on the flat ground (h = 0) a point and a segment along the ground are free
+    assert world.point_free([0, 10, 0]) and world.segment_free([0, 0, 0], [1, 0, 0])
+    # at (1, 10) the hill already rises to 0.81 m: the ground point there is solid
+    assert not world.point_free([1, 10, 0]) and world.point_free([1, 10, 0.9])
+    # deep inside the hill at (10, 7) (h > 7): solid even far from the surface
+    assert not world.point_free([10, 7, 1.0])
+    # a segment entirely inside the solid collides (a surface mesh alone would miss it)
+    assert not world.segment_free([9.8, 7, 1.0], [10.2, 7, 1.5])
+    # above the summit it is free
+    assert world.segment_free([10, 7, 8.5], [11, 7, 8.5])
+
+
+def test_voxels_are_cubes():
+    spec = parse_world({'bounds': {'min': [0, 0, 0], 'max': [4, 4, 4]}, 'resolution': 0.5,
+                        'obstacles': [{'type': 'voxels', 'size': 0.5,
+                                       'centers': [[2, 2, 2], [2.5, 2, 2]]}]})
+    w = CollisionWorld(spec)
+    assert w.points_free([[2.2, 2.2, 2.2], [2.7, 2, 2], [2.8, 2, 2]]).tolist() == \
+        [False, False, True]
+
+
+def test_empty_batch_and_negative_radius(world_path):
+    spec = load_world(world_path('empty'))
+    assert CollisionWorld(spec).segments_free(np.zeros((0, 3)), np.zeros((0, 3))).shape == (0,)
+    with pytest.raises(ValueError, match='robot_radius'):
+        CollisionWorld(spec, robot_radius=-0.1)
