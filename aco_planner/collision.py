@@ -13,11 +13,12 @@ apply pre-screens that are exact:
 
 * an occupancy count of the obstacles' axis-aligned boxes (a summed-volume table): a capsule
   whose bounding box meets no obstacle's bounding box is free;
-* for a terrain with a zero robot radius, an analytic test of the segment against the
-  piecewise-linear height mesh (both are linear on each triangle, so the segment is below the
-  surface somewhere iff it is below at a triangle-edge crossing or an endpoint); with a
-  radius, segments above the highest vertex are free and segments with an endpoint under the
-  surface collide, and the rest go to FCL.
+* for a terrain, capsules higher than the highest mesh vertex under their (x, y) box are
+  free (a 2D range-maximum table), and an analytic test of the segment against the
+  piecewise-linear height mesh decides the rest: both are linear on each triangle, so the
+  segment is below the surface somewhere iff it is below at a triangle-edge crossing or an
+  endpoint.  With a zero radius that is the answer; with a radius, segments below the surface
+  collide and only those above it go to FCL.
 
 The terrain surface is lowered by ``TERRAIN_CONTACT_EPS`` so that a point lying on the ground
 (z = h) is free, as the world format requires, while FCL counts touching as contact.
@@ -72,6 +73,21 @@ class TerrainField:
         ys = self.origin[1] + spacing * np.arange(self.shape[1])
         self.heights = terrain.height(xs[:, None], ys[None, :]) - TERRAIN_CONTACT_EPS
         self.max_height = float(self.heights.max())
+        self._range_max = _RangeMax2D(self.heights)
+
+    def max_height_over(self, lo, hi):
+        """
+        Return the highest mesh vertex over each (x, y) box [lo, hi] (N, 2) [m].
+
+        The mesh is linear between vertices, so no surface point in the box lies higher.
+        """
+        i0 = np.floor((lo[:, 0] - self.origin[0]) / self.spacing).astype(np.int64)
+        j0 = np.floor((lo[:, 1] - self.origin[1]) / self.spacing).astype(np.int64)
+        i1 = np.ceil((hi[:, 0] - self.origin[0]) / self.spacing).astype(np.int64)
+        j1 = np.ceil((hi[:, 1] - self.origin[1]) / self.spacing).astype(np.int64)
+        nu, nv = self.shape
+        return self._range_max.query(np.clip(i0, 0, nu - 1), np.clip(i1, 0, nu - 1),
+                                     np.clip(j0, 0, nv - 1), np.clip(j1, 0, nv - 1))
 
     def height_at(self, x, y):
         """Return the mesh height [m] at arrays x, y (points off the mesh: -inf)."""
@@ -186,6 +202,8 @@ class CollisionWorld:
         margin = self.radius + 2.0 * spacing
         self.terrains = []
         terrain_objects, prim_objects, prim_boxes = [], [], []
+        voxel_objects, voxel_boxes = [], []
+        self._shapes = []          # (FCL object, aabb lo, aabb hi, analytic classifier)
         for obs in spec.obstacles:
             if isinstance(obs, Terrain):
                 field = TerrainField(obs, bmin[:2] - margin, bmax[:2] + margin, spacing)
@@ -194,14 +212,23 @@ class CollisionWorld:
                                       z_cut=bmin[2] - self.radius - 1e-9)
                 terrain_objects.extend(prisms)
                 continue
-            for obj, lo, hi in _primitive_objects(obs):
-                prim_objects.append(obj)
-                prim_boxes.append((lo, hi))
-        self.objects = terrain_objects + prim_objects   # every FCL object of the world
+            for obj, lo, hi, shape in _primitive_objects(obs):
+                if shape is None:
+                    voxel_objects.append(obj)
+                    voxel_boxes.append((lo, hi))
+                else:
+                    prim_objects.append(obj)
+                    prim_boxes.append((lo, hi))
+                    self._shapes.append((obj, lo, hi, shape))
+        # every FCL object of the world
+        self.objects = terrain_objects + prim_objects + voxel_objects
         self._terrain_manager = _manager(terrain_objects)
-        self._prim_manager = _manager(prim_objects)
-        self._prim_table = _BoxCountTable(prim_boxes, bmin - margin, bmax + margin,
-                                          spec.resolution) if prim_boxes else None
+        self._voxel_manager = _manager(voxel_objects)
+        lo_t, hi_t = bmin - margin, bmax + margin
+        self._prim_table = (_BoxCountTable(prim_boxes, lo_t, hi_t, spec.resolution)
+                            if prim_boxes else None)
+        self._voxel_table = (_BoxCountTable(voxel_boxes, lo_t, hi_t, spec.resolution)
+                             if voxel_boxes else None)
         self._capsules = {}
 
     # ------------------------------------------------------------------ queries
@@ -232,24 +259,40 @@ class CollisionWorld:
             return free
         r = self.radius
         for field in self.terrains:
-            cand = np.flatnonzero(free & (np.minimum(p0[:, 2], p1[:, 2]) - r < field.max_height))
+            zlow = np.minimum(p0[:, 2], p1[:, 2]) - r
+            cand = np.flatnonzero(free & (zlow <= field.max_height))
+            if len(cand):
+                # exact pre-screen: above the highest vertex under the capsule's (x, y) box
+                lo = np.minimum(p0[cand, :2], p1[cand, :2]) - r
+                hi = np.maximum(p0[cand, :2], p1[cand, :2]) + r
+                cand = cand[zlow[cand] <= field.max_height_over(lo, hi)]
             if len(cand) == 0:
                 continue
-            if r == 0.0:
-                free[cand] &= ~field.segments_below(p0[cand], p1[cand])
-            else:
-                h0 = field.height_at(p0[cand, 0], p0[cand, 1])
-                h1 = field.height_at(p1[cand, 0], p1[cand, 1])
-                inside = (p0[cand, 2] < h0) | (p1[cand, 2] < h1)
-                free[cand[inside]] = False
-                rest = cand[~inside]
+            below = field.segments_below(p0[cand], p1[cand])
+            free[cand[below]] = False
+            if r > 0.0:
+                # the capsule contains its axis: an axis below the surface collides for sure;
+                # the rest lie above the surface but may come within r of it
+                rest = cand[~below]
                 free[rest] = ~self._fcl_hits(p0[rest], p1[rest], self._terrain_manager)
+        lo = np.minimum(p0, p1) - r
+        hi = np.maximum(p0, p1) + r
         if self._prim_table is not None:
-            lo = np.minimum(p0, p1) - r
-            hi = np.maximum(p0, p1) + r
-            cand = np.flatnonzero(free & self._prim_table.any_overlap(lo, hi))
+            near = np.flatnonzero(free & self._prim_table.any_overlap(lo, hi))
+            for obj, olo, ohi, shape in self._shapes:
+                cand = near[free[near] & np.all((lo[near] <= ohi) & (hi[near] >= olo), axis=1)]
+                if len(cand) == 0:
+                    continue
+                verdict = shape.classify(p0[cand], p1[cand], r)
+                free[cand[verdict > 0]] = False
+                unsure = cand[verdict == 0]
+                for n, capsule in zip(unsure, self._swept_objects(p0, p1, unsure)):
+                    if fcl.collide(capsule, obj, self._request, fcl.CollisionResult()):
+                        free[n] = False
+        if self._voxel_table is not None:
+            cand = np.flatnonzero(free & self._voxel_table.any_overlap(lo, hi))
             if len(cand):
-                free[cand] = ~self._fcl_hits(p0[cand], p1[cand], self._prim_manager)
+                free[cand] = ~self._fcl_hits(p0[cand], p1[cand], self._voxel_manager)
         return free
 
     def segments_free_reference(self, p0, p1) -> np.ndarray:
@@ -305,30 +348,125 @@ def _manager(objects):
 
 
 def _primitive_objects(obs):
-    """Yield (FCL object, aabb_min, aabb_max) for a non-terrain obstacle."""
+    """Yield (FCL object, aabb_min, aabb_max, classifier or None) for a non-terrain obstacle."""
     if isinstance(obs, Sphere):
         c = np.asarray(obs.center, float)
         yield (fcl.CollisionObject(fcl.Sphere(obs.radius), fcl.Transform(c)),
-               c - obs.radius, c + obs.radius)
+               c - obs.radius, c + obs.radius, _SphereShape(c, obs.radius))
     elif isinstance(obs, (Box, Cylinder)):
         c = np.asarray(obs.center, float)
         rot = rpy_to_matrix(obs.rpy)
         if isinstance(obs, Box):
             half = 0.5 * np.asarray(obs.size, float)
             geom = fcl.Box(*obs.size)
+            shape = _BoxShape(c, rot, half, half)
         else:
             half = np.array([obs.radius, obs.radius, 0.5 * obs.height])
             geom = fcl.Cylinder(obs.radius, obs.height)
+            inner = np.array([obs.radius / math.sqrt(2.0)] * 2 + [0.5 * obs.height])
+            shape = _BoxShape(c, rot, half, inner)
         ext = np.abs(rot) @ half
-        yield fcl.CollisionObject(geom, fcl.Transform(rot, c)), c - ext, c + ext
+        yield fcl.CollisionObject(geom, fcl.Transform(rot, c)), c - ext, c + ext, shape
     elif isinstance(obs, Voxels):
         half = 0.5 * obs.size
         geom = fcl.Box(obs.size, obs.size, obs.size)
         for c in obs.centers:
             obj = fcl.CollisionObject(geom, fcl.Transform(np.asarray(c, float)))
-            yield obj, c - half, c + half
+            yield obj, c - half, c + half, None
     else:  # pragma: no cover - parse_world admits no other type
         raise TypeError(f'unknown obstacle {obs!r}')
+
+
+def _slab_hit(a, d, half):
+    """Whether segments a + t d, t in [0, 1] (N, 3), meet the box |x_i| <= half_i."""
+    tmin = np.zeros(len(a))
+    tmax = np.ones(len(a))
+    hit = np.ones(len(a), dtype=bool)
+    for i in range(3):
+        di, ai, hi = d[:, i], a[:, i], half[i]
+        flat = np.abs(di) < 1e-15
+        hit &= ~(flat & (np.abs(ai) > hi))
+        safe = np.where(flat, 1.0, di)
+        t1 = (-hi - ai) / safe
+        t2 = (hi - ai) / safe
+        tmin = np.where(flat, tmin, np.maximum(tmin, np.minimum(t1, t2)))
+        tmax = np.where(flat, tmax, np.minimum(tmax, np.maximum(t1, t2)))
+    return hit & (tmin <= tmax)
+
+
+class _BoxShape:
+    """
+    Exact verdicts for a capsule against an oriented box or cylinder, where cheap.
+
+    In the shape's frame: the segment missing the box of half extents ``outer + r`` proves
+    the capsule free (that box contains the shape grown by r); the segment crossing the box
+    of half extents ``inner`` (inside the shape) proves a collision.  Between: unknown (0).
+    """
+
+    def __init__(self, centre, rot, outer, inner):
+        self.c, self.rot, self.outer, self.inner = centre, rot, outer, inner
+
+    def classify(self, p0, p1, r):
+        a = (p0 - self.c) @ self.rot
+        d = (p1 - p0) @ self.rot
+        verdict = np.zeros(len(a), dtype=np.int8)
+        verdict[~_slab_hit(a, d, self.outer + r)] = -1
+        verdict[_slab_hit(a, d, self.inner)] = 1
+        return verdict
+
+
+class _SphereShape:
+    """Exact verdict for a capsule against a sphere: the segment's distance to the centre."""
+
+    def __init__(self, centre, radius):
+        self.c, self.radius = centre, radius
+
+    def classify(self, p0, p1, r):
+        d = p1 - p0
+        dd = np.einsum('ij,ij->i', d, d)
+        t = np.clip(np.einsum('ij,ij->i', self.c - p0, d) / np.where(dd > 0, dd, 1.0), 0, 1)
+        gap = np.linalg.norm(p0 + t[:, None] * d - self.c, axis=1)
+        return np.where(gap <= self.radius + r, 1, -1).astype(np.int8)
+
+
+class _RangeMax2D:
+    """Sparse table answering the maximum of a 2D array over index boxes in O(1)."""
+
+    def __init__(self, a):
+        self.levels = {}
+        nu, nv = a.shape
+        row = [a]
+        lu = 0
+        while True:
+            cur = row[-1]
+            cols = [cur]
+            lv = 0
+            while (2 << lv) <= nv:
+                prev = cols[-1]
+                half = 1 << lv
+                cols.append(np.maximum(prev[:, :-half], prev[:, half:]))
+                lv += 1
+            for lvv, arr in enumerate(cols):
+                self.levels[(lu, lvv)] = arr
+            if (2 << lu) > nu:
+                break
+            half = 1 << lu
+            row.append(np.maximum(cur[:-half], cur[half:]))
+            lu += 1
+
+    def query(self, i0, i1, j0, j1):
+        """Max over a[i0:i1+1, j0:j1+1] for index arrays (inclusive bounds)."""
+        du = np.floor(np.log2(np.maximum(i1 - i0 + 1, 1))).astype(np.int64)
+        dv = np.floor(np.log2(np.maximum(j1 - j0 + 1, 1))).astype(np.int64)
+        out = np.full(len(i0), -np.inf)
+        for lu, lv in set(zip(du.tolist(), dv.tolist())):
+            sel = np.flatnonzero((du == lu) & (dv == lv))
+            t = self.levels[(lu, lv)]
+            a0, b0 = i0[sel], j0[sel]
+            a1, b1 = i1[sel] - (1 << lu) + 1, j1[sel] - (1 << lv) + 1
+            out[sel] = np.maximum(np.maximum(t[a0, b0], t[a1, b0]),
+                                  np.maximum(t[a0, b1], t[a1, b1]))
+        return out
 
 
 class _BoxCountTable:

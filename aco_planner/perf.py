@@ -34,6 +34,7 @@ def run_perf(args, cfg, spec) -> int:
         totals.append(res.planning_time_s)
         for k, v in res.phase_times_s.items():
             phases.setdefault(k, []).append(v)
+    collision = _collision_throughput(planner)
     variants = {}
     for variant in ('improved', 'conventional', 'exact'):
         lengths, iters, times, gaps = [], [], [], []
@@ -66,6 +67,7 @@ def run_perf(args, cfg, spec) -> int:
         'plan_ms_median': 1e3 * _median(totals),
         'phase_ms_median': {k: 1e3 * _median(v) for k, v in phases.items()},
         'variants': variants,
+        'collision': collision,
         'config': cfg.to_dict(),
     }
     if args.json:
@@ -88,7 +90,29 @@ def run_perf(args, cfg, spec) -> int:
               f"{v['median_best_iteration']:>9.1f}{v['median_time_ms']:>9.1f}"
               f"  {v['solved']}/{v['runs']}")
     print(f"exact layered optimum: {variants['exact']['optimum']:.3f} m")
+    c = collision
+    print(f"collision, {c['segments']} random segments: batch {c['batch_us']:.2f} us/segment, "
+          f"one-by-one fcl.collide {c['reference_us']:.1f} us/segment "
+          f"({c['reference_us'] / c['batch_us']:.0f}x), answers equal: {c['equal']}")
     return 0
+
+
+def _collision_throughput(planner, n=2000):
+    """Time batch segment checks against one fcl.collide call per (segment, object)."""
+    import numpy as np
+    spec = planner.spec
+    rng = np.random.default_rng(0)
+    lo, hi = np.asarray(spec.bounds_min), np.asarray(spec.bounds_max)
+    p0 = rng.uniform(lo, hi, (n, 3))
+    step = 2.0 * spec.resolution
+    p1 = np.clip(p0 + rng.uniform(-step, step, (n, 3)), lo, hi)
+    t0 = time.perf_counter()
+    batch = planner.collision.segments_free(p0, p1)
+    t1 = time.perf_counter()
+    ref = planner.collision.segments_free_reference(p0, p1)
+    t2 = time.perf_counter()
+    return {'segments': n, 'batch_us': 1e6 * (t1 - t0) / n, 'reference_us': 1e6 * (t2 - t1) / n,
+            'equal': bool(np.array_equal(batch, ref)), 'objects': len(planner.collision.objects)}
 
 
 ABLATION_STEPS = (

@@ -76,3 +76,19 @@ def test_empty_batch_and_negative_radius(world_path):
     assert CollisionWorld(spec).segments_free(np.zeros((0, 3)), np.zeros((0, 3))).shape == (0,)
     with pytest.raises(ValueError, match='robot_radius'):
         CollisionWorld(spec, robot_radius=-0.1)
+
+
+@pytest.mark.parametrize('radius', [0.0, 0.2, 0.7])
+def test_batch_equals_one_by_one_near_surfaces(world_path, radius):
+    """Segments crowded around every obstacle exercise each exact pre-screen's branches."""
+    spec = load_world(world_path('mixed'))
+    world = CollisionWorld(spec, robot_radius=radius)
+    rng = np.random.default_rng(11)
+    centres = [np.asarray(o.center, float) for o in spec.obstacles if hasattr(o, 'center')]
+    centres += [np.array([6.0, 7.0, 2.5]), np.array([9.5, 2.5, 1.5]), np.array([10, 5, 4])]
+    p0 = np.concatenate([c + rng.normal(0, 1.2, (150, 3)) for c in centres])
+    p1 = p0 + rng.normal(0, 0.6, p0.shape)
+    lo, hi = np.asarray(spec.bounds_min), np.asarray(spec.bounds_max)
+    p0, p1 = np.clip(p0, lo, hi), np.clip(p1, lo, hi)
+    np.testing.assert_array_equal(world.segments_free(p0, p1),
+                                  world.segments_free_reference(p0, p1))
