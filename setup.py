@@ -36,6 +36,7 @@ setup(
     entry_points={
         'console_scripts': [
             'aco_planner = aco_planner.cli:main',
+            'aco_planner_node = aco_planner.node:main',
         ],
     },
 )

@@ -51,6 +51,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog='python -m aco_planner', description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest='command', required=True)
+    sub.add_parser('node', help='run the ROS 2 node (then: --ros-args -p name:=value, '
+                   '--params-file FILE)', add_help=False)
 
     plan = sub.add_parser('plan', help='plan one path and print it')
     plan.add_argument('--world', default=None,
@@ -116,6 +118,11 @@ def summary(result, source='') -> str:
 
 def main(argv=None) -> int:
     """Entry point of ``python -m aco_planner``; returns the exit code."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ['node']:
+        # the ROS node takes ROS arguments (--ros-args -p name:=value, --params-file F)
+        from .node import main as node_main
+        return node_main(['aco_planner_node'] + argv[1:])
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

@@ -80,41 +80,8 @@ class PlannerConfig:
     max_grid_points: int = _p(4_000_000, 'refuse worlds whose grid has more points', lo=1)
 
     def __post_init__(self):
-        """Validate every field against its range or choices."""
-        for f in fields(self):
-            value = getattr(self, f.name)
-            meta = f.metadata
-            expected = f.type if isinstance(f.type, type) else None
-            if f.name.startswith('fuzzy_'):
-                try:
-                    value = tuple(float(v) for v in value)
-                except (TypeError, ValueError):
-                    raise ValueError(f'{f.name} must be 3 numbers, got {value!r}') from None
-                if len(value) != 3 or not all(math.isfinite(v) for v in value) or not (
-                        0.0 <= value[0] <= value[1] <= value[2] <= 1.0 and value[0] < value[2]):
-                    raise ValueError(f'{f.name} must be 3 fractions 0 <= f0 <= f1 <= f2 <= 1 '
-                                     f'with f0 < f2, got {list(value)}')
-                object.__setattr__(self, f.name, value)
-                continue
-            if expected is bool or f.type == 'bool':
-                if not isinstance(value, bool):
-                    raise ValueError(f'{f.name} must be true or false, got {value!r}')
-                continue
-            if meta['choices'] is not None:
-                if value not in meta['choices']:
-                    raise ValueError(f'{f.name} must be one of {list(meta["choices"])}, '
-                                     f'got {value!r}')
-                continue
-            if f.type in (int, 'int'):
-                if isinstance(value, bool) or not isinstance(value, int):
-                    raise ValueError(f'{f.name} must be an integer, got {value!r}')
-            else:
-                if isinstance(value, bool) or not isinstance(value, (int, float)):
-                    raise ValueError(f'{f.name} must be a number, got {value!r}')
-                if not math.isfinite(value):
-                    raise ValueError(f'{f.name} must be finite, got {value!r}')
-                object.__setattr__(self, f.name, float(value))
-            check_range(f.name, value, meta)
+        """Validate every field against its type and range or choices."""
+        _validate(self)
 
     def replace(self, **changes) -> 'PlannerConfig':
         """Return a copy with some fields changed (validated)."""
@@ -132,6 +99,96 @@ class PlannerConfig:
         return cls(**{**PRESETS[name], **changes})
 
 
+@dataclass(frozen=True)
+class NodeConfig:
+    """Settings of the ROS 2 node: world inputs, planning volume, timer, queue, caps."""
+
+    preset: str = _p('default', 'planner preset applied at startup under the parameters given '
+                     'explicitly: default (the best measured settings) or paper (the '
+                     'paper-faithful ones)', choices=('default', 'paper'))
+    frame_id: str = _p('map', 'frame of every input and output; messages in other frames are '
+                       'refused')
+    world_file: str = _p('paper_terrain', 'world YAML file; a bare name (no "/", no ".yaml") '
+                         'is a bundled world of config/worlds; empty: no world until a world '
+                         'topic delivers one')
+    bounds_min: Tuple[float, float, float] = _p(
+        (0.0, 0.0, 0.0), 'lower corner of the planning volume for topic worlds [m]')
+    bounds_max: Tuple[float, float, float] = _p(
+        (20.0, 20.0, 20.0), 'upper corner of the planning volume for topic worlds [m]')
+    resolution: float = _p(1.0, 'grid spacing of topic worlds [m]', lo=0.0, lo_open=True)
+    robot_radius: float = _p(0.0, 'robot radius for topic worlds [m]', lo=0.0)
+    cell_size: float = _p(0.0, 'edge of the cells of occupied_cells [m] (0: resolution)', lo=0.0)
+    map_height: float = _p(2.0, 'height to which the 2D map is extruded [m]', lo=0.0,
+                           lo_open=True)
+    map_occupied_threshold: int = _p(65, 'OccupancyGrid values >= this are occupied', lo=0,
+                                     hi=100)
+    map_unknown_is_occupied: bool = _p(False, 'treat unknown (-1) map cells as occupied')
+    world_topics_volatile: bool = _p(False, 'subscribe to the world topics volatile instead of '
+                                     'the map convention (reliable, transient_local, depth 1)')
+    start_source: str = _p('topic', 'start of timer replanning: the start_pose topic or the '
+                           'start parameter', choices=('topic', 'parameter'))
+    start: Tuple[float, float, float] = _p((0.0, 10.0, 0.0), 'start [m] when start_source is '
+                                           'parameter')
+    replan_period: float = _p(1.0, 'timer replanning period [s] (0: no timer)', lo=0.0)
+    max_queue: int = _p(4, 'GetPlan requests that may wait while a plan runs; more are refused',
+                        lo=0, hi=64)
+    max_points_per_cloud: int = _p(1_000_000, 'refuse occupied_cells clouds with more points',
+                                   lo=1)
+    max_markers_per_array: int = _p(100_000, 'refuse obstacle MarkerArrays with more markers '
+                                    '(list points counted)', lo=1)
+    publish_markers: bool = _p(True, 'publish ~/markers (obstacles, path, start and goal)')
+
+    def __post_init__(self):
+        """Validate every field, and the bounds as a box."""
+        _validate(self)
+        for a in range(3):
+            if not self.bounds_max[a] > self.bounds_min[a]:
+                raise ValueError(f'bounds_max[{a}] must be > bounds_min[{a}] '
+                                 f'({self.bounds_min[a]}), got {self.bounds_max[a]}')
+
+    replace = PlannerConfig.replace
+    to_dict = PlannerConfig.to_dict
+
+
+def _validate(cfg):
+    """Check and normalise every field of a schema dataclass; raise ValueError naming it."""
+    for f in fields(cfg):
+        value = getattr(cfg, f.name)
+        meta = f.metadata
+        if isinstance(f.default, tuple):
+            try:
+                value = tuple(float(v) for v in value)
+            except (TypeError, ValueError):
+                raise ValueError(f'{f.name} must be 3 numbers, got {value!r}') from None
+            if len(value) != 3 or not all(math.isfinite(v) for v in value):
+                raise ValueError(f'{f.name} must be 3 finite numbers, got {list(value)}')
+            if f.name.startswith('fuzzy_') and not (
+                    0.0 <= value[0] <= value[1] <= value[2] <= 1.0 and value[0] < value[2]):
+                raise ValueError(f'{f.name} must be 3 fractions 0 <= f0 <= f1 <= f2 <= 1 '
+                                 f'with f0 < f2, got {list(value)}')
+            object.__setattr__(cfg, f.name, value)
+        elif isinstance(f.default, bool):
+            if not isinstance(value, bool):
+                raise ValueError(f'{f.name} must be true or false, got {value!r}')
+        elif isinstance(f.default, str):
+            if not isinstance(value, str):
+                raise ValueError(f'{f.name} must be a string, got {value!r}')
+            if meta['choices'] is not None and value not in meta['choices']:
+                raise ValueError(f'{f.name} must be one of {list(meta["choices"])}, '
+                                 f'got {value!r}')
+        elif isinstance(f.default, int):
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise ValueError(f'{f.name} must be an integer, got {value!r}')
+            check_range(f.name, value, meta)
+        else:
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ValueError(f'{f.name} must be a number, got {value!r}')
+            if not math.isfinite(value):
+                raise ValueError(f'{f.name} must be finite, got {value!r}')
+            object.__setattr__(cfg, f.name, float(value))
+            check_range(f.name, float(value), meta)
+
+
 def check_range(name, value, meta):
     """Raise ValueError when ``value`` lies outside the range in ``meta``."""
     lo, hi = meta.get('lo'), meta.get('hi')
@@ -143,9 +200,24 @@ def check_range(name, value, meta):
                          f'got {value!r}')
 
 
-def schema():
-    """Yield (name, default, description, metadata) for every planner parameter."""
-    for f in fields(PlannerConfig):
+def params_yaml(node_name='aco_planner') -> str:
+    """Return the ROS parameters file of every parameter at its default, with descriptions."""
+    import json
+    lines = [f'# Every parameter of the {node_name} node at its default (generated from',
+             '# aco_planner/params.py; test/test_node_params.py checks that they agree).',
+             f'{node_name}:', '  ros__parameters:']
+    for cls in (PlannerConfig, NodeConfig):
+        for name, default, description, _ in schema(cls):
+            value = list(default) if isinstance(default, tuple) else default
+            text = json.dumps(value) if not isinstance(value, str) else repr(value)
+            lines.append(f'    # {description}')
+            lines.append(f'    {name}: {text}')
+    return '\n'.join(lines) + '\n'
+
+
+def schema(cls=PlannerConfig):
+    """Yield (name, default, description, metadata) for every parameter of ``cls``."""
+    for f in fields(cls):
         yield f.name, f.default, f.metadata['description'], f.metadata
 
 

@@ -17,7 +17,7 @@ import pytest
     ({'q_max': 'big'}, 'q_max must be a number'),
     ({'prune_dead_ends': 1}, 'prune_dead_ends must be true or false'),
     ({'fuzzy_d_points': (0.5, 0.2, 1.0)}, 'fuzzy_d_points must be 3 fractions'),
-    ({'fuzzy_q_points': (0.0, 1.0)}, 'fuzzy_q_points must be 3 fractions'),
+    ({'fuzzy_q_points': (0.0, 1.0)}, 'fuzzy_q_points must be 3 finite numbers'),
     ({'max_planning_time': 0.0}, 'max_planning_time must be > 0'),
 ])
 def test_validation_names_the_parameter(changes, words):

@@ -1,0 +1,438 @@
+"""
+Message <-> numpy and message <-> core conversions: the one module touching both.
+
+The core (``aco_planner`` minus this module and ``node``) imports no message types.  Every
+parser here raises :class:`ConversionError` with a reason that the node logs before dropping
+the message.
+"""
+
+import math
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Point, PoseStamped
+from nav_msgs.msg import Path
+import numpy as np
+from sensor_msgs.msg import PointCloud2, PointField
+from std_msgs.msg import ColorRGBA, Float64MultiArray
+from visualization_msgs.msg import Marker, MarkerArray
+import yaml
+
+from .collision import rpy_to_matrix
+from .world import Box, Cylinder, Sphere, Terrain, Voxels
+
+
+class ConversionError(ValueError):
+    """A message that cannot be used; the message says why."""
+
+
+# ------------------------------------------------------------------ geometry helpers
+def quaternion_to_rpy(q):
+    """Return roll, pitch, yaw [rad] of a geometry_msgs Quaternion (normalised first)."""
+    v = np.array([q.x, q.y, q.z, q.w], dtype=float)
+    if not np.all(np.isfinite(v)):
+        raise ConversionError(f'orientation has a non-finite component {v.tolist()}')
+    n = float(np.linalg.norm(v))
+    if n < 1e-9:
+        raise ConversionError('orientation is a zero quaternion')
+    x, y, z, w = v / n
+    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
+    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return roll, pitch, yaw
+
+
+def rpy_to_quaternion(roll, pitch, yaw):
+    """Return (x, y, z, w) of roll, pitch, yaw [rad]."""
+    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
+    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
+    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
+    return (sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy, cr * cp * cy + sr * sp * sy)
+
+
+def point_of(msg_point):
+    """Return a geometry_msgs Point as a float array (raises on NaN or inf)."""
+    p = np.array([msg_point.x, msg_point.y, msg_point.z], dtype=float)
+    if not np.all(np.isfinite(p)):
+        raise ConversionError(f'position has a non-finite component {p.tolist()}')
+    return p
+
+
+# ------------------------------------------------------------------ PointCloud2
+_FLOAT32 = PointField.FLOAT32
+
+
+def cloud_to_points(msg: PointCloud2, max_points: int) -> np.ndarray:
+    """
+    Return the float32 x, y, z of a PointCloud2 as an (N, 3) float64 array.
+
+    The layout of octomap_server's ``octomap_point_cloud_centers``; other fields are ignored;
+    big-endian data is decoded.  Raises ConversionError on missing or non-float32 x/y/z
+    fields, sizes that disagree, more than ``max_points`` points, NaN or inf.
+    """
+    fields = {f.name: f for f in msg.fields}
+    for name in 'xyz':
+        f = fields.get(name)
+        if f is None:
+            raise ConversionError(f'field {name!r} missing (fields: {sorted(fields)})')
+        if f.datatype != _FLOAT32 or f.count not in (0, 1):
+            raise ConversionError(f'field {name!r} must be one FLOAT32 (datatype 7), got '
+                                  f'datatype {f.datatype} count {f.count}')
+        if f.offset + 4 > msg.point_step:
+            raise ConversionError(f'field {name!r} at offset {f.offset} does not fit in '
+                                  f'point_step {msg.point_step}')
+    n = int(msg.width) * int(msg.height)
+    if n > max_points:
+        raise ConversionError(f'{n} points exceed max_points_per_cloud = {max_points}')
+    if msg.row_step < msg.width * msg.point_step:
+        raise ConversionError(f'row_step {msg.row_step} < width {msg.width} x point_step '
+                              f'{msg.point_step}')
+    data = bytes(msg.data) if not isinstance(msg.data, (bytes, bytearray)) else msg.data
+    if len(data) != msg.row_step * msg.height:
+        raise ConversionError(f'data has {len(data)} bytes, row_step x height is '
+                              f'{msg.row_step * msg.height}')
+    if n == 0:
+        return np.zeros((0, 3))
+    order = '>' if msg.is_bigendian else '<'
+    dtype = np.dtype({'names': ['x', 'y', 'z'], 'formats': [order + 'f4'] * 3,
+                      'offsets': [fields[c].offset for c in 'xyz'],
+                      'itemsize': msg.point_step})
+    rows = np.frombuffer(data, dtype=np.uint8).reshape(msg.height, msg.row_step)
+    rows = np.ascontiguousarray(rows[:, :msg.width * msg.point_step])
+    rec = rows.reshape(-1).view(dtype)
+    pts = np.stack([rec['x'], rec['y'], rec['z']], axis=1).astype(float)
+    if not np.all(np.isfinite(pts)):
+        bad = int((~np.isfinite(pts).all(axis=1)).sum())
+        raise ConversionError(f'{bad} of {n} points are NaN or inf')
+    return pts
+
+
+def points_to_cloud(points, frame_id: str, stamp=None) -> PointCloud2:
+    """Return an unorganised PointCloud2 of float32 x, y, z."""
+    pts = np.asarray(points, dtype='<f4').reshape(-1, 3)
+    msg = PointCloud2()
+    msg.header.frame_id = frame_id
+    if stamp is not None:
+        msg.header.stamp = stamp
+    msg.height = 1
+    msg.width = len(pts)
+    msg.fields = [PointField(name=n, offset=4 * i, datatype=_FLOAT32, count=1)
+                  for i, n in enumerate('xyz')]
+    msg.is_bigendian = False
+    msg.point_step = 12
+    msg.row_step = 12 * len(pts)
+    msg.data = pts.tobytes()
+    msg.is_dense = True
+    return msg
+
+
+# ------------------------------------------------------------------ MarkerArray
+def markers_to_operations(msg: MarkerArray, frame_id: str, max_markers: int):
+    """
+    Parse a MarkerArray into operations on the node's obstacle markers.
+
+    Returns a list of ``('add', (ns, id), [obstacles])``, ``('delete', (ns, id))`` and
+    ``('deleteall',)``.  CUBE, SPHERE, CYLINDER use the pose and scale (a sphere's radius is
+    half its largest scale, a cylinder's half its largest x/y scale); CUBE_LIST and
+    SPHERE_LIST place one cube or sphere at each point (in the marker's pose).  Raises
+    ConversionError for the whole message when any marker is unusable.
+    """
+    count = sum(max(1, len(m.points)) for m in msg.markers)
+    if count > max_markers:
+        raise ConversionError(f'{count} markers and list points exceed max_markers_per_array '
+                              f'= {max_markers}')
+    ops = []
+    for i, m in enumerate(msg.markers):
+        where = f'marker {i} (ns {m.ns!r}, id {m.id})'
+        if m.action == Marker.DELETEALL:
+            ops.append(('deleteall',))
+            continue
+        if m.action == Marker.DELETE:
+            ops.append(('delete', (m.ns, m.id)))
+            continue
+        if m.action not in (Marker.ADD, Marker.MODIFY):
+            raise ConversionError(f'{where}: unknown action {m.action}')
+        if m.header.frame_id != frame_id:
+            raise ConversionError(f'{where}: frame {m.header.frame_id!r} is not {frame_id!r}')
+        try:
+            ops.append(('add', (m.ns, m.id), _marker_obstacles(m)))
+        except ConversionError as exc:
+            raise ConversionError(f'{where}: {exc}') from None
+    return ops
+
+
+def _floats(v):
+    return tuple(float(x) for x in v)
+
+
+def _marker_obstacles(m: Marker):
+    scale = np.array([m.scale.x, m.scale.y, m.scale.z], dtype=float)
+    if not np.all(np.isfinite(scale)) or np.any(scale <= 0):
+        raise ConversionError(f'scale must be finite and > 0, got {scale.tolist()}')
+    c = point_of(m.pose.position)
+    rpy = quaternion_to_rpy(m.pose.orientation)
+    centre, size = _floats(c), _floats(scale)
+    if m.type == Marker.CUBE:
+        return [Box(center=centre, size=size, rpy=rpy)]
+    if m.type == Marker.SPHERE:
+        return [Sphere(center=centre, radius=float(scale.max()) / 2)]
+    if m.type == Marker.CYLINDER:
+        return [Cylinder(center=centre, radius=float(scale[:2].max()) / 2,
+                         height=float(scale[2]), rpy=rpy)]
+    if m.type in (Marker.CUBE_LIST, Marker.SPHERE_LIST):
+        if not m.points:
+            return []
+        local = np.array([point_of(p) for p in m.points])
+        pts = local @ rpy_to_matrix(rpy).T + c
+        if m.type == Marker.SPHERE_LIST:
+            r = float(scale.max()) / 2
+            return [Sphere(center=_floats(p), radius=r) for p in pts]
+        if np.allclose(scale, scale[0]) and np.allclose(rpy, 0.0):
+            return [Voxels(centers=pts, size=float(scale[0]))]
+        return [Box(center=_floats(p), size=size, rpy=rpy) for p in pts]
+    raise ConversionError(f'type {m.type} is not CUBE, SPHERE, CYLINDER, CUBE_LIST or '
+                          'SPHERE_LIST')
+
+
+# ------------------------------------------------------------------ OccupancyGrid
+def grid_to_obstacles(msg, frame_id: str, height: float, threshold: int,
+                      unknown_occupied: bool):
+    """
+    Return the occupied cells of a 2D OccupancyGrid as boxes extruded to ``height``.
+
+    Runs of occupied cells along a row become one box.  The boxes stand on the map origin's
+    z and follow its yaw.  Raises ConversionError on a frame other than ``frame_id``,
+    ``width x height != len(data)``, a resolution <= 0, values outside -1..100, NaN.
+    """
+    info = msg.info
+    if msg.header.frame_id != frame_id:
+        raise ConversionError(f'frame {msg.header.frame_id!r} is not {frame_id!r}')
+    res = float(info.resolution)
+    if not math.isfinite(res) or res <= 0:
+        raise ConversionError(f'resolution must be > 0, got {res}')
+    w, h = int(info.width), int(info.height)
+    data = np.asarray(msg.data, dtype=np.int16)
+    if w * h != len(data):
+        raise ConversionError(f'width x height = {w} x {h} = {w * h} but data has {len(data)} '
+                              'cells')
+    if len(data) and (data.min() < -1 or data.max() > 100):
+        raise ConversionError(f'cell values must lie in -1..100, got {int(data.min())}..'
+                              f'{int(data.max())}')
+    origin = point_of(info.origin.position)
+    roll, pitch, yaw = quaternion_to_rpy(info.origin.orientation)
+    grid = data.reshape(h, w)
+    occ = grid >= threshold
+    if unknown_occupied:
+        occ |= grid < 0
+    rot = rpy_to_matrix((0.0, 0.0, yaw))
+    boxes = []
+    for row in range(h):
+        line = occ[row]
+        if not line.any():
+            continue
+        edges = np.flatnonzero(np.diff(np.r_[0, line.astype(np.int8), 0]))
+        for a, b in zip(edges[::2], edges[1::2]):
+            local = np.array([(a + b) / 2 * res, (row + 0.5) * res, height / 2])
+            c = origin + rot @ local
+            boxes.append(Box(center=_floats(c), size=(float(b - a) * res, res, float(height)),
+                             rpy=(0.0, 0.0, float(yaw))))
+    return boxes
+
+
+# ------------------------------------------------------------------ outputs
+def path_to_msg(path, frame_id: str, stamp, goal_orientation=None) -> Path:
+    """
+    Return a nav_msgs/Path; each pose faces the next point, the last one the goal's way.
+
+    Orientation along a segment: yaw about z, then pitch, so that x points along the path.
+    """
+    msg = Path()
+    msg.header.frame_id = frame_id
+    msg.header.stamp = stamp
+    pts = np.asarray(path, dtype=float).reshape(-1, 3)
+    for i, p in enumerate(pts):
+        ps = PoseStamped()
+        ps.header = msg.header
+        ps.pose.position = Point(x=float(p[0]), y=float(p[1]), z=float(p[2]))
+        if i == len(pts) - 1 and goal_orientation is not None:
+            ps.pose.orientation = goal_orientation
+        else:
+            d = pts[min(i + 1, len(pts) - 1)] - pts[max(i + 1, 1) - 1]
+            yaw = math.atan2(d[1], d[0])
+            pitch = -math.atan2(d[2], math.hypot(d[0], d[1]))
+            x, y, z, w = rpy_to_quaternion(0.0, pitch, yaw)
+            ps.pose.orientation.x, ps.pose.orientation.y = x, y
+            ps.pose.orientation.z, ps.pose.orientation.w = z, w
+        msg.poses.append(ps)
+    return msg
+
+
+def path_points(msg: Path) -> np.ndarray:
+    """Return the positions of a nav_msgs/Path as an (N, 3) array."""
+    return np.array([[p.pose.position.x, p.pose.position.y, p.pose.position.z]
+                     for p in msg.poses], dtype=float).reshape(-1, 3)
+
+
+def _fmt(v):
+    if v is None:
+        return ''
+    if isinstance(v, float):
+        return '' if not math.isfinite(v) else f'{v:.6g}'
+    return str(v)
+
+
+def diagnostics_msg(stamp, level, message, values: dict, hardware_id='aco_planner'):
+    """Return a DiagnosticArray with one status named ``aco_planner: plan``."""
+    arr = DiagnosticArray()
+    arr.header.stamp = stamp
+    st = DiagnosticStatus()
+    st.level = level
+    st.name = 'aco_planner: plan'
+    st.message = message
+    st.hardware_id = hardware_id
+    st.values = [KeyValue(key=k, value=_fmt(v)) for k, v in values.items()]
+    arr.status = [st]
+    return arr
+
+
+def convergence_msg(history) -> Float64MultiArray:
+    """Return the best-so-far length per iteration (NaN before the first path)."""
+    msg = Float64MultiArray()
+    msg.data = [float(v) if math.isfinite(v) else float('nan') for v in history]
+    return msg
+
+
+def _marker(ns, mid, mtype, frame_id, stamp, rgba):
+    m = Marker()
+    m.header.frame_id = frame_id
+    m.header.stamp = stamp
+    m.ns, m.id, m.type, m.action = ns, mid, mtype, Marker.ADD
+    m.pose.orientation.w = 1.0
+    m.color = ColorRGBA(r=rgba[0], g=rgba[1], b=rgba[2], a=rgba[3])
+    return m
+
+
+def _set_pose(m, centre, rpy=(0.0, 0.0, 0.0)):
+    m.pose.position = Point(x=float(centre[0]), y=float(centre[1]), z=float(centre[2]))
+    x, y, z, w = rpy_to_quaternion(*rpy)
+    m.pose.orientation.x, m.pose.orientation.y, m.pose.orientation.z = x, y, z
+    m.pose.orientation.w = w
+
+
+def world_markers(spec, terrains, frame_id, stamp, path=None, start=None, goal=None):
+    """
+    Return a MarkerArray of what the planner saw: obstacles, path, start and goal.
+
+    ``terrains`` are the collision world's TerrainField meshes (drawn as triangle lists).
+    The array starts with DELETEALL so that stale markers vanish.
+    """
+    out = MarkerArray()
+    clear = Marker()
+    clear.action = Marker.DELETEALL
+    clear.header.frame_id = frame_id
+    out.markers.append(clear)
+    grey = (0.6, 0.6, 0.65, 0.8)
+    mid = 0
+    for obs in spec.obstacles:
+        if isinstance(obs, Box):
+            m = _marker('obstacles', mid, Marker.CUBE, frame_id, stamp, grey)
+            _set_pose(m, obs.center, obs.rpy)
+            m.scale.x, m.scale.y, m.scale.z = (float(v) for v in obs.size)
+        elif isinstance(obs, Sphere):
+            m = _marker('obstacles', mid, Marker.SPHERE, frame_id, stamp, grey)
+            _set_pose(m, obs.center)
+            m.scale.x = m.scale.y = m.scale.z = 2.0 * obs.radius
+        elif isinstance(obs, Cylinder):
+            m = _marker('obstacles', mid, Marker.CYLINDER, frame_id, stamp, grey)
+            _set_pose(m, obs.center, obs.rpy)
+            m.scale.x = m.scale.y = 2.0 * obs.radius
+            m.scale.z = obs.height
+        elif isinstance(obs, Voxels):
+            m = _marker('obstacles', mid, Marker.CUBE_LIST, frame_id, stamp, grey)
+            m.scale.x = m.scale.y = m.scale.z = obs.size
+            m.points = [Point(x=float(p[0]), y=float(p[1]), z=float(p[2]))
+                        for p in obs.centers]
+        elif isinstance(obs, Terrain):
+            continue
+        out.markers.append(m)
+        mid += 1
+    for field in terrains:
+        m = _marker('terrain', mid, Marker.TRIANGLE_LIST, frame_id, stamp, (0.45, 0.6, 0.35, 1))
+        m.scale.x = m.scale.y = m.scale.z = 1.0
+        m.points = _terrain_triangles(field, spec)
+        out.markers.append(m)
+        mid += 1
+    if path is not None and len(path) > 1:
+        m = _marker('path', 0, Marker.LINE_STRIP, frame_id, stamp, (0.9, 0.1, 0.2, 1.0))
+        m.scale.x = 0.1 * spec.resolution + 0.02
+        m.points = [Point(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in path]
+        out.markers.append(m)
+    for ns, p, rgba in (('start', start, (0.1, 0.8, 0.2, 1.0)), ('goal', goal,
+                                                                 (0.1, 0.3, 0.9, 1.0))):
+        if p is not None:
+            m = _marker(ns, 0, Marker.SPHERE, frame_id, stamp, rgba)
+            _set_pose(m, p)
+            m.scale.x = m.scale.y = m.scale.z = 0.5 * spec.resolution + 0.1
+            out.markers.append(m)
+    return out
+
+
+def _terrain_triangles(field, spec):
+    xs = field.origin[0] + field.spacing * np.arange(field.shape[0])
+    ys = field.origin[1] + field.spacing * np.arange(field.shape[1])
+    ix = np.flatnonzero((xs >= spec.bounds_min[0] - 1e-9) & (xs <= spec.bounds_max[0] + 1e-9))
+    iy = np.flatnonzero((ys >= spec.bounds_min[1] - 1e-9) & (ys <= spec.bounds_max[1] + 1e-9))
+    h = field.heights
+    pts = []
+    for i in ix[:-1]:
+        for j in iy[:-1]:
+            c = {(a, b): Point(x=float(xs[i + a]), y=float(ys[j + b]),
+                               z=float(max(h[i + a, j + b], spec.bounds_min[2])))
+                 for a in (0, 1) for b in (0, 1)}
+            pts += [c[0, 0], c[1, 0], c[1, 1], c[0, 0], c[1, 1], c[0, 1]]
+    return pts
+
+
+# ------------------------------------------------------------------ YAML examples
+def fill_message(msg, values: dict):
+    """Set the fields of a message from a dict (the YAML of ``ros2 topic pub``), in place."""
+    if not isinstance(values, dict):
+        raise ConversionError(f'{type(msg).__name__}: expected a mapping, got {values!r}')
+    types = msg.get_fields_and_field_types()
+    for key, value in values.items():
+        if key not in types:
+            raise ConversionError(f'{type(msg).__name__} has no field {key!r}')
+        current = getattr(msg, key)
+        kind = types[key]
+        if hasattr(current, 'get_fields_and_field_types'):
+            fill_message(current, value)
+        elif kind.startswith('sequence<') and '/' in kind:
+            elem_cls = _element_class(msg, key)
+            items = []
+            for v in value:
+                item = elem_cls()
+                fill_message(item, v)
+                items.append(item)
+            setattr(msg, key, items)
+        elif kind in ('sequence<uint8>', 'sequence<int8>') or kind.startswith('uint8['):
+            setattr(msg, key, bytes(value) if kind != 'sequence<int8>' else list(value))
+        else:
+            setattr(msg, key, value)
+    return msg
+
+
+def _element_class(msg, key):
+    import importlib
+    slot_types = dict(zip(msg.__slots__, msg.SLOT_TYPES))
+    t = slot_types['_' + key]
+    vt = t.value_type
+    mod = importlib.import_module('.'.join(vt.namespaces))
+    return getattr(mod, vt.name)
+
+
+def message_from_yaml(path, msg_type):
+    """Load a message of ``msg_type`` from a YAML file (safe loader)."""
+    with open(path, encoding='utf-8') as fh:
+        data = yaml.safe_load(fh)
+    return fill_message(msg_type(), data or {})
+

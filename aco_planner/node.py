@@ -1,0 +1,562 @@
+"""
+The rclpy node ``aco_planner``: world inputs in, GetPlan and timer replanning, Path out.
+
+It converts messages (:mod:`aco_planner.conversions`) and delegates to the core
+(:class:`aco_planner.planner.Planner`).  Parameters are declared by looping over the one
+schema (:mod:`aco_planner.params`).
+
+Threads: world topics and parameter changes run in one mutually exclusive callback group;
+GetPlan requests in a reentrant group, planning one at a time under a lock (up to
+``max_queue`` more wait their turn, further ones are refused); the replanning timer in its own
+group skips a tick while a plan runs.  A world message only swaps in a new, immutable world
+snapshot; the plan in progress keeps the one it started with.
+"""
+
+from dataclasses import fields
+import math
+from pathlib import Path as FsPath
+import sys
+import threading
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import PoseStamped, Quaternion
+from nav_msgs.msg import OccupancyGrid, Path
+from nav_msgs.srv import GetPlan
+import numpy as np
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                SetParametersResult)
+import rclpy
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import PointCloud2
+from std_msgs.msg import Float64MultiArray
+from visualization_msgs.msg import MarkerArray
+
+from . import conversions as conv
+from .params import NodeConfig, PlannerConfig, PRESETS, schema
+from .planner import Planner
+from .result import PlanStatus
+from .world import bundled_world_path, load_world, Voxels, WorldError, WorldSpec
+
+NODE_NAME = 'aco_planner'
+EXECUTOR_THREADS = 68            # max_queue (<= 64) waiting requests + world + timer + spare
+
+# Nav2 ComputePathToPose error codes
+ERROR_CODES = {'NONE': 0, 'UNKNOWN': 300, 'TF_ERROR': 302, 'START_OUTSIDE_MAP': 303,
+               'GOAL_OUTSIDE_MAP': 304, 'START_OCCUPIED': 305, 'GOAL_OCCUPIED': 306,
+               'TIMEOUT': 307, 'NO_VALID_PATH': 308}
+_STATUS_CODE = {PlanStatus.EXACT: 'NONE', PlanStatus.TIMEOUT: 'TIMEOUT',
+                PlanStatus.INVALID_START: 'START_OUTSIDE_MAP',
+                PlanStatus.INVALID_GOAL: 'GOAL_OUTSIDE_MAP',
+                PlanStatus.START_OCCUPIED: 'START_OCCUPIED',
+                PlanStatus.GOAL_OCCUPIED: 'GOAL_OCCUPIED',
+                PlanStatus.NO_VALID_PATH: 'NO_VALID_PATH'}
+# parameters whose change rebuilds the world from its source
+_WORLD_PARAMS = {'frame_id', 'world_file', 'bounds_min', 'bounds_max', 'resolution',
+                 'robot_radius', 'cell_size', 'map_height', 'map_occupied_threshold',
+                 'map_unknown_is_occupied', 'max_grid_points'}
+
+
+def _descriptor(name, default, description, meta):
+    d = ParameterDescriptor(name=name, description=description, dynamic_typing=True)
+    lo, hi = meta.get('lo'), meta.get('hi')
+    if meta.get('choices'):
+        d.additional_constraints = f'one of {list(meta["choices"])}'
+    elif lo is not None or hi is not None:
+        d.additional_constraints = (f'{"(" if meta.get("lo_open") else "["}'
+                                    f'{lo if lo is not None else "-inf"}, '
+                                    f'{hi if hi is not None else "inf"}'
+                                    f'{")" if meta.get("hi_open") else "]"}')
+        if lo is not None and hi is not None and not isinstance(default, bool):
+            if isinstance(default, int):
+                d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
+            else:
+                d.floating_point_range = [FloatingPointRange(from_value=float(lo),
+                                                             to_value=float(hi), step=0.0)]
+    return d
+
+
+def _ros_value(default):
+    return list(default) if isinstance(default, tuple) else default
+
+
+def _coerce(default, value):
+    """Map a ROS parameter value onto the schema's type (an int is taken for a double)."""
+    if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    if isinstance(default, tuple) and isinstance(value, (list, tuple, np.ndarray)):
+        return tuple(float(v) if isinstance(v, (int, float)) and not isinstance(v, bool)
+                     else v for v in value)
+    return value
+
+
+class AcoPlannerNode(Node):
+    """ROS 2 node planning collision-free 3D paths with the fuzzy ACO."""
+
+    def __init__(self, **kwargs):
+        super().__init__(NODE_NAME, **kwargs)
+        self._names = {}
+        for cls in (PlannerConfig, NodeConfig):
+            for name, default, description, meta in schema(cls):
+                self.declare_parameter(name, _ros_value(default),
+                                       _descriptor(name, default, description, meta))
+                self._names[name] = (cls, default)
+        self.planner_cfg, self.node_cfg = self._initial_configs()
+
+        self._state_lock = threading.Lock()       # world snapshot, goal, start, markers
+        self._plan_lock = threading.Lock()        # one plan at a time
+        self._queue_cond = threading.Condition()
+        self._pending = 0
+        self._world = None                        # (WorldSpec, revision, source)
+        self._revision = 0
+        self._topic_obstacles = {}                # source -> obstacle list of that topic
+        self._marker_obstacles = {}               # (ns, id) -> obstacles
+        self._planner = None                      # (revision, Planner)
+        self._goal = None                         # PoseStamped of goal_pose
+        self._start_pose = None
+        self._timer_state = None                  # (goal key, start key, revision)
+        self._last_pheromone = None               # (revision, array) for warm starts
+        self.plans_done = 0
+
+        self._io_group = MutuallyExclusiveCallbackGroup()
+        self._plan_group = ReentrantCallbackGroup()
+        self._timer_group = MutuallyExclusiveCallbackGroup()
+        world_qos = QoSProfile(
+            depth=1, reliability=ReliabilityPolicy.RELIABLE,
+            durability=(DurabilityPolicy.VOLATILE if self.node_cfg.world_topics_volatile
+                        else DurabilityPolicy.TRANSIENT_LOCAL))
+        self.create_subscription(PointCloud2, 'occupied_cells', self._on_cloud, world_qos,
+                                 callback_group=self._io_group)
+        self.create_subscription(MarkerArray, 'obstacles', self._on_markers, world_qos,
+                                 callback_group=self._io_group)
+        self.create_subscription(OccupancyGrid, 'map', self._on_map, world_qos,
+                                 callback_group=self._io_group)
+        self.create_subscription(PoseStamped, 'goal_pose', self._on_goal, 10,
+                                 callback_group=self._io_group)
+        self.create_subscription(PoseStamped, 'start_pose', self._on_start, 10,
+                                 callback_group=self._io_group)
+        plan_qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                              durability=DurabilityPolicy.VOLATILE)
+        self.plan_pub = self.create_publisher(Path, 'plan', plan_qos)
+        self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.conv_pub = self.create_publisher(Float64MultiArray, '~/convergence', 10)
+        marker_qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                                durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.marker_pub = self.create_publisher(MarkerArray, '~/markers', marker_qos)
+        self.create_service(GetPlan, '~/make_plan', self._on_make_plan,
+                            callback_group=self._plan_group)
+        self._timer = None
+        self._make_timer()
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        if self.node_cfg.world_file:
+            try:
+                self._set_world(self._load_world_file(self.node_cfg), 'file')
+            except WorldError as exc:
+                self.get_logger().error(f'world_file not loaded, waiting for world topics: '
+                                        f'{exc}')
+        self.get_logger().info(
+            f'ready: service {self.resolve_service_name("~/make_plan")}, world '
+            f'{self.world_source}')
+
+    # ------------------------------------------------------------------ parameters
+    def _initial_configs(self):
+        values = {name: _coerce(default, self.get_parameter(name).value)
+                  for name, (_, default) in self._names.items()}
+        if values['preset'] in PRESETS:
+            explicit = set(getattr(self, '_parameter_overrides', {}) or {})
+            preset = {k: v for k, v in PRESETS[values['preset']].items() if k not in explicit}
+            values.update(preset)
+            self.set_parameters([rclpy.parameter.Parameter(k, value=_ros_value(v))
+                                 for k, v in preset.items()])
+        configs = []
+        for cls in (PlannerConfig, NodeConfig):
+            own = {f.name: values[f.name] for f in fields(cls)}
+            try:
+                configs.append(cls(**own))
+            except ValueError:
+                # keep every valid value, fall back to the default for each invalid one
+                good = {}
+                for name, value in own.items():
+                    try:
+                        cls(**{**good, name: value})
+                        good[name] = value
+                    except ValueError as exc:
+                        self.get_logger().error(f'parameter {name}: {exc}; using the default '
+                                                f'{_ros_value(self._names[name][1])!r}')
+                        self.set_parameters([rclpy.parameter.Parameter(
+                            name, value=_ros_value(self._names[name][1]))])
+                configs.append(cls(**good))
+        return configs
+
+    def _on_set_parameters(self, params):
+        changes = {}
+        for p in params:
+            if p.name not in self._names:
+                continue
+            changes[p.name] = _coerce(self._names[p.name][1], p.value)
+        if 'preset' in changes and changes['preset'] != self.node_cfg.preset:
+            return SetParametersResult(successful=False, reason=(
+                'preset applies at startup only; set the planner parameters themselves'))
+        try:
+            pcfg = self.planner_cfg.replace(**{k: v for k, v in changes.items()
+                                               if self._names[k][0] is PlannerConfig})
+            ncfg = self.node_cfg.replace(**{k: v for k, v in changes.items()
+                                            if self._names[k][0] is NodeConfig})
+        except (ValueError, TypeError) as exc:
+            self.get_logger().warning(f'parameter change refused: {exc}')
+            return SetParametersResult(successful=False, reason=str(exc))
+        reload_file = ('world_file' in changes or 'frame_id' in changes) and ncfg.world_file
+        if reload_file or (self.world_source == 'file' and changes.keys() & _WORLD_PARAMS):
+            try:
+                spec = self._load_world_file(ncfg) if ncfg.world_file else None
+            except WorldError as exc:
+                return SetParametersResult(successful=False, reason=str(exc))
+        else:
+            spec = None
+        old_period = self.node_cfg.replan_period
+        self.planner_cfg, self.node_cfg = pcfg, ncfg
+        if spec is not None:
+            self._set_world(spec, 'file')
+        elif changes.keys() & _WORLD_PARAMS and self.world_source not in ('file', 'none'):
+            self._rebuild_topic_world(self.world_source)
+        if 'max_grid_points' in changes:
+            self._planner = None
+        if ncfg.replan_period != old_period:
+            self._make_timer()
+        return SetParametersResult(successful=True)
+
+    def _make_timer(self):
+        if self._timer is not None:
+            self.destroy_timer(self._timer)
+            self._timer = None
+        if self.node_cfg.replan_period > 0:
+            self._timer = self.create_timer(self.node_cfg.replan_period, self._on_timer,
+                                            callback_group=self._timer_group)
+
+    # ------------------------------------------------------------------ world inputs
+    @property
+    def world_source(self) -> str:
+        """Return where the world in use came from (file, occupied_cells, obstacles, map)."""
+        w = self._world
+        return 'none' if w is None else w[2]
+
+    @property
+    def world_revision(self) -> int:
+        """Return the revision of the world in use (increases with every new world)."""
+        w = self._world
+        return 0 if w is None else w[1]
+
+    def _load_world_file(self, ncfg) -> WorldSpec:
+        name = ncfg.world_file
+        path = (bundled_world_path(name) if '/' not in name and not name.endswith('.yaml')
+                else FsPath(name))
+        spec = load_world(path)
+        if spec.frame_id != ncfg.frame_id:
+            raise WorldError(f'{path}: field \'frame_id\': {spec.frame_id!r} is not the '
+                             f'node\'s frame_id {ncfg.frame_id!r}')
+        return spec
+
+    def _topic_spec(self, obstacles) -> WorldSpec:
+        n = self.node_cfg
+        return WorldSpec(bounds_min=n.bounds_min, bounds_max=n.bounds_max,
+                         resolution=n.resolution, robot_radius=n.robot_radius,
+                         frame_id=n.frame_id, obstacles=tuple(obstacles), source='topics')
+
+    def _set_world(self, spec: WorldSpec, source: str):
+        with self._state_lock:
+            self._revision += 1
+            self._world = (spec, self._revision, source)
+        self.get_logger().info(f'world revision {self._revision} from {source}: '
+                               f'{len(spec.obstacles)} obstacle entries')
+        if self.node_cfg.publish_markers:
+            self._publish_markers(spec)
+
+    def _rebuild_topic_world(self, source):
+        self._set_world(self._topic_spec(self._topic_obstacles.get(source, [])), source)
+
+    def _drop(self, topic, why):
+        self.get_logger().warning(f'{topic}: message dropped, world unchanged '
+                                  f'(revision {self.world_revision}): {why}')
+
+    def _on_cloud(self, msg: PointCloud2):
+        try:
+            if msg.header.frame_id != self.node_cfg.frame_id:
+                raise conv.ConversionError(f'frame {msg.header.frame_id!r} is not '
+                                           f'{self.node_cfg.frame_id!r}')
+            pts = conv.cloud_to_points(msg, self.node_cfg.max_points_per_cloud)
+        except conv.ConversionError as exc:
+            return self._drop('occupied_cells', exc)
+        n = self.node_cfg
+        size = n.cell_size or n.resolution
+        lo = np.asarray(n.bounds_min) - size - n.robot_radius
+        hi = np.asarray(n.bounds_max) + size + n.robot_radius
+        inside = np.all((pts >= lo) & (pts <= hi), axis=1)
+        if not inside.all():
+            self.get_logger().info(f'occupied_cells: {int((~inside).sum())} points outside '
+                                   'the planning volume ignored')
+        obstacles = [Voxels(centers=pts[inside], size=float(size))] if inside.any() else []
+        self._topic_obstacles['occupied_cells'] = obstacles
+        self._rebuild_topic_world('occupied_cells')
+
+    def _on_markers(self, msg: MarkerArray):
+        try:
+            ops = conv.markers_to_operations(msg, self.node_cfg.frame_id,
+                                             self.node_cfg.max_markers_per_array)
+        except conv.ConversionError as exc:
+            return self._drop('obstacles', exc)
+        state = dict(self._marker_obstacles)
+        for op in ops:
+            if op[0] == 'deleteall':
+                state.clear()
+            elif op[0] == 'delete':
+                if state.pop(op[1], None) is None:
+                    self.get_logger().debug(f'obstacles: DELETE of unknown marker {op[1]}')
+            else:
+                state[op[1]] = op[2]
+        self._marker_obstacles = state
+        self._topic_obstacles['obstacles'] = [o for obs in state.values() for o in obs]
+        self._rebuild_topic_world('obstacles')
+
+    def _on_map(self, msg: OccupancyGrid):
+        n = self.node_cfg
+        try:
+            boxes = conv.grid_to_obstacles(msg, n.frame_id, n.map_height,
+                                           n.map_occupied_threshold, n.map_unknown_is_occupied)
+        except conv.ConversionError as exc:
+            return self._drop('map', exc)
+        self._topic_obstacles['map'] = boxes
+        self._rebuild_topic_world('map')
+
+    def _on_goal(self, msg: PoseStamped):
+        self._on_pose('goal_pose', msg)
+
+    def _on_start(self, msg: PoseStamped):
+        self._on_pose('start_pose', msg)
+
+    def _on_pose(self, topic, msg):
+        try:
+            self._check_pose(msg, orientation=topic == 'goal_pose')
+        except conv.ConversionError as exc:
+            self.get_logger().warning(f'{topic}: pose ignored: {exc}')
+            return
+        with self._state_lock:
+            if topic == 'goal_pose':
+                self._goal = msg
+            else:
+                self._start_pose = msg
+
+    def _check_pose(self, msg, orientation):
+        frame = msg.header.frame_id
+        if frame not in ('', self.node_cfg.frame_id):
+            raise conv.ConversionError(f'frame {frame!r} is not {self.node_cfg.frame_id!r}')
+        p = conv.point_of(msg.pose.position)
+        if orientation:
+            conv.quaternion_to_rpy(msg.pose.orientation)
+        return p
+
+    # ------------------------------------------------------------------ planning
+    def _on_make_plan(self, request, response):
+        with self._queue_cond:
+            if self._pending > self.node_cfg.max_queue:
+                why = (f'planner busy: {self._pending} requests running or waiting, max_queue '
+                       f'= {self.node_cfg.max_queue}')
+                self._report_failure('UNKNOWN', why)
+                response.plan = self._empty_path()
+                return response
+            self._pending += 1
+        try:
+            with self._plan_lock:
+                response.plan = self._plan_request(request)
+        except Exception as exc:  # noqa: BLE001 - a request never takes the node down
+            self.get_logger().error(f'make_plan failed: {type(exc).__name__}: {exc}')
+            self._report_failure('UNKNOWN', f'{type(exc).__name__}: {exc}')
+            response.plan = self._empty_path()
+        finally:
+            with self._queue_cond:
+                self._pending -= 1
+        return response
+
+    def _plan_request(self, request) -> Path:
+        try:
+            start = self._check_pose(request.start, orientation=False)
+        except conv.ConversionError as exc:
+            code = 'TF_ERROR' if 'frame' in str(exc) else 'START_OUTSIDE_MAP'
+            return self._fail(code, f'start: {exc}')
+        try:
+            goal = self._check_pose(request.goal, orientation=True)
+        except conv.ConversionError as exc:
+            code = ('TF_ERROR' if 'frame' in str(exc) else
+                    'GOAL_OUTSIDE_MAP' if 'position' in str(exc) else 'UNKNOWN')
+            return self._fail(code, f'goal: {exc}')
+        tol = float(request.tolerance)
+        if not math.isfinite(tol) or tol < 0:
+            self.get_logger().warning(f'make_plan: tolerance {tol} taken as 0')
+            tol = 0.0
+        path, _ = self._plan(start, goal, request.goal.pose.orientation, tol)
+        return path
+
+    def _on_timer(self):
+        if not self._plan_lock.acquire(blocking=False):
+            return                                   # a plan runs: try again next tick
+        try:
+            with self._state_lock:
+                goal_msg, start_msg = self._goal, self._start_pose
+            if goal_msg is None:
+                return
+            if self.node_cfg.start_source == 'parameter':
+                start = np.asarray(self.node_cfg.start, float)
+            elif start_msg is not None:
+                start = conv.point_of(start_msg.pose.position)
+            else:
+                return
+            goal = conv.point_of(goal_msg.pose.position)
+            key = (tuple(goal), tuple(start), self.world_revision)
+            if key == self._timer_state:
+                return                               # nothing changed since the last plan
+            self._timer_state = key
+            self._plan(start, goal, goal_msg.pose.orientation, 0.0, warm=True)
+        except Exception as exc:  # noqa: BLE001 - the timer never takes the node down
+            self.get_logger().error(f'replanning failed: {type(exc).__name__}: {exc}')
+        finally:
+            self._plan_lock.release()
+
+    def _planner_for(self, spec, revision):
+        cached = self._planner
+        if cached is not None and cached[0] == revision:
+            return cached[1]
+        planner = Planner(spec, self.planner_cfg, precompute=False)
+        self._planner = (revision, planner)
+        return planner
+
+    def _plan(self, start, goal, goal_orientation: Quaternion, tolerance, warm=False):
+        """Plan on the current world snapshot; publish; return (Path, PlanResult or None)."""
+        world = self._world
+        if world is None:
+            return self._fail('UNKNOWN', 'no world: set world_file or publish occupied_cells, '
+                              'obstacles or map'), None
+        spec, revision, source = world
+        cfg = self.planner_cfg.replace(goal_tolerance=float(tolerance))
+        try:
+            planner = self._planner_for(spec, revision)
+        except ValueError as exc:
+            return self._fail('UNKNOWN', f'world revision {revision} unusable: {exc}'), None
+        init = None
+        if warm and self._last_pheromone is not None and self._last_pheromone[0] == revision:
+            init = self._last_pheromone[1]
+        result = planner.plan(start, goal, cfg, initial_pheromone=init)
+        if result.pheromone is not None:
+            self._last_pheromone = (revision, result.pheromone)
+        code = _STATUS_CODE[result.status]
+        stamp = self.get_clock().now().to_msg()
+        path = (conv.path_to_msg(result.path, self.node_cfg.frame_id, stamp, goal_orientation)
+                if result.ok else self._empty_path())
+        if result.ok:
+            self.plan_pub.publish(path)
+        self.conv_pub.publish(conv.convergence_msg(result.history_best))
+        if result.status is PlanStatus.EXACT:
+            level, message = DiagnosticStatus.OK, (
+                f'{result.variant} path of {result.length:.3f} m, '
+                f'{result.gap_percent:.2f} % above the layered optimum')
+        elif result.status is PlanStatus.TIMEOUT and result.ok:
+            level, message = DiagnosticStatus.WARN, (
+                f'TIMEOUT: best path so far {result.length:.3f} m after '
+                f'{result.iterations} iterations')
+        else:
+            level, message = DiagnosticStatus.ERROR, f'{code}: {result.error}'
+            self.get_logger().warning(f'plan failed: {message}')
+        values = {
+            'status': result.status.value, 'error_code': code,
+            'error_code_value': ERROR_CODES[code], 'reason': result.error or '',
+            'variant': result.variant, 'length': result.length, 'optimum': result.optimum,
+            'gap_percent': result.gap_percent, 'iterations': result.iterations,
+            'best_iteration': result.best_iteration,
+            'planning_time_ms': 1e3 * result.planning_time_s, 'ants': result.ants,
+            'dead_ants': result.dead_ants, 'allowed_edges': result.allowed_edges,
+            'world_source': source, 'world_revision': revision, 'seed': result.seed,
+            'warm_start': init is not None,
+        }
+        self.diag_pub.publish(conv.diagnostics_msg(stamp, level, message, values))
+        if self.node_cfg.publish_markers:
+            self._publish_markers(spec, result.path if result.ok else None, start, goal)
+        self.plans_done += 1
+        return path, result
+
+    def _fail(self, code, why) -> Path:
+        self._report_failure(code, why)
+        return self._empty_path()
+
+    def _report_failure(self, code, why):
+        self.get_logger().warning(f'plan failed: {code}: {why}')
+        values = {'status': code, 'error_code': code, 'error_code_value': ERROR_CODES[code],
+                  'reason': why, 'world_source': self.world_source,
+                  'world_revision': self.world_revision}
+        self.diag_pub.publish(conv.diagnostics_msg(self.get_clock().now().to_msg(),
+                                                   DiagnosticStatus.ERROR, f'{code}: {why}',
+                                                   values))
+
+    def _empty_path(self) -> Path:
+        p = Path()
+        p.header.frame_id = self.node_cfg.frame_id
+        p.header.stamp = self.get_clock().now().to_msg()
+        return p
+
+    def _publish_markers(self, spec, path=None, start=None, goal=None):
+        try:
+            from .collision import TerrainField
+            from .world import Terrain
+            bmin, bmax = np.asarray(spec.bounds_min), np.asarray(spec.bounds_max)
+            fields_ = [TerrainField(o, bmin[:2], bmax[:2], spec.resolution)
+                       for o in spec.obstacles if isinstance(o, Terrain)]
+            self.marker_pub.publish(conv.world_markers(
+                spec, fields_, self.node_cfg.frame_id, self.get_clock().now().to_msg(),
+                path=path, start=start, goal=goal))
+        except Exception as exc:  # noqa: BLE001 - markers are best effort
+            self.get_logger().warning(f'markers not published: {exc}')
+
+
+def _normalise_args(argv):
+    """Accept ``--params-file F`` outside ``--ros-args`` by moving it inside."""
+    argv = list(argv)
+    out, extra, i = [], [], 0
+    inside = False
+    while i < len(argv):
+        a = argv[i]
+        if a == '--ros-args':
+            inside = True
+        elif a == '--':
+            inside = False
+        if not inside and a == '--params-file' and i + 1 < len(argv):
+            extra += ['--params-file', argv[i + 1]]
+            i += 2
+            continue
+        out.append(a)
+        i += 1
+    if extra:
+        out += ['--ros-args'] + extra
+    return out
+
+
+def main(args=None) -> int:
+    """Run the node until SIGINT or shutdown; returns the exit code."""
+    argv = _normalise_args(sys.argv if args is None else args)
+    rclpy.init(args=argv)
+    node = None
+    try:
+        node = AcoPlannerNode()
+        executor = MultiThreadedExecutor(num_threads=EXECUTOR_THREADS)
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
+

@@ -1,0 +1,88 @@
+# Every parameter of the aco_planner node at its default (generated from
+# aco_planner/params.py; test/test_node_params.py checks that they agree).
+aco_planner:
+  ros__parameters:
+    # planner: improved (fuzzy ACO, Eq. 1 with the distance factor and Eq. 2 with fuzzy Q), conventional (no distance factor, fixed Q) or exact (shortest path of the layered graph by dynamic programming)
+    variant: 'improved'
+    # ants per iteration
+    ants: 20
+    # maximum number of iterations (NC)
+    iterations: 100
+    # stop after this many iterations without a shorter best path (0: never)
+    stall_iterations: 15
+    # time limit of one plan [s]; on expiry the best path so far is returned with status TIMEOUT
+    max_planning_time: 5.0
+    # seed of the numpy.random.Generator that draws every random number
+    seed: 0
+    # pheromone evaporation rate of Eq. 2 (the paper: 0.7)
+    rho: 0.7
+    # initial pheromone on every point
+    tau0: 1.0
+    # upper end of the fuzzy Q universe [0, q_max]
+    q_max: 10.0
+    # the fixed Q of the conventional ACO
+    q_fixed: 5.0
+    # breakpoints of the NC S/M/B triangles as fractions of [0, iterations]
+    fuzzy_nc_points: [0.0, 0.5, 1.0]
+    # breakpoints of the d S/M/B triangles as fractions of [L, d_max_factor * L], L the straight-line distance
+    fuzzy_d_points: [0.0, 0.5, 1.0]
+    # breakpoints of the Q S/M/B triangles as fractions of [0, q_max]
+    fuzzy_q_points: [0.0, 0.5, 1.0]
+    # upper end of the d universe as a multiple of the straight-line distance (the paper: 200 / 20)
+    d_max_factor: 10.0
+    # Allowed-set window: the lateral offset in cells from one plane to the next (-1: the whole plane, as the paper reads)
+    max_lateral_step: 2
+    # axis perpendicular to the planes: x (the paper), y, z, or auto (the axis along which start and goal differ most)
+    sweep_axis: 'auto'
+    # drop from the Allowed sets the points from which the goal cannot be reached (beyond the paper: no ant dead-ends)
+    prune_dead_ends: true
+    # pheromone floor as a fraction of the largest pheromone, as in MAX-MIN ant systems (0: off, as in the paper)
+    tau_min_ratio: 0.02
+    # extra deposit on the best-so-far path, in units of one ant's deposit (0: off, as in the paper)
+    elitist_weight: 0.0
+    # improve each iteration's best ant to the shortest path within one cell of it before the deposit (beyond the paper)
+    local_search: true
+    # shorten the final path by FCL line-of-sight shortcuts (the result then leaves the layered graph)
+    shortcut: false
+    # if the goal is occupied, use the nearest free grid point within this distance [m] (3D)
+    goal_tolerance: 0.0
+    # refuse worlds whose grid has more points
+    max_grid_points: 4000000
+    # planner preset applied at startup under the parameters given explicitly: default (the best measured settings) or paper (the paper-faithful ones)
+    preset: 'default'
+    # frame of every input and output; messages in other frames are refused
+    frame_id: 'map'
+    # world YAML file; a bare name (no "/", no ".yaml") is a bundled world of config/worlds; empty: no world until a world topic delivers one
+    world_file: 'paper_terrain'
+    # lower corner of the planning volume for topic worlds [m]
+    bounds_min: [0.0, 0.0, 0.0]
+    # upper corner of the planning volume for topic worlds [m]
+    bounds_max: [20.0, 20.0, 20.0]
+    # grid spacing of topic worlds [m]
+    resolution: 1.0
+    # robot radius for topic worlds [m]
+    robot_radius: 0.0
+    # edge of the cells of occupied_cells [m] (0: resolution)
+    cell_size: 0.0
+    # height to which the 2D map is extruded [m]
+    map_height: 2.0
+    # OccupancyGrid values >= this are occupied
+    map_occupied_threshold: 65
+    # treat unknown (-1) map cells as occupied
+    map_unknown_is_occupied: false
+    # subscribe to the world topics volatile instead of the map convention (reliable, transient_local, depth 1)
+    world_topics_volatile: false
+    # start of timer replanning: the start_pose topic or the start parameter
+    start_source: 'topic'
+    # start [m] when start_source is parameter
+    start: [0.0, 10.0, 0.0]
+    # timer replanning period [s] (0: no timer)
+    replan_period: 1.0
+    # GetPlan requests that may wait while a plan runs; more are refused
+    max_queue: 4
+    # refuse occupied_cells clouds with more points
+    max_points_per_cloud: 1000000
+    # refuse obstacle MarkerArrays with more markers (list points counted)
+    max_markers_per_array: 100000
+    # publish ~/markers (obstacles, path, start and goal)
+    publish_markers: true
