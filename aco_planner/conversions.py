@@ -435,4 +435,3 @@ def message_from_yaml(path, msg_type):
     with open(path, encoding='utf-8') as fh:
         data = yaml.safe_load(fh)
     return fill_message(msg_type(), data or {})
-

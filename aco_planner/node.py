@@ -254,8 +254,8 @@ class AcoPlannerNode(Node):
                 else FsPath(name))
         spec = load_world(path)
         if spec.frame_id != ncfg.frame_id:
-            raise WorldError(f'{path}: field \'frame_id\': {spec.frame_id!r} is not the '
-                             f'node\'s frame_id {ncfg.frame_id!r}')
+            raise WorldError(f"{path}: field 'frame_id': {spec.frame_id!r} is not the "
+                             f"node's frame_id {ncfg.frame_id!r}")
         return spec
 
     def _topic_spec(self, obstacles) -> WorldSpec:
@@ -559,4 +559,3 @@ def main(args=None) -> int:
 
 if __name__ == '__main__':
     sys.exit(main())
-
