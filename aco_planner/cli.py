@@ -53,6 +53,10 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest='command', required=True)
     sub.add_parser('node', help='run the ROS 2 node (then: --ros-args -p name:=value, '
                    '--params-file FILE)', add_help=False)
+    sub.add_parser('demo', help='start the node, call GetPlan through ROS, write a PNG and a '
+                   'rosbag2', add_help=False)
+    sub.add_parser('node-bench', help="measure the node's overhead over the core",
+                   add_help=False)
 
     plan = sub.add_parser('plan', help='plan one path and print it')
     plan.add_argument('--world', default=None,
@@ -123,6 +127,12 @@ def main(argv=None) -> int:
         # the ROS node takes ROS arguments (--ros-args -p name:=value, --params-file F)
         from .node import main as node_main
         return node_main(['aco_planner_node'] + argv[1:])
+    if argv[:1] == ['demo']:
+        from .demo import main as demo_main
+        return demo_main(argv[1:])
+    if argv[:1] == ['node-bench']:
+        from .node_bench import main as bench_main
+        return bench_main(argv[1:])
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

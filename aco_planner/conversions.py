@@ -319,18 +319,40 @@ def _set_pose(m, centre, rpy=(0.0, 0.0, 0.0)):
     m.pose.orientation.w = w
 
 
-def world_markers(spec, terrains, frame_id, stamp, path=None, start=None, goal=None):
+def world_markers(spec, terrains, frame_id, stamp, path=None, start=None, goal=None,
+                  obstacles=None):
     """
     Return a MarkerArray of what the planner saw: obstacles, path, start and goal.
 
-    ``terrains`` are the collision world's TerrainField meshes (drawn as triangle lists).
-    The array starts with DELETEALL so that stale markers vanish.
+    ``terrains`` are the collision world's TerrainField meshes (drawn as triangle lists);
+    ``obstacles`` may pass the result of :func:`obstacle_markers` built earlier.  The array
+    starts with DELETEALL so that stale markers vanish.
     """
     out = MarkerArray()
     clear = Marker()
     clear.action = Marker.DELETEALL
     clear.header.frame_id = frame_id
     out.markers.append(clear)
+    out.markers.extend(obstacles if obstacles is not None
+                       else obstacle_markers(spec, terrains, frame_id, stamp))
+    if path is not None and len(path) > 1:
+        m = _marker('path', 0, Marker.LINE_STRIP, frame_id, stamp, (0.9, 0.1, 0.2, 1.0))
+        m.scale.x = 0.1 * spec.resolution + 0.02
+        m.points = [Point(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in path]
+        out.markers.append(m)
+    for ns, p, rgba in (('start', start, (0.1, 0.8, 0.2, 1.0)), ('goal', goal,
+                                                                 (0.1, 0.3, 0.9, 1.0))):
+        if p is not None:
+            m = _marker(ns, 0, Marker.SPHERE, frame_id, stamp, rgba)
+            _set_pose(m, p)
+            m.scale.x = m.scale.y = m.scale.z = 0.5 * spec.resolution + 0.1
+            out.markers.append(m)
+    return out
+
+
+def obstacle_markers(spec, terrains, frame_id, stamp):
+    """Return the markers of a world's obstacles (namespaces obstacles and terrain)."""
+    out = []
     grey = (0.6, 0.6, 0.65, 0.8)
     mid = 0
     for obs in spec.obstacles:
@@ -354,26 +376,14 @@ def world_markers(spec, terrains, frame_id, stamp, path=None, start=None, goal=N
                         for p in obs.centers]
         elif isinstance(obs, Terrain):
             continue
-        out.markers.append(m)
+        out.append(m)
         mid += 1
     for field in terrains:
         m = _marker('terrain', mid, Marker.TRIANGLE_LIST, frame_id, stamp, (0.45, 0.6, 0.35, 1))
         m.scale.x = m.scale.y = m.scale.z = 1.0
         m.points = _terrain_triangles(field, spec)
-        out.markers.append(m)
+        out.append(m)
         mid += 1
-    if path is not None and len(path) > 1:
-        m = _marker('path', 0, Marker.LINE_STRIP, frame_id, stamp, (0.9, 0.1, 0.2, 1.0))
-        m.scale.x = 0.1 * spec.resolution + 0.02
-        m.points = [Point(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in path]
-        out.markers.append(m)
-    for ns, p, rgba in (('start', start, (0.1, 0.8, 0.2, 1.0)), ('goal', goal,
-                                                                 (0.1, 0.3, 0.9, 1.0))):
-        if p is not None:
-            m = _marker(ns, 0, Marker.SPHERE, frame_id, stamp, rgba)
-            _set_pose(m, p)
-            m.scale.x = m.scale.y = m.scale.z = 0.5 * spec.resolution + 0.1
-            out.markers.append(m)
     return out
 
 
@@ -428,6 +438,26 @@ def _element_class(msg, key):
     vt = t.value_type
     mod = importlib.import_module('.'.join(vt.namespaces))
     return getattr(mod, vt.name)
+
+
+def message_to_dict(msg):
+    """Return the fields of a message as plain Python values (the inverse of fill_message)."""
+    out = {}
+    for key in msg.get_fields_and_field_types():
+        v = getattr(msg, key)
+        if hasattr(v, 'get_fields_and_field_types'):
+            out[key] = message_to_dict(v)
+        elif isinstance(v, (list, tuple)) and v and hasattr(v[0], 'get_fields_and_field_types'):
+            out[key] = [message_to_dict(x) for x in v]
+        elif isinstance(v, (bytes, bytearray)):
+            out[key] = list(v)
+        elif hasattr(v, 'tolist'):
+            out[key] = v.tolist()
+        elif isinstance(v, (list, tuple)):
+            out[key] = list(v)
+        else:
+            out[key] = v
+    return out
 
 
 def message_from_yaml(path, msg_type):

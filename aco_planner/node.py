@@ -15,6 +15,7 @@ snapshot; the plan in progress keeps the one it started with.
 from dataclasses import fields
 import math
 from pathlib import Path as FsPath
+import queue
 import sys
 import threading
 
@@ -27,6 +28,7 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
                                 SetParametersResult)
 import rclpy
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -35,10 +37,11 @@ from std_msgs.msg import Float64MultiArray
 from visualization_msgs.msg import MarkerArray
 
 from . import conversions as conv
+from .collision import TerrainField
 from .params import NodeConfig, PlannerConfig, PRESETS, schema
 from .planner import Planner
 from .result import PlanStatus
-from .world import bundled_world_path, load_world, Voxels, WorldError, WorldSpec
+from .world import bundled_world_path, load_world, Terrain, Voxels, WorldError, WorldSpec
 
 NODE_NAME = 'aco_planner'
 EXECUTOR_THREADS = 68            # max_queue (<= 64) waiting requests + world + timer + spare
@@ -100,8 +103,14 @@ class AcoPlannerNode(Node):
         self._names = {}
         for cls in (PlannerConfig, NodeConfig):
             for name, default, description, meta in schema(cls):
-                self.declare_parameter(name, _ros_value(default),
-                                       _descriptor(name, default, description, meta))
+                desc = _descriptor(name, default, description, meta)
+                try:
+                    self.declare_parameter(name, _ros_value(default), desc)
+                except (InvalidParameterValueException, InvalidParameterTypeException) as exc:
+                    # a bad value from the command line or a parameters file: keep the default
+                    self.get_logger().error(f'parameter {name}: {exc}; using the default '
+                                            f'{_ros_value(default)!r}')
+                    self.declare_parameter(name, _ros_value(default), desc, ignore_override=True)
                 self._names[name] = (cls, default)
         self.planner_cfg, self.node_cfg = self._initial_configs()
 
@@ -118,6 +127,11 @@ class AcoPlannerNode(Node):
         self._start_pose = None
         self._timer_state = None                  # (goal key, start key, revision)
         self._last_pheromone = None               # (revision, array) for warm starts
+        self._obstacle_markers = None             # (WorldSpec, [Marker]) built once a world
+        self._outbox = queue.Queue()              # publications that follow an answer
+        self._publisher = threading.Thread(target=self._publish_loop, name='aco_publisher',
+                                           daemon=True)
+        self._publisher.start()
         self.plans_done = 0
 
         self._io_group = MutuallyExclusiveCallbackGroup()
@@ -265,9 +279,19 @@ class AcoPlannerNode(Node):
                          frame_id=n.frame_id, obstacles=tuple(obstacles), source='topics')
 
     def _set_world(self, spec: WorldSpec, source: str):
+        planner = None
+        if source == 'file':
+            # loaded once: build the collision world and Allowed sets now, not on the first
+            # request (topic worlds, which may change often, are built on their first plan)
+            try:
+                planner = Planner(spec, self.planner_cfg)
+            except ValueError as exc:
+                self.get_logger().error(f'world from {spec.source} unusable: {exc}')
         with self._state_lock:
             self._revision += 1
             self._world = (spec, self._revision, source)
+            if planner is not None:
+                self._planner = (self._revision, planner)
         self.get_logger().info(f'world revision {self._revision} from {source}: '
                                f'{len(spec.obstacles)} obstacle entries')
         if self.node_cfg.publish_markers:
@@ -454,7 +478,6 @@ class AcoPlannerNode(Node):
                 if result.ok else self._empty_path())
         if result.ok:
             self.plan_pub.publish(path)
-        self.conv_pub.publish(conv.convergence_msg(result.history_best))
         if result.status is PlanStatus.EXACT:
             level, message = DiagnosticStatus.OK, (
                 f'{result.variant} path of {result.length:.3f} m, '
@@ -477,11 +500,39 @@ class AcoPlannerNode(Node):
             'world_source': source, 'world_revision': revision, 'seed': result.seed,
             'warm_start': init is not None,
         }
-        self.diag_pub.publish(conv.diagnostics_msg(stamp, level, message, values))
-        if self.node_cfg.publish_markers:
-            self._publish_markers(spec, result.path if result.ok else None, start, goal)
+        markers = self.node_cfg.publish_markers
+
+        def publish_rest():
+            self.conv_pub.publish(conv.convergence_msg(result.history_best))
+            self.diag_pub.publish(conv.diagnostics_msg(stamp, level, message, values))
+            if markers:
+                self._publish_markers(spec, result.path if result.ok else None, start, goal)
+        # the answer goes out first; convergence, diagnostics and markers follow it
+        self._outbox.put(publish_rest)
         self.plans_done += 1
         return path, result
+
+    def _publish_loop(self):
+        while True:
+            job = self._outbox.get()
+            if job is None:
+                return
+            try:
+                job()
+            except Exception as exc:  # noqa: BLE001 - a failed publication is only logged
+                self.get_logger().warning(f'publication failed: {exc}')
+
+    def flush(self, timeout=5.0):
+        """Wait until the publications queued by finished plans are out."""
+        done = threading.Event()
+        self._outbox.put(done.set)
+        return done.wait(timeout)
+
+    def destroy_node(self):
+        """Stop the publisher thread, then destroy the node."""
+        self._outbox.put(None)
+        self._publisher.join(timeout=2.0)
+        return super().destroy_node()
 
     def _fail(self, code, why) -> Path:
         self._report_failure(code, why)
@@ -504,14 +555,17 @@ class AcoPlannerNode(Node):
 
     def _publish_markers(self, spec, path=None, start=None, goal=None):
         try:
-            from .collision import TerrainField
-            from .world import Terrain
-            bmin, bmax = np.asarray(spec.bounds_min), np.asarray(spec.bounds_max)
-            fields_ = [TerrainField(o, bmin[:2], bmax[:2], spec.resolution)
-                       for o in spec.obstacles if isinstance(o, Terrain)]
+            cached = self._obstacle_markers
+            if cached is None or cached[0] is not spec:
+                bmin, bmax = np.asarray(spec.bounds_min), np.asarray(spec.bounds_max)
+                fields_ = [TerrainField(o, bmin[:2], bmax[:2], spec.resolution)
+                           for o in spec.obstacles if isinstance(o, Terrain)]
+                cached = (spec, conv.obstacle_markers(spec, fields_, self.node_cfg.frame_id,
+                                                      self.get_clock().now().to_msg()))
+                self._obstacle_markers = cached
             self.marker_pub.publish(conv.world_markers(
-                spec, fields_, self.node_cfg.frame_id, self.get_clock().now().to_msg(),
-                path=path, start=start, goal=goal))
+                spec, (), self.node_cfg.frame_id, self.get_clock().now().to_msg(),
+                path=path, start=start, goal=goal, obstacles=cached[1]))
         except Exception as exc:  # noqa: BLE001 - markers are best effort
             self.get_logger().warning(f'markers not published: {exc}')
 

@@ -1,5 +1,6 @@
 """Shared fixtures: the bundled world files."""
 
+import os
 from pathlib import Path
 
 import pytest
@@ -13,3 +14,15 @@ def world_path():
     def get(name):
         return WORLDS / f'{name}.yaml'
     return get
+
+
+def _ros_environment():
+    """Keep DDS discovery on this machine and away from other test runs."""
+    import random
+    import sys
+    os.environ.setdefault('AMENT_PREFIX_PATH', sys.prefix)
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    os.environ.setdefault('ROS_DOMAIN_ID', str(random.randint(100, 199)))
+
+
+_ros_environment()

@@ -1,0 +1,113 @@
+"""
+``python -m aco_planner demo``: the node as a user runs it, end to end.
+
+Starts the node as its own process on the default world with ``config/aco_planner.yaml``,
+sends one GetPlan request through ROS, prints the answer's summary, writes a PNG of the path
+and the convergence curve, records ``/plan`` and ``/diagnostics`` into a rosbag2 (MCAP) with
+the ``rosbags`` library, and stops the node with SIGINT.
+"""
+
+import argparse
+import os
+from pathlib import Path as FsPath
+import random
+import shutil
+import sys
+
+import numpy as np
+
+ROOT = FsPath(__file__).resolve().parent.parent
+
+
+def main(argv=None) -> int:
+    """Run the demo; returns 0 when the node answered with a path and exited cleanly."""
+    parser = argparse.ArgumentParser(prog='python -m aco_planner demo', description=__doc__)
+    parser.add_argument('--out', default='out', help='output directory (default: out)')
+    parser.add_argument('--params-file', default=str(ROOT / 'config' / 'aco_planner.yaml'))
+    parser.add_argument('--start', nargs=3, type=float, default=[0.0, 10.0, 0.0])
+    parser.add_argument('--goal', nargs=3, type=float, default=[20.0, 8.0, 0.0])
+    args = parser.parse_args(argv)
+
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.serialization import deserialize_message
+    from std_msgs.msg import Float64MultiArray
+
+    from .conversions import path_points
+    from .ros_client import diag_values, MSG_TYPES, NodeProcess, PlanClient, ros_env, write_bag
+    import rclpy
+
+    out = FsPath(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    domain = int(os.environ.get('ROS_DOMAIN_ID', random.randint(100, 199)))
+    env = ros_env(domain)
+    for key in ('AMENT_PREFIX_PATH', 'ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE'):
+        os.environ[key] = env[key]          # this process is the client
+    log = out / 'node.log'
+    topics = ('/plan', '/diagnostics', '/aco_planner/convergence')
+    with NodeProcess(['--params-file', args.params_file], log_path=log, env=env) as node:
+        rclpy.init()
+        client = PlanClient(record=topics)
+        try:
+            if not client.wait_for_service(60.0):
+                print(f'error: the node did not offer its service (see {log})', file=sys.stderr)
+                return 1
+            path, seconds = client.call(args.start, args.goal)
+            client.wait_for('/diagnostics', 1, 5.0)
+            client.wait_for('/aco_planner/convergence', 1, 5.0)
+            client.spin_for(0.2)
+        finally:
+            client.close()
+            rclpy.try_shutdown()
+        code, stop_s = node.stop()
+    if path is None:
+        print('error: no answer from the node', file=sys.stderr)
+        return 1
+    diag = diag_values(deserialize_message(client.received['/diagnostics'][-1][1],
+                                           DiagnosticArray))
+    conv = client.received['/aco_planner/convergence']
+    history = (list(deserialize_message(conv[-1][1], Float64MultiArray).data) if conv else [])
+    pts = path_points(path)
+    print(f"status {diag.get('status')} ({diag.get('error_code')}), {len(pts)} poses in "
+          f'{path.header.frame_id!r}')
+    print(f"length {diag.get('length')} m, layered optimum {diag.get('optimum')} m, gap "
+          f"{diag.get('gap_percent')} %, {diag.get('iterations')} iterations (best at "
+          f"{diag.get('best_iteration')}), {diag.get('dead_ants')} dead ants")
+    print(f"planning {diag.get('planning_time_ms')} ms in the node, round trip "
+          f'{1e3 * seconds:.1f} ms; world {diag.get("world_source")} revision '
+          f"{diag.get('world_revision')}")
+    png = out / 'plan.png'
+    _plot(pts, history, diag, png)
+    bag = out / 'plan_bag'
+    if bag.exists():
+        shutil.rmtree(bag)
+    write_bag(bag, {t: client.received[t] for t in ('/plan', '/diagnostics')}, MSG_TYPES)
+    print(f'wrote {png} and {bag} (MCAP: /plan {len(client.received["/plan"])} message(s), '
+          f'/diagnostics {len(client.received["/diagnostics"])})')
+    print(f'node stopped by SIGINT: exit code {code} after {stop_s:.2f} s')
+    return 0 if (len(pts) and code == 0) else 1
+
+
+def _plot(pts, history, diag, filename):
+    from .planner import Planner
+    from .plotting import _pyplot, draw_path, draw_world
+    from .world import bundled_world_path, load_world
+    plt = _pyplot()
+    planner = Planner(load_world(bundled_world_path()), precompute=False)
+    fig = plt.figure(figsize=(12, 5.2))
+    ax = fig.add_subplot(1, 2, 1, projection='3d')
+    draw_world(ax, planner)
+    draw_path(ax, pts, label=f"/plan: {diag.get('length')} m")
+    ax.set_title(f"aco_planner node: {diag.get('status')}")
+    ax.legend(loc='upper left')
+    ax2 = fig.add_subplot(1, 2, 2)
+    h = np.array(history, dtype=float)
+    ax2.plot(np.arange(1, len(h) + 1), h, label='best so far (~/convergence)')
+    if diag.get('optimum'):
+        ax2.axhline(float(diag['optimum']), color='k', ls='--', lw=1, label='layered optimum')
+    ax2.set_xlabel('iteration (NC)')
+    ax2.set_ylabel('path length [m]')
+    ax2.grid(alpha=0.3)
+    ax2.legend()
+    fig.tight_layout()
+    fig.savefig(filename, dpi=110)
+    plt.close(fig)

@@ -1,0 +1,207 @@
+"""
+Using the node from another process: start it, call GetPlan, record topics to a rosbag2.
+
+Used by ``python -m aco_planner demo``, ``python -m aco_planner node-bench`` and the tests.
+Round trips use ``client.call_async`` and ``executor.spin_once`` (flat in time, unlike
+``spin_until_future_complete`` in this rclpy).
+"""
+
+import os
+from pathlib import Path as FsPath
+import signal
+import subprocess
+import sys
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+from nav_msgs.msg import Path
+from nav_msgs.srv import GetPlan
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+from std_msgs.msg import Float64MultiArray
+from visualization_msgs.msg import MarkerArray
+
+MSG_TYPES = {'/plan': 'nav_msgs/msg/Path', '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
+             '/aco_planner/convergence': 'std_msgs/msg/Float64MultiArray'}
+
+
+def ros_env(domain_id=None):
+    """Return an environment for ROS processes on this machine only."""
+    env = dict(os.environ)
+    env.setdefault('AMENT_PREFIX_PATH', sys.prefix)
+    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    if domain_id is not None:
+        env['ROS_DOMAIN_ID'] = str(domain_id)
+    return env
+
+
+class NodeProcess:
+    """
+    The node as its own process; a context manager that stops it with SIGINT.
+
+    ``command`` defaults to ``python -m aco_planner node``; ``ros_args`` follow
+    ``--ros-args``.  The process output goes to ``log_path``.
+    """
+
+    def __init__(self, ros_args=(), command=None, log_path=None, env=None):
+        self.command = list(command or [sys.executable, '-m', 'aco_planner', 'node'])
+        self.args = ['--ros-args', *ros_args] if ros_args else []
+        self.log_path = log_path
+        self.env = env or ros_env()
+        self.proc = None
+        self._log = None
+
+    def __enter__(self):
+        """Start the process."""
+        self._log = (open(self.log_path, 'w', encoding='utf-8') if self.log_path
+                     else subprocess.DEVNULL)
+        self.proc = subprocess.Popen(self.command + self.args, env=self.env, stdout=self._log,
+                                     stderr=subprocess.STDOUT,
+                                     cwd=str(FsPath(__file__).resolve().parent.parent))
+        return self
+
+    def stop(self, timeout=5.0):
+        """SIGINT, then SIGKILL after ``timeout`` s; return (exit code, seconds to exit)."""
+        if self.proc is None or self.proc.poll() is not None:
+            return (None if self.proc is None else self.proc.returncode), 0.0
+        t0 = time.perf_counter()
+        self.proc.send_signal(signal.SIGINT)
+        try:
+            code = self.proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            code = self.proc.wait()
+        return code, time.perf_counter() - t0
+
+    def __exit__(self, *exc):
+        """Stop the process and close its log."""
+        self.stop()
+        if self._log not in (None, subprocess.DEVNULL):
+            self._log.close()
+
+
+class PlanClient:
+    """
+    A client node: GetPlan calls, and the node's ``plan`` and ``/diagnostics`` as raw CDR.
+
+    ``received`` maps each topic to a list of (receive time [ns], raw bytes).
+    """
+
+    def __init__(self, node_name='aco_planner_client', service='/aco_planner/make_plan',
+                 plan_topic='/plan', record=('/plan', '/diagnostics'), context=None):
+        if context is None and not rclpy.ok():
+            rclpy.init()
+        self.node = Node(node_name, context=context)
+        self.client = self.node.create_client(GetPlan, service)
+        self.executor = SingleThreadedExecutor(context=context)
+        self.executor.add_node(self.node)
+        self.received = {t: [] for t in record}
+        types = {'/plan': Path, plan_topic: Path, '/diagnostics': DiagnosticArray,
+                 '/aco_planner/convergence': Float64MultiArray,
+                 '/aco_planner/markers': MarkerArray}
+        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE)
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        for topic in record:
+            self.node.create_subscription(
+                types[topic], topic,
+                lambda raw, t=topic: self.received[t].append((time.time_ns(), raw)),
+                latched if topic.endswith('/markers') else qos, raw=True)
+
+    def messages(self, topic, msg_type):
+        """Return the messages received on ``topic``, deserialised."""
+        return [deserialize_message(raw, msg_type) for _, raw in self.received[topic]]
+
+    def wait_for_service(self, timeout=30.0) -> bool:
+        """Spin until the service is ready; return whether it is."""
+        deadline = time.monotonic() + timeout
+        while not self.client.service_is_ready():
+            if time.monotonic() > deadline:
+                return False
+            self.executor.spin_once(timeout_sec=0.05)
+        return True
+
+    def call(self, start, goal, tolerance=0.0, frame_id='map', timeout=30.0):
+        """Call GetPlan from ``start`` to ``goal`` [m]; return (Path or None, seconds)."""
+        req = GetPlan.Request()
+        for pose, p in ((req.start, start), (req.goal, goal)):
+            pose.header.frame_id = frame_id
+            pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = map(float, p)
+            pose.pose.orientation.w = 1.0
+        req.tolerance = float(tolerance)
+        return self.call_request(req, timeout)
+
+    def call_request(self, req, timeout=30.0):
+        """Send a prepared GetPlan request; return (Path or None on timeout, seconds)."""
+        t0 = time.perf_counter()
+        future = self.client.call_async(req)
+        deadline = time.monotonic() + timeout
+        while not future.done():
+            if time.monotonic() > deadline:
+                self.client.remove_pending_request(future)
+                return None, time.perf_counter() - t0
+            self.executor.spin_once(timeout_sec=0.01)
+        return future.result().plan, time.perf_counter() - t0
+
+    def spin_for(self, seconds):
+        """Spin the client for a while (to receive topics)."""
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.01)
+
+    def wait_for(self, topic, count, timeout=10.0) -> bool:
+        """Spin until ``count`` messages of ``topic`` arrived; return whether they did."""
+        deadline = time.monotonic() + timeout
+        while len(self.received[topic]) < count:
+            if time.monotonic() > deadline:
+                return False
+            self.executor.spin_once(timeout_sec=0.02)
+        return True
+
+    def diagnostics(self):
+        """Return the received DiagnosticArray messages, deserialised."""
+        return [deserialize_message(raw, DiagnosticArray)
+                for _, raw in self.received.get('/diagnostics', [])]
+
+    def close(self):
+        """Destroy the client node."""
+        self.executor.remove_node(self.node)
+        self.node.destroy_node()
+
+
+def diag_values(msg: DiagnosticArray) -> dict:
+    """Return the KeyValues of the first status of a DiagnosticArray as a dict."""
+    return {kv.key: kv.value for kv in msg.status[0].values}
+
+
+def write_bag(path, received, types):
+    """
+    Write raw CDR messages into a rosbag2 (MCAP) directory with the rosbags library.
+
+    ``received`` maps topic -> [(timestamp ns, bytes)], ``types`` topic -> 'pkg/msg/Type'.
+    """
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import get_typestore, Stores
+    store = get_typestore(Stores.ROS2_JAZZY)
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        for topic, items in received.items():
+            conn = writer.add_connection(topic, types[topic], typestore=store)
+            for stamp, raw in items:
+                writer.write(conn, stamp, bytes(raw))
+
+
+def read_bag(path):
+    """Return {topic: [deserialised message, ...]} of a rosbag2 directory (rosbags types)."""
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import get_typestore, Stores
+    store = get_typestore(Stores.ROS2_JAZZY)
+    out = {}
+    with Reader(path) as reader:
+        for conn, _, raw in reader.messages():
+            out.setdefault(conn.topic, []).append(
+                store.deserialize_cdr(raw, conn.msgtype))
+    return out

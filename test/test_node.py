@@ -1,0 +1,343 @@
+"""The node in process, with real publishers, subscribers and service clients."""
+
+import math
+from pathlib import Path
+import threading
+import time
+
+from aco_planner.collision import CollisionWorld
+from aco_planner.conversions import message_from_yaml, path_points, points_to_cloud
+from aco_planner.node import AcoPlannerNode
+from aco_planner.ros_client import diag_values, PlanClient
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import OccupancyGrid, Path as PathMsg
+from nav_msgs.srv import GetPlan
+import numpy as np
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import MultiThreadedExecutor
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import PointCloud2
+from std_msgs.msg import Float64MultiArray
+from visualization_msgs.msg import Marker, MarkerArray
+
+EXAMPLES = Path(__file__).resolve().parent.parent / 'msg_examples'
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+TOPICS = ('/plan', '/diagnostics', '/aco_planner/convergence', '/aco_planner/markers')
+
+
+class Harness:
+    """A node spinning in a thread and a client node driven by the test."""
+
+    def __init__(self, **params):
+        self.ctx = Context()
+        rclpy.init(context=self.ctx)
+        overrides = [Parameter(k, value=v) for k, v in params.items()]
+        self.node = AcoPlannerNode(context=self.ctx, parameter_overrides=overrides)
+        self.executor = MultiThreadedExecutor(num_threads=8, context=self.ctx)
+        self.executor.add_node(self.node)
+        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self.thread.start()
+        self.client = PlanClient(record=TOPICS, context=self.ctx)
+        self.pubs = {}
+        assert self.client.wait_for_service(20.0)
+
+    def publish(self, topic, msg_type, msg):
+        if topic not in self.pubs:
+            qos = LATCHED if topic in ('occupied_cells', 'obstacles', 'map') else 10
+            self.pubs[topic] = self.client.node.create_publisher(msg_type, '/' + topic, qos)
+        before = self.node.world_revision
+        self.pubs[topic].publish(msg)
+        return before
+
+    def wait_world(self, before, timeout=10.0):
+        deadline = time.monotonic() + timeout
+        while self.node.world_revision == before:
+            assert time.monotonic() < deadline, 'world not updated'
+            self.client.spin_for(0.02)
+
+    def plan(self, start, goal, tolerance=0.0, frame='map'):
+        n = len(self.client.received['/diagnostics'])
+        path, _ = self.client.call(start, goal, tolerance, frame)
+        assert path is not None, 'no answer'
+        self.node.flush()
+        assert self.client.wait_for('/diagnostics', n + 1, 10.0)
+        return path, diag_values(self.client.diagnostics()[-1])
+
+    def close(self):
+        self.client.close()
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.ctx)
+
+
+@pytest.fixture
+def harness():
+    made = []
+
+    def make(**params):
+        params.setdefault('replan_period', 0.0)
+        h = Harness(**params)
+        made.append(h)
+        return h
+    yield make
+    for h in made:
+        h.close()
+
+
+def assert_free(spec_or_world, pts):
+    world = spec_or_world if isinstance(spec_or_world, CollisionWorld) else \
+        CollisionWorld(spec_or_world)
+    assert world.segments_free_reference(pts[:-1], pts[1:]).all()
+
+
+def test_make_plan_on_the_default_world(harness):
+    h = harness()
+    path, diag = h.plan([0, 10, 0], [20, 8, 0])
+    pts = path_points(path)
+    assert path.header.frame_id == 'map' and len(pts) == 21
+    np.testing.assert_allclose(pts[0], [0, 10, 0])
+    np.testing.assert_allclose(pts[-1], [20, 8, 0])
+    for p in path.poses:
+        q = p.pose.orientation
+        assert math.isclose(q.x ** 2 + q.y ** 2 + q.z ** 2 + q.w ** 2, 1.0, rel_tol=1e-6)
+    # each pose but the last faces the next point: its x axis is the direction of travel
+    q = path.poses[0].pose.orientation
+    yaw = math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y ** 2 + q.z ** 2))
+    d = pts[1] - pts[0]
+    assert yaw == pytest.approx(math.atan2(d[1], d[0]), abs=1e-6)
+    assert diag['status'] == 'EXACT' and diag['error_code'] == 'NONE'
+    assert diag['world_source'] == 'file' and diag['variant'] == 'improved'
+    for key in ('length', 'optimum', 'gap_percent', 'iterations', 'best_iteration',
+                'planning_time_ms', 'ants', 'dead_ants', 'allowed_edges', 'world_source'):
+        assert key in diag
+    assert float(diag['length']) == pytest.approx(float(diag['optimum']), rel=0.02)
+    assert h.client.wait_for('/plan', 1) and h.client.wait_for('/aco_planner/convergence', 1)
+    conv = h.client.messages('/aco_planner/convergence', Float64MultiArray)[-1]
+    assert len(conv.data) == int(diag['iterations'])
+    assert h.client.wait_for('/aco_planner/markers', 2)     # the world's, then the plan's
+    markers = h.client.messages('/aco_planner/markers', MarkerArray)[-1].markers
+    kinds = {(m.ns, m.type) for m in markers}
+    assert ('terrain', Marker.TRIANGLE_LIST) in kinds and ('path', Marker.LINE_STRIP) in kinds
+    assert markers[0].action == Marker.DELETEALL
+
+
+def test_last_pose_takes_the_goal_orientation(harness):
+    h = harness()
+    req = message_from_yaml(EXAMPLES / 'get_plan_request.yaml', GetPlan.Request)
+    req.goal.pose.orientation.z, req.goal.pose.orientation.w = 0.6, 0.8
+    path, _ = h.client.call_request(req)
+    o = path.poses[-1].pose.orientation
+    assert (o.z, o.w) == pytest.approx((0.6, 0.8))
+
+
+def test_world_from_occupied_cells(harness):
+    h = harness(world_file='')
+    empty, diag = h.plan([0, 10, 10], [20, 10, 10])
+    assert not empty.poses and 'no world' in diag['reason']
+    cloud = message_from_yaml(EXAMPLES / 'occupied_cells.yaml', PointCloud2)
+    h.wait_world(h.publish('occupied_cells', PointCloud2, cloud))
+    path, diag = h.plan([0, 10, 10], [20, 10, 10])
+    assert diag['world_source'] == 'occupied_cells' and diag['status'] == 'EXACT'
+    pts = path_points(path)
+    spec = h.node._world[0]
+    assert_free(spec, pts)
+    assert float(diag['length']) > 20.0          # the wall piece forces a detour
+
+
+def test_world_from_markers_with_delete(harness):
+    h = harness(world_file='')
+    ma = message_from_yaml(EXAMPLES / 'obstacles.yaml', MarkerArray)
+    h.wait_world(h.publish('obstacles', MarkerArray, ma))
+    spec = h.node._world[0]
+    assert len(spec.obstacles) == 3 + 1 + 2      # CUBE_LIST -> one voxels entry, SPHERE_LIST -> 2
+    path, diag = h.plan([0, 10, 10], [20, 10, 10])
+    assert diag['world_source'] == 'obstacles' and path.poses
+    assert_free(spec, path_points(path))
+    h.wait_world(h.publish('obstacles', MarkerArray,
+                           message_from_yaml(EXAMPLES / 'obstacles_delete.yaml', MarkerArray)))
+    assert len(h.node._world[0].obstacles) == 5
+    clear = MarkerArray(markers=[Marker(action=Marker.DELETEALL)])
+    h.wait_world(h.publish('obstacles', MarkerArray, clear))
+    assert h.node._world[0].obstacles == ()
+    _, diag = h.plan([0, 10, 10], [20, 10, 10])
+    assert float(diag['length']) == pytest.approx(20.0)
+
+
+def test_world_from_map(harness):
+    h = harness(world_file='', bounds_max=[19.0, 19.0, 1.0], map_height=2.0)
+    grid = message_from_yaml(EXAMPLES / 'map.yaml', OccupancyGrid)
+    h.wait_world(h.publish('map', OccupancyGrid, grid))
+    path, diag = h.plan([2, 5, 0.5], [18, 5, 0.5])
+    pts = path_points(path)
+    assert diag['world_source'] == 'map' and len(pts)
+    assert pts[:, 1].max() >= 15.0               # around the wall's open end at y = 15
+    assert_free(h.node._world[0], pts)
+
+
+@pytest.mark.parametrize('topic, msg_type, make', [
+    ('occupied_cells', PointCloud2,
+     lambda: points_to_cloud([[1, 1, 1], [float('nan'), 1, 1]], 'map')),
+    ('occupied_cells', PointCloud2, lambda: points_to_cloud([[1, 1, 1]], 'odom')),
+    ('occupied_cells', PointCloud2,
+     lambda: _truncated(points_to_cloud([[1, 1, 1], [2, 2, 2]], 'map'))),
+    ('obstacles', MarkerArray, lambda: _marker_array(scale=0.0)),
+    ('obstacles', MarkerArray, lambda: _marker_array(frame='odom')),
+    ('obstacles', MarkerArray, lambda: _marker_array(quat_w=0.0)),
+    ('obstacles', MarkerArray, lambda: _marker_array(mtype=Marker.ARROW)),
+    ('map', OccupancyGrid, lambda: _grid(data=[0, 0, 0])),
+    ('map', OccupancyGrid, lambda: _grid(data=[0, 0, 0, 101])),
+    ('map', OccupancyGrid, lambda: _grid(resolution=0.0)),
+])
+def test_bad_messages_are_dropped_and_the_world_kept(harness, topic, msg_type, make):
+    h = harness()
+    before = h.node.world_revision
+    h.publish(topic, msg_type, make())
+    h.client.spin_for(0.4)
+    assert h.node.world_revision == before and h.node.world_source == 'file'
+    path, diag = h.plan([0, 10, 0], [20, 8, 0])
+    assert path.poses and diag['status'] == 'EXACT'
+
+
+def _truncated(cloud):
+    cloud.data = bytes(cloud.data)[:-4]
+    return cloud
+
+
+def _marker_array(scale=1.0, frame='map', quat_w=1.0, mtype=Marker.CUBE):
+    m = Marker()
+    m.header.frame_id = frame
+    m.type = mtype
+    m.pose.position.x = m.pose.position.y = m.pose.position.z = 5.0
+    m.pose.orientation.w = quat_w
+    m.scale.x = m.scale.y = m.scale.z = scale
+    return MarkerArray(markers=[m])
+
+
+def _grid(data=(0, 0, 0, 0), resolution=1.0):
+    g = OccupancyGrid()
+    g.header.frame_id = 'map'
+    g.info.width = g.info.height = 2
+    g.info.resolution = resolution
+    g.info.origin.orientation.w = 1.0
+    g.data = list(data)
+    return g
+
+
+@pytest.mark.parametrize('start, goal, tol, frame, code', [
+    ([-5, 10, 0], [20, 8, 0], 0.0, 'map', 'START_OUTSIDE_MAP'),
+    ([0, 10, 0], [20, 8, 30], 0.0, 'map', 'GOAL_OUTSIDE_MAP'),
+    ([10, 7, 1], [20, 8, 0], 0.0, 'map', 'START_OCCUPIED'),
+    ([0, 10, 0], [10, 7, 1], 0.0, 'map', 'GOAL_OCCUPIED'),
+    ([0, 10, 0], [20, 8, 0], 0.0, 'odom', 'TF_ERROR'),
+    ([float('nan'), 10, 0], [20, 8, 0], 0.0, 'map', 'START_OUTSIDE_MAP'),
+])
+def test_failures_answer_an_empty_path_with_a_code(harness, start, goal, tol, frame, code):
+    h = harness()
+    path, diag = h.plan(start, goal, tolerance=tol, frame=frame)
+    assert not path.poses
+    assert diag['error_code'] == code and diag['reason']
+
+
+def test_goal_tolerance_through_the_service(harness):
+    h = harness()
+    # (10, 7, 1) lies deep in the hill (h ~ 7); the surface is within 7 m straight up
+    path, diag = h.plan([0, 10, 0], [10, 7, 1], tolerance=7.0)
+    assert path.poses and diag['status'] == 'EXACT'
+    end = path_points(path)[-1]
+    assert np.linalg.norm(end - [10, 7, 1]) <= 7.0
+
+
+def test_timer_replanning_and_warm_start(harness):
+    h = harness(replan_period=0.2, start_source='parameter', start=[0.0, 10.0, 0.0])
+    goal = message_from_yaml(EXAMPLES / 'goal_pose.yaml', PoseStamped)
+    pub = h.client.node.create_publisher(PoseStamped, '/goal_pose', 10)
+    pub.publish(goal)
+    assert h.client.wait_for('/plan', 1, 10.0)
+    first = h.client.messages('/plan', PathMsg)[-1]
+    np.testing.assert_allclose(path_points(first)[-1], [20, 8, 0])
+    h.client.spin_for(0.6)                       # nothing changed: no new plan
+    assert len(h.client.received['/plan']) == 1
+    goal.pose.position.y = 12.0
+    pub.publish(goal)
+    assert h.client.wait_for('/plan', 2, 10.0)
+    h.node.flush()
+    h.client.spin_for(0.2)
+    diags = [diag_values(d) for d in h.client.messages('/diagnostics', DiagnosticArray)]
+    assert diags[-1]['warm_start'] == 'True'
+
+
+def test_parameters_are_validated_at_run_time(harness):
+    h = harness()
+    bad = h.node.set_parameters([Parameter('rho', value=1.5)])[0]
+    assert not bad.successful and 'rho' in bad.reason          # the descriptor's range
+    edge = h.node.set_parameters([Parameter('rho', value=1.0)])[0]
+    assert not edge.successful and 'rho must be < 1' in edge.reason   # the schema's (0, 1)
+    assert h.node.get_parameter('rho').value == pytest.approx(0.7)
+    wrong = h.node.set_parameters([Parameter('ants', value='many')])[0]
+    assert not wrong.successful and 'ants must be an integer' in wrong.reason
+    ok = h.node.set_parameters([Parameter('ants', value=7),
+                                Parameter('max_lateral_step', value=1)])
+    assert all(r.successful for r in ok)
+    _, diag = h.plan([0, 10, 0], [20, 8, 0])
+    assert diag['ants'] == '7'
+    nofile = h.node.set_parameters([Parameter('world_file', value='/nonexistent.yaml')])[0]
+    assert not nofile.successful and 'nonexistent.yaml' in nofile.reason
+    assert h.node.world_source == 'file'
+
+
+def test_startup_with_an_invalid_parameter_uses_the_default(harness):
+    h = harness(rho=3.0, ants=5)
+    assert h.node.planner_cfg.rho == pytest.approx(0.7) and h.node.planner_cfg.ants == 5
+    assert h.node.get_parameter('rho').value == pytest.approx(0.7)
+
+
+def test_paper_preset_parameter(harness):
+    h = harness(preset='paper', max_lateral_step=2)
+    cfg = h.node.planner_cfg
+    assert cfg.rho == 0.7 and not cfg.local_search and not cfg.prune_dead_ends
+    assert cfg.max_lateral_step == 2             # given explicitly: it wins over the preset
+    assert h.node.get_parameter('local_search').value is False
+
+
+def test_requests_beyond_the_queue_are_refused(harness):
+    h = harness(max_queue=0, stall_iterations=0, iterations=100000, max_planning_time=1.5)
+    req = message_from_yaml(EXAMPLES / 'get_plan_request.yaml', GetPlan.Request)
+    slow = h.client.client.call_async(req)
+    h.client.spin_for(0.3)
+    t0 = time.perf_counter()
+    refused, _ = h.client.call_request(req, timeout=5.0)
+    assert refused is not None and not refused.poses
+    assert time.perf_counter() - t0 < 1.0            # answered at once, not after the plan
+    deadline = time.monotonic() + 10
+    while not slow.done() and time.monotonic() < deadline:
+        h.client.executor.spin_once(timeout_sec=0.05)
+    assert slow.done() and slow.result().plan.poses   # TIMEOUT with the best path so far
+    h.node.flush()
+    h.client.spin_for(0.2)
+    codes = [diag_values(d)['error_code'] for d in h.client.diagnostics()]
+    assert 'UNKNOWN' in codes and 'TIMEOUT' in codes
+    reasons = [diag_values(d)['reason'] for d in h.client.diagnostics()]
+    assert any('max_queue = 0' in r for r in reasons)
+
+
+def test_a_world_update_never_changes_a_plan_in_progress(harness):
+    h = harness(stall_iterations=0, iterations=100000, max_planning_time=1.0)
+    req = message_from_yaml(EXAMPLES / 'get_plan_request.yaml', GetPlan.Request)
+    running = h.client.client.call_async(req)
+    h.client.spin_for(0.2)
+    cloud = points_to_cloud([[x, y, z] for x in range(21) for y in range(21) for z in (0, 1, 2)],
+                            'map')
+    h.wait_world(h.publish('occupied_cells', PointCloud2, cloud))
+    while not running.done():
+        h.client.executor.spin_once(timeout_sec=0.05)
+    pts = path_points(running.result().plan)
+    h.node.flush()
+    h.client.spin_for(0.2)
+    diag = diag_values(h.client.diagnostics()[-1])
+    assert diag['world_revision'] == '1' and diag['world_source'] == 'file'
+    assert len(pts) and h.node.world_revision == 2

@@ -1,0 +1,25 @@
+"""config/aco_planner.yaml lists every parameter of the schema at its default."""
+
+from pathlib import Path
+
+from aco_planner.params import NodeConfig, params_yaml, PlannerConfig, schema
+import yaml
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_config_file_and_schema_agree():
+    data = yaml.safe_load((ROOT / 'config' / 'aco_planner.yaml').read_text())
+    params = data['aco_planner']['ros__parameters']
+    expected = {}
+    for cls in (PlannerConfig, NodeConfig):
+        for name, default, _, _ in schema(cls):
+            expected[name] = list(default) if isinstance(default, tuple) else default
+    assert params == expected
+    assert (ROOT / 'config' / 'aco_planner.yaml').read_text() == params_yaml()
+
+
+def test_planner_and_node_parameters_do_not_collide():
+    a = {n for n, *_ in schema(PlannerConfig)}
+    b = {n for n, *_ in schema(NodeConfig)}
+    assert not a & b

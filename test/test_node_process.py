@@ -1,0 +1,109 @@
+"""The node as deployed: colcon build, the installed executable, a rosbag2 of /plan."""
+
+import os
+from pathlib import Path
+import shutil
+import subprocess
+import sys
+
+from aco_planner.conversions import path_points
+from aco_planner.ros_client import MSG_TYPES, NodeProcess, PlanClient, read_bag, ros_env, \
+    write_bag
+import numpy as np
+import pytest
+import rclpy
+from rclpy.context import Context
+
+ROOT = Path(__file__).resolve().parent.parent
+VENV_BIN = Path(sys.executable).parent
+
+
+@pytest.fixture(scope='module')
+def installed(tmp_path_factory):
+    """Build the package with colcon in a temporary workspace; return its install prefix."""
+    ws = tmp_path_factory.mktemp('ws')
+    src = ws / 'src' / 'aco_planner'
+    shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns(
+        '.venv', '.git', 'build', 'install', 'log', 'out', '__pycache__', '*.egg-info'))
+    env = dict(os.environ, PATH=f'{VENV_BIN}:{os.environ.get("PATH", "")}')
+    out = subprocess.run([str(VENV_BIN / 'colcon'), 'build', '--base-paths', 'src'], cwd=ws,
+                         env=env, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stdout + out.stderr
+    return ws / 'install' / 'aco_planner'
+
+
+def installed_env(prefix):
+    env = ros_env()
+    site = next((prefix / 'lib').glob('python3*/site-packages'))
+    env['PYTHONPATH'] = str(site)
+    env['AMENT_PREFIX_PATH'] = f'{prefix}:{sys.prefix}'
+    return env
+
+
+def test_colcon_installs_executable_and_share_files(installed):
+    assert os.access(installed / 'lib' / 'aco_planner' / 'aco_planner_node', os.X_OK)
+    share = installed / 'share' / 'aco_planner'
+    for rel in ('package.xml', 'config/aco_planner.yaml', 'config/worlds/paper_terrain.yaml',
+                'msg_examples/get_plan_request.yaml', 'msg_examples/occupied_cells.yaml'):
+        assert (share / rel).is_file(), rel
+    index = installed / 'share' / 'ament_index' / 'resource_index' / 'packages' / 'aco_planner'
+    assert index.is_file()
+
+
+@pytest.fixture
+def client():
+    ctx = Context()
+    rclpy.init(context=ctx)
+    c = PlanClient(record=('/plan', '/diagnostics'), context=ctx)
+    yield c
+    c.close()
+    rclpy.shutdown(context=ctx)
+
+
+def test_installed_executable_with_params_file_and_rosbag(installed, client, tmp_path):
+    """ros2 run aco_planner aco_planner_node --ros-args --params-file ..., as a process."""
+    exe = installed / 'lib' / 'aco_planner' / 'aco_planner_node'
+    params = installed / 'share' / 'aco_planner' / 'config' / 'aco_planner.yaml'
+    node = NodeProcess(['--params-file', str(params)], command=[str(exe)],
+                       log_path=tmp_path / 'node.log', env=installed_env(installed))
+    with node:
+        assert client.wait_for_service(60.0), (tmp_path / 'node.log').read_text()
+        path, _ = client.call([0, 10, 0], [20, 8, 0])
+        assert path is not None and len(path.poses) == 21
+        assert client.wait_for('/plan', 1, 10.0) and client.wait_for('/diagnostics', 1, 10.0)
+        code, seconds = node.stop()
+    assert code == 0 and seconds < 2.0
+    # record the live /plan (raw CDR as received) into a rosbag2 (MCAP) and read it back
+    bag = tmp_path / 'plan_bag'
+    write_bag(bag, {'/plan': client.received['/plan']}, MSG_TYPES)
+    assert (bag / 'metadata.yaml').is_file() and list(bag.glob('*.mcap'))
+    (msg,) = read_bag(bag)['/plan']
+    recorded = np.array([[p.pose.position.x, p.pose.position.y, p.pose.position.z]
+                         for p in msg.poses])
+    np.testing.assert_array_equal(recorded, path_points(path))
+    assert msg.header.frame_id == 'map'
+
+
+def test_python_m_node_takes_a_bare_params_file(client, tmp_path):
+    params = tmp_path / 'p.yaml'
+    params.write_text('aco_planner:\n  ros__parameters:\n    world_file: one_box\n'
+                      '    variant: exact\n    replan_period: 0.0\n')
+    with NodeProcess(log_path=tmp_path / 'node.log',
+                     command=[sys.executable, '-m', 'aco_planner', 'node', '--params-file',
+                              str(params)]) as node:
+        assert client.wait_for_service(60.0), (tmp_path / 'node.log').read_text()
+        path, _ = client.call([0, 3, 3], [8, 3, 3])
+        pts = path_points(path)
+        assert len(pts) == 9 and np.linalg.norm(np.diff(pts, axis=0), axis=1).sum() == \
+            pytest.approx(4 + 4 * np.sqrt(2))
+        code, _ = node.stop()
+    assert code == 0
+
+
+def test_demo_command(tmp_path):
+    out = subprocess.run([sys.executable, '-m', 'aco_planner', 'demo', '--out', str(tmp_path)],
+                         cwd=ROOT, env=ros_env(), capture_output=True, text=True, timeout=180)
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert 'status EXACT' in out.stdout and 'exit code 0' in out.stdout
+    assert (tmp_path / 'plan.png').read_bytes()[:4] == b'\x89PNG'
+    assert '/plan' in read_bag(tmp_path / 'plan_bag')
