@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
-# The main job on the bundled default world: plan the paper world, print the result and
-# write out/plan.png (the world, the path and the convergence curve).
+# The main job on the bundled default world: start the node on the paper world with
+# config/aco_planner.yaml, send one GetPlan request through ROS, print the answer's summary,
+# write out/plan.png (path and convergence) and out/plan_bag (rosbag2, MCAP: /plan and
+# /diagnostics), stop the node with SIGINT.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 source "$ROOT/scripts/bootstrap.sh"
 cd "$ROOT"
-mkdir -p out
-"$PY" -m aco_planner plan --world config/worlds/paper_terrain.yaml --plot out/plan.png "$@"
-echo "wrote out/plan.png"
+export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( (RANDOM % 100) + 100 ))}"
+exec "$PY" -m aco_planner demo --out out "$@"
