@@ -168,6 +168,18 @@ def test_world_from_markers_with_delete(harness):
     assert float(diag['length']) == pytest.approx(20.0)
 
 
+def test_volatile_world_topics(harness):
+    h = harness(world_file='', world_topics_volatile=True)
+    pub = h.client.node.create_publisher(PointCloud2, '/occupied_cells', 10)   # volatile
+    cloud = message_from_yaml(EXAMPLES / 'occupied_cells.yaml', PointCloud2)
+    before = h.node.world_revision
+    deadline = time.monotonic() + 10
+    while h.node.world_revision == before and time.monotonic() < deadline:
+        pub.publish(cloud)              # volatile: repeat until the subscription has matched
+        h.client.spin_for(0.1)
+    assert h.node.world_source == 'occupied_cells'
+
+
 def test_world_from_map(harness):
     h = harness(world_file='', bounds_max=[19.0, 19.0, 1.0], map_height=2.0)
     grid = message_from_yaml(EXAMPLES / 'map.yaml', OccupancyGrid)
@@ -309,10 +321,9 @@ def test_requests_beyond_the_queue_are_refused(harness):
     req = message_from_yaml(EXAMPLES / 'get_plan_request.yaml', GetPlan.Request)
     slow = h.client.client.call_async(req)
     h.client.spin_for(0.3)
-    t0 = time.perf_counter()
     refused, _ = h.client.call_request(req, timeout=5.0)
     assert refused is not None and not refused.poses
-    assert time.perf_counter() - t0 < 1.0            # answered at once, not after the plan
+    assert not slow.done()                           # refused while the first plan still runs
     deadline = time.monotonic() + 10
     while not slow.done() and time.monotonic() < deadline:
         h.client.executor.spin_once(timeout_sec=0.05)
