@@ -53,15 +53,20 @@ class AcoRun:
     pheromone: Optional[np.ndarray] = None      # (T + 1, Nl), layered
 
 
-def distance_factor(graph: LayeredGraph, pl: np.ndarray) -> np.ndarray:
+def distance_factor(graph: LayeredGraph, pl: np.ndarray, mode: str = 'sum') -> np.ndarray:
     """
     Return D of Eq. 1 for every edge, shape (T, Nl, K); 0 where not Allowed.
 
-    ``pl`` (T + 1, Nl) is the distance [m] from every node to the line L.
+    ``pl`` (T + 1, Nl) is the distance [m] from every node to the line L.  ``mode`` 'sum' is
+    the paper's D = 1 - PL / sum(PL); 'max' (beyond the paper) is D = 1 - PL / max(PL), which
+    spans [0, 1] whatever the size of the Allowed set.
     """
     pl_next = pl[1:][:, graph.nbr]                           # (T, Nl, K)
     m = graph.mask
-    total = np.where(m, pl_next, 0.0).sum(axis=2, keepdims=True)
+    if mode == 'max':
+        total = np.where(m, pl_next, 0.0).max(axis=2, keepdims=True)
+    else:
+        total = np.where(m, pl_next, 0.0).sum(axis=2, keepdims=True)
     count = m.sum(axis=2, keepdims=True)
     with np.errstate(invalid='ignore', divide='ignore'):
         d = 1.0 - pl_next / total
@@ -164,7 +169,7 @@ def run_aco(graph: LayeredGraph, config: PlannerConfig, rng: np.random.Generator
     nt = steps + 1 + extra_nodes                                  # points passed by an ant
     dist = graph.dist
     if improved:
-        eta = distance_factor(graph, pl) / dist[None]             # D / d
+        eta = distance_factor(graph, pl, config.distance_factor) / dist[None]   # D / d
         fuzzy = FuzzyQ(nc_max=config.iterations, d_min=straight,
                        d_max=max(straight * config.d_max_factor, straight + 1e-9),
                        q_max=config.q_max, nc_points=config.fuzzy_nc_points,

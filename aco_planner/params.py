@@ -58,6 +58,10 @@ class PlannerConfig:
     d_max_factor: float = _p(10.0, 'upper end of the d universe as a multiple of the '
                              'straight-line distance (the paper: 200 / 20)', lo=1.0,
                              lo_open=True, hi=1000.0)
+    distance_factor: str = _p('sum', "the improved ACO's distance factor: sum, the paper's "
+                              'D = 1 - PL / sum(PL), or max, D = 1 - PL / max(PL) (beyond the '
+                              'paper: D spans [0, 1] whatever the Allowed set size)',
+                              choices=('sum', 'max'))
     max_lateral_step: int = _p(2, 'Allowed-set window: the lateral offset in cells from one '
                                'plane to the next (-1: the whole plane, as the paper reads)',
                                lo=-1, hi=100000)

@@ -30,6 +30,8 @@ aco_planner:
     fuzzy_q_points: [0.0, 0.5, 1.0]
     # upper end of the d universe as a multiple of the straight-line distance (the paper: 200 / 20)
     d_max_factor: 10.0
+    # the improved ACO's distance factor: sum, the paper's D = 1 - PL / sum(PL), or max, D = 1 - PL / max(PL) (beyond the paper: D spans [0, 1] whatever the Allowed set size)
+    distance_factor: 'sum'
     # Allowed-set window: the lateral offset in cells from one plane to the next (-1: the whole plane, as the paper reads)
     max_lateral_step: 2
     # axis perpendicular to the planes: x (the paper), y, z, or auto (the axis along which start and goal differ most)
