@@ -232,6 +232,7 @@ def sweep_markdown(rows, seeds, optimum):
         i, c = r['improved'], r['conventional']
         diff = (f'{100 * (c["median_length"] - i["median_length"]) / c["median_length"]:.1f} %'
                 if i['median_length'] and c['median_length'] else '-')
+
         def f(x):
             return 'no path' if x is None else f'{x:.3f}'
         lines.append(f'| {r["setting"]} | {f(i["median_length"])} | '
