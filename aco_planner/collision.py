@@ -279,8 +279,12 @@ class CollisionWorld:
         hi = np.maximum(p0, p1) + r
         if self._prim_table is not None:
             near = np.flatnonzero(free & self._prim_table.any_overlap(lo, hi))
+            bins = _Bins(lo[near], hi[near], self.spec.resolution) if len(near) else None
             for obj, olo, ohi, shape in self._shapes:
-                cand = near[free[near] & np.all((lo[near] <= ohi) & (hi[near] >= olo), axis=1)]
+                if bins is None:
+                    break
+                cand = near[bins.overlapping(olo, ohi)]
+                cand = cand[free[cand]]
                 if len(cand) == 0:
                     continue
                 verdict = shape.classify(p0[cand], p1[cand], r)
@@ -375,6 +379,48 @@ def _primitive_objects(obs):
             yield obj, c - half, c + half, None
     else:  # pragma: no cover - parse_world admits no other type
         raise TypeError(f'unknown obstacle {obs!r}')
+
+
+class _Bins:
+    """
+    Boxes (N, 3) sorted into a uniform lattice of bins by their lower corner.
+
+    ``overlapping(lo, hi)`` returns the indices of the boxes that meet [lo, hi], exactly,
+    looking only at the bins that can hold such boxes.
+    """
+
+    def __init__(self, lo, hi, cell):
+        self.lo, self.hi = lo, hi
+        self.ext = (hi - lo).max(axis=0)              # the largest box extent per axis
+        self.size = max(float(cell) * 4.0, float(self.ext.max()))
+        self.origin = lo.min(axis=0)
+        idx = np.floor((lo - self.origin) / self.size).astype(np.int64)
+        self.shape = idx.max(axis=0) + 1
+        flat = np.ravel_multi_index(tuple(idx.T), tuple(self.shape))
+        self.order = np.argsort(flat, kind='stable')
+        self.sorted = flat[self.order]
+
+    def overlapping(self, qlo, qhi):
+        # a box meeting [qlo, qhi] has its lower corner in [qlo - ext, qhi]
+        a = np.floor((np.asarray(qlo) - self.ext - self.origin) / self.size).astype(np.int64)
+        b = np.floor((np.asarray(qhi) - self.origin) / self.size).astype(np.int64)
+        a = np.maximum(a, 0)
+        b = np.minimum(b, self.shape - 1)
+        if np.any(b < a):
+            return np.zeros(0, dtype=np.int64)
+        grid = np.stack(np.meshgrid(*[np.arange(a[i], b[i] + 1) for i in range(3)],
+                                    indexing='ij'), -1).reshape(-1, 3)
+        ids = np.ravel_multi_index(tuple(grid.T), tuple(self.shape))
+        left = np.searchsorted(self.sorted, ids, 'left')
+        right = np.searchsorted(self.sorted, ids, 'right')
+        keep = right > left
+        if not keep.any():
+            return np.zeros(0, dtype=np.int64)
+        counts = right[keep] - left[keep]
+        starts = np.repeat(left[keep] - np.cumsum(np.r_[0, counts[:-1]]), counts)
+        sel = self.order[starts + np.arange(counts.sum())]
+        meet = np.all((self.lo[sel] <= qhi) & (self.hi[sel] >= qlo), axis=1)
+        return np.sort(sel[meet])
 
 
 def _slab_hit(a, d, half):

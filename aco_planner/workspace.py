@@ -109,7 +109,7 @@ class AxisAllowed:
 
 
 def build_axis_allowed(grid: Grid, point_free: np.ndarray, segments_free, axis: int,
-                       window: int) -> AxisAllowed:
+                       window: int, chunk: int = 1_000_000) -> AxisAllowed:
     """
     Compute the Allowed sets along ``axis`` for every pair of consecutive planes.
 
@@ -156,23 +156,31 @@ def build_axis_allowed(grid: Grid, point_free: np.ndarray, segments_free, axis: 
     forward = np.zeros((max(n_pairs, 0), nl, nbr.shape[1]), dtype=bool)
     valid = nbr >= 0
     safe = np.where(valid, nbr, 0)
-    pairs, nodes, ks = [], [], []
-    for p in range(n_pairs):
-        both = valid & free_planes[p][:, None] & free_planes[p + 1][safe]
-        n_idx, k_idx = np.nonzero(both)
-        pairs.append(np.full(len(n_idx), p))
-        nodes.append(n_idx)
-        ks.append(k_idx)
-    if pairs:
+    # plane pairs in chunks of about `chunk` segments, so memory stays bounded on big grids
+    per_pair = max(int(valid.sum()), 1)
+    step = max(1, chunk // per_pair)
+    for first in range(0, n_pairs, step):
+        pairs, nodes, ks = [], [], []
+        for p in range(first, min(first + step, n_pairs)):
+            both = valid & free_planes[p][:, None] & free_planes[p + 1][safe]
+            n_idx, k_idx = np.nonzero(both)
+            pairs.append(np.full(len(n_idx), p))
+            nodes.append(n_idx)
+            ks.append(k_idx)
         pp = np.concatenate(pairs)
+        if len(pp) == 0:
+            continue
         nn = np.concatenate(nodes)
         kk = np.concatenate(ks)
         tt = safe[nn, kk]
-        i0 = np.zeros((len(pp), 3))
-        i1 = np.zeros((len(pp), 3))
-        i0[:, axis], i0[:, b], i0[:, c] = pp, ib[nn], ic[nn]
-        i1[:, axis], i1[:, b], i1[:, c] = pp + 1, ib[tt], ic[tt]
-        ok = segments_free(grid.point(i0), grid.point(i1))
+        p0 = np.empty((len(pp), 3))
+        p1 = np.empty((len(pp), 3))
+        org, res_ = grid.origin, grid.resolution
+        p0[:, axis] = org[axis] + res_ * pp
+        p1[:, axis] = p0[:, axis] + res_
+        p0[:, b], p0[:, c] = org[b] + res_ * ib[nn], org[c] + res_ * ic[nn]
+        p1[:, b], p1[:, c] = org[b] + res_ * ib[tt], org[c] + res_ * ic[tt]
+        ok = segments_free(p0, p1)
         forward[pp[ok], nn[ok], kk[ok]] = True
     return AxisAllowed(axis=axis, window=window, nbr=nbr, dist=dist, forward=forward,
                        opposite=opposite)
