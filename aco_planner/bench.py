@@ -76,6 +76,9 @@ def run_grid_search(planner, kind, time_limit):
     return np.vstack([spec.start, pts, spec.goal]), seconds, ''
 
 
+_OMPL_SEEDED = []
+
+
 def run_ompl(planner, kind, budget, seed):
     """RRT* or BIT* (OMPL) in R^3 with the FCL sphere check; returns (path, seconds, note)."""
     from ompl import base as ob
@@ -104,7 +107,11 @@ def run_ompl(planner, kind, budget, seed):
     ss.setStartAndGoalStates(start, goal)
     ss.setOptimizationObjective(ob.PathLengthOptimizationObjective(si))
     ss.setPlanner(og.RRTstar(si) if kind == 'RRT*' else og.BITstar(si))
-    ou.RNG.setSeed(int(seed) + 1)
+    if not _OMPL_SEEDED:
+        # OMPL takes a seed only before its first random number in a process: the runs of
+        # one bench are one seeded sequence, so a repeated bench draws the same samples
+        ou.RNG.setSeed(1)
+        _OMPL_SEEDED.append(True)
     t0 = time.perf_counter()
     solved = ss.solve(float(budget))
     seconds = time.perf_counter() - t0

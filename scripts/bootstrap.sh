@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Create (or reuse) the virtual environment .venv with the pinned requirements.
-# Sourced by scripts/run.sh and scripts/test.sh; safe to run on its own.
+# Create (or reuse) the virtual environment .venv with the pinned requirements
+# (ACO_PLANNER_REQUIREMENTS: requirements.txt, or requirements-bench.txt that adds the
+# benchmark's peers).  Sourced by the other scripts; safe to run on its own.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 VENV="${ACO_PLANNER_VENV:-$ROOT/.venv}"
@@ -20,11 +21,12 @@ if [ ! -x "$VENV/bin/python" ]; then
   fi
 fi
 
-want="$(sha256sum "$ROOT/requirements.txt" | cut -d' ' -f1)"
-stamp="$VENV/.requirements.sha256"
+REQ="$ROOT/${ACO_PLANNER_REQUIREMENTS:-requirements.txt}"
+want="$(cat "$ROOT/requirements.txt" "$REQ" | sha256sum | cut -d' ' -f1)"
+stamp="$VENV/.requirements-$(basename "$REQ").sha256"
 if [ "$(cat "$stamp" 2>/dev/null || true)" != "$want" ]; then
-  echo "installing the pinned requirements into $VENV (first run only)" >&2
-  "$VENV/bin/python" -m pip install --disable-pip-version-check -q -r "$ROOT/requirements.txt"
+  echo "installing the pinned $(basename "$REQ") into $VENV (first run only)" >&2
+  "$VENV/bin/python" -m pip install --disable-pip-version-check -q -r "$REQ"
   echo "$want" > "$stamp"
 fi
 

@@ -2,6 +2,8 @@
 # The test suite: ament linters, the core's unit tests, the command line.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+# the tests run the benchmark's small case too, so they install its optional peers
+export ACO_PLANNER_REQUIREMENTS=requirements-bench.txt
 source "$ROOT/scripts/bootstrap.sh"
 cd "$ROOT"
 export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( (RANDOM % 100) + 100 ))}"

@@ -1,0 +1,50 @@
+"""The reproduction and benchmark commands run and write well-formed files (small runs)."""
+
+import json
+from pathlib import Path
+import subprocess
+import sys
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def run(*args, timeout=300):
+    return subprocess.run([sys.executable, '-m', 'aco_planner', *args], cwd=ROOT,
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def test_two_seed_reproduce(tmp_path, world_path):
+    out = run('reproduce', '--seeds', '2', '--out', str(tmp_path), '--world',
+              str(world_path('one_box')))
+    assert out.returncode == 0, out.stderr
+    table = (tmp_path / 'table.md').read_text()
+    assert table.count('| improved ACO | Best path length |') == 2        # both presets
+    assert 'Paper (average)' in table and '34.936' in table and '44.864' in table
+    data = json.loads((tmp_path / 'results.json').read_text())
+    for preset in ('paper', 'default'):
+        p = data['presets'][preset]
+        assert p['optimum'] == pytest.approx(9.65685, abs=1e-4)
+        for variant in ('improved', 'conventional'):
+            v = p['variants'][variant]
+            assert len(v['lengths']) == 2 and len(v['iterations']) == 2
+            assert all(length >= p['optimum'] - 1e-9 for length in v['lengths'] if length)
+    for png in ('paths_paper.png', 'paths_default.png', 'convergence_paper.png',
+                'convergence_default.png'):
+        assert (tmp_path / png).read_bytes()[:4] == b'\x89PNG', png
+
+
+def test_quick_bench(tmp_path):
+    out = run('bench', '--quick', '--out', str(tmp_path))
+    assert out.returncode == 0, out.stderr
+    data = json.loads((tmp_path / 'bench.json').read_text())
+    planners = {r['planner'] for r in data['runs']}
+    assert {'aco_planner', 'exact layered', 'aco_planner + shortcut', 'A*', 'Theta*'} <= planners
+    assert any(p.startswith('BIT*') for p in planners)
+    for r in data['runs']:
+        assert (r['length'] is None) == (not r['collision_free'])  # only checked paths count
+    md = (tmp_path / 'bench.md').read_text()
+    assert '| paper | 9261 | aco_planner |' in md
+    for png in ('scaling.png', 'length_time.png'):
+        assert (tmp_path / png).read_bytes()[:4] == b'\x89PNG'
