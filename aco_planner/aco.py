@@ -137,7 +137,7 @@ def line_distance(points: np.ndarray, a, b) -> np.ndarray:
 def run_aco(graph: LayeredGraph, config: PlannerConfig, rng: np.random.Generator, *,
             improved: bool, pl: Optional[np.ndarray], straight: float,
             deadline: float = float('inf'), extra_nodes: int = 0,
-            initial_pheromone: Optional[np.ndarray] = None) -> AcoRun:
+            initial_pheromone: Optional[np.ndarray] = None, should_stop=None) -> AcoRun:
     """
     Run the improved or the conventional ACO (paper section 4, steps 1-4).
 
@@ -161,6 +161,8 @@ def run_aco(graph: LayeredGraph, config: PlannerConfig, rng: np.random.Generator
         Points of the path outside the layered graph (start/goal joins), counted in Nt.
     initial_pheromone : ndarray (T + 1, Nl), optional
         Warm start; ``config.tau0`` everywhere otherwise.
+    should_stop : callable, optional
+        Polled after every iteration; True stops the run like the deadline does.
 
     """
     steps, nl, kk = graph.mask.shape
@@ -235,7 +237,7 @@ def run_aco(graph: LayeredGraph, config: PlannerConfig, rng: np.random.Generator
         if (config.stall_iterations and best_nodes is not None
                 and it - best_iter >= config.stall_iterations):
             break
-        if time.perf_counter() > deadline:
+        if time.perf_counter() > deadline or (should_stop is not None and should_stop()):
             run.timed_out = it < config.iterations
             break
     run.best_nodes, run.best_length, run.best_iteration = best_nodes, best_len, best_iter

@@ -17,7 +17,6 @@ skipped with a note.
 
 import argparse
 import json
-import multiprocessing as mp
 from pathlib import Path
 import statistics
 import sys
@@ -122,18 +121,28 @@ def run_ompl(planner, kind, budget, seed):
     return np.array(pts), seconds, ''
 
 
-def _scaling_child(args):
-    """Load and plan one scaling world in a fresh process; return times and peak memory."""
-    import resource
-    from .benchworlds import city
-    spec = city(*args)
-    t0 = time.perf_counter()
-    planner = Planner(spec)
-    load = time.perf_counter() - t0
-    res = planner.plan()
-    return {'load_s': load, 'plan_s': res.planning_time_s,
-            'peak_rss_mib': resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
-            'length': res.length, 'optimum': res.optimum}
+_CHILD = '''
+import json, resource, sys, time
+from aco_planner.benchworlds import city
+from aco_planner.planner import Planner
+spec = city(*json.loads(sys.argv[1]))
+t0 = time.perf_counter()
+planner = Planner(spec)
+load = time.perf_counter() - t0
+res = planner.plan()
+print(json.dumps({'load_s': load, 'plan_s': res.planning_time_s,
+                  'peak_rss_mib': resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+                  'length': res.length, 'optimum': res.optimum}))
+'''
+
+
+def scaling_in_fresh_process(size):
+    """Load and plan one city of ``size`` in a new interpreter: times and peak memory."""
+    import subprocess
+    root = Path(__file__).resolve().parent.parent
+    out = subprocess.run([sys.executable, '-c', _CHILD, json.dumps(list(size))], cwd=root,
+                         capture_output=True, text=True, timeout=600, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
 
 
 def main(argv=None) -> int:
@@ -187,6 +196,8 @@ def main(argv=None) -> int:
 
         def record(planner_name, path, seconds, note='', extra=None):
             ok = check_path(planner, path) if len(path) else False
+            if len(path) and not ok:
+                note = note or 'path fails the FCL check'
             rec = {'world': name, 'grid_points': planner.grid.size, 'planner': planner_name,
                    'length': _length(path) if ok else None, 'time_s': seconds,
                    'collision_free': ok, 'solved': bool(len(path)), 'note': note}
@@ -218,11 +229,9 @@ def main(argv=None) -> int:
                      'load_s': load_s, 'scaling': scaling})
     scaling = []
     if not args.quick:
-        ctx = mp.get_context('spawn')
         for size in SCALING:
-            with ctx.Pool(1) as pool:
-                scaling.append({'shape': list(size), 'grid_points': int(np.prod(size)),
-                                **pool.apply(_scaling_child, (size,))})
+            scaling.append({'shape': list(size), 'grid_points': int(np.prod(size)),
+                            **scaling_in_fresh_process(size)})
     summary = summarise(records, rows)
     (out / 'bench.json').write_text(json.dumps({'worlds': rows, 'runs': records,
                                                 'summary': summary, 'scaling': scaling},

@@ -95,6 +95,29 @@ def _coerce(default, value):
     return value
 
 
+def _stamp(t) -> str:
+    return f'{t.sec}.{t.nanosec:09d}'
+
+
+def _xyz(p) -> str:
+    return ','.join(repr(float(v)) for v in p)
+
+
+def _guarded(callback):
+    """Log and count any exception at a callback's edge: input never takes the node down."""
+    def wrapper(self, *args):
+        try:
+            return callback(self, *args)
+        except Exception as exc:  # noqa: BLE001
+            self.internal_errors += 1
+            self.get_logger().error(f'{callback.__name__}: {type(exc).__name__}: {exc} '
+                                    '(message dropped)')
+            return None
+    wrapper.__name__ = callback.__name__
+    wrapper.__doc__ = callback.__doc__
+    return wrapper
+
+
 class AcoPlannerNode(Node):
     """ROS 2 node planning collision-free 3D paths with the fuzzy ACO."""
 
@@ -121,6 +144,9 @@ class AcoPlannerNode(Node):
         self._world = None                        # (WorldSpec, revision, source)
         self._revision = 0
         self._topic_obstacles = {}                # source -> obstacle list of that topic
+        self._topic_stamps = {}                   # source -> header stamp of its message
+        self.internal_errors = 0                  # exceptions caught at a callback's edge
+        self._cancel = threading.Event()          # set at shutdown: running plans stop
         self._marker_obstacles = {}               # (ns, id) -> obstacles
         self._planner = None                      # (revision, Planner)
         self._goal = None                         # PoseStamped of goal_pose
@@ -205,6 +231,14 @@ class AcoPlannerNode(Node):
         return configs
 
     def _on_set_parameters(self, params):
+        try:
+            return self._set_parameters(params)
+        except Exception as exc:  # noqa: BLE001 - a parameter never takes the node down
+            self.internal_errors += 1
+            self.get_logger().error(f'parameter change failed: {type(exc).__name__}: {exc}')
+            return SetParametersResult(successful=False, reason=f'{type(exc).__name__}: {exc}')
+
+    def _set_parameters(self, params):
         changes = {}
         for p in params:
             if p.name not in self._names:
@@ -278,7 +312,7 @@ class AcoPlannerNode(Node):
                          resolution=n.resolution, robot_radius=n.robot_radius,
                          frame_id=n.frame_id, obstacles=tuple(obstacles), source='topics')
 
-    def _set_world(self, spec: WorldSpec, source: str):
+    def _set_world(self, spec: WorldSpec, source: str, stamp: str = ''):
         planner = None
         if source == 'file':
             # loaded once: build the collision world and Allowed sets now, not on the first
@@ -289,7 +323,7 @@ class AcoPlannerNode(Node):
                 self.get_logger().error(f'world from {spec.source} unusable: {exc}')
         with self._state_lock:
             self._revision += 1
-            self._world = (spec, self._revision, source)
+            self._world = (spec, self._revision, source, stamp)
             if planner is not None:
                 self._planner = (self._revision, planner)
         self.get_logger().info(f'world revision {self._revision} from {source}: '
@@ -297,13 +331,17 @@ class AcoPlannerNode(Node):
         if self.node_cfg.publish_markers:
             self._publish_markers(spec)
 
-    def _rebuild_topic_world(self, source):
-        self._set_world(self._topic_spec(self._topic_obstacles.get(source, [])), source)
+    def _rebuild_topic_world(self, source, stamp=None):
+        if stamp is not None:
+            self._topic_stamps[source] = stamp
+        self._set_world(self._topic_spec(self._topic_obstacles.get(source, [])), source,
+                        self._topic_stamps.get(source, ''))
 
     def _drop(self, topic, why):
         self.get_logger().warning(f'{topic}: message dropped, world unchanged '
                                   f'(revision {self.world_revision}): {why}')
 
+    @_guarded
     def _on_cloud(self, msg: PointCloud2):
         try:
             if msg.header.frame_id != self.node_cfg.frame_id:
@@ -322,8 +360,9 @@ class AcoPlannerNode(Node):
                                    'the planning volume ignored')
         obstacles = [Voxels(centers=pts[inside], size=float(size))] if inside.any() else []
         self._topic_obstacles['occupied_cells'] = obstacles
-        self._rebuild_topic_world('occupied_cells')
+        self._rebuild_topic_world('occupied_cells', _stamp(msg.header.stamp))
 
+    @_guarded
     def _on_markers(self, msg: MarkerArray):
         try:
             ops = conv.markers_to_operations(msg, self.node_cfg.frame_id,
@@ -341,8 +380,10 @@ class AcoPlannerNode(Node):
                 state[op[1]] = op[2]
         self._marker_obstacles = state
         self._topic_obstacles['obstacles'] = [o for obs in state.values() for o in obs]
-        self._rebuild_topic_world('obstacles')
+        self._rebuild_topic_world('obstacles', _stamp(msg.markers[0].header.stamp)
+                                  if msg.markers else '')
 
+    @_guarded
     def _on_map(self, msg: OccupancyGrid):
         n = self.node_cfg
         try:
@@ -351,11 +392,13 @@ class AcoPlannerNode(Node):
         except conv.ConversionError as exc:
             return self._drop('map', exc)
         self._topic_obstacles['map'] = boxes
-        self._rebuild_topic_world('map')
+        self._rebuild_topic_world('map', _stamp(msg.header.stamp))
 
+    @_guarded
     def _on_goal(self, msg: PoseStamped):
         self._on_pose('goal_pose', msg)
 
+    @_guarded
     def _on_start(self, msg: PoseStamped):
         self._on_pose('start_pose', msg)
 
@@ -460,7 +503,7 @@ class AcoPlannerNode(Node):
         if world is None:
             return self._fail('UNKNOWN', 'no world: set world_file or publish occupied_cells, '
                               'obstacles or map'), None
-        spec, revision, source = world
+        spec, revision, source, world_stamp = world
         cfg = self.planner_cfg.replace(goal_tolerance=float(tolerance))
         try:
             planner = self._planner_for(spec, revision)
@@ -469,7 +512,8 @@ class AcoPlannerNode(Node):
         init = None
         if warm and self._last_pheromone is not None and self._last_pheromone[0] == revision:
             init = self._last_pheromone[1]
-        result = planner.plan(start, goal, cfg, initial_pheromone=init)
+        result = planner.plan(start, goal, cfg, initial_pheromone=init,
+                              should_stop=self._cancel.is_set)
         if result.pheromone is not None:
             self._last_pheromone = (revision, result.pheromone)
         code = _STATUS_CODE[result.status]
@@ -497,8 +541,9 @@ class AcoPlannerNode(Node):
             'best_iteration': result.best_iteration,
             'planning_time_ms': 1e3 * result.planning_time_s, 'ants': result.ants,
             'dead_ants': result.dead_ants, 'allowed_edges': result.allowed_edges,
-            'world_source': source, 'world_revision': revision, 'seed': result.seed,
-            'warm_start': init is not None,
+            'world_source': source, 'world_revision': revision, 'world_stamp': world_stamp,
+            'seed': result.seed, 'warm_start': init is not None,
+            'start': _xyz(start), 'goal': _xyz(goal),
         }
         markers = self.node_cfg.publish_markers
 
@@ -529,7 +574,8 @@ class AcoPlannerNode(Node):
         return done.wait(timeout)
 
     def destroy_node(self):
-        """Stop the publisher thread, then destroy the node."""
+        """Stop running plans and the publisher thread, then destroy the node."""
+        self._cancel.set()
         self._outbox.put(None)
         self._publisher.join(timeout=2.0)
         return super().destroy_node()

@@ -129,13 +129,14 @@ class Planner:
 
     # ------------------------------------------------------------------ planning
     def plan(self, start=None, goal=None, config: Optional[PlannerConfig] = None, *,
-             initial_pheromone: Optional[np.ndarray] = None) -> PlanResult:
+             initial_pheromone: Optional[np.ndarray] = None, should_stop=None) -> PlanResult:
         """
         Plan from ``start`` to ``goal`` [m] (default: the world's own).
 
         ``initial_pheromone`` (an array of the grid's shape, e.g. a previous result's
-        ``pheromone``) warm-starts the ACO.  Never raises on bad start or goal: the result's
-        status and ``error`` say what is wrong.
+        ``pheromone``) warm-starts the ACO.  ``should_stop()``, polled after every iteration,
+        ends the run early like the time limit (status TIMEOUT).  Never raises on bad start
+        or goal: the result's status and ``error`` say what is wrong.
         """
         cfg = config or self.config
         t0 = time.perf_counter()
@@ -233,7 +234,7 @@ class Planner:
             run = run_aco(graph, cfg, np.random.default_rng(cfg.seed),
                           improved=cfg.variant == 'improved', pl=pl,
                           straight=float(np.linalg.norm(goal - start)), deadline=deadline,
-                          extra_nodes=extra, initial_pheromone=init)
+                          extra_nodes=extra, initial_pheromone=init, should_stop=should_stop)
             phases['aco'] = time.perf_counter() - t1
             nodes = run.best_nodes
             if run.timed_out:
