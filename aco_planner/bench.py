@@ -122,7 +122,10 @@ def run_ompl(planner, kind, budget, seed):
 
 
 _CHILD = '''
-import json, resource, sys, time
+import json, sys, time
+# a forked child starts with its parent's resident-set high-water mark: reset it (Linux)
+with open('/proc/self/clear_refs', 'w') as fh:
+    fh.write('5')
 from aco_planner.benchworlds import city
 from aco_planner.planner import Planner
 spec = city(*json.loads(sys.argv[1]))
@@ -130,8 +133,9 @@ t0 = time.perf_counter()
 planner = Planner(spec)
 load = time.perf_counter() - t0
 res = planner.plan()
+hwm = [ln for ln in open('/proc/self/status') if ln.startswith('VmHWM:')][0]
 print(json.dumps({'load_s': load, 'plan_s': res.planning_time_s,
-                  'peak_rss_mib': resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+                  'peak_rss_mib': int(hwm.split()[1]) / 1024.0,
                   'length': res.length, 'optimum': res.optimum}))
 '''
 
