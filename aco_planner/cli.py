@@ -57,6 +57,8 @@ def build_parser() -> argparse.ArgumentParser:
                    'rosbag2', add_help=False)
     sub.add_parser('node-bench', help="measure the node's overhead over the core",
                    add_help=False)
+    sub.add_parser('reliability', help='bad input, load and fault scenarios, with figures',
+                   add_help=False)
     sub.add_parser('bench', help='aco_planner against A*, Theta*, RRT* and BIT*',
                    add_help=False)
     sub.add_parser('reproduce', help="the paper's Table 2 and figures on this implementation",
@@ -134,6 +136,9 @@ def main(argv=None) -> int:
     if argv[:1] == ['demo']:
         from .demo import main as demo_main
         return demo_main(argv[1:])
+    if argv[:1] == ['reliability']:
+        from .reliability import main as reliability_main
+        return reliability_main(argv[1:])
     if argv[:1] == ['bench']:
         from .bench import main as bench_main
         return bench_main(argv[1:])

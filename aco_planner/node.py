@@ -12,6 +12,7 @@ group skips a tick while a plan runs.  A world message only swaps in a new, immu
 snapshot; the plan in progress keeps the one it started with.
 """
 
+import ctypes
 from dataclasses import fields
 import math
 from pathlib import Path as FsPath
@@ -502,13 +503,14 @@ class AcoPlannerNode(Node):
         world = self._world
         if world is None:
             return self._fail('UNKNOWN', 'no world: set world_file or publish occupied_cells, '
-                              'obstacles or map'), None
+                              'obstacles or map', start, goal), None
         spec, revision, source, world_stamp = world
         cfg = self.planner_cfg.replace(goal_tolerance=float(tolerance))
         try:
             planner = self._planner_for(spec, revision)
         except ValueError as exc:
-            return self._fail('UNKNOWN', f'world revision {revision} unusable: {exc}'), None
+            return self._fail('UNKNOWN', f'world revision {revision} unusable: {exc}', start,
+                              goal), None
         init = None
         if warm and self._last_pheromone is not None and self._last_pheromone[0] == revision:
             init = self._last_pheromone[1]
@@ -580,15 +582,18 @@ class AcoPlannerNode(Node):
         self._publisher.join(timeout=2.0)
         return super().destroy_node()
 
-    def _fail(self, code, why) -> Path:
-        self._report_failure(code, why)
+    def _fail(self, code, why, start=None, goal=None) -> Path:
+        self._report_failure(code, why, start, goal)
         return self._empty_path()
 
-    def _report_failure(self, code, why):
+    def _report_failure(self, code, why, start=None, goal=None):
         self.get_logger().warning(f'plan failed: {code}: {why}')
         values = {'status': code, 'error_code': code, 'error_code_value': ERROR_CODES[code],
                   'reason': why, 'world_source': self.world_source,
                   'world_revision': self.world_revision}
+        for key, p in (('start', start), ('goal', goal)):
+            if p is not None:
+                values[key] = _xyz(p)
         self.diag_pub.publish(conv.diagnostics_msg(self.get_clock().now().to_msg(),
                                                    DiagnosticStatus.ERROR, f'{code}: {why}',
                                                    values))
@@ -638,8 +643,23 @@ def _normalise_args(argv):
     return out
 
 
+def limit_malloc_arenas(arenas=2):
+    """
+    Cap glibc's malloc arenas (M_ARENA_MAX) for this long-running, multi-threaded process.
+
+    Each executor thread that plans would otherwise get an arena of its own, and resident
+    memory creeps up as more threads take turns (measured in the README).
+    """
+    try:
+        libc = ctypes.CDLL(None)
+        libc.mallopt(ctypes.c_int(-8), ctypes.c_int(arenas))   # -8: M_ARENA_MAX
+    except (OSError, AttributeError):
+        pass                                                   # not glibc: nothing to cap
+
+
 def main(args=None) -> int:
     """Run the node until SIGINT or shutdown; returns the exit code."""
+    limit_malloc_arenas()
     argv = _normalise_args(sys.argv if args is None else args)
     rclpy.init(args=argv)
     node = None
