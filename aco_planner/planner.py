@@ -251,7 +251,8 @@ class Planner:
         path = _dedupe(np.vstack([start, graph.path_points(nodes), goal]))
         if cfg.shortcut:
             t1 = time.perf_counter()
-            path = shortcut_path(path, self.collision.segments_free)
+            path = shortcut_path(path, self.collision.segments_free,
+                                 np.random.default_rng(cfg.seed))
             phases['shortcut'] = time.perf_counter() - t1
         res = PlanResult(status=status, path=path, length=_length(path), optimum=optimum,
                          planning_time_s=time.perf_counter() - t0, phase_times_s=phases,
@@ -284,12 +285,15 @@ def _length(path) -> float:
     return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()) if len(path) > 1 else 0.0
 
 
-def shortcut_path(path, segments_free):
+def shortcut_path(path, segments_free, rng=None, rounds=60, tries=32):
     """
-    Greedy line-of-sight shortcutting: from each kept point jump to the farthest visible.
+    Shorten a path by line-of-sight shortcuts, checked with ``segments_free``.
 
-    ``segments_free(p0, p1)`` must be the FCL check with the robot radius, so the result is
-    collision-free whenever the input is.
+    First greedily from each kept vertex to the farthest visible one; then, for ``rounds``
+    rounds, ``tries`` random pairs of points anywhere along the path (as OMPL's path
+    simplifier does): the pair that saves most and sees each other replaces the stretch
+    between them.  ``segments_free(p0, p1)`` is the FCL check with the robot radius, so the
+    result is collision-free whenever the input is.
     """
     out = [path[0]]
     i, n = 0, len(path)
@@ -299,4 +303,26 @@ def shortcut_path(path, segments_free):
         j = int(cand[np.argmax(ok)]) if ok.any() else i + 1
         out.append(path[j])
         i = j
-    return np.array(out)
+    path = np.array(out)
+    rng = rng or np.random.default_rng(0)
+    for _ in range(rounds):
+        seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
+        arc = np.r_[0.0, np.cumsum(seg)]
+        if len(path) < 3 or arc[-1] <= 0:
+            break
+        s = np.sort(rng.uniform(0, arc[-1], (tries, 2)), axis=1)
+        idx = np.clip(np.searchsorted(arc, s, side='right') - 1, 0, len(seg) - 1)
+        frac = (s - arc[idx]) / np.where(seg[idx] > 0, seg[idx], 1.0)
+        pts = path[idx] + frac[..., None] * (path[idx + 1] - path[idx])
+        gain = (s[:, 1] - s[:, 0]) - np.linalg.norm(pts[:, 1] - pts[:, 0], axis=1)
+        keep = (gain > 1e-9) & (idx[:, 1] > idx[:, 0])
+        if not keep.any():
+            continue
+        cand = np.flatnonzero(keep)
+        ok = segments_free(pts[cand, 0], pts[cand, 1])
+        if not ok.any():
+            continue
+        best = cand[ok][np.argmax(gain[cand[ok]])]
+        a, b = idx[best]
+        path = np.vstack([path[:a + 1], pts[best], path[b + 1:]])
+    return _dedupe(path)
