@@ -1,0 +1,80 @@
+"""Load and faults, as deployed (processes); resource caps named in every refusal."""
+
+from aco_planner.conversions import cloud_to_points, ConversionError, markers_to_operations, \
+    points_to_cloud
+from aco_planner.node import AcoPlannerNode
+from aco_planner.params import PlannerConfig
+from aco_planner.planner import Planner
+from aco_planner.reliability import kill_scenario, load_scenario, sigint_scenario, \
+    timeout_scenario
+from aco_planner.world import parse_world
+from nav_msgs.srv import GetPlan
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.parameter import Parameter
+from visualization_msgs.msg import Marker, MarkerArray
+
+
+def test_load_with_world_updates_and_a_publisher_restart(tmp_path):
+    f = load_scenario(clients=4, calls=125, workdir=tmp_path)
+    assert f['calls'] == 500 and f['answers'] == 500
+    assert f['unanswered'] == 0 and f['wrong_answers'] == 0, f
+    assert f['worlds_planned_in'] > 10 and f['worlds_after_publisher_restart'] > 0, f
+    assert f['node_alive_at_end'] and f['node_exit_code'] == 0
+    assert f['rss_growth_mib'] < 20.0, f
+
+
+def test_node_killed_mid_plan_and_restarted(tmp_path):
+    f = kill_scenario(tmp_path)
+    assert f['killed_mid_plan'] and f['restarted_service'] and f['answer_after_restart']
+    assert f['exit_code_after_restart'] == 0
+
+
+def test_sigint_ends_the_node_with_exit_code_0(tmp_path):
+    f = sigint_scenario(tmp_path)
+    assert f['planning_when_signalled']
+    assert f['busy_exit_code'] == 0 and f['idle_exit_code'] == 0
+    assert f['busy_exit_s'] < 2.0 and f['idle_exit_s'] < 2.0      # the issue's bound
+
+
+def test_max_planning_time_is_honoured_with_the_best_path_so_far():
+    for row in timeout_scenario(limits=(0.5, 1.0)):
+        assert row['status'] == 'TIMEOUT' and row['has_path']
+        assert abs(row['error_percent']) <= 10.0, row               # the issue's bound
+
+
+def test_grid_point_cap_is_named():
+    spec = parse_world({'bounds': {'min': [0, 0, 0], 'max': [10, 10, 10]}, 'resolution': 0.1})
+    with pytest.raises(ValueError, match='max_grid_points = 1000'):
+        Planner(spec, PlannerConfig(max_grid_points=1000))
+
+
+def test_cloud_and_marker_caps_are_named():
+    with pytest.raises(ConversionError, match='max_points_per_cloud = 5'):
+        cloud_to_points(points_to_cloud([[1, 1, 1]] * 6, 'map'), 5)
+    m = Marker(type=Marker.CUBE_LIST)
+    m.points = [m.pose.position] * 9
+    with pytest.raises(ConversionError, match='max_markers_per_array = 8'):
+        markers_to_operations(MarkerArray(markers=[m]), 'map', 8)
+
+
+def test_node_refuses_over_the_caps():
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        node = AcoPlannerNode(context=ctx, parameter_overrides=[
+            Parameter('replan_period', value=0.0), Parameter('max_points_per_cloud', value=5)])
+        before = node._world
+        node._on_cloud(points_to_cloud([[1, 1, 1]] * 6, 'map'))
+        assert node._world is before and node.internal_errors == 0
+        assert node.set_parameters([Parameter('max_grid_points', value=100)])[0].successful
+        req = GetPlan.Request()
+        req.start.header.frame_id = req.goal.header.frame_id = 'map'
+        req.goal.pose.position.x = 20.0
+        req.goal.pose.orientation.w = 1.0
+        res = node._on_make_plan(req, GetPlan.Response())
+        assert not res.plan.poses            # the world is over the cap: an empty answer
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=ctx)
