@@ -207,7 +207,8 @@ def load_scenario(clients=4, calls=125, rate=10.0, workdir=None):
         'node_alive_at_end': alive, 'node_exit_code': code,
         'rss_after_warmup_mib': warm[0] if warm else None,
         'rss_end_mib': warm[-1] if warm else None,
-        'rss_growth_mib': (max(warm) - warm[0]) if warm else None,
+        'rss_growth_mib': (warm[-1] - warm[0]) if warm else None,
+        'rss_peak_above_warmup_mib': (max(warm) - warm[0]) if warm else None,
         'seconds': rss[-1][0] if rss else None, 'workdir': str(work)})
     return figures
 
@@ -378,7 +379,8 @@ def main(argv=None) -> int:
     print(f"  node alive at the end: {ld['node_alive_at_end']}, SIGINT exit code "
           f"{ld['node_exit_code']}; resident memory {ld['rss_after_warmup_mib']:.1f} MiB after "
           f"warm-up, {ld['rss_end_mib']:.1f} MiB at the end, growth "
-          f"{ld['rss_growth_mib']:.1f} MiB; {ld['seconds']:.0f} s")
+          f"{ld['rss_growth_mib']:.1f} MiB (peak {ld['rss_peak_above_warmup_mib']:.1f} MiB above "
+          f"the warm-up sample); {ld['seconds']:.0f} s")
     k = figures['kill']
     print(f"kill: killed mid-plan {k['killed_mid_plan']}, restarted {k['restarted_service']}, "
           f"answer after restart {k['answer_after_restart']}")
