@@ -52,7 +52,7 @@ def check_path(planner, path):
 
 
 def run_grid_search(planner, kind, time_limit):
-    """A* or Theta* (pathfinding3d) on the free-point grid; returns (path, seconds, note)."""
+    """Run A* or Theta* (pathfinding3d) on the free-point grid; return (path, s, note)."""
     from pathfinding3d.core.diagonal_movement import DiagonalMovement
     from pathfinding3d.core.grid import Grid
     from pathfinding3d.finder.a_star import AStarFinder
@@ -121,7 +121,7 @@ def run_ompl(planner, kind, budget, seed):
     return np.array(pts), seconds, ''
 
 
-_CHILD = '''
+_CHILD = """
 import json, sys, time
 # a forked child starts with its parent's resident-set high-water mark: reset it (Linux)
 with open('/proc/self/clear_refs', 'w') as fh:
@@ -137,7 +137,7 @@ hwm = [ln for ln in open('/proc/self/status') if ln.startswith('VmHWM:')][0]
 print(json.dumps({'load_s': load, 'plan_s': res.planning_time_s,
                   'peak_rss_mib': int(hwm.split()[1]) / 1024.0,
                   'length': res.length, 'optimum': res.optimum}))
-'''
+"""
 
 
 def scaling_in_fresh_process(size):
@@ -292,7 +292,8 @@ def markdown(summary, rows, scaling, seeds, ompl_seeds):
                      f'{w["load_s"]:.2f} s |')
     if scaling:
         lines += ['', 'Scaling series, each in a fresh process (one plan, seed 0):', '',
-                  '| grid | points | load | plan | peak memory | gap |', '|---|---|---|---|---|---|']
+                  '| grid | points | load | plan | peak memory | gap |',
+                  '|---|---|---|---|---|---|']
         for s in scaling:
             gap = 100 * (s['length'] - s['optimum']) / s['optimum']
             lines.append(f'| {"x".join(map(str, s["shape"]))} | {s["grid_points"]} | '

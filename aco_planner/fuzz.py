@@ -150,6 +150,8 @@ _marker_s = st.builds(_marker, st.sampled_from([1, 2, 3, 6, 7, 0, 4, 9, 11, 99])
                       st.one_of(st.tuples(*[st.floats(0.1, 3)] * 3), _triple),
                       st.lists(st.tuples(_finite, _finite, _finite), max_size=40),
                       st.integers(0, 3))
+
+
 def _marker_array(markers):
     from visualization_msgs.msg import MarkerArray
     return MarkerArray(markers=markers)

@@ -45,7 +45,6 @@ from .result import PlanStatus
 from .world import bundled_world_path, load_world, Terrain, Voxels, WorldError, WorldSpec
 
 NODE_NAME = 'aco_planner'
-EXECUTOR_THREADS = 68            # max_queue (<= 64) waiting requests + world + timer + spare
 
 # Nav2 ComputePathToPose error codes
 ERROR_CODES = {'NONE': 0, 'UNKNOWN': 300, 'TF_ERROR': 302, 'START_OUTSIDE_MAP': 303,
@@ -665,7 +664,9 @@ def main(args=None) -> int:
     node = None
     try:
         node = AcoPlannerNode()
-        executor = MultiThreadedExecutor(num_threads=EXECUTOR_THREADS)
+        # one thread per request that may run or wait (max_queue + 1), world topics, timer,
+        # parameter services; a max_queue raised later queues further requests in DDS
+        executor = MultiThreadedExecutor(num_threads=node.node_cfg.max_queue + 4)
         executor.add_node(node)
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):

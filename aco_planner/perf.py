@@ -125,6 +125,7 @@ ABLATION_STEPS = (
     ('  default + elitist_weight 5', {'elitist_weight': 5.0}),
     ('  default + rho 0.3', {'rho': 0.3, 'elitist_weight': 0.0}),
     ('  default + shortcut', {'rho': 0.7, 'shortcut': True}),
+    ('  default + distance_factor max', {'shortcut': False, 'distance_factor': 'max'}),
 )
 
 

@@ -365,7 +365,7 @@ def main(argv=None) -> int:
     figures['kill'] = kill_scenario()
     figures['sigint'] = sigint_scenario()
     figures['timeout'] = timeout_scenario()
-    print('bad input (hypothesis cases fed to the node\'s callbacks):')
+    print("bad input (hypothesis cases fed to the node's callbacks):")
     for kind, f in figures['bad_input'].items():
         print(f"  {kind:<15} cases {f['cases']!s:>5}  crashes {f['crashes']}  property "
               f"failures {f['failures']}  {f.get('outcomes', f.get('error'))}")

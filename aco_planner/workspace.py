@@ -125,6 +125,8 @@ def build_axis_allowed(grid: Grid, point_free: np.ndarray, segments_free, axis: 
         Sweep axis.
     window : int
         Lateral window ``max_lateral_step`` in cells; -1 for the whole plane.
+    chunk : int
+        About how many segments to check at once (bounds the memory on big grids).
 
     """
     b, c = lateral_axes(axis)
