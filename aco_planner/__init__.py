@@ -1,7 +1,10 @@
 """
 aco_planner: 3D path planning with the fuzzy ant colony optimisation of the paper.
 
-The core (this package minus ``node``) imports no rclpy and no message types.
+The core (world, collision, workspace, layered, fuzzy, aco, planner, params, result and the
+CLI's plan/perf/reproduce/bench) imports no rclpy and no message types; conversions is the
+one module that touches both messages and numpy; node, ros_client, demo, node_bench, fuzz
+and reliability are the ROS side.
 """
 
 from .params import PlannerConfig

@@ -39,3 +39,25 @@ def test_paper_preset_is_the_paper():
     assert set(PRESETS) == {'default', 'paper'}
     with pytest.raises(ValueError, match='preset must be one of'):
         PlannerConfig.preset('fastest')
+
+
+def test_the_core_imports_no_ros():
+    """The core modules run without rclpy and message packages."""
+    import subprocess
+    import sys
+    code = ('import sys\n'
+            'class Block:\n'
+            '    def find_spec(self, name, path=None, target=None):\n'
+            '        if name.split(".")[0] in ("rclpy", "nav_msgs", "geometry_msgs", '
+            '"sensor_msgs", "visualization_msgs", "diagnostic_msgs", "std_msgs"):\n'
+            '            raise ImportError("blocked " + name)\n'
+            'sys.meta_path.insert(0, Block())\n'
+            'import aco_planner.cli, aco_planner.perf, aco_planner.reproduce, '
+            'aco_planner.bench\n'
+            'from aco_planner import Planner, load_world\n'
+            'from aco_planner.world import bundled_world_path\n'
+            'print(Planner(load_world(bundled_world_path())).plan().status.value)\n')
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == 'EXACT'
