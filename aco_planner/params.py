@@ -128,14 +128,15 @@ class NodeConfig:
                                      hi=100)
     map_unknown_is_occupied: bool = _p(False, 'treat unknown (-1) map cells as occupied')
     world_topics_volatile: bool = _p(False, 'subscribe to the world topics volatile instead of '
-                                     'the map convention (reliable, transient_local, depth 1)')
+                                     'the map convention (reliable, transient_local, depth 1); '
+                                     'read at startup')
     start_source: str = _p('topic', 'start of timer replanning: the start_pose topic or the '
                            'start parameter', choices=('topic', 'parameter'))
     start: Tuple[float, float, float] = _p((0.0, 10.0, 0.0), 'start [m] when start_source is '
                                            'parameter')
     replan_period: float = _p(1.0, 'timer replanning period [s] (0: no timer)', lo=0.0)
-    max_queue: int = _p(4, 'GetPlan requests that may wait while a plan runs; more are refused',
-                        lo=0, hi=64)
+    max_queue: int = _p(4, 'GetPlan requests that may wait while a plan runs; more are refused '
+                        '(the executor threads are sized from it at startup)', lo=0, hi=64)
     max_points_per_cloud: int = _p(1_000_000, 'refuse occupied_cells clouds with more points',
                                    lo=1)
     max_markers_per_array: int = _p(100_000, 'refuse obstacle MarkerArrays with more markers '

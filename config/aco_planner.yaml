@@ -72,7 +72,7 @@ aco_planner:
     map_occupied_threshold: 65
     # treat unknown (-1) map cells as occupied
     map_unknown_is_occupied: false
-    # subscribe to the world topics volatile instead of the map convention (reliable, transient_local, depth 1)
+    # subscribe to the world topics volatile instead of the map convention (reliable, transient_local, depth 1); read at startup
     world_topics_volatile: false
     # start of timer replanning: the start_pose topic or the start parameter
     start_source: 'topic'
@@ -80,7 +80,7 @@ aco_planner:
     start: [0.0, 10.0, 0.0]
     # timer replanning period [s] (0: no timer)
     replan_period: 1.0
-    # GetPlan requests that may wait while a plan runs; more are refused
+    # GetPlan requests that may wait while a plan runs; more are refused (the executor threads are sized from it at startup)
     max_queue: 4
     # refuse occupied_cells clouds with more points
     max_points_per_cloud: 1000000
