@@ -61,37 +61,41 @@ def distance_factor(graph: LayeredGraph, pl: np.ndarray, mode: str = 'sum') -> n
     the paper's D = 1 - PL / sum(PL); 'max' (beyond the paper) is D = 1 - PL / max(PL), which
     spans [0, 1] whatever the size of the Allowed set.
     """
-    pl_next = pl[1:][:, graph.nbr]                           # (T, Nl, K)
-    m = graph.mask
-    if mode == 'max':
-        total = np.where(m, pl_next, 0.0).max(axis=2, keepdims=True)
-    else:
-        total = np.where(m, pl_next, 0.0).sum(axis=2, keepdims=True)
-    count = m.sum(axis=2, keepdims=True)
-    with np.errstate(invalid='ignore', divide='ignore'):
-        d = 1.0 - pl_next / total
-    d = np.where((count <= 1) | (total <= 0.0), 1.0, d)       # the formula breaks: D = 1
-    return np.where(m, d, 0.0)
+    out = np.zeros(graph.mask.shape)
+    for t in range(graph.mask.shape[0]):                      # a layer at a time: small temps
+        m = graph.mask[t]
+        pl_next = np.where(m, pl[t + 1][graph.nbr], 0.0)      # (Nl, K)
+        total = (pl_next.max(axis=1) if mode == 'max' else pl_next.sum(axis=1))[:, None]
+        count = m.sum(axis=1)[:, None]
+        with np.errstate(invalid='ignore', divide='ignore'):
+            d = 1.0 - pl_next / total
+        d = np.where((count <= 1) | (total <= 0.0), 1.0, d)   # the formula breaks: D = 1
+        out[t] = np.where(m, d, 0.0)
+    return out
 
 
 _TUBE = np.array([(u, v) for u in (-1, 0, 1) for v in (-1, 0, 1)])
 _CENTRE = 4
 
 
-def corridor_improve(graph: LayeredGraph, nodes: np.ndarray, length: float, rounds: int = 4):
+def corridor_improve(graph: LayeredGraph, nodes: np.ndarray, length: float, rounds: int = 4,
+                     deadline: float = float('inf')):
     """
     Local search: the shortest path of the layered graph within one cell of ``nodes``.
 
     Dynamic programming over the 3 x 3 lateral neighbourhood ("corridor") of the path on every
     plane, repeated up to ``rounds`` times while it shortens the path.  The result uses only
-    Allowed edges of ``graph``.  Returns ``(nodes, length)``.
+    Allowed edges of ``graph``; no new round starts after ``deadline``.  Returns
+    ``(nodes, length)``.
     """
     nb, nc = graph.lateral_shape
     steps = graph.steps
     m = len(_TUBE)
     t_idx = np.arange(steps)[:, None, None]
     cols = np.arange(m)
-    for _ in range(rounds):
+    for r in range(rounds):
+        if r and time.perf_counter() > deadline:
+            break
         tb = nodes[:, None] // nc + _TUBE[None, :, 0]
         tc = nodes[:, None] % nc + _TUBE[None, :, 1]
         valid = (tb >= 0) & (tb < nb) & (tc >= 0) & (tc < nc)
@@ -171,7 +175,8 @@ def run_aco(graph: LayeredGraph, config: PlannerConfig, rng: np.random.Generator
     nt = steps + 1 + extra_nodes                                  # points passed by an ant
     dist = graph.dist
     if improved:
-        eta = distance_factor(graph, pl, config.distance_factor) / dist[None]   # D / d
+        eta = distance_factor(graph, pl, config.distance_factor)
+        eta /= dist[None]                                         # D / d
         fuzzy = FuzzyQ(nc_max=config.iterations, d_min=straight,
                        d_max=max(straight * config.d_max_factor, straight + 1e-9),
                        q_max=config.q_max, nc_points=config.fuzzy_nc_points,
@@ -197,7 +202,11 @@ def run_aco(graph: LayeredGraph, config: PlannerConfig, rng: np.random.Generator
         visited[0] = cur
         length = np.zeros(ants)
         alive = np.ones(ants, dtype=bool)
+        aborted = False
         for t in range(steps):
+            if (t & 7) == 7 and time.perf_counter() > deadline:
+                aborted = True                                    # the time limit, mid-walk
+                break
             cand = nbr[cur]                                       # (A, K)
             w = eta_flat[t][cur[:, None] * kk + koff] * tau[t + 1][cand]
             cs = np.cumsum(w, axis=1)
@@ -208,6 +217,9 @@ def run_aco(graph: LayeredGraph, config: PlannerConfig, rng: np.random.Generator
             length += dist[cur, k]
             cur = cand[arange_ants, k]
             visited[t + 1] = cur
+        if aborted:
+            run.timed_out = True                                  # this iteration is dropped
+            break
         run.dead_ants += int((~alive).sum())
         tau *= (1.0 - rho)                                        # Eq. 2: evaporation everywhere
         if alive.any():
@@ -215,7 +227,8 @@ def run_aco(graph: LayeredGraph, config: PlannerConfig, rng: np.random.Generator
             if config.local_search:
                 j = int(np.argmin(lens))
                 col = np.flatnonzero(alive)[j]
-                visited[:, col], lens[j] = corridor_improve(graph, visited[:, col], lens[j])
+                visited[:, col], lens[j] = corridor_improve(graph, visited[:, col], lens[j],
+                                                            deadline=deadline)
             q = fuzzy(it, lens) if improved else np.full(len(lens), config.q_fixed)
             dep = np.broadcast_to(q / nt, (steps + 1, len(lens)))
             np.add.at(tau, (np.broadcast_to(layer_rows, dep.shape), visited[:, alive]), dep)

@@ -203,10 +203,14 @@ def test_dead_ends_are_dropped_and_counted(world_path):
 
 def test_timeout_returns_the_best_so_far(world_path):
     pl = planner_for(world_path, 'paper_terrain')
-    r = pl.plan(config=pl.config.replace(max_planning_time=1e-6, stall_iterations=0))
+    r = pl.plan(config=pl.config.replace(max_planning_time=0.015, stall_iterations=0,
+                                         iterations=100000))
     assert r.status is PlanStatus.TIMEOUT and r.ok
-    assert r.iterations == 1 and len(r.history_best) == 1
+    assert 1 <= r.iterations < 100000 and len(r.history_best) == r.iterations
     assert_collision_free(pl, r.path)
+    # a limit shorter than one walk: the walk is abandoned, no path so far
+    none = pl.plan(config=pl.config.replace(max_planning_time=1e-6))
+    assert none.status is PlanStatus.TIMEOUT and not none.ok and 'no ant' in none.error
 
 
 def test_stall_stop(world_path):
