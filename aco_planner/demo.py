@@ -14,7 +14,6 @@ import random
 import shutil
 import sys
 
-import numpy as np
 
 ROOT = FsPath(__file__).resolve().parent.parent
 
@@ -89,7 +88,7 @@ def main(argv=None) -> int:
 
 def _plot(pts, history, diag, filename):
     from .planner import Planner
-    from .plotting import _pyplot, draw_path, draw_world
+    from .plotting import _pyplot, draw_convergence, draw_path, draw_world
     from .world import bundled_world_path, load_world
     plt = _pyplot()
     planner = Planner(load_world(bundled_world_path()), precompute=False)
@@ -99,15 +98,8 @@ def _plot(pts, history, diag, filename):
     draw_path(ax, pts, label=f"/plan: {diag.get('length')} m")
     ax.set_title(f"aco_planner node: {diag.get('status')}")
     ax.legend(loc='upper left')
-    ax2 = fig.add_subplot(1, 2, 2)
-    h = np.array(history, dtype=float)
-    ax2.plot(np.arange(1, len(h) + 1), h, label='best so far (~/convergence)')
-    if diag.get('optimum'):
-        ax2.axhline(float(diag['optimum']), color='k', ls='--', lw=1, label='layered optimum')
-    ax2.set_xlabel('iteration (NC)')
-    ax2.set_ylabel('path length [m]')
-    ax2.grid(alpha=0.3)
-    ax2.legend()
+    draw_convergence(fig.add_subplot(1, 2, 2), history, optimum=diag.get('optimum') or None,
+                     label='best so far (~/convergence)')
     fig.tight_layout()
     fig.savefig(filename, dpi=110)
     plt.close(fig)

@@ -68,21 +68,26 @@ def plot_result(planner, result, filename):
     ax.set_title(f'{result.variant} ACO, seed {result.seed}: {result.status.value}')
     if result.ok:
         ax.legend(loc='upper left')
-    ax2 = fig.add_subplot(1, 2, 2)
-    it = np.arange(1, len(result.history_best) + 1)
-    if len(it):
-        best = np.array(result.history_best, dtype=float)
-        ax2.plot(it, np.where(np.isfinite(best), best, np.nan), label='best so far')
-        ax2.plot(it, np.array(result.history_mean, dtype=float), alpha=0.6,
-                 label='iteration mean')
-    if result.optimum is not None:
-        ax2.axhline(result.optimum, color='k', ls='--', lw=1,
-                    label=f'layered optimum {result.optimum:.2f} m')
-    ax2.set_xlabel('iteration (NC)')
-    ax2.set_ylabel('path length [m]')
-    ax2.set_title('convergence')
-    ax2.grid(alpha=0.3)
-    ax2.legend()
+    draw_convergence(fig.add_subplot(1, 2, 2), result.history_best, result.history_mean,
+                     result.optimum)
     fig.tight_layout()
     fig.savefig(filename, dpi=110)
     plt.close(fig)
+
+
+def draw_convergence(ax, best, mean=None, optimum=None, label='best so far'):
+    """Draw best-so-far (and mean) length against iteration, with the layered optimum."""
+    best = np.array(best, dtype=float)
+    it = np.arange(1, len(best) + 1)
+    if len(it):
+        ax.plot(it, np.where(np.isfinite(best), best, np.nan), label=label)
+        if mean is not None:
+            ax.plot(it, np.array(mean, dtype=float), alpha=0.6, label='iteration mean')
+    if optimum is not None:
+        ax.axhline(float(optimum), color='k', ls='--', lw=1,
+                   label=f'layered optimum {float(optimum):.2f} m')
+    ax.set_xlabel('iteration (NC)')
+    ax.set_ylabel('path length [m]')
+    ax.set_title('convergence')
+    ax.grid(alpha=0.3)
+    ax.legend()

@@ -15,6 +15,7 @@ command prints them, together with the bad-input cases of :mod:`aco_planner.fuzz
 """
 
 import argparse
+import contextlib
 import json
 import os
 from pathlib import Path
@@ -213,28 +214,46 @@ def load_scenario(clients=4, calls=125, rate=10.0, workdir=None):
     return figures
 
 
-def kill_scenario(workdir=None):
-    """Kill the node in the middle of a plan, restart it, and plan again."""
-    from .ros_client import NodeProcess, PlanClient, ros_env
+SLOW = ['-p', 'replan_period:=0.0', '-p', 'stall_iterations:=0', '-p', 'iterations:=1000000',
+        '-p', 'max_planning_time:=20.0']     # a plan that runs until something stops it
+
+
+@contextlib.contextmanager
+def _fault_run(workdir, prefix):
+    """Yield (work dir, ROS environment, client) for a fault scenario on its own domain."""
     import rclpy
     from rclpy.context import Context
-    work = Path(workdir or tempfile.mkdtemp(prefix='aco_kill_'))
+
+    from .ros_client import PlanClient, ros_env
+    work = Path(workdir or tempfile.mkdtemp(prefix=prefix))
     work.mkdir(parents=True, exist_ok=True)
     env = ros_env(random.randint(100, 199))
     for key in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE', 'AMENT_PREFIX_PATH'):
         os.environ[key] = env[key]
-    slow = ['-p', 'replan_period:=0.0', '-p', 'stall_iterations:=0', '-p',
-            'iterations:=1000000', '-p', 'max_planning_time:=20.0']
     ctx = Context()
     rclpy.init(context=ctx)
     client = PlanClient(context=ctx, record=())
-    out = {}
     try:
-        node = NodeProcess(slow, log_path=work / 'node1.log', env=env)
-        with node:
-            client.wait_for_service(60.0)
-            future = client.client.call_async(_request())
-            client.spin_for(1.0)
+        yield work, env, client
+    finally:
+        client.close()
+        rclpy.shutdown(context=ctx)
+
+
+def _start_long_plan(client):
+    client.wait_for_service(60.0)
+    future = client.client.call_async(_request())
+    client.spin_for(1.0)
+    return future
+
+
+def kill_scenario(workdir=None):
+    """Kill the node in the middle of a plan, restart it, and plan again."""
+    from .ros_client import NodeProcess
+    out = {}
+    with _fault_run(workdir, 'aco_kill_') as (work, env, client):
+        with NodeProcess(SLOW, log_path=work / 'node1.log', env=env) as node:
+            future = _start_long_plan(client)
             node.proc.kill()                       # killed in the middle of the plan
             node.proc.wait()
             out['killed_mid_plan'] = not future.done()
@@ -251,9 +270,6 @@ def kill_scenario(workdir=None):
             out['answer_after_restart'] = path is not None and len(path.poses) > 0
             out['seconds_to_first_answer'] = time.monotonic() - t0
             out['exit_code_after_restart'], _ = again.stop()
-    finally:
-        client.close()
-        rclpy.shutdown(context=ctx)
     return out
 
 
@@ -269,25 +285,11 @@ def _request():
 
 def sigint_scenario(workdir=None):
     """SIGINT while a long plan runs, and while idle: exit codes and seconds to exit."""
-    from .ros_client import NodeProcess, PlanClient, ros_env
-    import rclpy
-    from rclpy.context import Context
-    work = Path(workdir or tempfile.mkdtemp(prefix='aco_sigint_'))
-    work.mkdir(parents=True, exist_ok=True)
-    env = ros_env(random.randint(100, 199))
-    for key in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE', 'AMENT_PREFIX_PATH'):
-        os.environ[key] = env[key]
-    slow = ['-p', 'replan_period:=0.0', '-p', 'stall_iterations:=0', '-p',
-            'iterations:=1000000', '-p', 'max_planning_time:=20.0']
-    ctx = Context()
-    rclpy.init(context=ctx)
-    client = PlanClient(context=ctx, record=())
+    from .ros_client import NodeProcess
     out = {}
-    try:
-        with NodeProcess(slow, log_path=work / 'busy.log', env=env) as node:
-            client.wait_for_service(60.0)
-            future = client.client.call_async(_request())
-            client.spin_for(1.0)
+    with _fault_run(workdir, 'aco_sigint_') as (work, env, client):
+        with NodeProcess(SLOW, log_path=work / 'busy.log', env=env) as node:
+            future = _start_long_plan(client)
             out['planning_when_signalled'] = not future.done()
             out['busy_exit_code'], out['busy_exit_s'] = node.stop(timeout=10.0)
             client.client.remove_pending_request(future)
@@ -295,9 +297,6 @@ def sigint_scenario(workdir=None):
                          env=env) as node:
             client.wait_for_service(60.0)
             out['idle_exit_code'], out['idle_exit_s'] = node.stop(timeout=10.0)
-    finally:
-        client.close()
-        rclpy.shutdown(context=ctx)
     return out
 
 
