@@ -21,7 +21,8 @@ candidate (the formula gives 0) or candidates all on L (0 / 0).
 Options beyond the paper (off in the ``paper`` preset): a pheromone floor
 ``tau_min_ratio * max(tau)`` (MAX-MIN ant system), an ``elitist_weight`` deposit on the
 best-so-far path, and a ``local_search`` that replaces each iteration's best ant by the
-shortest path within one cell of it (:func:`corridor_improve`) before the deposit.
+shortest path within ``local_search_radius`` cells of it (:func:`corridor_improve`) before
+the deposit.
 
 Ants are simulated together, one vectorised step per plane; every random number comes from
 the one ``numpy.random.Generator`` passed in.
@@ -74,33 +75,36 @@ def distance_factor(graph: LayeredGraph, pl: np.ndarray, mode: str = 'sum') -> n
     return out
 
 
-_TUBE = np.array([(u, v) for u in (-1, 0, 1) for v in (-1, 0, 1)])
-_CENTRE = 4
+def _tube(radius):
+    return np.array([(u, v) for u in range(-radius, radius + 1)
+                     for v in range(-radius, radius + 1)])
 
 
-def corridor_improve(graph: LayeredGraph, nodes: np.ndarray, length: float, rounds: int = 4,
-                     deadline: float = float('inf')):
+def corridor_improve(graph: LayeredGraph, nodes: np.ndarray, length: float, radius: int = 1,
+                     rounds: int = 4, deadline: float = float('inf')):
     """
-    Local search: the shortest path of the layered graph within one cell of ``nodes``.
+    Local search: the shortest path of the layered graph within ``radius`` cells of ``nodes``.
 
-    Dynamic programming over the 3 x 3 lateral neighbourhood ("corridor") of the path on every
-    plane, repeated up to ``rounds`` times while it shortens the path.  The result uses only
-    Allowed edges of ``graph``; no new round starts after ``deadline``.  Returns
-    ``(nodes, length)``.
+    Dynamic programming over the (2 radius + 1)^2 lateral neighbourhood ("corridor") of the
+    path on every plane, repeated up to ``rounds`` times while it shortens the path (each
+    round recentres the corridor on the new path).  The result uses only Allowed edges of
+    ``graph``; no new round starts after ``deadline``.  Returns ``(nodes, length)``.
     """
     nb, nc = graph.lateral_shape
     steps = graph.steps
-    m = len(_TUBE)
+    tube = _tube(radius)
+    centre = len(tube) // 2
+    m = len(tube)
     t_idx = np.arange(steps)[:, None, None]
     cols = np.arange(m)
     for r in range(rounds):
         if r and time.perf_counter() > deadline:
             break
-        tb = nodes[:, None] // nc + _TUBE[None, :, 0]
-        tc = nodes[:, None] % nc + _TUBE[None, :, 1]
+        tb = nodes[:, None] // nc + tube[None, :, 0]
+        tc = nodes[:, None] % nc + tube[None, :, 1]
         valid = (tb >= 0) & (tb < nb) & (tc >= 0) & (tc < nc)
         valid[0] = valid[-1] = False
-        valid[0, _CENTRE] = valid[-1, _CENTRE] = True        # start and goal stay fixed
+        valid[0, centre] = valid[-1, centre] = True        # start and goal stay fixed
         tn = np.where(valid, tb * nc + tc, 0)
         frm = tn[:-1, :, None]
         to = tn[1:, None, :]
@@ -109,16 +113,16 @@ def corridor_improve(graph: LayeredGraph, nodes: np.ndarray, length: float, roun
         ok = valid[:-1, :, None] & valid[1:, None, :] & (k >= 0) & graph.mask[t_idx, frm, ks]
         cost = np.where(ok, graph.dist[frm, ks], np.inf)
         acc = np.full(m, np.inf)
-        acc[_CENTRE] = 0.0
+        acc[centre] = 0.0
         back = np.empty((steps, m), dtype=np.int64)
         for t in range(steps):
             tot = acc[:, None] + cost[t]
             back[t] = np.argmin(tot, axis=0)
             acc = tot[back[t], cols]
-        new_len = float(acc[_CENTRE])
+        new_len = float(acc[centre])
         if not new_len < length - 1e-9:
             break
-        j = _CENTRE
+        j = centre
         out = np.empty_like(nodes)
         out[steps] = tn[steps, j]
         for t in range(steps - 1, -1, -1):
@@ -227,8 +231,9 @@ def run_aco(graph: LayeredGraph, config: PlannerConfig, rng: np.random.Generator
             if config.local_search:
                 j = int(np.argmin(lens))
                 col = np.flatnonzero(alive)[j]
-                visited[:, col], lens[j] = corridor_improve(graph, visited[:, col], lens[j],
-                                                            deadline=deadline)
+                visited[:, col], lens[j] = corridor_improve(
+                    graph, visited[:, col], lens[j], radius=config.local_search_radius,
+                    rounds=config.local_search_rounds, deadline=deadline)
             q = fuzzy(it, lens) if improved else np.full(len(lens), config.q_fixed)
             dep = np.broadcast_to(q / nt, (steps + 1, len(lens)))
             np.add.at(tau, (np.broadcast_to(layer_rows, dep.shape), visited[:, alive]), dep)

@@ -76,7 +76,12 @@ class PlannerConfig:
     elitist_weight: float = _p(0.0, 'extra deposit on the best-so-far path, in units of one '
                                "ant's deposit (0: off, as in the paper)", lo=0.0, hi=1000.0)
     local_search: bool = _p(True, "improve each iteration's best ant to the shortest path within "
-                            'one cell of it before the deposit (beyond the paper)')
+                            'local_search_radius cells of it before the deposit (beyond the '
+                            'paper)')
+    local_search_radius: int = _p(2, 'lateral half-width of the local search corridor [cells]',
+                                  lo=1, hi=5)
+    local_search_rounds: int = _p(20, 'most corridor rounds per local search (each recentres '
+                                  'on the improved path)', lo=1, hi=1000)
     shortcut: bool = _p(False, 'shorten the final path by FCL line-of-sight shortcuts (the '
                         'result then leaves the layered graph)')
     goal_tolerance: float = _p(0.0, 'if the goal is occupied, use the nearest free grid point '

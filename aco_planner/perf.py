@@ -126,6 +126,8 @@ ABLATION_STEPS = (
     ('  default + rho 0.3', {'rho': 0.3, 'elitist_weight': 0.0}),
     ('  default + shortcut', {'rho': 0.7, 'shortcut': True}),
     ('  default + distance_factor max', {'shortcut': False, 'distance_factor': 'max'}),
+    ('  default + local_search_radius 1', {'distance_factor': 'sum', 'local_search_radius': 1,
+                                           'local_search_rounds': 4}),
 )
 
 

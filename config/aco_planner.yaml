@@ -42,8 +42,12 @@ aco_planner:
     tau_min_ratio: 0.02
     # extra deposit on the best-so-far path, in units of one ant's deposit (0: off, as in the paper)
     elitist_weight: 0.0
-    # improve each iteration's best ant to the shortest path within one cell of it before the deposit (beyond the paper)
+    # improve each iteration's best ant to the shortest path within local_search_radius cells of it before the deposit (beyond the paper)
     local_search: true
+    # lateral half-width of the local search corridor [cells]
+    local_search_radius: 2
+    # most corridor rounds per local search (each recentres on the improved path)
+    local_search_rounds: 20
     # shorten the final path by FCL line-of-sight shortcuts (the result then leaves the layered graph)
     shortcut: false
     # if the goal is occupied, use the nearest free grid point within this distance [m] (3D)
