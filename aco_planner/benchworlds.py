@@ -94,3 +94,11 @@ def suite(quick=False):
     for s in sizes:
         worlds.append((f'city {s[0]}x{s[1]}x{s[2]}', city(*s), True))
     return worlds
+
+
+def by_name(name):
+    """Return the benchmark world called ``name`` (forest, spheres_wall, cityN), or None."""
+    sizes = {f'city{s[0]}': s for s in SCALING}
+    if name in sizes:
+        return city(*sizes[name])
+    return {'forest': forest, 'spheres_wall': spheres_wall}.get(name, lambda: None)()

@@ -76,7 +76,9 @@ def build_parser() -> argparse.ArgumentParser:
     add_config_options(plan)
 
     perf = sub.add_parser('perf', help='measure loading and planning times and path lengths')
-    perf.add_argument('--world', default=None, help='world YAML file (default: paper_terrain)')
+    perf.add_argument('--world', default=None,
+                      help='world YAML file (default: paper_terrain) or a benchmark world: '
+                           'forest, spheres_wall, city21, city41, city81, city101')
     perf.add_argument('--repeats', type=int, default=10, help='timed repetitions (median)')
     perf.add_argument('--seeds', type=int, default=10, help='seeds per variant')
     perf.add_argument('--json', action='store_true', help='print one JSON object')
@@ -88,6 +90,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _load(world_arg):
+    """Load a world file, or generate a benchmark world by name (forest, city41, ...)."""
+    from .benchworlds import by_name
+    if world_arg and by_name(world_arg) is not None:
+        return by_name(world_arg)
     return load_world(world_arg if world_arg else bundled_world_path())
 
 
