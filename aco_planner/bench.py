@@ -25,7 +25,7 @@ import time
 import numpy as np
 
 from .params import PlannerConfig
-from .planner import Planner
+from .planner import path_length, Planner
 
 
 def _bar(i, n, label):
@@ -35,11 +35,6 @@ def _bar(i, n, label):
     sys.stderr.flush()
     if i >= n:
         sys.stderr.write('\n')
-
-
-def _length(path):
-    path = np.asarray(path, float).reshape(-1, 3)
-    return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()) if len(path) > 1 else 0.0
 
 
 def check_path(planner, path):
@@ -202,8 +197,9 @@ def main(argv=None) -> int:
             ok = check_path(planner, path) if len(path) else False
             if len(path) and not ok:
                 note = note or 'path fails the FCL check'
+            length = path_length(np.asarray(path, float).reshape(-1, 3)) if ok else None
             rec = {'world': name, 'grid_points': planner.grid.size, 'planner': planner_name,
-                   'length': _length(path) if ok else None, 'time_s': seconds,
+                   'length': length, 'time_s': seconds,
                    'collision_free': ok, 'solved': bool(len(path)), 'note': note}
             rec.update(extra or {})
             records.append(rec)

@@ -32,15 +32,14 @@ def main(argv=None) -> int:
     from std_msgs.msg import Float64MultiArray
 
     from .conversions import path_points
-    from .ros_client import diag_values, MSG_TYPES, NodeProcess, PlanClient, ros_env, write_bag
+    from .ros_client import diag_values, MSG_TYPES, NodeProcess, PlanClient, use_ros_env, \
+        write_bag
     import rclpy
 
     out = FsPath(args.out)
     out.mkdir(parents=True, exist_ok=True)
     domain = int(os.environ.get('ROS_DOMAIN_ID', random.randint(100, 199)))
-    env = ros_env(domain)
-    for key in ('AMENT_PREFIX_PATH', 'ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE'):
-        os.environ[key] = env[key]          # this process is the client
+    env = use_ros_env(domain)                # this process is the client
     log = out / 'node.log'
     topics = ('/plan', '/diagnostics', '/aco_planner/convergence')
     with NodeProcess(['--params-file', args.params_file], log_path=log, env=env) as node:

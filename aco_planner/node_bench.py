@@ -30,11 +30,9 @@ def main(argv=None) -> int:
 
     import rclpy
 
-    from .ros_client import diag_values, NodeProcess, PlanClient, ros_env
+    from .ros_client import diag_values, NodeProcess, PlanClient, use_ros_env
 
-    env = ros_env(int(os.environ.get('ROS_DOMAIN_ID', random.randint(100, 199))))
-    for key in ('AMENT_PREFIX_PATH', 'ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE'):
-        os.environ[key] = env[key]
+    env = use_ros_env(int(os.environ.get('ROS_DOMAIN_ID', random.randint(100, 199))))
     trips, plans = [], []
     with NodeProcess(['--params-file', args.params_file,
                       '-p', 'replan_period:=0.0'], env=env):

@@ -188,7 +188,7 @@ class Planner:
         if not axes:
             if np.array_equal(s_idx, g_idx):
                 path = _dedupe(np.array([start, s_pt, goal]))
-                length = _length(path)
+                length = path_length(path)
                 return PlanResult(status=PlanStatus.EXACT, variant=cfg.variant, path=path,
                                   length=length, optimum=length, seed=cfg.seed, ants=cfg.ants,
                                   planning_time_s=time.perf_counter() - t0,
@@ -254,7 +254,7 @@ class Planner:
             path = shortcut_path(path, self.collision.segments_free,
                                  np.random.default_rng(cfg.seed))
             phases['shortcut'] = time.perf_counter() - t1
-        res = PlanResult(status=status, path=path, length=_length(path), optimum=optimum,
+        res = PlanResult(status=status, path=path, length=path_length(path), optimum=optimum,
                          planning_time_s=time.perf_counter() - t0, phase_times_s=phases,
                          **base)
         if run is not None:
@@ -281,7 +281,8 @@ def _dedupe(path):
     return path[keep]
 
 
-def _length(path) -> float:
+def path_length(path) -> float:
+    """Return the length [m] of a polyline (N, 3)."""
     return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()) if len(path) > 1 else 0.0
 
 

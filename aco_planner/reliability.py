@@ -17,7 +17,6 @@ command prints them, together with the bad-input cases of :mod:`aco_planner.fuzz
 import argparse
 import contextlib
 import json
-import os
 from pathlib import Path
 import random
 import subprocess
@@ -224,12 +223,10 @@ def _fault_run(workdir, prefix):
     import rclpy
     from rclpy.context import Context
 
-    from .ros_client import PlanClient, ros_env
+    from .ros_client import PlanClient, use_ros_env
     work = Path(workdir or tempfile.mkdtemp(prefix=prefix))
     work.mkdir(parents=True, exist_ok=True)
-    env = ros_env(random.randint(100, 199))
-    for key in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE', 'AMENT_PREFIX_PATH'):
-        os.environ[key] = env[key]
+    env = use_ros_env(random.randint(100, 199))
     ctx = Context()
     rclpy.init(context=ctx)
     client = PlanClient(context=ctx, record=())

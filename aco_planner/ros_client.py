@@ -38,6 +38,15 @@ def ros_env(domain_id=None):
     return env
 
 
+def use_ros_env(domain_id=None):
+    """Put :func:`ros_env` into this process's environment (before rclpy.init); return it."""
+    env = ros_env(domain_id)
+    for key in ('AMENT_PREFIX_PATH', 'ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE'):
+        if key in env:
+            os.environ[key] = env[key]
+    return env
+
+
 class NodeProcess:
     """
     The node as its own process; a context manager that stops it with SIGINT.

@@ -102,11 +102,6 @@ class AxisAllowed:
         out[valid] = fwd[src, self.opposite[None, :].repeat(len(fwd), 0)][valid]
         return out
 
-    @property
-    def edge_count(self) -> int:
-        """Return the number of free edges between consecutive planes along the axis."""
-        return int(self.forward.sum())
-
 
 def build_axis_allowed(grid: Grid, point_free: np.ndarray, segments_free, axis: int,
                        window: int, chunk: int = 1_000_000) -> AxisAllowed:

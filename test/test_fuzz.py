@@ -7,6 +7,7 @@ import rclpy
 from rclpy.context import Context
 from rclpy.parameter import Parameter
 
+# 2,200 generated cases across the inputs (the issue asks for at least 1,000)
 CASES = {'world_file': 600, 'point_cloud': 400, 'marker_array': 400, 'occupancy_grid': 300,
          'get_plan': 200, 'parameter': 300}
 
@@ -29,12 +30,9 @@ def make_node():
     rclpy.shutdown(context=ctx)
 
 
-def test_cases_add_up_to_a_thousand():
-    assert sum(CASES.values()) >= 1000
-
-
 def test_world_files():
     counts = run_kind('world_file', None, CASES['world_file'])
+    assert sum(counts.values()) == CASES['world_file']
     assert counts.get('rejected', 0) > 50 and counts.get('accepted', 0) > 20, counts
 
 
@@ -42,6 +40,7 @@ def test_world_files():
 def test_world_messages(make_node, kind):
     node = make_node(max_markers_per_array=30, max_points_per_cloud=20)
     counts = run_kind(kind, node, CASES[kind])
+    assert sum(counts.values()) == CASES[kind]
     assert counts.get('rejected', 0) > 10 and counts.get('accepted', 0) > 5, counts
     assert node.internal_errors == 0
 
@@ -49,10 +48,12 @@ def test_world_messages(make_node, kind):
 def test_get_plan_requests(make_node):
     node = make_node(max_planning_time=0.3, iterations=20)
     counts = run_kind('get_plan', node, CASES['get_plan'])
+    assert sum(counts.values()) == CASES['get_plan']
     assert counts.get('refused', 0) > 10 and counts.get('planned', 0) > 5, counts
 
 
 def test_parameters(make_node):
     node = make_node()
     counts = run_kind('parameter', node, CASES['parameter'])
+    assert sum(counts.values()) == CASES['parameter']
     assert counts.get('refused', 0) > 10 and counts.get('accepted', 0) > 10, counts
