@@ -19,6 +19,7 @@ from pathlib import Path as FsPath
 import queue
 import sys
 import threading
+import warnings
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, Quaternion
@@ -118,6 +119,35 @@ def _guarded(callback):
     return wrapper
 
 
+# Fast DDS drops an answer when the client's response reader has not matched the server's
+# writer within 100 ms (``failed to send response (timeout)``, a RuntimeWarning from rclpy),
+# which happens when a client calls right after discovering the service on a busy machine.
+# Nothing is written in that case, so sending again is safe.
+RESPONSE_ATTEMPTS = 20
+_SEND_LOCK = threading.Lock()
+
+
+def retrying_send(send, logger, attempts=RESPONSE_ATTEMPTS):
+    """Wrap ``Service.send_response`` so that an answer dropped on a timeout is sent again."""
+    def send_response(response, header):
+        for attempt in range(1, attempts + 1):
+            with _SEND_LOCK, warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter('always')
+                send(response, header)
+            dropped = [w for w in caught if issubclass(w.category, RuntimeWarning)
+                       and 'failed to send response' in str(w.message)]
+            for w in caught:
+                if w not in dropped:
+                    warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+            if not dropped:
+                if attempt > 1:
+                    logger.info(f'answer sent on attempt {attempt} (the client had not '
+                                'matched yet)')
+                return
+        logger.error(f'answer dropped after {attempts} attempts: {dropped[-1].message}')
+    return send_response
+
+
 class AcoPlannerNode(Node):
     """ROS 2 node planning collision-free 3D paths with the fuzzy ACO."""
 
@@ -158,7 +188,6 @@ class AcoPlannerNode(Node):
         self._publisher = threading.Thread(target=self._publish_loop, name='aco_publisher',
                                            daemon=True)
         self._publisher.start()
-        self.plans_done = 0
 
         self._io_group = MutuallyExclusiveCallbackGroup()
         self._plan_group = ReentrantCallbackGroup()
@@ -185,8 +214,9 @@ class AcoPlannerNode(Node):
         marker_qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                                 durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.marker_pub = self.create_publisher(MarkerArray, '~/markers', marker_qos)
-        self.create_service(GetPlan, '~/make_plan', self._on_make_plan,
-                            callback_group=self._plan_group)
+        service = self.create_service(GetPlan, '~/make_plan', self._on_make_plan,
+                                      callback_group=self._plan_group)
+        service.send_response = retrying_send(service.send_response, self.get_logger())
         self._timer = None
         self._make_timer()
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -555,7 +585,6 @@ class AcoPlannerNode(Node):
                 self._publish_markers(spec, result.path if result.ok else None, start, goal)
         # the answer goes out first; convergence, diagnostics and markers follow it
         self._outbox.put(publish_rest)
-        self.plans_done += 1
         return path, result
 
     def _publish_loop(self):

@@ -4,10 +4,11 @@ import math
 from pathlib import Path
 import threading
 import time
+import warnings
 
 from aco_planner.collision import CollisionWorld
 from aco_planner.conversions import message_from_yaml, path_points, points_to_cloud
-from aco_planner.node import AcoPlannerNode
+from aco_planner.node import AcoPlannerNode, retrying_send
 from aco_planner.ros_client import diag_values, PlanClient
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
@@ -352,3 +353,48 @@ def test_a_world_update_never_changes_a_plan_in_progress(harness):
     diag = diag_values(h.client.diagnostics()[-1])
     assert diag['world_revision'] == '1' and diag['world_source'] == 'file'
     assert len(pts) and h.node.world_revision == 2
+
+
+class _Log:
+    def __init__(self):
+        self.lines = []
+
+    def info(self, msg):
+        self.lines.append(('info', msg))
+
+    def error(self, msg):
+        self.lines.append(('error', msg))
+
+
+def _flaky_send(drops):
+    """Return a send_response that warns like rclpy for its first ``drops`` calls."""
+    sent = []
+
+    def send(response, header):
+        if len(sent) < drops:
+            sent.append(None)
+            warnings.warn('failed to send response (timeout): client will not receive response',
+                          RuntimeWarning)
+        else:
+            sent.append((response, header))
+    return send, sent
+
+
+def test_an_answer_dropped_before_the_client_matched_is_sent_again():
+    send, sent = _flaky_send(drops=3)
+    log = _Log()
+    retrying_send(send, log)('answer', 'header')
+    assert sent == [None, None, None, ('answer', 'header')]
+    assert log.lines == [('info', 'answer sent on attempt 4 (the client had not matched yet)')]
+
+
+def test_an_answer_that_cannot_be_sent_is_logged_and_other_warnings_pass():
+    send, sent = _flaky_send(drops=100)
+    log = _Log()
+    retrying_send(send, log, attempts=5)('answer', 'header')
+    assert len(sent) == 5 and log.lines[0][0] == 'error' and '5 attempts' in log.lines[0][1]
+
+    def other(response, header):
+        warnings.warn('something else', UserWarning)
+    with pytest.warns(UserWarning, match='something else'):
+        retrying_send(other, log)('answer', 'header')
