@@ -398,3 +398,30 @@ def test_an_answer_that_cannot_be_sent_is_logged_and_other_warnings_pass():
         warnings.warn('something else', UserWarning)
     with pytest.warns(UserWarning, match='something else'):
         retrying_send(other, log)('answer', 'header')
+
+
+def test_the_dropped_answer_warning_of_rclpy_is_recognised():
+    """A best-effort service never matches a reliable client's reader: rclpy's real warning."""
+    ctx = Context()
+    rclpy.init(context=ctx)
+    node = rclpy.create_node('drop_test', context=ctx)
+    try:
+        qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
+        service = node.create_service(GetPlan, 'drop_test_plan', lambda req, res: res,
+                                      qos_profile=qos)
+        log = _Log()
+        service.send_response = retrying_send(service.send_response, log, attempts=2)
+        client = node.create_client(GetPlan, 'drop_test_plan')
+        executor = MultiThreadedExecutor(num_threads=1, context=ctx)
+        executor.add_node(node)
+        future = client.call_async(GetPlan.Request())
+        deadline = time.monotonic() + 15
+        while not log.lines and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        assert log.lines and log.lines[0][0] == 'error', log.lines
+        assert 'after 2 attempts: failed to send response (timeout)' in log.lines[0][1]
+        assert not future.done()
+        executor.shutdown()
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)
