@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 import rclpy
 from rclpy.context import Context
-from rclpy.executors import MultiThreadedExecutor
+from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import PointCloud2
@@ -412,7 +412,7 @@ def test_the_dropped_answer_warning_of_rclpy_is_recognised():
         log = _Log()
         service.send_response = retrying_send(service.send_response, log, attempts=2)
         client = node.create_client(GetPlan, 'drop_test_plan')
-        executor = MultiThreadedExecutor(num_threads=1, context=ctx)
+        executor = SingleThreadedExecutor(context=ctx)
         executor.add_node(node)
         future = client.call_async(GetPlan.Request())
         deadline = time.monotonic() + 15
