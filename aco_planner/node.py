@@ -122,7 +122,8 @@ def _guarded(callback):
 # Fast DDS drops an answer when the client's response reader has not matched the server's
 # writer within 100 ms (``failed to send response (timeout)``, a RuntimeWarning from rclpy),
 # which happens when a client calls right after discovering the service on a busy machine.
-# Nothing is written in that case, so sending again is safe.
+# Nothing is written in that case, so sending again is safe.  ``catch_warnings`` swaps
+# process-wide state, hence one lock around every send.
 RESPONSE_ATTEMPTS = 20
 _SEND_LOCK = threading.Lock()
 
