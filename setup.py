@@ -25,7 +25,7 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
-    ] + tree('config') + tree('msg_examples'),
+    ] + tree('config') + tree('msg_examples') + tree('launch') + tree('rviz'),
     install_requires=['setuptools', 'numpy', 'pyyaml', 'python-fcl'],
     extras_require={'test': ['pytest', 'scikit-fuzzy'],
                     'bench': ['ompl', 'pathfinding3d', 'matplotlib']},
@@ -37,7 +37,7 @@ setup(
     entry_points={
         'console_scripts': [
             'aco_planner = aco_planner.cli:main',
-            'aco_planner_node = aco_planner.node:main',
+            'aco_planner_node = aco_planner.ros.node:main',
         ],
     },
 )

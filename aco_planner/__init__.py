@@ -1,16 +1,21 @@
 """
 aco_planner: 3D path planning with the fuzzy ant colony optimisation of the paper.
 
-The core (world, collision, workspace, layered, fuzzy, aco, planner, params, result and the
-CLI's plan/perf/reproduce/bench) imports no rclpy and no message types; conversions is the
-one module that touches both messages and numpy; node, ros_client, demo, node_bench, fuzz
-and reliability are the ROS side.
+Three subpackages, imports one way only (evaluation -> ros -> core):
+
+* :mod:`aco_planner.core`: the ROS-free planner (world, collision, workspace, layered, fuzzy,
+  aco, planner, params, result); imports no rclpy and no message types;
+* :mod:`aco_planner.ros`: the node, the message <-> numpy conversions, client helpers;
+* :mod:`aco_planner.evaluation`: reproduce, bench, perf, reliability, fuzz, node_bench, demo
+  and the plots.
+
+The command line (:mod:`aco_planner.cli`) sits on top and may call any of them.
 """
 
-from .params import PlannerConfig
-from .planner import Planner
-from .result import PlanResult, PlanStatus
-from .world import load_world, parse_world, WorldError, WorldSpec
+from .core.params import PlannerConfig
+from .core.planner import Planner
+from .core.result import PlanResult, PlanStatus
+from .core.world import load_world, parse_world, WorldError, WorldSpec
 
 __all__ = ['Planner', 'PlannerConfig', 'PlanResult', 'PlanStatus', 'WorldError', 'WorldSpec',
            'load_world', 'parse_world']

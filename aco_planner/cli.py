@@ -3,7 +3,7 @@ Command line of aco_planner: the core called from argparse, never a second imple
 
 ``python -m aco_planner plan --world FILE ...`` plans once and prints the result;
 ``python -m aco_planner perf ...`` measures loading and planning on a world.
-Every planner parameter of :mod:`aco_planner.params` is an option (``--max-lateral-step``,
+Every planner parameter of :mod:`aco_planner.core.params` is an option (``--max-lateral-step``,
 ``--rho``, ...), generated from the schema.
 """
 
@@ -11,8 +11,8 @@ import argparse
 import json
 import sys
 
-from .params import PlannerConfig, PRESETS, schema
-from .world import bundled_world_path, load_world, WorldError
+from .core.params import PlannerConfig, PRESETS, schema
+from .core.world import bundled_world_path, load_world, WorldError
 
 EXIT_OK, EXIT_NO_PATH, EXIT_USAGE = 0, 1, 2
 
@@ -91,7 +91,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _load(world_arg):
     """Load a world file, or generate a benchmark world by name (forest, city41, ...)."""
-    from .benchworlds import by_name
+    from .evaluation.benchworlds import by_name
     if world_arg and by_name(world_arg) is not None:
         return by_name(world_arg)
     return load_world(world_arg if world_arg else bundled_world_path())
@@ -99,19 +99,31 @@ def _load(world_arg):
 
 def cmd_plan(args) -> int:
     """Run ``plan``: load the world, plan, print, optionally plot."""
-    from .planner import Planner
+    from .core.planner import Planner
     cfg = config_from_args(args)
     spec = _load(args.world)
     planner = Planner(spec, cfg)
     result = planner.plan(args.start, args.goal)
     if args.plot:
-        from .plotting import plot_result
+        from .evaluation.plotting import plot_result
         plot_result(planner, result, args.plot)
     if args.json:
         print(json.dumps(result.to_dict()))
     else:
         print(summary(result, spec.source))
     return EXIT_OK if result.ok else EXIT_NO_PATH
+
+
+def cmd_params(argv) -> int:
+    """Run ``params``: print the parameters file (default) or docs/parameters.md."""
+    from .core.params import params_markdown, params_yaml
+    parser = argparse.ArgumentParser(prog='aco_planner params',
+                                     description='print every parameter at its default')
+    parser.add_argument('--markdown', action='store_true',
+                        help='the docs/parameters.md table instead of the ROS parameters file')
+    args = parser.parse_args(argv)
+    print(params_markdown() if args.markdown else params_yaml(), end='')
+    return EXIT_OK
 
 
 def summary(result, source='') -> str:
@@ -137,30 +149,32 @@ def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv[:1] == ['node']:
         # the ROS node takes ROS arguments (--ros-args -p name:=value, --params-file F)
-        from .node import main as node_main
+        from .ros.node import main as node_main
         return node_main(['aco_planner_node'] + argv[1:])
     if argv[:1] == ['demo']:
-        from .demo import main as demo_main
+        from .evaluation.demo import main as demo_main
         return demo_main(argv[1:])
     if argv[:1] == ['reliability']:
-        from .reliability import main as reliability_main
+        from .evaluation.reliability import main as reliability_main
         return reliability_main(argv[1:])
     if argv[:1] == ['bench']:
-        from .bench import main as bench_main
+        from .evaluation.bench import main as bench_main
         return bench_main(argv[1:])
     if argv[:1] == ['reproduce']:
-        from .reproduce import main as reproduce_main
+        from .evaluation.reproduce import main as reproduce_main
         return reproduce_main(argv[1:])
     if argv[:1] == ['node-bench']:
-        from .node_bench import main as bench_main
+        from .evaluation.node_bench import main as bench_main
         return bench_main(argv[1:])
+    if argv[:1] == ['params']:
+        return cmd_params(argv[1:])
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
         if args.command == 'plan':
             return cmd_plan(args)
         if args.command == 'perf':
-            from .perf import run_ablation, run_perf
+            from .evaluation.perf import run_ablation, run_perf
             run = run_ablation if args.ablation else run_perf
             return run(args, config_from_args(args), _load(args.world))
     except (WorldError, ValueError) as exc:

@@ -1,5 +1,5 @@
 # Every parameter of the aco_planner node at its default (generated from
-# aco_planner/params.py; test/test_node_params.py checks that they agree).
+# aco_planner/core/params.py; test/test_node_params.py checks that they agree).
 aco_planner:
   ros__parameters:
     # planner: improved (fuzzy ACO, Eq. 1 with the distance factor and Eq. 2 with fuzzy Q), conventional (no distance factor, fixed Q) or exact (shortest path of the layered graph by dynamic programming)

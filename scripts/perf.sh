@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The performance figures of the README: load and plan times, lengths over 10 seeds, and
+# The performance figures of docs/performance.md: load and plan times, lengths over 10 seeds, and
 # the effect of each departure from the paper.  A measurement, not part of the tests.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"

@@ -1,7 +1,7 @@
 """FCL collision world: batch answers equal one-by-one fcl.collide answers."""
 
-from aco_planner.collision import CollisionWorld
-from aco_planner.world import load_world, parse_world
+from aco_planner.core.collision import CollisionWorld
+from aco_planner.core.world import load_world, parse_world
 import numpy as np
 import pytest
 

@@ -1,7 +1,7 @@
 """Bad input, property-based (hypothesis): over 1,000 generated cases across every input."""
 
-from aco_planner.fuzz import run_kind
-from aco_planner.node import AcoPlannerNode
+from aco_planner.evaluation.fuzz import run_kind
+from aco_planner.ros.node import AcoPlannerNode
 import pytest
 import rclpy
 from rclpy.context import Context

@@ -1,13 +1,13 @@
 """Load and faults, as deployed (processes); resource caps named in every refusal."""
 
-from aco_planner.conversions import cloud_to_points, ConversionError, markers_to_operations, \
-    points_to_cloud
-from aco_planner.node import AcoPlannerNode
-from aco_planner.params import PlannerConfig
-from aco_planner.planner import Planner
-from aco_planner.reliability import kill_scenario, load_scenario, sigint_scenario, \
+from aco_planner.core.params import PlannerConfig
+from aco_planner.core.planner import Planner
+from aco_planner.core.world import parse_world
+from aco_planner.evaluation.reliability import kill_scenario, load_scenario, sigint_scenario, \
     timeout_scenario
-from aco_planner.world import parse_world
+from aco_planner.ros.conversions import cloud_to_points, ConversionError, markers_to_operations, \
+    points_to_cloud
+from aco_planner.ros.node import AcoPlannerNode
 from nav_msgs.srv import GetPlan
 import pytest
 import rclpy

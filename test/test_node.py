@@ -6,10 +6,10 @@ import threading
 import time
 import warnings
 
-from aco_planner.collision import CollisionWorld
-from aco_planner.conversions import message_from_yaml, path_points, points_to_cloud
-from aco_planner.node import AcoPlannerNode, retrying_send
-from aco_planner.ros_client import diag_values, PlanClient
+from aco_planner.core.collision import CollisionWorld
+from aco_planner.ros.conversions import message_from_yaml, path_points, points_to_cloud
+from aco_planner.ros.node import AcoPlannerNode, retrying_send
+from aco_planner.ros.ros_client import diag_values, PlanClient
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import OccupancyGrid, Path as PathMsg

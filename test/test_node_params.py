@@ -2,7 +2,8 @@
 
 from pathlib import Path
 
-from aco_planner.params import NodeConfig, params_yaml, PlannerConfig, schema
+from aco_planner.core.params import (NodeConfig, params_markdown, params_yaml, PlannerConfig,
+                                     schema)
 import yaml
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -23,3 +24,11 @@ def test_planner_and_node_parameters_do_not_collide():
     a = {n for n, *_ in schema(PlannerConfig)}
     b = {n for n, *_ in schema(NodeConfig)}
     assert not a & b
+
+
+def test_parameters_page_is_generated_from_the_schema():
+    page = (ROOT / 'docs' / 'parameters.md').read_text()
+    assert page == params_markdown()
+    for cls in (PlannerConfig, NodeConfig):
+        for name, *_ in schema(cls):
+            assert f'| `{name}` |' in page

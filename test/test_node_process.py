@@ -6,8 +6,8 @@ import shutil
 import subprocess
 import sys
 
-from aco_planner.conversions import path_points
-from aco_planner.ros_client import MSG_TYPES, NodeProcess, PlanClient, read_bag, ros_env, \
+from aco_planner.ros.conversions import path_points
+from aco_planner.ros.ros_client import MSG_TYPES, NodeProcess, PlanClient, read_bag, ros_env, \
     write_bag
 import numpy as np
 import pytest
@@ -44,7 +44,8 @@ def test_colcon_installs_executable_and_share_files(installed):
     assert os.access(installed / 'lib' / 'aco_planner' / 'aco_planner_node', os.X_OK)
     share = installed / 'share' / 'aco_planner'
     for rel in ('package.xml', 'config/aco_planner.yaml', 'config/worlds/paper_terrain.yaml',
-                'msg_examples/get_plan_request.yaml', 'msg_examples/occupied_cells.yaml'):
+                'msg_examples/get_plan_request.yaml', 'msg_examples/occupied_cells.yaml',
+                'launch/aco_planner.launch.xml', 'rviz/aco_planner.rviz'):
         assert (share / rel).is_file(), rel
     index = installed / 'share' / 'ament_index' / 'resource_index' / 'packages' / 'aco_planner'
     assert index.is_file()

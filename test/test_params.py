@@ -1,6 +1,6 @@
 """The parameter schema: validation names the bad value; presets differ where documented."""
 
-from aco_planner.params import PlannerConfig, PRESETS, schema
+from aco_planner.core.params import PlannerConfig, PRESETS, schema
 import pytest
 
 
@@ -52,10 +52,10 @@ def test_the_core_imports_no_ros():
             '"sensor_msgs", "visualization_msgs", "diagnostic_msgs", "std_msgs"):\n'
             '            raise ImportError("blocked " + name)\n'
             'sys.meta_path.insert(0, Block())\n'
-            'import aco_planner.cli, aco_planner.perf, aco_planner.reproduce, '
-            'aco_planner.bench\n'
+            'import aco_planner.cli, aco_planner.evaluation.perf\n'
+            'import aco_planner.evaluation.reproduce, aco_planner.evaluation.bench\n'
             'from aco_planner import Planner, load_world\n'
-            'from aco_planner.world import bundled_world_path\n'
+            'from aco_planner.core.world import bundled_world_path\n'
             'print(Planner(load_world(bundled_world_path())).plan().status.value)\n')
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                          timeout=120)

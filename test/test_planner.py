@@ -2,12 +2,12 @@
 
 import math
 
-from aco_planner.aco import distance_factor, line_distance
-from aco_planner.layered import LayeredGraph
-from aco_planner.params import PlannerConfig
-from aco_planner.planner import Planner
-from aco_planner.result import PlanStatus
-from aco_planner.world import load_world, parse_world
+from aco_planner.core.aco import distance_factor, line_distance
+from aco_planner.core.layered import LayeredGraph
+from aco_planner.core.params import PlannerConfig
+from aco_planner.core.planner import Planner
+from aco_planner.core.result import PlanStatus
+from aco_planner.core.world import load_world, parse_world
 import networkx as nx
 import numpy as np
 import pytest

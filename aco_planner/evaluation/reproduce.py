@@ -24,9 +24,9 @@ import time
 
 import numpy as np
 
-from .params import PlannerConfig
-from .planner import Planner
-from .world import bundled_world_path, load_world
+from ..core.params import PlannerConfig
+from ..core.planner import Planner
+from ..core.world import bundled_world_path, load_world
 
 PAPER = {  # Table 2 of the paper: experiments 1-3 and the average
     'improved': {'length': [35.032, 34.871, 34.904], 'length_avg': 34.936,
@@ -101,8 +101,8 @@ def factor_spread(planner, cfg):
     Returns the medians, over the Allowed sets with two or more candidates, of max(D)/min(D)
     (the paper's D and the 'max' variant) and of max(1/d)/min(1/d).
     """
-    from .aco import distance_factor, line_distance
-    from .layered import LayeredGraph
+    from ..core.aco import distance_factor, line_distance
+    from ..core.layered import LayeredGraph
     spec = planner.spec
     s, g = planner.grid.nearest_index(spec.start), planner.grid.nearest_index(spec.goal)
     graph = LayeredGraph.build(planner.grid, planner.allowed(0, cfg.max_lateral_step), s, g)

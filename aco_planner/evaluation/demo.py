@@ -15,7 +15,7 @@ import shutil
 import sys
 
 
-ROOT = FsPath(__file__).resolve().parent.parent
+ROOT = FsPath(__file__).resolve().parents[2]
 
 
 def main(argv=None) -> int:
@@ -31,8 +31,8 @@ def main(argv=None) -> int:
     from rclpy.serialization import deserialize_message
     from std_msgs.msg import Float64MultiArray
 
-    from .conversions import path_points
-    from .ros_client import diag_values, MSG_TYPES, NodeProcess, PlanClient, use_ros_env, \
+    from ..ros.conversions import path_points
+    from ..ros.ros_client import diag_values, MSG_TYPES, NodeProcess, PlanClient, use_ros_env, \
         write_bag
     import rclpy
 
@@ -86,9 +86,9 @@ def main(argv=None) -> int:
 
 
 def _plot(pts, history, diag, filename):
-    from .planner import Planner
+    from ..core.planner import Planner
     from .plotting import _pyplot, draw_convergence, draw_path, draw_world
-    from .world import bundled_world_path, load_world
+    from ..core.world import bundled_world_path, load_world
     plt = _pyplot()
     planner = Planner(load_world(bundled_world_path()), precompute=False)
     fig = plt.figure(figsize=(12, 5.2))

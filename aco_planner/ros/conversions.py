@@ -17,8 +17,8 @@ from std_msgs.msg import ColorRGBA, Float64MultiArray
 from visualization_msgs.msg import Marker, MarkerArray
 import yaml
 
-from .collision import rpy_to_matrix
-from .world import Box, Cylinder, Sphere, Terrain, Voxels
+from ..core.collision import rpy_to_matrix
+from ..core.world import Box, Cylinder, Sphere, Terrain, Voxels
 
 
 class ConversionError(ValueError):

@@ -1,13 +1,13 @@
 """
 World families of the benchmark, generated from fixed seeds (no files needed).
 
-Each function returns a :class:`~aco_planner.world.WorldSpec` with a start and a goal;
+Each function returns a :class:`~aco_planner.core.world.WorldSpec` with a start and a goal;
 obstacles are kept clear of both.  ``city`` also makes the scaling series.
 """
 
 import numpy as np
 
-from .world import bundled_world_path, load_world, parse_world
+from ..core.world import bundled_world_path, load_world, parse_world
 
 
 def _clear(c, r, ends, margin=2.0):

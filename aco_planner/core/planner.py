@@ -8,7 +8,7 @@ between their planes, computes the exact layered optimum, and runs the chosen pl
 
 Examples
 --------
->>> from aco_planner.world import parse_world
+>>> from aco_planner.core.world import parse_world
 >>> spec = parse_world({'bounds': {'min': [0, 0, 0], 'max': [4, 2, 2]}, 'resolution': 1})
 >>> r = Planner(spec).plan([0, 1, 1], [4, 1, 1])
 >>> r.status.value, round(r.length, 6), round(r.optimum, 6)

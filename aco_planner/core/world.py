@@ -304,7 +304,7 @@ def load_world(path) -> WorldSpec:
 def bundled_world_path(name: str = 'paper_terrain') -> Path:
     """Return the path of a world shipped in ``config/worlds`` (source tree or install)."""
     here = Path(__file__).resolve().parent
-    candidates = [here.parent / 'config' / 'worlds' / f'{name}.yaml']
+    candidates = [here.parents[1] / 'config' / 'worlds' / f'{name}.yaml']
     try:
         from ament_index_python.packages import get_package_share_directory
         candidates.append(Path(get_package_share_directory('aco_planner'))

@@ -15,7 +15,7 @@ import random
 import statistics
 import sys
 
-ROOT = FsPath(__file__).resolve().parent.parent
+ROOT = FsPath(__file__).resolve().parents[2]
 
 
 def main(argv=None) -> int:
@@ -30,7 +30,7 @@ def main(argv=None) -> int:
 
     import rclpy
 
-    from .ros_client import diag_values, NodeProcess, PlanClient, use_ros_env
+    from ..ros.ros_client import diag_values, NodeProcess, PlanClient, use_ros_env
 
     env = use_ros_env(int(os.environ.get('ROS_DOMAIN_ID', random.randint(100, 199))))
     trips, plans = [], []

@@ -69,7 +69,7 @@ class NodeProcess:
                      else subprocess.DEVNULL)
         self.proc = subprocess.Popen(self.command + self.args, env=self.env, stdout=self._log,
                                      stderr=subprocess.STDOUT,
-                                     cwd=str(FsPath(__file__).resolve().parent.parent))
+                                     cwd=str(FsPath(__file__).resolve().parents[2]))
         return self
 
     def stop(self, timeout=5.0):

@@ -15,11 +15,11 @@ import time
 from hypothesis import given, HealthCheck, settings, strategies as st
 import numpy as np
 
-from .collision import CollisionWorld
-from .conversions import (cloud_to_points, ConversionError, grid_to_obstacles,
-                          markers_to_operations)
-from .params import NodeConfig, PlannerConfig, schema
-from .world import parse_world, WorldError
+from ..core.collision import CollisionWorld
+from ..core.params import NodeConfig, PlannerConfig, schema
+from ..core.world import parse_world, WorldError
+from ..ros.conversions import (cloud_to_points, ConversionError, grid_to_obstacles,
+                               markers_to_operations)
 
 KINDS = ('world_file', 'point_cloud', 'marker_array', 'occupancy_grid', 'get_plan',
          'parameter')
@@ -64,7 +64,7 @@ _good_world = st.builds(
 
 def check_world(data, max_grid_points=20000):
     """Parse a world: a WorldSpec or a WorldError, never another exception; caps hold."""
-    from .planner import Planner
+    from ..core.planner import Planner
     try:
         spec = parse_world(data, source='fuzz.yaml')
     except WorldError as exc:
@@ -93,7 +93,7 @@ def _cloud_from(fields, width, height, point_step, row_step, data, big, frame):
 
 
 def _points_cloud(points, big, frame):
-    from .conversions import points_to_cloud
+    from ..ros.conversions import points_to_cloud
     msg = points_to_cloud(np.array(points, dtype=float).reshape(-1, 3), frame)
     if big:
         arr = np.frombuffer(bytes(msg.data), dtype='<f4').astype('>f4')
@@ -290,7 +290,7 @@ _param = st.one_of(st.tuples(st.sampled_from(_names), _param_value),
 def check_parameter(node, name, value):
     """Set one parameter; accepted iff the schema accepts it, else the old value stays."""
     from rclpy.parameter import Parameter
-    from .node import _coerce
+    from ..ros.node import _coerce
     try:
         param = Parameter(name, value=value)
     except Exception:  # noqa: BLE001 - a value rclpy itself cannot carry is not a case

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from .collision import TerrainField
+from ..core.collision import TerrainField
 
 
 def _pyplot():

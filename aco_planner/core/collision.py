@@ -168,7 +168,7 @@ class TerrainField:
 
 class CollisionWorld:
     """
-    FCL collision world of a :class:`~aco_planner.world.WorldSpec` with a robot radius.
+    FCL collision world of a :class:`~aco_planner.core.world.WorldSpec` with a robot radius.
 
     Parameters
     ----------
@@ -181,7 +181,7 @@ class CollisionWorld:
 
     Examples
     --------
-    >>> from aco_planner.world import parse_world
+    >>> from aco_planner.core.world import parse_world
     >>> w = CollisionWorld(parse_world({'bounds': {'min': [0, 0, 0], 'max': [4, 4, 4]},
     ...     'resolution': 1, 'obstacles': [{'type': 'box', 'center': [2, 2, 2],
     ...     'size': [1, 1, 1]}]}))

@@ -1,9 +1,9 @@
 """
 The rclpy node ``aco_planner``: world inputs in, GetPlan and timer replanning, Path out.
 
-It converts messages (:mod:`aco_planner.conversions`) and delegates to the core
-(:class:`aco_planner.planner.Planner`).  Parameters are declared by looping over the one
-schema (:mod:`aco_planner.params`).
+It converts messages (:mod:`aco_planner.ros.conversions`) and delegates to the core
+(:class:`aco_planner.core.planner.Planner`).  Parameters are declared by looping over the one
+schema (:mod:`aco_planner.core.params`).
 
 Threads: world topics and parameter changes run in one mutually exclusive callback group;
 GetPlan requests in a reentrant group, planning one at a time under a lock (up to
@@ -39,11 +39,11 @@ from std_msgs.msg import Float64MultiArray
 from visualization_msgs.msg import MarkerArray
 
 from . import conversions as conv
-from .collision import TerrainField
-from .params import NodeConfig, PlannerConfig, PRESETS, schema
-from .planner import Planner
-from .result import PlanStatus
-from .world import bundled_world_path, load_world, Terrain, Voxels, WorldError, WorldSpec
+from ..core.collision import TerrainField
+from ..core.params import NodeConfig, PlannerConfig, PRESETS, schema
+from ..core.planner import Planner
+from ..core.result import PlanStatus
+from ..core.world import bundled_world_path, load_world, Terrain, Voxels, WorldError, WorldSpec
 
 NODE_NAME = 'aco_planner'
 
@@ -677,7 +677,7 @@ def limit_malloc_arenas(arenas=2):
     Cap glibc's malloc arenas (M_ARENA_MAX) for this long-running, multi-threaded process.
 
     Each executor thread that plans would otherwise get an arena of its own, and resident
-    memory creeps up as more threads take turns (measured in the README).
+    memory creeps up as more threads take turns (measured in docs/reliability.md).
     """
     try:
         libc = ctypes.CDLL(None)

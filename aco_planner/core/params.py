@@ -9,7 +9,7 @@ same fields.
 Presets
 -------
 ``default``
-    The best settings measured on the paper world (see the README's performance section).
+    The best settings measured on the paper world (docs/options.md).
 ``paper``
     The paper-faithful settings: rho = 0.7, whole-plane Allowed sets, no dead-end pruning,
     no pheromone floor, no elitist deposit, no shortcutting, stop on the iteration count only.
@@ -214,7 +214,7 @@ def params_yaml(node_name='aco_planner') -> str:
     """Return the ROS parameters file of every parameter at its default, with descriptions."""
     import json
     lines = [f'# Every parameter of the {node_name} node at its default (generated from',
-             '# aco_planner/params.py; test/test_node_params.py checks that they agree).',
+             '# aco_planner/core/params.py; test/test_node_params.py checks that they agree).',
              f'{node_name}:', '  ros__parameters:']
     for cls in (PlannerConfig, NodeConfig):
         for name, default, description, _ in schema(cls):
@@ -223,6 +223,40 @@ def params_yaml(node_name='aco_planner') -> str:
             lines.append(f'    # {description}')
             lines.append(f'    {name}: {text}')
     return '\n'.join(lines) + '\n'
+
+
+def _range_text(meta) -> str:
+    if meta.get('choices'):
+        return ' \\| '.join(f'`{c}`' for c in meta['choices'])
+    lo, hi = meta.get('lo'), meta.get('hi')
+    parts = []
+    if lo is not None:
+        parts.append(f'{">" if meta.get("lo_open") else ">="} {lo}')
+    if hi is not None:
+        parts.append(f'{"<" if meta.get("hi_open") else "<="} {hi}')
+    return ', '.join(parts)
+
+
+def params_markdown() -> str:
+    """Return docs/parameters.md: every parameter of the schema with default and range."""
+    import json
+    out = ['# Parameters', '',
+           'Generated from the schema in `aco_planner/core/params.py` by',
+           '`python -m aco_planner params --markdown > docs/parameters.md`;',
+           '`test/test_node_params.py` checks that this page, `config/aco_planner.yaml` and the',
+           'schema agree. The node declares each as a ROS parameter with this description and',
+           'range; the CLI has one option per planner parameter (`--max-lateral-step`, ...).', '']
+    for cls, title in ((PlannerConfig, 'Planner (`PlannerConfig`: the node, the CLI, Python)'),
+                       (NodeConfig, 'Node (`NodeConfig`: the ROS 2 node only)')):
+        out += [f'## {title}', '', '| name | default | range | description |',
+                '| --- | --- | --- | --- |']
+        for name, default, description, meta in schema(cls):
+            value = list(default) if isinstance(default, tuple) else default
+            text = json.dumps(value)
+            desc = description.replace('|', '\\|')
+            out.append(f'| `{name}` | `{text}` | {_range_text(meta)} | {desc} |')
+        out.append('')
+    return '\n'.join(out)
 
 
 def schema(cls=PlannerConfig):

@@ -11,7 +11,7 @@ import json
 import statistics
 import time
 
-from .planner import Planner
+from ..core.planner import Planner
 
 
 def _median(values):
@@ -140,7 +140,7 @@ def run_ablation(args, cfg, spec) -> int:
     setting of the defaults.  For each: the improved and conventional variants over
     ``--seeds`` seeds, median gap to the layered optimum, median best iteration and time.
     """
-    from .params import PlannerConfig
+    from ..core.params import PlannerConfig
     base = PlannerConfig.preset('paper', seed=0, ants=cfg.ants, iterations=cfg.iterations)
     rows = []
     planners = {}

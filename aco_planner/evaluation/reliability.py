@@ -11,7 +11,7 @@ Load and fault scenarios, as deployed (processes), and ``python -m aco_planner r
 * ``timeout``: ``max_planning_time`` against the measured planning time on a large world.
 
 The functions return plain dicts of figures; ``test/test_load.py`` asserts on them and the
-command prints them, together with the bad-input cases of :mod:`aco_planner.fuzz`.
+command prints them, together with the bad-input cases of :mod:`aco_planner.evaluation.fuzz`.
 """
 
 import argparse
@@ -26,7 +26,7 @@ import time
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 LOAD_PARAMS = {'world_file': '', 'bounds_min': [0.0, 0.0, 0.0],
                'bounds_max': [12.0, 12.0, 12.0], 'resolution': 1.0, 'replan_period': 0.0,
                'max_planning_time': 2.0, 'max_queue': 8}
@@ -68,7 +68,7 @@ def _publisher_main(first, rate):
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import PointCloud2
 
-    from .conversions import points_to_cloud
+    from ..ros.conversions import points_to_cloud
     rclpy.init()
     node = rclpy.create_node('world_publisher')
     qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -91,8 +91,8 @@ def _client_main(client, calls, out_path):
     """Make ``calls`` GetPlan calls; write answers and their diagnostics as JSON."""
     import rclpy
 
-    from .conversions import path_points
-    from .ros_client import diag_values, PlanClient
+    from ..ros.conversions import path_points
+    from ..ros.ros_client import diag_values, PlanClient
     rclpy.init()
     c = PlanClient(node_name=f'load_client_{client}', record=('/diagnostics',))
     out = []
@@ -132,22 +132,22 @@ def _spawn(code, env, log):
 
 def load_scenario(clients=4, calls=125, rate=10.0, workdir=None):
     """Run the load scenario; return its figures (see the module docstring)."""
-    from .collision import CollisionWorld
-    from .ros_client import NodeProcess, ros_env
-    from .world import Voxels, WorldSpec
+    from ..core.collision import CollisionWorld
+    from ..ros.ros_client import NodeProcess, ros_env
+    from ..core.world import Voxels, WorldSpec
     work = Path(workdir or tempfile.mkdtemp(prefix='aco_load_'))
     work.mkdir(parents=True, exist_ok=True)
     env = ros_env(random.randint(100, 199))
     params = work / 'params.yaml'
     _write_params(params, LOAD_PARAMS)
     log = open(work / 'processes.log', 'w', encoding='utf-8')
-    pub_code = 'from aco_planner.reliability import _publisher_main as m; m({}, {})'
+    pub_code = 'from aco_planner.evaluation.reliability import _publisher_main as m; m({}, {})'
     figures = {'clients': clients, 'calls': clients * calls}
     with NodeProcess(['--params-file', str(params)], log_path=work / 'node.log',
                      env=env) as node:
         publisher = _spawn(pub_code.format(0, rate), env, log)
         time.sleep(3.0)                          # the first world update is in
-        workers = [_spawn('from aco_planner.reliability import _client_main as m; '
+        workers = [_spawn('from aco_planner.evaluation.reliability import _client_main as m; '
                           f'm({i}, {calls}, {str(work / f"client{i}.json")!r})', env, log)
                    for i in range(clients)]
         t0 = time.monotonic()
@@ -223,7 +223,7 @@ def _fault_run(workdir, prefix):
     import rclpy
     from rclpy.context import Context
 
-    from .ros_client import PlanClient, use_ros_env
+    from ..ros.ros_client import PlanClient, use_ros_env
     work = Path(workdir or tempfile.mkdtemp(prefix=prefix))
     work.mkdir(parents=True, exist_ok=True)
     env = use_ros_env(random.randint(100, 199))
@@ -246,7 +246,7 @@ def _start_long_plan(client):
 
 def kill_scenario(workdir=None):
     """Kill the node in the middle of a plan, restart it, and plan again."""
-    from .ros_client import NodeProcess
+    from ..ros.ros_client import NodeProcess
     out = {}
     with _fault_run(workdir, 'aco_kill_') as (work, env, client):
         with NodeProcess(SLOW, log_path=work / 'node1.log', env=env) as node:
@@ -282,7 +282,7 @@ def _request():
 
 def sigint_scenario(workdir=None):
     """SIGINT while a long plan runs, and while idle: exit codes and seconds to exit."""
-    from .ros_client import NodeProcess
+    from ..ros.ros_client import NodeProcess
     out = {}
     with _fault_run(workdir, 'aco_sigint_') as (work, env, client):
         with NodeProcess(SLOW, log_path=work / 'busy.log', env=env) as node:
@@ -300,8 +300,8 @@ def sigint_scenario(workdir=None):
 def timeout_scenario(limits=(0.5, 1.0, 2.0)):
     """``max_planning_time`` against the planning time measured on the 81 x 81 x 41 city."""
     from .benchworlds import city
-    from .params import PlannerConfig
-    from .planner import Planner
+    from ..core.params import PlannerConfig
+    from ..core.planner import Planner
     planner = Planner(city(81, 81, 41))
     rows = []
     for limit in limits:
@@ -321,7 +321,7 @@ def fuzz_figures(scale=1.0):
     from rclpy.parameter import Parameter
 
     from .fuzz import run_kind
-    from .node import AcoPlannerNode
+    from ..ros.node import AcoPlannerNode
     cases = {'world_file': 600, 'point_cloud': 400, 'marker_array': 400, 'occupancy_grid': 300,
              'get_plan': 200, 'parameter': 300}
     ctx = Context()

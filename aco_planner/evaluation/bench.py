@@ -1,13 +1,13 @@
 """
 ``python -m aco_planner bench``: aco_planner against the planners users would pick instead.
 
-On each world of :mod:`aco_planner.benchworlds` (the paper world, a forest, floating spheres
-and a wall, and the city scaling series): aco_planner with its defaults over ``--seeds``
-seeds, the exact layered planner, aco_planner with path shortcutting, A* and Theta* on the
-same grid occupancy (``pathfinding3d``), and OMPL's RRT* and BIT* (``ompl``) with a validity
-checker backed by the same FCL world at 0.5 s and 2 s.  Every path is checked collision-free
-with FCL and the robot radius before its length counts.  The scaling series is also planned
-in a fresh process each, to measure its peak memory.
+On each world of :mod:`aco_planner.evaluation.benchworlds` (the paper world, a forest,
+floating spheres and a wall, and the city scaling series): aco_planner with its defaults
+over ``--seeds`` seeds, the exact layered planner, aco_planner with path shortcutting, A* and
+Theta* on the same grid occupancy (``pathfinding3d``), and OMPL's RRT* and BIT* (``ompl``)
+with a validity checker backed by the same FCL world at 0.5 s and 2 s.  Every path is checked
+collision-free with FCL and the robot radius before its length counts.  The scaling series is
+also planned in a fresh process each, to measure its peak memory.
 
 Writes ``bench.md``, ``bench.json``, ``scaling.png`` (time against grid points, log-log) and
 ``length_time.png`` into ``--out``.  The peers (``pathfinding3d``, ``ompl``) are the optional
@@ -24,8 +24,8 @@ import time
 
 import numpy as np
 
-from .params import PlannerConfig
-from .planner import path_length, Planner
+from ..core.params import PlannerConfig
+from ..core.planner import path_length, Planner
 
 
 def _bar(i, n, label):
@@ -121,8 +121,8 @@ import json, sys, time
 # a forked child starts with its parent's resident-set high-water mark: reset it (Linux)
 with open('/proc/self/clear_refs', 'w') as fh:
     fh.write('5')
-from aco_planner.benchworlds import city
-from aco_planner.planner import Planner
+from aco_planner.evaluation.benchworlds import city
+from aco_planner.core.planner import Planner
 spec = city(*json.loads(sys.argv[1]))
 t0 = time.perf_counter()
 planner = Planner(spec)
@@ -138,7 +138,7 @@ print(json.dumps({'load_s': load, 'plan_s': res.planning_time_s,
 def scaling_in_fresh_process(size):
     """Load and plan one city of ``size`` in a new interpreter: times and peak memory."""
     import subprocess
-    root = Path(__file__).resolve().parent.parent
+    root = Path(__file__).resolve().parents[2]
     out = subprocess.run([sys.executable, '-c', _CHILD, json.dumps(list(size))], cwd=root,
                          capture_output=True, text=True, timeout=600, check=True)
     return json.loads(out.stdout.strip().splitlines()[-1])

@@ -1,0 +1,75 @@
+"""The folders show the architecture: imports run evaluation -> ros -> core, never back."""
+
+import ast
+from pathlib import Path
+
+import pytest
+
+PKG = Path(__file__).resolve().parent.parent / 'aco_planner'
+LAYERS = {'core': 0, 'ros': 1, 'evaluation': 2}
+ROS_MODULES = ('rclpy', 'rcl_interfaces', 'nav_msgs', 'geometry_msgs', 'sensor_msgs',
+               'visualization_msgs', 'diagnostic_msgs', 'std_msgs')
+
+
+def imports_of(path: Path, root: Path = PKG.parent):
+    """Yield (absolute module name, line) of every import in ``path``, relative ones resolved."""
+    rel = path.relative_to(root).with_suffix('')
+    package = list(rel.parts[:-1])
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import):
+            for alias in node.names:
+                yield alias.name, node.lineno
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package[:len(package) - node.level + 1]
+                mod = '.'.join(base + ([node.module] if node.module else []))
+                if node.module is None:
+                    for alias in node.names:
+                        yield f'{mod}.{alias.name}', node.lineno
+                    continue
+            else:
+                mod = node.module
+            yield mod, node.lineno
+
+
+def layer_of(module: str):
+    parts = module.split('.')
+    if parts[0] != 'aco_planner' or len(parts) < 2:
+        return None
+    return parts[1] if parts[1] in LAYERS else 'top'
+
+
+def modules():
+    return sorted(p for p in PKG.rglob('*.py'))
+
+
+def test_every_module_lives_in_a_layer():
+    top = sorted(p.name for p in PKG.glob('*.py'))
+    assert top == ['__init__.py', '__main__.py', 'cli.py']
+    for sub in LAYERS:
+        assert (PKG / sub / '__init__.py').is_file()
+
+
+@pytest.mark.parametrize('path', modules(), ids=lambda p: str(p.relative_to(PKG)))
+def test_imports_run_one_way(path):
+    own = layer_of('.'.join(path.relative_to(PKG.parent).with_suffix('').parts))
+    for mod, line in imports_of(path):
+        target = layer_of(mod)
+        if own in LAYERS and target == 'top':
+            pytest.fail(f'{path.name}:{line} imports the top level {mod}')
+        if own in LAYERS and target in LAYERS:
+            assert LAYERS[target] <= LAYERS[own], \
+                f'{path.relative_to(PKG)}:{line}: {own} imports {mod} ({target})'
+        if own == 'core':
+            assert mod.split('.')[0] not in ROS_MODULES, \
+                f'{path.relative_to(PKG)}:{line}: the core imports {mod}'
+
+
+def test_the_checker_sees_a_wrong_import(tmp_path):
+    """A core module importing the node is caught (the test above can fail)."""
+    fake = tmp_path / 'aco_planner' / 'core' / 'planner.py'
+    fake.parent.mkdir(parents=True)
+    fake.write_text('from ..ros.node import main\nfrom . import aco\nimport rclpy\n')
+    found = [m for m, _ in imports_of(fake, tmp_path)]
+    assert found == ['aco_planner.ros.node', 'aco_planner.core.aco', 'rclpy']
+    assert [layer_of(m) for m in found] == ['ros', 'core', None]
