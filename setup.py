@@ -26,7 +26,7 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
     ] + tree('config') + tree('msg_examples') + tree('launch') + tree('rviz'),
-    install_requires=['setuptools', 'numpy', 'pyyaml', 'python-fcl'],
+    install_requires=['setuptools', 'numpy', 'pyyaml', 'python-fcl', 'scipy', 'numba'],
     extras_require={'test': ['pytest', 'scikit-fuzzy'],
                     'bench': ['ompl', 'pathfinding3d', 'matplotlib']},
     zip_safe=True,

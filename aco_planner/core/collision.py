@@ -9,7 +9,9 @@ below the surface are solid (an FCL triangle mesh alone only reports surface cro
 The robot is a sphere of ``robot_radius`` at a point and a capsule of that radius swept along
 a segment.  Batch queries (:meth:`CollisionWorld.segments_free`) give the same answers as
 one-by-one ``fcl.collide`` calls (:meth:`CollisionWorld.segments_free_reference`) but first
-apply pre-screens that are exact:
+apply pre-screens that are exact.  Voxels on a lattice are decided without FCL, by the
+occupancy bitmap of :mod:`aco_planner.core.voxelgrid`; FCL stays their reference.  For the
+other obstacles:
 
 * an occupancy count of the obstacles' axis-aligned boxes (a summed-volume table): a capsule
   whose bounding box meets no obstacle's bounding box is free;
@@ -29,6 +31,7 @@ import math
 import fcl
 import numpy as np
 
+from .voxelgrid import VoxelGrid
 from .world import Box, Cylinder, Sphere, Terrain, Voxels, WorldSpec
 
 TERRAIN_CONTACT_EPS = 1e-6  # [m] the ground is walkable: points on it are free
@@ -204,6 +207,8 @@ class CollisionWorld:
         terrain_objects, prim_objects, prim_boxes = [], [], []
         voxel_objects, voxel_boxes = [], []
         self._shapes = []          # (FCL object, aabb lo, aabb hi, analytic classifier)
+        self.voxel_grids = []      # VoxelGrid of every voxel obstacle on a lattice
+        self._lazy_voxels = []     # their obstacles, as FCL boxes only when the reference asks
         for obs in spec.obstacles:
             if isinstance(obs, Terrain):
                 field = TerrainField(obs, bmin[:2] - margin, bmax[:2] + margin, spacing)
@@ -212,6 +217,13 @@ class CollisionWorld:
                                       z_cut=bmin[2] - self.radius - 1e-9)
                 terrain_objects.extend(prisms)
                 continue
+            if isinstance(obs, Voxels):
+                try:   # on a lattice: the exact bitmap test, FCL boxes only for the reference
+                    self.voxel_grids.append(VoxelGrid.from_centers(obs.centers, obs.size))
+                    self._lazy_voxels.append(obs)
+                    continue
+                except ValueError:
+                    pass
             for obj, lo, hi, shape in _primitive_objects(obs):
                 if shape is None:
                     voxel_objects.append(obj)
@@ -220,8 +232,8 @@ class CollisionWorld:
                     prim_objects.append(obj)
                     prim_boxes.append((lo, hi))
                     self._shapes.append((obj, lo, hi, shape))
-        # every FCL object of the world
-        self.objects = terrain_objects + prim_objects + voxel_objects
+        # every FCL object of the world (voxels on a lattice: see `objects`)
+        self._objects = terrain_objects + prim_objects + voxel_objects
         self._terrain_manager = _manager(terrain_objects)
         self._voxel_manager = _manager(voxel_objects)
         lo_t, hi_t = bmin - margin, bmax + margin
@@ -230,6 +242,15 @@ class CollisionWorld:
         self._voxel_table = (_BoxCountTable(voxel_boxes, lo_t, hi_t, spec.resolution)
                              if voxel_boxes else None)
         self._capsules = {}
+
+    @property
+    def objects(self):
+        """Return every FCL object of the world (voxel boxes built on first use)."""
+        if self._lazy_voxels:
+            for obs in self._lazy_voxels:
+                self._objects.extend(obj for obj, *_ in _primitive_objects(obs))
+            self._lazy_voxels = []
+        return self._objects
 
     # ------------------------------------------------------------------ queries
     def points_free(self, points) -> np.ndarray:
@@ -293,6 +314,10 @@ class CollisionWorld:
                 for n, capsule in zip(unsure, self._swept_objects(p0, p1, unsure)):
                     if fcl.collide(capsule, obj, self._request, fcl.CollisionResult()):
                         free[n] = False
+        for grid in self.voxel_grids:
+            cand = np.flatnonzero(free)
+            if len(cand):
+                free[cand] = grid.segments_free(p0[cand], p1[cand], r)
         if self._voxel_table is not None:
             cand = np.flatnonzero(free & self._voxel_table.any_overlap(lo, hi))
             if len(cand):

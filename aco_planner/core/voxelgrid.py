@@ -1,0 +1,232 @@
+"""
+Exact batched collision of segments (and capsules) against voxel obstacles.
+
+Voxel obstacles (``voxels`` in world files, ``occupied_cells`` clouds, ``.3dmap`` maps) are
+closed axis-aligned cubes whose centres lie on a lattice ``origin + k * size``.  They are
+stored as an occupancy bitmap over that lattice, and a segment is decided by the cells it can
+touch, as OctoMap's ``computeRayKeys`` does, in one compiled loop over all segments:
+
+* the segment is cut into pieces no longer than one cell, so that each piece's box, grown by
+  the robot radius, covers a handful of cells (the pieces' capsules cover the segment's);
+* every occupied cell in a piece's box is tested exactly: for a zero radius, the closed
+  slab test (the segment meets the closed cube); with a radius ``r``, the squared distance
+  from the segment to the cube, the minimum of a convex piecewise quadratic in the segment
+  parameter, minimised on each of its pieces, compared with ``r**2``.
+
+Touching counts as a collision, as FCL reports it.  The answers equal one-by-one
+``fcl.collide`` of a capsule and the cubes up to contacts of zero measure
+(``test/test_voxelgrid.py``).  The loops are compiled by numba when it is installed (it is
+in ``requirements.txt``); without it the same functions run as Python, slowly but correctly.
+"""
+
+import math
+
+import numpy as np
+
+try:  # pragma: no cover - numba is a pinned requirement; the fallback keeps the core usable
+    from numba import njit
+except ImportError:  # pragma: no cover
+    def njit(*args, **kwargs):
+        """Return the function unchanged (numba is absent)."""
+        if args and callable(args[0]):
+            return args[0]
+        return lambda f: f
+
+LATTICE_TOL = 1e-6   # relative: centres within this fraction of a cell of the lattice
+MAX_CELLS = 400_000_000
+
+
+class VoxelGrid:
+    """
+    Occupancy bitmap of cubic voxels of edge ``size`` on the lattice ``origin + k * size``.
+
+    Parameters
+    ----------
+    centers : ndarray (N, 3)
+        Voxel centres [m], on one lattice.
+    size : float
+        Edge [m].
+
+    Examples
+    --------
+    >>> g = VoxelGrid.from_centers(np.array([[1.0, 0.0, 0.0]]), 1.0)
+    >>> g.segments_free(np.array([[0.0, 0.0, 0.0], [0.0, 2.0, 0.0]]),
+    ...                 np.array([[2.0, 0.0, 0.0], [2.0, 2.0, 0.0]]), 0.0).tolist()
+    [False, True]
+
+    """
+
+    def __init__(self, occ: np.ndarray, origin, size: float):
+        self.occ = np.ascontiguousarray(occ, dtype=np.uint8)
+        self.origin = np.asarray(origin, dtype=float)
+        self.size = float(size)
+
+    @classmethod
+    def from_centers(cls, centers, size: float) -> 'VoxelGrid':
+        """Build the bitmap; raise ValueError when the centres are not on one lattice."""
+        c = np.asarray(centers, dtype=float).reshape(-1, 3)
+        size = float(size)
+        if len(c) == 0:
+            return cls(np.zeros((1, 1, 1), np.uint8), np.zeros(3), size)
+        phase = c[0] - size * np.round(c[0] / size)
+        k = (c - phase) / size
+        ki = np.round(k)
+        if np.max(np.abs(k - ki)) > LATTICE_TOL:
+            raise ValueError('voxel centres are not on one lattice')
+        ki = ki.astype(np.int64)
+        lo = ki.min(axis=0) - 1
+        shape = ki.max(axis=0) - lo + 2
+        if int(np.prod(shape)) > MAX_CELLS:
+            raise ValueError(f'voxel bitmap of {tuple(shape)} cells is too large')
+        occ = np.zeros(tuple(int(s) for s in shape), dtype=np.uint8)
+        idx = ki - lo
+        occ[idx[:, 0], idx[:, 1], idx[:, 2]] = 1
+        return cls(occ, phase + size * lo, size)
+
+    @property
+    def count(self) -> int:
+        """Return the number of occupied cells."""
+        return int(self.occ.sum())
+
+    def centers(self) -> np.ndarray:
+        """Return the centres [m] of the occupied cells, (N, 3)."""
+        return self.origin + self.size * np.argwhere(self.occ).astype(float)
+
+    def segments_free(self, p0, p1, radius: float) -> np.ndarray:
+        """Return, per segment p0[i]-p1[i] [m], whether its capsule of ``radius`` is free."""
+        p0 = np.ascontiguousarray(p0, dtype=float).reshape(-1, 3)
+        p1 = np.ascontiguousarray(p1, dtype=float).reshape(-1, 3)
+        out = np.ones(len(p0), dtype=np.bool_)
+        if len(p0):
+            _segments_free(p0, p1, float(radius), self.occ, self.origin, self.size, out)
+        return out
+
+
+@njit(cache=True)
+def _segment_box_dist2(ax, ay, az, dx, dy, dz, cx, cy, cz, h):
+    """Squared distance from the segment a + t d, t in [0, 1], to the cube (c, half edge h)."""
+    # breakpoints of the piecewise-quadratic distance: where a coordinate crosses a face plane
+    ts = np.empty(8)
+    n = 0
+    ts[n] = 0.0
+    n += 1
+    ts[n] = 1.0
+    n += 1
+    a = (ax, ay, az)
+    d = (dx, dy, dz)
+    c = (cx, cy, cz)
+    for i in range(3):
+        if d[i] != 0.0:
+            for s in (-h, h):
+                t = (c[i] + s - a[i]) / d[i]
+                if 0.0 < t < 1.0:
+                    ts[n] = t
+                    n += 1
+    ts[:n].sort()
+    best = math.inf
+    for j in range(n - 1):
+        t0, t1 = ts[j], ts[j + 1]
+        tm = 0.5 * (t0 + t1)
+        # on (t0, t1) each axis is below, inside or above the cube: g_i = alpha + beta t
+        sab, sbb = 0.0, 0.0
+        alphas = np.zeros(3)
+        betas = np.zeros(3)
+        for i in range(3):
+            x = a[i] + tm * d[i]
+            if x < c[i] - h:
+                alphas[i] = c[i] - h - a[i]
+                betas[i] = -d[i]
+            elif x > c[i] + h:
+                alphas[i] = a[i] - c[i] - h
+                betas[i] = d[i]
+            sab += alphas[i] * betas[i]
+            sbb += betas[i] * betas[i]
+        t = tm
+        if sbb > 0.0:
+            t = min(max(-sab / sbb, t0), t1)
+        f = 0.0
+        for i in range(3):
+            x = a[i] + t * d[i]
+            g = max(c[i] - h - x, x - c[i] - h, 0.0)
+            f += g * g
+        if f < best:
+            best = f
+    if n == 2 and best == math.inf:      # pragma: no cover - n >= 2 always gives one piece
+        best = 0.0
+    return best
+
+
+@njit(cache=True)
+def _segment_meets_box(ax, ay, az, dx, dy, dz, lx, ly, lz, hx, hy, hz):
+    """Whether the segment a + t d, t in [0, 1], meets the closed box [l, h] (slab test)."""
+    t0, t1 = 0.0, 1.0
+    a = (ax, ay, az)
+    d = (dx, dy, dz)
+    lo = (lx, ly, lz)
+    hi = (hx, hy, hz)
+    for i in range(3):
+        if d[i] == 0.0:
+            if a[i] < lo[i] or a[i] > hi[i]:
+                return False
+        else:
+            u = (lo[i] - a[i]) / d[i]
+            v = (hi[i] - a[i]) / d[i]
+            if u > v:
+                u, v = v, u
+            if u > t0:
+                t0 = u
+            if v < t1:
+                t1 = v
+            if t0 > t1:
+                return False
+    return True
+
+
+@njit(cache=True)
+def _segments_free(p0, p1, r, occ, origin, e, out):
+    nx, ny, nz = occ.shape
+    h = 0.5 * e
+    r2 = r * r
+    for s in range(p0.shape[0]):
+        ax, ay, az = p0[s, 0], p0[s, 1], p0[s, 2]
+        dx, dy, dz = p1[s, 0] - ax, p1[s, 1] - ay, p1[s, 2] - az
+        length = math.sqrt(dx * dx + dy * dy + dz * dz)
+        pieces = max(1, int(math.ceil(length / e)))
+        hit = False
+        for q in range(pieces):
+            if hit:
+                break
+            u0 = q / pieces
+            u1 = (q + 1) / pieces
+            bx, by, bz = ax + u0 * dx, ay + u0 * dy, az + u0 * dz
+            ex, ey, ez = ax + u1 * dx, ay + u1 * dy, az + u1 * dz
+            qx, qy, qz = ex - bx, ey - by, ez - bz
+            # lattice cells whose closed cube meets the piece's box grown by r
+            i0 = max(int(math.ceil((min(bx, ex) - r - origin[0]) / e - 0.5)), 0)
+            i1 = min(int(math.floor((max(bx, ex) + r - origin[0]) / e + 0.5)), nx - 1)
+            j0 = max(int(math.ceil((min(by, ey) - r - origin[1]) / e - 0.5)), 0)
+            j1 = min(int(math.floor((max(by, ey) + r - origin[1]) / e + 0.5)), ny - 1)
+            k0 = max(int(math.ceil((min(bz, ez) - r - origin[2]) / e - 0.5)), 0)
+            k1 = min(int(math.floor((max(bz, ez) + r - origin[2]) / e + 0.5)), nz - 1)
+            for i in range(i0, i1 + 1):
+                if hit:
+                    break
+                cx = origin[0] + i * e
+                for j in range(j0, j1 + 1):
+                    if hit:
+                        break
+                    cy = origin[1] + j * e
+                    for k in range(k0, k1 + 1):
+                        if occ[i, j, k] == 0:
+                            continue
+                        cz = origin[2] + k * e
+                        if r == 0.0:
+                            if _segment_meets_box(bx, by, bz, qx, qy, qz, cx - h, cy - h,
+                                                  cz - h, cx + h, cy + h, cz + h):
+                                hit = True
+                                break
+                        elif _segment_box_dist2(bx, by, bz, qx, qy, qz, cx, cy, cz,
+                                                h) <= r2:
+                            hit = True
+                            break
+        out[s] = not hit

@@ -1,0 +1,87 @@
+"""Voxel obstacles: the bitmap test answers as one-by-one fcl.collide does."""
+
+from aco_planner.core.collision import CollisionWorld
+from aco_planner.core.voxelgrid import VoxelGrid
+from aco_planner.core.world import parse_world, Voxels, WorldSpec
+import numpy as np
+import pytest
+
+
+def voxel_world(centers, size, radius, bounds=(-2.0, 12.0)):
+    return WorldSpec(bounds_min=(bounds[0],) * 3, bounds_max=(bounds[1],) * 3, resolution=size,
+                     robot_radius=radius, obstacles=(Voxels(np.asarray(centers, float), size),))
+
+
+def grazing_segments(rng, n, size, offset):
+    """Segments between points on the cell lattice's faces, edges and corners (+ offsets)."""
+    half = 0.5 * size
+    a = (rng.integers(-1, 10, (n, 3)) * size + half * rng.integers(0, 2, (n, 3))
+         + offset * rng.choice([-1.0, 1.0], (n, 3)) * rng.uniform(0.5, 1.5, (n, 3)))
+    b = a + size * rng.integers(-3, 4, (n, 3)) * rng.choice([0.5, 1.0], (n, 1))
+    return a, b
+
+
+@pytest.mark.parametrize('radius', [0.0, 0.15, 0.5])
+@pytest.mark.parametrize('size', [1.0, 0.25])
+def test_bitmap_equals_one_by_one_fcl(radius, size):
+    rng = np.random.default_rng(int(radius * 100) + int(size * 10))
+    centers = np.unique(rng.integers(0, 9, (80, 3)), axis=0) * size + 0.3 * size
+    world = CollisionWorld(voxel_world(centers, size, radius))
+    assert len(world.voxel_grids) == 1                      # decided by the bitmap
+    p0 = rng.uniform(-1.0, 10.0, (500, 3)) * size
+    p1 = p0 + rng.uniform(-3.0, 3.0, (500, 3)) * size
+    g0, g1 = grazing_segments(rng, 500, size, 1e-4 * size)
+    g0, g1 = g0 + 0.3 * size, g1 + 0.3 * size               # the lattice's phase
+    p0, p1 = np.vstack([p0, g0, p0[:50]]), np.vstack([p1, g1, p0[:50]])   # and points
+    batch = world.segments_free(p0, p1)
+    reference = world.segments_free_reference(p0, p1)
+    np.testing.assert_array_equal(batch, reference)
+    assert 0.05 < batch.mean() < 0.95
+
+
+def test_touching_counts_as_contact():
+    """Cubes are closed: a segment along a face, an edge or through a corner collides.
+
+    That is the MovingAI benchmark's rule (no corner cutting); FCL's answer at exact contact
+    varies, so the comparisons with FCL above keep a small gap from every face.
+    """
+    g = VoxelGrid.from_centers([[0.0, 0.0, 0.0]], 1.0)
+    # along a face, along an edge, through a corner, and just beside each
+    p0 = np.array([[-1, 0.5, 0], [-1, 0.5, 0.5], [1.5, -0.5, 0.5], [-1, 0.5001, 0],
+                   [-1, 0.5, 0.5001], [1.5, -0.5, 0.5001]], float)
+    p1 = np.array([[1, 0.5, 0], [1, 0.5, 0.5], [-0.5, 1.5, 0.5], [1, 0.5001, 0],
+                   [1, 0.5, 0.5001], [-0.5, 1.5, 0.5001]], float)
+    assert g.segments_free(p0, p1, 0.0).tolist() == [False] * 3 + [True] * 3
+    # a capsule of radius 0.2 passing 0.1999 from a corner touches it, at 0.2001 not
+    corner = np.array([0.5, 0.5, 0.5])
+    u = np.array([1.0, 1.0, 1.0]) / np.sqrt(3)
+    side = np.cross(u, [1.0, -1.0, 0.0])
+    side /= np.linalg.norm(side)
+    q0 = np.array([corner + 0.1999 * u - side, corner + 0.2001 * u - side])
+    q1 = np.array([corner + 0.1999 * u + side, corner + 0.2001 * u + side])
+    assert g.segments_free(q0, q1, 0.2).tolist() == [False, True]
+
+
+def test_long_segments_are_cut_and_still_exact():
+    # one voxel far along a long segment; the segment passes it at 0.49 and at 0.51 cells
+    g = VoxelGrid.from_centers([[50.0, 0.0, 0.0]], 1.0)
+    p0 = np.array([[0, 0.99, 0], [0, 1.01, 0]], float)
+    p1 = np.array([[100, 0.99, 0], [100, 1.01, 0]], float)
+    assert g.segments_free(p0, p1, 0.5).tolist() == [False, True]
+
+
+def test_voxels_off_a_lattice_fall_back_to_fcl():
+    spec = voxel_world([[0, 0, 0], [1.37, 0, 0]], 1.0, 0.0)
+    world = CollisionWorld(spec)
+    assert world.voxel_grids == []
+    assert world.segments_free([[0.9, -2, 0], [0.86, -2, 0]],
+                               [[0.9, 2, 0], [0.86, 2, 0]]).tolist() == [False, True]
+
+
+def test_world_file_voxels_use_the_bitmap():
+    spec = parse_world({'bounds': {'min': [0, 0, 0], 'max': [4, 4, 4]}, 'resolution': 1,
+                        'obstacles': [{'type': 'voxels', 'size': 0.5,
+                                       'centers': [[1.25, 1.25, 1.25], [1.75, 1.25, 1.25]]}]})
+    world = CollisionWorld(spec)
+    assert [g.count for g in world.voxel_grids] == [2]
+    assert world.points_free([[1.5, 1.25, 1.25], [1.5, 1.6, 1.25]]).tolist() == [False, True]
