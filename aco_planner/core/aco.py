@@ -261,3 +261,107 @@ def run_aco(graph: LayeredGraph, config: PlannerConfig, rng: np.random.Generator
     run.best_nodes, run.best_length, run.best_iteration = best_nodes, best_len, best_iter
     run.pheromone = tau
     return run
+
+
+def run_aco_geodesic(graph, config: PlannerConfig, rng: np.random.Generator, *,
+                     improved: bool, pl: Optional[np.ndarray], straight: float,
+                     deadline: float = float('inf'), extra_nodes: int = 0,
+                     initial_pheromone: Optional[np.ndarray] = None,
+                     should_stop=None) -> AcoRun:
+    """
+    Run the improved or the conventional ACO on the geodesic layering (steps 1-4 as above).
+
+    Same rules as :func:`run_aco` on a :class:`~aco_planner.core.geodesic.GeodesicGraph`:
+    Eq. 1's roulette over Allowed(P) (D from the distance to L over Allowed(P)), Eq. 2 with
+    Q / Nt on every point an ant passed (Nt differs between ants here: their walks have
+    different numbers of points), the pheromone floor, the elitist deposit and the local
+    search (the shortest path within ``local_search_radius`` cells of the iteration's best
+    ant, every axis).  ``best_nodes`` is the node sequence of the best path; ``pheromone`` is
+    per node.
+    """
+    from .geodesic import corridor_dp, deposit, distance_factor_rows, walk_ants
+    ants = config.ants
+    rho = config.rho
+    if improved:
+        eta = distance_factor_rows(graph, pl, config.distance_factor) / graph.dist
+        fuzzy = FuzzyQ(nc_max=config.iterations, d_min=straight,
+                       d_max=max(straight * config.d_max_factor, straight + 1e-9),
+                       q_max=config.q_max, nc_points=config.fuzzy_nc_points,
+                       d_points=config.fuzzy_d_points, q_points=config.fuzzy_q_points)
+    else:
+        eta = 1.0 / graph.dist
+        fuzzy = None
+    tau = (np.array(initial_pheromone, dtype=float, copy=True) if initial_pheromone is not None
+           else np.full(graph.node_count, config.tau0))
+    max_steps = graph.node_count + 1
+    # a walk rarely takes more points than the shortest route's cells times a few
+    cap = int(min(max_steps, 4 * (graph.phi[graph.start_node] / max(graph.dist.min(), 1e-9))
+                  + 64))
+    rank = np.empty(graph.node_count, dtype=np.int64)
+    rank[graph.order] = np.arange(graph.node_count)
+    run = AcoRun(best_nodes=None, best_length=np.inf, iterations=0, best_iteration=0)
+    best_nodes, best_len, best_iter = None, np.inf, 0
+    counts = np.zeros(ants, dtype=np.int64)
+    lengths = np.zeros(ants)
+    alive = np.zeros(ants, dtype=np.bool_)
+    for it in range(1, config.iterations + 1):
+        if time.perf_counter() > deadline:
+            run.timed_out = True
+            break
+        visited = np.zeros((ants, cap), dtype=np.int64)
+        walk_ants(graph.indptr, graph.indices, graph.dist, eta, tau, graph.start_node,
+                  graph.goal_node, int(rng.integers(0, 2 ** 31 - 1)), ants, cap, visited,
+                  counts, lengths, alive)
+        run.dead_ants += int((~alive).sum())
+        tau *= (1.0 - rho)                                        # Eq. 2: evaporation everywhere
+        if alive.any():
+            live = np.flatnonzero(alive)
+            lens = lengths[live].copy()
+            if config.local_search:
+                j = live[int(np.argmin(lens))]
+                nodes = visited[j, :counts[j]]
+                cur_len = float(lengths[j])
+                for _ in range(config.local_search_rounds):
+                    if time.perf_counter() > deadline:
+                        break
+                    new_nodes, new_len = corridor_dp(
+                        nodes, config.local_search_radius, graph.coords, graph.region_index,
+                        rank, graph.indptr, graph.indices, graph.dist, graph.start_node,
+                        graph.goal_node)
+                    if not new_len < cur_len - 1e-9:
+                        break
+                    nodes, cur_len = new_nodes, float(new_len)
+                if len(nodes) > visited.shape[1]:
+                    visited = np.pad(visited, ((0, 0), (0, len(nodes) - visited.shape[1])))
+                visited[j, :len(nodes)] = nodes
+                counts[j] = len(nodes)
+                lengths[j] = cur_len
+                lens = lengths[live].copy()
+            q = fuzzy(it, lens) if improved else np.full(len(lens), config.q_fixed)
+            nt = counts[live] + extra_nodes                        # points passed by each ant
+            deposit(tau, visited[live], counts[live], q / nt)
+            j = int(np.argmin(lens))
+            if lens[j] < best_len - 1e-12:
+                best_len = float(lens[j])
+                a = live[j]
+                best_nodes = visited[a, :counts[a]].copy()
+                best_iter = it
+            run.history_mean.append(float(lens.mean()))
+        else:
+            run.history_mean.append(float('nan'))
+        if best_nodes is not None and config.elitist_weight > 0.0:
+            q_best = fuzzy(it, best_len) if improved else config.q_fixed
+            tau[best_nodes] += config.elitist_weight * q_best / (len(best_nodes) + extra_nodes)
+        if config.tau_min_ratio > 0.0:
+            np.maximum(tau, config.tau_min_ratio * tau.max(), out=tau)
+        run.history_best.append(best_len)
+        run.iterations = it
+        if (config.stall_iterations and best_nodes is not None
+                and it - best_iter >= config.stall_iterations):
+            break
+        if time.perf_counter() > deadline or (should_stop is not None and should_stop()):
+            run.timed_out = it < config.iterations
+            break
+    run.best_nodes, run.best_length, run.best_iteration = best_nodes, best_len, best_iter
+    run.pheromone = tau
+    return run

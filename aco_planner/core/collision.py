@@ -324,6 +324,22 @@ class CollisionWorld:
                 free[cand] = ~self._fcl_hits(p0[cand], p1[cand], self._voxel_manager)
         return free
 
+    def pairs_free(self, points, src, dst) -> np.ndarray:
+        """
+        Return whether each segment points[src[i]]-points[dst[i]] [m] is free.
+
+        The same answers as :meth:`segments_free` on the gathered endpoints; a world of
+        voxels on lattices only is decided without gathering them.
+        """
+        src = np.asarray(src, dtype=np.int64)
+        dst = np.asarray(dst, dtype=np.int64)
+        if self.terrains or self._prim_table is not None or self._voxel_table is not None:
+            return self.segments_free(points[src], points[dst])
+        out = np.ones(len(src), dtype=bool)
+        for grid in self.voxel_grids:
+            grid.pairs_free(points, src, dst, self.radius, out=out)
+        return out
+
     def segments_free_reference(self, p0, p1) -> np.ndarray:
         """Answer :meth:`segments_free` by one ``fcl.collide`` per (segment, object) pair."""
         p0 = np.asarray(p0, dtype=float).reshape(-1, 3)

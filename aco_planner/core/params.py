@@ -68,6 +68,18 @@ class PlannerConfig:
     sweep_axis: str = _p('auto', 'axis perpendicular to the planes: x (the paper), y, z, or auto '
                          '(the axis along which start and goal differ most)',
                          choices=('auto', 'x', 'y', 'z'))
+    layering: str = _p('auto', 'the layers the ants step through: planes (the paper: the planes '
+                       'perpendicular to sweep_axis, routes monotone along it), geodesic (every '
+                       'step strictly closer to the goal by the geodesic distance over the free '
+                       'grid: admits every route) or auto (both where the planes fit, the one '
+                       'with the shorter exact optimum; geodesic otherwise)',
+                       choices=('auto', 'planes', 'geodesic'))
+    geodesic_slack: float = _p(0.15, 'geodesic layering: keep the grid points on routes at most '
+                               'this fraction longer than the shortest grid route', lo=0.0,
+                               hi=10.0)
+    region_margin: int = _p(4, 'geodesic layering: grid cells around the start-goal box of the '
+                            "first region (doubled while the region holds no route; grown to "
+                            'hold every route no longer than the best)', lo=0, hi=100000)
     prune_dead_ends: bool = _p(True, 'drop from the Allowed sets the points from which the goal '
                                'cannot be reached (beyond the paper: no ant dead-ends)')
     tau_min_ratio: float = _p(0.02, 'pheromone floor as a fraction of the largest pheromone, as '
@@ -86,7 +98,8 @@ class PlannerConfig:
                         'result then leaves the layered graph)')
     goal_tolerance: float = _p(0.0, 'if the goal is occupied, use the nearest free grid point '
                                'within this distance [m] (3D)', lo=0.0)
-    max_grid_points: int = _p(4_000_000, 'refuse worlds whose grid has more points', lo=1)
+    max_grid_points: int = _p(4_000_000, 'most grid points of the region one plan builds '
+                              '(the planes need the whole world grid within it)', lo=1)
 
     def __post_init__(self):
         """Validate every field against its type and range or choices."""
@@ -272,5 +285,5 @@ PRESETS = {
     'paper': {'rho': 0.7, 'max_lateral_step': -1, 'prune_dead_ends': False,
               'tau_min_ratio': 0.0, 'elitist_weight': 0.0, 'shortcut': False,
               'local_search': False,
-              'stall_iterations': 0},
+              'stall_iterations': 0, 'layering': 'planes'},
 }

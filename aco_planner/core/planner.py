@@ -1,10 +1,12 @@
 """
 The planning facade: load a world once, then plan between any start and goal.
 
-:class:`Planner` owns the FCL collision world, the grid, the free-point mask and a cache of
-Allowed sets per (sweep axis, window), all built once per world ("loading").  A plan snaps
-start and goal to free grid points (joined by FCL-checked segments), builds the layered graph
-between their planes, computes the exact layered optimum, and runs the chosen planner.
+:class:`Planner` owns the collision world and the world's grid; for worlds whose grid fits
+``max_grid_points`` also the free-point mask and a cache of the planes' Allowed sets per
+(sweep axis, window), built once per world ("loading").  A plan snaps start and goal to free
+grid points (joined by collision-checked segments), builds the graph of its layering (the
+paper's planes between their planes, or the geodesic layering in a region around them),
+computes the graph's exact optimum, and runs the chosen planner on it.
 
 Examples
 --------
@@ -22,8 +24,9 @@ from typing import Optional
 
 import numpy as np
 
-from .aco import line_distance, run_aco
+from .aco import line_distance, run_aco, run_aco_geodesic
 from .collision import CollisionWorld
+from .geodesic import box_region, ellipse_region, GeodesicGraph, Region
 from .layered import LayeredGraph
 from .params import PlannerConfig
 from .result import PlanResult, PlanStatus
@@ -31,6 +34,9 @@ from .workspace import AXES, build_axis_allowed, Grid
 from .world import WorldSpec
 
 AXIS_NAMES = 'xyz'
+# layering auto: the planes are tried when the world grid has at most this many times the
+# points of the geodesic region (or their Allowed sets are built already)
+AUTO_PLANES_RATIO = 2.0
 
 
 class Planner:
@@ -47,7 +53,7 @@ class Planner:
     robot_radius : float, optional
         Overrides the world's robot radius [m].
     precompute : bool
-        Build the Allowed sets of the world's own start/goal at load.
+        Build the planes' Allowed sets of the world's own start/goal at load.
 
     """
 
@@ -56,27 +62,38 @@ class Planner:
         t0 = time.perf_counter()
         self.spec = spec
         self.config = config or PlannerConfig()
-        self.grid = Grid(spec.bounds_min, spec.bounds_max, spec.resolution,
-                         max_points=self.config.max_grid_points)
+        self.grid = Grid(spec.bounds_min, spec.bounds_max, spec.resolution)
         self.collision = CollisionWorld(spec, robot_radius=robot_radius)
-        self.point_free = self.collision.points_free(
-            self.grid.all_points().reshape(-1, 3)).reshape(self.grid.shape)
+        self._point_free = None
         self._allowed = {}
+        self._geodesic = {}                 # a few recent geodesic graphs, by their inputs
         self._lock = threading.Lock()
-        if precompute and spec.start is not None and spec.goal is not None:
+        if (precompute and spec.start is not None and spec.goal is not None
+                and self.config.layering != 'geodesic'
+                and self.grid.size <= self.config.max_grid_points):
             axis = self._axis_order(np.asarray(spec.start), np.asarray(spec.goal),
                                     self.config.sweep_axis)[0]
             self.allowed(axis, self.config.max_lateral_step)
         self.load_time_s = time.perf_counter() - t0
 
     # ------------------------------------------------------------------ building blocks
+    @property
+    def point_free(self) -> np.ndarray:
+        """Return whether each point of the world grid is free (computed on first use)."""
+        with self._lock:
+            if self._point_free is None:
+                self._point_free = self.collision.points_free(
+                    self.grid.all_points().reshape(-1, 3)).reshape(self.grid.shape)
+        return self._point_free
+
     def allowed(self, axis: int, window: int):
-        """Return the Allowed sets along ``axis`` with lateral ``window`` (cached)."""
+        """Return the planes' Allowed sets along ``axis`` with lateral ``window`` (cached)."""
         key = (int(axis), int(window))
+        point_free = self.point_free
         with self._lock:
             got = self._allowed.get(key)
             if got is None:
-                got = build_axis_allowed(self.grid, self.point_free,
+                got = build_axis_allowed(self.grid, point_free,
                                          self.collision.segments_free, axis, window)
                 self._allowed[key] = got
         return got
@@ -88,6 +105,17 @@ class Planner:
         diff = np.abs(np.asarray(goal, float) - np.asarray(start, float))
         return [int(a) for a in np.argsort(-diff, kind='stable')]
 
+    def _local_free(self, lo, hi):
+        """Return the grid indices in the box lo..hi (clipped) and whether each is free."""
+        lo = np.maximum(lo, 0)
+        hi = np.minimum(hi, np.asarray(self.grid.shape))
+        if np.any(hi <= lo):
+            return np.zeros((0, 3), dtype=np.int64), np.zeros(0, dtype=bool)
+        idx = np.indices(hi - lo).reshape(3, -1).T + lo
+        if self._point_free is not None:
+            return idx, self._point_free[tuple(idx.T)]
+        return idx, self.collision.points_free(self.grid.point(idx))
+
     def snap(self, point, search_cells: int = 2):
         """
         Return the nearest free grid index whose join segment from ``point`` is free.
@@ -98,12 +126,8 @@ class Planner:
         p = np.asarray(point, float)
         g = self.grid
         base = np.floor((p - g.origin) / g.resolution).astype(int)
-        rng = np.arange(-search_cells + 1, search_cells + 1)
-        offs = np.stack(np.meshgrid(rng, rng, rng, indexing='ij'), -1).reshape(-1, 3)
-        idx = base + offs
-        inside = np.all((idx >= 0) & (idx < np.asarray(g.shape)), axis=1)
-        idx = idx[inside]
-        idx = idx[self.point_free[tuple(idx.T)]]
+        idx, free = self._local_free(base - search_cells + 1, base + search_cells + 1)
+        idx = idx[free]
         if len(idx) == 0:
             return None
         pts = g.point(idx)
@@ -117,15 +141,69 @@ class Planner:
         p = np.asarray(point, float)
         g = self.grid
         cells = int(np.ceil(tolerance / g.resolution)) + 1
-        lo = np.maximum(np.floor((p - g.origin) / g.resolution).astype(int) - cells, 0)
-        hi = np.minimum(lo + 2 * cells + 2, np.asarray(g.shape))
-        sub = np.indices(hi - lo).reshape(3, -1).T + lo
-        sub = sub[self.point_free[tuple(sub.T)]]
+        cells = min(cells, int(round(self.config.max_grid_points ** (1 / 3) / 2)) + 1)
+        lo = np.floor((p - g.origin) / g.resolution).astype(int) - cells
+        sub, free = self._local_free(lo, lo + 2 * cells + 2)
+        sub = sub[free]
         if len(sub) == 0:
             return None
         d = np.linalg.norm(g.point(sub) - p, axis=1)
         j = int(np.argmin(d))
         return None if d[j] > tolerance else g.point(sub[j])
+
+    def geodesic_graph(self, s_idx, g_idx, cfg: PlannerConfig):
+        """
+        Return ``(graph, region, error)`` of the geodesic layering between two grid indices.
+
+        The region starts as the start-goal box plus ``region_margin`` cells, is doubled while
+        it holds no route, and is grown to the box of the ellipsoid of routes no longer than
+        the shortest grid route found, so that no shorter route leaves it.  ``graph`` is None
+        (and ``error`` says why) when no route exists or the region exceeds
+        ``max_grid_points``.
+        """
+        window = cfg.max_lateral_step if cfg.max_lateral_step >= 1 else 2
+        key = (tuple(int(v) for v in s_idx), tuple(int(v) for v in g_idx), window,
+               cfg.geodesic_slack, cfg.region_margin, cfg.max_grid_points)
+        with self._lock:
+            got = self._geodesic.get(key)
+        if got is not None:
+            return got
+        g = self.grid
+        s_pt, g_pt = g.point(s_idx), g.point(g_idx)
+        world = Region(np.zeros(3, dtype=np.int64), np.asarray(g.shape, dtype=np.int64) - 1)
+        margin = max(int(cfg.region_margin), 1)
+        region = box_region(g, s_idx, g_idx, margin)
+        best = None
+        while True:
+            if region.size > cfg.max_grid_points:
+                if best is not None:
+                    break
+                out = (None, region, f'the region {list(region.shape)} has {region.size} grid '
+                                     f'points, more than max_grid_points = '
+                                     f'{cfg.max_grid_points}')
+                break
+            graph, total = GeodesicGraph.build(g, region, self.collision, s_idx, g_idx,
+                                               window, cfg.geodesic_slack)
+            if graph is None:
+                if world.contains(region) and region.contains(world):
+                    out = (None, region, 'no collision-free route joins start and goal in '
+                                         'the world')
+                    break
+                margin *= 2
+                region = region.union(box_region(g, s_idx, g_idx, margin))
+                continue
+            best = (graph, region, None)
+            hold = ellipse_region(g, s_pt, g_pt, total)
+            if region.contains(hold):
+                break
+            region = region.union(hold)
+        if best is not None:
+            out = best
+        with self._lock:
+            if len(self._geodesic) >= 4:
+                self._geodesic.pop(next(iter(self._geodesic)))
+            self._geodesic[key] = out
+        return out
 
     # ------------------------------------------------------------------ planning
     def plan(self, start=None, goal=None, config: Optional[PlannerConfig] = None, *,
@@ -145,10 +223,10 @@ class Planner:
         start = self.spec.start if start is None else start
         goal = self.spec.goal if goal is None else goal
 
-        def fail(status, why):
-            return PlanResult(status=status, variant=cfg.variant, error=why, seed=cfg.seed,
-                              ants=cfg.ants, planning_time_s=time.perf_counter() - t0,
-                              phase_times_s=phases)
+        def fail(status, why, **extra):
+            fields = {'variant': cfg.variant, 'seed': cfg.seed, 'ants': cfg.ants, **extra}
+            return PlanResult(status=status, error=why, phase_times_s=phases,
+                              planning_time_s=time.perf_counter() - t0, **fields)
 
         checked = {}
         for name, p, bad in (('start', start, PlanStatus.INVALID_START),
@@ -184,57 +262,63 @@ class Planner:
             return fail(PlanStatus.NO_VALID_PATH,
                         f'no free grid point near the goal {goal.tolist()} can be joined')
         s_pt, g_pt = self.grid.point(s_idx), self.grid.point(g_idx)
-        axes = [a for a in self._axis_order(start, goal, cfg.sweep_axis) if s_idx[a] != g_idx[a]]
-        if not axes:
-            if np.array_equal(s_idx, g_idx):
-                path = _dedupe(np.array([start, s_pt, goal]))
-                length = path_length(path)
-                return PlanResult(status=PlanStatus.EXACT, variant=cfg.variant, path=path,
-                                  length=length, optimum=length, seed=cfg.seed, ants=cfg.ants,
-                                  planning_time_s=time.perf_counter() - t0,
-                                  phase_times_s=phases)
-            return fail(PlanStatus.NO_VALID_PATH,
-                        f'start and goal lie on the same plane perpendicular to '
-                        f'{cfg.sweep_axis}; use sweep_axis auto')
-        axis = axes[0]
-
-        t1 = time.perf_counter()
-        allowed = self.allowed(axis, cfg.max_lateral_step)
-        graph = LayeredGraph.build(self.grid, allowed, s_idx, g_idx)
-        phases['allowed_sets'] = time.perf_counter() - t1
-        t1 = time.perf_counter()
-        ctg, choice = graph.cost_to_go()
+        if np.array_equal(s_idx, g_idx):
+            path = _dedupe(np.array([start, s_pt, goal]))
+            length = path_length(path)
+            return PlanResult(status=PlanStatus.EXACT, variant=cfg.variant, path=path,
+                              length=length, optimum=length, seed=cfg.seed, ants=cfg.ants,
+                              planning_time_s=time.perf_counter() - t0, phase_times_s=phases,
+                              layering=cfg.layering)
         joins = float(np.linalg.norm(s_pt - start) + np.linalg.norm(goal - g_pt))
-        layered_opt = float(ctg[0, graph.start_node])
-        phases['exact'] = time.perf_counter() - t1
-        base = {'variant': cfg.variant, 'seed': cfg.seed, 'ants': cfg.ants,
-                'sweep_axis': AXIS_NAMES[axis], 'allowed_edges': graph.edge_count}
-        if not np.isfinite(layered_opt):
-            res = fail(PlanStatus.NO_VALID_PATH,
-                       f'no collision-free path through the planes along {AXIS_NAMES[axis]} '
-                       f'(max_lateral_step {cfg.max_lateral_step})')
-            res.sweep_axis, res.allowed_edges = base['sweep_axis'], base['allowed_edges']
-            return res
-        optimum = layered_opt + joins
         extra = int(np.linalg.norm(s_pt - start) > 0) + int(np.linalg.norm(goal - g_pt) > 0)
 
+        # the graph of each layering that applies, with its exact optimum
+        t1 = time.perf_counter()
+        candidates, errors = [], []
+        fits = self.grid.size <= cfg.max_grid_points
+        region_size = 0
+        if cfg.layering in ('geodesic', 'auto'):
+            graph, region, why = self.geodesic_graph(s_idx, g_idx, cfg)
+            region_size = region.size
+            if graph is not None:
+                ctg, choice = graph.cost_to_go()
+                candidates.append((_Geodesic(graph, ctg, choice), None))
+            else:
+                errors.append((None, why))
+        # auto: the planes too where they cost about what the geodesic region did (their
+        # Allowed sets span the whole world grid) or are built already
+        if cfg.layering == 'planes' or (
+                cfg.layering == 'auto' and fits
+                and (self.grid.size <= AUTO_PLANES_RATIO * region_size
+                     or self._planes_cached(s_idx, g_idx, cfg))):
+            got = self._planes_candidate(s_idx, g_idx, cfg, fits)
+            (candidates if got[0] is not None else errors).insert(0, got)
+        phases['build'] = time.perf_counter() - t1
+        if not candidates:
+            why = '; '.join(e for _, e in errors)
+            res = fail(PlanStatus.NO_VALID_PATH, why, layering=cfg.layering)
+            if errors and errors[0][1] is not None and 'planes along' in errors[0][1]:
+                res.sweep_axis = errors[0][1].split('planes along ')[1][0]
+            return res
+        # the shorter exact optimum; the paper's planes on a tie
+        lay = min((c for c, _ in candidates), key=lambda c: c.optimum + (0.0 if
+                  c.name == 'planes' else 1e-9 * max(c.optimum, 1.0)))
+        optimum = lay.optimum + joins
+        base = {'variant': cfg.variant, 'seed': cfg.seed, 'ants': cfg.ants,
+                'sweep_axis': lay.sweep_axis, 'allowed_edges': lay.edge_count,
+                'layering': lay.name, 'region': lay.region_bounds(self.grid),
+                'region_points': lay.region_points}
         status = PlanStatus.EXACT
+        init = None
         if cfg.variant == 'exact':
-            nodes = graph.follow(choice)
+            nodes = lay.exact_nodes()
             run = None
         else:
             t1 = time.perf_counter()
-            if cfg.prune_dead_ends:
-                graph.mask &= np.isfinite(ctg[1:][:, graph.nbr])
-            pl = (line_distance(graph.points, start, goal) if cfg.variant == 'improved'
-                  else None)
-            init = None
             if initial_pheromone is not None and np.shape(initial_pheromone) == self.grid.shape:
-                init = np.asarray(initial_pheromone, float).reshape(-1)[graph.grid_flat]
-            run = run_aco(graph, cfg, np.random.default_rng(cfg.seed),
-                          improved=cfg.variant == 'improved', pl=pl,
-                          straight=float(np.linalg.norm(goal - start)), deadline=deadline,
-                          extra_nodes=extra, initial_pheromone=init, should_stop=should_stop)
+                init = np.asarray(initial_pheromone, float).reshape(-1)[lay.grid_flat]
+            run = lay.run(cfg, start, goal, deadline=deadline, extra_nodes=extra,
+                          initial_pheromone=init, should_stop=should_stop)
             phases['aco'] = time.perf_counter() - t1
             nodes = run.best_nodes
             if run.timed_out:
@@ -242,13 +326,12 @@ class Planner:
             if nodes is None:
                 res = fail(PlanStatus.TIMEOUT if run.timed_out else PlanStatus.NO_VALID_PATH,
                            f'no ant reached the goal in {run.iterations} iterations '
-                           f'({run.dead_ants} dead ends; the layered optimum is '
-                           f'{optimum:.3f} m)')
+                           f'({run.dead_ants} dead ends; the exact optimum of the graph is '
+                           f'{optimum:.3f} m)', **base)
                 _fill_run(res, run, joins)
                 res.optimum = optimum
-                res.sweep_axis, res.allowed_edges = base['sweep_axis'], base['allowed_edges']
                 return res
-        path = _dedupe(np.vstack([start, graph.path_points(nodes), goal]))
+        path = _dedupe(np.vstack([start, lay.path_points(nodes), goal]))
         if cfg.shortcut:
             t1 = time.perf_counter()
             path = shortcut_path(path, self.collision.segments_free,
@@ -259,12 +342,104 @@ class Planner:
                          **base)
         if run is not None:
             _fill_run(res, run, joins)
-            if run.pheromone is not None:
+            if run.pheromone is not None and fits:
                 tau3 = (np.array(initial_pheromone, float, copy=True)
                         if init is not None else np.full(self.grid.shape, cfg.tau0))
-                tau3.reshape(-1)[graph.grid_flat] = run.pheromone
+                tau3.reshape(-1)[lay.grid_flat] = run.pheromone
                 res.pheromone = tau3
         return res
+
+    def _planes_cached(self, s_idx, g_idx, cfg) -> bool:
+        axes = [a for a in self._axis_order(s_idx, g_idx, cfg.sweep_axis)
+                if s_idx[a] != g_idx[a]]
+        with self._lock:
+            return bool(axes) and (axes[0], int(cfg.max_lateral_step)) in self._allowed
+
+    def _planes_candidate(self, s_idx, g_idx, cfg, fits):
+        """Return ``(layering, None)`` for the paper's planes, or ``(None, why)``."""
+        if not fits:
+            return None, (f'the planes need the whole world grid: {self.grid.size} points '
+                          f'{self.grid.shape}, more than max_grid_points = '
+                          f'{cfg.max_grid_points}; use layering geodesic or raise the '
+                          f'resolution')
+        axes = [a for a in self._axis_order(s_idx, g_idx, cfg.sweep_axis)
+                if s_idx[a] != g_idx[a]]
+        if not axes:
+            return None, (f'start and goal lie on the same plane perpendicular to '
+                          f'{cfg.sweep_axis}; use sweep_axis auto')
+        axis = axes[0]
+        graph = LayeredGraph.build(self.grid, self.allowed(axis, cfg.max_lateral_step),
+                                   s_idx, g_idx)
+        ctg, choice = graph.cost_to_go()
+        lay = _Planes(graph, ctg, choice, axis)
+        if not np.isfinite(lay.optimum):
+            return None, (f'no collision-free path through the planes along '
+                          f'{AXIS_NAMES[axis]} (max_lateral_step {cfg.max_lateral_step})')
+        return lay, None
+
+
+class _Planes:
+    """The paper's planes as one plan's layering: graph, exact optimum, ACO run."""
+
+    name = 'planes'
+
+    def __init__(self, graph: LayeredGraph, ctg, choice, axis):
+        self.graph, self.ctg, self.choice, self.axis = graph, ctg, choice, axis
+        self.optimum = float(ctg[0, graph.start_node])
+        self.edge_count = graph.edge_count
+        self.grid_flat = graph.grid_flat
+        self.sweep_axis = AXIS_NAMES[axis]
+        self.region_points = int(graph.grid_flat.size)
+
+    def region_bounds(self, grid):
+        return [list(map(float, grid.origin)),
+                list(map(float, grid.point(np.asarray(grid.shape) - 1)))]
+
+    def exact_nodes(self):
+        return self.graph.follow(self.choice)
+
+    def path_points(self, nodes):
+        return self.graph.path_points(nodes)
+
+    def run(self, cfg, start, goal, **kw):
+        graph = self.graph
+        if cfg.prune_dead_ends:
+            graph.mask &= np.isfinite(self.ctg[1:][:, graph.nbr])
+        pl = line_distance(graph.points, start, goal) if cfg.variant == 'improved' else None
+        return run_aco(graph, cfg, np.random.default_rng(cfg.seed),
+                       improved=cfg.variant == 'improved', pl=pl,
+                       straight=float(np.linalg.norm(goal - start)), **kw)
+
+
+class _Geodesic:
+    """The geodesic layering as one plan's layering: graph, exact optimum, ACO run."""
+
+    name = 'geodesic'
+    sweep_axis = ''
+
+    def __init__(self, graph: GeodesicGraph, ctg, choice):
+        self.graph, self.ctg, self.choice = graph, ctg, choice
+        self.optimum = float(ctg[graph.start_node])
+        self.edge_count = graph.edge_count
+        self.grid_flat = graph.grid_flat
+        self.region_points = graph.region.size
+
+    def region_bounds(self, grid):
+        lo, hi = self.graph.region.bounds(grid)
+        return [list(map(float, lo)), list(map(float, hi))]
+
+    def exact_nodes(self):
+        return self.graph.follow(self.choice)
+
+    def path_points(self, nodes):
+        return self.graph.path_points(nodes)
+
+    def run(self, cfg, start, goal, **kw):
+        graph = self.graph
+        pl = line_distance(graph.points, start, goal) if cfg.variant == 'improved' else None
+        return run_aco_geodesic(graph, cfg, np.random.default_rng(cfg.seed),
+                                improved=cfg.variant == 'improved', pl=pl,
+                                straight=float(np.linalg.norm(goal - start)), **kw)
 
 
 def _fill_run(res, run, joins):

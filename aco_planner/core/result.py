@@ -52,6 +52,9 @@ class PlanResult:
     seed: int = 0
     error: Optional[str] = None
     sweep_axis: str = ''
+    layering: str = ''
+    region: Optional[List[List[float]]] = None      # [[x, y, z] min, [x, y, z] max] [m]
+    region_points: int = 0
     pheromone: Optional[np.ndarray] = field(default=None, repr=False)
 
     @property
@@ -89,6 +92,9 @@ class PlanResult:
             'planning_time_s': float(self.planning_time_s),
             'phase_times_s': {k: float(v) for k, v in self.phase_times_s.items()},
             'sweep_axis': self.sweep_axis,
+            'layering': self.layering,
+            'region': self.region,
+            'region_points': int(self.region_points),
             'seed': int(self.seed),
             'error': self.error,
         }

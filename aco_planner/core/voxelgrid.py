@@ -92,6 +92,17 @@ class VoxelGrid:
         """Return the centres [m] of the occupied cells, (N, 3)."""
         return self.origin + self.size * np.argwhere(self.occ).astype(float)
 
+    def pairs_free(self, points, src, dst, radius: float, out=None) -> np.ndarray:
+        """Return whether each segment points[src[i]]-points[dst[i]] is free (and ``out``)."""
+        points = np.ascontiguousarray(points, dtype=float).reshape(-1, 3)
+        if out is None:
+            out = np.ones(len(src), dtype=np.bool_)
+        if len(src):
+            _pairs_free(points, np.ascontiguousarray(src, dtype=np.int64),
+                        np.ascontiguousarray(dst, dtype=np.int64), float(radius), self.occ,
+                        self.origin, self.size, out)
+        return out
+
     def segments_free(self, p0, p1, radius: float) -> np.ndarray:
         """Return, per segment p0[i]-p1[i] [m], whether its capsule of ``radius`` is free."""
         p0 = np.ascontiguousarray(p0, dtype=float).reshape(-1, 3)
@@ -183,50 +194,56 @@ def _segment_meets_box(ax, ay, az, dx, dy, dz, lx, ly, lz, hx, hy, hz):
 
 
 @njit(cache=True)
-def _segments_free(p0, p1, r, occ, origin, e, out):
+def _capsule_hits(ax, ay, az, fx, fy, fz, r, occ, origin, e):
+    """Whether the capsule of radius r along a-f meets an occupied cell of ``occ``."""
     nx, ny, nz = occ.shape
     h = 0.5 * e
     r2 = r * r
+    dx, dy, dz = fx - ax, fy - ay, fz - az
+    length = math.sqrt(dx * dx + dy * dy + dz * dz)
+    pieces = max(1, int(math.ceil(length / e)))
+    for q in range(pieces):
+        u0 = q / pieces
+        u1 = (q + 1) / pieces
+        bx, by, bz = ax + u0 * dx, ay + u0 * dy, az + u0 * dz
+        ex, ey, ez = ax + u1 * dx, ay + u1 * dy, az + u1 * dz
+        qx, qy, qz = ex - bx, ey - by, ez - bz
+        # lattice cells whose closed cube meets the piece's box grown by r
+        i0 = max(int(math.ceil((min(bx, ex) - r - origin[0]) / e - 0.5)), 0)
+        i1 = min(int(math.floor((max(bx, ex) + r - origin[0]) / e + 0.5)), nx - 1)
+        j0 = max(int(math.ceil((min(by, ey) - r - origin[1]) / e - 0.5)), 0)
+        j1 = min(int(math.floor((max(by, ey) + r - origin[1]) / e + 0.5)), ny - 1)
+        k0 = max(int(math.ceil((min(bz, ez) - r - origin[2]) / e - 0.5)), 0)
+        k1 = min(int(math.floor((max(bz, ez) + r - origin[2]) / e + 0.5)), nz - 1)
+        for i in range(i0, i1 + 1):
+            cx = origin[0] + i * e
+            for j in range(j0, j1 + 1):
+                cy = origin[1] + j * e
+                for k in range(k0, k1 + 1):
+                    if occ[i, j, k] == 0:
+                        continue
+                    cz = origin[2] + k * e
+                    if r == 0.0:
+                        if _segment_meets_box(bx, by, bz, qx, qy, qz, cx - h, cy - h,
+                                              cz - h, cx + h, cy + h, cz + h):
+                            return True
+                    elif _segment_box_dist2(bx, by, bz, qx, qy, qz, cx, cy, cz, h) <= r2:
+                        return True
+    return False
+
+
+@njit(cache=True)
+def _segments_free(p0, p1, r, occ, origin, e, out):
     for s in range(p0.shape[0]):
-        ax, ay, az = p0[s, 0], p0[s, 1], p0[s, 2]
-        dx, dy, dz = p1[s, 0] - ax, p1[s, 1] - ay, p1[s, 2] - az
-        length = math.sqrt(dx * dx + dy * dy + dz * dz)
-        pieces = max(1, int(math.ceil(length / e)))
-        hit = False
-        for q in range(pieces):
-            if hit:
-                break
-            u0 = q / pieces
-            u1 = (q + 1) / pieces
-            bx, by, bz = ax + u0 * dx, ay + u0 * dy, az + u0 * dz
-            ex, ey, ez = ax + u1 * dx, ay + u1 * dy, az + u1 * dz
-            qx, qy, qz = ex - bx, ey - by, ez - bz
-            # lattice cells whose closed cube meets the piece's box grown by r
-            i0 = max(int(math.ceil((min(bx, ex) - r - origin[0]) / e - 0.5)), 0)
-            i1 = min(int(math.floor((max(bx, ex) + r - origin[0]) / e + 0.5)), nx - 1)
-            j0 = max(int(math.ceil((min(by, ey) - r - origin[1]) / e - 0.5)), 0)
-            j1 = min(int(math.floor((max(by, ey) + r - origin[1]) / e + 0.5)), ny - 1)
-            k0 = max(int(math.ceil((min(bz, ez) - r - origin[2]) / e - 0.5)), 0)
-            k1 = min(int(math.floor((max(bz, ez) + r - origin[2]) / e + 0.5)), nz - 1)
-            for i in range(i0, i1 + 1):
-                if hit:
-                    break
-                cx = origin[0] + i * e
-                for j in range(j0, j1 + 1):
-                    if hit:
-                        break
-                    cy = origin[1] + j * e
-                    for k in range(k0, k1 + 1):
-                        if occ[i, j, k] == 0:
-                            continue
-                        cz = origin[2] + k * e
-                        if r == 0.0:
-                            if _segment_meets_box(bx, by, bz, qx, qy, qz, cx - h, cy - h,
-                                                  cz - h, cx + h, cy + h, cz + h):
-                                hit = True
-                                break
-                        elif _segment_box_dist2(bx, by, bz, qx, qy, qz, cx, cy, cz,
-                                                h) <= r2:
-                            hit = True
-                            break
-        out[s] = not hit
+        if out[s]:
+            out[s] = not _capsule_hits(p0[s, 0], p0[s, 1], p0[s, 2], p1[s, 0], p1[s, 1],
+                                       p1[s, 2], r, occ, origin, e)
+
+
+@njit(cache=True)
+def _pairs_free(points, src, dst, r, occ, origin, e, out):
+    for s in range(src.shape[0]):
+        if out[s]:
+            a, b = src[s], dst[s]
+            out[s] = not _capsule_hits(points[a, 0], points[a, 1], points[a, 2], points[b, 0],
+                                       points[b, 1], points[b, 2], r, occ, origin, e)

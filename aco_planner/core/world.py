@@ -279,9 +279,20 @@ def _parse_obstacle(rd: _Reader, o, where: str) -> Obstacle:
     return Voxels(centers=pts, size=size)
 
 
+MAP_SUFFIXES = ('.3dmap',)                     # voxel map files read by core.mapfiles
+WORLD_SUFFIXES = ('.yaml', '.yml') + MAP_SUFFIXES
+
+
+def world_file_path(name: str) -> Path:
+    """Return the path of ``world_file``: a bundled world's name, or a file's path."""
+    if '/' in name or Path(name).suffix.lower() in WORLD_SUFFIXES:
+        return Path(name)
+    return bundled_world_path(name)
+
+
 def load_world(path) -> WorldSpec:
     """
-    Read and validate a world YAML file (safe loader only).
+    Read and validate a world file: world YAML (safe loader only) or a ``.3dmap``.
 
     Raises
     ------
@@ -290,6 +301,9 @@ def load_world(path) -> WorldSpec:
 
     """
     path = Path(path)
+    if path.suffix.lower() in MAP_SUFFIXES:
+        from .mapfiles import load_3dmap
+        return load_3dmap(path)
     try:
         text = path.read_text(encoding='utf-8')
     except OSError as exc:

@@ -15,7 +15,6 @@ snapshot; the plan in progress keeps the one it started with.
 import ctypes
 from dataclasses import fields
 import math
-from pathlib import Path as FsPath
 import queue
 import sys
 import threading
@@ -43,7 +42,8 @@ from ..core.collision import TerrainField
 from ..core.params import NodeConfig, PlannerConfig, PRESETS, schema
 from ..core.planner import Planner
 from ..core.result import PlanStatus
-from ..core.world import bundled_world_path, load_world, Terrain, Voxels, WorldError, WorldSpec
+from ..core.world import (load_world, Terrain, Voxels, world_file_path, WorldError,
+                          WorldSpec)
 
 NODE_NAME = 'aco_planner'
 
@@ -329,8 +329,7 @@ class AcoPlannerNode(Node):
 
     def _load_world_file(self, ncfg) -> WorldSpec:
         name = ncfg.world_file
-        path = (bundled_world_path(name) if '/' not in name and not name.endswith('.yaml')
-                else FsPath(name))
+        path = world_file_path(name)
         spec = load_world(path)
         if spec.frame_id != ncfg.frame_id:
             raise WorldError(f"{path}: field 'frame_id': {spec.frame_id!r} is not the "

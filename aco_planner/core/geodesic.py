@@ -1,0 +1,582 @@
+"""
+The geodesic layering: Allowed sets that admit every route, beside the paper's planes.
+
+The paper's planes Pi_i are the level sets of one coordinate, so its ants can only follow
+routes that are monotone along that axis.  Its algorithm needs no more than a potential that
+every step decreases; this module takes the geodesic distance to the goal over the free grid:
+
+* phi(P): the length of the shortest 26-connected route from P to the goal over grid edges
+  that pass the collision check (a compiled Dijkstra over the region's free grid);
+* Allowed(P): the grid points Q within ``max_lateral_step`` cells of P along every axis (the
+  window of the planes, now a cube) with a collision-free segment P-Q and phi(Q) < phi(P).
+
+An ant at P therefore always moves strictly closer to the goal: every walk ends at the goal
+(P's next point on its shortest route is always Allowed), no ant dies in a dead end, and
+every shortest grid route is a possible walk, while the window keeps any-angle moves (a step
+of (2, 1, 0) cells).  The graph is a DAG ordered by phi; its exact shortest path is a
+dynamic programme in that order, so every plan reports its gap as with the planes.
+
+The graph is restricted to the *corridor* of near-optimal routes: the points P with
+phi_start(P) + phi(P) <= (1 + ``geodesic_slack``) phi(start), where phi_start is the
+geodesic distance from the start.  The corridor keeps each point's next point on its
+shortest route, so the guarantees above hold inside it.
+
+Everything is built inside a *region* of the world grid, the box around start and goal
+(see :func:`region_boxes`), so that a whole voxel map or building scan is an ordinary world.
+The ants' walk, the deposit, the local search and the exact optimum are compiled loops
+(numba) over the graph's compressed rows.
+"""
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+
+from .voxelgrid import njit
+from .workspace import Grid
+
+# the 13 offsets of one half of the 26-neighbourhood (the other half is their negation)
+HALF_26 = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1)
+                    if (i, j, k) > (0, 0, 0)], dtype=np.int64)
+OFFSETS_26 = np.concatenate([HALF_26, -HALF_26])        # bit d of a point's edge bits
+
+
+@dataclass
+class Region:
+    """A box of the world grid, inclusive grid indices ``lo``..``hi``."""
+
+    lo: np.ndarray
+    hi: np.ndarray
+
+    @property
+    def shape(self):
+        """Return the number of grid points along each axis."""
+        return tuple(int(v) for v in self.hi - self.lo + 1)
+
+    @property
+    def size(self) -> int:
+        """Return the number of grid points."""
+        return int(np.prod(self.hi - self.lo + 1))
+
+    def contains(self, other: 'Region') -> bool:
+        """Return whether ``other`` lies inside this box."""
+        return bool(np.all(other.lo >= self.lo) and np.all(other.hi <= self.hi))
+
+    def union(self, other: 'Region') -> 'Region':
+        """Return the smallest box holding both."""
+        return Region(np.minimum(self.lo, other.lo), np.maximum(self.hi, other.hi))
+
+    def bounds(self, grid: Grid):
+        """Return the box's corners [m]."""
+        return grid.point(self.lo), grid.point(self.hi)
+
+
+def box_region(grid: Grid, a_idx, b_idx, margin_cells) -> Region:
+    """Return the box around grid indices ``a_idx`` and ``b_idx`` plus a margin, clipped."""
+    top = np.asarray(grid.shape) - 1
+    m = np.asarray(margin_cells, dtype=np.int64)
+    lo = np.maximum(np.minimum(a_idx, b_idx) - m, 0)
+    hi = np.minimum(np.maximum(a_idx, b_idx) + m, top)
+    return Region(lo.astype(np.int64), hi.astype(np.int64))
+
+
+def ellipse_region(grid: Grid, s_pt, g_pt, length: float, pad_cells: int = 1) -> Region:
+    """
+    Return the grid box around the ellipsoid {p : |p - s| + |p - g| <= length}.
+
+    Every route from s to g no longer than ``length`` lies in that ellipsoid, so a region
+    holding it cannot miss a shorter route than one of ``length``.
+    """
+    s_pt, g_pt = np.asarray(s_pt, float), np.asarray(g_pt, float)
+    focal = 0.5 * np.linalg.norm(g_pt - s_pt)
+    a = max(0.5 * length, focal)
+    b = math.sqrt(max(a * a - focal * focal, 0.0))
+    u = (g_pt - s_pt) / (2.0 * focal) if focal > 0 else np.zeros(3)
+    half = np.sqrt(a * a * u * u + b * b * (1.0 - u * u))
+    c = 0.5 * (s_pt + g_pt)
+    lo = np.floor((c - half - grid.origin) / grid.resolution + 1e-9).astype(np.int64) - pad_cells
+    hi = np.ceil((c + half - grid.origin) / grid.resolution - 1e-9).astype(np.int64) + pad_cells
+    top = np.asarray(grid.shape) - 1
+    return Region(np.clip(lo, 0, top), np.clip(hi, 0, top))
+
+
+def window_offsets(window: int) -> np.ndarray:
+    """Return the cube of offsets within ``window`` cells along every axis, without 0."""
+    r = np.arange(-window, window + 1)
+    offs = np.stack(np.meshgrid(r, r, r, indexing='ij'), -1).reshape(-1, 3)
+    return offs[np.any(offs != 0, axis=1)]
+
+
+@dataclass
+class GeodesicGraph:
+    """
+    The Allowed sets of one plan on the geodesic layering, as compressed rows.
+
+    Attributes
+    ----------
+    points : ndarray (Nc, 3)
+        Position [m] of every node (the corridor's grid points).
+    grid_flat : ndarray (Nc,) of int
+        Flat index of every node in the world grid (pheromone lives on grid points).
+    coords : ndarray (Nc, 3) of int
+        Index of every node in the region grid.
+    phi : ndarray (Nc,)
+        Geodesic distance to the goal [m] (the potential).
+    indptr, indices, dist : ndarray
+        Allowed(P) of node P: ``indices[indptr[P]:indptr[P + 1]]``, each at ``dist`` [m].
+    start_node, goal_node : int
+        The snapped start and goal.
+    region : Region
+        The box of the world grid the graph was built in.
+    region_index : ndarray of int, region shape
+        Node of every region grid point (-1 outside the corridor).
+    order : ndarray (Nc,) of int
+        The nodes sorted by phi, goal first (a topological order of the DAG, reversed).
+
+    """
+
+    points: np.ndarray
+    grid_flat: np.ndarray
+    coords: np.ndarray
+    phi: np.ndarray
+    indptr: np.ndarray
+    indices: np.ndarray
+    dist: np.ndarray
+    start_node: int
+    goal_node: int
+    region: Region
+    region_index: np.ndarray
+    order: np.ndarray
+
+    @property
+    def edge_count(self) -> int:
+        """Return the number of Allowed edges."""
+        return int(len(self.indices))
+
+    @property
+    def node_count(self) -> int:
+        """Return the number of nodes (corridor grid points)."""
+        return int(len(self.points))
+
+    def cost_to_go(self):
+        """
+        Return the shortest length [m] from every node to the goal and the edge that starts it.
+
+        A dynamic programme over the nodes in increasing phi: every edge leads to a node of
+        smaller phi, already final.  ``choice[P]`` is -1 at the goal and where no route exists.
+        """
+        ctg = np.full(self.node_count, np.inf)
+        choice = np.full(self.node_count, -1, dtype=np.int64)
+        _dag_cost_to_go(self.order, self.indptr, self.indices, self.dist, self.goal_node,
+                        np.ones(self.node_count, dtype=np.bool_), ctg, choice)
+        return ctg, choice
+
+    def follow(self, choice) -> np.ndarray:
+        """Return the nodes from the start along ``choice`` to the goal."""
+        out = [self.start_node]
+        n = self.start_node
+        while n != self.goal_node:
+            n = int(self.indices[choice[n]])
+            out.append(n)
+        return np.array(out, dtype=np.int64)
+
+    def path_points(self, nodes) -> np.ndarray:
+        """Return the positions [m] of a node sequence."""
+        return self.points[np.asarray(nodes)]
+
+    def path_length(self, nodes) -> float:
+        """Return the length [m] of a node sequence along its edges."""
+        p = self.points[np.asarray(nodes)]
+        return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
+
+    # ------------------------------------------------------------------ building
+    @classmethod
+    def build(cls, grid: Grid, region: Region, collision, start_idx, goal_idx, window: int,
+              slack: float):
+        """
+        Build the graph between grid indices ``start_idx`` and ``goal_idx`` in ``region``.
+
+        Returns ``(graph, phi_start)``: ``graph`` is None when no route joins them inside the
+        region; ``phi_start`` is phi(start) [m] (inf then).
+        """
+        shape = region.shape
+        n = region.size
+        sub = Grid(grid.point(region.lo), grid.point(region.hi), grid.resolution)
+        assert sub.shape == shape
+        idx3 = np.indices(shape).reshape(3, -1).T
+        pts = sub.point(idx3)
+        free = collision.points_free(pts)
+        s_loc = np.asarray(start_idx) - region.lo
+        g_loc = np.asarray(goal_idx) - region.lo
+        s_flat = int(np.ravel_multi_index(tuple(s_loc), shape))
+        g_flat = int(np.ravel_multi_index(tuple(g_loc), shape))
+        free[s_flat] = free[g_flat] = True      # the snapped points are known free
+        free3 = free.reshape(shape)
+        strides = np.array([shape[1] * shape[2], shape[2], 1], dtype=np.int64)
+        # 26-connected grid edges that pass the collision check (all in one batch)
+        src, dst, direction = _grid_pairs(free3, HALF_26)
+        ok = _checked(collision, pts, src, dst)
+        bits = _edge_bits(src, dst, direction, ok, n)   # bit d: the edge along OFFSETS_26[d]
+        steps = grid.resolution * np.linalg.norm(OFFSETS_26, axis=1)
+        # phi from the goal; once the start is reached, only what the corridor can hold
+        phi_all = _grid_dijkstra(bits, shape, OFFSETS_26, steps, g_flat, s_flat, slack, np.inf)
+        total = float(phi_all[s_flat])
+        if not np.isfinite(total):
+            return None, total
+        bound = (1.0 + slack) * total + 1e-9 * max(total, 1.0)
+        phi_s = _grid_dijkstra(bits, shape, OFFSETS_26, steps, s_flat, -1, slack, bound)
+        in_corr = np.isfinite(phi_all) & np.isfinite(phi_s) & (phi_all + phi_s <= bound)
+        nodes = np.flatnonzero(in_corr)
+        local = np.full(n, -1, dtype=np.int64)
+        local[nodes] = np.arange(len(nodes))
+        phi = phi_all[nodes]
+        coords = idx3[nodes]
+        # Allowed(P): window offsets to corridor points of smaller phi with a free segment;
+        # the grid edges among them are known from the bits above
+        offs = window_offsets(window)
+        as26 = np.array([_index26(o) for o in offs], dtype=np.int64)
+        known_src, known_dst, known_off, todo_src, todo_dst, todo_off = _window_pairs(
+            coords, local.reshape(shape), phi, offs, as26, bits, strides)
+        ok = _checked(collision, pts, nodes[todo_src], nodes[todo_dst])
+        e_src = np.concatenate([known_src, todo_src[ok]])
+        e_dst = np.concatenate([known_dst, todo_dst[ok]])
+        e_off = np.concatenate([known_off, todo_off[ok]])
+        order = np.argsort(e_src, kind='stable')
+        e_src, e_dst, e_off = e_src[order], e_dst[order], e_off[order]
+        indptr = np.concatenate([[0], np.cumsum(np.bincount(e_src, minlength=len(nodes)))])
+        dist = (grid.resolution * np.linalg.norm(offs, axis=1))[e_off]
+        grid_flat = np.ravel_multi_index(tuple((coords + region.lo).T), grid.shape)
+        graph = cls(points=pts[nodes], grid_flat=grid_flat, coords=coords, phi=phi,
+                    indptr=indptr, indices=e_dst.astype(np.int64), dist=dist,
+                    start_node=int(local[s_flat]), goal_node=int(local[g_flat]), region=region,
+                    region_index=local.reshape(shape), order=np.argsort(phi, kind='stable'))
+        return graph, total
+
+
+def _checked(collision, pts, src, dst, chunk=4_000_000):
+    """Return whether each segment pts[src[i]]-pts[dst[i]] is free, in bounded batches."""
+    ok = np.empty(len(src), dtype=bool)
+    for s in range(0, len(src), chunk):
+        ok[s:s + chunk] = collision.pairs_free(pts, src[s:s + chunk], dst[s:s + chunk])
+    return ok
+
+
+def _index26(off):
+    """Return the bit of offset ``off`` in the grid-edge bits (-1: not a grid edge)."""
+    if np.max(np.abs(off)) != 1:
+        return -1
+    for d, h in enumerate(HALF_26):
+        if np.array_equal(off, h):
+            return d
+        if np.array_equal(off, -h):
+            return d + 13
+    return -1                                         # pragma: no cover
+
+
+@njit(cache=True)
+def _grid_pairs(free3, half):
+    """Return (src, dst, d) of every pair of free grid points P, P + half[d] (flat indices)."""
+    nx, ny, nz = free3.shape
+    total = 0
+    for pass_ in range(2):
+        if pass_ == 1:
+            src = np.empty(total, dtype=np.int64)
+            dst = np.empty(total, dtype=np.int64)
+            dirs = np.empty(total, dtype=np.int64)
+        at = 0
+        for i in range(nx):
+            for j in range(ny):
+                for k in range(nz):
+                    if not free3[i, j, k]:
+                        continue
+                    for d in range(half.shape[0]):
+                        a, b, c = i + half[d, 0], j + half[d, 1], k + half[d, 2]
+                        if a < 0 or a >= nx or b < 0 or b >= ny or c < 0 or c >= nz:
+                            continue
+                        if not free3[a, b, c]:
+                            continue
+                        if pass_ == 1:
+                            src[at] = (i * ny + j) * nz + k
+                            dst[at] = (a * ny + b) * nz + c
+                            dirs[at] = d
+                        at += 1
+        total = at
+    return src, dst, dirs
+
+
+@njit(cache=True)
+def _edge_bits(src, dst, dirs, ok, n):
+    """Per grid point, bit d set when the edge along OFFSETS_26[d] passed the check."""
+    bits = np.zeros(n, dtype=np.int64)
+    for e in range(src.shape[0]):
+        if ok[e]:
+            bits[src[e]] |= np.int64(1) << dirs[e]
+            bits[dst[e]] |= np.int64(1) << (dirs[e] + 13)
+    return bits
+
+
+@njit(cache=True)
+def _grid_dijkstra(bits, shape, offs, steps, source, target, slack, limit):
+    """
+    Shortest distances [m] from ``source`` over the grid edges in ``bits`` (binary heap).
+
+    Points farther than ``limit`` stay inf.  When ``target`` >= 0 the limit becomes
+    (1 + slack) d(target) once the target is settled: the corridor needs no more.
+    """
+    nx, ny, nz = shape
+    n = nx * ny * nz
+    dist = np.full(n, np.inf)
+    done = np.zeros(n, dtype=np.bool_)
+    heap_d = np.empty(16, dtype=np.float64)
+    heap_v = np.empty(16, dtype=np.int64)
+    size = 0
+    dist[source] = 0.0
+    heap_d[0] = 0.0
+    heap_v[0] = source
+    size = 1
+    while size > 0:
+        d = heap_d[0]
+        v = heap_v[0]
+        size -= 1
+        # pop: move the last element to the root and sift down
+        if size > 0:
+            ld, lv = heap_d[size], heap_v[size]
+            i = 0
+            while True:
+                c = 2 * i + 1
+                if c >= size:
+                    break
+                if c + 1 < size and heap_d[c + 1] < heap_d[c]:
+                    c += 1
+                if heap_d[c] < ld:
+                    heap_d[i], heap_v[i] = heap_d[c], heap_v[c]
+                    i = c
+                else:
+                    break
+            heap_d[i], heap_v[i] = ld, lv
+        if done[v]:
+            continue
+        if d > limit:
+            break
+        done[v] = True
+        if v == target:
+            limit = (1.0 + slack) * d + 1e-9 * max(d, 1.0)
+        b = bits[v]
+        if b == 0:
+            continue
+        k = v % nz
+        j = (v // nz) % ny
+        i = v // (ny * nz)
+        for e in range(offs.shape[0]):
+            if not (b >> e) & 1:
+                continue
+            w = ((i + offs[e, 0]) * ny + (j + offs[e, 1])) * nz + (k + offs[e, 2])
+            nd = d + steps[e]
+            if nd < dist[w] and nd <= limit:
+                dist[w] = nd
+                if size == heap_d.shape[0]:
+                    heap_d = np.concatenate((heap_d, np.empty(size, dtype=np.float64)))
+                    heap_v = np.concatenate((heap_v, np.empty(size, dtype=np.int64)))
+                # push and sift up
+                i2 = size
+                size += 1
+                while i2 > 0:
+                    par = (i2 - 1) // 2
+                    if heap_d[par] > nd:
+                        heap_d[i2], heap_v[i2] = heap_d[par], heap_v[par]
+                        i2 = par
+                    else:
+                        break
+                heap_d[i2], heap_v[i2] = nd, w
+    for v in range(n):
+        if not done[v]:
+            dist[v] = np.inf
+    return dist
+
+
+@njit(cache=True)
+def _window_pairs(coords, local3, phi, offs, as26, bits, strides):
+    """
+    Return the candidate edges P -> P + off of the window with phi strictly decreasing.
+
+    Grid edges (``as26 >= 0``) are decided by ``bits`` already: (known_src, known_dst,
+    known_off); the others still need a collision check: (todo_src, todo_dst, todo_off).
+    Node indices, not flat; ``*_off`` the index of the offset in ``offs``.
+    """
+    nx, ny, nz = local3.shape
+    n_known = 0
+    n_todo = 0
+    for pass_ in range(2):
+        if pass_ == 1:
+            known_src = np.empty(n_known, dtype=np.int64)
+            known_dst = np.empty(n_known, dtype=np.int64)
+            known_off = np.empty(n_known, dtype=np.int64)
+            todo_src = np.empty(n_todo, dtype=np.int64)
+            todo_dst = np.empty(n_todo, dtype=np.int64)
+            todo_off = np.empty(n_todo, dtype=np.int64)
+        ak = 0
+        at = 0
+        for p in range(coords.shape[0]):
+            i, j, k = coords[p, 0], coords[p, 1], coords[p, 2]
+            flat = i * strides[0] + j * strides[1] + k * strides[2]
+            for o in range(offs.shape[0]):
+                a, b, c = i + offs[o, 0], j + offs[o, 1], k + offs[o, 2]
+                if a < 0 or a >= nx or b < 0 or b >= ny or c < 0 or c >= nz:
+                    continue
+                q = local3[a, b, c]
+                if q < 0 or not phi[q] < phi[p] - 1e-12:
+                    continue
+                if as26[o] >= 0:
+                    if (bits[flat] >> as26[o]) & 1:
+                        if pass_ == 1:
+                            known_src[ak] = p
+                            known_dst[ak] = q
+                            known_off[ak] = o
+                        ak += 1
+                else:
+                    if pass_ == 1:
+                        todo_src[at] = p
+                        todo_dst[at] = q
+                        todo_off[at] = o
+                    at += 1
+        n_known = ak
+        n_todo = at
+    return known_src, known_dst, known_off, todo_src, todo_dst, todo_off
+
+
+def distance_factor_rows(graph: GeodesicGraph, pl: np.ndarray, mode: str = 'sum'):
+    """
+    Return D of Eq. 1 for every edge of ``graph``: D = 1 - PL / sum(PL) over Allowed(P).
+
+    ``pl`` (Nc,) is each node's distance to the line L.  As with the planes, D = 1 where the
+    formula breaks (a single candidate, or every candidate on L); ``mode`` 'max' is
+    1 - PL / max(PL) (beyond the paper).
+    """
+    pl_e = pl[graph.indices]
+    counts = np.diff(graph.indptr)
+    rows = np.repeat(np.arange(graph.node_count), counts)
+    total = np.zeros(graph.node_count)
+    if mode == 'max':
+        np.maximum.at(total, rows, pl_e)
+    else:
+        np.add.at(total, rows, pl_e)
+    t = total[rows]
+    with np.errstate(invalid='ignore', divide='ignore'):
+        d = 1.0 - pl_e / t
+    return np.where((counts[rows] <= 1) | (t <= 0.0), 1.0, d)
+
+
+# ---------------------------------------------------------------------- compiled loops
+@njit(cache=True)
+def _dag_cost_to_go(order, indptr, indices, dist, goal, allowed, ctg, choice):
+    """Cost to go over the nodes ``allowed``, visited in ``order`` (increasing phi)."""
+    ctg[goal] = 0.0
+    for t in range(order.shape[0]):
+        p = order[t]
+        if p == goal or not allowed[p]:
+            continue
+        best = np.inf
+        pick = -1
+        for e in range(indptr[p], indptr[p + 1]):
+            q = indices[e]
+            if not allowed[q]:
+                continue
+            v = dist[e] + ctg[q]
+            if v < best:
+                best = v
+                pick = e
+        ctg[p] = best
+        choice[p] = pick
+
+
+@njit(cache=True)
+def walk_ants(indptr, indices, dist, eta, tau, start, goal, seed, ants, max_steps,
+              visited, counts, lengths, alive):
+    """
+    Walk ``ants`` ants from start to goal by Eq. 1's roulette: weight eta[e] * tau[to].
+
+    ``visited[a, :counts[a]]`` are the nodes of ant a; ``alive[a]`` is False for an ant that
+    met an empty Allowed set or ran past ``max_steps``.  The roulette's uniform numbers come
+    from numba's generator seeded with ``seed`` (drawn from the plan's numpy Generator).
+    """
+    np.random.seed(seed)
+    for a in range(ants):
+        cur = start
+        visited[a, 0] = cur
+        n = 1
+        total_len = 0.0
+        ok = True
+        while cur != goal:
+            if n >= max_steps:
+                ok = False
+                break
+            lo, hi = indptr[cur], indptr[cur + 1]
+            total = 0.0
+            for e in range(lo, hi):
+                total += eta[e] * tau[indices[e]]
+            if not total > 0.0:
+                ok = False
+                break
+            r = (1.0 - np.random.random()) * total      # r in (0, total]
+            acc = 0.0
+            pick = hi - 1
+            for e in range(lo, hi):
+                acc += eta[e] * tau[indices[e]]
+                if acc >= r:
+                    pick = e
+                    break
+            total_len += dist[pick]
+            cur = indices[pick]
+            visited[a, n] = cur
+            n += 1
+        counts[a] = n
+        lengths[a] = total_len
+        alive[a] = ok
+
+
+@njit(cache=True)
+def deposit(tau, visited, counts, amounts):
+    """Eq. 2's deposit: ``amounts[a]`` on every node that ant a passed."""
+    for a in range(visited.shape[0]):
+        for i in range(counts[a]):
+            tau[visited[a, i]] += amounts[a]
+
+
+@njit(cache=True)
+def corridor_dp(path, radius, coords, region_index, order_rank, indptr, indices, dist,
+                start, goal):
+    """
+    Local search: the shortest path of the graph within ``radius`` cells of ``path``.
+
+    Marks the nodes within ``radius`` cells (every axis) of a node of ``path`` and runs the
+    cost-to-go programme over them in increasing phi.  Returns (nodes, length).
+    """
+    nx, ny, nz = region_index.shape
+    m = coords.shape[0]
+    allowed = np.zeros(m, dtype=np.bool_)
+    marked = []
+    for p in path:
+        cx, cy, cz = coords[p, 0], coords[p, 1], coords[p, 2]
+        for i in range(max(cx - radius, 0), min(cx + radius, nx - 1) + 1):
+            for j in range(max(cy - radius, 0), min(cy + radius, ny - 1) + 1):
+                for k in range(max(cz - radius, 0), min(cz + radius, nz - 1) + 1):
+                    q = region_index[i, j, k]
+                    if q >= 0 and not allowed[q]:
+                        allowed[q] = True
+                        marked.append(q)
+    sel = np.array(marked)
+    ranks = np.empty(sel.shape[0], dtype=np.int64)
+    for i in range(sel.shape[0]):
+        ranks[i] = order_rank[sel[i]]
+    local_order = sel[np.argsort(ranks)]
+    ctg = np.full(m, np.inf)
+    choice = np.full(m, -1, dtype=np.int64)
+    _dag_cost_to_go(local_order, indptr, indices, dist, goal, allowed, ctg, choice)
+    if not np.isfinite(ctg[start]):
+        return path.copy(), np.inf
+    out = [start]
+    n = start
+    while n != goal:
+        n = indices[choice[n]]
+        out.append(n)
+    return np.array(out), ctg[start]

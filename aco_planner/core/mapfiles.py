@@ -1,0 +1,145 @@
+"""
+Voxel map files as world sources: the MovingAI 3D benchmark's ``.3dmap``.
+
+``MAP.3dmap`` (Brewer and Sturtevant, "Benchmarks for Pathfinding in 3D Voxel Space", SoCS
+2018): a header line ``voxel X Y Z`` (the dimensions), then one occupied voxel per line as
+three integers ``x y z`` with 0 <= x < X, ...  In world terms voxel (x, y, z) is a unit cube
+centred at (x, y, z) m, the bounds are [0, X - 1] x [0, Y - 1] x [0, Z - 1] and the
+resolution is 1, so grid points lie on the voxel centres.
+
+The parser is strict, as the movingai crate's ``parse_map`` is: a bad header, a short or
+long line, a coordinate that is not an integer or lies outside the dimensions is a
+:class:`~aco_planner.core.world.WorldError` naming the file and the line.
+
+``MAP.3dmap.3dscen``: ``version 1``, the map's file name, then one scenario per line,
+``sx sy sz gx gy gz optimal_length heuristic_ratio`` (:func:`load_3dscen`).
+"""
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import List
+
+import numpy as np
+
+from .world import Voxels, WorldError, WorldSpec
+
+
+def _read_lines(path: Path, what: str) -> List[str]:
+    try:
+        return path.read_text(encoding='ascii').splitlines()
+    except UnicodeDecodeError as exc:
+        raise WorldError(f'{path}: not a {what} file (not ASCII text)') from exc
+    except OSError as exc:
+        raise WorldError(f'{path}: cannot read the {what} file: {exc.strerror or exc}') from exc
+
+
+def _ints(path, number, words, count, what):
+    if len(words) != count:
+        raise WorldError(f'{path}:{number}: expected {count} integers ({what}), '
+                         f'got {len(words)} field(s)')
+    try:
+        return [int(w) for w in words]
+    except ValueError:
+        raise WorldError(f'{path}:{number}: expected {count} integers ({what}), '
+                         f'got {" ".join(words)!r}') from None
+
+
+def load_3dmap(path, *, robot_radius: float = 0.0, frame_id: str = 'map') -> WorldSpec:
+    """
+    Read a MovingAI ``.3dmap`` into a world of unit voxels.
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> f = os.path.join(tempfile.mkdtemp(), 'tiny.3dmap')
+    >>> _ = open(f, 'w').write('voxel 3 2 2\\n1 0 0\\n1 1 1\\n')
+    >>> w = load_3dmap(f)
+    >>> w.bounds_max, w.obstacles[0].centers.tolist()
+    ((2.0, 1.0, 1.0), [[1.0, 0.0, 0.0], [1.0, 1.0, 1.0]])
+
+    """
+    path = Path(path)
+    lines = _read_lines(path, '.3dmap')
+    if not lines:
+        raise WorldError(f'{path}:1: empty file, expected the header "voxel X Y Z"')
+    head = lines[0].split()
+    if not head or head[0] != 'voxel':
+        raise WorldError(f'{path}:1: expected the header "voxel X Y Z", got {lines[0][:60]!r}')
+    dims = np.array(_ints(path, 1, head[1:], 3, 'the dimensions X Y Z'))
+    if np.any(dims < 1):
+        raise WorldError(f'{path}:1: the dimensions must be >= 1, got {dims.tolist()}')
+    body = [(n, line.split()) for n, line in enumerate(lines[1:], start=2)]
+    body = [(n, w) for n, w in body if w]
+    rows = np.empty((len(body), 3), dtype=np.int64)
+    try:   # fast path; on any failure the slow path below names the line
+        rows[:] = np.array([w for _, w in body], dtype=np.int64).reshape(-1, 3)
+        bad = np.flatnonzero(np.any((rows < 0) | (rows >= dims), axis=1))
+        if len(bad):
+            raise ValueError
+    except ValueError:
+        for i, (n, w) in enumerate(body):
+            rows[i] = _ints(path, n, w, 3, 'a voxel x y z')
+            if np.any((rows[i] < 0) | (rows[i] >= dims)):
+                raise WorldError(f'{path}:{n}: voxel {rows[i].tolist()} lies outside the '
+                                 f'dimensions {dims.tolist()}') from None
+    obstacles = (Voxels(centers=rows.astype(float), size=1.0),) if len(rows) else ()
+    return WorldSpec(bounds_min=(0.0, 0.0, 0.0),
+                     bounds_max=tuple(float(d - 1) for d in dims), resolution=1.0,
+                     robot_radius=float(robot_radius), frame_id=frame_id,
+                     obstacles=obstacles, source=str(path))
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One MovingAI scenario: start and goal voxels, published optimal length [m]."""
+
+    line: int
+    start: tuple
+    goal: tuple
+    optimal_length: float
+    heuristic_ratio: float
+
+
+def load_3dscen(path) -> List[Scenario]:
+    """Read a MovingAI ``.3dscen`` scenario file; errors name the file and the line."""
+    path = Path(path)
+    lines = _read_lines(path, '.3dscen')
+    if not lines or lines[0].split() != ['version', '1']:
+        raise WorldError(f'{path}:1: expected "version 1"')
+    if len(lines) < 2 or not lines[1].strip():
+        raise WorldError(f'{path}:2: expected the map file name')
+    out = []
+    for n, line in enumerate(lines[2:], start=3):
+        w = line.split()
+        if not w:
+            continue
+        if len(w) != 8:
+            raise WorldError(f'{path}:{n}: expected 8 fields (sx sy sz gx gy gz length ratio), '
+                             f'got {len(w)}')
+        ints = _ints(path, n, w[:6], 6, 'start and goal voxels')
+        try:
+            length, ratio = float(w[6]), float(w[7])
+        except ValueError:
+            raise WorldError(f'{path}:{n}: the optimal length and the ratio must be numbers, '
+                             f'got {w[6]!r} {w[7]!r}') from None
+        if not (np.isfinite(length) and length >= 0):
+            raise WorldError(f'{path}:{n}: the optimal length must be >= 0, got {w[6]!r}')
+        out.append(Scenario(line=n, start=tuple(float(v) for v in ints[:3]),
+                            goal=tuple(float(v) for v in ints[3:]), optimal_length=length,
+                            heuristic_ratio=ratio))
+    return out
+
+
+def save_3dmap(spec: WorldSpec, path) -> None:
+    """Write a world of unit voxels at integer centres, bounds from 0, as a ``.3dmap``."""
+    if any(b != 0.0 for b in spec.bounds_min) or spec.resolution != 1.0:
+        raise ValueError('a .3dmap world has bounds from 0 and resolution 1')
+    cells = [o for o in spec.obstacles if isinstance(o, Voxels)]
+    if len(cells) != len(spec.obstacles) or any(o.size != 1.0 for o in cells):
+        raise ValueError('a .3dmap world holds unit voxels only')
+    dims = [int(round(b)) + 1 for b in spec.bounds_max]
+    centers = (np.vstack([o.centers for o in cells]) if cells else np.zeros((0, 3)))
+    with open(path, 'w', encoding='ascii') as f:
+        f.write('voxel {} {} {}\n'.format(*dims))
+        for c in np.rint(centers).astype(np.int64):
+            f.write(f'{c[0]} {c[1]} {c[2]}\n')
