@@ -36,6 +36,12 @@ aco_planner:
     max_lateral_step: 2
     # axis perpendicular to the planes: x (the paper), y, z, or auto (the axis along which start and goal differ most)
     sweep_axis: 'auto'
+    # the layers the ants step through: planes (the paper: the planes perpendicular to sweep_axis, routes monotone along it), geodesic (every step strictly closer to the goal by the geodesic distance over the free grid: admits every route) or auto (both where the planes fit, the one with the shorter exact optimum; geodesic otherwise)
+    layering: 'auto'
+    # geodesic layering: keep the grid points on routes at most this fraction longer than the shortest grid route
+    geodesic_slack: 0.1
+    # geodesic layering: grid cells around the start-goal box of the first region (doubled while the region holds no route; grown to hold every route no longer than the best)
+    region_margin: 4
     # drop from the Allowed sets the points from which the goal cannot be reached (beyond the paper: no ant dead-ends)
     prune_dead_ends: true
     # pheromone floor as a fraction of the largest pheromone, as in MAX-MIN ant systems (0: off, as in the paper)
@@ -52,7 +58,7 @@ aco_planner:
     shortcut: false
     # if the goal is occupied, use the nearest free grid point within this distance [m] (3D)
     goal_tolerance: 0.0
-    # refuse worlds whose grid has more points
+    # most grid points of the region one plan builds (the planes need the whole world grid within it)
     max_grid_points: 4000000
     # planner preset applied at startup under the parameters given explicitly: default (the best measured settings) or paper (the paper-faithful ones)
     preset: 'default'

@@ -69,5 +69,8 @@ def test_perf_command_runs(world_path, preset):
               '--preset', preset, '--json')
     assert out.returncode == 0, out.stderr
     d = json.loads(out.stdout)
-    assert d['variants']['exact']['optimum'] == pytest.approx(9.65685, abs=1e-4)
-    assert set(d['phase_ms_median']) >= {'allowed_sets', 'exact', 'aco'}
+    # the default (auto) takes the geodesic layering's any-angle 4 sqrt(5) m, the paper
+    # preset the planes' 4 + 4 sqrt(2) m
+    optimum = 4 * 5 ** 0.5 if preset == 'default' else 4 + 4 * 2 ** 0.5
+    assert d['variants']['exact']['optimum'] == pytest.approx(optimum, abs=1e-4)
+    assert set(d['phase_ms_median']) >= {'build', 'aco'}

@@ -2,6 +2,7 @@
 
 from aco_planner.core.params import PlannerConfig
 from aco_planner.core.planner import Planner
+from aco_planner.core.result import PlanStatus
 from aco_planner.core.world import parse_world
 from aco_planner.evaluation.reliability import kill_scenario, load_scenario, sigint_scenario, \
     timeout_scenario
@@ -45,9 +46,15 @@ def test_max_planning_time_is_honoured_with_the_best_path_so_far():
 
 
 def test_grid_point_cap_is_named():
+    """max_grid_points bounds the region of a plan (and the planes' whole grid), not the world."""
     spec = parse_world({'bounds': {'min': [0, 0, 0], 'max': [10, 10, 10]}, 'resolution': 0.1})
-    with pytest.raises(ValueError, match='max_grid_points = 1000'):
-        Planner(spec, PlannerConfig(max_grid_points=1000))
+    pl = Planner(spec, PlannerConfig(max_grid_points=5000))       # a world of 1,030,301 points
+    near = pl.plan([1, 1, 1], [1.5, 1.2, 1.1])
+    assert near.ok and near.layering == 'geodesic' and near.region_points <= 5000
+    far = pl.plan([1, 1, 1], [9, 9, 9])
+    assert far.status is PlanStatus.NO_VALID_PATH and 'max_grid_points = 5000' in far.error
+    planes = pl.plan([1, 1, 1], [9, 9, 9], pl.config.replace(layering='planes'))
+    assert 'max_grid_points = 5000' in planes.error
 
 
 def test_cloud_and_marker_caps_are_named():

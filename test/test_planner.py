@@ -1,4 +1,9 @@
-"""Planners on tiny worlds whose answers are worked out by hand."""
+"""
+The paper's planes on tiny worlds whose answers are worked out by hand.
+
+Every planner here runs with ``layering='planes'``; test_geodesic.py covers the geodesic
+layering and ``auto``.
+"""
 
 import math
 
@@ -16,6 +21,7 @@ VARIANTS = ['improved', 'conventional', 'exact']
 
 
 def planner_for(world_path, name, **cfg):
+    cfg.setdefault('layering', 'planes')
     return Planner(load_world(world_path(name)), PlannerConfig(**cfg))
 
 
@@ -124,7 +130,7 @@ def test_goal_tolerance_moves_an_occupied_goal(world_path):
 def test_every_path_is_collision_free(world_path, name, options):
     options = dict(options)
     cfg = PlannerConfig.preset(options.pop('preset', 'default'), **options)
-    pl = Planner(load_world(world_path(name)), cfg)
+    pl = Planner(load_world(world_path(name)), cfg.replace(layering='planes'))
     r = pl.plan()
     assert r.ok, r.error
     assert_collision_free(pl, r.path)
@@ -195,7 +201,7 @@ def test_distance_factor_by_hand():
 
 def test_dead_ends_are_dropped_and_counted(world_path):
     pl = planner_for(world_path, 'wall_hole')
-    paper = pl.plan(config=PlannerConfig.preset('paper', max_lateral_step=2))
+    paper = pl.plan(config=PlannerConfig.preset('paper', max_lateral_step=2))  # planes
     assert paper.dead_ants > 0 and paper.ok
     pruned = pl.plan()
     assert pruned.dead_ants == 0

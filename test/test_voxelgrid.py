@@ -40,7 +40,8 @@ def test_bitmap_equals_one_by_one_fcl(radius, size):
 
 
 def test_touching_counts_as_contact():
-    """Cubes are closed: a segment along a face, an edge or through a corner collides.
+    """
+    Cubes are closed: a segment along a face, an edge or through a corner collides.
 
     That is the MovingAI benchmark's rule (no corner cutting); FCL's answer at exact contact
     varies, so the comparisons with FCL above keep a small gap from every face.

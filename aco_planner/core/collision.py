@@ -324,6 +324,13 @@ class CollisionWorld:
                 free[cand] = ~self._fcl_hits(p0[cand], p1[cand], self._voxel_manager)
         return free
 
+    def sole_voxel_grid(self):
+        """Return the VoxelGrid when it is the world's only obstacle, else None."""
+        if (len(self.voxel_grids) == 1 and not self.terrains and self._prim_table is None
+                and self._voxel_table is None):
+            return self.voxel_grids[0]
+        return None
+
     def pairs_free(self, points, src, dst) -> np.ndarray:
         """
         Return whether each segment points[src[i]]-points[dst[i]] [m] is free.

@@ -32,13 +32,17 @@ import math
 
 import numpy as np
 
-from .voxelgrid import njit
+from .voxelgrid import njit, stencil_hits
 from .workspace import Grid
 
 # the 13 offsets of one half of the 26-neighbourhood (the other half is their negation)
 HALF_26 = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1)
                     if (i, j, k) > (0, 0, 0)], dtype=np.int64)
 OFFSETS_26 = np.concatenate([HALF_26, -HALF_26])        # bit d of a point's edge bits
+OFFSETS_26_NB = OFFSETS_26.copy()                       # (module globals are constants in numba)
+STEPS_26 = np.linalg.norm(OFFSETS_26, axis=1)
+SQRT2, SQRT3 = math.sqrt(2.0), math.sqrt(3.0)
+ALL_26 = (1 << 26) - 1
 
 
 @dataclass
@@ -196,61 +200,87 @@ class GeodesicGraph:
         """
         Build the graph between grid indices ``start_idx`` and ``goal_idx`` in ``region``.
 
-        Returns ``(graph, phi_start)``: ``graph`` is None when no route joins them inside the
-        region; ``phi_start`` is phi(start) [m] (inf then).
+        Returns ``(graph, phi_start, hold)``: ``graph`` is None when no route joins them
+        inside the region (``phi_start`` inf), or when ``hold``, the box of every route no
+        longer than the shortest grid route found (:func:`ellipse_region`), is not inside the
+        region: a shorter route may leave it, so the caller grows the region first.
         """
         shape = region.shape
         n = region.size
         sub = Grid(grid.point(region.lo), grid.point(region.hi), grid.resolution)
-        assert sub.shape == shape
-        idx3 = np.indices(shape).reshape(3, -1).T
-        pts = sub.point(idx3)
-        free = collision.points_free(pts)
         s_loc = np.asarray(start_idx) - region.lo
         g_loc = np.asarray(goal_idx) - region.lo
         s_flat = int(np.ravel_multi_index(tuple(s_loc), shape))
         g_flat = int(np.ravel_multi_index(tuple(g_loc), shape))
-        free[s_flat] = free[g_flat] = True      # the snapped points are known free
+        offs = window_offsets(window)
+        moves = np.concatenate([np.zeros((1, 3), np.int64), OFFSETS_26, offs])
+        # free points (1) and grid edges: decided as the searches reach them from the cells
+        # each move touches (a world of one voxel bitmap aligned with the grid), or all at once
+        vox = collision.sole_voxel_grid()
+        sten = None if vox is None else vox.stencils(sub.origin, grid.resolution, moves,
+                                                     collision.radius)
+        lazy = sten is not None
+        checked = np.zeros(n, dtype=np.int64)
+        bits = np.zeros(n, dtype=np.int64)             # bit d: the edge along OFFSETS_26[d]
+        if lazy:
+            free = np.full(n, -1, dtype=np.int8)       # -1: not decided yet
+            occ, (ptr, cells, base, m) = vox.occ, sten
+            pts = None
+        else:
+            idx3 = np.indices(shape).reshape(3, -1).T
+            pts = sub.point(idx3)
+            free = collision.points_free(pts).astype(np.int8)
+            occ = np.zeros((1, 1, 1), np.uint8)
+            ptr, cells, base, m = (np.zeros(1, np.int64), np.zeros((0, 3), np.int64),
+                                   np.zeros(3, np.int64), 1)
+        free[s_flat] = free[g_flat] = 1                # the snapped points are known free
         free3 = free.reshape(shape)
-        strides = np.array([shape[1] * shape[2], shape[2], 1], dtype=np.int64)
-        # 26-connected grid edges that pass the collision check (all in one batch)
-        src, dst, direction = _grid_pairs(free3, HALF_26)
-        ok = _checked(collision, pts, src, dst)
-        bits = _edge_bits(src, dst, direction, ok, n)   # bit d: the edge along OFFSETS_26[d]
-        steps = grid.resolution * np.linalg.norm(OFFSETS_26, axis=1)
-        # phi from the goal; once the start is reached, only what the corridor can hold
-        phi_all = _grid_dijkstra(bits, shape, OFFSETS_26, steps, g_flat, s_flat, slack, np.inf)
-        total = float(phi_all[s_flat])
+        if not lazy:
+            src, dst, direction = _grid_pairs(free3, HALF_26)
+            ok = _checked(collision, pts, src, dst)
+            bits = _edge_bits(src, dst, direction, ok, n)
+            checked[:] = (np.int64(1) << 26) - 1
+        args = (free3, checked, bits, occ, ptr, cells, base, m)
+        # phi(start) by A*, then phi and phi_start over what a corridor route may reach
+        total = float(_grid_search(*args, grid.resolution, s_flat, g_flat, -1, np.inf)[g_flat])
         if not np.isfinite(total):
-            return None, total
+            return None, total, None
+        hold = ellipse_region(grid, grid.point(start_idx), grid.point(goal_idx), total)
+        if not region.contains(hold):
+            return None, total, hold
         bound = (1.0 + slack) * total + 1e-9 * max(total, 1.0)
-        phi_s = _grid_dijkstra(bits, shape, OFFSETS_26, steps, s_flat, -1, slack, bound)
+        phi_all = _grid_search(*args, grid.resolution, g_flat, -1, s_flat, bound)
+        phi_s = _grid_search(*args, grid.resolution, s_flat, -1, g_flat, bound)
         in_corr = np.isfinite(phi_all) & np.isfinite(phi_s) & (phi_all + phi_s <= bound)
         nodes = np.flatnonzero(in_corr)
         local = np.full(n, -1, dtype=np.int64)
         local[nodes] = np.arange(len(nodes))
         phi = phi_all[nodes]
-        coords = idx3[nodes]
+        coords = np.stack(np.unravel_index(nodes, shape), axis=1).astype(np.int64)
         # Allowed(P): window offsets to corridor points of smaller phi with a free segment;
         # the grid edges among them are known from the bits above
-        offs = window_offsets(window)
         as26 = np.array([_index26(o) for o in offs], dtype=np.int64)
-        known_src, known_dst, known_off, todo_src, todo_dst, todo_off = _window_pairs(
-            coords, local.reshape(shape), phi, offs, as26, bits, strides)
-        ok = _checked(collision, pts, nodes[todo_src], nodes[todo_dst])
-        e_src = np.concatenate([known_src, todo_src[ok]])
-        e_dst = np.concatenate([known_dst, todo_dst[ok]])
-        e_off = np.concatenate([known_off, todo_off[ok]])
-        order = np.argsort(e_src, kind='stable')
-        e_src, e_dst, e_off = e_src[order], e_dst[order], e_off[order]
-        indptr = np.concatenate([[0], np.cumsum(np.bincount(e_src, minlength=len(nodes)))])
+        if lazy:                                   # checked in the same compiled pass
+            indptr, e_dst, e_off = _window_rows_voxels(
+                coords, local.reshape(shape), phi, offs, as26, bits, occ, ptr, cells, base, m)
+        else:
+            strides = np.array([shape[1] * shape[2], shape[2], 1], dtype=np.int64)
+            known_src, known_dst, known_off, todo_src, todo_dst, todo_off = _window_pairs(
+                coords, local.reshape(shape), phi, offs, as26, bits, strides)
+            ok = _checked(collision, pts, nodes[todo_src], nodes[todo_dst])
+            e_src = np.concatenate([known_src, todo_src[ok]])
+            e_dst = np.concatenate([known_dst, todo_dst[ok]])
+            e_off = np.concatenate([known_off, todo_off[ok]])
+            order = np.argsort(e_src, kind='stable')
+            e_dst, e_off = e_dst[order], e_off[order]
+            indptr = np.concatenate([[0], np.cumsum(np.bincount(e_src, minlength=len(nodes)))])
         dist = (grid.resolution * np.linalg.norm(offs, axis=1))[e_off]
         grid_flat = np.ravel_multi_index(tuple((coords + region.lo).T), grid.shape)
-        graph = cls(points=pts[nodes], grid_flat=grid_flat, coords=coords, phi=phi,
-                    indptr=indptr, indices=e_dst.astype(np.int64), dist=dist,
+        graph = cls(points=sub.point(coords), grid_flat=grid_flat, coords=coords, phi=phi,
+                    indptr=indptr, indices=np.asarray(e_dst, dtype=np.int64), dist=dist,
                     start_node=int(local[s_flat]), goal_node=int(local[g_flat]), region=region,
                     region_index=local.reshape(shape), order=np.argsort(phi, kind='stable'))
-        return graph, total
+        return graph, total, hold
 
 
 def _checked(collision, pts, src, dst, chunk=4_000_000):
@@ -316,21 +346,82 @@ def _edge_bits(src, dst, dirs, ok, n):
 
 
 @njit(cache=True)
-def _grid_dijkstra(bits, shape, offs, steps, source, target, slack, limit):
-    """
-    Shortest distances [m] from ``source`` over the grid edges in ``bits`` (binary heap).
+def _octile(i, j, k, t, nz, ny, res):
+    """Return the 26-connected free-space distance [m] from grid point (i, j, k) to flat t."""
+    tk = t % nz
+    tj = (t // nz) % ny
+    ti = t // (ny * nz)
+    a, b, c = abs(i - ti), abs(j - tj), abs(k - tk)
+    if a < b:
+        a, b = b, a
+    if b < c:
+        b, c = c, b
+    if a < b:
+        a, b = b, a
+    return res * (SQRT3 * c + SQRT2 * (b - c) + (a - b))
 
-    Points farther than ``limit`` stay inf.  When ``target`` >= 0 the limit becomes
-    (1 + slack) d(target) once the target is settled: the corridor needs no more.
+
+@njit(cache=True)
+def _point_free(v, free3, occ, ptr, cells, base, m):
+    """Whether grid point v is free; decided from its cells (move 0) on first use."""
+    nx, ny, nz = free3.shape
+    k = v % nz
+    j = (v // nz) % ny
+    i = v // (ny * nz)
+    if free3[i, j, k] < 0:
+        free3[i, j, k] = 0 if stencil_hits(i, j, k, 0, ptr, cells, base, m, occ) else 1
+    return free3[i, j, k] == 1
+
+
+@njit(cache=True)
+def _expand_bits(v, free3, checked, bits, occ, ptr, cells, base, m):
+    """Decide the unchecked grid edges of point v with the voxel cells, both ways."""
+    nx, ny, nz = free3.shape
+    k = v % nz
+    j = (v // nz) % ny
+    i = v // (ny * nz)
+    here = _point_free(v, free3, occ, ptr, cells, base, m)
+    for e in range(26):
+        if (checked[v] >> e) & 1:
+            continue
+        a, b, c = i + OFFSETS_26_NB[e, 0], j + OFFSETS_26_NB[e, 1], k + OFFSETS_26_NB[e, 2]
+        back = e + 13 if e < 13 else e - 13
+        ok = False
+        w = -1
+        if 0 <= a < nx and 0 <= b < ny and 0 <= c < nz:
+            w = (a * ny + b) * nz + c
+            if here and _point_free(w, free3, occ, ptr, cells, base, m):
+                ok = not stencil_hits(i, j, k, 1 + e, ptr, cells, base, m, occ)
+        checked[v] |= np.int64(1) << e
+        if ok:
+            bits[v] |= np.int64(1) << e
+        if w >= 0:
+            checked[w] |= np.int64(1) << back
+            if ok:
+                bits[w] |= np.int64(1) << back
+
+
+@njit(cache=True)
+def _grid_search(free3, checked, bits, occ, ptr, cells, base, m, res, source, target, other,
+                 bound):
     """
-    nx, ny, nz = shape
+    Shortest distances [m] from ``source`` over the grid edges (binary-heap Dijkstra).
+
+    ``target`` >= 0: A* toward it with the octile heuristic, stopping when it is settled.
+    Otherwise a Dijkstra that keeps only points w with d(w) + octile(w, ``other``) <=
+    ``bound`` (nothing else can lie on a route of at most ``bound`` through ``other``).
+    Points not settled stay inf.  Edges not in ``checked`` yet are decided on first use
+    from the voxel cells of each move (``stencil_hits``).
+    """
+    nx, ny, nz = free3.shape
     n = nx * ny * nz
     dist = np.full(n, np.inf)
     done = np.zeros(n, dtype=np.bool_)
-    heap_d = np.empty(16, dtype=np.float64)
-    heap_v = np.empty(16, dtype=np.int64)
-    size = 0
+    heap_k = np.empty(64, dtype=np.float64)
+    heap_d = np.empty(64, dtype=np.float64)
+    heap_v = np.empty(64, dtype=np.int64)
     dist[source] = 0.0
+    heap_k[0] = 0.0
     heap_d[0] = 0.0
     heap_v[0] = source
     size = 1
@@ -338,60 +429,107 @@ def _grid_dijkstra(bits, shape, offs, steps, source, target, slack, limit):
         d = heap_d[0]
         v = heap_v[0]
         size -= 1
-        # pop: move the last element to the root and sift down
-        if size > 0:
-            ld, lv = heap_d[size], heap_v[size]
+        if size > 0:                                  # pop: sift the last element down
+            lk, ld, lv = heap_k[size], heap_d[size], heap_v[size]
             i = 0
             while True:
                 c = 2 * i + 1
                 if c >= size:
                     break
-                if c + 1 < size and heap_d[c + 1] < heap_d[c]:
+                if c + 1 < size and heap_k[c + 1] < heap_k[c]:
                     c += 1
-                if heap_d[c] < ld:
-                    heap_d[i], heap_v[i] = heap_d[c], heap_v[c]
+                if heap_k[c] < lk:
+                    heap_k[i], heap_d[i], heap_v[i] = heap_k[c], heap_d[c], heap_v[c]
                     i = c
                 else:
                     break
-            heap_d[i], heap_v[i] = ld, lv
-        if done[v]:
+            heap_k[i], heap_d[i], heap_v[i] = lk, ld, lv
+        if done[v] or d > dist[v]:
             continue
-        if d > limit:
-            break
         done[v] = True
         if v == target:
-            limit = (1.0 + slack) * d + 1e-9 * max(d, 1.0)
-        b = bits[v]
-        if b == 0:
+            break
+        if checked[v] != ALL_26:
+            _expand_bits(v, free3, checked, bits, occ, ptr, cells, base, m)
+        bv = bits[v]
+        if bv == 0:
             continue
         k = v % nz
         j = (v // nz) % ny
         i = v // (ny * nz)
-        for e in range(offs.shape[0]):
-            if not (b >> e) & 1:
+        for e in range(26):
+            if not (bv >> e) & 1:
                 continue
-            w = ((i + offs[e, 0]) * ny + (j + offs[e, 1])) * nz + (k + offs[e, 2])
-            nd = d + steps[e]
-            if nd < dist[w] and nd <= limit:
-                dist[w] = nd
-                if size == heap_d.shape[0]:
-                    heap_d = np.concatenate((heap_d, np.empty(size, dtype=np.float64)))
-                    heap_v = np.concatenate((heap_v, np.empty(size, dtype=np.int64)))
-                # push and sift up
-                i2 = size
-                size += 1
-                while i2 > 0:
-                    par = (i2 - 1) // 2
-                    if heap_d[par] > nd:
-                        heap_d[i2], heap_v[i2] = heap_d[par], heap_v[par]
-                        i2 = par
-                    else:
-                        break
-                heap_d[i2], heap_v[i2] = nd, w
+            a, b, c = i + OFFSETS_26_NB[e, 0], j + OFFSETS_26_NB[e, 1], k + OFFSETS_26_NB[e, 2]
+            w = (a * ny + b) * nz + c
+            nd = d + res * STEPS_26[e]
+            if not nd < dist[w]:
+                continue
+            if target >= 0:
+                key = nd + _octile(a, b, c, target, nz, ny, res)
+            else:
+                key = nd
+                if nd + _octile(a, b, c, other, nz, ny, res) > bound:
+                    continue
+            dist[w] = nd
+            if size == heap_k.shape[0]:
+                heap_k = np.concatenate((heap_k, np.empty(size, dtype=np.float64)))
+                heap_d = np.concatenate((heap_d, np.empty(size, dtype=np.float64)))
+                heap_v = np.concatenate((heap_v, np.empty(size, dtype=np.int64)))
+            i2 = size                                 # push: sift up
+            size += 1
+            while i2 > 0:
+                par = (i2 - 1) // 2
+                if heap_k[par] > key:
+                    heap_k[i2], heap_d[i2], heap_v[i2] = heap_k[par], heap_d[par], heap_v[par]
+                    i2 = par
+                else:
+                    break
+            heap_k[i2], heap_d[i2], heap_v[i2] = key, nd, w
     for v in range(n):
         if not done[v]:
             dist[v] = np.inf
     return dist
+
+
+@njit(cache=True)
+def _window_rows_voxels(coords, local3, phi, offs, as26, bits, occ, ptr, cells, base, m):
+    """
+    Allowed(P) of every node as compressed rows, each move checked by its voxel cells.
+
+    The same edges as :func:`_window_pairs` followed by the collision check, in one pass
+    (window move o is stencil move 27 + o): returns (indptr, indices, offset index).
+    """
+    nx, ny, nz = local3.shape
+    n_nodes = coords.shape[0]
+    indptr = np.zeros(n_nodes + 1, dtype=np.int64)
+    cap = max(16, 8 * n_nodes)
+    indices = np.empty(cap, dtype=np.int64)
+    offidx = np.empty(cap, dtype=np.int64)
+    at = 0
+    for p in range(n_nodes):
+        i, j, k = coords[p, 0], coords[p, 1], coords[p, 2]
+        flat = (i * ny + j) * nz + k
+        for o in range(offs.shape[0]):
+            a, b, c = i + offs[o, 0], j + offs[o, 1], k + offs[o, 2]
+            if a < 0 or a >= nx or b < 0 or b >= ny or c < 0 or c >= nz:
+                continue
+            q = local3[a, b, c]
+            if q < 0 or not phi[q] < phi[p] - 1e-12:
+                continue
+            if as26[o] >= 0:
+                if not (bits[flat] >> as26[o]) & 1:
+                    continue
+            elif stencil_hits(i, j, k, 27 + o, ptr, cells, base, m, occ):
+                continue
+            if at == indices.shape[0]:
+                indices = np.concatenate((indices, np.empty(at, dtype=np.int64)))
+                offidx = np.concatenate((offidx, np.empty(at, dtype=np.int64)))
+            indices[at] = q
+            offidx[at] = o
+            at += 1
+        indptr[p + 1] = at
+    return indptr, indices[:at].copy(), offidx[:at].copy()
 
 
 @njit(cache=True)
@@ -452,18 +590,26 @@ def distance_factor_rows(graph: GeodesicGraph, pl: np.ndarray, mode: str = 'sum'
     formula breaks (a single candidate, or every candidate on L); ``mode`` 'max' is
     1 - PL / max(PL) (beyond the paper).
     """
-    pl_e = pl[graph.indices]
-    counts = np.diff(graph.indptr)
-    rows = np.repeat(np.arange(graph.node_count), counts)
-    total = np.zeros(graph.node_count)
-    if mode == 'max':
-        np.maximum.at(total, rows, pl_e)
-    else:
-        np.add.at(total, rows, pl_e)
-    t = total[rows]
-    with np.errstate(invalid='ignore', divide='ignore'):
-        d = 1.0 - pl_e / t
-    return np.where((counts[rows] <= 1) | (t <= 0.0), 1.0, d)
+    return _distance_factor_rows(graph.indptr, graph.indices, np.asarray(pl, dtype=float),
+                                 mode == 'max')
+
+
+@njit(cache=True)
+def _distance_factor_rows(indptr, indices, pl, use_max):
+    out = np.ones(indices.shape[0])
+    for p in range(indptr.shape[0] - 1):
+        lo, hi = indptr[p], indptr[p + 1]
+        if hi - lo <= 1:
+            continue                                  # a single candidate: D = 1
+        total = 0.0
+        for e in range(lo, hi):
+            v = pl[indices[e]]
+            total = max(total, v) if use_max else total + v
+        if total <= 0.0:
+            continue                                  # every candidate on L: D = 1
+        for e in range(lo, hi):
+            out[e] = 1.0 - pl[indices[e]] / total
+    return out
 
 
 # ---------------------------------------------------------------------- compiled loops

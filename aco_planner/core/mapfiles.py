@@ -45,14 +45,14 @@ def _ints(path, number, words, count, what):
 
 
 def load_3dmap(path, *, robot_radius: float = 0.0, frame_id: str = 'map') -> WorldSpec:
-    """
+    r"""
     Read a MovingAI ``.3dmap`` into a world of unit voxels.
 
     Examples
     --------
     >>> import tempfile, os
     >>> f = os.path.join(tempfile.mkdtemp(), 'tiny.3dmap')
-    >>> _ = open(f, 'w').write('voxel 3 2 2\\n1 0 0\\n1 1 1\\n')
+    >>> _ = open(f, 'w').write('voxel 3 2 2\n1 0 0\n1 1 1\n')
     >>> w = load_3dmap(f)
     >>> w.bounds_max, w.obstacles[0].centers.tolist()
     ((2.0, 1.0, 1.0), [[1.0, 0.0, 0.0], [1.0, 1.0, 1.0]])

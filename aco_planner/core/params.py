@@ -74,11 +74,11 @@ class PlannerConfig:
                        'grid: admits every route) or auto (both where the planes fit, the one '
                        'with the shorter exact optimum; geodesic otherwise)',
                        choices=('auto', 'planes', 'geodesic'))
-    geodesic_slack: float = _p(0.15, 'geodesic layering: keep the grid points on routes at most '
+    geodesic_slack: float = _p(0.1, 'geodesic layering: keep the grid points on routes at most '
                                'this fraction longer than the shortest grid route', lo=0.0,
                                hi=10.0)
     region_margin: int = _p(4, 'geodesic layering: grid cells around the start-goal box of the '
-                            "first region (doubled while the region holds no route; grown to "
+                            'first region (doubled while the region holds no route; grown to '
                             'hold every route no longer than the best)', lo=0, hi=100000)
     prune_dead_ends: bool = _p(True, 'drop from the Allowed sets the points from which the goal '
                                'cannot be reached (beyond the paper: no ant dead-ends)')

@@ -35,8 +35,8 @@ from .world import WorldSpec
 
 AXIS_NAMES = 'xyz'
 # layering auto: the planes are tried when the world grid has at most this many times the
-# points of the geodesic region (or their Allowed sets are built already)
-AUTO_PLANES_RATIO = 2.0
+# points of the geodesic layering's first region (or their Allowed sets are built already)
+AUTO_PLANES_RATIO = 8.0
 
 
 class Planner:
@@ -151,14 +151,28 @@ class Planner:
         j = int(np.argmin(d))
         return None if d[j] > tolerance else g.point(sub[j])
 
+    def first_region(self, s_idx, g_idx, cfg: PlannerConfig) -> Region:
+        """
+        Return the first region of the geodesic layering between two grid indices.
+
+        The start-goal box plus ``region_margin`` cells, and the box of every route up to
+        ``1 + geodesic_slack`` times the shortest route in free space.
+        """
+        g = self.grid
+        free_space = _octile_length(s_idx, g_idx) * g.resolution
+        return box_region(g, s_idx, g_idx, max(int(cfg.region_margin), 1)).union(
+            ellipse_region(g, g.point(s_idx), g.point(g_idx),
+                           (1.0 + cfg.geodesic_slack) * free_space))
+
     def geodesic_graph(self, s_idx, g_idx, cfg: PlannerConfig):
         """
         Return ``(graph, region, error)`` of the geodesic layering between two grid indices.
 
-        The region starts as the start-goal box plus ``region_margin`` cells, is doubled while
-        it holds no route, and is grown to the box of the ellipsoid of routes no longer than
-        the shortest grid route found, so that no shorter route leaves it.  ``graph`` is None
-        (and ``error`` says why) when no route exists or the region exceeds
+        The region starts as the start-goal box plus ``region_margin`` cells (and the box of
+        the routes up to ``1 + geodesic_slack`` times the free-space distance); its margin is
+        doubled while it holds no route, and it is grown to the box of the ellipsoid of routes
+        no longer than the shortest grid route found, so that no shorter route leaves it.
+        ``graph`` is None (and ``error`` says why) when no route exists or the region exceeds
         ``max_grid_points``.
         """
         window = cfg.max_lateral_step if cfg.max_lateral_step >= 1 else 2
@@ -169,36 +183,28 @@ class Planner:
         if got is not None:
             return got
         g = self.grid
-        s_pt, g_pt = g.point(s_idx), g.point(g_idx)
         world = Region(np.zeros(3, dtype=np.int64), np.asarray(g.shape, dtype=np.int64) - 1)
         margin = max(int(cfg.region_margin), 1)
-        region = box_region(g, s_idx, g_idx, margin)
-        best = None
+        region = self.first_region(s_idx, g_idx, cfg)
         while True:
             if region.size > cfg.max_grid_points:
-                if best is not None:
-                    break
                 out = (None, region, f'the region {list(region.shape)} has {region.size} grid '
                                      f'points, more than max_grid_points = '
                                      f'{cfg.max_grid_points}')
                 break
-            graph, total = GeodesicGraph.build(g, region, self.collision, s_idx, g_idx,
-                                               window, cfg.geodesic_slack)
-            if graph is None:
-                if world.contains(region) and region.contains(world):
-                    out = (None, region, 'no collision-free route joins start and goal in '
-                                         'the world')
-                    break
-                margin *= 2
-                region = region.union(box_region(g, s_idx, g_idx, margin))
-                continue
-            best = (graph, region, None)
-            hold = ellipse_region(g, s_pt, g_pt, total)
-            if region.contains(hold):
+            graph, total, hold = GeodesicGraph.build(g, region, self.collision, s_idx, g_idx,
+                                                     window, cfg.geodesic_slack)
+            if graph is not None:
+                out = (graph, region, None)
                 break
-            region = region.union(hold)
-        if best is not None:
-            out = best
+            if hold is not None:                  # a shorter route may leave the region
+                region = region.union(hold)
+                continue
+            if world.contains(region) and region.contains(world):
+                out = (None, region, 'no collision-free route joins start and goal in the world')
+                break
+            margin *= 2
+            region = region.union(box_region(g, s_idx, g_idx, margin))
         with self._lock:
             if len(self._geodesic) >= 4:
                 self._geodesic.pop(next(iter(self._geodesic)))
@@ -272,27 +278,26 @@ class Planner:
         joins = float(np.linalg.norm(s_pt - start) + np.linalg.norm(goal - g_pt))
         extra = int(np.linalg.norm(s_pt - start) > 0) + int(np.linalg.norm(goal - g_pt) > 0)
 
-        # the graph of each layering that applies, with its exact optimum
+        # the graph of the layering, with its exact optimum: auto takes the paper's planes
+        # where they are cheap (the world grid not much bigger than the geodesic region would
+        # be, or their Allowed sets built already) and hold a path, the geodesic otherwise
         t1 = time.perf_counter()
         candidates, errors = [], []
         fits = self.grid.size <= cfg.max_grid_points
-        region_size = 0
-        if cfg.layering in ('geodesic', 'auto'):
+        use_planes = cfg.layering == 'planes' or (
+            cfg.layering == 'auto' and fits
+            and (self.grid.size <= AUTO_PLANES_RATIO * self.first_region(s_idx, g_idx, cfg).size
+                 or self._planes_cached(s_idx, g_idx, cfg)))
+        if use_planes:
+            got = self._planes_candidate(s_idx, g_idx, cfg, fits)
+            (candidates if got[0] is not None else errors).append(got)
+        if cfg.layering == 'geodesic' or (cfg.layering == 'auto' and not candidates):
             graph, region, why = self.geodesic_graph(s_idx, g_idx, cfg)
-            region_size = region.size
             if graph is not None:
                 ctg, choice = graph.cost_to_go()
                 candidates.append((_Geodesic(graph, ctg, choice), None))
             else:
                 errors.append((None, why))
-        # auto: the planes too where they cost about what the geodesic region did (their
-        # Allowed sets span the whole world grid) or are built already
-        if cfg.layering == 'planes' or (
-                cfg.layering == 'auto' and fits
-                and (self.grid.size <= AUTO_PLANES_RATIO * region_size
-                     or self._planes_cached(s_idx, g_idx, cfg))):
-            got = self._planes_candidate(s_idx, g_idx, cfg, fits)
-            (candidates if got[0] is not None else errors).insert(0, got)
         phases['build'] = time.perf_counter() - t1
         if not candidates:
             why = '; '.join(e for _, e in errors)
@@ -300,9 +305,7 @@ class Planner:
             if errors and errors[0][1] is not None and 'planes along' in errors[0][1]:
                 res.sweep_axis = errors[0][1].split('planes along ')[1][0]
             return res
-        # the shorter exact optimum; the paper's planes on a tie
-        lay = min((c for c, _ in candidates), key=lambda c: c.optimum + (0.0 if
-                  c.name == 'planes' else 1e-9 * max(c.optimum, 1.0)))
+        lay = candidates[0][0]
         optimum = lay.optimum + joins
         base = {'variant': cfg.variant, 'seed': cfg.seed, 'ants': cfg.ants,
                 'sweep_axis': lay.sweep_axis, 'allowed_edges': lay.edge_count,
@@ -440,6 +443,12 @@ class _Geodesic:
         return run_aco_geodesic(graph, cfg, np.random.default_rng(cfg.seed),
                                 improved=cfg.variant == 'improved', pl=pl,
                                 straight=float(np.linalg.norm(goal - start)), **kw)
+
+
+def _octile_length(a, b) -> float:
+    """Return the 26-connected free-space distance between grid indices, in cells."""
+    d = np.sort(np.abs(np.asarray(a) - np.asarray(b)))[::-1]
+    return float(np.sqrt(3.0) * d[2] + np.sqrt(2.0) * (d[1] - d[2]) + (d[0] - d[1]))
 
 
 def _fill_run(res, run, joins):

@@ -8,10 +8,11 @@ touch, as OctoMap's ``computeRayKeys`` does, in one compiled loop over all segme
 
 * the segment is cut into pieces no longer than one cell, so that each piece's box, grown by
   the robot radius, covers a handful of cells (the pieces' capsules cover the segment's);
-* every occupied cell in a piece's box is tested exactly: for a zero radius, the closed
-  slab test (the segment meets the closed cube); with a radius ``r``, the squared distance
-  from the segment to the cube, the minimum of a convex piecewise quadratic in the segment
-  parameter, minimised on each of its pieces, compared with ``r**2``.
+* every occupied cell in a piece's box is tested exactly against the whole segment: for a
+  zero radius, the closed slab test (the segment meets the closed cube); with a radius
+  ``r``, the squared distance from the segment to the cube, the minimum of a convex
+  piecewise quadratic in the segment parameter, minimised on each of its pieces, compared
+  with ``r**2``.
 
 Touching counts as a collision, as FCL reports it.  The answers equal one-by-one
 ``fcl.collide`` of a capsule and the cubes up to contacts of zero measure
@@ -102,6 +103,37 @@ class VoxelGrid:
                         np.ascontiguousarray(dst, dtype=np.int64), float(radius), self.occ,
                         self.origin, self.size, out)
         return out
+
+    def stencils(self, point, spacing: float, offsets, radius: float):
+        """
+        Return the cells that each grid move touches, for a grid aligned with the lattice.
+
+        For a grid of ``spacing`` (a whole multiple m of the voxel size) through ``point``,
+        every grid point lies at the same place relative to its lattice cell, so the cells
+        that the capsule of a move ``offsets[k]`` (in grid cells) touches are the same cells
+        relative to the start's cell.  Returns ``(ptr, cells, base, m)``: move k touches the
+        cells ``base + m * grid_index + cells[ptr[k]:ptr[k + 1]]``; or None when the grid is
+        not aligned.  A move is free iff none of its cells is occupied.
+        """
+        ratio = float(spacing) / self.size
+        m = int(round(ratio))
+        if m < 1 or abs(ratio - m) > 1e-9 * max(ratio, 1.0):
+            return None
+        point = np.asarray(point, dtype=float)
+        base = np.round((point - self.origin) / self.size).astype(np.int64)
+        offsets = np.asarray(offsets, dtype=np.int64).reshape(-1, 3)
+        ptr = [0]
+        cells = []
+        for off in offsets:
+            end = point + spacing * off
+            lo = np.minimum(point, end) - radius
+            hi = np.maximum(point, end) + radius
+            c0 = np.ceil((lo - self.origin) / self.size - 0.5 - 1e-9).astype(np.int64)
+            c1 = np.floor((hi - self.origin) / self.size + 0.5 + 1e-9).astype(np.int64)
+            got = _cells_touched(point, end, float(radius), self.origin, self.size, c0, c1)
+            cells.append(got - base)
+            ptr.append(ptr[-1] + len(got))
+        return (np.array(ptr, dtype=np.int64), np.vstack(cells).astype(np.int64), base, m)
 
     def segments_free(self, p0, p1, radius: float) -> np.ndarray:
         """Return, per segment p0[i]-p1[i] [m], whether its capsule of ``radius`` is free."""
@@ -207,7 +239,6 @@ def _capsule_hits(ax, ay, az, fx, fy, fz, r, occ, origin, e):
         u1 = (q + 1) / pieces
         bx, by, bz = ax + u0 * dx, ay + u0 * dy, az + u0 * dz
         ex, ey, ez = ax + u1 * dx, ay + u1 * dy, az + u1 * dz
-        qx, qy, qz = ex - bx, ey - by, ez - bz
         # lattice cells whose closed cube meets the piece's box grown by r
         i0 = max(int(math.ceil((min(bx, ex) - r - origin[0]) / e - 0.5)), 0)
         i1 = min(int(math.floor((max(bx, ex) + r - origin[0]) / e + 0.5)), nx - 1)
@@ -223,11 +254,13 @@ def _capsule_hits(ax, ay, az, fx, fy, fz, r, occ, origin, e):
                     if occ[i, j, k] == 0:
                         continue
                     cz = origin[2] + k * e
+                    # the whole segment against the cell: the pieces only enumerate the
+                    # cells, so no rounding of piece ends enters the test
                     if r == 0.0:
-                        if _segment_meets_box(bx, by, bz, qx, qy, qz, cx - h, cy - h,
+                        if _segment_meets_box(ax, ay, az, dx, dy, dz, cx - h, cy - h,
                                               cz - h, cx + h, cy + h, cz + h):
                             return True
-                    elif _segment_box_dist2(bx, by, bz, qx, qy, qz, cx, cy, cz, h) <= r2:
+                    elif _segment_box_dist2(ax, ay, az, dx, dy, dz, cx, cy, cz, h) <= r2:
                         return True
     return False
 
@@ -247,3 +280,41 @@ def _pairs_free(points, src, dst, r, occ, origin, e, out):
             a, b = src[s], dst[s]
             out[s] = not _capsule_hits(points[a, 0], points[a, 1], points[a, 2], points[b, 0],
                                        points[b, 1], points[b, 2], r, occ, origin, e)
+
+
+@njit(cache=True)
+def _cells_touched(a, f, r, origin, e, c0, c1):
+    """Return the lattice cells in c0..c1 whose closed cube the capsule a-f of radius r meets."""
+    h = 0.5 * e
+    out = []
+    d0, d1, d2 = f[0] - a[0], f[1] - a[1], f[2] - a[2]
+    for i in range(c0[0], c1[0] + 1):
+        cx = origin[0] + i * e
+        for j in range(c0[1], c1[1] + 1):
+            cy = origin[1] + j * e
+            for k in range(c0[2], c1[2] + 1):
+                cz = origin[2] + k * e
+                if r == 0.0:
+                    hit = _segment_meets_box(a[0], a[1], a[2], d0, d1, d2, cx - h, cy - h,
+                                             cz - h, cx + h, cy + h, cz + h)
+                else:
+                    hit = _segment_box_dist2(a[0], a[1], a[2], d0, d1, d2, cx, cy, cz,
+                                             h) <= r * r
+                if hit:
+                    out.append((i, j, k))
+    res = np.empty((len(out), 3), dtype=np.int64)
+    for n in range(len(out)):
+        res[n, 0], res[n, 1], res[n, 2] = out[n]
+    return res
+
+
+@njit(cache=True)
+def stencil_hits(i, j, k, move, ptr, cells, base, m, occ):
+    """Whether grid move ``move`` from grid index (i, j, k) touches an occupied cell."""
+    nx, ny, nz = occ.shape
+    ci, cj, ck = base[0] + m * i, base[1] + m * j, base[2] + m * k
+    for t in range(ptr[move], ptr[move + 1]):
+        a, b, c = ci + cells[t, 0], cj + cells[t, 1], ck + cells[t, 2]
+        if 0 <= a < nx and 0 <= b < ny and 0 <= c < nz and occ[a, b, c]:
+            return True
+    return False

@@ -89,7 +89,7 @@ def run_perf(args, cfg, spec) -> int:
               f"{f(v['median_gap_percent'], '8.2f')}%{f(v['max_gap_percent'], '8.2f')}%"
               f"{v['median_best_iteration']:>9.1f}{v['median_time_ms']:>9.1f}"
               f"  {v['solved']}/{v['runs']}")
-    print(f"exact layered optimum: {variants['exact']['optimum']:.3f} m")
+    print(f"exact optimum of the graph: {variants['exact']['optimum']:.3f} m")
     c = collision
     print(f"collision, {c['segments']} random segments: batch {c['batch_us']:.2f} us/segment, "
           f"one-by-one fcl.collide {c['reference_us']:.1f} us/segment "

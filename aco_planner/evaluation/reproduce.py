@@ -267,7 +267,8 @@ def main(argv=None) -> int:
     tables = []
     t0 = time.perf_counter()
     for preset in ('paper', 'default'):
-        cfg = PlannerConfig.preset(preset, ants=20, iterations=100)
+        # both presets on the paper's planes: the reproduction is about its layered search
+        cfg = PlannerConfig.preset(preset, ants=20, iterations=100, layering='planes')
         planner = planners.get(cfg.max_lateral_step) or Planner(spec, cfg)
         planners[cfg.max_lateral_step] = planner
         data = run_variants(planner, cfg, args.seeds, progress)

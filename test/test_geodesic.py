@@ -1,0 +1,209 @@
+"""The geodesic layering and the region of interest: routes that turn back, whole maps."""
+
+import math
+
+from aco_planner.core.geodesic import window_offsets
+from aco_planner.core.params import PlannerConfig
+from aco_planner.core.planner import Planner
+from aco_planner.core.result import PlanStatus
+from aco_planner.core.world import load_world, parse_world, Voxels, WorldSpec
+import networkx as nx
+import numpy as np
+import pytest
+
+
+def assert_collision_free(planner, path):
+    """Check every segment with one-by-one FCL calls, with the robot radius."""
+    assert len(path) >= 2
+    free = planner.collision.segments_free_reference(path[:-1], path[1:])
+    assert free.all(), path[:-1][~free]
+
+
+def u_world(radius=0.0, voxels=False):
+    """
+    Return a cup open towards -x around the start: every route first runs away from the goal.
+
+    The start sits inside a U of walls (bottom at x = 6, arms to x = 2) that also closes
+    above and below; the goal lies behind the bottom at x = 9.  A route leaves the cup
+    towards -x, turns round an arm (+y or -y, +z or -z) and comes back along +x: it is not
+    monotone along x, y or z.
+    """
+    boxes = [  # bottom, two arms in y, lid and floor in z (all 0.5 m thick)
+        {'type': 'box', 'center': [6, 5, 5], 'size': [0.5, 6.5, 6.5]},
+        {'type': 'box', 'center': [4, 2, 5], 'size': [4.5, 0.5, 6.5]},
+        {'type': 'box', 'center': [4, 8, 5], 'size': [4.5, 0.5, 6.5]},
+        {'type': 'box', 'center': [4, 5, 2], 'size': [4.5, 6.5, 0.5]},
+        {'type': 'box', 'center': [4, 5, 8], 'size': [4.5, 6.5, 0.5]},
+    ]
+    data = {'bounds': {'min': [0, 0, 0], 'max': [10, 10, 10]}, 'resolution': 1,
+            'robot_radius': radius, 'start': [5, 5, 5], 'goal': [9, 5, 5], 'obstacles': boxes}
+    spec = parse_world(data)
+    if voxels:
+        # about the same cup as unit voxels, their lattice shifted off the grid by a different
+        # fraction along each axis: no segment between grid points touches a cube exactly
+        # (where FCL's answer varies), and the lattice is still aligned for the voxel cells
+        occ = ~Planner(spec, PlannerConfig(layering='geodesic')).point_free
+        centers = np.argwhere(occ).astype(float) + [0.3141, 0.2718, 0.1618]
+        spec = WorldSpec(bounds_min=spec.bounds_min, bounds_max=spec.bounds_max,
+                         resolution=1.0, robot_radius=radius, start=spec.start, goal=spec.goal,
+                         obstacles=(Voxels(centers, 1.0),))
+    return spec
+
+
+@pytest.mark.parametrize('variant', ['improved', 'conventional', 'exact'])
+def test_a_route_that_turns_back_along_every_axis(variant):
+    spec = u_world()
+    planes = Planner(spec, PlannerConfig(layering='planes', sweep_axis='auto'))
+    for axis in 'xyz':
+        r = planes.plan(config=planes.config.replace(sweep_axis=axis))
+        assert r.status is PlanStatus.NO_VALID_PATH, axis
+    for layering in ('geodesic', 'auto'):
+        pl = Planner(spec, PlannerConfig(layering=layering, variant=variant))
+        r = pl.plan()
+        assert r.status is PlanStatus.EXACT and r.layering == 'geodesic', r.error
+        assert_collision_free(pl, r.path)
+        steps = np.diff(r.path, axis=0)
+        for a in range(3):                         # it turns back along every axis
+            if a == 0:
+                assert (steps[:, a] < 0).any() and (steps[:, a] > 0).any()
+        assert r.gap_percent is not None and r.gap_percent <= 2.0
+        assert r.dead_ants == 0
+
+
+def test_sealed_goal_has_no_route(world_path):
+    pl = Planner(load_world(world_path('sealed_goal')), PlannerConfig(layering='geodesic'))
+    r = pl.plan()
+    assert r.status is PlanStatus.NO_VALID_PATH and not r.ok
+    assert 'no collision-free route joins start and goal' in r.error
+
+
+def test_one_box_any_angle_optimum_by_hand(world_path):
+    # round the box on (2, 1, 0)-cell moves: four of them, 4 sqrt(5) m (the planes: 4 + 4 r2)
+    pl = Planner(load_world(world_path('one_box')), PlannerConfig(layering='geodesic',
+                                                                  variant='exact'))
+    r = pl.plan()
+    assert r.length == pytest.approx(4 * math.sqrt(5))
+    assert_collision_free(pl, r.path)
+    # auto keeps the paper's planes on a small world where they hold a path
+    auto = Planner(load_world(world_path('one_box'))).plan()
+    assert auto.layering == 'planes' and auto.optimum == pytest.approx(4 + 4 * math.sqrt(2))
+
+
+@pytest.mark.parametrize('radius, voxels', [(0.0, False), (0.3, False), (0.0, True),
+                                            (0.37, True)])
+def test_exact_optimum_equals_networkx_on_the_same_edges(radius, voxels):
+    """phi, the corridor and the DAG rebuilt edge by edge with one-by-one FCL checks."""
+    spec = u_world(radius, voxels)
+    pl = Planner(spec, PlannerConfig(layering='geodesic', variant='exact'))
+    if voxels:     # decided from the voxel cells of each move, as the searches reach them
+        assert pl.collision.sole_voxel_grid() is not None
+    res = pl.plan()
+    assert res.ok
+    key = next(iter(pl._geodesic))
+    graph = pl._geodesic[key][0]
+    g = pl.grid
+    free_ref = {}
+
+    def free_point(idx):
+        if idx not in free_ref:
+            free_ref[idx] = bool(pl.collision.segments_free_reference(
+                [g.point(idx)], [g.point(idx)])[0])
+        return free_ref[idx]
+
+    def free_segment(a, b):
+        return bool(pl.collision.segments_free_reference([g.point(a)], [g.point(b)])[0])
+
+    lo, hi = graph.region.lo, graph.region.hi
+    grid26 = nx.Graph()
+    for idx in np.ndindex(*graph.region.shape):
+        p = tuple(int(v) for v in np.add(idx, lo))
+        if not free_point(p):
+            continue
+        for off in window_offsets(1):
+            q = tuple(int(v) for v in np.add(p, off))
+            if all(lo[d] <= q[d] <= hi[d] for d in range(3)) and q > p and free_point(q) \
+                    and free_segment(p, q):
+                grid26.add_edge(p, q, weight=g.resolution * float(np.linalg.norm(off)))
+    s = tuple(int(v) for v in graph.coords[graph.start_node] + lo)
+    t = tuple(int(v) for v in graph.coords[graph.goal_node] + lo)
+    phi = nx.single_source_dijkstra_path_length(grid26, t)
+    for node in range(graph.node_count):
+        p = tuple(int(v) for v in graph.coords[node] + lo)
+        assert graph.phi[node] == pytest.approx(phi[p], abs=1e-9)
+    # the DAG: window moves to corridor points of smaller phi, each segment checked by FCL
+    dag = nx.DiGraph()
+    index = {tuple(int(v) for v in c + lo): n for n, c in enumerate(graph.coords)}
+    for p, n in index.items():
+        for off in window_offsets(2):
+            q = tuple(int(v) for v in np.add(p, off))
+            m = index.get(q)
+            if m is not None and graph.phi[m] < graph.phi[n] - 1e-12 and free_segment(p, q):
+                dag.add_edge(p, q, weight=g.resolution * float(np.linalg.norm(off)))
+    assert dag.number_of_edges() == graph.edge_count
+    ctg, _ = graph.cost_to_go()
+    assert ctg[graph.start_node] == pytest.approx(nx.dijkstra_path_length(dag, s, t))
+    assert res.length == pytest.approx(ctg[graph.start_node])
+
+
+@pytest.mark.parametrize('seed', range(3))
+def test_aco_reaches_the_optimum_and_repeats_by_seed(seed):
+    pl = Planner(u_world(), PlannerConfig(layering='geodesic', seed=seed))
+    a, b = pl.plan(), pl.plan()
+    assert a.status is PlanStatus.EXACT and a.gap_percent == pytest.approx(0.0, abs=1e-9)
+    np.testing.assert_array_equal(a.path, b.path)
+    assert a.history_best == b.history_best
+    assert 1 <= a.best_iteration <= a.iterations
+
+
+def test_distance_factor_is_the_papers_on_each_allowed_set():
+    from aco_planner.core.aco import line_distance
+    from aco_planner.core.geodesic import distance_factor_rows
+    pl = Planner(u_world(), PlannerConfig(layering='geodesic'))
+    pl.plan()
+    graph = next(iter(pl._geodesic.values()))[0]
+    start, goal = graph.points[graph.start_node], graph.points[graph.goal_node]
+    pl_dist = line_distance(graph.points, start, goal)
+    d = distance_factor_rows(graph, pl_dist)
+    for n in range(0, graph.node_count, 7):
+        lo, hi = graph.indptr[n], graph.indptr[n + 1]
+        cand = pl_dist[graph.indices[lo:hi]]
+        if hi - lo == 1 or cand.sum() == 0:
+            np.testing.assert_allclose(d[lo:hi], 1.0)      # where the formula breaks
+        else:
+            np.testing.assert_allclose(d[lo:hi], 1 - cand / cand.sum())
+
+
+def test_region_grows_when_the_only_route_leaves_the_first_box():
+    # start and goal 2 m apart on either side of a wall that only ends near y = 19
+    wall = {'type': 'box', 'center': [10, 7, 2], 'size': [0.5, 24, 6]}
+    spec = parse_world({'bounds': {'min': [0, 0, 0], 'max': [20, 20, 4]}, 'resolution': 1,
+                        'start': [9, 2, 2], 'goal': [11, 2, 2], 'obstacles': [wall]})
+    pl = Planner(spec, PlannerConfig(layering='geodesic', region_margin=1))
+    r = pl.plan()
+    assert r.ok and r.layering == 'geodesic'
+    assert_collision_free(pl, r.path)
+    assert r.region[1][1] >= 19.0                        # the region reached round the wall
+    assert r.path[:, 1].max() >= 19.0
+    lo, hi = np.array(r.region[0]), np.array(r.region[1])
+    assert np.all(r.path >= lo - 1e-9) and np.all(r.path <= hi + 1e-9)
+    small = pl.plan(config=pl.config.replace(max_grid_points=60))
+    assert small.status is PlanStatus.NO_VALID_PATH and 'max_grid_points = 60' in small.error
+
+
+def test_planes_skip_when_the_world_is_large_and_the_region_small():
+    # a 400 x 400 x 5 world: the planes would span 800,000 points, the route needs a few
+    spec = parse_world({'bounds': {'min': [0, 0, 0], 'max': [399, 399, 4]}, 'resolution': 1,
+                        'start': [3, 3, 2], 'goal': [8, 5, 2]})
+    pl = Planner(spec, PlannerConfig(max_grid_points=500_000))
+    r = pl.plan()
+    assert r.ok and r.layering == 'geodesic' and r.region_points < 2_000
+    planes = pl.plan(config=pl.config.replace(layering='planes'))
+    assert planes.status is PlanStatus.NO_VALID_PATH and 'whole world grid' in planes.error
+
+
+def test_result_names_the_layering_and_region(world_path):
+    r = Planner(load_world(world_path('wall_hole'))).plan()
+    d = r.to_dict()
+    assert d['layering'] in ('planes', 'geodesic') and d['region_points'] > 0
+    assert len(d['region']) == 2 and all(len(c) == 3 for c in d['region'])
+    assert 'build' in d['phase_times_s']

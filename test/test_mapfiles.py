@@ -1,0 +1,104 @@
+"""MovingAI .3dmap maps as a world source: strict parsing, errors that name the line."""
+
+from pathlib import Path
+
+from aco_planner.core.mapfiles import load_3dmap, load_3dscen, save_3dmap
+from aco_planner.core.params import PlannerConfig
+from aco_planner.core.planner import Planner
+from aco_planner.core.world import load_world, Voxels, world_file_path, WorldError, WorldSpec
+import numpy as np
+import pytest
+
+SHARED = Path(__file__).resolve().parents[2] / 'shared' / 'data' / 'movingai'
+
+
+def write(tmp_path, text, name='m.3dmap'):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def test_read_back_equal(tmp_path):
+    rng = np.random.default_rng(3)
+    centers = np.unique(rng.integers(0, [7, 5, 4], (30, 3)), axis=0).astype(float)
+    spec = WorldSpec(bounds_min=(0.0, 0.0, 0.0), bounds_max=(6.0, 4.0, 3.0), resolution=1.0,
+                     obstacles=(Voxels(centers, 1.0),))
+    path = tmp_path / 'round.3dmap'
+    save_3dmap(spec, path)
+    back = load_world(path)
+    assert back.bounds_min == spec.bounds_min and back.bounds_max == spec.bounds_max
+    assert back.resolution == 1.0 and back.obstacles == spec.obstacles
+    assert back.source == str(path)
+    assert path.read_text().splitlines()[0] == 'voxel 7 5 4'
+
+
+@pytest.mark.parametrize('text, line, words', [
+    ('', 1, 'empty file'),
+    ('voxels 3 3 3\n', 1, 'header "voxel X Y Z"'),
+    ('voxel 3 3\n', 1, 'expected 3 integers (the dimensions'),
+    ('voxel 3 x 3\n', 1, 'expected 3 integers'),
+    ('voxel 3 0 3\n', 1, 'must be >= 1'),
+    ('voxel 3 3 3\n0 0 0\n1 1\n', 3, 'expected 3 integers (a voxel'),
+    ('voxel 3 3 3\n0 0 0\n1 1 1 1\n', 3, 'got 4 field(s)'),
+    ('voxel 3 3 3\n0 0 0\n\n1 1.5 1\n', 4, "got '1 1.5 1'"),
+    ('voxel 3 3 3\n0 0 0\n2 3 0\n', 3, 'lies outside the dimensions [3, 3, 3]'),
+    ('voxel 3 3 3\n-1 0 0\n', 2, 'lies outside'),
+])
+def test_malformed_map_names_file_and_line(tmp_path, text, line, words):
+    path = write(tmp_path, text)
+    with pytest.raises(WorldError) as err:
+        load_world(path)
+    assert str(err.value).startswith(f'{path}:{line}: ')
+    assert words in str(err.value)
+
+
+def test_foreign_and_missing_files(tmp_path):
+    path = tmp_path / 'bin.3dmap'
+    path.write_bytes(b'\x89PNG\r\n\x1a\n\xff\xfe')
+    with pytest.raises(WorldError, match='not a .3dmap file'):
+        load_world(path)
+    with pytest.raises(WorldError, match='cannot read'):
+        load_world(tmp_path / 'missing.3dmap')
+
+
+def test_scenarios_parse_and_errors_name_the_line(tmp_path):
+    good = write(tmp_path, 'version 1\nm.3dmap\n0 0 0 2 1 1 2.8284 1.0\n', 'm.3dscen')
+    (sc,) = load_3dscen(good)
+    assert sc.start == (0.0, 0.0, 0.0) and sc.goal == (2.0, 1.0, 1.0) and sc.line == 3
+    bad = write(tmp_path, 'version 1\nm.3dmap\n0 0 0 2 1 1 2.8\n', 'bad.3dscen')
+    with pytest.raises(WorldError, match=r'bad.3dscen:3: expected 8 fields'):
+        load_3dscen(bad)
+    with pytest.raises(WorldError, match=r':1: expected "version 1"'):
+        load_3dscen(write(tmp_path, 'version 2\n', 'v.3dscen'))
+
+
+def test_world_file_names_a_map_by_its_suffix(tmp_path):
+    assert world_file_path('Complex.3dmap') == Path('Complex.3dmap')
+    assert world_file_path('paper_terrain').name == 'paper_terrain.yaml'
+
+
+def test_plan_on_a_map_around_a_wall(tmp_path):
+    # a wall x = 3 across the map but for a gap at y = 4: the route bends through it
+    cells = [f'3 {y} {z}' for y in range(5) for z in range(3) if (y, z) != (4, 1)]
+    path = write(tmp_path, 'voxel 7 5 3\n' + '\n'.join(cells) + '\n')
+    spec = load_world(path)
+    pl = Planner(spec, PlannerConfig(layering='geodesic'))
+    r = pl.plan([0, 0, 1], [6, 0, 1])
+    assert r.ok, r.error
+    assert np.any(np.all(np.isclose(r.path, [3, 4, 1]), axis=1))
+    free = pl.collision.segments_free(r.path[:-1], r.path[1:])
+    assert free.all()
+
+
+@pytest.mark.skipif(not (SHARED / 'Simple.3dmap').is_file(), reason='shared maps absent')
+def test_movingai_simple_scenarios_never_longer_than_published():
+    spec = load_world(SHARED / 'Simple.3dmap')
+    scen = load_3dscen(SHARED / 'Simple.3dmap.3dscen')
+    pl = Planner(spec)
+    for sc in scen[::1250]:
+        r = pl.plan(sc.start, sc.goal)
+        assert r.ok, r.error
+        # any-angle moves: never longer than the 26-connected optimum
+        assert r.optimum <= sc.optimal_length + 1e-6
+        free = pl.collision.segments_free_reference(r.path[:-1], r.path[1:])
+        assert free.all()
