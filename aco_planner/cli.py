@@ -166,6 +166,9 @@ def main(argv=None) -> int:
     if argv[:1] == ['node-bench']:
         from .evaluation.node_bench import main as bench_main
         return bench_main(argv[1:])
+    if argv[:1] == ['movingai']:
+        from .evaluation.movingai import main as movingai_main
+        return movingai_main(argv[1:])
     if argv[:1] == ['params']:
         return cmd_params(argv[1:])
     parser = build_parser()

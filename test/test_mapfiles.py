@@ -2,7 +2,7 @@
 
 from pathlib import Path
 
-from aco_planner.core.mapfiles import load_3dmap, load_3dscen, save_3dmap
+from aco_planner.core.mapfiles import load_3dscen, save_3dmap
 from aco_planner.core.params import PlannerConfig
 from aco_planner.core.planner import Planner
 from aco_planner.core.world import load_world, Voxels, world_file_path, WorldError, WorldSpec

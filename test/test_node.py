@@ -425,3 +425,20 @@ def test_the_dropped_answer_warning_of_rclpy_is_recognised():
     finally:
         node.destroy_node()
         rclpy.shutdown(context=ctx)
+
+
+def test_plans_on_a_movingai_map_world_file(harness, tmp_path):
+    """world_file takes a .3dmap: a route through the one gap of a wall, planned via GetPlan."""
+    cells = [f'3 {y} {z}' for y in range(5) for z in range(3) if (y, z) != (4, 1)]
+    path = tmp_path / 'wall.3dmap'
+    path.write_text('voxel 7 5 3\n' + '\n'.join(cells) + '\n')
+    h = harness(world_file=str(path))
+    plan, diag = h.plan([0, 0, 1], [6, 0, 1])
+    pts = path_points(plan)
+    assert diag['status'] == 'EXACT' and diag['world_source'] == 'file'
+    assert any(np.allclose(p, [3, 4, 1]) for p in pts)          # through the gap
+    assert h.node._planner[1].collision.segments_free(pts[:-1], pts[1:]).all()
+    assert diag['layering'] in ('planes', 'geodesic') and int(diag['region_points']) > 0
+    bad = tmp_path / 'bad.3dmap'
+    bad.write_text('voxel 7 5 3\n3 9 1\n')
+    assert not h.node.set_parameters([Parameter('world_file', value=str(bad))])[0].successful

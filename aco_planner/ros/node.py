@@ -556,7 +556,7 @@ class AcoPlannerNode(Node):
         if result.status is PlanStatus.EXACT:
             level, message = DiagnosticStatus.OK, (
                 f'{result.variant} path of {result.length:.3f} m, '
-                f'{result.gap_percent:.2f} % above the layered optimum')
+                f'{result.gap_percent:.2f} % above the exact optimum of its graph')
         elif result.status is PlanStatus.TIMEOUT and result.ok:
             level, message = DiagnosticStatus.WARN, (
                 f'TIMEOUT: best path so far {result.length:.3f} m after '
@@ -574,7 +574,10 @@ class AcoPlannerNode(Node):
             'dead_ants': result.dead_ants, 'allowed_edges': result.allowed_edges,
             'world_source': source, 'world_revision': revision, 'world_stamp': world_stamp,
             'seed': result.seed, 'warm_start': init is not None,
-            'start': _xyz(start), 'goal': _xyz(goal),
+            'start': _xyz(start), 'goal': _xyz(goal), 'layering': result.layering,
+            'region': ('' if result.region is None else
+                       f'{_xyz(result.region[0])}..{_xyz(result.region[1])}'),
+            'region_points': result.region_points,
         }
         markers = self.node_cfg.publish_markers
 
