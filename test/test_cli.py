@@ -69,8 +69,6 @@ def test_perf_command_runs(world_path, preset):
               '--preset', preset, '--json')
     assert out.returncode == 0, out.stderr
     d = json.loads(out.stdout)
-    # the default (auto) takes the geodesic layering's any-angle 4 sqrt(5) m, the paper
-    # preset the planes' 4 + 4 sqrt(2) m
-    optimum = 4 * 5 ** 0.5 if preset == 'default' else 4 + 4 * 2 ** 0.5
-    assert d['variants']['exact']['optimum'] == pytest.approx(optimum, abs=1e-4)
+    # both on the planes (auto keeps them on this small world): 4 + 4 sqrt(2) m
+    assert d['variants']['exact']['optimum'] == pytest.approx(4 + 4 * 2 ** 0.5, abs=1e-4)
     assert set(d['phase_ms_median']) >= {'build', 'aco'}

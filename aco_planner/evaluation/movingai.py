@@ -67,9 +67,8 @@ class GridDijkstra:
             dst.append((a + int(np.dot(off, strides))).astype(np.int32))
             wts.append(np.full(len(a), np.linalg.norm(off), dtype=np.float32))
         self.dims = dims
-        self.graph = csr_matrix((np.concatenate(wts), (np.concatenate(src),
-                                                        np.concatenate(dst))),
-                                shape=(free.size, free.size))
+        edges = (np.concatenate(src), np.concatenate(dst))
+        self.graph = csr_matrix((np.concatenate(wts), edges), shape=(free.size, free.size))
         self.load_time_s = time.perf_counter() - t0
 
     def length(self, start, goal):
@@ -124,7 +123,8 @@ def run(map_path, scen_path=None, n=100, seed=0, peer=True, config=None, progres
                'status': r.status.value, 'collision_free': free,
                'length': r.length if r.ok else None, 'optimum': r.optimum,
                'gap_percent': r.gap_percent, 'plan_s': plan_s, 'layering': r.layering,
-               'region_points': r.region_points, 'build_s': r.phase_times_s.get('build'),
+               'region_points': r.region_points, 'allowed_edges': r.allowed_edges,
+               'build_s': r.phase_times_s.get('build'),
                'error': r.error}
         row['ratio'] = (r.length / sc.optimal_length if r.ok and sc.optimal_length > 0
                         else None)
