@@ -48,3 +48,32 @@ def test_quick_bench(tmp_path):
     assert '| paper | 9261 | aco_planner |' in md
     for png in ('scaling.png', 'length_time.png'):
         assert (tmp_path / png).read_bytes()[:4] == b'\x89PNG'
+
+
+SHARED = ROOT.parent / 'shared' / 'data' / 'movingai'
+
+
+@pytest.mark.skipif(not (SHARED / 'Simple.3dmap').is_file(), reason='shared maps absent')
+def test_movingai_command_on_a_whole_map(tmp_path):
+    out = run('movingai', str(SHARED / 'Simple.3dmap'), '--n', '4', '--seed', '1', '--out',
+              str(tmp_path), '--json')
+    assert out.returncode == 0, out.stderr
+    summary = json.loads(out.stdout)
+    assert summary['found'] == summary['scenarios'] == 4
+    assert summary['collision_free_all'] and summary['ratio']['max'] <= 1.0 + 1e-9
+    assert summary['peer']['ratio']['max'] == pytest.approx(1.0, abs=1e-5)
+    data = json.loads((tmp_path / 'Simple.json').read_text())
+    assert len(data['rows']) == 4 and all(r['status'] == 'EXACT' for r in data['rows'])
+    assert '| length / published optimum |' in (tmp_path / 'Simple.md').read_text()
+    assert (tmp_path / 'Simple.png').read_bytes()[:4] == b'\x89PNG'
+
+
+def test_scenario_sample_spreads_over_the_lengths():
+    from aco_planner.core.mapfiles import Scenario
+    from aco_planner.evaluation.movingai import sample_scenarios
+    scen = [Scenario(line=i, start=(0, 0, 0), goal=(1, 1, 1), optimal_length=float(i),
+                     heuristic_ratio=1.0) for i in range(1000)]
+    got = sorted(s.optimal_length for s in sample_scenarios(scen, 10, seed=0))
+    assert len(got) == 10
+    assert all(100 * k <= v < 100 * (k + 1) for k, v in enumerate(got))   # one per tenth
+    assert got == sorted(s.optimal_length for s in sample_scenarios(scen, 10, seed=0))

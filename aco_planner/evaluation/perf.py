@@ -28,7 +28,8 @@ def run_perf(args, cfg, spec) -> int:
         loads.append(time.perf_counter() - t0)
     loads = loads[1:]                  # the first load also pays imports and first calls
     phases, totals = {}, []
-    planner.plan(config=cfg)
+    Planner(spec, cfg).plan(config=cfg)          # warm-up: imports, compiled loops
+    first = planner.plan(config=cfg)             # a loaded world's first plan: builds its graph
     for r in range(max(args.repeats, 1)):
         res = planner.plan(config=cfg.replace(seed=cfg.seed + r))
         totals.append(res.planning_time_s)
@@ -65,6 +66,9 @@ def run_perf(args, cfg, spec) -> int:
         'iterations': cfg.iterations,
         'load_ms_median': 1e3 * _median(loads),
         'plan_ms_median': 1e3 * _median(totals),
+        'first_plan_ms': 1e3 * first.planning_time_s,
+        'first_plan_phase_ms': {k: 1e3 * v for k, v in first.phase_times_s.items()},
+        'layering': first.layering,
         'phase_ms_median': {k: 1e3 * _median(v) for k, v in phases.items()},
         'variants': variants,
         'collision': collision,
@@ -77,6 +81,9 @@ def run_perf(args, cfg, spec) -> int:
           f'{cfg.ants} ants, up to {cfg.iterations} iterations, '
           f'max_lateral_step {cfg.max_lateral_step}')
     print(f"load (median of {len(loads)}): {out['load_ms_median']:.1f} ms")
+    ph = ', '.join(f'{k} {v:.1f} ms' for k, v in out['first_plan_phase_ms'].items())
+    print(f"first plan on the loaded world ({out['layering']}): {out['first_plan_ms']:.1f} ms "
+          f'({ph})')
     ph = ', '.join(f'{k} {v:.1f} ms' for k, v in out['phase_ms_median'].items())
     print(f"plan, {cfg.variant} (median of {len(totals)}): {out['plan_ms_median']:.1f} ms "
           f'({ph})')
