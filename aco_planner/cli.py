@@ -46,6 +46,25 @@ def config_from_args(args) -> PlannerConfig:
     return PlannerConfig.preset(args.preset, **changes)
 
 
+def add_world_options(parser: argparse.ArgumentParser):
+    """Add the options that override a world file's planning resolution, radius and bounds."""
+    group = parser.add_argument_group("world overrides (default: the world file's values)")
+    group.add_argument('--resolution', type=float, metavar='M', help='grid spacing [m]')
+    group.add_argument('--robot-radius', type=float, metavar='M', help='robot radius [m]')
+    group.add_argument('--bounds-min', nargs=3, type=float, metavar=('X', 'Y', 'Z'),
+                       help='lower corner of the planning volume [m]')
+    group.add_argument('--bounds-max', nargs=3, type=float, metavar=('X', 'Y', 'Z'),
+                       help='upper corner of the planning volume [m]')
+    group.add_argument('--unknown-is-occupied', action='store_true',
+                       help='OctoMap files: treat unknown space as occupied (default: free)')
+
+
+def world_overrides(args) -> dict:
+    """Return the world overrides given on the command line."""
+    return {k: getattr(args, k) for k in ('resolution', 'robot_radius', 'bounds_min',
+                                          'bounds_max') if getattr(args, k, None) is not None}
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Return the argument parser of ``python -m aco_planner``."""
     parser = argparse.ArgumentParser(prog='python -m aco_planner', description=__doc__,
@@ -66,13 +85,15 @@ def build_parser() -> argparse.ArgumentParser:
 
     plan = sub.add_parser('plan', help='plan one path and print it')
     plan.add_argument('--world', default=None,
-                      help='world YAML file (default: the bundled paper_terrain world)')
+                      help='world YAML, MovingAI .3dmap or OctoMap .bt/.ot file (default: '
+                           'the bundled paper_terrain world)')
     plan.add_argument('--start', nargs=3, type=float, metavar=('X', 'Y', 'Z'),
                       help="start [m] (default: the world file's)")
     plan.add_argument('--goal', nargs=3, type=float, metavar=('X', 'Y', 'Z'),
                       help="goal [m] (default: the world file's)")
     plan.add_argument('--json', action='store_true', help='print one JSON object')
     plan.add_argument('--plot', metavar='FILE.png', help='write the world, path and convergence')
+    add_world_options(plan)
     add_config_options(plan)
 
     perf = sub.add_parser('perf', help='measure loading and planning times and path lengths')
@@ -85,23 +106,28 @@ def build_parser() -> argparse.ArgumentParser:
     perf.add_argument('--ablation', action='store_true',
                       help='instead: switch the departures from the paper on one at a time, '
                            'from the paper preset to the defaults, and print the effects')
+    add_world_options(perf)
     add_config_options(perf)
     return parser
 
 
-def _load(world_arg):
+def _load(world_arg, args=None):
     """Load a world file, or generate a benchmark world by name (forest, city41, ...)."""
+    from .core.world import with_overrides
     from .evaluation.benchworlds import by_name
+    overrides = world_overrides(args) if args is not None else {}
     if world_arg and by_name(world_arg) is not None:
-        return by_name(world_arg)
-    return load_world(world_arg if world_arg else bundled_world_path())
+        return with_overrides(by_name(world_arg), **overrides)
+    return load_world(world_arg if world_arg else bundled_world_path(),
+                      unknown_is_occupied=bool(getattr(args, 'unknown_is_occupied', False)),
+                      **overrides)
 
 
 def cmd_plan(args) -> int:
     """Run ``plan``: load the world, plan, print, optionally plot."""
     from .core.planner import Planner
     cfg = config_from_args(args)
-    spec = _load(args.world)
+    spec = _load(args.world, args)
     planner = Planner(spec, cfg)
     result = planner.plan(args.start, args.goal)
     if args.plot:
@@ -166,6 +192,9 @@ def main(argv=None) -> int:
     if argv[:1] == ['node-bench']:
         from .evaluation.node_bench import main as bench_main
         return bench_main(argv[1:])
+    if argv[:1] == ['building']:
+        from .evaluation.building import main as building_main
+        return building_main(argv[1:])
     if argv[:1] == ['movingai']:
         from .evaluation.movingai import main as movingai_main
         return movingai_main(argv[1:])
@@ -179,7 +208,7 @@ def main(argv=None) -> int:
         if args.command == 'perf':
             from .evaluation.perf import run_ablation, run_perf
             run = run_ablation if args.ablation else run_perf
-            return run(args, config_from_args(args), _load(args.world))
+            return run(args, config_from_args(args), _load(args.world, args))
     except (WorldError, ValueError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         return EXIT_USAGE

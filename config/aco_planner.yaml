@@ -64,15 +64,15 @@ aco_planner:
     preset: 'default'
     # frame of every input and output; messages in other frames are refused
     frame_id: 'map'
-    # world YAML file; a bare name (no "/", no ".yaml") is a bundled world of config/worlds; empty: no world until a world topic delivers one
+    # world YAML, MovingAI .3dmap or OctoMap .bt/.ot file (an OctoMap takes resolution and robot_radius from these parameters); a bare name (no "/", no suffix) is a bundled world of config/worlds; empty: no world until a world topic delivers one
     world_file: 'paper_terrain'
     # lower corner of the planning volume for topic worlds [m]
     bounds_min: [0.0, 0.0, 0.0]
     # upper corner of the planning volume for topic worlds [m]
     bounds_max: [20.0, 20.0, 20.0]
-    # grid spacing of topic worlds [m]
+    # grid spacing of topic worlds and OctoMap files [m]
     resolution: 1.0
-    # robot radius for topic worlds [m]
+    # robot radius for topic worlds and OctoMap files [m]
     robot_radius: 0.0
     # edge of the cells of occupied_cells [m] (0: resolution)
     cell_size: 0.0
@@ -82,6 +82,8 @@ aco_planner:
     map_occupied_threshold: 65
     # treat unknown (-1) map cells as occupied
     map_unknown_is_occupied: false
+    # world_file an OctoMap (.bt, .ot): treat its unknown space as occupied (default: free)
+    octomap_unknown_is_occupied: false
     # subscribe to the world topics volatile instead of the map convention (reliable, transient_local, depth 1); read at startup
     world_topics_volatile: false
     # start of timer replanning: the start_pose topic or the start parameter

@@ -72,3 +72,23 @@ def test_perf_command_runs(world_path, preset):
     # both on the planes (auto keeps them on this small world): 4 + 4 sqrt(2) m
     assert d['variants']['exact']['optimum'] == pytest.approx(4 + 4 * 2 ** 0.5, abs=1e-4)
     assert set(d['phase_ms_median']) >= {'build', 'aco'}
+
+
+def test_world_overrides_on_the_command_line(world_path):
+    """--resolution, --robot-radius and --bounds-* override a world file's values."""
+    base = json.loads(run('plan', '--world', str(world_path('one_box')), '--json').stdout)
+    fine = run('plan', '--world', str(world_path('one_box')), '--resolution', '0.5',
+               '--robot-radius', '0.3', '--json')
+    assert fine.returncode == 0, fine.stderr
+    d = json.loads(fine.stdout)
+    assert d['status'] == 'EXACT'
+    assert d['region_points'] > base['region_points']            # a grid of 0.5 m
+    pts = list(d['path'])                                        # 0.3 m clear of the box
+    lo, hi = [3, 2, 2], [5, 4, 4]
+    for p in pts:
+        gap = sum(max(lo[a] - p[a], 0, p[a] - hi[a]) ** 2 for a in range(3)) ** 0.5
+        assert gap >= 0.3 - 1e-9, p
+    bad = run('plan', '--world', str(world_path('one_box')), '--bounds-min', '0', '0', '0',
+              '--bounds-max', '-1', '6', '6')
+    assert bad.returncode == 2 and "field 'bounds.max[0]'" in bad.stderr
+    assert str(world_path('one_box')) in bad.stderr

@@ -207,3 +207,27 @@ def test_result_names_the_layering_and_region(world_path):
     assert d['layering'] in ('planes', 'geodesic') and d['region_points'] > 0
     assert len(d['region']) == 2 and all(len(c) == 3 for c in d['region'])
     assert 'build' in d['phase_times_s']
+
+
+def test_a_time_limit_spent_building_still_answers_the_exact_path():
+    pl = Planner(u_world(), PlannerConfig(layering='geodesic', max_planning_time=1e-6))
+    r = pl.plan()
+    assert r.status is PlanStatus.TIMEOUT and r.ok and r.path_source == 'exact'
+    assert r.length == pytest.approx(r.optimum) and 'build' in r.phase_times_s
+    assert_collision_free(pl, r.path)
+    full = pl.plan(config=pl.config.replace(max_planning_time=5.0))
+    assert full.status is PlanStatus.EXACT and full.path_source == 'aco'
+
+
+def test_adopt_keeps_the_graphs_a_change_cannot_touch():
+    spec = parse_world({'bounds': {'min': [0, 0, 0], 'max': [30, 6, 6]}, 'resolution': 1,
+                        'start': [1, 3, 3], 'goal': [5, 3, 3]})
+    pl = Planner(spec, PlannerConfig(layering='geodesic'))
+    pl.plan()
+    (key,) = pl._geodesic
+    lo, hi = pl._geodesic[key][1].bounds(pl.grid)
+    assert hi[0] < 20                                      # the region covers one end only
+    near, far = Planner(spec, pl.config), Planner(spec, pl.config)
+    assert near.adopt(pl, [[3.0, 3.0, 3.0]]) == 0 and not near._geodesic
+    assert far.adopt(pl, [[25.0, 3.0, 3.0]]) == 1 and key in far._geodesic
+    assert far.plan().path_source == 'aco'

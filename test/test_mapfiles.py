@@ -102,3 +102,66 @@ def test_movingai_simple_scenarios_never_longer_than_published():
         assert r.optimum <= sc.optimal_length + 1e-6
         free = pl.collision.segments_free_reference(r.path[:-1], r.path[1:])
         assert free.all()
+
+
+def octomap_file(tmp_path, centers, size=0.05, free=None, name='t.bt'):
+    from aco_planner.core.mapfiles import save_octomap
+    path = tmp_path / name
+    save_octomap(np.asarray(centers, float), size, path, free=free)
+    return path
+
+
+def test_octomap_leaves_become_cells_of_the_tree_resolution(tmp_path):
+    # a 2 x 2 x 2 block of 5 cm cells is pruned into one 10 cm leaf: it comes back as 8 cells
+    block = (np.indices((2, 2, 2)).reshape(3, -1).T + 0.5) * 0.05
+    single = np.array([[0.425, 0.025, 0.025]])
+    spec = load_world(octomap_file(tmp_path, np.vstack([block, single])))
+    (vox,) = spec.obstacles
+    assert vox.size == pytest.approx(0.05) and spec.resolution == pytest.approx(0.05)
+    got = {tuple(np.round(c / 0.05 - 0.5).astype(int)) for c in vox.centers}
+    want = {tuple(np.round(c / 0.05 - 0.5).astype(int)) for c in np.vstack([block, single])}
+    assert got == want
+    np.testing.assert_allclose(spec.bounds_min, [0, 0, 0], atol=1e-9)
+
+
+def test_octomap_overrides_and_unknown_space(tmp_path):
+    cells = np.array([[0.525, 0.525, 0.525]])
+    grid = (np.indices((20, 20, 20)).reshape(3, -1).T + 0.5) * 0.05
+    free = grid[np.linalg.norm(grid - cells[0], axis=1) > 1e-9][:4000]     # the rest unknown
+    path = octomap_file(tmp_path, cells, free=free)
+    spec = load_world(path, resolution=0.1, robot_radius=0.05)
+    assert spec.resolution == 0.1 and spec.robot_radius == 0.05
+    assert len(spec.obstacles[0].centers) == 1
+    closed = load_world(path, unknown_is_occupied=True)
+    # the tree's box: x cells 0..10 (the free ones, then the occupied one), 20 x 20 in y, z
+    assert len(closed.obstacles[0].centers) == 11 * 20 * 20 - 4000      # all but the free
+    with pytest.raises(WorldError, match=r"field 'resolution': must be > 0"):
+        load_world(path, resolution=-1.0)
+    with pytest.raises(WorldError, match=r"field 'bounds.max\[0\]'"):
+        load_world(path, bounds_min=[0, 0, 0], bounds_max=[-1, 1, 1])
+
+
+def test_truncated_and_foreign_octomap_files_are_named(tmp_path):
+    good = octomap_file(tmp_path, [[0.025, 0.025, 0.025], [0.5, 0.5, 0.5]])
+    cut = tmp_path / 'cut.bt'
+    cut.write_bytes(good.read_bytes()[:40])
+    for path in (cut, write(tmp_path, 'not a tree\n', 'x.bt'), write(tmp_path, 'x', 'y.ot')):
+        with pytest.raises(WorldError) as err:
+            load_world(path)
+        assert str(err.value).startswith(f'{path}: ')
+
+
+def test_planner_on_an_octomap_scan(tmp_path):
+    # a wall of 5 cm cells across a 2 x 2 x 1 m box, with a 0.5 m hole: planned at 0.1 m
+    g = np.indices((2, 40, 20)).reshape(3, -1).T
+    wall = (g + [20, 0, 0] + 0.5) * 0.05
+    hole = (np.abs(wall[:, 1] - 1.0) < 0.25) & (np.abs(wall[:, 2] - 0.5) < 0.25)
+    corner = np.array([[0.025, 0.025, 0.025], [1.975, 1.975, 0.975]])   # bounds 2 x 2 x 1 m
+    path = octomap_file(tmp_path, np.vstack([wall[~hole], corner]))
+    spec = load_world(path, resolution=0.1, robot_radius=0.05)
+    pl = Planner(spec)
+    r = pl.plan([0.3, 0.3, 0.5], [1.7, 0.3, 0.5])
+    assert r.ok and r.layering == 'geodesic', r.error
+    assert pl.collision.segments_free(r.path[:-1], r.path[1:]).all()
+    crossing = r.path[np.argmin(np.abs(r.path[:, 0] - 1.05))]
+    assert abs(crossing[1] - 1.0) < 0.25                        # through the hole

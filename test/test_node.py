@@ -442,3 +442,59 @@ def test_plans_on_a_movingai_map_world_file(harness, tmp_path):
     bad = tmp_path / 'bad.3dmap'
     bad.write_text('voxel 7 5 3\n3 9 1\n')
     assert not h.node.set_parameters([Parameter('world_file', value=str(bad))])[0].successful
+
+
+def test_messages_that_change_nothing_keep_the_world(harness):
+    """An empty MarkerArray, deletes of unknown markers, the same cloud again: no new world."""
+    h = harness()
+    before = h.node._world
+    for msg in (MarkerArray(), MarkerArray(markers=[Marker(action=Marker.DELETE, id=7)])):
+        h.node._on_markers(msg)
+        assert h.node._world is before and h.node.world_source == 'file'
+    cloud = message_from_yaml(EXAMPLES / 'occupied_cells.yaml', PointCloud2)
+    h.node._on_cloud(cloud)
+    rev = h.node.world_revision
+    assert rev == before[1] + 1 and h.node.world_source == 'occupied_cells'
+    h.node._on_cloud(cloud)                             # republished, as octomap_server does
+    assert h.node.world_revision == rev
+
+
+def test_a_cloud_changed_far_from_a_route_keeps_its_graph(harness):
+    h = harness(world_file='', bounds_max=[40.0, 20.0, 20.0])
+    cells = [[10, y, z] for y in range(5, 16) for z in range(5, 16)]      # a wall piece
+    h.node._on_cloud(points_to_cloud(cells, 'map'))
+    path, diag = h.plan([0, 10, 10], [20, 10, 10])
+    assert diag['layering'] == 'geodesic' and path.poses
+    spec, revision = h.node._world[0], h.node._world[1]
+    old = h.node._planner_for(spec, revision)
+    keys = set(old._geodesic)
+    h.node._on_cloud(points_to_cloud(cells + [[38, 2, 2]], 'map'))       # far from the region
+    new = h.node._planner_for(h.node._world[0], h.node._world[1])
+    assert new is not old and keys <= set(new._geodesic)
+    h.node._on_cloud(points_to_cloud(cells + [[38, 2, 2], [12, 10, 10]], 'map'))   # on it
+    newer = h.node._planner_for(h.node._world[0], h.node._world[1])
+    assert not keys & set(newer._geodesic)
+    path, diag = h.plan([0, 10, 10], [20, 10, 10])
+    assert_free(h.node._world[0], path_points(path))
+
+
+def test_plans_on_an_octomap_world_file_with_the_parameters(harness, tmp_path):
+    from aco_planner.core.mapfiles import save_octomap
+    g = np.indices((2, 40, 20)).reshape(3, -1).T
+    wall = (g + [20, 0, 0] + 0.5) * 0.05
+    hole = (np.abs(wall[:, 1] - 1.0) < 0.25) & (np.abs(wall[:, 2] - 0.5) < 0.25)
+    corners = np.array([[0.025, 0.025, 0.025], [1.975, 1.975, 0.975]])
+    bt = tmp_path / 'scan.bt'
+    save_octomap(np.vstack([wall[~hole], corners]), 0.05, bt)
+    h = harness(world_file=str(bt), resolution=0.1, robot_radius=0.05)
+    path, diag = h.plan([0.3, 0.3, 0.5], [1.7, 0.3, 0.5])
+    spec = h.node._world[0]
+    assert diag['status'] == 'EXACT' and spec.resolution == 0.1 and spec.robot_radius == 0.05
+    assert_free(spec, path_points(path))
+    rev = h.node.world_revision                       # a new radius re-reads the file
+    assert h.node.set_parameters([Parameter('robot_radius', value=0.3)])[0].successful
+    assert h.node.world_revision == rev + 1 and h.node._world[0].robot_radius == 0.3
+    cut = tmp_path / 'cut.bt'
+    cut.write_bytes(bt.read_bytes()[:50])
+    res = h.node.set_parameters([Parameter('world_file', value=str(cut))])[0]
+    assert not res.successful and str(cut) in res.reason

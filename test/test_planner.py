@@ -214,9 +214,12 @@ def test_timeout_returns_the_best_so_far(world_path):
     assert r.status is PlanStatus.TIMEOUT and r.ok
     assert 1 <= r.iterations < 100000 and len(r.history_best) == r.iterations
     assert_collision_free(pl, r.path)
-    # a limit shorter than one walk: the walk is abandoned, no path so far
-    none = pl.plan(config=pl.config.replace(max_planning_time=1e-6))
-    assert none.status is PlanStatus.TIMEOUT and not none.ok and 'no ant' in none.error
+    assert r.path_source == 'aco'
+    # a limit shorter than one walk: no ant reached the goal, the exact path is the answer
+    exact = pl.plan(config=pl.config.replace(max_planning_time=1e-6))
+    assert exact.status is PlanStatus.TIMEOUT and exact.ok and exact.path_source == 'exact'
+    assert exact.length == pytest.approx(exact.optimum)
+    assert_collision_free(pl, exact.path)
 
 
 def test_stall_stop(world_path):

@@ -224,15 +224,16 @@ class GeodesicGraph:
         bits = np.zeros(n, dtype=np.int64)             # bit d: the edge along OFFSETS_26[d]
         if lazy:
             free = np.full(n, -1, dtype=np.int8)       # -1: not decided yet
-            occ, (ptr, cells, base, m) = vox.occ, sten
+            occ, (ptr, cells, boxes, base, m, sat) = vox.occ, sten
             pts = None
         else:
             idx3 = np.indices(shape).reshape(3, -1).T
             pts = sub.point(idx3)
             free = collision.points_free(pts).astype(np.int8)
             occ = np.zeros((1, 1, 1), np.uint8)
-            ptr, cells, base, m = (np.zeros(1, np.int64), np.zeros((0, 3), np.int64),
-                                   np.zeros(3, np.int64), 1)
+            ptr, cells, boxes, base, m = (np.zeros(1, np.int64), np.zeros((0, 3), np.int64),
+                                          np.zeros((0, 6), np.int64), np.zeros(3, np.int64), 1)
+            sat = np.zeros((1, 1, 1), np.int32)
         free[s_flat] = free[g_flat] = 1                # the snapped points are known free
         free3 = free.reshape(shape)
         if not lazy:
@@ -240,7 +241,7 @@ class GeodesicGraph:
             ok = _checked(collision, pts, src, dst)
             bits = _edge_bits(src, dst, direction, ok, n)
             checked[:] = (np.int64(1) << 26) - 1
-        args = (free3, checked, bits, occ, ptr, cells, base, m)
+        args = (free3, checked, bits, occ, ptr, cells, boxes, base, m, sat)
         # phi(start) by A*, then phi and phi_start over what a corridor route may reach
         total = float(_grid_search(*args, grid.resolution, s_flat, g_flat, -1, np.inf)[g_flat])
         if not np.isfinite(total):
@@ -262,7 +263,8 @@ class GeodesicGraph:
         as26 = np.array([_index26(o) for o in offs], dtype=np.int64)
         if lazy:                                   # checked in the same compiled pass
             indptr, e_dst, e_off = _window_rows_voxels(
-                coords, local.reshape(shape), phi, offs, as26, bits, occ, ptr, cells, base, m)
+                coords, local.reshape(shape), phi, offs, as26, bits, occ, ptr, cells, boxes,
+                base, m, sat)
         else:
             strides = np.array([shape[1] * shape[2], shape[2], 1], dtype=np.int64)
             known_src, known_dst, known_off, todo_src, todo_dst, todo_off = _window_pairs(
@@ -362,25 +364,26 @@ def _octile(i, j, k, t, nz, ny, res):
 
 
 @njit(cache=True)
-def _point_free(v, free3, occ, ptr, cells, base, m):
+def _point_free(v, free3, occ, ptr, cells, boxes, base, m, sat):
     """Whether grid point v is free; decided from its cells (move 0) on first use."""
     nx, ny, nz = free3.shape
     k = v % nz
     j = (v // nz) % ny
     i = v // (ny * nz)
     if free3[i, j, k] < 0:
-        free3[i, j, k] = 0 if stencil_hits(i, j, k, 0, ptr, cells, base, m, occ) else 1
+        free3[i, j, k] = 0 if stencil_hits(i, j, k, 0, ptr, cells, boxes, base, m, sat,
+                                           occ) else 1
     return free3[i, j, k] == 1
 
 
 @njit(cache=True)
-def _expand_bits(v, free3, checked, bits, occ, ptr, cells, base, m):
+def _expand_bits(v, free3, checked, bits, occ, ptr, cells, boxes, base, m, sat):
     """Decide the unchecked grid edges of point v with the voxel cells, both ways."""
     nx, ny, nz = free3.shape
     k = v % nz
     j = (v // nz) % ny
     i = v // (ny * nz)
-    here = _point_free(v, free3, occ, ptr, cells, base, m)
+    here = _point_free(v, free3, occ, ptr, cells, boxes, base, m, sat)
     for e in range(26):
         if (checked[v] >> e) & 1:
             continue
@@ -390,8 +393,8 @@ def _expand_bits(v, free3, checked, bits, occ, ptr, cells, base, m):
         w = -1
         if 0 <= a < nx and 0 <= b < ny and 0 <= c < nz:
             w = (a * ny + b) * nz + c
-            if here and _point_free(w, free3, occ, ptr, cells, base, m):
-                ok = not stencil_hits(i, j, k, 1 + e, ptr, cells, base, m, occ)
+            if here and _point_free(w, free3, occ, ptr, cells, boxes, base, m, sat):
+                ok = not stencil_hits(i, j, k, 1 + e, ptr, cells, boxes, base, m, sat, occ)
         checked[v] |= np.int64(1) << e
         if ok:
             bits[v] |= np.int64(1) << e
@@ -402,8 +405,8 @@ def _expand_bits(v, free3, checked, bits, occ, ptr, cells, base, m):
 
 
 @njit(cache=True)
-def _grid_search(free3, checked, bits, occ, ptr, cells, base, m, res, source, target, other,
-                 bound):
+def _grid_search(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, res, source,
+                 target, other, bound):
     """
     Shortest distances [m] from ``source`` over the grid edges (binary-heap Dijkstra).
 
@@ -450,7 +453,7 @@ def _grid_search(free3, checked, bits, occ, ptr, cells, base, m, res, source, ta
         if v == target:
             break
         if checked[v] != ALL_26:
-            _expand_bits(v, free3, checked, bits, occ, ptr, cells, base, m)
+            _expand_bits(v, free3, checked, bits, occ, ptr, cells, boxes, base, m, sat)
         bv = bits[v]
         if bv == 0:
             continue
@@ -493,7 +496,8 @@ def _grid_search(free3, checked, bits, occ, ptr, cells, base, m, res, source, ta
 
 
 @njit(cache=True)
-def _window_rows_voxels(coords, local3, phi, offs, as26, bits, occ, ptr, cells, base, m):
+def _window_rows_voxels(coords, local3, phi, offs, as26, bits, occ, ptr, cells, boxes, base, m,
+                        sat):
     """
     Allowed(P) of every node as compressed rows, each move checked by its voxel cells.
 
@@ -520,7 +524,7 @@ def _window_rows_voxels(coords, local3, phi, offs, as26, bits, occ, ptr, cells, 
             if as26[o] >= 0:
                 if not (bits[flat] >> as26[o]) & 1:
                     continue
-            elif stencil_hits(i, j, k, 27 + o, ptr, cells, base, m, occ):
+            elif stencil_hits(i, j, k, 27 + o, ptr, cells, boxes, base, m, sat, occ):
                 continue
             if at == indices.shape[0]:
                 indices = np.concatenate((indices, np.empty(at, dtype=np.int64)))

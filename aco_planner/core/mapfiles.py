@@ -1,5 +1,5 @@
 """
-Voxel map files as world sources: the MovingAI 3D benchmark's ``.3dmap``.
+Voxel map files as world sources: the MovingAI 3D benchmark's ``.3dmap`` and OctoMap trees.
 
 ``MAP.3dmap`` (Brewer and Sturtevant, "Benchmarks for Pathfinding in 3D Voxel Space", SoCS
 2018): a header line ``voxel X Y Z`` (the dimensions), then one occupied voxel per line as
@@ -13,6 +13,11 @@ long line, a coordinate that is not an integer or lies outside the dimensions is
 
 ``MAP.3dmap.3dscen``: ``version 1``, the map's file name, then one scenario per line,
 ``sx sy sz gx gy gz optimal_length heuristic_ratio`` (:func:`load_3dscen`).
+
+OctoMap ``.bt`` (binary) and ``.ot`` files are read with ``octomap-python``
+(:func:`load_octomap`): the occupied leaves become voxels of the tree's resolution (a pruned
+leaf of 2^k cells becomes its 2^k x 2^k x 2^k cells, the same volume, so that all voxels lie
+on one lattice); unknown space is free unless ``unknown_is_occupied``.
 """
 
 from dataclasses import dataclass
@@ -143,3 +148,91 @@ def save_3dmap(spec: WorldSpec, path) -> None:
         f.write('voxel {} {} {}\n'.format(*dims))
         for c in np.rint(centers).astype(np.int64):
             f.write(f'{c[0]} {c[1]} {c[2]}\n')
+
+
+def load_octomap(path, *, unknown_is_occupied: bool = False, frame_id: str = 'map',
+                 max_cells: int = 200_000_000) -> WorldSpec:
+    """
+    Read an OctoMap ``.bt`` or ``.ot`` file into a world of voxels of the tree's resolution.
+
+    The bounds are the tree's metric bounding box and the resolution the tree's; the caller
+    overrides them (:func:`~aco_planner.core.world.with_overrides`), as the command line's
+    ``--resolution`` / ``--robot-radius`` / ``--bounds-*`` and the node's parameters do.  A
+    truncated or foreign file is a WorldError naming the file.
+    """
+    path = Path(path)
+    try:
+        import octomap
+    except ImportError as exc:                   # pragma: no cover - pinned in requirements
+        raise WorldError(f'{path}: reading OctoMap files needs octomap-python') from exc
+    if not path.is_file():
+        raise WorldError(f'{path}: cannot read the OctoMap file: no such file')
+    name = str(path).encode()
+    if path.suffix.lower() == '.bt':
+        tree = octomap.OcTree(0.1)
+        if not tree.readBinary(name):
+            raise WorldError(f'{path}: not a complete OctoMap binary tree (.bt): truncated or '
+                             f'another format')
+    else:
+        try:
+            tree = octomap.OcTree.read(name)
+        except (OSError, ValueError, TypeError) as exc:
+            raise WorldError(f'{path}: not an OctoMap tree (.ot): {exc}') from None
+    e = float(tree.getResolution())
+    if tree.size() == 0:
+        raise WorldError(f'{path}: the OctoMap tree is empty')
+    lo = np.asarray(tree.getMetricMin(), dtype=float)
+    hi = np.asarray(tree.getMetricMax(), dtype=float)
+    occ_c, occ_s, free_c, free_s = [], [], [], []
+    for leaf in tree.begin_leafs():
+        if tree.isNodeOccupied(leaf):
+            occ_c.append(leaf.getCoordinate())
+            occ_s.append(leaf.getSize())
+        elif unknown_is_occupied:
+            free_c.append(leaf.getCoordinate())
+            free_s.append(leaf.getSize())
+    occupied = _leaf_cells(occ_c, occ_s, lo, e)            # grid indices of the cells
+    if unknown_is_occupied:
+        # every cell of the bounding box that the tree does not know as free is occupied
+        n = np.maximum(np.round((hi - lo) / e).astype(np.int64), 1)
+        if int(np.prod(n)) > max_cells:
+            raise WorldError(f'{path}: {int(np.prod(n))} cells in the bounding box, more than '
+                             f'{max_cells}, to mark unknown space occupied')
+        known_free = np.zeros(tuple(n), dtype=bool)
+        f = _leaf_cells(free_c, free_s, lo, e)
+        f = f[np.all((f >= 0) & (f < n), axis=1)]
+        known_free[tuple(f.T)] = True
+        occupied = np.argwhere(~known_free)
+    occupied = lo + e * (occupied + 0.5)                   # cell centres, on the lattice
+    obstacles = (Voxels(centers=occupied, size=e),) if len(occupied) else ()
+    return WorldSpec(bounds_min=tuple(float(v) for v in lo),
+                     bounds_max=tuple(float(v) for v in hi), resolution=e,
+                     robot_radius=0.0, frame_id=frame_id, obstacles=obstacles,
+                     source=str(path))
+
+
+def _leaf_cells(centres, sizes, lo, e):
+    """Return the cell indices (N, 3) of leaves of the given centres and sizes (2^k e)."""
+    if not centres:
+        return np.zeros((0, 3), dtype=np.int64)
+    c = np.asarray(centres, dtype=float).reshape(-1, 3)
+    k = np.maximum(np.round(np.asarray(sizes, dtype=float) / e).astype(np.int64), 1)
+    out = []
+    for m in np.unique(k):
+        sel = c[k == m]
+        first = np.round((sel - lo) / e - 0.5 * m).astype(np.int64)   # the leaf's lowest cell
+        offs = np.indices((m, m, m)).reshape(3, -1).T
+        out.append((first[:, None, :] + offs[None, :, :]).reshape(-1, 3))
+    return np.concatenate(out)
+
+
+def save_octomap(centers, size: float, path, free=None) -> None:
+    """Write occupied (and optionally free) cell centres [m] as an OctoMap ``.bt`` file."""
+    import octomap
+    tree = octomap.OcTree(float(size))
+    if free is not None and len(free):
+        tree.updateNodes(np.asarray(free, dtype=float).reshape(-1, 3), False)
+    tree.updateNodes(np.asarray(centers, dtype=float).reshape(-1, 3), True)
+    tree.updateInnerOccupancy()
+    if not tree.writeBinary(str(path).encode()):
+        raise OSError(f'{path}: the OctoMap file was not written')

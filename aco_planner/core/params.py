@@ -130,21 +130,25 @@ class NodeConfig:
                      'paper-faithful ones)', choices=('default', 'paper'))
     frame_id: str = _p('map', 'frame of every input and output; messages in other frames are '
                        'refused')
-    world_file: str = _p('paper_terrain', 'world YAML file; a bare name (no "/", no ".yaml") '
-                         'is a bundled world of config/worlds; empty: no world until a world '
-                         'topic delivers one')
+    world_file: str = _p('paper_terrain', 'world YAML, MovingAI .3dmap or OctoMap .bt/.ot '
+                         'file (an OctoMap takes resolution and robot_radius from these '
+                         'parameters); a bare name (no "/", no suffix) is a bundled world of '
+                         'config/worlds; empty: no world until a world topic delivers one')
     bounds_min: Tuple[float, float, float] = _p(
         (0.0, 0.0, 0.0), 'lower corner of the planning volume for topic worlds [m]')
     bounds_max: Tuple[float, float, float] = _p(
         (20.0, 20.0, 20.0), 'upper corner of the planning volume for topic worlds [m]')
-    resolution: float = _p(1.0, 'grid spacing of topic worlds [m]', lo=0.0, lo_open=True)
-    robot_radius: float = _p(0.0, 'robot radius for topic worlds [m]', lo=0.0)
+    resolution: float = _p(1.0, 'grid spacing of topic worlds and OctoMap files [m]', lo=0.0,
+                           lo_open=True)
+    robot_radius: float = _p(0.0, 'robot radius for topic worlds and OctoMap files [m]', lo=0.0)
     cell_size: float = _p(0.0, 'edge of the cells of occupied_cells [m] (0: resolution)', lo=0.0)
     map_height: float = _p(2.0, 'height to which the 2D map is extruded [m]', lo=0.0,
                            lo_open=True)
     map_occupied_threshold: int = _p(65, 'OccupancyGrid values >= this are occupied', lo=0,
                                      hi=100)
     map_unknown_is_occupied: bool = _p(False, 'treat unknown (-1) map cells as occupied')
+    octomap_unknown_is_occupied: bool = _p(False, 'world_file an OctoMap (.bt, .ot): treat its '
+                                           'unknown space as occupied (default: free)')
     world_topics_volatile: bool = _p(False, 'subscribe to the world topics volatile instead of '
                                      'the map convention (reliable, transient_local, depth 1); '
                                      'read at startup')

@@ -69,12 +69,48 @@ class Planner:
         self._geodesic = {}                 # a few recent geodesic graphs, by their inputs
         self._lock = threading.Lock()
         if (precompute and spec.start is not None and spec.goal is not None
-                and self.config.layering != 'geodesic'
-                and self.grid.size <= self.config.max_grid_points):
+                and self.grid.size <= self.config.max_grid_points
+                and (self.config.layering == 'planes' or (
+                    self.config.layering == 'auto'
+                    and self.collision.sole_voxel_grid() is None))):
             axis = self._axis_order(np.asarray(spec.start), np.asarray(spec.goal),
                                     self.config.sweep_axis)[0]
             self.allowed(axis, self.config.max_lateral_step)
         self.load_time_s = time.perf_counter() - t0
+
+    def adopt(self, previous: 'Planner', changed_points) -> int:
+        """
+        Take over the cached graphs of ``previous`` that a world change cannot touch.
+
+        ``changed_points`` (N, 3) [m] are the centres of the cells that differ between the
+        previous world and this one (both on the same grid).  A geodesic graph is kept when
+        no changed point lies within its region grown by the robot radius, one window of moves
+        and a cell; the planes' Allowed sets, which span the whole world, only when nothing
+        changed.  Returns the number of graphs kept.
+        """
+        if (previous is None or previous.grid.shape != self.grid.shape
+                or not np.allclose(previous.grid.origin, self.grid.origin)
+                or previous.grid.resolution != self.grid.resolution
+                or previous.collision.radius != self.collision.radius):
+            return 0
+        pts = np.asarray(changed_points, dtype=float).reshape(-1, 3)
+        kept = 0
+        with previous._lock:
+            entries = list(previous._geodesic.items())
+            allowed = dict(previous._allowed)
+        for key, (graph, region, why) in entries:
+            if graph is None:
+                continue
+            lo, hi = region.bounds(self.grid)
+            pad = self.collision.radius + self.grid.resolution * (key[2] + 1)
+            if not np.any(np.all((pts >= lo - pad) & (pts <= hi + pad), axis=1)):
+                with self._lock:
+                    self._geodesic[key] = (graph, region, why)
+                kept += 1
+        if len(pts) == 0:
+            with self._lock:
+                self._allowed.update(allowed)
+        return kept
 
     # ------------------------------------------------------------------ building blocks
     @property
@@ -279,15 +315,19 @@ class Planner:
         extra = int(np.linalg.norm(s_pt - start) > 0) + int(np.linalg.norm(goal - g_pt) > 0)
 
         # the graph of the layering, with its exact optimum: auto takes the paper's planes
-        # where they are cheap (the world grid not much bigger than the geodesic region would
-        # be, or their Allowed sets built already) and hold a path, the geodesic otherwise
+        # where they are cheap (their Allowed sets built already, or the world grid not much
+        # bigger than the geodesic region would be and its obstacles not all voxels, which the
+        # geodesic layering checks only where its searches go) and hold a path; the geodesic
+        # layering otherwise
         t1 = time.perf_counter()
         candidates, errors = [], []
         fits = self.grid.size <= cfg.max_grid_points
         use_planes = cfg.layering == 'planes' or (
-            cfg.layering == 'auto' and fits
-            and (self.grid.size <= AUTO_PLANES_RATIO * self.first_region(s_idx, g_idx, cfg).size
-                 or self._planes_cached(s_idx, g_idx, cfg)))
+            cfg.layering == 'auto' and fits and (
+                self._planes_cached(s_idx, g_idx, cfg)
+                or (self.collision.sole_voxel_grid() is None
+                    and self.grid.size <= AUTO_PLANES_RATIO
+                    * self.first_region(s_idx, g_idx, cfg).size)))
         if use_planes:
             got = self._planes_candidate(s_idx, g_idx, cfg, fits)
             (candidates if got[0] is not None else errors).append(got)
@@ -313,9 +353,13 @@ class Planner:
                 'region_points': lay.region_points}
         status = PlanStatus.EXACT
         init = None
+        source = 'exact' if cfg.variant == 'exact' else 'aco'
         if cfg.variant == 'exact':
             nodes = lay.exact_nodes()
             run = None
+        elif time.perf_counter() > deadline:
+            # the build used the whole time limit: the exact path of the graph is known
+            nodes, run, status, source = lay.exact_nodes(), None, PlanStatus.TIMEOUT, 'exact'
         else:
             t1 = time.perf_counter()
             if initial_pheromone is not None and np.shape(initial_pheromone) == self.grid.shape:
@@ -326,8 +370,11 @@ class Planner:
             nodes = run.best_nodes
             if run.timed_out:
                 status = PlanStatus.TIMEOUT
-            if nodes is None:
-                res = fail(PlanStatus.TIMEOUT if run.timed_out else PlanStatus.NO_VALID_PATH,
+            if nodes is None and run.timed_out:
+                # the limit ended before any ant reached the goal: answer the exact path
+                nodes, source = lay.exact_nodes(), 'exact'
+            elif nodes is None:
+                res = fail(PlanStatus.NO_VALID_PATH,
                            f'no ant reached the goal in {run.iterations} iterations '
                            f'({run.dead_ants} dead ends; the exact optimum of the graph is '
                            f'{optimum:.3f} m)', **base)
@@ -342,7 +389,7 @@ class Planner:
             phases['shortcut'] = time.perf_counter() - t1
         res = PlanResult(status=status, path=path, length=path_length(path), optimum=optimum,
                          planning_time_s=time.perf_counter() - t0, phase_times_s=phases,
-                         **base)
+                         path_source=source, **base)
         if run is not None:
             _fill_run(res, run, joins)
             if run.pheromone is not None and fits:

@@ -55,6 +55,7 @@ class PlanResult:
     layering: str = ''
     region: Optional[List[List[float]]] = None      # [[x, y, z] min, [x, y, z] max] [m]
     region_points: int = 0
+    path_source: str = ''           # 'aco' (the best ant), 'exact' (the graph's optimum) or ''
     pheromone: Optional[np.ndarray] = field(default=None, repr=False)
 
     @property
@@ -95,6 +96,7 @@ class PlanResult:
             'layering': self.layering,
             'region': self.region,
             'region_points': int(self.region_points),
+            'path_source': self.path_source,
             'seed': int(self.seed),
             'error': self.error,
         }

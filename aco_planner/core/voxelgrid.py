@@ -33,7 +33,8 @@ except ImportError:  # pragma: no cover
             return args[0]
         return lambda f: f
 
-LATTICE_TOL = 1e-6   # relative: centres within this fraction of a cell of the lattice
+LATTICE_TOL = 1e-4   # centres within this fraction of a cell of the lattice lie on it
+#                      (float32 clouds are a few 1e-7 of a cell off)
 MAX_CELLS = 400_000_000
 
 
@@ -61,6 +62,8 @@ class VoxelGrid:
         self.occ = np.ascontiguousarray(occ, dtype=np.uint8)
         self.origin = np.asarray(origin, dtype=float)
         self.size = float(size)
+        self._stencils = {}
+        self._sat = None
 
     @classmethod
     def from_centers(cls, centers, size: float) -> 'VoxelGrid':
@@ -111,9 +114,11 @@ class VoxelGrid:
         For a grid of ``spacing`` (a whole multiple m of the voxel size) through ``point``,
         every grid point lies at the same place relative to its lattice cell, so the cells
         that the capsule of a move ``offsets[k]`` (in grid cells) touches are the same cells
-        relative to the start's cell.  Returns ``(ptr, cells, base, m)``: move k touches the
-        cells ``base + m * grid_index + cells[ptr[k]:ptr[k + 1]]``; or None when the grid is
-        not aligned.  A move is free iff none of its cells is occupied.
+        relative to the start's cell.  Returns ``(ptr, cells, boxes, base, m, sat)``: move k
+        touches the cells ``base + m * grid_index + cells[ptr[k]:ptr[k + 1]]``, all inside
+        the box ``boxes[k]`` (lo, hi); ``sat`` is the bitmap's summed-volume table; or None
+        when the grid is not aligned.  A move is free iff none of its cells is occupied.
+        The cells are kept per grid phase, spacing and radius.
         """
         ratio = float(spacing) / self.size
         m = int(round(ratio))
@@ -122,18 +127,37 @@ class VoxelGrid:
         point = np.asarray(point, dtype=float)
         base = np.round((point - self.origin) / self.size).astype(np.int64)
         offsets = np.asarray(offsets, dtype=np.int64).reshape(-1, 3)
-        ptr = [0]
-        cells = []
-        for off in offsets:
-            end = point + spacing * off
-            lo = np.minimum(point, end) - radius
-            hi = np.maximum(point, end) + radius
-            c0 = np.ceil((lo - self.origin) / self.size - 0.5 - 1e-9).astype(np.int64)
-            c1 = np.floor((hi - self.origin) / self.size + 0.5 + 1e-9).astype(np.int64)
-            got = _cells_touched(point, end, float(radius), self.origin, self.size, c0, c1)
-            cells.append(got - base)
-            ptr.append(ptr[-1] + len(got))
-        return (np.array(ptr, dtype=np.int64), np.vstack(cells).astype(np.int64), base, m)
+        # the cells relative to the start's depend only on where a grid point lies in its cell
+        phase = tuple(np.round((point - self.origin) / self.size - base, 9).tolist())
+        key = (phase, float(spacing), float(radius), offsets.tobytes())
+        got = self._stencils.get(key)
+        if got is None:
+            ref = self.origin + self.size * (base + np.asarray(phase))
+            ptr, cells, boxes = [0], [], []
+            for off in offsets:
+                end = ref + spacing * off
+                lo = np.minimum(ref, end) - radius
+                hi = np.maximum(ref, end) + radius
+                c0 = np.ceil((lo - self.origin) / self.size - 0.5 - 1e-9).astype(np.int64)
+                c1 = np.floor((hi - self.origin) / self.size + 0.5 + 1e-9).astype(np.int64)
+                touched = _cells_touched(ref, end, float(radius), self.origin, self.size,
+                                         c0, c1) - base
+                cells.append(touched)
+                ptr.append(ptr[-1] + len(touched))
+                boxes.append(np.concatenate([touched.min(axis=0), touched.max(axis=0)])
+                             if len(touched) else np.array([1, 1, 1, 0, 0, 0]))
+            got = (np.array(ptr, dtype=np.int64), np.vstack(cells).astype(np.int64),
+                   np.array(boxes, dtype=np.int64))
+            self._stencils[key] = got
+        return got[0], got[1], got[2], base, m, self.summed()
+
+    def summed(self) -> np.ndarray:
+        """Return the summed-volume table of the bitmap, shape (nx + 1, ny + 1, nz + 1)."""
+        if self._sat is None:
+            sat = np.zeros(tuple(s + 1 for s in self.occ.shape), dtype=np.int32)
+            sat[1:, 1:, 1:] = self.occ.astype(np.int32).cumsum(0).cumsum(1).cumsum(2)
+            self._sat = sat
+        return self._sat
 
     def segments_free(self, p0, p1, radius: float) -> np.ndarray:
         """Return, per segment p0[i]-p1[i] [m], whether its capsule of ``radius`` is free."""
@@ -309,10 +333,23 @@ def _cells_touched(a, f, r, origin, e, c0, c1):
 
 
 @njit(cache=True)
-def stencil_hits(i, j, k, move, ptr, cells, base, m, occ):
+def stencil_hits(i, j, k, move, ptr, cells, boxes, base, m, sat, occ):
     """Whether grid move ``move`` from grid index (i, j, k) touches an occupied cell."""
     nx, ny, nz = occ.shape
     ci, cj, ck = base[0] + m * i, base[1] + m * j, base[2] + m * k
+    # no occupied cell in the move's box (summed-volume table): free, without the cells
+    a0 = min(max(ci + boxes[move, 0], 0), nx)
+    a1 = min(max(cj + boxes[move, 1], 0), ny)
+    a2 = min(max(ck + boxes[move, 2], 0), nz)
+    b0 = min(max(ci + boxes[move, 3] + 1, 0), nx)
+    b1 = min(max(cj + boxes[move, 4] + 1, 0), ny)
+    b2 = min(max(ck + boxes[move, 5] + 1, 0), nz)
+    if b0 <= a0 or b1 <= a1 or b2 <= a2:
+        return False
+    total = (sat[b0, b1, b2] - sat[a0, b1, b2] - sat[b0, a1, b2] - sat[b0, b1, a2]
+             + sat[a0, a1, b2] + sat[a0, b1, a2] + sat[b0, a1, a2] - sat[a0, a1, a2])
+    if total == 0:
+        return False
     for t in range(ptr[move], ptr[move + 1]):
         a, b, c = ci + cells[t, 0], cj + cells[t, 1], ck + cells[t, 2]
         if 0 <= a < nx and 0 <= b < ny and 0 <= c < nz and occ[a, b, c]:

@@ -23,7 +23,7 @@ and a point is free when z >= h(x, y), so the ground itself is walkable.
 Every error is a :class:`WorldError` whose message names the file and the field.
 """
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 import math
 from pathlib import Path
 from typing import Optional, Tuple, Union
@@ -279,7 +279,7 @@ def _parse_obstacle(rd: _Reader, o, where: str) -> Obstacle:
     return Voxels(centers=pts, size=size)
 
 
-MAP_SUFFIXES = ('.3dmap',)                     # voxel map files read by core.mapfiles
+MAP_SUFFIXES = ('.3dmap', '.bt', '.ot')        # voxel map files read by core.mapfiles
 WORLD_SUFFIXES = ('.yaml', '.yml') + MAP_SUFFIXES
 
 
@@ -290,9 +290,13 @@ def world_file_path(name: str) -> Path:
     return bundled_world_path(name)
 
 
-def load_world(path) -> WorldSpec:
+def load_world(path, *, unknown_is_occupied: bool = False, **overrides) -> WorldSpec:
     """
-    Read and validate a world file: world YAML (safe loader only) or a ``.3dmap``.
+    Read and validate a world file: world YAML (safe loader only), a ``.3dmap``, an OctoMap.
+
+    ``overrides`` (``resolution``, ``robot_radius``, ``bounds_min``, ``bounds_max``) replace
+    the file's values (:func:`with_overrides`); ``unknown_is_occupied`` applies to OctoMap
+    files (``.bt``, ``.ot``), whose unknown space is free otherwise.
 
     Raises
     ------
@@ -301,9 +305,13 @@ def load_world(path) -> WorldSpec:
 
     """
     path = Path(path)
+    if path.suffix.lower() in ('.bt', '.ot'):
+        from .mapfiles import load_octomap
+        spec = load_octomap(path, unknown_is_occupied=unknown_is_occupied)
+        return with_overrides(spec, **overrides)
     if path.suffix.lower() in MAP_SUFFIXES:
         from .mapfiles import load_3dmap
-        return load_3dmap(path)
+        return with_overrides(load_3dmap(path), **overrides)
     try:
         text = path.read_text(encoding='utf-8')
     except OSError as exc:
@@ -312,7 +320,40 @@ def load_world(path) -> WorldSpec:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         raise WorldError(f'{path}: not valid YAML: {exc}') from exc
-    return parse_world(data, source=str(path))
+    return with_overrides(parse_world(data, source=str(path)), **overrides)
+
+
+def with_overrides(spec: WorldSpec, *, resolution=None, robot_radius=None, bounds_min=None,
+                   bounds_max=None) -> WorldSpec:
+    """
+    Return ``spec`` with the planning resolution, robot radius or bounds replaced.
+
+    The command line's ``--resolution``, ``--robot-radius``, ``--bounds-min`` and
+    ``--bounds-max`` (and the node's parameters for map files) override the file's values;
+    the result is validated like a world file, errors naming the source and the field.
+    """
+    rd = _Reader(spec.source)
+    changes = {}
+    if resolution is not None:
+        changes['resolution'] = rd.number(resolution, 'resolution', positive=True)
+    if robot_radius is not None:
+        changes['robot_radius'] = rd.number(robot_radius, 'robot_radius', non_negative=True)
+    if bounds_min is not None:
+        changes['bounds_min'] = rd.vector(list(bounds_min), 'bounds.min', 3)
+    if bounds_max is not None:
+        changes['bounds_max'] = rd.vector(list(bounds_max), 'bounds.max', 3)
+    if not changes:
+        return spec
+    out = replace(spec, **changes)
+    for a in range(3):
+        if out.bounds_max[a] <= out.bounds_min[a]:
+            rd.fail(f'bounds.max[{a}]', f'must be > bounds.min[{a}] ({out.bounds_min[a]}), '
+                                        f'got {out.bounds_max[a]}')
+    for key in ('start', 'goal'):
+        p = getattr(out, key)
+        if p is not None and not out.contains(p):
+            out = replace(out, **{key: None})       # the file's own start/goal fell outside
+    return out
 
 
 def bundled_world_path(name: str = 'paper_terrain') -> Path:

@@ -204,11 +204,16 @@ def check_message(node, kind, msg):
                         'occupancy_grid': (node._on_map, _expect_grid)}[kind]
     errors = node.internal_errors
     before = node._world
+    topics, markers = dict(node._topic_obstacles), dict(node._marker_obstacles)
     accepted = expect(node, msg)
     callback(msg)
     assert node.internal_errors == errors, 'an exception escaped to the callback guard'
     if accepted:
-        assert node._world is not before and node._world[1] == before[1] + 1
+        if node._world is before:
+            # a message equal to what the world holds (or deletes of nothing) changes nothing
+            assert node._topic_obstacles == topics and node._marker_obstacles == markers
+            return 'accepted, no change'
+        assert node._world[1] == before[1] + 1
         return 'accepted'
     assert node._world is before, 'a rejected message changed the world'
     return 'rejected'

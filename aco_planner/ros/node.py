@@ -60,7 +60,7 @@ _STATUS_CODE = {PlanStatus.EXACT: 'NONE', PlanStatus.TIMEOUT: 'TIMEOUT',
 # parameters whose change rebuilds the world from its source
 _WORLD_PARAMS = {'frame_id', 'world_file', 'bounds_min', 'bounds_max', 'resolution',
                  'robot_radius', 'cell_size', 'map_height', 'map_occupied_threshold',
-                 'map_unknown_is_occupied', 'max_grid_points'}
+                 'map_unknown_is_occupied', 'max_grid_points', 'octomap_unknown_is_occupied'}
 
 
 def _descriptor(name, default, description, meta):
@@ -98,6 +98,24 @@ def _coerce(default, value):
 
 def _stamp(t) -> str:
     return f'{t.sec}.{t.nanosec:09d}'
+
+
+def _changed_cells(before, after):
+    """Return the centres of the cells in one of two voxel worlds but not both, or None."""
+    if not before or not after or len(before) != 1 or len(after) != 1:
+        return None
+    a, b = before[0], after[0]
+    if a.size != b.size:
+        return None
+    ka = np.round(a.centers / a.size).astype(np.int64)
+    kb = np.round(b.centers / b.size).astype(np.int64)
+    if not (np.allclose(ka * a.size, a.centers, atol=1e-3 * a.size)
+            and np.allclose(kb * b.size, b.centers, atol=1e-3 * b.size)):
+        return None
+    va = np.unique(ka.view([('', ka.dtype)] * 3))
+    vb = np.unique(kb.view([('', kb.dtype)] * 3))
+    diff = np.setxor1d(va, vb, assume_unique=True)
+    return diff.view(np.int64).reshape(-1, 3) * a.size
 
 
 def _xyz(p) -> str:
@@ -180,6 +198,7 @@ class AcoPlannerNode(Node):
         self._cancel = threading.Event()          # set at shutdown: running plans stop
         self._marker_obstacles = {}               # (ns, id) -> obstacles
         self._planner = None                      # (revision, Planner)
+        self._delta = None                        # (revision, previous Planner, changed cells)
         self._goal = None                         # PoseStamped of goal_pose
         self._start_pose = None
         self._timer_state = None                  # (goal key, start key, revision)
@@ -330,7 +349,12 @@ class AcoPlannerNode(Node):
     def _load_world_file(self, ncfg) -> WorldSpec:
         name = ncfg.world_file
         path = world_file_path(name)
-        spec = load_world(path)
+        if path.suffix.lower() in ('.bt', '.ot'):
+            # an OctoMap holds cells, not a plan's settings: those come from the parameters
+            spec = load_world(path, resolution=ncfg.resolution, robot_radius=ncfg.robot_radius,
+                              unknown_is_occupied=ncfg.octomap_unknown_is_occupied)
+        else:
+            spec = load_world(path)
         if spec.frame_id != ncfg.frame_id:
             raise WorldError(f"{path}: field 'frame_id': {spec.frame_id!r} is not the "
                              f"node's frame_id {ncfg.frame_id!r}")
@@ -342,7 +366,7 @@ class AcoPlannerNode(Node):
                          resolution=n.resolution, robot_radius=n.robot_radius,
                          frame_id=n.frame_id, obstacles=tuple(obstacles), source='topics')
 
-    def _set_world(self, spec: WorldSpec, source: str, stamp: str = ''):
+    def _set_world(self, spec: WorldSpec, source: str, stamp: str = '', changed=None):
         planner = None
         if source == 'file':
             # loaded once: build the collision world and Allowed sets now, not on the first
@@ -354,18 +378,29 @@ class AcoPlannerNode(Node):
         with self._state_lock:
             self._revision += 1
             self._world = (spec, self._revision, source, stamp)
+            # cells that differ from the previous world: its planner's unaffected graphs are
+            # taken over by the next one (see _planner_for)
+            previous = self._planner
+            self._delta = (None if changed is None or previous is None else
+                           (self._revision, previous[1], changed))
             if planner is not None:
                 self._planner = (self._revision, planner)
-        self.get_logger().info(f'world revision {self._revision} from {source}: '
+        revision = self._revision
+        self.get_logger().info(f'world revision {revision} from {source}: '
                                f'{len(spec.obstacles)} obstacle entries')
         if self.node_cfg.publish_markers:
-            self._publish_markers(spec)
+            # from the publisher thread, so that a big world is taken in without waiting for
+            # its markers; a world replaced before its turn publishes none
+            def publish_world_markers():
+                if self.world_revision == revision:
+                    self._publish_markers(spec)
+            self._outbox.put(publish_world_markers)
 
-    def _rebuild_topic_world(self, source, stamp=None):
+    def _rebuild_topic_world(self, source, stamp=None, changed=None):
         if stamp is not None:
             self._topic_stamps[source] = stamp
         self._set_world(self._topic_spec(self._topic_obstacles.get(source, [])), source,
-                        self._topic_stamps.get(source, ''))
+                        self._topic_stamps.get(source, ''), changed)
 
     def _drop(self, topic, why):
         self.get_logger().warning(f'{topic}: message dropped, world unchanged '
@@ -389,8 +424,14 @@ class AcoPlannerNode(Node):
             self.get_logger().info(f'occupied_cells: {int((~inside).sum())} points outside '
                                    'the planning volume ignored')
         obstacles = [Voxels(centers=pts[inside], size=float(size))] if inside.any() else []
+        previous = self._topic_obstacles.get('occupied_cells')
+        if self.world_source == 'occupied_cells' and previous == obstacles:
+            self.get_logger().debug('occupied_cells: the same cells again, world unchanged')
+            return
         self._topic_obstacles['occupied_cells'] = obstacles
-        self._rebuild_topic_world('occupied_cells', _stamp(msg.header.stamp))
+        changed = _changed_cells(previous, obstacles) if self.world_source == \
+            'occupied_cells' else None
+        self._rebuild_topic_world('occupied_cells', _stamp(msg.header.stamp), changed)
 
     @_guarded
     def _on_markers(self, msg: MarkerArray):
@@ -408,6 +449,10 @@ class AcoPlannerNode(Node):
                     self.get_logger().debug(f'obstacles: DELETE of unknown marker {op[1]}')
             else:
                 state[op[1]] = op[2]
+        if state == self._marker_obstacles:
+            # empty, or deletes of markers that do not exist, or the same markers again
+            self.get_logger().debug('obstacles: no change, world unchanged')
+            return
         self._marker_obstacles = state
         self._topic_obstacles['obstacles'] = [o for obs in state.values() for o in obs]
         self._rebuild_topic_world('obstacles', _stamp(msg.markers[0].header.stamp)
@@ -524,6 +569,11 @@ class AcoPlannerNode(Node):
         if cached is not None and cached[0] == revision:
             return cached[1]
         planner = Planner(spec, self.planner_cfg, precompute=False)
+        delta = self._delta
+        if delta is not None and delta[0] == revision:
+            kept = planner.adopt(delta[1], delta[2])
+            self.get_logger().debug(f'world revision {revision}: {len(delta[2])} cells changed, '
+                                    f'{kept} cached graph(s) kept')
         self._planner = (revision, planner)
         return planner
 
@@ -560,7 +610,9 @@ class AcoPlannerNode(Node):
         elif result.status is PlanStatus.TIMEOUT and result.ok:
             level, message = DiagnosticStatus.WARN, (
                 f'TIMEOUT: best path so far {result.length:.3f} m after '
-                f'{result.iterations} iterations')
+                f'{result.iterations} iterations' if result.path_source == 'aco' else
+                f'TIMEOUT before any ant reached the goal: sent the exact optimum of the '
+                f'graph, {result.length:.3f} m')
         else:
             level, message = DiagnosticStatus.ERROR, f'{code}: {result.error}'
             self.get_logger().warning(f'plan failed: {message}')
@@ -577,7 +629,8 @@ class AcoPlannerNode(Node):
             'start': _xyz(start), 'goal': _xyz(goal), 'layering': result.layering,
             'region': ('' if result.region is None else
                        f'{_xyz(result.region[0])}..{_xyz(result.region[1])}'),
-            'region_points': result.region_points,
+            'region_points': result.region_points, 'path_source': result.path_source,
+            'build_ms': 1e3 * result.phase_times_s.get('build', 0.0),
         }
         markers = self.node_cfg.publish_markers
 

@@ -1,0 +1,189 @@
+"""
+``python -m aco_planner building``: a synthetic building scan, and how fast the planner takes it.
+
+The scan: a 12.8 x 14 x 3.4 m storey of four rooms, as an OctoMap of 5 cm cells would hold
+it after a scanner went through the rooms: the floor, the ceiling (a tenth of it seen), the
+inner faces of the outer walls, two inner walls 0.1 m thick with two doors (0.9 x 2.1 m)
+each, and furniture (a table and a shelf per room) as surfaces; about 230,000 occupied cells,
+the free space of the rooms known as free.  It is written as ``building.bt`` (free cells
+included, so that ``--unknown-is-occupied`` has a meaning).
+
+Then it measures, with the planning resolution 0.2 m and the robot radius 0.2 m, between a
+point of one room and a point of the diagonally opposite one (10.97 m apart):
+
+* ``plan --world building.bt`` in a fresh process: the wall time of the whole command, and the
+  load and plan times it reports;
+* the node, in process, fed the cells as a ``PointCloud2`` on ``occupied_cells``: the time
+  from the cloud's callback to the first GetPlan answer, then the time a second cloud with
+  1 % of the cells changed (moved furniture) takes to be taken in.
+"""
+
+import argparse
+import json
+from pathlib import Path
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+CELL = 0.05                                        # [m] OctoMap resolution
+SIZE = (12.8, 14.0, 3.4)                           # [m]
+START = (2.0, 2.0, 1.0)
+GOAL = (10.0, 9.5, 1.2)
+RESOLUTION, RADIUS = 0.2, 0.2                      # [m] planning grid, robot
+
+
+def _box_surface(lo, hi):
+    """Return the cell indices on the surface of the index box lo..hi (inclusive)."""
+    g = np.indices(np.asarray(hi) - lo + 1).reshape(3, -1).T + lo
+    on = np.any((g == lo) | (g == hi), axis=1)
+    return g[on]
+
+
+def building_cells(seed: int = 0):
+    """Return (occupied cell centres, free cell centres) [m] of the synthetic scan."""
+    rng = np.random.default_rng(seed)
+    n = np.round(np.asarray(SIZE) / CELL).astype(int)             # 256 x 280 x 68
+    occ = np.zeros(n, dtype=bool)
+    occ[:, :, 0] = True                                            # floor
+    occ[:, :, -1] = rng.random((n[0], n[1])) < 0.1                 # ceiling, a tenth seen
+    for face in (np.s_[0, :, 1:-1], np.s_[-1, :, 1:-1], np.s_[:, 0, 1:-1], np.s_[:, -1, 1:-1]):
+        occ[face] = True                                           # outer walls, inner faces
+    xi, yj = n[0] // 2, int(round(7.0 / CELL))                     # inner walls at x 6.4, y 7
+    occ[xi - 1:xi + 1, 1:-1, 1:-1] = True
+    occ[1:-1, yj - 1:yj + 1, 1:-1] = True
+    door_h = int(round(2.1 / CELL))
+    for a, b in ((3.0, 3.9), (10.0, 10.9)):                        # doors in the x = 6.4 wall
+        occ[xi - 1:xi + 1, int(a / CELL):int(b / CELL), 1:door_h] = False
+    for a, b in ((2.5, 3.4), (9.0, 9.9)):                          # doors in the y = 7 wall
+        occ[int(a / CELL):int(b / CELL), yj - 1:yj + 1, 1:door_h] = False
+    rooms = [(0.3, 0.3), (6.7, 0.3), (0.3, 7.3), (6.7, 7.3)]
+    for ox, oy in rooms:                                           # a table and a shelf
+        for lo, hi in (((ox + 2.6, oy + 3.6, 0.05), (ox + 4.2, oy + 4.4, 0.75)),
+                       ((ox + 0.1, oy + 5.0, 0.05), (ox + 0.5, oy + 6.2, 1.8))):
+            a = np.round(np.asarray(lo) / CELL).astype(int)
+            b = np.round(np.asarray(hi) / CELL).astype(int)
+            s = _box_surface(a, b)
+            occ[tuple(s.T)] = True
+    idx = np.argwhere(occ)
+    inside = np.zeros_like(occ)
+    inside[1:-1, 1:-1, 1:-1] = True
+    free = np.argwhere(inside & ~occ)
+    return (idx + 0.5) * CELL, (free + 0.5) * CELL
+
+
+def moved_furniture(cells, seed: int = 1, share: float = 0.01):
+    """Return ``cells`` with about ``share`` of them changed: some dropped, as many added."""
+    rng = np.random.default_rng(seed)
+    k = int(share * len(cells) / 2)
+    keep = np.ones(len(cells), dtype=bool)
+    keep[rng.choice(len(cells), k, replace=False)] = False
+    # a new box of about k surface cells in the first room
+    side = max(int(np.sqrt(k / 6)), 2)
+    lo = np.array([180, 60, 1])                    # in the second room, on its floor
+    new = (_box_surface(lo, lo + side) + 0.5) * CELL
+    return np.vstack([cells[keep], new[:k]])
+
+
+def _fresh_plan(bt: Path):
+    cmd = [sys.executable, '-m', 'aco_planner', 'plan', '--world', str(bt), '--resolution',
+           str(RESOLUTION), '--robot-radius', str(RADIUS), '--start', *map(str, START),
+           '--goal', *map(str, GOAL), '--json']
+    t0 = time.perf_counter()
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=600,
+                         cwd=str(Path(__file__).resolve().parents[2]))
+    wall = time.perf_counter() - t0
+    res = json.loads(out.stdout)
+    return wall, res
+
+
+def _node_times(cells):
+    """Feed the node the cells as a cloud, plan, then a changed cloud; return the times."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.parameter import Parameter
+    from nav_msgs.srv import GetPlan
+    from ..ros.conversions import points_to_cloud
+    from ..ros.node import AcoPlannerNode
+    from ..ros.ros_client import use_ros_env
+    use_ros_env()
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        node = AcoPlannerNode(context=ctx, parameter_overrides=[
+            Parameter('world_file', value=''), Parameter('replan_period', value=0.0),
+            Parameter('bounds_min', value=[0.0, 0.0, 0.0]),
+            Parameter('bounds_max', value=list(SIZE)),
+            Parameter('resolution', value=RESOLUTION), Parameter('robot_radius', value=RADIUS),
+            Parameter('cell_size', value=CELL)])
+        first = points_to_cloud(cells, 'map')
+        second = points_to_cloud(moved_furniture(cells), 'map')
+        req = GetPlan.Request()
+        req.start.header.frame_id = req.goal.header.frame_id = 'map'
+        (req.start.pose.position.x, req.start.pose.position.y,
+         req.start.pose.position.z) = START
+        req.goal.pose.position.x, req.goal.pose.position.y, req.goal.pose.position.z = GOAL
+        req.goal.pose.orientation.w = 1.0
+        t0 = time.perf_counter()
+        node._on_cloud(first)
+        taken = time.perf_counter() - t0
+        res = node._on_make_plan(req, GetPlan.Response())
+        answered = time.perf_counter() - t0
+        rev = node.world_revision
+        t1 = time.perf_counter()
+        node._on_cloud(second)
+        second_taken = time.perf_counter() - t1
+        assert node.world_revision == rev + 1
+        res2 = node._on_make_plan(req, GetPlan.Response())
+        replanned = time.perf_counter() - t1
+        node.flush()
+        node.destroy_node()
+        return {'first_cloud_taken_s': taken, 'first_answer_s': answered,
+                'first_poses': len(res.plan.poses), 'second_cloud_taken_s': second_taken,
+                'second_answer_s': replanned, 'second_poses': len(res2.plan.poses)}
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
+def main(argv=None) -> int:
+    """Entry point of ``python -m aco_planner building``."""
+    parser = argparse.ArgumentParser(prog='aco_planner building',
+                                     description=__doc__.split('\n\n')[0].strip())
+    parser.add_argument('--out', default='out/building', help='output directory')
+    parser.add_argument('--seed', type=int, default=0)
+    parser.add_argument('--no-node', action='store_true', help='skip the node measurement')
+    parser.add_argument('--json', action='store_true', help='print the figures as JSON')
+    args = parser.parse_args(argv)
+    from ..core.mapfiles import save_octomap
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    cells, free = building_cells(args.seed)
+    bt = out / 'building.bt'
+    save_octomap(cells, CELL, bt, free=free)
+    wall, res = _fresh_plan(bt)
+    figures = {'occupied_cells': len(cells), 'bt_bytes': bt.stat().st_size,
+               'fresh_process_wall_s': wall, 'status': res['status'],
+               'length': res['length'], 'optimum': res['optimum'],
+               'layering': res['layering'], 'planning_time_s': res['planning_time_s'],
+               'phase_times_s': res['phase_times_s'], 'region_points': res['region_points']}
+    if not args.no_node:
+        figures.update(_node_times(cells))
+    (out / 'building.json').write_text(json.dumps(figures, indent=1))
+    if args.json:
+        print(json.dumps(figures))
+        return 0
+    print(f'synthetic scan: {len(cells)} occupied {CELL} m cells in {SIZE[0]} x {SIZE[1]} x '
+          f"{SIZE[2]} m, written as {bt} ({figures['bt_bytes']} bytes)")
+    print(f'plan --world {bt.name} --resolution {RESOLUTION} --robot-radius {RADIUS}, fresh '
+          f"process: {wall:.2f} s wall ({res['status']}, {res['layering']}, "
+          f"{res['length']:.3f} m, exact optimum {res['optimum']:.3f} m; planning "
+          f"{res['planning_time_s']:.2f} s of it)")
+    if not args.no_node:
+        print(f"node, cloud of {len(cells)} cells: taken in {figures['first_cloud_taken_s']:.3f}"
+              f" s, first GetPlan answered {figures['first_answer_s']:.3f} s after the cloud "
+              f"({figures['first_poses']} poses)")
+        print('second cloud, 1 % of the cells changed: taken in '
+              f"{figures['second_cloud_taken_s']:.3f} s, answered "
+              f"{figures['second_answer_s']:.3f} s after it")
+    return 0 if res['status'] in ('EXACT', 'TIMEOUT') and res['length'] else 1
