@@ -8,12 +8,14 @@ import pytest
 import skfuzzy as fuzz
 from skfuzzy import control as ctrl
 
+# Table 1 of the paper, one rule per cell: (NC set, d set, Q set)
 TABLE_1 = [('S', 'S', 'M'), ('M', 'S', 'M'), ('B', 'S', 'B'),
-           ('S', 'M', 'S'), ('M', 'M', 'S'), ('B', 'M', 'M')]
+           ('S', 'M', 'S'), ('M', 'M', 'S'), ('B', 'M', 'M'),
+           ('S', 'B', 'S'), ('M', 'B', 'S'), ('B', 'B', 'S')]
 
 
-def skfuzzy_reference(f: FuzzyQ):
-    """Build the same controller with scikit-fuzzy."""
+def skfuzzy_reference(f: FuzzyQ, merged_db=False):
+    """Build the same controller with scikit-fuzzy (or, for contrast, dB merged in one rule)."""
     nc = ctrl.Antecedent(np.linspace(0, f.nc_max, 2001), 'nc')
     d = ctrl.Antecedent(np.linspace(f.d_min, f.d_max, 2001), 'd')
     q = ctrl.Consequent(np.linspace(0, f.q_max, 4001), 'q')
@@ -23,8 +25,11 @@ def skfuzzy_reference(f: FuzzyQ):
         var['S'] = fuzz.trapmf(var.universe, [lo, lo, p0, p1])    # shoulder below P0
         var['M'] = fuzz.trimf(var.universe, [p0, p1, p2])
         var['B'] = fuzz.trapmf(var.universe, [p1, p2, hi, hi])    # shoulder above P2
-    rules = [ctrl.Rule(nc[a] & d[b], q[c]) for a, b, c in TABLE_1]
-    rules.append(ctrl.Rule(d['B'], q['S']))            # (NC any, dB) -> QS
+    rules = [ctrl.Rule(nc[a] & d[b], q[c]) for a, b, c in TABLE_1
+             if not (merged_db and b == 'B')]
+    if merged_db:
+        rules.append(ctrl.Rule(d['B'], q['S']))
+    assert len(rules) == (7 if merged_db else 9)
     return ctrl.ControlSystemSimulation(ctrl.ControlSystem(rules))
 
 
@@ -53,8 +58,9 @@ def test_values_by_hand():
     assert f(100, 20) == pytest.approx(25 / 3)
     # (NCS, dS) fires QM alone: the centroid of tri(0, 5, 10) is 5
     assert f(0, 20) == pytest.approx(5.0)
-    # dB fires QS alone whatever NC: the centroid of tri(0, 0, 5) is 5 / 3
-    assert f(37, 200) == pytest.approx(5 / 3)
+    # dB with an NC set fully true fires QS alone: the centroid of tri(0, 0, 5) is 5 / 3
+    for nc in (0, 50, 100):
+        assert f(nc, 200) == pytest.approx(5 / 3)
     # the paper's intent: Q grows with NC for short paths and falls with d late on
     assert f(10, 25) < f(90, 25)
     assert f(90, 25) > f(90, 120)
@@ -77,3 +83,25 @@ def test_memberships_partition_unity():
 def test_bad_breakpoints_are_refused(bad):
     with pytest.raises(ValueError, match='fuzzy_d_points'):
         FuzzyQ(d_points=bad)
+
+
+def test_nine_rules_not_one_merged_db_rule():
+    """
+    Table 1's three dB cells are three rules, not one ``d is B -> Q is S``.
+
+    At NC = 75 (NCM = NCB = 0.5) and d = 192 (dB about 0.91) the three rules fire QS at
+    min(0.5, 0.91) = 0.5, one merged rule would fire it at 0.91: Q differs by more than 0.3.
+    """
+    f = FuzzyQ(nc_max=100, d_min=20, d_max=200, q_max=10)
+    sim = skfuzzy_reference(f)
+    merged = skfuzzy_reference(f, merged_db=True)
+    got = {}
+    for name, s in (('nine', sim), ('merged', merged)):
+        s.input['nc'] = 75
+        s.input['d'] = 192
+        with warnings.catch_warnings():
+            warnings.simplefilter('ignore', DeprecationWarning)
+            s.compute()
+        got[name] = s.output['q']
+    assert f(75, 192) == pytest.approx(got['nine'], rel=1e-3)
+    assert abs(got['nine'] - got['merged']) > 0.3

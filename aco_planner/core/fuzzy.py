@@ -20,8 +20,11 @@ Rules (Table 1)::
         NCM   QM   QS   QS
         NCB   QB   QM   QS
 
-AND is min, implication min (clipping), aggregation max, defuzzification the centroid of the
-aggregate, computed exactly (the aggregate is piecewise linear).  The controller is
+Each of the nine cells is its own rule (``NC is X and d is Y -> Q is Z``); AND is min,
+implication min (clipping), aggregation max, defuzzification the centroid of the aggregate,
+computed exactly (the aggregate is piecewise linear).  (The three ``dB`` rules are not the
+same as one ``d is B -> Q is S``: under max-min, max_i min(mu_NCi, mu_dB) =
+min(max_i mu_NCi, mu_dB), which is below mu_dB wherever no NC set is fully true.)  The controller is
 built once and evaluated vectorised over all ants of an iteration.
 """
 
@@ -99,10 +102,9 @@ class FuzzyQ:
         mu_d = tri_memberships(d.ravel(), self.d_min, self.d_max, self.d_points)   # (N, 3)
         strength = np.zeros((nc.size, 3))     # firing strength of each output set
         for i in range(3):
-            for j in range(2):                # rows dS, dM of Table 1: min for AND
+            for j in range(3):                # the nine rules of Table 1: min for AND
                 o = RULES[i][j]
                 strength[:, o] = np.maximum(strength[:, o], np.minimum(mu_nc[:, i], mu_d[:, j]))
-        strength[:, 0] = np.maximum(strength[:, 0], mu_d[:, 2])   # (NC any, dB) -> QS
         q = self._centroid(strength)
         return q.reshape(nc.shape) if nc.shape else float(q[0])
 
