@@ -168,6 +168,8 @@ class NodeConfig:
     def __post_init__(self):
         """Validate every field, and the bounds as a box."""
         _validate(self)
+        if not self.frame_id.strip():
+            raise ValueError("frame_id must name a frame, got ''")
         for a in range(3):
             if not self.bounds_max[a] > self.bounds_min[a]:
                 raise ValueError(f'bounds_max[{a}] must be > bounds_min[{a}] '

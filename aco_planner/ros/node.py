@@ -61,6 +61,11 @@ _STATUS_CODE = {PlanStatus.EXACT: 'NONE', PlanStatus.TIMEOUT: 'TIMEOUT',
 _WORLD_PARAMS = {'frame_id', 'world_file', 'bounds_min', 'bounds_max', 'resolution',
                  'robot_radius', 'cell_size', 'map_height', 'map_occupied_threshold',
                  'map_unknown_is_occupied', 'max_grid_points', 'octomap_unknown_is_occupied'}
+# the parameters that each conversion reads (a change converts the last message again)
+_CLOUD_PARAMS = {'cell_size', 'resolution', 'bounds_min', 'bounds_max', 'robot_radius'}
+_MAP_PARAMS = {'map_height', 'map_occupied_threshold', 'map_unknown_is_occupied'}
+_SPEC_PARAMS = {'bounds_min', 'bounds_max', 'resolution', 'robot_radius'}  # every topic world
+_OCTOMAP_PARAMS = {'resolution', 'robot_radius', 'octomap_unknown_is_occupied'}
 
 
 def _descriptor(name, default, description, meta):
@@ -193,6 +198,7 @@ class AcoPlannerNode(Node):
         self._world = None                        # (WorldSpec, revision, source)
         self._revision = 0
         self._topic_obstacles = {}                # source -> obstacle list of that topic
+        self._topic_msgs = {}                     # source -> its last message, to convert again
         self._topic_stamps = {}                   # source -> header stamp of its message
         self.internal_errors = 0                  # exceptions caught at a callback's edge
         self._cancel = threading.Event()          # set at shutdown: running plans stop
@@ -305,25 +311,100 @@ class AcoPlannerNode(Node):
         except (ValueError, TypeError) as exc:
             self.get_logger().warning(f'parameter change refused: {exc}')
             return SetParametersResult(successful=False, reason=str(exc))
-        reload_file = ('world_file' in changes or 'frame_id' in changes) and ncfg.world_file
-        if reload_file or (self.world_source == 'file' and changes.keys() & _WORLD_PARAMS):
-            try:
-                spec = self._load_world_file(ncfg) if ncfg.world_file else None
-            except WorldError as exc:
-                return SetParametersResult(successful=False, reason=str(exc))
-        else:
-            spec = None
+        changed = {k for k, v in changes.items()
+                   if v != getattr(self.node_cfg if self._names[k][0] is NodeConfig
+                                   else self.planner_cfg, k)}
+        try:
+            action = self._world_action(changed, ncfg)
+        except (WorldError, conv.ConversionError) as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
         old_period = self.node_cfg.replan_period
         self.planner_cfg, self.node_cfg = pcfg, ncfg
-        if spec is not None:
-            self._set_world(spec, 'file')
-        elif changes.keys() & _WORLD_PARAMS and self.world_source not in ('file', 'none'):
-            self._rebuild_topic_world(self.world_source)
-        if 'max_grid_points' in changes:
+        action()
+        if 'max_grid_points' in changed:
             self._planner = None
         if ncfg.replan_period != old_period:
             self._make_timer()
         return SetParametersResult(successful=True)
+
+    def _world_action(self, changed, ncfg):
+        """
+        Decide what a parameter change does to the world; return it as a function to run.
+
+        Validates against the source in use only, and raises (WorldError, ConversionError)
+        to refuse the change.  A change that does not apply to the world in use is a warning
+        that names the source whose values win, and changes nothing.
+        """
+        source = self.world_source
+        nothing = (lambda: None)
+        if 'frame_id' in changed:
+            # topic worlds arrived in the old frame: they are dropped, not reinterpreted
+            if source not in ('file', 'none') or self._topic_msgs:
+                self.get_logger().warning(
+                    f'frame_id {self.node_cfg.frame_id!r} -> {ncfg.frame_id!r}: the world from '
+                    f'{source} is in the old frame and is dropped')
+            spec = self._load_world_file(ncfg) if ncfg.world_file and source in (
+                'file', 'none') else None
+
+            def new_frame():
+                self._topic_obstacles.clear()
+                self._topic_msgs.clear()
+                self._marker_obstacles = {}
+                self._replace_world(spec)
+            return new_frame
+        if 'world_file' in changed:
+            if source not in ('file', 'none'):
+                self.get_logger().info(f'world_file {ncfg.world_file!r} set; the world from '
+                                       f'{source} stays in use until the file is loaded')
+            if not ncfg.world_file:
+                if source != 'file':
+                    return nothing
+                return lambda: self._replace_world(None)
+            spec = self._load_world_file(ncfg)
+            return lambda: self._set_world(spec, 'file')
+        world_params = changed & _WORLD_PARAMS - {'max_grid_points'}
+        if not world_params:
+            return nothing
+        if source == 'file':
+            name = str(world_file_path(ncfg.world_file))
+            if name.lower().endswith(('.bt', '.ot')) and world_params & _OCTOMAP_PARAMS:
+                spec = self._load_world_file(ncfg)
+                return lambda: self._set_world(spec, 'file')
+            self.get_logger().warning(
+                f'{", ".join(sorted(world_params))}: the world in use comes from the file '
+                f'{name}, whose own values win; the parameter applies to topic worlds'
+                + (' and OctoMap files' if not name.endswith(('.bt', '.ot')) else ''))
+            return nothing
+        if source == 'none':
+            return nothing
+        # a topic world: convert its last message again with the new settings, then rebuild
+        msg = self._topic_msgs.get(source)
+        if source == 'occupied_cells' and msg is not None and world_params & _CLOUD_PARAMS:
+            obstacles = self._cloud_obstacles(msg, ncfg)
+        elif source == 'map' and msg is not None and world_params & _MAP_PARAMS:
+            obstacles = self._map_obstacles(msg, ncfg)
+        else:
+            obstacles = None
+        if obstacles is None and not world_params & _SPEC_PARAMS:
+            return nothing
+
+        def rebuild():
+            if obstacles is not None:
+                self._topic_obstacles[source] = obstacles
+            self._rebuild_topic_world(source)
+        return rebuild
+
+    def _replace_world(self, spec):
+        """Use the file world ``spec``, or no world (None): plans answer 'no world'."""
+        if spec is not None:
+            return self._set_world(spec, 'file')
+        with self._state_lock:
+            self._revision += 1
+            self._world = None
+            self._planner = None
+            self._delta = None
+        self.get_logger().info(f'world revision {self._revision}: no world until a world '
+                               'topic delivers one')
 
     def _make_timer(self):
         if self._timer is not None:
@@ -406,16 +487,11 @@ class AcoPlannerNode(Node):
         self.get_logger().warning(f'{topic}: message dropped, world unchanged '
                                   f'(revision {self.world_revision}): {why}')
 
-    @_guarded
-    def _on_cloud(self, msg: PointCloud2):
-        try:
-            if msg.header.frame_id != self.node_cfg.frame_id:
-                raise conv.ConversionError(f'frame {msg.header.frame_id!r} is not '
-                                           f'{self.node_cfg.frame_id!r}')
-            pts = conv.cloud_to_points(msg, self.node_cfg.max_points_per_cloud)
-        except conv.ConversionError as exc:
-            return self._drop('occupied_cells', exc)
-        n = self.node_cfg
+    def _cloud_obstacles(self, msg: PointCloud2, n: NodeConfig):
+        """Convert an occupied_cells cloud with the node settings ``n`` (ConversionError)."""
+        if msg.header.frame_id != n.frame_id:
+            raise conv.ConversionError(f'frame {msg.header.frame_id!r} is not {n.frame_id!r}')
+        pts = conv.cloud_to_points(msg, n.max_points_per_cloud)
         size = n.cell_size or n.resolution
         lo = np.asarray(n.bounds_min) - size - n.robot_radius
         hi = np.asarray(n.bounds_max) + size + n.robot_radius
@@ -423,15 +499,32 @@ class AcoPlannerNode(Node):
         if not inside.all():
             self.get_logger().info(f'occupied_cells: {int((~inside).sum())} points outside '
                                    'the planning volume ignored')
-        obstacles = [Voxels(centers=pts[inside], size=float(size))] if inside.any() else []
-        previous = self._topic_obstacles.get('occupied_cells')
-        if self.world_source == 'occupied_cells' and previous == obstacles:
-            self.get_logger().debug('occupied_cells: the same cells again, world unchanged')
+        return [Voxels(centers=pts[inside], size=float(size))] if inside.any() else []
+
+    def _map_obstacles(self, msg: OccupancyGrid, n: NodeConfig):
+        """Convert a map with the node settings ``n`` (ConversionError)."""
+        return conv.grid_to_obstacles(msg, n.frame_id, n.map_height, n.map_occupied_threshold,
+                                      n.map_unknown_is_occupied)
+
+    def _take_topic_world(self, source, msg, obstacles, stamp):
+        """Use a converted world message, unless it equals the world in use."""
+        previous = self._topic_obstacles.get(source)
+        self._topic_msgs[source] = msg
+        if self.world_source == source and previous == obstacles:
+            self.get_logger().debug(f'{source}: the same world again, unchanged')
             return
-        self._topic_obstacles['occupied_cells'] = obstacles
-        changed = _changed_cells(previous, obstacles) if self.world_source == \
-            'occupied_cells' else None
-        self._rebuild_topic_world('occupied_cells', _stamp(msg.header.stamp), changed)
+        self._topic_obstacles[source] = obstacles
+        changed = (_changed_cells(previous, obstacles) if self.world_source == source
+                   else None)
+        self._rebuild_topic_world(source, stamp, changed)
+
+    @_guarded
+    def _on_cloud(self, msg: PointCloud2):
+        try:
+            obstacles = self._cloud_obstacles(msg, self.node_cfg)
+        except conv.ConversionError as exc:
+            return self._drop('occupied_cells', exc)
+        self._take_topic_world('occupied_cells', msg, obstacles, _stamp(msg.header.stamp))
 
     @_guarded
     def _on_markers(self, msg: MarkerArray):
@@ -449,25 +542,23 @@ class AcoPlannerNode(Node):
                     self.get_logger().debug(f'obstacles: DELETE of unknown marker {op[1]}')
             else:
                 state[op[1]] = op[2]
-        if state == self._marker_obstacles:
+        if state == self._marker_obstacles and (self.world_source == 'obstacles' or not state):
             # empty, or deletes of markers that do not exist, or the same markers again
             self.get_logger().debug('obstacles: no change, world unchanged')
             return
         self._marker_obstacles = state
+        self._topic_msgs['obstacles'] = msg
         self._topic_obstacles['obstacles'] = [o for obs in state.values() for o in obs]
         self._rebuild_topic_world('obstacles', _stamp(msg.markers[0].header.stamp)
                                   if msg.markers else '')
 
     @_guarded
     def _on_map(self, msg: OccupancyGrid):
-        n = self.node_cfg
         try:
-            boxes = conv.grid_to_obstacles(msg, n.frame_id, n.map_height,
-                                           n.map_occupied_threshold, n.map_unknown_is_occupied)
+            boxes = self._map_obstacles(msg, self.node_cfg)
         except conv.ConversionError as exc:
             return self._drop('map', exc)
-        self._topic_obstacles['map'] = boxes
-        self._rebuild_topic_world('map', _stamp(msg.header.stamp))
+        self._take_topic_world('map', msg, boxes, _stamp(msg.header.stamp))
 
     @_guarded
     def _on_goal(self, msg: PoseStamped):
