@@ -125,10 +125,11 @@ class VoxelGrid:
         if m < 1 or abs(ratio - m) > 1e-9 * max(ratio, 1.0):
             return None
         point = np.asarray(point, dtype=float)
-        base = np.round((point - self.origin) / self.size).astype(np.int64)
+        rel = (point - self.origin) / self.size
+        base = np.floor(rel + 1e-6).astype(np.int64)
         offsets = np.asarray(offsets, dtype=np.int64).reshape(-1, 3)
         # the cells relative to the start's depend only on where a grid point lies in its cell
-        phase = tuple(np.round((point - self.origin) / self.size - base, 9).tolist())
+        phase = tuple(np.round(np.clip(rel - base, 0.0, None), 6).tolist())
         key = (phase, float(spacing), float(radius), offsets.tobytes())
         got = self._stencils.get(key)
         if got is None:
