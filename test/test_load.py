@@ -37,6 +37,7 @@ def test_sigint_ends_the_node_with_exit_code_0(tmp_path):
     assert f['planning_when_signalled']
     assert f['busy_exit_code'] == 0 and f['idle_exit_code'] == 0
     assert f['busy_exit_s'] < 2.0 and f['idle_exit_s'] < 2.0      # the bound
+    assert f['busy_log_noise'] == []           # quiet: cancel, join, then destroy
 
 
 def test_max_planning_time_is_honoured_with_the_best_path_so_far():

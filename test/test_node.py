@@ -16,6 +16,7 @@ from nav_msgs.msg import OccupancyGrid, Path as PathMsg
 from nav_msgs.srv import GetPlan
 import numpy as np
 import pytest
+from rcl_interfaces.srv import SetParameters
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
@@ -498,3 +499,84 @@ def test_plans_on_an_octomap_world_file_with_the_parameters(harness, tmp_path):
     cut.write_bytes(bt.read_bytes()[:50])
     res = h.node.set_parameters([Parameter('world_file', value=str(cut))])[0]
     assert not res.successful and str(cut) in res.reason
+
+
+def test_map_and_cloud_parameters_convert_the_last_message_again(harness):
+    h = harness(world_file='', bounds_max=[19.0, 19.0, 4.0], map_height=2.0)
+    h.node._on_map(message_from_yaml(EXAMPLES / 'map.yaml', OccupancyGrid))
+    low = h.node._world[0]
+    assert h.node.set_parameters([Parameter('map_height', value=3.5)])[0].successful
+    high = h.node._world[0]
+    assert high is not low and h.node.world_source == 'map'
+    assert max(o.center[2] + o.size[2] / 2 for o in high.obstacles) == pytest.approx(3.5)
+    # a cloud, then a bigger cell size: the same centres, cubes of the new edge
+    h.node._on_cloud(points_to_cloud([[5, 5, 1], [6, 5, 1]], 'map'))
+    assert h.node._world[0].obstacles[0].size == 1.0
+    assert h.node.set_parameters([Parameter('cell_size', value=3.0)])[0].successful
+    assert h.node._world[0].obstacles[0].size == 3.0
+
+
+def test_world_file_emptied_at_run_time_means_no_world(harness):
+    h = harness()
+    assert h.node.world_source == 'file'
+    assert h.node.set_parameters([Parameter('world_file', value='')])[0].successful
+    empty, diag = h.plan([0, 10, 0], [20, 8, 0])
+    assert not empty.poses and 'no world' in diag['reason']
+
+
+def test_frame_changes_drop_topic_worlds_and_refuse_an_empty_frame(harness):
+    h = harness()                                # the paper world file, frame map
+    h.node._on_cloud(points_to_cloud([[5, 5, 5]], 'map'))
+    assert h.node.world_source == 'occupied_cells'
+    res = h.node.set_parameters([Parameter('frame_id', value='odom')])[0]
+    assert res.successful, res.reason            # the file is not in use: not validated
+    assert h.node.world_source == 'none' and h.node.node_cfg.frame_id == 'odom'
+    refused = h.node.set_parameters([Parameter('frame_id', value='')])[0]
+    assert not refused.successful and 'frame_id' in refused.reason
+    h.node._on_cloud(points_to_cloud([[5, 5, 5]], 'odom'))
+    assert h.node.world_source == 'occupied_cells'
+    _, diag = h.plan([0, 10, 0], [20, 8, 0], frame='odom')
+    assert diag['status'] == 'EXACT'
+
+
+def test_parameters_that_do_not_apply_change_nothing(harness):
+    h = harness()                                # a YAML world: its own radius and resolution
+    rev = h.node.world_revision
+    for name, value in (('robot_radius', 3.0), ('resolution', 0.5)):
+        assert h.node.set_parameters([Parameter(name, value=value)])[0].successful
+        assert h.node.world_revision == rev and h.node.world_source == 'file'
+    assert h.node._world[0].robot_radius == 0.0
+
+
+def test_plans_never_take_the_threads_of_parameters_and_topics(harness):
+    """max_queue raised at run time: waiting plans leave the executor's threads free."""
+    h = harness(max_planning_time=3.0, stall_iterations=0, iterations=1000000,
+                local_search=False)
+    assert h.node.set_parameters([Parameter('max_queue', value=20)])[0].successful
+    client = h.client
+    futures = []
+    for _ in range(10):
+        req = GetPlan.Request()
+        req.start.header.frame_id = req.goal.header.frame_id = 'map'
+        req.start.pose.position.y = 10.0
+        req.goal.pose.position.x, req.goal.pose.position.y = 20.0, 8.0
+        req.goal.pose.orientation.w = 1.0
+        futures.append(client.client.call_async(req))
+    client.spin_for(0.5)
+    assert not any(f.done() for f in futures)     # the first plan runs, nine wait
+    # a parameter change and a world message are served while they wait
+    params = client.node.create_client(SetParameters, '/aco_planner/set_parameters')
+    assert params.wait_for_service(10.0)
+    got = params.call_async(SetParameters.Request(parameters=[
+        Parameter('replan_period', value=0.0).to_parameter_msg()]))
+    rev = h.node.world_revision
+    h.publish('obstacles', MarkerArray, _marker_array())
+    give_up = time.monotonic() + 20.0             # (on a starved executor: never)
+    while not got.done() and time.monotonic() < give_up:
+        client.spin_for(0.05)
+    assert got.done() and got.result().results[0].successful
+    while h.node.world_revision == rev and time.monotonic() < give_up:
+        client.spin_for(0.05)
+    assert h.node.world_revision == rev + 1
+    assert sum(f.done() for f in futures) <= 1    # both before the plans were through
+    h.node._cancel.set()                          # end the waiting plans quickly

@@ -24,8 +24,8 @@ Each of the nine cells is its own rule (``NC is X and d is Y -> Q is Z``); AND i
 implication min (clipping), aggregation max, defuzzification the centroid of the aggregate,
 computed exactly (the aggregate is piecewise linear).  (The three ``dB`` rules are not the
 same as one ``d is B -> Q is S``: under max-min, max_i min(mu_NCi, mu_dB) =
-min(max_i mu_NCi, mu_dB), which is below mu_dB wherever no NC set is fully true.)  The controller is
-built once and evaluated vectorised over all ants of an iteration.
+min(max_i mu_NCi, mu_dB), which is below mu_dB wherever no NC set is fully true.)  The
+controller is built once and evaluated vectorised over all ants of an iteration.
 """
 
 import numpy as np

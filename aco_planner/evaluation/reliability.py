@@ -280,6 +280,10 @@ def _request():
     return req
 
 
+_SHUTDOWN_NOISE = ('[ERROR]', 'Traceback', 'never retrieved', 'InvalidHandle',
+                   'context is invalid', 'not published')
+
+
 def sigint_scenario(workdir=None):
     """SIGINT while a long plan runs, and while idle: exit codes and seconds to exit."""
     from ..ros.ros_client import NodeProcess
@@ -290,6 +294,9 @@ def sigint_scenario(workdir=None):
             out['planning_when_signalled'] = not future.done()
             out['busy_exit_code'], out['busy_exit_s'] = node.stop(timeout=10.0)
             client.client.remove_pending_request(future)
+        log = (work / 'busy.log').read_text(errors='replace')
+        out['busy_log_noise'] = [line for line in log.splitlines()
+                                 if any(w in line for w in _SHUTDOWN_NOISE)]
         with NodeProcess(['-p', 'replan_period:=0.0'], log_path=work / 'idle.log',
                          env=env) as node:
             client.wait_for_service(60.0)

@@ -12,6 +12,7 @@ group skips a tick while a plan runs.  A world message only swaps in a new, immu
 snapshot; the plan in progress keeps the one it started with.
 """
 
+from concurrent.futures import ThreadPoolExecutor
 import ctypes
 from dataclasses import fields
 import math
@@ -33,6 +34,7 @@ from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValu
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.task import Future
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Float64MultiArray
 from visualization_msgs.msg import MarkerArray
@@ -193,6 +195,7 @@ class AcoPlannerNode(Node):
 
         self._state_lock = threading.Lock()       # world snapshot, goal, start, markers
         self._plan_lock = threading.Lock()        # one plan at a time
+        self._planning = ThreadPoolExecutor(max_workers=1, thread_name_prefix='aco_plan')
         self._queue_cond = threading.Condition()
         self._pending = 0
         self._world = None                        # (WorldSpec, revision, source)
@@ -240,7 +243,9 @@ class AcoPlannerNode(Node):
         marker_qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                                 durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.marker_pub = self.create_publisher(MarkerArray, '~/markers', marker_qos)
-        service = self.create_service(GetPlan, '~/make_plan', self._on_make_plan,
+        # a plan done on the planning thread wakes the executor to send its answer
+        self._wake = self.create_guard_condition(lambda: None, callback_group=self._plan_group)
+        service = self.create_service(GetPlan, '~/make_plan', self._serve_make_plan,
                                       callback_group=self._plan_group)
         service.send_response = retrying_send(service.send_response, self.get_logger())
         self._timer = None
@@ -590,25 +595,69 @@ class AcoPlannerNode(Node):
         return p
 
     # ------------------------------------------------------------------ planning
-    def _on_make_plan(self, request, response):
+    def _admit(self) -> bool:
+        """Count a request in, or answer it at once when max_queue requests wait already."""
         with self._queue_cond:
             if self._pending > self.node_cfg.max_queue:
                 why = (f'planner busy: {self._pending} requests running or waiting, max_queue '
                        f'= {self.node_cfg.max_queue}')
                 self._report_failure('UNKNOWN', why)
-                response.plan = self._empty_path()
-                return response
+                return False
             self._pending += 1
+            return True
+
+    def _run_request(self, request) -> Path:
+        """Plan one admitted request (one plan at a time); count it out."""
         try:
             with self._plan_lock:
-                response.plan = self._plan_request(request)
+                if self._cancel.is_set():
+                    return self._empty_path()
+                return self._plan_request(request)
         except Exception as exc:  # noqa: BLE001 - a request never takes the node down
+            if self._cancel.is_set():                # shutting down: nothing to report
+                return Path()
             self.get_logger().error(f'make_plan failed: {type(exc).__name__}: {exc}')
             self._report_failure('UNKNOWN', f'{type(exc).__name__}: {exc}')
-            response.plan = self._empty_path()
+            return self._empty_path()
         finally:
             with self._queue_cond:
                 self._pending -= 1
+
+    def _on_make_plan(self, request, response):
+        """Answer a GetPlan request in the calling thread (tests and tools call it directly)."""
+        response.plan = self._run_request(request) if self._admit() else self._empty_path()
+        return response
+
+    async def _serve_make_plan(self, request, response):
+        """
+        Serve ``~/make_plan``: plans run on the planning thread, never on the executor's.
+
+        The executor thread only admits the request (or refuses it when the queue is full)
+        and is free while the plan runs, so parameters, world topics and the refusal of
+        further requests are served whatever max_queue is.
+        """
+        if not self._admit():
+            response.plan = self._empty_path()
+            return response
+        done = Future()
+
+        def job():
+            try:
+                done.set_result(self._run_request(request))
+            except BaseException as exc:  # noqa: BLE001 - handed to the waiting callback
+                done.set_result(Path())
+                if not self._cancel.is_set():
+                    self.get_logger().error(f'make_plan failed: {exc}')
+            finally:
+                self._wake.trigger()        # the executor resumes the waiting callback
+        try:
+            self._planning.submit(job)
+        except RuntimeError:                          # shutting down
+            with self._queue_cond:
+                self._pending -= 1
+            response.plan = Path()
+            return response
+        response.plan = await done
         return response
 
     def _plan_request(self, request) -> Path:
@@ -692,7 +741,7 @@ class AcoPlannerNode(Node):
         stamp = self.get_clock().now().to_msg()
         path = (conv.path_to_msg(result.path, self.node_cfg.frame_id, stamp, goal_orientation)
                 if result.ok else self._empty_path())
-        if result.ok:
+        if result.ok and not self._cancel.is_set():
             self.plan_pub.publish(path)
         if result.status is PlanStatus.EXACT:
             level, message = DiagnosticStatus.OK, (
@@ -739,10 +788,13 @@ class AcoPlannerNode(Node):
             job = self._outbox.get()
             if job is None:
                 return
+            if self._cancel.is_set() and getattr(job, '__name__', '') != 'set':
+                continue                     # shutting down: publications are dropped
             try:
                 job()
             except Exception as exc:  # noqa: BLE001 - a failed publication is only logged
-                self.get_logger().warning(f'publication failed: {exc}')
+                if not self._cancel.is_set():
+                    self.get_logger().warning(f'publication failed: {exc}')
 
     def flush(self, timeout=5.0):
         """Wait until the publications queued by finished plans are out."""
@@ -751,8 +803,9 @@ class AcoPlannerNode(Node):
         return done.wait(timeout)
 
     def destroy_node(self):
-        """Stop running plans and the publisher thread, then destroy the node."""
+        """Cancel the running plan, join the planning and publisher threads, then destroy."""
         self._cancel.set()
+        self._planning.shutdown(wait=True, cancel_futures=True)
         self._outbox.put(None)
         self._publisher.join(timeout=2.0)
         return super().destroy_node()
@@ -793,7 +846,8 @@ class AcoPlannerNode(Node):
                 spec, (), self.node_cfg.frame_id, self.get_clock().now().to_msg(),
                 path=path, start=start, goal=goal, obstacles=cached[1]))
         except Exception as exc:  # noqa: BLE001 - markers are best effort
-            self.get_logger().warning(f'markers not published: {exc}')
+            if not self._cancel.is_set():
+                self.get_logger().warning(f'markers not published: {exc}')
 
 
 def _normalise_args(argv):
@@ -840,9 +894,9 @@ def main(args=None) -> int:
     node = None
     try:
         node = AcoPlannerNode()
-        # one thread per request that may run or wait (max_queue + 1), world topics, timer,
-        # parameter services; a max_queue raised later queues further requests in DDS
-        executor = MultiThreadedExecutor(num_threads=node.node_cfg.max_queue + 4)
+        # plans run on the node's planning thread, so a few executor threads serve the
+        # service's admission, parameters, world topics and the timer whatever max_queue is
+        executor = MultiThreadedExecutor(num_threads=4)
         executor.add_node(node)
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
