@@ -153,9 +153,25 @@ RESPONSE_ATTEMPTS = 20
 _SEND_LOCK = threading.Lock()
 
 
-def retrying_send(send, logger, attempts=RESPONSE_ATTEMPTS):
-    """Wrap ``Service.send_response`` so that an answer dropped on a timeout is sent again."""
+def retrying_send(send, logger, attempts=RESPONSE_ATTEMPTS, sent=None, closing=None):
+    """
+    Wrap ``Service.send_response`` so that an answer dropped on a timeout is sent again.
+
+    ``sent(response)``, when given, is called once the answer is out (or given up); while
+    ``closing()`` is true (the node shuts down) an answer that cannot be sent is dropped
+    quietly.
+    """
     def send_response(response, header):
+        try:
+            _send(response, header)
+        except Exception:  # noqa: BLE001 - re-raised unless the node is shutting down
+            if closing is None or not closing():
+                raise
+        finally:
+            if sent is not None:
+                sent(response)
+
+    def _send(response, header):
         for attempt in range(1, attempts + 1):
             with _SEND_LOCK, warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter('always')
@@ -247,7 +263,10 @@ class AcoPlannerNode(Node):
         self._wake = self.create_guard_condition(lambda: None, callback_group=self._plan_group)
         service = self.create_service(GetPlan, '~/make_plan', self._serve_make_plan,
                                       callback_group=self._plan_group)
-        service.send_response = retrying_send(service.send_response, self.get_logger())
+        self._after_answer = {}
+        service.send_response = retrying_send(service.send_response, self.get_logger(),
+                                              sent=self._answer_sent,
+                                              closing=self._cancel.is_set)
         self._timer = None
         self._make_timer()
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -606,13 +625,16 @@ class AcoPlannerNode(Node):
             self._pending += 1
             return True
 
-    def _run_request(self, request) -> Path:
-        """Plan one admitted request (one plan at a time); count it out."""
+    def _run_request(self, request, after=None) -> Path:
+        """
+        Plan one admitted request (one plan at a time); count it out.
+
+        ``after`` (a list) collects the publications that follow the answer, for the caller
+        to hand to the publisher thread once the answer is sent; by default they go at once.
+        """
         try:
             with self._plan_lock:
-                if self._cancel.is_set():
-                    return self._empty_path()
-                return self._plan_request(request)
+                return self._plan_locked(request, after)
         except Exception as exc:  # noqa: BLE001 - a request never takes the node down
             if self._cancel.is_set():                # shutting down: nothing to report
                 return Path()
@@ -623,6 +645,11 @@ class AcoPlannerNode(Node):
             with self._queue_cond:
                 self._pending -= 1
 
+    def _plan_locked(self, request, after=None) -> Path:
+        if self._cancel.is_set():
+            return self._empty_path()
+        return self._plan_request(request, after)
+
     def _on_make_plan(self, request, response):
         """Answer a GetPlan request in the calling thread (tests and tools call it directly)."""
         response.plan = self._run_request(request) if self._admit() else self._empty_path()
@@ -630,20 +657,38 @@ class AcoPlannerNode(Node):
 
     async def _serve_make_plan(self, request, response):
         """
-        Serve ``~/make_plan``: plans run on the planning thread, never on the executor's.
+        Serve ``~/make_plan``; requests that must wait do so without an executor thread.
 
-        The executor thread only admits the request (or refuses it when the queue is full)
-        and is free while the plan runs, so parameters, world topics and the refusal of
-        further requests are served whatever max_queue is.
+        An idle planner plans in the calling executor thread (the plan lock lets one plan
+        run at a time, so one thread at most); a request that arrives while a plan runs is
+        admitted (or refused when the queue is full) and handed to the planning thread, and
+        its callback waits without holding a thread.  So parameters, world topics and the
+        refusal of further requests are served whatever max_queue is.
         """
         if not self._admit():
             response.plan = self._empty_path()
             return response
+        if self._plan_lock.acquire(blocking=False):
+            # the planner is idle: plan right here (one executor thread at most, as the
+            # plan lock lets one plan run); only requests that must wait go to the thread
+            try:
+                response.plan = self._plan_locked(request)
+            except Exception as exc:  # noqa: BLE001 - a request never takes the node down
+                if not self._cancel.is_set():
+                    self.get_logger().error(f'make_plan failed: {type(exc).__name__}: {exc}')
+                    self._report_failure('UNKNOWN', f'{type(exc).__name__}: {exc}')
+                response.plan = self._empty_path()
+            finally:
+                self._plan_lock.release()
+                with self._queue_cond:
+                    self._pending -= 1
+            return response
         done = Future()
+        after = []
 
         def job():
             try:
-                done.set_result(self._run_request(request))
+                done.set_result(self._run_request(request, after))
             except BaseException as exc:  # noqa: BLE001 - handed to the waiting callback
                 done.set_result(Path())
                 if not self._cancel.is_set():
@@ -658,9 +703,16 @@ class AcoPlannerNode(Node):
             response.plan = Path()
             return response
         response.plan = await done
+        # the publications that follow this answer wait until it is sent (see send_answer)
+        self._after_answer[id(response)] = after
         return response
 
-    def _plan_request(self, request) -> Path:
+    def _answer_sent(self, response):
+        """Hand the publications that follow an answer to the publisher thread."""
+        for job in self._after_answer.pop(id(response), ()):
+            self._outbox.put(job)
+
+    def _plan_request(self, request, after=None) -> Path:
         try:
             start = self._check_pose(request.start, orientation=False)
         except conv.ConversionError as exc:
@@ -676,7 +728,7 @@ class AcoPlannerNode(Node):
         if not math.isfinite(tol) or tol < 0:
             self.get_logger().warning(f'make_plan: tolerance {tol} taken as 0')
             tol = 0.0
-        path, _ = self._plan(start, goal, request.goal.pose.orientation, tol)
+        path, _ = self._plan(start, goal, request.goal.pose.orientation, tol, after=after)
         return path
 
     def _on_timer(self):
@@ -717,7 +769,8 @@ class AcoPlannerNode(Node):
         self._planner = (revision, planner)
         return planner
 
-    def _plan(self, start, goal, goal_orientation: Quaternion, tolerance, warm=False):
+    def _plan(self, start, goal, goal_orientation: Quaternion, tolerance, warm=False,
+              after=None):
         """Plan on the current world snapshot; publish; return (Path, PlanResult or None)."""
         world = self._world
         if world is None:
@@ -780,7 +833,10 @@ class AcoPlannerNode(Node):
             if markers:
                 self._publish_markers(spec, result.path if result.ok else None, start, goal)
         # the answer goes out first; convergence, diagnostics and markers follow it
-        self._outbox.put(publish_rest)
+        if after is not None:
+            after.append(publish_rest)
+        else:
+            self._outbox.put(publish_rest)
         return path, result
 
     def _publish_loop(self):
@@ -801,6 +857,10 @@ class AcoPlannerNode(Node):
         done = threading.Event()
         self._outbox.put(done.set)
         return done.wait(timeout)
+
+    def shutdown_plans(self):
+        """Cancel the running plan and refuse new ones (the first step of a shutdown)."""
+        self._cancel.set()
 
     def destroy_node(self):
         """Cancel the running plan, join the planning and publisher threads, then destroy."""
@@ -891,7 +951,7 @@ def main(args=None) -> int:
     limit_malloc_arenas()
     argv = _normalise_args(sys.argv if args is None else args)
     rclpy.init(args=argv)
-    node = None
+    node = executor = None
     try:
         node = AcoPlannerNode()
         # plans run on the node's planning thread, so a few executor threads serve the
@@ -903,7 +963,10 @@ def main(args=None) -> int:
         pass
     finally:
         if node is not None:
-            node.destroy_node()
+            node.shutdown_plans()                   # cancel: a running plan ends at once
+            if executor is not None:
+                executor.shutdown(timeout_sec=2.0)  # join the callbacks
+            node.destroy_node()                     # then destroy
         rclpy.try_shutdown()
     return 0
 
