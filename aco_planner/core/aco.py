@@ -248,19 +248,28 @@ def run_aco(graph: LayeredGraph, config: PlannerConfig, rng: np.random.Generator
         if best_nodes is not None and config.elitist_weight > 0.0:
             q_best = fuzzy(it, best_len) if improved else config.q_fixed
             tau[np.arange(steps + 1), best_nodes] += config.elitist_weight * q_best / nt
-        if config.tau_min_ratio > 0.0:
-            np.maximum(tau, config.tau_min_ratio * tau.max(), out=tau)
-        run.history_best.append(best_len)
-        run.iterations = it
-        if (config.stall_iterations and best_nodes is not None
-                and it - best_iter >= config.stall_iterations):
-            break
-        if time.perf_counter() > deadline or (should_stop is not None and should_stop()):
-            run.timed_out = it < config.iterations
+        if _close_iteration(run, tau, config, it, best_nodes, best_len, best_iter, deadline,
+                            should_stop):
             break
     run.best_nodes, run.best_length, run.best_iteration = best_nodes, best_len, best_iter
     run.pheromone = tau
     return run
+
+
+def _close_iteration(run, tau, config, it, best_nodes, best_len, best_iter, deadline,
+                     should_stop) -> bool:
+    """Apply the pheromone floor, record the iteration, and return whether to stop."""
+    if config.tau_min_ratio > 0.0:
+        np.maximum(tau, config.tau_min_ratio * tau.max(), out=tau)
+    run.history_best.append(best_len)
+    run.iterations = it
+    if (config.stall_iterations and best_nodes is not None
+            and it - best_iter >= config.stall_iterations):
+        return True
+    if time.perf_counter() > deadline or (should_stop is not None and should_stop()):
+        run.timed_out = it < config.iterations
+        return True
+    return False
 
 
 def run_aco_geodesic(graph, config: PlannerConfig, rng: np.random.Generator, *,
@@ -352,15 +361,8 @@ def run_aco_geodesic(graph, config: PlannerConfig, rng: np.random.Generator, *,
         if best_nodes is not None and config.elitist_weight > 0.0:
             q_best = fuzzy(it, best_len) if improved else config.q_fixed
             tau[best_nodes] += config.elitist_weight * q_best / (len(best_nodes) + extra_nodes)
-        if config.tau_min_ratio > 0.0:
-            np.maximum(tau, config.tau_min_ratio * tau.max(), out=tau)
-        run.history_best.append(best_len)
-        run.iterations = it
-        if (config.stall_iterations and best_nodes is not None
-                and it - best_iter >= config.stall_iterations):
-            break
-        if time.perf_counter() > deadline or (should_stop is not None and should_stop()):
-            run.timed_out = it < config.iterations
+        if _close_iteration(run, tau, config, it, best_nodes, best_len, best_iter, deadline,
+                            should_stop):
             break
     run.best_nodes, run.best_length, run.best_iteration = best_nodes, best_len, best_iter
     run.pheromone = tau

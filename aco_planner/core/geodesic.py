@@ -496,6 +496,19 @@ def _grid_search(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, res
 
 
 @njit(cache=True)
+def _window_target(p, i, j, k, o, offs, local3, phi):
+    """Return the corridor node at window offset o from node p at (i, j, k) if phi drops."""
+    nx, ny, nz = local3.shape
+    a, b, c = i + offs[o, 0], j + offs[o, 1], k + offs[o, 2]
+    if a < 0 or a >= nx or b < 0 or b >= ny or c < 0 or c >= nz:
+        return -1
+    q = local3[a, b, c]
+    if q < 0 or not phi[q] < phi[p] - 1e-12:
+        return -1
+    return q
+
+
+@njit(cache=True)
 def _window_rows_voxels(coords, local3, phi, offs, as26, bits, occ, ptr, cells, boxes, base, m,
                         sat):
     """
@@ -515,11 +528,8 @@ def _window_rows_voxels(coords, local3, phi, offs, as26, bits, occ, ptr, cells, 
         i, j, k = coords[p, 0], coords[p, 1], coords[p, 2]
         flat = (i * ny + j) * nz + k
         for o in range(offs.shape[0]):
-            a, b, c = i + offs[o, 0], j + offs[o, 1], k + offs[o, 2]
-            if a < 0 or a >= nx or b < 0 or b >= ny or c < 0 or c >= nz:
-                continue
-            q = local3[a, b, c]
-            if q < 0 or not phi[q] < phi[p] - 1e-12:
+            q = _window_target(p, i, j, k, o, offs, local3, phi)
+            if q < 0:
                 continue
             if as26[o] >= 0:
                 if not (bits[flat] >> as26[o]) & 1:
@@ -562,11 +572,8 @@ def _window_pairs(coords, local3, phi, offs, as26, bits, strides):
             i, j, k = coords[p, 0], coords[p, 1], coords[p, 2]
             flat = i * strides[0] + j * strides[1] + k * strides[2]
             for o in range(offs.shape[0]):
-                a, b, c = i + offs[o, 0], j + offs[o, 1], k + offs[o, 2]
-                if a < 0 or a >= nx or b < 0 or b >= ny or c < 0 or c >= nz:
-                    continue
-                q = local3[a, b, c]
-                if q < 0 or not phi[q] < phi[p] - 1e-12:
+                q = _window_target(p, i, j, k, o, offs, local3, phi)
+                if q < 0:
                     continue
                 if as26[o] >= 0:
                     if (bits[flat] >> as26[o]) & 1:

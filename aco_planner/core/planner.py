@@ -428,16 +428,45 @@ class Planner:
         return lay, None
 
 
-class _Planes:
-    """The paper's planes as one plan's layering: graph, exact optimum, ACO run."""
+class _Layering:
+    """One plan's graph on a layering: its exact optimum, its path, an ACO run on it."""
 
-    name = 'planes'
+    name = ''
+    sweep_axis = ''
+    aco = None                      # the ACO of this kind of graph
 
-    def __init__(self, graph: LayeredGraph, ctg, choice, axis):
-        self.graph, self.ctg, self.choice, self.axis = graph, ctg, choice, axis
-        self.optimum = float(ctg[0, graph.start_node])
+    def __init__(self, graph, ctg, choice, optimum):
+        self.graph, self.ctg, self.choice = graph, ctg, choice
+        self.optimum = float(optimum)
         self.edge_count = graph.edge_count
         self.grid_flat = graph.grid_flat
+
+    def exact_nodes(self):
+        return self.graph.follow(self.choice)
+
+    def path_points(self, nodes):
+        return self.graph.path_points(nodes)
+
+    def run(self, cfg, start, goal, **kw):
+        graph = self.graph
+        self.prepare(cfg)
+        pl = line_distance(graph.points, start, goal) if cfg.variant == 'improved' else None
+        return type(self).aco(graph, cfg, np.random.default_rng(cfg.seed),
+                              improved=cfg.variant == 'improved', pl=pl,
+                              straight=float(np.linalg.norm(goal - start)), **kw)
+
+    def prepare(self, cfg):
+        """Adjust the graph for the run (nothing by default)."""
+
+
+class _Planes(_Layering):
+    """The paper's planes."""
+
+    name = 'planes'
+    aco = run_aco
+
+    def __init__(self, graph: LayeredGraph, ctg, choice, axis):
+        super().__init__(graph, ctg, choice, ctg[0, graph.start_node])
         self.sweep_axis = AXIS_NAMES[axis]
         self.region_points = int(graph.grid_flat.size)
 
@@ -445,51 +474,24 @@ class _Planes:
         return [list(map(float, grid.origin)),
                 list(map(float, grid.point(np.asarray(grid.shape) - 1)))]
 
-    def exact_nodes(self):
-        return self.graph.follow(self.choice)
-
-    def path_points(self, nodes):
-        return self.graph.path_points(nodes)
-
-    def run(self, cfg, start, goal, **kw):
-        graph = self.graph
+    def prepare(self, cfg):
         if cfg.prune_dead_ends:
-            graph.mask &= np.isfinite(self.ctg[1:][:, graph.nbr])
-        pl = line_distance(graph.points, start, goal) if cfg.variant == 'improved' else None
-        return run_aco(graph, cfg, np.random.default_rng(cfg.seed),
-                       improved=cfg.variant == 'improved', pl=pl,
-                       straight=float(np.linalg.norm(goal - start)), **kw)
+            self.graph.mask &= np.isfinite(self.ctg[1:][:, self.graph.nbr])
 
 
-class _Geodesic:
-    """The geodesic layering as one plan's layering: graph, exact optimum, ACO run."""
+class _Geodesic(_Layering):
+    """The geodesic layering (no dead ends to prune: every step nears the goal)."""
 
     name = 'geodesic'
-    sweep_axis = ''
+    aco = run_aco_geodesic
 
     def __init__(self, graph: GeodesicGraph, ctg, choice):
-        self.graph, self.ctg, self.choice = graph, ctg, choice
-        self.optimum = float(ctg[graph.start_node])
-        self.edge_count = graph.edge_count
-        self.grid_flat = graph.grid_flat
+        super().__init__(graph, ctg, choice, ctg[graph.start_node])
         self.region_points = graph.region.size
 
     def region_bounds(self, grid):
         lo, hi = self.graph.region.bounds(grid)
         return [list(map(float, lo)), list(map(float, hi))]
-
-    def exact_nodes(self):
-        return self.graph.follow(self.choice)
-
-    def path_points(self, nodes):
-        return self.graph.path_points(nodes)
-
-    def run(self, cfg, start, goal, **kw):
-        graph = self.graph
-        pl = line_distance(graph.points, start, goal) if cfg.variant == 'improved' else None
-        return run_aco_geodesic(graph, cfg, np.random.default_rng(cfg.seed),
-                                improved=cfg.variant == 'improved', pl=pl,
-                                straight=float(np.linalg.norm(goal - start)), **kw)
 
 
 def _octile_length(a, b) -> float:
@@ -558,3 +560,28 @@ def shortcut_path(path, segments_free, rng=None, rounds=60, tries=32):
         a, b = idx[best]
         path = np.vstack([path[:a + 1], pts[best], path[b + 1:]])
     return _dedupe(path)
+
+
+def warm_up() -> float:
+    """
+    Compile the planner's compiled loops (numba) now; return the seconds it took.
+
+    The first call of each loop compiles it (seconds in a fresh environment, a fraction of a
+    second once numba's cache on disk holds it).  The node calls this at startup, so that
+    its first plan is not charged for it; the tests call it once before they start.
+    """
+    from .world import Box, Voxels, WorldSpec
+    t0 = time.perf_counter()
+    cells = np.array([[2.0, y, z] for y in range(5) for z in range(3) if (y, z) != (4, 1)])
+    for radius in (0.0, 0.3):
+        for obstacles in ((Voxels(cells, 1.0),), (Box(center=(2.0, 2.0, 1.0),
+                                                      size=(1.0, 3.0, 1.0)),)):
+            spec = WorldSpec(bounds_min=(0.0, 0.0, 0.0), bounds_max=(5.0, 5.0, 2.0),
+                             resolution=1.0, robot_radius=radius, obstacles=obstacles)
+            planner = Planner(spec, PlannerConfig(layering='geodesic', iterations=3,
+                                                  max_planning_time=600.0))
+            for variant in ('improved', 'conventional'):
+                planner.plan((0.0, 0.0, 1.0), (5.0, 0.0, 1.0),
+                             planner.config.replace(variant=variant))
+            planner.collision.segments_free([[0.0, 0.0, 1.0]], [[5.0, 5.0, 1.0]])
+    return time.perf_counter() - t0

@@ -42,7 +42,7 @@ from visualization_msgs.msg import MarkerArray
 from . import conversions as conv
 from ..core.collision import TerrainField
 from ..core.params import NodeConfig, PlannerConfig, PRESETS, schema
-from ..core.planner import Planner
+from ..core.planner import Planner, warm_up
 from ..core.result import PlanStatus
 from ..core.world import (load_world, Terrain, Voxels, world_file_path, WorldError,
                           WorldSpec)
@@ -259,6 +259,11 @@ class AcoPlannerNode(Node):
         marker_qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                                 durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.marker_pub = self.create_publisher(MarkerArray, '~/markers', marker_qos)
+        # the compiled loops first, so that the first plan is not charged for compiling them
+        # (seconds on the first start after an install, then read from numba's cache)
+        took = warm_up()
+        (self.get_logger().info if took > 1.0 else self.get_logger().debug)(
+            f'planner loops compiled in {took:.2f} s')
         # a plan done on the planning thread wakes the executor to send its answer
         self._wake = self.create_guard_condition(lambda: None, callback_group=self._plan_group)
         service = self.create_service(GetPlan, '~/make_plan', self._serve_make_plan,
