@@ -16,13 +16,7 @@ def world_path():
     return get
 
 
-def _ros_environment()
-
-
-def pytest_sessionstart(session):
-    """Compile the planner's loops once, before any test's time limit starts counting."""
-    from aco_planner.core.planner import warm_up
-    warm_up():
+def _ros_environment():
     """Keep DDS discovery on this machine and away from other test runs."""
     import random
     import sys
