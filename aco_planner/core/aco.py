@@ -181,10 +181,7 @@ def run_aco(graph: LayeredGraph, config: PlannerConfig, rng: np.random.Generator
     if improved:
         eta = distance_factor(graph, pl, config.distance_factor)
         eta /= dist[None]                                         # D / d
-        fuzzy = FuzzyQ(nc_max=config.iterations, d_min=straight,
-                       d_max=max(straight * config.d_max_factor, straight + 1e-9),
-                       q_max=config.q_max, nc_points=config.fuzzy_nc_points,
-                       d_points=config.fuzzy_d_points, q_points=config.fuzzy_q_points)
+        fuzzy = fuzzy_q(config, straight)
     else:
         eta = np.where(graph.mask, 1.0 / dist[None], 0.0)
         fuzzy = None
@@ -256,6 +253,14 @@ def run_aco(graph: LayeredGraph, config: PlannerConfig, rng: np.random.Generator
     return run
 
 
+def fuzzy_q(config: PlannerConfig, straight: float) -> FuzzyQ:
+    """Return the fuzzy Q controller of a plan: d's universe [L, d_max_factor L]."""
+    return FuzzyQ(nc_max=config.iterations, d_min=straight,
+                  d_max=max(straight * config.d_max_factor, straight + 1e-9),
+                  q_max=config.q_max, nc_points=config.fuzzy_nc_points,
+                  d_points=config.fuzzy_d_points, q_points=config.fuzzy_q_points)
+
+
 def _close_iteration(run, tau, config, it, best_nodes, best_len, best_iter, deadline,
                      should_stop) -> bool:
     """Apply the pheromone floor, record the iteration, and return whether to stop."""
@@ -293,10 +298,7 @@ def run_aco_geodesic(graph, config: PlannerConfig, rng: np.random.Generator, *,
     rho = config.rho
     if improved:
         eta = distance_factor_rows(graph, pl, config.distance_factor) / graph.dist
-        fuzzy = FuzzyQ(nc_max=config.iterations, d_min=straight,
-                       d_max=max(straight * config.d_max_factor, straight + 1e-9),
-                       q_max=config.q_max, nc_points=config.fuzzy_nc_points,
-                       d_points=config.fuzzy_d_points, q_points=config.fuzzy_q_points)
+        fuzzy = fuzzy_q(config, straight)
     else:
         eta = 1.0 / graph.dist
         fuzzy = None

@@ -37,6 +37,7 @@ AXIS_NAMES = 'xyz'
 # layering auto: the planes are tried when the world grid has at most this many times the
 # points of the geodesic layering's first region (or their Allowed sets are built already)
 AUTO_PLANES_RATIO = 8.0
+_WARM = False                                       # warm_up() has run in this process
 
 
 class Planner:
@@ -320,7 +321,8 @@ class Planner:
         # geodesic layering checks only where its searches go) and hold a path; the geodesic
         # layering otherwise
         t1 = time.perf_counter()
-        candidates, errors = [], []
+        lay, errors, sweep = None, [], ''
+
         fits = self.grid.size <= cfg.max_grid_points
         use_planes = cfg.layering == 'planes' or (
             cfg.layering == 'auto' and fits and (
@@ -329,23 +331,20 @@ class Planner:
                     and self.grid.size <= AUTO_PLANES_RATIO
                     * self.first_region(s_idx, g_idx, cfg).size)))
         if use_planes:
-            got = self._planes_candidate(s_idx, g_idx, cfg, fits)
-            (candidates if got[0] is not None else errors).append(got)
-        if cfg.layering == 'geodesic' or (cfg.layering == 'auto' and not candidates):
+            lay, why, sweep = self._planes_candidate(s_idx, g_idx, cfg, fits)
+            if lay is None:
+                errors.append(why)
+        if cfg.layering == 'geodesic' or (cfg.layering == 'auto' and lay is None):
             graph, region, why = self.geodesic_graph(s_idx, g_idx, cfg)
             if graph is not None:
                 ctg, choice = graph.cost_to_go()
-                candidates.append((_Geodesic(graph, ctg, choice), None))
+                lay = _Geodesic(graph, ctg, choice)
             else:
-                errors.append((None, why))
+                errors.append(why)
         phases['build'] = time.perf_counter() - t1
-        if not candidates:
-            why = '; '.join(e for _, e in errors)
-            res = fail(PlanStatus.NO_VALID_PATH, why, layering=cfg.layering)
-            if errors and errors[0][1] is not None and 'planes along' in errors[0][1]:
-                res.sweep_axis = errors[0][1].split('planes along ')[1][0]
-            return res
-        lay = candidates[0][0]
+        if lay is None:
+            return fail(PlanStatus.NO_VALID_PATH, '; '.join(errors), layering=cfg.layering,
+                        sweep_axis=sweep)
         optimum = lay.optimum + joins
         base = {'variant': cfg.variant, 'seed': cfg.seed, 'ants': cfg.ants,
                 'sweep_axis': lay.sweep_axis, 'allowed_edges': lay.edge_count,
@@ -406,17 +405,18 @@ class Planner:
             return bool(axes) and (axes[0], int(cfg.max_lateral_step)) in self._allowed
 
     def _planes_candidate(self, s_idx, g_idx, cfg, fits):
-        """Return ``(layering, None)`` for the paper's planes, or ``(None, why)``."""
+        """Return ``(layering, None, axis)`` for the paper's planes, or ``(None, why, axis)``."""
         if not fits:
             return None, (f'the planes need the whole world grid: {self.grid.size} points '
                           f'{self.grid.shape}, more than max_grid_points = '
                           f'{cfg.max_grid_points}; use layering geodesic or raise the '
-                          f'resolution')
+                          f'resolution'), ''
+
         axes = [a for a in self._axis_order(s_idx, g_idx, cfg.sweep_axis)
                 if s_idx[a] != g_idx[a]]
         if not axes:
             return None, (f'start and goal lie on the same plane perpendicular to '
-                          f'{cfg.sweep_axis}; use sweep_axis auto')
+                          f'{cfg.sweep_axis}; use sweep_axis auto'), ''
         axis = axes[0]
         graph = LayeredGraph.build(self.grid, self.allowed(axis, cfg.max_lateral_step),
                                    s_idx, g_idx)
@@ -424,8 +424,9 @@ class Planner:
         lay = _Planes(graph, ctg, choice, axis)
         if not np.isfinite(lay.optimum):
             return None, (f'no collision-free path through the planes along '
-                          f'{AXIS_NAMES[axis]} (max_lateral_step {cfg.max_lateral_step})')
-        return lay, None
+                          f'{AXIS_NAMES[axis]} (max_lateral_step {cfg.max_lateral_step})'), \
+                AXIS_NAMES[axis]
+        return lay, None, AXIS_NAMES[axis]
 
 
 class _Layering:
@@ -570,6 +571,9 @@ def warm_up() -> float:
     second once numba's cache on disk holds it).  The node calls this at startup, so that
     its first plan is not charged for it; the tests call it once before they start.
     """
+    global _WARM
+    if _WARM:
+        return 0.0                                  # compiled once per process
     from .world import Box, Voxels, WorldSpec
     t0 = time.perf_counter()
     cells = np.array([[2.0, y, z] for y in range(5) for z in range(3) if (y, z) != (4, 1)])
@@ -584,4 +588,5 @@ def warm_up() -> float:
                 planner.plan((0.0, 0.0, 1.0), (5.0, 0.0, 1.0),
                              planner.config.replace(variant=variant))
             planner.collision.segments_free([[0.0, 0.0, 1.0]], [[5.0, 5.0, 1.0]])
+    _WARM = True
     return time.perf_counter() - t0
