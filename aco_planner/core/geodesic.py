@@ -188,11 +188,6 @@ class GeodesicGraph:
         """Return the positions [m] of a node sequence."""
         return self.points[np.asarray(nodes)]
 
-    def path_length(self, nodes) -> float:
-        """Return the length [m] of a node sequence along its edges."""
-        p = self.points[np.asarray(nodes)]
-        return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
-
     # ------------------------------------------------------------------ building
     @classmethod
     def build(cls, grid: Grid, region: Region, collision, start_idx, goal_idx, window: int,

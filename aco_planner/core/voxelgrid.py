@@ -92,10 +92,6 @@ class VoxelGrid:
         """Return the number of occupied cells."""
         return int(self.occ.sum())
 
-    def centers(self) -> np.ndarray:
-        """Return the centres [m] of the occupied cells, (N, 3)."""
-        return self.origin + self.size * np.argwhere(self.occ).astype(float)
-
     def pairs_free(self, points, src, dst, radius: float, out=None) -> np.ndarray:
         """Return whether each segment points[src[i]]-points[dst[i]] is free (and ``out``)."""
         points = np.ascontiguousarray(points, dtype=float).reshape(-1, 3)
@@ -219,8 +215,6 @@ def _segment_box_dist2(ax, ay, az, dx, dy, dz, cx, cy, cz, h):
             f += g * g
         if f < best:
             best = f
-    if n == 2 and best == math.inf:      # pragma: no cover - n >= 2 always gives one piece
-        best = 0.0
     return best
 
 
