@@ -121,7 +121,13 @@ def test_make_plan_on_the_default_world(harness):
     assert h.client.wait_for('/plan', 1) and h.client.wait_for('/aco_planner/convergence', 1)
     conv = h.client.messages('/aco_planner/convergence', Float64MultiArray)[-1]
     assert len(conv.data) == int(diag['iterations'])
-    assert h.client.wait_for('/aco_planner/markers', 2)     # the world's, then the plan's
+    # the world's markers, then the plan's; the topic is latched with depth 1, so a client that
+    # matches late sees only the newest of them: wait for the one that holds the path
+
+    def newest_kinds():
+        received = h.client.messages('/aco_planner/markers', MarkerArray)
+        return {(m.ns, m.type) for m in received[-1].markers} if received else set()
+    assert h.client.wait_until(lambda: ('path', Marker.LINE_STRIP) in newest_kinds(), 5)
     markers = h.client.messages('/aco_planner/markers', MarkerArray)[-1].markers
     kinds = {(m.ns, m.type) for m in markers}
     assert ('terrain', Marker.TRIANGLE_LIST) in kinds and ('path', Marker.LINE_STRIP) in kinds

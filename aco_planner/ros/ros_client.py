@@ -171,6 +171,15 @@ class PlanClient:
             self.executor.spin_once(timeout_sec=0.02)
         return True
 
+    def wait_until(self, predicate, timeout=10.0) -> bool:
+        """Spin until ``predicate()`` holds; return whether it did before ``timeout``."""
+        deadline = time.monotonic() + timeout
+        while not predicate():
+            if time.monotonic() > deadline:
+                return False
+            self.executor.spin_once(timeout_sec=0.02)
+        return True
+
     def diagnostics(self):
         """Return the received DiagnosticArray messages, deserialised."""
         return [deserialize_message(raw, DiagnosticArray)
