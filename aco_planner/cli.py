@@ -125,10 +125,13 @@ def _load(world_arg, args=None):
 
 def cmd_plan(args) -> int:
     """Run ``plan``: load the world, plan, print, optionally plot."""
-    from .core.planner import Planner
+    from .core.planner import Planner, warm_up
     cfg = config_from_args(args)
     spec = _load(args.world, args)
     planner = Planner(spec, cfg)
+    # the compiled loops are loaded once per process, as the node does at startup, so that
+    # planning_time_s and max_planning_time count the plan, not numba's loading
+    warm_up()
     result = planner.plan(args.start, args.goal)
     if args.plot:
         from .evaluation.plotting import plot_result

@@ -76,6 +76,8 @@ aco_planner:
     robot_radius: 0.0
     # edge of the cells of occupied_cells [m] (0: resolution)
     cell_size: 0.0
+    # how occupied_cells points are read: uniform (each one cell of cell_size), octree (the centres of OctoMap leaves as octomap_server publishes them: a pruned leaf fills its 2^k x 2^k x 2^k cells), auto (octree when every point is such a centre and pruned leaves are among them)
+    cloud_cells: 'auto'
     # height to which the 2D map is extruded [m]
     map_height: 2.0
     # OccupancyGrid values >= this are occupied
@@ -94,7 +96,7 @@ aco_planner:
     replan_period: 1.0
     # GetPlan requests that may wait while a plan runs; more are refused (the executor threads are sized from it at startup)
     max_queue: 4
-    # refuse occupied_cells clouds with more points
+    # refuse occupied_cells clouds with more points, or more cells once pruned leaves are expanded
     max_points_per_cloud: 1000000
     # refuse obstacle MarkerArrays with more markers (list points counted)
     max_markers_per_array: 100000

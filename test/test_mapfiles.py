@@ -2,7 +2,7 @@
 
 from pathlib import Path
 
-from aco_planner.core.mapfiles import load_3dscen, save_3dmap
+from aco_planner.core.mapfiles import load_3dscen, occupied_cells, save_3dmap
 from aco_planner.core.params import PlannerConfig
 from aco_planner.core.planner import Planner
 from aco_planner.core.world import load_world, Voxels, world_file_path, WorldError, WorldSpec
@@ -165,3 +165,52 @@ def test_planner_on_an_octomap_scan(tmp_path):
     assert pl.collision.segments_free(r.path[:-1], r.path[1:]).all()
     crossing = r.path[np.argmin(np.abs(r.path[:, 0] - 1.05))]
     assert abs(crossing[1] - 1.0) < 0.25                        # through the hole
+
+
+def octree_leaf_centres(points, res):
+    """Return the centres and sizes of a real OctoMap's occupied leaves (octomap_server's)."""
+    import octomap
+    tree = octomap.OcTree(res)
+    for _ in range(10):                         # equal children are pruned into their parent
+        tree.updateNodes(np.asarray(points, dtype=float), True)
+    leaves = [(leaf.getCoordinate(), leaf.getSize()) for leaf in tree.begin_leafs()
+              if tree.isNodeOccupied(leaf)]
+    return (np.array([c for c, _ in leaves], dtype=np.float32),    # as a PointCloud2 holds them
+            np.array([s for _, s in leaves]))
+
+
+def cell_set(points, res):
+    return set(map(tuple, np.round(np.asarray(points) / res - 0.5).astype(int)))
+
+
+def test_pruned_octomap_leaves_are_expanded_to_their_cells():
+    res = 0.05
+    block = (np.indices((4, 4, 4)).reshape(3, -1).T + [16, -32, 8] + 0.5) * res  # a 4^3 leaf
+    pair = (np.indices((2, 2, 2)).reshape(3, -1).T + [-6, 2, 22] + 0.5) * res    # a 2^3 leaf
+    single = np.array([[0.025, 0.025, 0.025], [-0.375, 0.225, 1.175], [0.675, 0.025, 0.125]])
+    cells = np.vstack([block, pair, single])
+    centres, sizes = octree_leaf_centres(cells, res)
+    assert sorted(np.round(sizes / res).astype(int)) == [1, 1, 1, 2, 4]          # pruned
+    for layout in ('auto', 'octree'):
+        got, pruned = occupied_cells(centres, res, layout)
+        assert pruned == 2 and len(got) == len(cells)
+        assert cell_set(got, res) == cell_set(cells, res)
+    got, pruned = occupied_cells(centres, res, 'uniform')   # one cell per leaf: holes
+    assert pruned == 0 and len(got) == 5
+    with pytest.raises(ValueError, match='more than 70'):
+        occupied_cells(centres, res, 'octree', max_cells=70)
+
+
+def test_clouds_that_are_no_octree_stay_uniform():
+    rng = np.random.default_rng(5)
+    ints = np.unique(rng.integers(1, 30, (200, 3)), axis=0).astype(float)   # .3dmap-like
+    got, pruned = occupied_cells(ints, 1.0, 'auto')
+    assert pruned == 0 and np.array_equal(got, ints)
+    halves = ints + 0.5                                 # finest leaves only: the same either way
+    assert np.array_equal(occupied_cells(halves, 1.0, 'auto')[0], halves)
+    off = np.vstack([halves, [[3.2, 4.5, 5.5]]])        # a point on no lattice of the tree
+    assert np.array_equal(occupied_cells(off, 1.0, 'auto')[0], off)
+    with pytest.raises(ValueError, match=rf'1 of {len(off)} points are not centres .* \[3.2'):
+        occupied_cells(off, 1.0, 'octree')
+    with pytest.raises(ValueError, match='layout must be one of'):
+        occupied_cells(off, 1.0, 'leaves')

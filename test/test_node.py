@@ -586,3 +586,26 @@ def test_plans_never_take_the_threads_of_parameters_and_topics(harness):
     assert h.node.world_revision == rev + 1
     assert sum(f.done() for f in futures) <= 1    # both before the plans were through
     h.node._cancel.set()                          # end the waiting plans quickly
+
+
+def test_pruned_octomap_leaves_in_a_cloud_fill_their_blocks(harness):
+    # octomap_server's centres of a slab x 8..16 m of 8 m pruned leaves (at 1 m cells: centred
+    # on multiples of 4 m, y and z 0..24 m) and of one finest cell: the slab seals the volume
+    h = harness(world_file='', cell_size=1.0)
+    leaves = [[12.0, y, z] for y in (4.0, 12.0, 20.0) for z in (4.0, 12.0, 20.0)]
+    h.wait_world(h.publish('occupied_cells', PointCloud2,
+                           points_to_cloud(leaves + [[2.5, 2.5, 2.5]], 'map')))
+    voxels = h.node._world[0].obstacles[0]
+    assert len(voxels.centers) == 8 * 21 * 21 + 1   # the cells within a cell of the volume
+    sealed, diag = h.plan([0, 10, 10], [20, 10, 10])
+    assert not sealed.poses and diag['error_code'] == 'NO_VALID_PATH'
+    # read as one cell a point (the old reading), the slab is nine cubes with room around them
+    assert h.node.set_parameters([Parameter('cloud_cells', value='uniform')])[0].successful
+    assert len(h.node._world[0].obstacles[0].centers) == 10
+    path, diag = h.plan([0, 10, 10], [20, 10, 10])
+    assert path.poses and diag['world_source'] == 'occupied_cells'
+    # octree forced on a cloud with a point that is no leaf centre: refused, world kept
+    h.node._on_cloud(points_to_cloud(leaves + [[3.2, 2.5, 2.5]], 'map'))
+    assert len(h.node._world[0].obstacles[0].centers) == 10
+    res = h.node.set_parameters([Parameter('cloud_cells', value='octree')])[0]
+    assert not res.successful and 'not centres of OctoMap leaves' in res.reason

@@ -226,6 +226,64 @@ def _leaf_cells(centres, sizes, lo, e):
     return np.concatenate(out)
 
 
+CELL_LAYOUTS = ('auto', 'uniform', 'octree')       # the node's cloud_cells
+
+
+def occupied_cells(points, cell: float, layout: str = 'auto', max_cells: int = 10_000_000):
+    """
+    Read occupied-cell centres [m] as cells of edge ``cell`` [m]; return (centres, pruned).
+
+    ``uniform``: each point is one cell.  ``octree``: the points are the centres of an
+    OctoMap's occupied leaves, as octomap_server publishes them
+    (``octomap_point_cloud_centers``): the tree's lattice is anchored at the frame's origin,
+    so a leaf of the finest level is centred at (i + 1/2) ``cell`` and a pruned leaf of
+    2^k x 2^k x 2^k cells (k >= 1) at (m + 1/2) 2^k ``cell``, an integer multiple
+    n = 2^(k-1) (2m + 1) of the cell along each axis; such a leaf becomes all its cells, the
+    volume it stands for (read as one cell, the rest of its block would be free).  ``auto``:
+    ``octree`` when every point is such a centre and pruned leaves are among the leaves of
+    the finest level, else ``uniform`` (a cloud of points on integer multiples of the cell
+    only, as voxel maps with centres at integer coordinates give, stays uniform).
+    ``pruned`` is the number of pruned leaves expanded.  A point that is no leaf centre under
+    ``octree``, or more than ``max_cells`` cells, is a ValueError.
+
+    >>> pts = [[0.5, 0.5, 0.5], [3.0, 3.0, 3.0]]       # a cell, and a pruned leaf of 8 cells
+    >>> cells, pruned = occupied_cells(pts, 1.0)
+    >>> len(cells), pruned
+    (9, 1)
+    """
+    if layout not in CELL_LAYOUTS:
+        raise ValueError(f'layout must be one of {CELL_LAYOUTS}, got {layout!r}')
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    if layout == 'uniform' or len(pts) == 0:
+        return pts, 0
+    q = pts / cell
+    n = np.round(q)
+    whole = np.all(np.abs(q - n) < 0.01, axis=1)
+    half = np.all(np.abs(q - np.floor(q) - 0.5) < 0.01, axis=1)
+    # a pruned leaf: along each axis n = 2^(k-1) (2m + 1), the same k on the three axes
+    ni = np.abs(n.astype(np.int64))
+    low = ni & -ni                                   # 2^(k-1); 0 where n is 0
+    coarse = whole & np.all(low > 0, axis=1) & (low[:, 0] == low[:, 1]) & (low[:, 0] == low[:, 2])
+    bad = ~(half | coarse)
+    if layout == 'auto' and (bad.any() or not half.any() or not coarse.any()):
+        return pts, 0
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise ValueError(f'{int(bad.sum())} of {len(pts)} points are not centres of OctoMap '
+                         f'leaves of cell {cell} m (the first: {pts[i].tolist()})')
+    side = 2 * low[coarse, 0]
+    total = int(half.sum()) + int(np.sum(side.astype(np.int64) ** 3))
+    if total > max_cells:
+        raise ValueError(f'the pruned leaves expand to {total} cells, more than {max_cells}')
+    cells = [pts[half]]
+    for m in np.unique(side):
+        sel = pts[coarse][side == m]
+        first = np.round(sel / cell - 0.5 * m)            # index of each leaf's lowest cell
+        offs = np.indices((m, m, m)).reshape(3, -1).T
+        cells.append(((first[:, None, :] + offs[None, :, :]).reshape(-1, 3) + 0.5) * cell)
+    return np.concatenate(cells), int(coarse.sum())
+
+
 def save_octomap(centers, size: float, path, free=None) -> None:
     """Write occupied (and optionally free) cell centres [m] as an OctoMap ``.bt`` file."""
     import octomap

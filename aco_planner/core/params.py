@@ -142,6 +142,11 @@ class NodeConfig:
                            lo_open=True)
     robot_radius: float = _p(0.0, 'robot radius for topic worlds and OctoMap files [m]', lo=0.0)
     cell_size: float = _p(0.0, 'edge of the cells of occupied_cells [m] (0: resolution)', lo=0.0)
+    cloud_cells: str = _p('auto', 'how occupied_cells points are read: uniform (each one cell of '
+                          'cell_size), octree (the centres of OctoMap leaves as octomap_server '
+                          'publishes them: a pruned leaf fills its 2^k x 2^k x 2^k cells), auto '
+                          '(octree when every point is such a centre and pruned leaves are '
+                          'among them)', choices=('auto', 'uniform', 'octree'))
     map_height: float = _p(2.0, 'height to which the 2D map is extruded [m]', lo=0.0,
                            lo_open=True)
     map_occupied_threshold: int = _p(65, 'OccupancyGrid values >= this are occupied', lo=0,
@@ -159,8 +164,8 @@ class NodeConfig:
     replan_period: float = _p(1.0, 'timer replanning period [s] (0: no timer)', lo=0.0)
     max_queue: int = _p(4, 'GetPlan requests that may wait while a plan runs; more are refused '
                         '(the executor threads are sized from it at startup)', lo=0, hi=64)
-    max_points_per_cloud: int = _p(1_000_000, 'refuse occupied_cells clouds with more points',
-                                   lo=1)
+    max_points_per_cloud: int = _p(1_000_000, 'refuse occupied_cells clouds with more points, '
+                                   'or more cells once pruned leaves are expanded', lo=1)
     max_markers_per_array: int = _p(100_000, 'refuse obstacle MarkerArrays with more markers '
                                     '(list points counted)', lo=1)
     publish_markers: bool = _p(True, 'publish ~/markers (obstacles, path, start and goal)')

@@ -10,7 +10,8 @@ test, and prints, and writes to ``--out`` (``MAP.md``, ``MAP.json``, ``MAP.png``
 * length / published optimum (median, 95th percentile, max); the published optimum is the
   26-connected grid optimum without corner cutting, so any-angle paths may be shorter;
 * the ACO's gap to the exact optimum of its own graph, and the share within 2 %;
-* load time and per-query plan time (median, 95th percentile, max);
+* load time and per-query plan time (median, 95th percentile, max), the compiled loops
+  loaded before (:func:`~aco_planner.core.planner.warm_up`), as the node does at startup;
 * the peer on the same queries: a ``scipy.sparse.csgraph`` Dijkstra over the map's
   26-connected free grid with the benchmark's rule (a move needs every voxel of its bounding
   box free), built once, each query searched with a growing distance limit (1.25, 1.5, 2,
@@ -30,7 +31,7 @@ import numpy as np
 
 from ..core.mapfiles import load_3dmap, load_3dscen
 from ..core.params import PlannerConfig
-from ..core.planner import Planner
+from ..core.planner import Planner, warm_up
 
 
 def sample_scenarios(scenarios, n, seed):
@@ -106,6 +107,7 @@ def run(map_path, scen_path=None, n=100, seed=0, peer=True, config=None, progres
     map_path = Path(map_path)
     scen_path = Path(scen_path) if scen_path else map_path.with_name(map_path.name + '.3dscen')
     cfg = config or PlannerConfig()
+    warm_up()                                       # once per process, not the first query's
     t0 = time.perf_counter()
     spec = load_3dmap(map_path)
     planner = Planner(spec, cfg)

@@ -41,6 +41,7 @@ from visualization_msgs.msg import MarkerArray
 
 from . import conversions as conv
 from ..core.collision import TerrainField
+from ..core.mapfiles import occupied_cells
 from ..core.params import NodeConfig, PlannerConfig, PRESETS, schema
 from ..core.planner import Planner, warm_up
 from ..core.result import PlanStatus
@@ -61,10 +62,12 @@ _STATUS_CODE = {PlanStatus.EXACT: 'NONE', PlanStatus.TIMEOUT: 'TIMEOUT',
                 PlanStatus.NO_VALID_PATH: 'NO_VALID_PATH'}
 # parameters whose change rebuilds the world from its source
 _WORLD_PARAMS = {'frame_id', 'world_file', 'bounds_min', 'bounds_max', 'resolution',
-                 'robot_radius', 'cell_size', 'map_height', 'map_occupied_threshold',
-                 'map_unknown_is_occupied', 'max_grid_points', 'octomap_unknown_is_occupied'}
+                 'robot_radius', 'cell_size', 'cloud_cells', 'map_height',
+                 'map_occupied_threshold', 'map_unknown_is_occupied', 'max_grid_points',
+                 'octomap_unknown_is_occupied'}
 # the parameters that each conversion reads (a change converts the last message again)
-_CLOUD_PARAMS = {'cell_size', 'resolution', 'bounds_min', 'bounds_max', 'robot_radius'}
+_CLOUD_PARAMS = {'cell_size', 'cloud_cells', 'resolution', 'bounds_min', 'bounds_max',
+                 'robot_radius'}
 _MAP_PARAMS = {'map_height', 'map_occupied_threshold', 'map_unknown_is_occupied'}
 _SPEC_PARAMS = {'bounds_min', 'bounds_max', 'resolution', 'robot_radius'}  # every topic world
 _OCTOMAP_PARAMS = {'resolution', 'robot_radius', 'octomap_unknown_is_occupied'}
@@ -522,6 +525,13 @@ class AcoPlannerNode(Node):
             raise conv.ConversionError(f'frame {msg.header.frame_id!r} is not {n.frame_id!r}')
         pts = conv.cloud_to_points(msg, n.max_points_per_cloud)
         size = n.cell_size or n.resolution
+        try:
+            pts, pruned = occupied_cells(pts, size, n.cloud_cells, n.max_points_per_cloud)
+        except ValueError as exc:
+            raise conv.ConversionError(f'cloud_cells {n.cloud_cells}: {exc}') from None
+        if pruned:
+            self.get_logger().debug(f'occupied_cells: {pruned} pruned OctoMap leaves expanded '
+                                    f'to their cells')
         lo = np.asarray(n.bounds_min) - size - n.robot_radius
         hi = np.asarray(n.bounds_max) + size + n.robot_radius
         inside = np.all((pts >= lo) & (pts <= hi), axis=1)
