@@ -257,9 +257,11 @@ def occupied_cells(points, cell: float, layout: str = 'auto', max_cells: int = 1
     if layout == 'uniform' or len(pts) == 0:
         return pts, 0
     q = pts / cell
+    half = np.all(np.abs(q - np.floor(q) - 0.5) < 0.01, axis=1)
+    if half.all():                                   # leaves of the finest level only
+        return pts, 0
     n = np.round(q)
     whole = np.all(np.abs(q - n) < 0.01, axis=1)
-    half = np.all(np.abs(q - np.floor(q) - 0.5) < 0.01, axis=1)
     # a pruned leaf: along each axis n = 2^(k-1) (2m + 1), the same k on the three axes
     ni = np.abs(n.astype(np.int64))
     low = ni & -ni                                   # 2^(k-1); 0 where n is 0
