@@ -67,6 +67,22 @@ def test_cloud_and_marker_caps_are_named():
         markers_to_operations(MarkerArray(markers=[m]), 'map', 8)
 
 
+def test_list_points_are_read_at_once_and_a_bad_one_is_named():
+    from geometry_msgs.msg import Point
+    m = Marker(type=Marker.CUBE_LIST, id=3)
+    m.header.frame_id = 'map'
+    m.pose.orientation.w = 1.0
+    m.scale.x = m.scale.y = m.scale.z = 0.5
+    m.points = [Point(x=float(i), y=1.0, z=2.0) for i in range(1000)]
+    (op,) = markers_to_operations(MarkerArray(markers=[m]), 'map', 10_000)
+    (voxels,) = op[2]
+    assert voxels.size == 0.5 and voxels.centers.shape == (1000, 3)
+    assert voxels.centers[999].tolist() == [999.0, 1.0, 2.0]
+    m.points[7] = Point(x=1.0, y=float('inf'), z=2.0)
+    with pytest.raises(ConversionError, match=r'marker 0 \(ns .*, id 3\): point 7 has a non-fin'):
+        markers_to_operations(MarkerArray(markers=[m]), 'map', 10_000)
+
+
 def test_node_refuses_over_the_caps():
     ctx = Context()
     rclpy.init(context=ctx)

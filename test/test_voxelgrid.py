@@ -86,3 +86,48 @@ def test_world_file_voxels_use_the_bitmap():
     world = CollisionWorld(spec)
     assert [g.count for g in world.voxel_grids] == [2]
     assert world.points_free([[1.5, 1.25, 1.25], [1.5, 1.6, 1.25]]).tolist() == [False, True]
+
+
+def mixed_size_world(rng, radius, s, shift=0.0):
+    """Cells of edge s (lattice phase 0.3 s) and cubes of 2 s and 4 s, as OctoMap depths."""
+    fine = np.unique(rng.integers(0, 36, (150, 3)), axis=0) * s + 0.3 * s
+    entries = [Voxels(fine, s)]
+    for m in (2, 4):
+        low = np.unique(rng.integers(0, 36 // m, (12, 3)), axis=0) * m * s + 0.3 * s
+        entries.append(Voxels(low - 0.5 * s + 0.5 * m * s + shift * s, m * s))
+    return WorldSpec(bounds_min=(-1.0,) * 3, bounds_max=(10.0,) * 3, resolution=s,
+                     robot_radius=radius, obstacles=tuple(entries))
+
+
+@pytest.mark.parametrize('radius', [0.0, 0.15, 0.5])
+def test_voxels_of_several_sizes_on_one_lattice_share_one_bitmap(radius):
+    rng = np.random.default_rng(int(radius * 100) + 7)
+    s = 0.25
+    world = CollisionWorld(mixed_size_world(rng, radius, s))
+    assert len(world.voxel_grids) == 1 and world.sole_voxel_grid() is not None
+    # the bitmap holds every cell of edge s inside some cube, each once
+    cells = set()
+    for v in world.spec.obstacles:
+        m = int(round(v.size / s))
+        for c in v.centers:
+            low = np.round((c - 0.5 * v.size + 0.5 * s - 0.3 * s) / s).astype(int)
+            cells.update(tuple(low + o) for o in np.indices((m, m, m)).reshape(3, -1).T)
+    assert world.voxel_grids[0].count == len(cells)
+    p0 = rng.uniform(-1.0, 38.0, (600, 3)) * s
+    p1 = p0 + rng.uniform(-4.0, 4.0, (600, 3)) * s
+    g0, g1 = grazing_segments(rng, 600, s, 1e-4 * s)
+    g0, g1 = g0 * 3.5 + 0.3 * s, g1 * 3.5 + 0.3 * s        # over the coarse cubes too
+    p0, p1 = np.vstack([p0, g0, p0[:50]]), np.vstack([p1, g1, p0[:50]])
+    batch = world.segments_free(p0, p1)
+    np.testing.assert_array_equal(batch, world.segments_free_reference(p0, p1))
+    assert 0.05 < batch.mean() < 0.95
+
+
+def test_voxels_of_sizes_off_the_lattice_keep_their_own_bitmaps():
+    rng = np.random.default_rng(11)
+    world = CollisionWorld(mixed_size_world(rng, 0.15, 0.25, shift=0.37))
+    assert len(world.voxel_grids) == 3 and world.sole_voxel_grid() is None
+    p0 = rng.uniform(-1.0, 38.0, (400, 3)) * 0.25
+    p1 = p0 + rng.uniform(-4.0, 4.0, (400, 3)) * 0.25
+    np.testing.assert_array_equal(world.segments_free(p0, p1),
+                                  world.segments_free_reference(p0, p1))

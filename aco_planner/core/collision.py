@@ -209,7 +209,16 @@ class CollisionWorld:
         self._shapes = []          # (FCL object, aabb lo, aabb hi, analytic classifier)
         self.voxel_grids = []      # VoxelGrid of every voxel obstacle on a lattice
         self._lazy_voxels = []     # their obstacles, as FCL boxes only when the reference asks
-        for obs in spec.obstacles:
+        obstacles = list(spec.obstacles)
+        voxels = [o for o in obstacles if isinstance(o, Voxels)]
+        merged = _one_lattice(voxels) if len(voxels) > 1 else None
+        if merged is not None:
+            # voxels of several sizes (the depths of an OctoMap) on the lattice of the
+            # smallest: one bitmap of its cells, the same volume
+            self.voxel_grids.append(merged)
+            self._lazy_voxels.extend(voxels)
+            obstacles = [o for o in obstacles if not isinstance(o, Voxels)]
+        for obs in obstacles:
             if isinstance(obs, Terrain):
                 field = TerrainField(obs, bmin[:2] - margin, bmax[:2] + margin, spacing)
                 self.terrains.append(field)
@@ -388,6 +397,36 @@ class CollisionWorld:
             manager.collide(obj, data, fcl.defaultCollisionCallback)
             hits[n] = data.result.is_collision
         return hits
+
+
+MAX_MERGED_CELLS = 20_000_000   # voxels of several sizes merged into one bitmap up to this
+
+
+def _one_lattice(voxels):
+    """
+    Return one VoxelGrid of the cells that ``voxels`` cover, or None.
+
+    The cells have the smallest size s.  None when a size is no integer multiple of s, the
+    cubes do not lie on the lattice of s, or they expand to more than MAX_MERGED_CELLS cells.
+    """
+    s = min(v.size for v in voxels)
+    parts, total = [], 0
+    for v in voxels:
+        m = int(round(v.size / s))
+        if m < 1 or abs(v.size - m * s) > 1e-9 * v.size:
+            return None
+        total += len(v.centers) * m ** 3
+        if total > MAX_MERGED_CELLS:
+            return None
+        c = np.asarray(v.centers, dtype=float).reshape(-1, 3)
+        if m > 1:                    # the m^3 cells of each cube: lowest cell centre + k s
+            offs = (np.indices((m, m, m)).reshape(3, -1).T + 0.5) * s - 0.5 * v.size
+            c = (c[:, None, :] + offs[None, :, :]).reshape(-1, 3)
+        parts.append(c)
+    try:
+        return VoxelGrid.from_centers(np.concatenate(parts), s)
+    except ValueError:
+        return None
 
 
 def _manager(objects):

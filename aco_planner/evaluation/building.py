@@ -98,7 +98,38 @@ def _fresh_plan(bt: Path):
     return wall, res
 
 
-def _node_times(cells):
+def octomap_server_messages(bt: Path):
+    """
+    Return the ``.bt`` as octomap_server publishes it: (leaf centres, leaves per size, markers).
+
+    The centres are ``octomap_point_cloud_centers`` (one point per occupied leaf, a pruned
+    leaf included), the MarkerArray is ``occupied_cells_vis_array`` (one CUBE_LIST per leaf
+    size).
+    """
+    import octomap
+    from geometry_msgs.msg import Point
+    from visualization_msgs.msg import Marker, MarkerArray
+    tree = octomap.OcTree(CELL)
+    if not tree.readBinary(str(bt).encode()):
+        raise OSError(f'{bt}: not read')
+    by_size = {}
+    for leaf in tree.begin_leafs():
+        if tree.isNodeOccupied(leaf):
+            by_size.setdefault(round(float(leaf.getSize()), 9), []).append(leaf.getCoordinate())
+    markers = MarkerArray()
+    for i, (size, pts) in enumerate(sorted(by_size.items())):
+        m = Marker(ns='occupied_cells_vis_array', id=i, type=Marker.CUBE_LIST,
+                   action=Marker.ADD)
+        m.header.frame_id = 'map'
+        m.pose.orientation.w = 1.0
+        m.scale.x = m.scale.y = m.scale.z = size
+        m.points = [Point(x=float(x), y=float(y), z=float(z)) for x, y, z in pts]
+        markers.markers.append(m)
+    centres = np.concatenate([np.asarray(v, dtype=float) for _, v in sorted(by_size.items())])
+    return centres, {size: len(v) for size, v in sorted(by_size.items())}, markers
+
+
+def _node_times(cells, bt=None):
     """Feed the node the cells as a cloud, plan, then a changed cloud; return the times."""
     import rclpy
     from rclpy.context import Context
@@ -139,11 +170,46 @@ def _node_times(cells):
         replanned = time.perf_counter() - t1
         node.flush()
         node.destroy_node()
-        return {'first_cloud_taken_s': taken, 'first_answer_s': answered,
-                'first_poses': len(res.plan.poses), 'second_cloud_taken_s': second_taken,
-                'second_answer_s': replanned, 'second_poses': len(res2.plan.poses)}
+        out = {'first_cloud_taken_s': taken, 'first_answer_s': answered,
+               'first_poses': len(res.plan.poses), 'second_cloud_taken_s': second_taken,
+               'second_answer_s': replanned, 'second_poses': len(res2.plan.poses)}
+        if bt is not None:
+            out.update(_octomap_server_times(ctx, bt, req))
+        return out
     finally:
         rclpy.try_shutdown(context=ctx)
+
+
+def _octomap_server_times(ctx, bt, req):
+    """Feed fresh nodes the .bt as octomap_server's cloud and its markers; time the answers."""
+    from rclpy.parameter import Parameter
+    from nav_msgs.srv import GetPlan
+    from ..ros.conversions import path_points, points_to_cloud
+    from ..ros.node import AcoPlannerNode
+    centres, per_size, markers = octomap_server_messages(bt)
+    out = {'octomap_leaves': {f'{size:g}': n for size, n in per_size.items()}}
+    for name, feed in (('cloud', lambda node: node._on_cloud(points_to_cloud(centres, 'map'))),
+                       ('markers', lambda node: node._on_markers(markers))):
+        node = AcoPlannerNode(context=ctx, parameter_overrides=[
+            Parameter('world_file', value=''), Parameter('replan_period', value=0.0),
+            Parameter('bounds_min', value=[0.0, 0.0, 0.0]),
+            Parameter('bounds_max', value=list(SIZE)),
+            Parameter('resolution', value=RESOLUTION), Parameter('robot_radius', value=RADIUS),
+            Parameter('cell_size', value=CELL),
+            Parameter('max_markers_per_array', value=len(centres) + 1)])
+        t0 = time.perf_counter()
+        feed(node)
+        taken = time.perf_counter() - t0
+        res = node._on_make_plan(req, GetPlan.Response())
+        answered = time.perf_counter() - t0
+        pts = path_points(res.plan) if res.plan.poses else np.zeros((0, 3))
+        out[f'octomap_{name}_taken_s'] = taken
+        out[f'octomap_{name}_answer_s'] = answered
+        out[f'octomap_{name}_length'] = (float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
+                                         if len(pts) else None)
+        node.flush()
+        node.destroy_node()
+    return out
 
 
 def main(argv=None) -> int:
@@ -168,7 +234,7 @@ def main(argv=None) -> int:
                'layering': res['layering'], 'planning_time_s': res['planning_time_s'],
                'phase_times_s': res['phase_times_s'], 'region_points': res['region_points']}
     if not args.no_node:
-        figures.update(_node_times(cells))
+        figures.update(_node_times(cells, bt))
     (out / 'building.json').write_text(json.dumps(figures, indent=1))
     if args.json:
         print(json.dumps(figures))
@@ -186,4 +252,12 @@ def main(argv=None) -> int:
         print('second cloud, 1 % of the cells changed: taken in '
               f"{figures['second_cloud_taken_s']:.3f} s, answered "
               f"{figures['second_answer_s']:.3f} s after it")
+        leaves = ', '.join(f'{n} of {size} m' for size, n in figures['octomap_leaves'].items())
+        for name, what in (('cloud', 'octomap_point_cloud_centers'),
+                           ('markers', 'occupied_cells_vis_array')):
+            length = figures[f'octomap_{name}_length']
+            print(f'the .bt as octomap_server publishes it ({leaves} leaves), {what}: taken in '
+                  f"{figures[f'octomap_{name}_taken_s']:.3f} s, answered "
+                  f"{figures[f'octomap_{name}_answer_s']:.3f} s after it, "
+                  + (f'{length:.3f} m' if length else 'no path'))
     return 0 if res['status'] in ('EXACT', 'TIMEOUT') and res['length'] else 1

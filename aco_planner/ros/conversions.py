@@ -58,6 +58,17 @@ def point_of(msg_point):
     return p
 
 
+def points_of(msg_points) -> np.ndarray:
+    """Return geometry_msgs Points as an (N, 3) float array (raises on NaN or inf)."""
+    p = np.column_stack([[q.x for q in msg_points], [q.y for q in msg_points],
+                         [q.z for q in msg_points]]).astype(float)
+    bad = ~np.all(np.isfinite(p), axis=1)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise ConversionError(f'point {i} has a non-finite component {p[i].tolist()}')
+    return p
+
+
 # ------------------------------------------------------------------ PointCloud2
 _FLOAT32 = PointField.FLOAT32
 
@@ -182,7 +193,7 @@ def _marker_obstacles(m: Marker):
     if m.type in (Marker.CUBE_LIST, Marker.SPHERE_LIST):
         if not m.points:
             return []
-        local = np.array([point_of(p) for p in m.points])
+        local = points_of(m.points)
         pts = local @ rpy_to_matrix(rpy).T + c
         if m.type == Marker.SPHERE_LIST:
             r = float(scale.max()) / 2
