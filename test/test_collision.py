@@ -1,7 +1,9 @@
 """FCL collision world: batch answers equal one-by-one fcl.collide answers."""
 
+from dataclasses import replace
+
 from aco_planner.core.collision import CollisionWorld
-from aco_planner.core.world import load_world, parse_world
+from aco_planner.core.world import load_world, parse_world, Terrain
 import numpy as np
 import pytest
 
@@ -92,3 +94,40 @@ def test_batch_equals_one_by_one_near_surfaces(world_path, radius):
     p0, p1 = np.clip(p0, lo, hi), np.clip(p1, lo, hi)
     np.testing.assert_array_equal(world.segments_free(p0, p1),
                                   world.segments_free_reference(p0, p1))
+
+
+@pytest.mark.parametrize('radius', [0.0, 0.2, 0.7, 1.6])
+def test_points_near_boxes_and_cylinders_equal_fcl(world_path, radius):
+    """A sphere's verdict comes from its centre's exact distance to a box or a cylinder."""
+    spec = load_world(world_path('mixed'))
+    world = CollisionWorld(spec, robot_radius=radius)
+    rng = np.random.default_rng(int(radius * 10) + 3)
+    centres = [np.asarray(o.center, float) for o in spec.obstacles if hasattr(o, 'center')]
+    pts = np.concatenate([c + rng.normal(0, 1.5, (250, 3)) for c in centres])
+    pts = np.clip(pts, spec.bounds_min, spec.bounds_max)
+    free = world.points_free(pts)
+    np.testing.assert_array_equal(free, world.segments_free_reference(pts, pts))
+    assert 0.05 < free.mean() < 0.95
+
+
+def test_a_clear_point_has_every_short_segment_free(world_path):
+    mixed = load_world(world_path('mixed'))                # boxes, sphere, cylinder, voxels
+    spec = replace(mixed, obstacles=tuple(o for o in mixed.obstacles
+                                          if not isinstance(o, Terrain)))
+    world = CollisionWorld(spec, robot_radius=0.3)
+    rng = np.random.default_rng(5)
+    lo, hi = np.asarray(spec.bounds_min), np.asarray(spec.bounds_max)
+    pts = rng.uniform(lo, hi, (800, 3))
+    reach = 1.2
+    clear = world.points_clear(pts, 0.3 + reach)
+    wider = CollisionWorld(spec, robot_radius=0.3 + reach)
+    np.testing.assert_array_equal(clear, wider.segments_free_reference(pts, pts))
+    assert 0.1 < clear.mean() < 0.9
+    # segments of length <= reach in every direction from the clear points: all free
+    d = rng.normal(size=(len(pts), 3))
+    d *= rng.uniform(0.0, reach, (len(pts), 1)) / np.linalg.norm(d, axis=1, keepdims=True)
+    c = np.flatnonzero(clear)
+    assert world.segments_free_reference(pts[c], pts[c] + d[c]).all()
+    # terrain: no point is taken as clear
+    terrain = CollisionWorld(load_world(world_path('paper_terrain')))
+    assert not terrain.points_clear([[10.0, 10.0, 19.0]], 0.5).any()

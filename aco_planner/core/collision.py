@@ -27,11 +27,12 @@ The terrain surface is lowered by ``TERRAIN_CONTACT_EPS`` so that a point lying 
 """
 
 import math
+import threading
 
 import fcl
 import numpy as np
 
-from .voxelgrid import VoxelGrid
+from .voxelgrid import njit, VoxelGrid
 from .world import Box, Cylinder, Sphere, Terrain, Voxels, WorldSpec
 
 TERRAIN_CONTACT_EPS = 1e-6  # [m] the ground is walkable: points on it are free
@@ -199,6 +200,9 @@ class CollisionWorld:
         if self.radius < 0 or not math.isfinite(self.radius):
             raise ValueError(f'robot_radius must be finite and >= 0, got {self.radius}')
         spacing = float(terrain_spacing or spec.resolution)
+        self._spacing = spacing
+        self._clear_worlds = {}    # clearance -> a world of these obstacles with that radius
+        self._clear_lock = threading.Lock()
         self._request = fcl.CollisionRequest()
         bmin = np.asarray(spec.bounds_min, float)
         bmax = np.asarray(spec.bounds_max, float)
@@ -266,6 +270,26 @@ class CollisionWorld:
         """Return, for each point (N, 3) [m], whether a sphere of the robot radius is free."""
         p = np.asarray(points, dtype=float).reshape(-1, 3)
         return self.segments_free(p, p)
+
+    def points_clear(self, points, clearance: float) -> np.ndarray:
+        """
+        Return, for each point (N, 3) [m], whether the ball of radius ``clearance`` is free.
+
+        A capsule of the robot radius along a segment from such a point, no longer than
+        ``clearance`` minus the radius, lies inside the ball and is free: an exact pre-screen
+        for many segments at once (the searches of the geodesic layering).  Worlds with
+        terrain answer False everywhere (the height mesh is built for the robot radius).
+        """
+        p = np.asarray(points, dtype=float).reshape(-1, 3)
+        if self.terrains:
+            return np.zeros(len(p), dtype=bool)
+        key = round(float(clearance), 12)
+        with self._clear_lock:
+            world = self._clear_worlds.get(key)
+            if world is None:
+                world = CollisionWorld(self.spec, robot_radius=key, terrain_spacing=self._spacing)
+                self._clear_worlds = {key: world}          # one kept: the last clearance asked
+        return world.points_free(p)
 
     def point_free(self, point) -> bool:
         """Return whether a sphere of the robot radius at ``point`` [m] is free."""
@@ -455,7 +479,7 @@ def _primitive_objects(obs):
             half = np.array([obs.radius, obs.radius, 0.5 * obs.height])
             geom = fcl.Cylinder(obs.radius, obs.height)
             inner = np.array([obs.radius / math.sqrt(2.0)] * 2 + [0.5 * obs.height])
-            shape = _BoxShape(c, rot, half, inner)
+            shape = _BoxShape(c, rot, half, inner, cylinder=True)
         ext = np.abs(rot) @ half
         yield fcl.CollisionObject(geom, fcl.Transform(rot, c)), c - ext, c + ext, shape
     elif isinstance(obs, Voxels):
@@ -536,8 +560,9 @@ class _BoxShape:
     of half extents ``inner`` (inside the shape) proves a collision.  Between: unknown (0).
     """
 
-    def __init__(self, centre, rot, outer, inner):
+    def __init__(self, centre, rot, outer, inner, cylinder=False):
         self.c, self.rot, self.outer, self.inner = centre, rot, outer, inner
+        self.cylinder = cylinder
 
     def classify(self, p0, p1, r):
         a = (p0 - self.c) @ self.rot
@@ -545,6 +570,17 @@ class _BoxShape:
         verdict = np.zeros(len(a), dtype=np.int8)
         verdict[~_slab_hit(a, d, self.outer + r)] = -1
         verdict[_slab_hit(a, d, self.inner)] = 1
+        # a sphere (a segment of length 0): its centre's exact distance to the shape decides
+        pt = np.flatnonzero((verdict == 0) & ~np.any(d != 0.0, axis=1))
+        if len(pt):
+            q = np.abs(a[pt])
+            if self.cylinder:
+                gap = np.stack([np.hypot(q[:, 0], q[:, 1]) - self.outer[0],
+                                q[:, 2] - self.outer[2]], axis=1)
+            else:
+                gap = q - self.outer
+            gap = np.maximum(gap, 0.0)
+            verdict[pt] = np.where(np.einsum('ij,ij->i', gap, gap) <= r * r, 1, -1)
         return verdict
 
 
@@ -625,12 +661,25 @@ class _BoxCountTable:
         self.n = n
 
     def any_overlap(self, qlo, qhi):
-        n = self.n
-        a = np.clip(np.floor((qlo - self.lo) / self.cell).astype(np.int64), 0, n - 1)
-        b = np.clip(np.floor((qhi - self.lo) / self.cell).astype(np.int64), 0, n - 1) + 1
-        s = self.sat
-        total = (s[b[:, 0], b[:, 1], b[:, 2]] - s[a[:, 0], b[:, 1], b[:, 2]]
-                 - s[b[:, 0], a[:, 1], b[:, 2]] - s[b[:, 0], b[:, 1], a[:, 2]]
-                 + s[a[:, 0], a[:, 1], b[:, 2]] + s[a[:, 0], b[:, 1], a[:, 2]]
-                 + s[b[:, 0], a[:, 1], a[:, 2]] - s[a[:, 0], a[:, 1], a[:, 2]])
-        return total > 0
+        return _sat_any(self.sat, self.lo, self.cell, self.n.astype(np.int64),
+                        np.ascontiguousarray(qlo, dtype=float),
+                        np.ascontiguousarray(qhi, dtype=float))
+
+
+@njit(cache=True)
+def _sat_any(s, lo, cell, n, qlo, qhi):
+    """Whether the summed-volume table ``s`` counts a box in each query box [qlo, qhi]."""
+    out = np.empty(qlo.shape[0], dtype=np.bool_)
+    a = np.empty(3, dtype=np.int64)
+    b = np.empty(3, dtype=np.int64)
+    for i in range(qlo.shape[0]):
+        for k in range(3):
+            ak = np.int64(np.floor((qlo[i, k] - lo[k]) / cell))
+            bk = np.int64(np.floor((qhi[i, k] - lo[k]) / cell))
+            a[k] = min(max(ak, 0), n[k] - 1)
+            b[k] = min(max(bk, 0), n[k] - 1) + 1
+        total = (s[b[0], b[1], b[2]] - s[a[0], b[1], b[2]] - s[b[0], a[1], b[2]]
+                 - s[b[0], b[1], a[2]] + s[a[0], a[1], b[2]] + s[a[0], b[1], a[2]]
+                 + s[b[0], a[1], a[2]] - s[a[0], a[1], a[2]])
+        out[i] = total > 0
+    return out
