@@ -212,5 +212,9 @@ def test_clouds_that_are_no_octree_stay_uniform():
     assert np.array_equal(occupied_cells(off, 1.0, 'auto')[0], off)
     with pytest.raises(ValueError, match=rf'1 of {len(off)} points are not centres .* \[3.2'):
         occupied_cells(off, 1.0, 'octree')
+    far = np.vstack([halves, [[1e30, 2.0, 2.0], [-4e18, 2.0, 2.0]]])   # beyond any tree
+    assert np.array_equal(occupied_cells(far, 1.0, 'auto')[0], far)
+    with pytest.raises(ValueError, match='2 of .* points are not centres'):
+        occupied_cells(far, 1.0, 'octree')
     with pytest.raises(ValueError, match='layout must be one of'):
         occupied_cells(off, 1.0, 'leaves')

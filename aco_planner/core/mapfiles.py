@@ -261,7 +261,9 @@ def occupied_cells(points, cell: float, layout: str = 'auto', max_cells: int = 1
     if half.all():                                   # leaves of the finest level only
         return pts, 0
     n = np.round(q)
-    whole = np.all(np.abs(q - n) < 0.01, axis=1)
+    # an OctoMap has 2^16 cells along each axis, centred on the origin: beyond, no leaf
+    whole = np.all((np.abs(q - n) < 0.01) & (np.abs(q) < 2.0 ** 20), axis=1)
+    n[~whole] = 0
     # a pruned leaf: along each axis n = 2^(k-1) (2m + 1), the same k on the three axes
     ni = np.abs(n.astype(np.int64))
     low = ni & -ni                                   # 2^(k-1); 0 where n is 0
