@@ -466,19 +466,22 @@ def test_messages_that_change_nothing_keep_the_world(harness):
     assert h.node.world_revision == rev
 
 
-def test_a_cloud_changed_far_from_a_route_keeps_its_graph(harness):
+@pytest.mark.parametrize('phase', [0.0, 0.5])     # cells centred on the grid, or half-offset
+def test_a_cloud_changed_far_from_a_route_keeps_its_graph(harness, phase):
     h = harness(world_file='', bounds_max=[40.0, 20.0, 20.0])
     cells = [[10, y, z] for y in range(5, 16) for z in range(5, 16)]      # a wall piece
+    cells = (np.array(cells, float) + phase).tolist()
     h.node._on_cloud(points_to_cloud(cells, 'map'))
     path, diag = h.plan([0, 10, 10], [20, 10, 10])
     assert diag['layering'] == 'geodesic' and path.poses
     spec, revision = h.node._world[0], h.node._world[1]
     old = h.node._planner_for(spec, revision)
     keys = set(old._geodesic)
-    h.node._on_cloud(points_to_cloud(cells + [[38, 2, 2]], 'map'))       # far from the region
+    far, near = [38 + phase, 2 + phase, 2 + phase], [12 + phase, 10 + phase, 10 + phase]
+    h.node._on_cloud(points_to_cloud(cells + [far], 'map'))              # far from the region
     new = h.node._planner_for(h.node._world[0], h.node._world[1])
     assert new is not old and keys <= set(new._geodesic)
-    h.node._on_cloud(points_to_cloud(cells + [[38, 2, 2], [12, 10, 10]], 'map'))   # on it
+    h.node._on_cloud(points_to_cloud(cells + [far, near], 'map'))        # on it
     newer = h.node._planner_for(h.node._world[0], h.node._world[1])
     assert not keys & set(newer._geodesic)
     path, diag = h.plan([0, 10, 10], [20, 10, 10])

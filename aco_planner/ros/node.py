@@ -115,17 +115,20 @@ def _changed_cells(before, after):
     if not before or not after or len(before) != 1 or len(after) != 1:
         return None
     a, b = before[0], after[0]
-    if a.size != b.size:
+    if a.size != b.size or not len(a.centers) or not len(b.centers):
         return None
-    ka = np.round(a.centers / a.size).astype(np.int64)
-    kb = np.round(b.centers / b.size).astype(np.int64)
-    if not (np.allclose(ka * a.size, a.centers, atol=1e-3 * a.size)
-            and np.allclose(kb * b.size, b.centers, atol=1e-3 * b.size)):
+    size = a.size
+    # the lattice of the first world (centres at phase + k size: an OctoMap's are half-offset)
+    phase = a.centers[0] - size * np.round(a.centers[0] / size)
+    ka = np.round((a.centers - phase) / size).astype(np.int64)
+    kb = np.round((b.centers - phase) / size).astype(np.int64)
+    if not (np.allclose(ka * size + phase, a.centers, atol=1e-3 * size)
+            and np.allclose(kb * size + phase, b.centers, atol=1e-3 * size)):
         return None
-    va = np.unique(ka.view([('', ka.dtype)] * 3))
-    vb = np.unique(kb.view([('', kb.dtype)] * 3))
+    va = np.unique(np.ascontiguousarray(ka).view([('', ka.dtype)] * 3))
+    vb = np.unique(np.ascontiguousarray(kb).view([('', kb.dtype)] * 3))
     diff = np.setxor1d(va, vb, assume_unique=True)
-    return diff.view(np.int64).reshape(-1, 3) * a.size
+    return diff.view(np.int64).reshape(-1, 3) * size + phase
 
 
 def _xyz(p) -> str:
