@@ -231,3 +231,6 @@ def test_adopt_keeps_the_graphs_a_change_cannot_touch():
     assert near.adopt(pl, [[3.0, 3.0, 3.0]]) == 0 and not near._geodesic
     assert far.adopt(pl, [[25.0, 3.0, 3.0]]) == 1 and key in far._geodesic
     assert far.plan().path_source == 'aco'
+    # the same centre, a cube big enough to reach one metre into the region: dropped
+    big = 2.0 * (25.0 - hi[0]) + 2.0
+    assert Planner(spec, pl.config).adopt(pl, [[25.0, 3.0, 3.0]], cell=big) == 0

@@ -79,15 +79,17 @@ class Planner:
             self.allowed(axis, self.config.max_lateral_step)
         self.load_time_s = time.perf_counter() - t0
 
-    def adopt(self, previous: 'Planner', changed_points) -> int:
+    def adopt(self, previous: 'Planner', changed_points, cell: float = 0.0) -> int:
         """
         Take over the cached graphs of ``previous`` that a world change cannot touch.
 
-        ``changed_points`` (N, 3) [m] are the centres of the cells that differ between the
-        previous world and this one (both on the same grid).  A geodesic graph is kept when
-        no changed point lies within its region grown by the robot radius, one window of moves
-        and a cell; the planes' Allowed sets, which span the whole world, only when nothing
-        changed.  Returns the number of graphs kept.
+        ``changed_points`` (N, 3) [m] are the centres of the cells (cubes of edge ``cell``)
+        that differ between the previous world and this one (both on the same grid).  A
+        geodesic graph is kept when no changed cell comes within its region grown by the
+        robot radius, one window of moves and a grid step: every region its build tried lies
+        inside, so building it again would give the same graph.  The planes' Allowed sets,
+        which span the whole world, are kept only when nothing changed.  Returns the number
+        of graphs kept.
         """
         if (previous is None or previous.grid.shape != self.grid.shape
                 or not np.allclose(previous.grid.origin, self.grid.origin)
@@ -103,7 +105,7 @@ class Planner:
             if graph is None:
                 continue
             lo, hi = region.bounds(self.grid)
-            pad = self.collision.radius + self.grid.resolution * (key[2] + 1)
+            pad = self.collision.radius + self.grid.resolution * (key[2] + 1) + 0.5 * cell
             if not np.any(np.all((pts >= lo - pad) & (pts <= hi + pad), axis=1)):
                 with self._lock:
                     self._geodesic[key] = (graph, region, why)

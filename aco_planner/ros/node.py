@@ -498,7 +498,7 @@ class AcoPlannerNode(Node):
             # taken over by the next one (see _planner_for)
             previous = self._planner
             self._delta = (None if changed is None or previous is None else
-                           (self._revision, previous[1], changed))
+                           (self._revision, previous[1], changed, spec.obstacles[0].size))
             if planner is not None:
                 self._planner = (self._revision, planner)
         revision = self._revision
@@ -781,7 +781,7 @@ class AcoPlannerNode(Node):
         planner = Planner(spec, self.planner_cfg, precompute=False)
         delta = self._delta
         if delta is not None and delta[0] == revision:
-            kept = planner.adopt(delta[1], delta[2])
+            kept = planner.adopt(delta[1], delta[2], cell=delta[3])
             self.get_logger().debug(f'world revision {revision}: {len(delta[2])} cells changed, '
                                     f'{kept} cached graph(s) kept')
         self._planner = (revision, planner)
