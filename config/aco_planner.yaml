@@ -102,3 +102,5 @@ aco_planner:
     max_markers_per_array: 100000
     # publish ~/markers (obstacles, path, start and goal)
     publish_markers: true
+    # ~/markers: a voxel world of more cells is drawn in cubes of 2^k cells, each shown where any of its cells is occupied (planning always uses the cells)
+    max_marker_cubes: 20000

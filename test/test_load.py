@@ -10,6 +10,7 @@ from aco_planner.ros.conversions import cloud_to_points, ConversionError, marker
     points_to_cloud
 from aco_planner.ros.node import AcoPlannerNode
 from nav_msgs.srv import GetPlan
+import numpy as np
 import pytest
 import rclpy
 from rclpy.context import Context
@@ -102,3 +103,21 @@ def test_node_refuses_over_the_caps():
         node.destroy_node()
     finally:
         rclpy.shutdown(context=ctx)
+
+
+def test_big_voxel_worlds_are_drawn_in_coarser_cubes_that_cover_them():
+    from aco_planner.core.world import Voxels, WorldSpec
+    from aco_planner.ros.conversions import display_cubes, obstacle_markers
+    rng = np.random.default_rng(2)
+    cells = (np.unique(rng.integers(0, 60, (5000, 3)), axis=0) + 0.5) * 0.05
+    centres, edge = display_cubes(cells, 0.05, 600)
+    assert len(centres) <= 600 and edge in (0.1, 0.2, 0.4, 0.8)
+    k = 2 * round(edge / 0.1)                        # cells per block edge: a power of two
+    assert k & (k - 1) == 0
+    blocks = set(map(tuple, np.floor(centres / edge).astype(int)))
+    assert all(tuple(b) in blocks for b in np.floor(cells / edge).astype(int))   # all covered
+    assert display_cubes(cells, 0.05, len(cells))[1] == 0.05                      # under the cap
+    spec = WorldSpec(bounds_min=(0.0, 0.0, 0.0), bounds_max=(3.0, 3.0, 3.0), resolution=0.1,
+                     obstacles=(Voxels(cells, 0.05),))
+    (m,) = obstacle_markers(spec, [], 'map', None, 600)
+    assert m.type == Marker.CUBE_LIST and m.scale.x == edge and len(m.points) == len(centres)

@@ -169,6 +169,9 @@ class NodeConfig:
     max_markers_per_array: int = _p(100_000, 'refuse obstacle MarkerArrays with more markers '
                                     '(list points counted)', lo=1)
     publish_markers: bool = _p(True, 'publish ~/markers (obstacles, path, start and goal)')
+    max_marker_cubes: int = _p(20_000, '~/markers: a voxel world of more cells is drawn in '
+                               'cubes of 2^k cells, each shown where any of its cells is '
+                               'occupied (planning always uses the cells)', lo=1)
 
     def __post_init__(self):
         """Validate every field, and the bounds as a box."""

@@ -168,11 +168,23 @@ def _node_times(cells, bt=None):
         assert node.world_revision == rev + 1
         res2 = node._on_make_plan(req, GetPlan.Response())
         replanned = time.perf_counter() - t1
+        # a third: a box of cells put in the far corner of the second room, away from the
+        # route's region: the cached graph is kept
+        corner = (_box_surface(np.array([246, 4, 1]), np.array([252, 10, 8])) + 0.5) * CELL
+        third = points_to_cloud(np.vstack([moved_furniture(cells), corner]), 'map')
+        t2 = time.perf_counter()
+        node._on_cloud(third)
+        third_taken = time.perf_counter() - t2
+        res3 = node._on_make_plan(req, GetPlan.Response())
+        third_answered = time.perf_counter() - t2
+        kept = len(node._planner[1]._geodesic)
         node.flush()
         node.destroy_node()
         out = {'first_cloud_taken_s': taken, 'first_answer_s': answered,
                'first_poses': len(res.plan.poses), 'second_cloud_taken_s': second_taken,
-               'second_answer_s': replanned, 'second_poses': len(res2.plan.poses)}
+               'second_answer_s': replanned, 'second_poses': len(res2.plan.poses),
+               'third_cloud_taken_s': third_taken, 'third_answer_s': third_answered,
+               'third_poses': len(res3.plan.poses), 'third_graphs_kept': kept}
         if bt is not None:
             out.update(_octomap_server_times(ctx, bt, req))
         return out
@@ -252,6 +264,10 @@ def main(argv=None) -> int:
         print('second cloud, 1 % of the cells changed: taken in '
               f"{figures['second_cloud_taken_s']:.3f} s, answered "
               f"{figures['second_answer_s']:.3f} s after it")
+        print('third cloud, a box added in a far corner: taken in '
+              f"{figures['third_cloud_taken_s']:.3f} s, answered "
+              f"{figures['third_answer_s']:.3f} s after it "
+              f"({figures['third_graphs_kept']} cached graph kept)")
         leaves = ', '.join(f'{n} of {size} m' for size, n in figures['octomap_leaves'].items())
         for name, what in (('cloud', 'octomap_point_cloud_centers'),
                            ('markers', 'occupied_cells_vis_array')):

@@ -361,8 +361,33 @@ def world_markers(spec, terrains, frame_id, stamp, path=None, start=None, goal=N
     return out
 
 
-def obstacle_markers(spec, terrains, frame_id, stamp):
-    """Return the markers of a world's obstacles (namespaces obstacles and terrain)."""
+def display_cubes(centers, size: float, max_cubes: int):
+    """
+    Return (centres, edge) of at most ``max_cubes`` cubes that cover the given cells.
+
+    Cells beyond the cap are shown in blocks of 2^k x 2^k x 2^k cells on the lattice of
+    multiples of the block edge, a block drawn where any of its cells is occupied (a view at
+    least as big as the obstacles; planning always uses the cells themselves).
+    """
+    c = np.asarray(centers, dtype=float).reshape(-1, 3)
+    edge = float(size)
+    while len(c) > max_cubes:
+        edge *= 2.0
+        k = np.floor(c / edge).astype(np.int64)
+        lo = k.min(axis=0)
+        dims = tuple(int(v) for v in k.max(axis=0) - lo + 1)
+        flat = np.unique(np.ravel_multi_index(tuple((k - lo).T), dims))
+        c = (np.stack(np.unravel_index(flat, dims), axis=1) + lo + 0.5) * edge
+    return c, edge
+
+
+def obstacle_markers(spec, terrains, frame_id, stamp, max_cubes: int = 20_000):
+    """
+    Return the markers of a world's obstacles (namespaces obstacles and terrain).
+
+    A voxel entry of more than ``max_cubes`` cells is drawn in coarser cubes
+    (:func:`display_cubes`): building its list of points is Python work per cube.
+    """
     out = []
     grey = (0.6, 0.6, 0.65, 0.8)
     mid = 0
@@ -382,9 +407,9 @@ def obstacle_markers(spec, terrains, frame_id, stamp):
             m.scale.z = obs.height
         elif isinstance(obs, Voxels):
             m = _marker('obstacles', mid, Marker.CUBE_LIST, frame_id, stamp, grey)
-            m.scale.x = m.scale.y = m.scale.z = obs.size
-            m.points = [Point(x=float(p[0]), y=float(p[1]), z=float(p[2]))
-                        for p in obs.centers]
+            centers, edge = display_cubes(obs.centers, obs.size, max_cubes)
+            m.scale.x = m.scale.y = m.scale.z = edge
+            m.points = [Point(x=x, y=y, z=z) for x, y, z in centers.tolist()]
         elif isinstance(obs, Terrain):
             continue
         out.append(m)

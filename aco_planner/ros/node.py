@@ -120,15 +120,35 @@ def _changed_cells(before, after):
     size = a.size
     # the lattice of the first world (centres at phase + k size: an OctoMap's are half-offset)
     phase = a.centers[0] - size * np.round(a.centers[0] / size)
-    ka = np.round((a.centers - phase) / size).astype(np.int64)
-    kb = np.round((b.centers - phase) / size).astype(np.int64)
-    if not (np.allclose(ka * size + phase, a.centers, atol=1e-3 * size)
-            and np.allclose(kb * size + phase, b.centers, atol=1e-3 * size)):
+    ka, kb = _lattice_keys(a.centers, phase, size), _lattice_keys(b.centers, phase, size)
+    if ka is None or kb is None:
         return None
-    va = np.unique(np.ascontiguousarray(ka).view([('', ka.dtype)] * 3))
-    vb = np.unique(np.ascontiguousarray(kb).view([('', kb.dtype)] * 3))
-    diff = np.setxor1d(va, vb, assume_unique=True)
-    return diff.view(np.int64).reshape(-1, 3) * size + phase
+    # each cell as one integer (its index in the box of both worlds): a sort, not a row compare
+    lo = np.minimum(ka.min(axis=0), kb.min(axis=0))
+    dims = np.maximum(ka.max(axis=0), kb.max(axis=0)) - lo + 1
+    if float(np.prod(dims.astype(float))) >= 2.0 ** 62:
+        return None
+    ia = np.ravel_multi_index(tuple((ka - lo).T), tuple(dims))
+    ib = np.ravel_multi_index(tuple((kb - lo).T), tuple(dims))
+    total = int(np.prod(dims))
+    if total <= 64 * (len(ia) + len(ib)) + 1_000_000:      # a bitmap of the box: no sort
+        marks = np.zeros(total, dtype=np.uint8)
+        marks[ia] = 1
+        marks[ib] |= 2
+        diff = np.flatnonzero((marks == 1) | (marks == 2))
+    else:
+        diff = np.setxor1d(ia, ib)
+    k = np.stack(np.unravel_index(diff, tuple(dims)), axis=1) + lo
+    return k * size + phase
+
+
+def _lattice_keys(centers, phase, size):
+    """Return the lattice indices of cell centres at phase + k size, or None if off it."""
+    q = (np.asarray(centers, dtype=float) - phase) / size
+    k = np.rint(q)
+    if np.max(np.abs(q - k)) > 1e-3:
+        return None
+    return k.astype(np.int64)
 
 
 def _xyz(p) -> str:
@@ -234,7 +254,7 @@ class AcoPlannerNode(Node):
         self._start_pose = None
         self._timer_state = None                  # (goal key, start key, revision)
         self._last_pheromone = None               # (revision, array) for warm starts
-        self._obstacle_markers = None             # (WorldSpec, [Marker]) built once a world
+        self._obstacle_markers = None             # (WorldSpec, cap, [Marker]), once a world
         self._outbox = queue.Queue()              # publications that follow an answer
         self._publisher = threading.Thread(target=self._publish_loop, name='aco_publisher',
                                            daemon=True)
@@ -913,16 +933,17 @@ class AcoPlannerNode(Node):
     def _publish_markers(self, spec, path=None, start=None, goal=None):
         try:
             cached = self._obstacle_markers
-            if cached is None or cached[0] is not spec:
+            cap = self.node_cfg.max_marker_cubes
+            if cached is None or cached[0] is not spec or cached[1] != cap:
                 bmin, bmax = np.asarray(spec.bounds_min), np.asarray(spec.bounds_max)
                 fields_ = [TerrainField(o, bmin[:2], bmax[:2], spec.resolution)
                            for o in spec.obstacles if isinstance(o, Terrain)]
-                cached = (spec, conv.obstacle_markers(spec, fields_, self.node_cfg.frame_id,
-                                                      self.get_clock().now().to_msg()))
+                cached = (spec, cap, conv.obstacle_markers(
+                    spec, fields_, self.node_cfg.frame_id, self.get_clock().now().to_msg(), cap))
                 self._obstacle_markers = cached
             self.marker_pub.publish(conv.world_markers(
                 spec, (), self.node_cfg.frame_id, self.get_clock().now().to_msg(),
-                path=path, start=start, goal=goal, obstacles=cached[1]))
+                path=path, start=start, goal=goal, obstacles=cached[2]))
         except Exception as exc:  # noqa: BLE001 - markers are best effort
             if not self._cancel.is_set():
                 self.get_logger().warning(f'markers not published: {exc}')
