@@ -15,7 +15,11 @@ point of one room and a point of the diagonally opposite one (10.97 m apart):
   load and plan times it reports;
 * the node, in process, fed the cells as a ``PointCloud2`` on ``occupied_cells``: the time
   from the cloud's callback to the first GetPlan answer, then the time a second cloud with
-  1 % of the cells changed (moved furniture) takes to be taken in.
+  1 % of the cells changed (moved furniture) takes to be taken in and answered, and a third
+  with a box added far from the route (its cached graph is kept);
+* fresh nodes fed the ``.bt`` as octomap_server publishes it: the centres of its leaves
+  (``octomap_point_cloud_centers``, pruned leaves included) and one CUBE_LIST per leaf size
+  (``occupied_cells_vis_array``); the path must be the one planned on the cells.
 """
 
 import argparse
