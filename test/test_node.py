@@ -612,3 +612,38 @@ def test_pruned_octomap_leaves_in_a_cloud_fill_their_blocks(harness):
     assert len(h.node._world[0].obstacles[0].centers) == 10
     res = h.node.set_parameters([Parameter('cloud_cells', value='octree')])[0]
     assert not res.successful and 'not centres of OctoMap leaves' in res.reason
+
+
+def test_octomap_server_cloud_and_vis_array_give_the_scan_itself(harness, tmp_path):
+    from aco_planner.core.mapfiles import save_octomap
+    from aco_planner.evaluation.building import octomap_server_messages
+    # a wall 0.4 m thick of 0.1 m cells with a hole: the tree prunes it into bigger leaves
+    g = np.indices((4, 20, 10)).reshape(3, -1).T
+    wall = (g + [8, 0, 0] + 0.5) * 0.1
+    hole = (np.abs(wall[:, 1] - 1.0) < 0.3) & (np.abs(wall[:, 2] - 0.5) < 0.3)
+    cells = wall[~hole]
+    bt = tmp_path / 'wall.bt'
+    save_octomap(cells, 0.1, bt)
+    centres, per_size, markers = octomap_server_messages(bt)
+    assert len(per_size) > 1 and len(centres) < len(cells)        # pruned leaves among them
+    lengths = []
+    for feed in ('cloud', 'markers'):
+        h = harness(world_file='', bounds_max=[2.0, 2.0, 1.0], resolution=0.1, cell_size=0.1,
+                    robot_radius=0.05, max_markers_per_array=len(centres) + 1)
+        if feed == 'cloud':
+            h.node._on_cloud(points_to_cloud(centres, 'map'))
+        else:
+            h.node._on_markers(markers)
+        spec, revision = h.node._world[0], h.node._world[1]
+        collision = h.node._planner_for(spec, revision).collision
+        assert collision.sole_voxel_grid() is not None                 # one bitmap
+        assert collision.voxel_grids[0].count == len(cells)            # every cell, once
+        path, diag = h.plan([0.3, 0.3, 0.5], [1.7, 0.3, 0.5])
+        assert diag['status'] == 'EXACT' and diag['world_source'] in ('occupied_cells',
+                                                                       'obstacles')
+        pts = path_points(path)
+        assert_free(spec, pts)
+        crossing = pts[np.argmin(np.abs(pts[:, 0] - 1.0))]
+        assert abs(crossing[1] - 1.0) < 0.3                             # through the hole
+        lengths.append(float(diag['length']))
+    assert lengths[0] == pytest.approx(lengths[1])
