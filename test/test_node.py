@@ -639,8 +639,8 @@ def test_octomap_server_cloud_and_vis_array_give_the_scan_itself(harness, tmp_pa
         assert collision.sole_voxel_grid() is not None                 # one bitmap
         assert collision.voxel_grids[0].count == len(cells)            # every cell, once
         path, diag = h.plan([0.3, 0.3, 0.5], [1.7, 0.3, 0.5])
-        assert diag['status'] == 'EXACT' and diag['world_source'] in ('occupied_cells',
-                                                                       'obstacles')
+        assert diag['status'] == 'EXACT'
+        assert diag['world_source'] == ('occupied_cells' if feed == 'cloud' else 'obstacles')
         pts = path_points(path)
         assert_free(spec, pts)
         crossing = pts[np.argmin(np.abs(pts[:, 0] - 1.0))]
