@@ -96,9 +96,9 @@ aco_planner:
     replan_period: 1.0
     # GetPlan requests that may wait while a plan runs; more are refused (the executor threads are sized from it at startup)
     max_queue: 4
-    # refuse occupied_cells clouds with more points, or more cells once pruned leaves are expanded
+    # refuse occupied_cells clouds with more points (or more cells once pruned leaves are expanded), and obstacle MarkerArrays whose voxel cube lists (one edge, not rotated) hold more cubes
     max_points_per_cloud: 1000000
-    # refuse obstacle MarkerArrays with more markers (list points counted)
+    # refuse obstacle MarkerArrays with more markers (the points of sphere lists and of other cube lists counted)
     max_markers_per_array: 100000
     # publish ~/markers (obstacles, path, start and goal)
     publish_markers: true

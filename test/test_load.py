@@ -62,10 +62,20 @@ def test_grid_point_cap_is_named():
 def test_cloud_and_marker_caps_are_named():
     with pytest.raises(ConversionError, match='max_points_per_cloud = 5'):
         cloud_to_points(points_to_cloud([[1, 1, 1]] * 6, 'map'), 5)
-    m = Marker(type=Marker.CUBE_LIST)
+    m = Marker(type=Marker.SPHERE_LIST)
     m.points = [m.pose.position] * 9
     with pytest.raises(ConversionError, match='max_markers_per_array = 8'):
         markers_to_operations(MarkerArray(markers=[m]), 'map', 8)
+    # the cubes of a voxel cube list (octomap_server's vis array) count as cells instead
+    m.type = Marker.CUBE_LIST
+    m.header.frame_id = 'map'
+    m.scale.x = m.scale.y = m.scale.z = 0.5
+    assert len(markers_to_operations(MarkerArray(markers=[m]), 'map', 8, 9)) == 1
+    with pytest.raises(ConversionError, match='9 cubes of cube lists exceed max_points_per_cl'):
+        markers_to_operations(MarkerArray(markers=[m]), 'map', 8, 8)
+    m.pose.orientation.z, m.pose.orientation.w = 0.6, 0.8      # rotated: a box per point
+    with pytest.raises(ConversionError, match='max_markers_per_array = 8'):
+        markers_to_operations(MarkerArray(markers=[m]), 'map', 8, 100)
 
 
 def test_list_points_are_read_at_once_and_a_bad_one_is_named():

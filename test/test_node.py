@@ -629,7 +629,7 @@ def test_octomap_server_cloud_and_vis_array_give_the_scan_itself(harness, tmp_pa
     lengths = []
     for feed in ('cloud', 'markers'):
         h = harness(world_file='', bounds_max=[2.0, 2.0, 1.0], resolution=0.1, cell_size=0.1,
-                    robot_radius=0.05, max_markers_per_array=len(centres) + 1)
+                    robot_radius=0.05, max_markers_per_array=len(centres) - 1)   # cubes: cells
         if feed == 'cloud':
             h.node._on_cloud(points_to_cloud(centres, 'map'))
         else:

@@ -164,10 +164,13 @@ class NodeConfig:
     replan_period: float = _p(1.0, 'timer replanning period [s] (0: no timer)', lo=0.0)
     max_queue: int = _p(4, 'GetPlan requests that may wait while a plan runs; more are refused '
                         '(the executor threads are sized from it at startup)', lo=0, hi=64)
-    max_points_per_cloud: int = _p(1_000_000, 'refuse occupied_cells clouds with more points, '
-                                   'or more cells once pruned leaves are expanded', lo=1)
+    max_points_per_cloud: int = _p(1_000_000, 'refuse occupied_cells clouds with more points '
+                                   '(or more cells once pruned leaves are expanded), and '
+                                   'obstacle MarkerArrays whose voxel cube lists (one edge, not '
+                                   'rotated) hold more cubes', lo=1)
     max_markers_per_array: int = _p(100_000, 'refuse obstacle MarkerArrays with more markers '
-                                    '(list points counted)', lo=1)
+                                    '(the points of sphere lists and of other cube lists '
+                                    'counted)', lo=1)
     publish_markers: bool = _p(True, 'publish ~/markers (obstacles, path, start and goal)')
     max_marker_cubes: int = _p(20_000, '~/markers: a voxel world of more cells is drawn in '
                                'cubes of 2^k cells, each shown where any of its cells is '

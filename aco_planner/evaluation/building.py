@@ -211,8 +211,7 @@ def _octomap_server_times(ctx, bt, req):
             Parameter('bounds_min', value=[0.0, 0.0, 0.0]),
             Parameter('bounds_max', value=list(SIZE)),
             Parameter('resolution', value=RESOLUTION), Parameter('robot_radius', value=RADIUS),
-            Parameter('cell_size', value=CELL),
-            Parameter('max_markers_per_array', value=len(centres) + 1)])
+            Parameter('cell_size', value=CELL)])
         t0 = time.perf_counter()
         feed(node)
         taken = time.perf_counter() - t0

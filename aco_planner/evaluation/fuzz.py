@@ -162,7 +162,8 @@ _markers = st.builds(_marker_array, st.lists(_marker_s, max_size=4))
 
 def _expect_markers(node, msg):
     try:
-        markers_to_operations(msg, node.node_cfg.frame_id, node.node_cfg.max_markers_per_array)
+        markers_to_operations(msg, node.node_cfg.frame_id, node.node_cfg.max_markers_per_array,
+                              node.node_cfg.max_points_per_cloud)
     except ConversionError:
         return False
     return True

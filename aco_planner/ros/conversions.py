@@ -7,6 +7,7 @@ the message.
 """
 
 import math
+from typing import Optional
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point, PoseStamped
@@ -138,7 +139,8 @@ def points_to_cloud(points, frame_id: str, stamp=None) -> PointCloud2:
 
 
 # ------------------------------------------------------------------ MarkerArray
-def markers_to_operations(msg: MarkerArray, frame_id: str, max_markers: int):
+def markers_to_operations(msg: MarkerArray, frame_id: str, max_markers: int,
+                          max_cells: Optional[int] = None):
     """
     Parse a MarkerArray into operations on the node's obstacle markers.
 
@@ -147,11 +149,20 @@ def markers_to_operations(msg: MarkerArray, frame_id: str, max_markers: int):
     half its largest scale, a cylinder's half its largest x/y scale); CUBE_LIST and
     SPHERE_LIST place one cube or sphere at each point (in the marker's pose).  Raises
     ConversionError for the whole message when any marker is unusable.
+
+    The caps: the cubes of cube lists that become voxels (one edge, not rotated: an
+    octomap_server ``occupied_cells_vis_array``, taken in at once) count against
+    ``max_cells`` (the node's ``max_points_per_cloud``; no cap when None), every other
+    marker and list point, each an obstacle of its own, against ``max_markers``.
     """
-    count = sum(max(1, len(m.points)) for m in msg.markers)
+    cells = sum(len(m.points) for m in msg.markers if _is_voxel_list(m))
+    count = sum(max(1, len(m.points)) for m in msg.markers if not _is_voxel_list(m))
     if count > max_markers:
         raise ConversionError(f'{count} markers and list points exceed max_markers_per_array '
                               f'= {max_markers}')
+    if max_cells is not None and cells > max_cells:
+        raise ConversionError(f'{cells} cubes of cube lists exceed max_points_per_cloud '
+                              f'= {max_cells}')
     ops = []
     for i, m in enumerate(msg.markers):
         where = f'marker {i} (ns {m.ns!r}, id {m.id})'
@@ -174,6 +185,19 @@ def markers_to_operations(msg: MarkerArray, frame_id: str, max_markers: int):
 
 def _floats(v):
     return tuple(float(x) for x in v)
+
+
+def _is_voxel_list(m: Marker) -> bool:
+    """Whether a marker is a CUBE_LIST that becomes one voxel entry (one edge, not rotated)."""
+    if m.type != Marker.CUBE_LIST or m.action not in (Marker.ADD, Marker.MODIFY):
+        return False
+    scale = np.array([m.scale.x, m.scale.y, m.scale.z], dtype=float)
+    try:
+        rpy = quaternion_to_rpy(m.pose.orientation)
+    except ConversionError:
+        return False
+    return bool(np.all(np.isfinite(scale)) and np.allclose(scale, scale[0])
+                and np.allclose(rpy, 0.0))
 
 
 def _marker_obstacles(m: Marker):

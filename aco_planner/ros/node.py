@@ -592,7 +592,8 @@ class AcoPlannerNode(Node):
     def _on_markers(self, msg: MarkerArray):
         try:
             ops = conv.markers_to_operations(msg, self.node_cfg.frame_id,
-                                             self.node_cfg.max_markers_per_array)
+                                             self.node_cfg.max_markers_per_array,
+                                             self.node_cfg.max_points_per_cloud)
         except conv.ConversionError as exc:
             return self._drop('obstacles', exc)
         state = dict(self._marker_obstacles)
