@@ -133,25 +133,29 @@ def octomap_server_messages(bt: Path):
     return centres, {size: len(v) for size, v in sorted(by_size.items())}, markers
 
 
+def _topic_node(ctx):
+    """Return a node waiting for a topic world of the scan's volume, resolution and radius."""
+    from rclpy.parameter import Parameter
+    from ..ros.node import AcoPlannerNode
+    return AcoPlannerNode(context=ctx, parameter_overrides=[
+        Parameter('world_file', value=''), Parameter('replan_period', value=0.0),
+        Parameter('bounds_min', value=[0.0, 0.0, 0.0]), Parameter('bounds_max', value=list(SIZE)),
+        Parameter('resolution', value=RESOLUTION), Parameter('robot_radius', value=RADIUS),
+        Parameter('cell_size', value=CELL)])
+
+
 def _node_times(cells, bt=None):
     """Feed the node the cells as a cloud, plan, then a changed cloud; return the times."""
     import rclpy
     from rclpy.context import Context
-    from rclpy.parameter import Parameter
     from nav_msgs.srv import GetPlan
     from ..ros.conversions import points_to_cloud
-    from ..ros.node import AcoPlannerNode
     from ..ros.ros_client import use_ros_env
     use_ros_env()
     ctx = Context()
     rclpy.init(context=ctx)
     try:
-        node = AcoPlannerNode(context=ctx, parameter_overrides=[
-            Parameter('world_file', value=''), Parameter('replan_period', value=0.0),
-            Parameter('bounds_min', value=[0.0, 0.0, 0.0]),
-            Parameter('bounds_max', value=list(SIZE)),
-            Parameter('resolution', value=RESOLUTION), Parameter('robot_radius', value=RADIUS),
-            Parameter('cell_size', value=CELL)])
+        node = _topic_node(ctx)
         first = points_to_cloud(cells, 'map')
         second = points_to_cloud(moved_furniture(cells), 'map')
         req = GetPlan.Request()
@@ -198,20 +202,13 @@ def _node_times(cells, bt=None):
 
 def _octomap_server_times(ctx, bt, req):
     """Feed fresh nodes the .bt as octomap_server's cloud and its markers; time the answers."""
-    from rclpy.parameter import Parameter
     from nav_msgs.srv import GetPlan
     from ..ros.conversions import path_points, points_to_cloud
-    from ..ros.node import AcoPlannerNode
     centres, per_size, markers = octomap_server_messages(bt)
     out = {'octomap_leaves': {f'{size:g}': n for size, n in per_size.items()}}
     for name, feed in (('cloud', lambda node: node._on_cloud(points_to_cloud(centres, 'map'))),
                        ('markers', lambda node: node._on_markers(markers))):
-        node = AcoPlannerNode(context=ctx, parameter_overrides=[
-            Parameter('world_file', value=''), Parameter('replan_period', value=0.0),
-            Parameter('bounds_min', value=[0.0, 0.0, 0.0]),
-            Parameter('bounds_max', value=list(SIZE)),
-            Parameter('resolution', value=RESOLUTION), Parameter('robot_radius', value=RADIUS),
-            Parameter('cell_size', value=CELL)])
+        node = _topic_node(ctx)
         t0 = time.perf_counter()
         feed(node)
         taken = time.perf_counter() - t0
