@@ -627,9 +627,9 @@ def test_octomap_server_cloud_and_vis_array_give_the_scan_itself(harness, tmp_pa
     centres, per_size, markers = octomap_server_messages(bt)
     assert len(per_size) > 1 and len(centres) < len(cells)        # pruned leaves among them
     lengths = []
-    for feed in ('cloud', 'markers'):
-        h = harness(world_file='', bounds_max=[2.0, 2.0, 1.0], resolution=0.1, cell_size=0.1,
-                    robot_radius=0.05, max_markers_per_array=len(centres) - 1)   # cubes: cells
+    h = harness(world_file='', bounds_max=[2.0, 2.0, 1.0], resolution=0.1, cell_size=0.1,
+                robot_radius=0.05, max_markers_per_array=len(centres) - 1)   # cubes: cells
+    for feed in ('cloud', 'markers'):                  # the latest world wins
         if feed == 'cloud':
             h.node._on_cloud(points_to_cloud(centres, 'map'))
         else:

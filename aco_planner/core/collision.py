@@ -32,7 +32,8 @@ import threading
 import fcl
 import numpy as np
 
-from .voxelgrid import njit, VoxelGrid
+from .mapfiles import leaf_cells
+from .voxelgrid import LATTICE_TOL, njit, VoxelGrid
 from .world import Box, Cylinder, Sphere, Terrain, Voxels, WorldSpec
 
 TERRAIN_CONTACT_EPS = 1e-6  # [m] the ground is walkable: points on it are free
@@ -434,22 +435,26 @@ def _one_lattice(voxels):
     cubes do not lie on the lattice of s, or they expand to more than MAX_MERGED_CELLS cells.
     """
     s = min(v.size for v in voxels)
-    parts, total = [], 0
-    for v in voxels:
+    c = [np.asarray(v.centers, dtype=float).reshape(-1, 3) for v in voxels]
+    if not any(len(x) for x in c):
+        return None
+    lo = next(x for x in c if len(x))[0] - 0.5 * s   # a corner of one cell of the lattice
+    total = 0
+    for v, x in zip(voxels, c):
         m = int(round(v.size / s))
         if m < 1 or abs(v.size - m * s) > 1e-9 * v.size:
             return None
-        total += len(v.centers) * m ** 3
-        if total > MAX_MERGED_CELLS:
+        low = (x - lo) / s - 0.5 * m                 # each cube's lowest cell, on the lattice
+        if len(x) and np.max(np.abs(low - np.round(low))) > LATTICE_TOL:
             return None
-        c = np.asarray(v.centers, dtype=float).reshape(-1, 3)
-        if m > 1:                    # the m^3 cells of each cube: lowest cell centre + k s
-            offs = (np.indices((m, m, m)).reshape(3, -1).T + 0.5) * s - 0.5 * v.size
-            c = (c[:, None, :] + offs[None, :, :]).reshape(-1, 3)
-        parts.append(c)
+        total += len(x) * m ** 3
+    if total > MAX_MERGED_CELLS:
+        return None
+    sizes = np.concatenate([np.full(len(x), v.size) for v, x in zip(voxels, c)])
+    cells = lo + (leaf_cells(np.concatenate(c), sizes, lo, s) + 0.5) * s
     try:
-        return VoxelGrid.from_centers(np.concatenate(parts), s)
-    except ValueError:
+        return VoxelGrid.from_centers(cells, s)
+    except ValueError:                               # a bitmap too large: each on its own
         return None
 
 

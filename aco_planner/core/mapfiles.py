@@ -191,7 +191,7 @@ def load_octomap(path, *, unknown_is_occupied: bool = False, frame_id: str = 'ma
         elif unknown_is_occupied:
             free_c.append(leaf.getCoordinate())
             free_s.append(leaf.getSize())
-    occupied = _leaf_cells(occ_c, occ_s, lo, e)            # grid indices of the cells
+    occupied = leaf_cells(occ_c, occ_s, lo, e)            # grid indices of the cells
     if unknown_is_occupied:
         # every cell of the bounding box that the tree does not know as free is occupied
         n = np.maximum(np.round((hi - lo) / e).astype(np.int64), 1)
@@ -199,7 +199,7 @@ def load_octomap(path, *, unknown_is_occupied: bool = False, frame_id: str = 'ma
             raise WorldError(f'{path}: {int(np.prod(n))} cells in the bounding box, more than '
                              f'{max_cells}, to mark unknown space occupied')
         known_free = np.zeros(tuple(n), dtype=bool)
-        f = _leaf_cells(free_c, free_s, lo, e)
+        f = leaf_cells(free_c, free_s, lo, e)
         f = f[np.all((f >= 0) & (f < n), axis=1)]
         known_free[tuple(f.T)] = True
         occupied = np.argwhere(~known_free)
@@ -211,12 +211,21 @@ def load_octomap(path, *, unknown_is_occupied: bool = False, frame_id: str = 'ma
                      source=str(path))
 
 
-def _leaf_cells(centres, sizes, lo, e):
-    """Return the cell indices (N, 3) of leaves of the given centres and sizes (2^k e)."""
-    if not centres:
-        return np.zeros((0, 3), dtype=np.int64)
+def leaf_cells(centres, sizes, lo, e):
+    """
+    Return the cell indices (N, 3) that cubes of the given centres and edges cover.
+
+    The cells have edge ``e`` and lie at ``lo + (i + 1/2) e``; each cube's edge is a whole
+    multiple m of ``e`` (an OctoMap leaf: m = 2^k) and it covers its m^3 cells.
+
+    >>> leaf_cells([[1.0, 1.0, 1.0]], [2.0], [0.0, 0.0, 0.0], 1.0).tolist()[:3]
+    [[0, 0, 0], [0, 0, 1], [0, 1, 0]]
+    """
     c = np.asarray(centres, dtype=float).reshape(-1, 3)
+    if len(c) == 0:
+        return np.zeros((0, 3), dtype=np.int64)
     k = np.maximum(np.round(np.asarray(sizes, dtype=float) / e).astype(np.int64), 1)
+    k = np.broadcast_to(k, (len(c),))
     out = []
     for m in np.unique(k):
         sel = c[k == m]
@@ -279,13 +288,9 @@ def occupied_cells(points, cell: float, layout: str = 'auto', max_cells: int = 1
     total = int(half.sum()) + int(np.sum(side.astype(np.int64) ** 3))
     if total > max_cells:
         raise ValueError(f'the pruned leaves expand to {total} cells, more than {max_cells}')
-    cells = [pts[half]]
-    for m in np.unique(side):
-        sel = pts[coarse][side == m]
-        first = np.round(sel / cell - 0.5 * m)            # index of each leaf's lowest cell
-        offs = np.indices((m, m, m)).reshape(3, -1).T
-        cells.append(((first[:, None, :] + offs[None, :, :]).reshape(-1, 3) + 0.5) * cell)
-    return np.concatenate(cells), int(coarse.sum())
+    leaves = np.concatenate([pts[half], pts[coarse]])
+    sizes = np.concatenate([np.ones(int(half.sum())), side]) * cell
+    return (leaf_cells(leaves, sizes, np.zeros(3), cell) + 0.5) * cell, int(coarse.sum())
 
 
 def save_octomap(centers, size: float, path, free=None) -> None:
