@@ -165,19 +165,19 @@ def render(report) -> str:
     """Return the Markdown summary of a report."""
     def f(v, spec='.3f'):
         return '-' if v is None else format(v, spec)
-    r, p, g = report['ratio'], report['plan_s'], report['gap_percent']
+
+    def row(name, stats, spec='.3f'):
+        return (f"| {name} | {f(stats['median'], spec)} | {f(stats['p95'], spec)} | "
+                f"{f(stats['max'], spec)} |")
     lines = [f"# MovingAI {report['map']}: {report['scenarios']} scenarios (seed "
              f"{report['seed']}), whole map {report['dims']} with {report['voxels']} voxels",
              '', '| figure | median | 95th percentile | max |', '|---|---|---|---|',
-             f"| length / published optimum | {f(r['median'])} | {f(r['p95'])} | "
-             f"{f(r['max'])} |",
-             f"| ACO gap to its graph's exact optimum [%] | {f(g['median'], '.2f')} | "
-             f"{f(g['p95'], '.2f')} | {f(g['max'], '.2f')} |",
-             f"| plan time per query [s] | {f(p['median'])} | {f(p['p95'])} | {f(p['max'])} |"]
+             row('length / published optimum', report['ratio']),
+             row("ACO gap to its graph's exact optimum [%]", report['gap_percent'], '.2f'),
+             row('plan time per query [s]', report['plan_s'])]
     if 'peer' in report:
-        q = report['peer']['plan_s']
-        lines.append(f"| peer ({report['peer']['name']}) per query [s] | {f(q['median'])} | "
-                     f"{f(q['p95'])} | {f(q['max'])} |")
+        lines.append(row(f"peer ({report['peer']['name']}) per query [s]",
+                         report['peer']['plan_s']))
     lines += ['', f"- a path for {report['found']} of {report['scenarios']} scenarios "
                   f"({100 * report['found_share']:.1f} %), every one collision-free: "
                   f"{report['collision_free_all']}; layerings used: "
