@@ -8,6 +8,7 @@ Every planner parameter of :mod:`aco_planner.core.params` is an option (``--max-
 """
 
 import argparse
+import importlib
 import json
 import sys
 
@@ -15,6 +16,26 @@ from .core.params import PlannerConfig, PRESETS, schema
 from .core.world import bundled_world_path, load_world, WorldError
 
 EXIT_OK, EXIT_NO_PATH, EXIT_USAGE = 0, 1, 2
+
+# the commands that own their arguments: name -> (module with main(argv), help)
+DELEGATED = {
+    'node': ('.ros.node', 'run the ROS 2 node (then: --ros-args -p name:=value, '
+                          '--params-file FILE)'),
+    'demo': ('.evaluation.demo', 'start the node, call GetPlan through ROS, write a PNG and '
+                                 'a rosbag2'),
+    'node-bench': ('.evaluation.node_bench', "measure the node's overhead over the core"),
+    'reliability': ('.evaluation.reliability', 'bad input, load and fault scenarios, with '
+                                               'figures'),
+    'bench': ('.evaluation.bench', 'aco_planner against A*, Theta*, RRT* and BIT*'),
+    'reproduce': ('.evaluation.reproduce', "the paper's Table 2 and figures on this "
+                                           'implementation'),
+    'building': ('.evaluation.building', 'a synthetic building scan: load, plan, and the node '
+                                         'on its cloud and updates'),
+    'movingai': ('.evaluation.movingai', 'whole MovingAI 3D voxel maps against the published '
+                                         'optima and a grid-search peer'),
+    'mutants': ('.evaluation.mutants', "change one rule of the paper's method at a time and "
+                                       'check that the core tests fail'),
+}
 
 
 def add_config_options(parser: argparse.ArgumentParser):
@@ -70,18 +91,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog='python -m aco_planner', description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest='command', required=True)
-    sub.add_parser('node', help='run the ROS 2 node (then: --ros-args -p name:=value, '
-                   '--params-file FILE)', add_help=False)
-    sub.add_parser('demo', help='start the node, call GetPlan through ROS, write a PNG and a '
-                   'rosbag2', add_help=False)
-    sub.add_parser('node-bench', help="measure the node's overhead over the core",
-                   add_help=False)
-    sub.add_parser('reliability', help='bad input, load and fault scenarios, with figures',
-                   add_help=False)
-    sub.add_parser('bench', help='aco_planner against A*, Theta*, RRT* and BIT*',
-                   add_help=False)
-    sub.add_parser('reproduce', help="the paper's Table 2 and figures on this implementation",
-                   add_help=False)
+    for name, (_, text) in DELEGATED.items():
+        sub.add_parser(name, help=text, add_help=False)
+    sub.add_parser('params', help='print every parameter at its default (a parameters file, '
+                   'or docs/parameters.md with --markdown)', add_help=False)
 
     plan = sub.add_parser('plan', help='plan one path and print it')
     plan.add_argument('--world', default=None,
@@ -180,29 +193,11 @@ def main(argv=None) -> int:
         # the ROS node takes ROS arguments (--ros-args -p name:=value, --params-file F)
         from .ros.node import main as node_main
         return node_main(['aco_planner_node'] + argv[1:])
-    if argv[:1] == ['demo']:
-        from .evaluation.demo import main as demo_main
-        return demo_main(argv[1:])
-    if argv[:1] == ['reliability']:
-        from .evaluation.reliability import main as reliability_main
-        return reliability_main(argv[1:])
-    if argv[:1] == ['bench']:
-        from .evaluation.bench import main as bench_main
-        return bench_main(argv[1:])
-    if argv[:1] == ['reproduce']:
-        from .evaluation.reproduce import main as reproduce_main
-        return reproduce_main(argv[1:])
-    if argv[:1] == ['node-bench']:
-        from .evaluation.node_bench import main as bench_main
-        return bench_main(argv[1:])
-    if argv[:1] == ['building']:
-        from .evaluation.building import main as building_main
-        return building_main(argv[1:])
-    if argv[:1] == ['movingai']:
-        from .evaluation.movingai import main as movingai_main
-        return movingai_main(argv[1:])
     if argv[:1] == ['params']:
         return cmd_params(argv[1:])
+    if argv[:1] and argv[0] in DELEGATED:
+        module = importlib.import_module(DELEGATED[argv[0]][0], __package__)
+        return module.main(argv[1:])
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

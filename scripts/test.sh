@@ -7,4 +7,4 @@ export ACO_PLANNER_REQUIREMENTS=requirements-bench.txt
 source "$ROOT/scripts/bootstrap.sh"
 cd "$ROOT"
 export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( (RANDOM % 100) + 100 ))}"
-exec "$PY" -m pytest -q test "$@"
+exec "$PY" -m pytest -q -rs test "$@"

@@ -24,7 +24,13 @@ def test_plan_json_on_the_default_world():
         assert key in d
     assert d['status'] == 'EXACT' and d['seed'] == 3 and d['error'] is None
     assert d['path'][0] == [0.0, 10.0, 0.0] and d['path'][-1] == [20.0, 8.0, 0.0]
-    assert d['length'] >= d['optimum'] - 1e-9
+    # the optimum it reports is the exact planner's path, from a run of its own
+    from aco_planner.core.planner import Planner
+    from aco_planner.core.world import load_world
+    planner = Planner(load_world(ROOT / 'config' / 'worlds' / 'paper_terrain.yaml'))
+    exact = planner.plan(config=planner.config.replace(variant='exact'))
+    assert d['optimum'] == pytest.approx(exact.length, abs=1e-9)
+    assert d['length'] >= exact.length - 1e-9
 
 
 def test_options_reach_the_core(world_path):

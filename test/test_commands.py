@@ -29,7 +29,8 @@ def test_two_seed_reproduce(tmp_path, world_path):
         for variant in ('improved', 'conventional'):
             v = p['variants'][variant]
             assert len(v['lengths']) == 2 and len(v['iterations']) == 2
-            assert all(length >= p['optimum'] - 1e-9 for length in v['lengths'] if length)
+            # never below the optimum worked out by hand, 4 + 4 sqrt(2)
+            assert all(length >= 4 + 4 * 2 ** 0.5 - 1e-9 for length in v['lengths'] if length)
     for png in ('paths_paper.png', 'paths_default.png', 'convergence_paper.png',
                 'convergence_default.png'):
         assert (tmp_path / png).read_bytes()[:4] == b'\x89PNG', png
@@ -53,7 +54,9 @@ def test_quick_bench(tmp_path):
 SHARED = ROOT.parent / 'shared' / 'data' / 'movingai'
 
 
-@pytest.mark.skipif(not (SHARED / 'Simple.3dmap').is_file(), reason='shared maps absent')
+@pytest.mark.skipif(not (SHARED / 'Simple.3dmap').is_file(),
+                    reason=f'{SHARED}/Simple.3dmap is absent: the MovingAI maps come with '
+                           'the shared folder beside the checkout, not with the repository')
 def test_movingai_command_on_a_whole_map(tmp_path):
     out = run('movingai', str(SHARED / 'Simple.3dmap'), '--n', '4', '--seed', '1', '--out',
               str(tmp_path), '--json')

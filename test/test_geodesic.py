@@ -51,7 +51,7 @@ def u_world(radius=0.0, voxels=False):
 
 
 @pytest.mark.parametrize('variant', ['improved', 'conventional', 'exact'])
-def test_a_route_that_turns_back_along_every_axis(variant):
+def test_a_route_that_no_sweep_of_planes_admits(variant):
     spec = u_world()
     planes = Planner(spec, PlannerConfig(layering='planes', sweep_axis='auto'))
     for axis in 'xyz':
@@ -63,9 +63,9 @@ def test_a_route_that_turns_back_along_every_axis(variant):
         assert r.status is PlanStatus.EXACT and r.layering == 'geodesic', r.error
         assert_collision_free(pl, r.path)
         steps = np.diff(r.path, axis=0)
-        for a in range(3):                         # it turns back along every axis
-            if a == 0:
-                assert (steps[:, a] < 0).any() and (steps[:, a] > 0).any()
+        back = [(steps[:, a] < 0).any() and (steps[:, a] > 0).any() for a in range(3)]
+        # out of the cup along -x and back along +x; round an arm and back along y or z
+        assert back[0] and (back[1] or back[2]), back
         assert r.gap_percent is not None and r.gap_percent <= 2.0
         assert r.dead_ants == 0
 

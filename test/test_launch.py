@@ -59,6 +59,26 @@ def test_rviz_config_shows_the_node_topics():
 
 
 def test_node_serves_the_topics_the_files_name():
-    source = (ROOT / 'aco_planner' / 'ros' / 'node.py').read_text()
-    for name in ("'plan'", "'~/markers'", "'goal_pose'", "'~/make_plan'"):
-        assert name in source
+    """The running node's own publishers, subscriptions and service, by their full names."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.parameter import Parameter
+
+    from aco_planner.ros.node import AcoPlannerNode
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        node = AcoPlannerNode(context=ctx, parameter_overrides=[
+            Parameter('world_file', value=''), Parameter('replan_period', value=0.0)])
+        try:
+            pubs = {p.topic_name for p in node.publishers}
+            subs = {s.topic_name for s in node.subscriptions}
+            services = {name for name, _ in node.get_service_names_and_types_by_node(
+                node.get_name(), node.get_namespace())}
+        finally:
+            node.destroy_node()
+    finally:
+        rclpy.shutdown(context=ctx)
+    assert {'/plan', '/aco_planner/markers', '/diagnostics', '/aco_planner/convergence'} <= pubs
+    assert {'/goal_pose', '/start_pose', '/occupied_cells', '/obstacles', '/map'} <= subs
+    assert '/aco_planner/make_plan' in services

@@ -90,7 +90,9 @@ def test_plan_on_a_map_around_a_wall(tmp_path):
     assert free.all()
 
 
-@pytest.mark.skipif(not (SHARED / 'Simple.3dmap').is_file(), reason='shared maps absent')
+@pytest.mark.skipif(not (SHARED / 'Simple.3dmap').is_file(),
+                    reason=f'{SHARED}/Simple.3dmap is absent: the MovingAI maps come with '
+                           'the shared folder beside the checkout, not with the repository')
 def test_movingai_simple_scenarios_never_longer_than_published():
     spec = load_world(SHARED / 'Simple.3dmap')
     scen = load_3dscen(SHARED / 'Simple.3dmap.3dscen')

@@ -2,15 +2,17 @@
 
 import math
 from pathlib import Path
+import struct
 import threading
 import time
 import warnings
 
 from aco_planner.core.collision import CollisionWorld
+from aco_planner.core.world import Box, Cylinder, Sphere, Voxels, WorldSpec
 from aco_planner.ros.conversions import message_from_yaml, path_points, points_to_cloud
 from aco_planner.ros.node import AcoPlannerNode, retrying_send
 from aco_planner.ros.ros_client import diag_values, PlanClient
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import OccupancyGrid, Path as PathMsg
 from nav_msgs.srv import GetPlan
@@ -22,7 +24,7 @@ from rclpy.context import Context
 from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import PointCloud2
+from sensor_msgs.msg import PointCloud2, PointField
 from std_msgs.msg import Float64MultiArray
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -30,6 +32,22 @@ EXAMPLES = Path(__file__).resolve().parent.parent / 'msg_examples'
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 TOPICS = ('/plan', '/diagnostics', '/aco_planner/convergence', '/aco_planner/markers')
+CALLBACKS = {'occupied_cells': '_on_cloud', 'obstacles': '_on_markers', 'map': '_on_map'}
+
+# the worlds of msg_examples, written out here (not converted by the node's code)
+EXAMPLE_CELLS = WorldSpec(
+    bounds_min=(0.0, 0.0, 0.0), bounds_max=(20.0, 20.0, 20.0), resolution=1.0,
+    obstacles=(Voxels(np.array([[10.0, y, z] for y in (9, 10, 11) for z in (9, 10, 11)]),
+                      1.0),))
+EXAMPLE_MARKERS = WorldSpec(
+    bounds_min=(0.0, 0.0, 0.0), bounds_max=(20.0, 20.0, 20.0), resolution=1.0,
+    obstacles=(Box(center=(5.0, 10.0, 10.0), size=(1.0, 6.0, 6.0), rpy=(0.0, 0.0, math.pi / 4)),
+               Sphere(center=(10.0, 10.0, 10.0), radius=2.0),
+               Cylinder(center=(15.0, 10.0, 10.0), radius=1.5, height=8.0),
+               Voxels(np.array([[12.5, 10.0, 10.0], [12.5, 11.0, 10.0], [12.5, 9.0, 10.0]]),
+                      1.0),
+               Sphere(center=(17.5, 10.0, 13.0), radius=0.5),
+               Sphere(center=(17.5, 10.0, 7.0), radius=0.5)))
 
 
 class Harness:
@@ -57,10 +75,22 @@ class Harness:
         return before
 
     def wait_world(self, before, timeout=10.0):
-        deadline = time.monotonic() + timeout
-        while self.node.world_revision == before:
-            assert time.monotonic() < deadline, 'world not updated'
-            self.client.spin_for(0.02)
+        assert self.client.wait_until(lambda: self.node.world_revision != before, timeout), \
+            'world not updated'
+
+    def publish_and_wait(self, topic, msg_type, msg, timeout=10.0):
+        """Publish a world message and wait until the node has dealt with it (taken or not)."""
+        callback = CALLBACKS[topic]
+        seen = self.node.handled_count(callback)
+        self.publish(topic, msg_type, msg)
+        assert self.client.wait_until(lambda: self.node.handled_count(callback) > seen,
+                                      timeout), f'{topic}: message not handled'
+
+    def wait_diagnostics(self, count, timeout=10.0):
+        """Wait for ``count`` diagnostics in all; return them."""
+        self.node.flush()
+        assert self.client.wait_for('/diagnostics', count, timeout)
+        return [diag_values(d) for d in self.client.diagnostics()]
 
     def plan(self, start, goal, tolerance=0.0, frame='map'):
         n = len(self.client.received['/diagnostics'])
@@ -152,8 +182,7 @@ def test_world_from_occupied_cells(harness):
     path, diag = h.plan([0, 10, 10], [20, 10, 10])
     assert diag['world_source'] == 'occupied_cells' and diag['status'] == 'EXACT'
     pts = path_points(path)
-    spec = h.node._world[0]
-    assert_free(spec, pts)
+    assert_free(EXAMPLE_CELLS, pts)
     assert float(diag['length']) > 20.0          # the wall piece forces a detour
 
 
@@ -165,7 +194,9 @@ def test_world_from_markers_with_delete(harness):
     assert len(spec.obstacles) == 3 + 1 + 2      # CUBE_LIST -> one voxels entry, SPHERE_LIST -> 2
     path, diag = h.plan([0, 10, 10], [20, 10, 10])
     assert diag['world_source'] == 'obstacles' and path.poses
-    assert_free(spec, path_points(path))
+    assert_free(EXAMPLE_MARKERS, path_points(path))
+    assert not CollisionWorld(EXAMPLE_MARKERS).segments_free_reference(
+        [[0, 10, 10]], [[20, 10, 10]])[0]        # the straight line would hit them
     h.wait_world(h.publish('obstacles', MarkerArray,
                            message_from_yaml(EXAMPLES / 'obstacles_delete.yaml', MarkerArray)))
     assert len(h.node._world[0].obstacles) == 5
@@ -196,7 +227,9 @@ def test_world_from_map(harness):
     pts = path_points(path)
     assert diag['world_source'] == 'map' and len(pts)
     assert pts[:, 1].max() >= 15.0               # around the wall's open end at y = 15
-    assert_free(h.node._world[0], pts)
+    wall = WorldSpec(bounds_min=(0.0, 0.0, 0.0), bounds_max=(19.0, 19.0, 1.0), resolution=1.0,
+                     obstacles=(Box(center=(10.5, 7.5, 1.0), size=(1.0, 15.0, 2.0)),))
+    assert_free(wall, pts)
 
 
 @pytest.mark.parametrize('topic, msg_type, make', [
@@ -216,8 +249,7 @@ def test_world_from_map(harness):
 def test_bad_messages_are_dropped_and_the_world_kept(harness, topic, msg_type, make):
     h = harness()
     before = h.node.world_revision
-    h.publish(topic, msg_type, make())
-    h.client.spin_for(0.4)
+    h.publish_and_wait(topic, msg_type, make())
     assert h.node.world_revision == before and h.node.world_source == 'file'
     path, diag = h.plan([0, 10, 0], [20, 8, 0])
     assert path.poses and diag['status'] == 'EXACT'
@@ -280,15 +312,15 @@ def test_timer_replanning_and_warm_start(harness):
     assert h.client.wait_for('/plan', 1, 10.0)
     first = h.client.messages('/plan', PathMsg)[-1]
     np.testing.assert_allclose(path_points(first)[-1], [20, 8, 0])
-    h.client.spin_for(0.6)                       # nothing changed: no new plan
+    plans, ticks = h.node.handled_count('plans'), h.node.handled_count('_on_timer')
+    assert h.client.wait_until(lambda: h.node.handled_count('_on_timer') >= ticks + 3)
+    assert h.node.handled_count('plans') == plans == 1   # nothing changed: no new plan
     assert len(h.client.received['/plan']) == 1
     goal.pose.position.y = 12.0
     pub.publish(goal)
     assert h.client.wait_for('/plan', 2, 10.0)
-    h.node.flush()
-    h.client.spin_for(0.2)
-    diags = [diag_values(d) for d in h.client.messages('/diagnostics', DiagnosticArray)]
-    assert diags[-1]['warm_start'] == 'True'
+    diags = h.wait_diagnostics(2)
+    assert diags[0]['warm_start'] == 'False' and diags[-1]['warm_start'] == 'True'
 
 
 def test_parameters_are_validated_at_run_time(harness):
@@ -328,36 +360,29 @@ def test_requests_beyond_the_queue_are_refused(harness):
     h = harness(max_queue=0, stall_iterations=0, iterations=100000, max_planning_time=1.5)
     req = message_from_yaml(EXAMPLES / 'get_plan_request.yaml', GetPlan.Request)
     slow = h.client.client.call_async(req)
-    h.client.spin_for(0.3)
+    assert h.client.wait_until(lambda: h.node.busy)   # the first plan runs
     refused, _ = h.client.call_request(req, timeout=5.0)
     assert refused is not None and not refused.poses
     assert not slow.done()                           # refused while the first plan still runs
-    deadline = time.monotonic() + 10
-    while not slow.done() and time.monotonic() < deadline:
-        h.client.executor.spin_once(timeout_sec=0.05)
-    assert slow.done() and slow.result().plan.poses   # TIMEOUT with the best path so far
-    h.node.flush()
-    h.client.spin_for(0.2)
-    codes = [diag_values(d)['error_code'] for d in h.client.diagnostics()]
+    assert h.client.wait_until(slow.done, 10.0)
+    assert slow.result().plan.poses                  # TIMEOUT with the best path so far
+    diags = h.wait_diagnostics(2)
+    codes = [d['error_code'] for d in diags]
     assert 'UNKNOWN' in codes and 'TIMEOUT' in codes
-    reasons = [diag_values(d)['reason'] for d in h.client.diagnostics()]
-    assert any('max_queue = 0' in r for r in reasons)
+    assert any('max_queue = 0' in d['reason'] for d in diags)
 
 
 def test_a_world_update_never_changes_a_plan_in_progress(harness):
     h = harness(stall_iterations=0, iterations=100000, max_planning_time=1.0)
     req = message_from_yaml(EXAMPLES / 'get_plan_request.yaml', GetPlan.Request)
     running = h.client.client.call_async(req)
-    h.client.spin_for(0.2)
+    assert h.client.wait_until(lambda: h.node.busy)
     cloud = points_to_cloud([[x, y, z] for x in range(21) for y in range(21) for z in (0, 1, 2)],
                             'map')
     h.wait_world(h.publish('occupied_cells', PointCloud2, cloud))
-    while not running.done():
-        h.client.executor.spin_once(timeout_sec=0.05)
+    assert h.client.wait_until(running.done, 10.0)
     pts = path_points(running.result().plan)
-    h.node.flush()
-    h.client.spin_for(0.2)
-    diag = diag_values(h.client.diagnostics()[-1])
+    diag = h.wait_diagnostics(1)[-1]
     assert diag['world_revision'] == '1' and diag['world_source'] == 'file'
     assert len(pts) and h.node.world_revision == 2
 
@@ -571,8 +596,8 @@ def test_plans_never_take_the_threads_of_parameters_and_topics(harness):
         req.goal.pose.position.x, req.goal.pose.position.y = 20.0, 8.0
         req.goal.pose.orientation.w = 1.0
         futures.append(client.client.call_async(req))
-    client.spin_for(0.5)
-    assert not any(f.done() for f in futures)     # the first plan runs, nine wait
+    assert client.wait_until(lambda: h.node.pending == 10)   # the first plan runs, nine wait
+    assert not any(f.done() for f in futures)
     # a parameter change and a world message are served while they wait
     params = client.node.create_client(SetParameters, '/aco_planner/set_parameters')
     assert params.wait_for_service(10.0)
@@ -580,12 +605,9 @@ def test_plans_never_take_the_threads_of_parameters_and_topics(harness):
         Parameter('replan_period', value=0.0).to_parameter_msg()]))
     rev = h.node.world_revision
     h.publish('obstacles', MarkerArray, _marker_array())
-    give_up = time.monotonic() + 20.0             # (on a starved executor: never)
-    while not got.done() and time.monotonic() < give_up:
-        client.spin_for(0.05)
-    assert got.done() and got.result().results[0].successful
-    while h.node.world_revision == rev and time.monotonic() < give_up:
-        client.spin_for(0.05)
+    assert client.wait_until(got.done, 20.0)      # (on a starved executor: never)
+    assert got.result().results[0].successful
+    assert client.wait_until(lambda: h.node.world_revision != rev, 20.0)
     assert h.node.world_revision == rev + 1
     assert sum(f.done() for f in futures) <= 1    # both before the plans were through
     h.node._cancel.set()                          # end the waiting plans quickly
@@ -647,3 +669,115 @@ def test_octomap_server_cloud_and_vis_array_give_the_scan_itself(harness, tmp_pa
         assert abs(crossing[1] - 1.0) < 0.3                             # through the hole
         lengths.append(float(diag['length']))
     assert lengths[0] == pytest.approx(lengths[1])
+
+
+# ---------------------------------------------------------------- conversions, by hand
+def _row_map(values, width):
+    g = OccupancyGrid()
+    g.header.frame_id = 'map'
+    g.info.width, g.info.height, g.info.resolution = width, len(values) // width, 1.0
+    g.info.origin.orientation.w = 1.0
+    g.data = list(values)
+    return g
+
+
+@pytest.mark.parametrize('unknown, boxes', [
+    (False, [((1.5, 0.5, 1.0), (1.0, 1.0, 2.0)), ((3.5, 0.5, 1.0), (1.0, 1.0, 2.0))]),
+    (True, [((2.5, 0.5, 1.0), (3.0, 1.0, 2.0))]),
+])
+def test_map_cells_64_free_65_occupied_and_unknown(harness, unknown, boxes):
+    """Row [64, 65, -1, 100] at the default threshold 65: cells 1 and 3 (and 2 if -1 is)."""
+    h = harness(world_file='', bounds_max=[4.0, 1.0, 2.0], map_height=2.0,
+                map_unknown_is_occupied=unknown)
+    h.publish_and_wait('map', OccupancyGrid, _row_map([64, 65, -1, 100], 4))
+    got = [(o.center, o.size) for o in h.node.world_spec.obstacles]
+    assert len(got) == len(boxes)
+    for (c, s), (want_c, want_s) in zip(got, boxes):
+        assert c == pytest.approx(want_c) and s == pytest.approx(want_s)
+
+
+def test_marker_radii_and_types_as_written_here(harness):
+    """SPHERE radius = half its scale, CYLINDER = half its x/y scale and its z height."""
+    h = harness(world_file='')
+    h.publish_and_wait('obstacles', MarkerArray,
+                       message_from_yaml(EXAMPLES / 'obstacles.yaml', MarkerArray))
+    got = h.node.world_spec.obstacles
+    want = EXAMPLE_MARKERS.obstacles
+    assert [type(o) for o in got] == [type(o) for o in want]
+    for a, b in zip(got, want):
+        if isinstance(b, Voxels):
+            np.testing.assert_allclose(a.centers, b.centers)
+            assert a.size == b.size
+            continue
+        assert a.center == pytest.approx(b.center)
+        for name in ('radius', 'height', 'size', 'rpy'):
+            if hasattr(b, name):
+                assert getattr(a, name) == pytest.approx(getattr(b, name), abs=1e-6), name
+
+
+def test_a_big_endian_cloud_is_decoded(harness):
+    h = harness(world_file='')
+    pts = np.array([[3.0, 4.0, 5.0], [6.0, 7.0, 8.0]])
+    cloud = PointCloud2()
+    cloud.header.frame_id = 'map'
+    cloud.height, cloud.width = 1, 2
+    cloud.fields = [PointField(name=n, offset=4 * i, datatype=PointField.FLOAT32, count=1)
+                    for i, n in enumerate('xyz')]
+    cloud.is_bigendian = True
+    cloud.point_step, cloud.row_step = 12, 24
+    cloud.data = struct.pack('>6f', *pts.reshape(-1))
+    h.publish_and_wait('occupied_cells', PointCloud2, cloud)
+    (voxels,) = h.node.world_spec.obstacles
+    np.testing.assert_array_equal(voxels.centers, pts)
+
+
+def test_an_empty_request_frame_means_frame_id(harness):
+    h = harness()
+    req = message_from_yaml(EXAMPLES / 'get_plan_request.yaml', GetPlan.Request)
+    req.start.header.frame_id = req.goal.header.frame_id = ''
+    path, _ = h.client.call_request(req)
+    assert path.poses and path.header.frame_id == 'map'
+    np.testing.assert_allclose(path_points(path)[[0, -1]], [[0, 10, 0], [20, 8, 0]])
+
+
+def test_diagnostics_levels(harness):
+    """EXACT: OK; TIMEOUT with a path: WARN; a failure: ERROR."""
+    h = harness(stall_iterations=0, iterations=1000000, max_planning_time=0.3)
+    h.plan([0, 10, 0], [20, 8, 0])
+    h.node.set_parameters([Parameter('iterations', value=3)])
+    h.plan([0, 10, 0], [20, 8, 0])
+    h.plan([-5, 10, 0], [20, 8, 0])
+    got = [(diag_values(d)['status'], d.status[0].level) for d in h.client.diagnostics()]
+    assert got == [('TIMEOUT', DiagnosticStatus.WARN), ('EXACT', DiagnosticStatus.OK),
+                   ('INVALID_START', DiagnosticStatus.ERROR)]
+
+
+def test_no_warm_start_after_a_world_change(harness):
+    h = harness(replan_period=0.1, start_source='parameter', start=[0.0, 10.0, 0.0])
+    goal = message_from_yaml(EXAMPLES / 'goal_pose.yaml', PoseStamped)
+    pub = h.client.node.create_publisher(PoseStamped, '/goal_pose', 10)
+    pub.publish(goal)
+    assert h.wait_diagnostics(1)[0]['warm_start'] == 'False'
+    goal.pose.position.y = 12.0
+    pub.publish(goal)
+    assert h.wait_diagnostics(2)[1]['warm_start'] == 'True'
+    h.publish_and_wait('occupied_cells', PointCloud2, points_to_cloud([[15, 15, 15]], 'map'))
+    third = h.wait_diagnostics(3)[2]
+    assert third['world_revision'] == '2' and third['warm_start'] == 'False'
+
+
+def test_the_full_queue_is_refused_for_max_queue_1(harness):
+    h = harness(max_queue=1, stall_iterations=0, iterations=1000000, max_planning_time=1.0)
+    req = message_from_yaml(EXAMPLES / 'get_plan_request.yaml', GetPlan.Request)
+    first = h.client.client.call_async(req)
+    assert h.client.wait_until(lambda: h.node.busy)
+    second = h.client.client.call_async(req)
+    assert h.client.wait_until(lambda: h.node.pending == 2)       # one runs, one waits
+    refused, _ = h.client.call_request(req, timeout=5.0)
+    assert refused is not None and not refused.poses
+    assert h.client.wait_until(lambda: first.done() and second.done(), 10.0)
+    assert first.result().plan.poses and second.result().plan.poses
+    diags = h.wait_diagnostics(3)
+    busy = [d for d in diags if d['error_code'] == 'UNKNOWN']
+    assert len(busy) == 1 and 'max_queue = 1' in busy[0]['reason']
+    assert sorted(d['status'] for d in diags if d is not busy[0]) == ['TIMEOUT', 'TIMEOUT']

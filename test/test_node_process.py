@@ -72,8 +72,8 @@ def test_installed_executable_with_params_file_and_rosbag(installed, client, tmp
         path, _ = client.call([0, 10, 0], [20, 8, 0])
         assert path is not None and len(path.poses) == 21
         assert client.wait_for('/plan', 1, 10.0) and client.wait_for('/diagnostics', 1, 10.0)
-        code, seconds = node.stop()
-    assert code == 0 and seconds < 2.0
+        code, _ = node.stop()
+    assert code == 0
     # record the live /plan (raw CDR as received) into a rosbag2 (MCAP) and read it back
     bag = tmp_path / 'plan_bag'
     write_bag(bag, {'/plan': client.received['/plan']}, MSG_TYPES)

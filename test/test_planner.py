@@ -208,11 +208,18 @@ def test_dead_ends_are_dropped_and_counted(world_path):
 
 
 def test_timeout_returns_the_best_so_far(world_path):
+    # should_stop ends the run as the time limit does, after a known number of iterations
     pl = planner_for(world_path, 'paper_terrain')
-    r = pl.plan(config=pl.config.replace(max_planning_time=0.015, stall_iterations=0,
-                                         iterations=100000))
+    polls = []
+
+    def stop_after_five():
+        polls.append(1)
+        return len(polls) >= 5
+
+    r = pl.plan(config=pl.config.replace(stall_iterations=0, iterations=100000),
+                should_stop=stop_after_five)
     assert r.status is PlanStatus.TIMEOUT and r.ok
-    assert 1 <= r.iterations < 100000 and len(r.history_best) == r.iterations
+    assert r.iterations == 5 and len(r.history_best) == 5
     assert_collision_free(pl, r.path)
     assert r.path_source == 'aco'
     # a limit shorter than one walk: no ant reached the goal, the exact path is the answer

@@ -131,3 +131,53 @@ def test_voxels_of_sizes_off_the_lattice_keep_their_own_bitmaps():
     p1 = p0 + rng.uniform(-4.0, 4.0, (400, 3)) * 0.25
     np.testing.assert_array_equal(world.segments_free(p0, p1),
                                   world.segments_free_reference(p0, p1))
+
+
+# The contact rule exactly: one closed cube [-0.5, 0.5]^3; segments that touch a face, an edge
+# and a corner at exactly the robot radius r, and the same 1e-9 further away.  The numbers
+# are binary fractions, so the distances are exact in floating point (r = 0.625 is 0.375 and
+# 0.5 off an edge; r = 0.375 is (0.125, 0.25, 0.25) off a corner).
+TOUCH = {  # name: (r, p0, p1, the direction "further away")
+    'face r=0': (0.0, (-1, 0.5, 0), (1, 0.5, 0), (0, 1, 0)),
+    'edge r=0': (0.0, (-1, 0.5, 0.5), (1, 0.5, 0.5), (0, 1, 1)),
+    'corner r=0': (0.0, (0.5, 0.5, 0.5), (1.5, 1.5, 1.5), (1, 1, 1)),
+    'face r>0': (0.25, (-1, 0.75, 0), (1, 0.75, 0), (0, 1, 0)),
+    'edge r>0': (0.625, (-1, 0.875, 1.0), (1, 0.875, 1.0), (0, 1, 0)),
+    'corner r>0': (0.375, (0.625, 0.75, 0.75), (1.625, 2.75, 2.75), (1, 0, 0)),
+}
+
+
+@pytest.mark.parametrize('name', sorted(TOUCH))
+def test_contact_at_exactly_the_radius_on_the_bitmap(name):
+    r, p0, p1, away = TOUCH[name]
+    g = VoxelGrid.from_centers([[0.0, 0.0, 0.0]], 1.0)
+    shift = 1e-9 * np.asarray(away, float)
+    p0, p1 = np.asarray(p0, float), np.asarray(p1, float)
+    assert g.segments_free([p0], [p1], r).tolist() == [False]           # touching: contact
+    assert g.segments_free([p0 + shift], [p1 + shift], r).tolist() == [True]
+    assert g.segments_free([p1], [p0], r).tolist() == [False]           # either direction
+
+
+# the same contacts as grid moves of the stencils: a grid through the move's start whose
+# spacing is the cell, the move in grid cells; "further away" is r - 1e-9 for r > 0, and for
+# r = 0 a grid offset by 1e-5 (the stencils take a grid's phase to 1e-6)
+@pytest.mark.parametrize('name', sorted(TOUCH))
+def test_contact_at_exactly_the_radius_on_the_stencils(name):
+    from aco_planner.core.voxelgrid import stencil_hits
+    r, p0, p1, away = TOUCH[name]
+    p0, p1 = np.asarray(p0, float), np.asarray(p1, float)
+    move = np.round(p1 - p0).astype(np.int64)
+    assert np.array_equal(move, p1 - p0)
+
+    def hits(start, radius):
+        g = VoxelGrid.from_centers([[0.0, 0.0, 0.0]], 1.0)
+        got = g.stencils(start, 1.0, move[None, :], radius)
+        assert got is not None
+        ptr, cells, boxes, base, m, sat = got
+        return bool(stencil_hits(0, 0, 0, 0, ptr, cells, boxes, base, m, sat, g.occ))
+
+    assert hits(p0, r)
+    if r > 0:
+        assert not hits(p0, r - 1e-9)
+    else:
+        assert not hits(p0 + 1e-5 * np.asarray(away, float), 0.0)

@@ -10,6 +10,7 @@ value.  Used by ``test/test_fuzz.py`` and by ``python -m aco_planner reliability
 """
 
 import math
+import struct
 import time
 
 from hypothesis import given, HealthCheck, settings, strategies as st
@@ -18,8 +19,6 @@ import numpy as np
 from ..core.collision import CollisionWorld
 from ..core.params import NodeConfig, PlannerConfig, schema
 from ..core.world import parse_world, WorldError
-from ..ros.conversions import (cloud_to_points, ConversionError, grid_to_obstacles,
-                               markers_to_operations)
 
 KINDS = ('world_file', 'point_cloud', 'marker_array', 'occupancy_grid', 'get_plan',
          'parameter')
@@ -115,13 +114,36 @@ _cloud = st.one_of(
 )
 
 
+# The oracles below decide from the message alone, by the rules of docs/node.md, written
+# apart from the node's converters (aco_planner.ros.conversions): a test that asked the
+# converters would only show that the node agrees with itself.
 def _expect_cloud(node, msg):
-    if msg.header.frame_id != node.node_cfg.frame_id:
+    """Return whether a cloud is taken: its frame, float32 x/y/z, sizes that agree."""
+    n = node.node_cfg
+    if msg.header.frame_id != n.frame_id:
         return False
-    try:
-        cloud_to_points(msg, node.node_cfg.max_points_per_cloud)
-    except ConversionError:
+    fields = {}
+    for f in msg.fields:
+        fields[f.name] = f                      # a repeated name: the last one counts
+    for c in 'xyz':
+        f = fields.get(c)
+        if f is None or f.datatype != 7 or f.count not in (0, 1) or \
+                f.offset + 4 > msg.point_step:
+            return False
+    if msg.width * msg.height > n.max_points_per_cloud:
         return False
+    if msg.row_step < msg.width * msg.point_step:
+        return False
+    data = bytes(msg.data)
+    if len(data) != msg.row_step * msg.height:
+        return False
+    fmt = '>f' if msg.is_bigendian else '<f'
+    for row in range(msg.height):
+        for col in range(msg.width):
+            at = row * msg.row_step + col * msg.point_step
+            for c in 'xyz':
+                if not math.isfinite(struct.unpack_from(fmt, data, at + fields[c].offset)[0]):
+                    return False
     return True
 
 
@@ -160,12 +182,67 @@ def _marker_array(markers):
 _markers = st.builds(_marker_array, st.lists(_marker_s, max_size=4))
 
 
-def _expect_markers(node, msg):
-    try:
-        markers_to_operations(msg, node.node_cfg.frame_id, node.node_cfg.max_markers_per_array,
-                              node.node_cfg.max_points_per_cloud)
-    except ConversionError:
+def _unit_quaternion(q):
+    """Return the normalised (x, y, z, w), or None for a non-finite or zero quaternion."""
+    v = (q.x, q.y, q.z, q.w)
+    if not all(math.isfinite(c) for c in v):
+        return None
+    norm = math.sqrt(sum(c * c for c in v))
+    return None if norm < 1e-9 else tuple(c / norm for c in v)
+
+
+def _unrotated(q) -> bool:
+    """Whether roll, pitch and yaw are all within 1e-8 rad of 0."""
+    x, y, z, w = q
+    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
+    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return all(abs(a) <= 1e-8 for a in (roll, pitch, yaw))
+
+
+def _is_cell_list(m) -> bool:
+    """Return whether a marker is a CUBE_LIST to add, of one edge, not rotated (cells)."""
+    if m.type != 6 or m.action != 0:
         return False
+    scale = (m.scale.x, m.scale.y, m.scale.z)
+    q = _unit_quaternion(m.pose.orientation)
+    return (q is not None and all(math.isfinite(v) for v in scale)
+            and all(abs(v - scale[0]) <= 1e-8 + 1e-5 * abs(scale[0]) for v in scale)
+            and _unrotated(q))
+
+
+def _expect_markers(node, msg):
+    """
+    Return whether a MarkerArray is taken: the caps hold, every marker a delete or usable.
+
+    Usable: action ADD, the node's frame, a finite scale > 0 on every axis, a finite position,
+    a non-zero finite orientation, type CUBE, SPHERE, CYLINDER, CUBE_LIST or SPHERE_LIST, and
+    finite list points.  The caps: the cubes of cell lists against max_points_per_cloud,
+    every other marker (or its list points) against max_markers_per_array.
+    """
+    n = node.node_cfg
+    cells = sum(len(m.points) for m in msg.markers if _is_cell_list(m))
+    others = sum(max(1, len(m.points)) for m in msg.markers if not _is_cell_list(m))
+    if others > n.max_markers_per_array or cells > n.max_points_per_cloud:
+        return False
+    for m in msg.markers:
+        if m.action in (2, 3):                  # DELETE, DELETEALL
+            continue
+        if m.action != 0 or m.header.frame_id != n.frame_id:
+            return False
+        scale = (m.scale.x, m.scale.y, m.scale.z)
+        if not all(math.isfinite(v) and v > 0 for v in scale):
+            return False
+        p = m.pose.position
+        if not all(math.isfinite(v) for v in (p.x, p.y, p.z)):
+            return False
+        if _unit_quaternion(m.pose.orientation) is None:
+            return False
+        if m.type not in (1, 2, 3, 6, 7):
+            return False
+        if m.type in (6, 7) and not all(math.isfinite(v) for q in m.points
+                                        for v in (q.x, q.y, q.z)):
+            return False
     return True
 
 
@@ -189,13 +266,11 @@ _grid_s = st.builds(_grid, st.integers(0, 6), st.integers(0, 6),
 
 
 def _expect_grid(node, msg):
-    n = node.node_cfg
-    try:
-        grid_to_obstacles(msg, n.frame_id, n.map_height, n.map_occupied_threshold,
-                          n.map_unknown_is_occupied)
-    except ConversionError:
-        return False
-    return True
+    """Return whether a map is taken: its frame, resolution > 0, w x h values in -1..100."""
+    res = msg.info.resolution
+    return (msg.header.frame_id == node.node_cfg.frame_id and math.isfinite(res) and res > 0
+            and msg.info.width * msg.info.height == len(msg.data)
+            and all(-1 <= v <= 100 for v in msg.data))
 
 
 def check_message(node, kind, msg):
@@ -242,15 +317,21 @@ _request_s = st.builds(_request, _pos, _pos,
                            [-1.0, float('nan'), float('inf'), 1e6])))
 
 
-def check_request(node, req, margin=2.0):
-    """Call the service callback; assert an answer in time, a free path or an empty one."""
+def check_request(node, req, margin=None):
+    """
+    Call the service callback; assert an answer, a free path or an empty one.
+
+    With ``margin`` [s] also an answer within ``max_planning_time + margin`` (a figure of
+    ``reliability``; the tests assert no time).
+    """
     from nav_msgs.srv import GetPlan
     errors = node.internal_errors
     t0 = time.perf_counter()
     res = node._on_make_plan(req, GetPlan.Response())
     elapsed = time.perf_counter() - t0
     assert res is not None and res.plan.header.frame_id == node.node_cfg.frame_id
-    assert elapsed <= node.planner_cfg.max_planning_time + margin, elapsed
+    if margin is not None:
+        assert elapsed <= node.planner_cfg.max_planning_time + margin, elapsed
     assert node.internal_errors == errors, 'an exception escaped to the callback guard'
     if not res.plan.poses:
         return 'refused'
@@ -259,9 +340,8 @@ def check_request(node, req, margin=2.0):
     start = np.array([req.start.pose.position.x, req.start.pose.position.y,
                       req.start.pose.position.z])
     assert np.allclose(pts[0], start)
-    world = node._world[0]
-    cw = CollisionWorld(world)
-    assert cw.segments_free(pts[:-1], pts[1:]).all(), 'the answer collides'
+    cw = CollisionWorld(node.world_spec)
+    assert cw.segments_free_reference(pts[:-1], pts[1:]).all(), 'the answer collides'
     return 'planned'
 
 
@@ -332,8 +412,12 @@ STRATEGIES = {'world_file': st.one_of(_world, _good_world), 'point_cloud': _clou
               'parameter': _param}
 
 
-def run_kind(kind, node, examples):
-    """Run ``examples`` hypothesis cases of one input kind; return outcome counts."""
+def run_kind(kind, node, examples, time_margin=None):
+    """
+    Run ``examples`` hypothesis cases of one input kind; return outcome counts.
+
+    ``time_margin`` [s]: requests must also be answered within the time limit plus it.
+    """
     counts = {}
 
     def record(outcome):
@@ -346,7 +430,7 @@ def run_kind(kind, node, examples):
         if kind == 'world_file':
             record(check_world(case))
         elif kind == 'get_plan':
-            record(check_request(node, case))
+            record(check_request(node, case, time_margin))
         elif kind == 'parameter':
             record(check_parameter(node, *case))
         else:

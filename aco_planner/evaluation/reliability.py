@@ -342,7 +342,7 @@ def fuzz_figures(scale=1.0):
                 Parameter(k, value=v) for k, v in params.items()])
             try:
                 counts = run_kind(kind, None if kind == 'world_file' else node,
-                                  max(1, int(n * scale)))
+                                  max(1, int(n * scale)), time_margin=2.0)
                 out[kind] = {'cases': sum(counts.values()), 'outcomes': counts,
                              'crashes': node.internal_errors, 'failures': 0}
             except AssertionError as exc:

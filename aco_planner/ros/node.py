@@ -19,6 +19,7 @@ import math
 import queue
 import sys
 import threading
+from typing import Optional
 import warnings
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -156,7 +157,12 @@ def _xyz(p) -> str:
 
 
 def _guarded(callback):
-    """Log and count any exception at a callback's edge: input never takes the node down."""
+    """
+    Log and count any exception at a callback's edge: input never takes the node down.
+
+    Every call is counted in ``handled[callback name]`` once it returns, taken or dropped,
+    so that a caller can wait for a message to have been dealt with.
+    """
     def wrapper(self, *args):
         try:
             return callback(self, *args)
@@ -165,6 +171,8 @@ def _guarded(callback):
             self.get_logger().error(f'{callback.__name__}: {type(exc).__name__}: {exc} '
                                     '(message dropped)')
             return None
+        finally:
+            self._count(callback.__name__)
     wrapper.__name__ = callback.__name__
     wrapper.__doc__ = callback.__doc__
     return wrapper
@@ -246,6 +254,8 @@ class AcoPlannerNode(Node):
         self._topic_msgs = {}                     # source -> its last message, to convert again
         self._topic_stamps = {}                   # source -> header stamp of its message
         self.internal_errors = 0                  # exceptions caught at a callback's edge
+        self.handled = {}                         # callback name -> calls that returned
+        self._handled_lock = threading.Lock()
         self._cancel = threading.Event()          # set at shutdown: running plans stop
         self._marker_obstacles = {}               # (ns, id) -> obstacles
         self._planner = None                      # (revision, Planner)
@@ -475,6 +485,12 @@ class AcoPlannerNode(Node):
         """Return where the world in use came from (file, occupied_cells, obstacles, map)."""
         w = self._world
         return 'none' if w is None else w[2]
+
+    @property
+    def world_spec(self) -> Optional[WorldSpec]:
+        """Return the world in use (None before any)."""
+        w = self._world
+        return None if w is None else w[0]
 
     @property
     def world_revision(self) -> int:
@@ -772,6 +788,7 @@ class AcoPlannerNode(Node):
 
     def _on_timer(self):
         if not self._plan_lock.acquire(blocking=False):
+            self._count('_on_timer')
             return                                   # a plan runs: try again next tick
         try:
             with self._state_lock:
@@ -794,6 +811,33 @@ class AcoPlannerNode(Node):
             self.get_logger().error(f'replanning failed: {type(exc).__name__}: {exc}')
         finally:
             self._plan_lock.release()
+            self._count('_on_timer')
+
+    def _count(self, name):
+        with self._handled_lock:
+            self.handled[name] = self.handled.get(name, 0) + 1
+
+    def handled_count(self, name) -> int:
+        """
+        Return how often ``name`` has been dealt with since startup.
+
+        ``name`` is a callback (``_on_cloud``, ``_on_markers``, ``_on_map``, ``_on_goal``,
+        ``_on_start``, ``_on_timer``: counted once it returns, message taken or dropped) or
+        ``plans`` (plans run, by the service or the timer).
+        """
+        with self._handled_lock:
+            return self.handled.get(name, 0)
+
+    @property
+    def busy(self) -> bool:
+        """Return whether a plan is running."""
+        return self._plan_lock.locked()
+
+    @property
+    def pending(self) -> int:
+        """Return the GetPlan requests admitted and not answered yet (the running one too)."""
+        with self._queue_cond:
+            return self._pending
 
     def _planner_for(self, spec, revision):
         cached = self._planner
@@ -827,6 +871,7 @@ class AcoPlannerNode(Node):
             init = self._last_pheromone[1]
         result = planner.plan(start, goal, cfg, initial_pheromone=init,
                               should_stop=self._cancel.is_set)
+        self._count('plans')
         if result.pheromone is not None:
             self._last_pheromone = (revision, result.pheromone)
         code = _STATUS_CODE[result.status]
