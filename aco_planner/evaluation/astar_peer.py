@@ -1,0 +1,220 @@
+"""
+The peer a user would pick instead: a compiled 3D grid A* followed by a line-of-sight shortcut.
+
+* A* on the 26-connected grid of the voxel centres with the MovingAI benchmark's rule (a move
+  is allowed when every voxel of its bounding box is free: no corner cutting), move costs 1,
+  sqrt(2), sqrt(3), the exact octile heuristic (consistent), ties broken towards the larger g,
+  a binary heap on flat arrays; the cost and state arrays span the whole map and are
+  allocated once, then reused by every query (a stamp per query marks what is current).
+* The greedy line-of-sight shortcut ("string pulling"): from the last kept vertex, the path
+  goes straight on for as long as it sees the next vertex of the A* path, decided by the
+  exact segment-against-voxel test of :mod:`aco_planner.core.voxelgrid` (closed cubes:
+  touching counts as contact), with the robot radius.
+
+Both run in one compiled call per query, so a query costs what its search visits.
+"""
+
+import math
+
+import numpy as np
+
+from ..core.voxelgrid import _capsule_hits, njit
+
+_OFFS = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1)
+                  if (i, j, k) != (0, 0, 0)], dtype=np.int64)
+
+
+def _box_cells():
+    """Per move, the voxels of its bounding box other than the start (relative offsets)."""
+    ptr, cells = [0], []
+    for off in _OFFS:
+        rng = [range(min(0, o), max(0, o) + 1) for o in off]
+        for c in ((a, b, d) for a in rng[0] for b in rng[1] for d in rng[2]):
+            if c != (0, 0, 0):
+                cells.append(c)
+        ptr.append(len(cells))
+    return np.array(ptr, dtype=np.int64), np.array(cells, dtype=np.int64)
+
+
+_BOX_PTR, _BOX_CELLS = _box_cells()
+_COST = np.linalg.norm(_OFFS, axis=1)
+
+
+@njit(cache=True)
+def _octile(i, j, k, gi, gj, gk):
+    a, b, c = abs(i - gi), abs(j - gj), abs(k - gk)
+    if a < b:
+        a, b = b, a
+    if b < c:
+        b, c = c, b
+    if a < b:
+        a, b = b, a
+    return math.sqrt(3.0) * c + math.sqrt(2.0) * (b - c) + (a - b)
+
+
+@njit(cache=True)
+def _astar(free, g, parent, seen, closed, stamp, offs, cost, box_ptr, box_cells, s, t):
+    """A* from flat index s to t on ``free`` (3D uint8); returns the path (flat) or empty."""
+    nx, ny, nz = free.shape
+    ti, tj, tk = t // (ny * nz), (t // nz) % ny, t % nz
+    cap = 1024
+    hf = np.empty(cap)
+    hg = np.empty(cap)
+    hv = np.empty(cap, dtype=np.int64)
+    size = 0
+    g[s] = 0.0
+    seen[s] = stamp
+    parent[s] = -1
+    si, sj, sk = s // (ny * nz), (s // nz) % ny, s % nz
+    hf[0], hg[0], hv[0] = _octile(si, sj, sk, ti, tj, tk), 0.0, s
+    size = 1
+    found = False
+    while size > 0:
+        f, gv, v = hf[0], hg[0], hv[0]
+        size -= 1
+        if size > 0:                                  # pop: sift the last element down
+            lf, lg, lv = hf[size], hg[size], hv[size]
+            i = 0
+            while True:
+                c = 2 * i + 1
+                if c >= size:
+                    break
+                if c + 1 < size and (hf[c + 1] < hf[c] or
+                                     (hf[c + 1] == hf[c] and hg[c + 1] > hg[c])):
+                    c += 1
+                if hf[c] < lf or (hf[c] == lf and hg[c] > lg):
+                    hf[i], hg[i], hv[i] = hf[c], hg[c], hv[c]
+                    i = c
+                else:
+                    break
+            hf[i], hg[i], hv[i] = lf, lg, lv
+        if closed[v] == stamp or gv > g[v]:
+            continue
+        closed[v] = stamp
+        if v == t:
+            found = True
+            break
+        vi, vj, vk = v // (ny * nz), (v // nz) % ny, v % nz
+        for e in range(offs.shape[0]):
+            a, b, c = vi + offs[e, 0], vj + offs[e, 1], vk + offs[e, 2]
+            if a < 0 or a >= nx or b < 0 or b >= ny or c < 0 or c >= nz:
+                continue
+            ok = True
+            for q in range(box_ptr[e], box_ptr[e + 1]):     # the benchmark's corner rule
+                if not free[vi + box_cells[q, 0], vj + box_cells[q, 1], vk + box_cells[q, 2]]:
+                    ok = False
+                    break
+            if not ok:
+                continue
+            w = (a * ny + b) * nz + c
+            if closed[w] == stamp:
+                continue
+            nd = gv + cost[e]
+            if seen[w] == stamp and not nd < g[w]:
+                continue
+            seen[w] = stamp
+            g[w] = nd
+            parent[w] = v
+            key = nd + _octile(a, b, c, ti, tj, tk)
+            if size == hf.shape[0]:
+                hf = np.concatenate((hf, np.empty(size)))
+                hg = np.concatenate((hg, np.empty(size)))
+                hv = np.concatenate((hv, np.empty(size, dtype=np.int64)))
+            i2 = size
+            size += 1
+            while i2 > 0:
+                par = (i2 - 1) // 2
+                if hf[par] > key or (hf[par] == key and hg[par] < nd):
+                    hf[i2], hg[i2], hv[i2] = hf[par], hg[par], hv[par]
+                    i2 = par
+                else:
+                    break
+            hf[i2], hg[i2], hv[i2] = key, nd, w
+    if not found:
+        return np.empty(0, dtype=np.int64)
+    n = 1
+    v = t
+    while v != s:
+        v = parent[v]
+        n += 1
+    out = np.empty(n, dtype=np.int64)
+    v = t
+    for i in range(n - 1, -1, -1):
+        out[i] = v
+        v = parent[v]
+    return out
+
+
+@njit(cache=True)
+def _shortcut(pts, r, occ, origin, e):
+    """Greedy line of sight: keep a vertex only where the straight segment stops seeing."""
+    n = pts.shape[0]
+    keep = np.zeros(n, dtype=np.bool_)
+    keep[0] = True
+    keep[n - 1] = True
+    a = 0
+    k = 1
+    while k < n - 1:
+        if _capsule_hits(pts[a, 0], pts[a, 1], pts[a, 2], pts[k + 1, 0], pts[k + 1, 1],
+                         pts[k + 1, 2], r, occ, origin, e):
+            keep[k] = True
+            a = k
+        k += 1
+    return pts[keep]
+
+
+class AStarShortcut:
+    """
+    The peer on one voxel map: ``plan(start, goal)`` returns the A* path and its shortcut.
+
+    ``spec`` is a world of unit voxels on the integer lattice (a MovingAI map, or any world
+    whose voxel centres are grid points of its resolution); the arrays over the whole map are
+    allocated here, once.
+    """
+
+    def __init__(self, spec, robot_radius=0.0):
+        from ..core.collision import CollisionWorld
+        self.collision = CollisionWorld(spec, robot_radius=robot_radius)
+        vox = self.collision.sole_voxel_grid()
+        if vox is None:
+            raise ValueError('the A* peer needs a world of voxels on one lattice')
+        res = float(spec.resolution)
+        self.origin = np.asarray(spec.bounds_min, float)
+        self.dims = tuple(int(round((b - a) / res)) + 1
+                          for a, b in zip(spec.bounds_min, spec.bounds_max))
+        self.res = res
+        free = np.ones(self.dims, dtype=np.uint8)
+        idx = np.indices(self.dims).reshape(3, -1).T
+        occ = ~self.collision.points_free(self.origin + res * idx)
+        free.reshape(-1)[occ] = 0
+        self.free = free
+        n = free.size
+        self._g = np.empty(n)
+        self._parent = np.empty(n, dtype=np.int64)
+        self._seen = np.zeros(n, dtype=np.int32)
+        self._closed = np.zeros(n, dtype=np.int32)
+        self._stamp = 0
+        self._vox = vox
+
+    def _flat(self, p):
+        i = np.rint((np.asarray(p, float) - self.origin) / self.res).astype(np.int64)
+        return int(np.ravel_multi_index(tuple(i), self.dims))
+
+    def plan(self, start, goal):
+        """Return ``(grid_path, shortcut_path)`` [m] as (N, 3) arrays; both empty when none."""
+        self._stamp += 1
+        flat = _astar(self.free, self._g, self._parent, self._seen, self._closed, self._stamp,
+                      _OFFS, _COST * self.res, _BOX_PTR, _BOX_CELLS, self._flat(start),
+                      self._flat(goal))
+        if len(flat) == 0:
+            return np.zeros((0, 3)), np.zeros((0, 3))
+        pts = self.origin + self.res * np.stack(np.unravel_index(flat, self.dims), axis=1)
+        v = self._vox
+        short = _shortcut(np.ascontiguousarray(pts), float(self.collision.radius), v.occ,
+                          v.origin, v.size)
+        return pts, short
+
+
+def path_length(path) -> float:
+    """Return the length of a polyline [m]."""
+    return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()) if len(path) > 1 else 0.0
