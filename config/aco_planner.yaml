@@ -54,8 +54,8 @@ aco_planner:
     local_search_radius: 2
     # most corridor rounds per local search (each recentres on the improved path)
     local_search_rounds: 20
-    # shorten the final path by FCL line-of-sight shortcuts (the result then leaves the layered graph)
-    shortcut: false
+    # shorten the final path by exact line-of-sight shortcuts with the robot radius (the result then leaves the layered graph; the paper preset turns it off)
+    shortcut: true
     # if the goal is occupied, use the nearest free grid point within this distance [m] (3D)
     goal_tolerance: 0.0
     # most grid points of the region one plan builds (the planes need the whole world grid within it)

@@ -5,6 +5,7 @@ from pathlib import Path
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -28,9 +29,12 @@ def test_plan_json_on_the_default_world():
     from aco_planner.core.planner import Planner
     from aco_planner.core.world import load_world
     planner = Planner(load_world(ROOT / 'config' / 'worlds' / 'paper_terrain.yaml'))
-    exact = planner.plan(config=planner.config.replace(variant='exact'))
+    exact = planner.plan(config=planner.config.replace(variant='exact', shortcut=False))
     assert d['optimum'] == pytest.approx(exact.length, abs=1e-9)
-    assert d['length'] >= exact.length - 1e-9
+    # the default shortcut leaves the graph: shorter than its optimum, never longer than
+    # the ACO's own path, and at least the straight line
+    assert d['length'] <= exact.length + 1e-9
+    assert d['length'] >= np.linalg.norm(np.subtract([20, 8, 0], [0, 10, 0])) - 1e-9
 
 
 def test_options_reach_the_core(world_path):

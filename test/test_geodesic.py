@@ -12,6 +12,12 @@ import numpy as np
 import pytest
 
 
+
+def graph_config(**changes):
+    """Return settings whose paths are the graph's own: no shortcut (test_shortcut.py)."""
+    changes.setdefault('shortcut', False)
+    return PlannerConfig(**changes)
+
 def assert_collision_free(planner, path):
     """Check every segment with one-by-one FCL calls, with the robot radius."""
     assert len(path) >= 2
@@ -42,7 +48,7 @@ def u_world(radius=0.0, voxels=False):
         # about the same cup as unit voxels, their lattice shifted off the grid by a different
         # fraction along each axis: no segment between grid points touches a cube exactly
         # (where FCL's answer varies), and the lattice is still aligned for the voxel cells
-        occ = ~Planner(spec, PlannerConfig(layering='geodesic')).point_free
+        occ = ~Planner(spec, graph_config(layering='geodesic')).point_free
         centers = np.argwhere(occ).astype(float) + [0.3141, 0.2718, 0.1618]
         spec = WorldSpec(bounds_min=spec.bounds_min, bounds_max=spec.bounds_max,
                          resolution=1.0, robot_radius=radius, start=spec.start, goal=spec.goal,
@@ -53,12 +59,12 @@ def u_world(radius=0.0, voxels=False):
 @pytest.mark.parametrize('variant', ['improved', 'conventional', 'exact'])
 def test_a_route_that_no_sweep_of_planes_admits(variant):
     spec = u_world()
-    planes = Planner(spec, PlannerConfig(layering='planes', sweep_axis='auto'))
+    planes = Planner(spec, graph_config(layering='planes', sweep_axis='auto'))
     for axis in 'xyz':
         r = planes.plan(config=planes.config.replace(sweep_axis=axis))
         assert r.status is PlanStatus.NO_VALID_PATH, axis
     for layering in ('geodesic', 'auto'):
-        pl = Planner(spec, PlannerConfig(layering=layering, variant=variant))
+        pl = Planner(spec, graph_config(layering=layering, variant=variant))
         r = pl.plan()
         assert r.status is PlanStatus.EXACT and r.layering == 'geodesic', r.error
         assert_collision_free(pl, r.path)
@@ -71,7 +77,7 @@ def test_a_route_that_no_sweep_of_planes_admits(variant):
 
 
 def test_sealed_goal_has_no_route(world_path):
-    pl = Planner(load_world(world_path('sealed_goal')), PlannerConfig(layering='geodesic'))
+    pl = Planner(load_world(world_path('sealed_goal')), graph_config(layering='geodesic'))
     r = pl.plan()
     assert r.status is PlanStatus.NO_VALID_PATH and not r.ok
     assert 'no collision-free route joins start and goal' in r.error
@@ -79,7 +85,7 @@ def test_sealed_goal_has_no_route(world_path):
 
 def test_one_box_any_angle_optimum_by_hand(world_path):
     # round the box on (2, 1, 0)-cell moves: four of them, 4 sqrt(5) m (the planes: 4 + 4 r2)
-    pl = Planner(load_world(world_path('one_box')), PlannerConfig(layering='geodesic',
+    pl = Planner(load_world(world_path('one_box')), graph_config(layering='geodesic',
                                                                   variant='exact'))
     r = pl.plan()
     assert r.length == pytest.approx(4 * math.sqrt(5))
@@ -94,7 +100,7 @@ def test_one_box_any_angle_optimum_by_hand(world_path):
 def test_exact_optimum_equals_networkx_on_the_same_edges(radius, voxels):
     """phi, the corridor and the DAG rebuilt edge by edge with one-by-one FCL checks."""
     spec = u_world(radius, voxels)
-    pl = Planner(spec, PlannerConfig(layering='geodesic', variant='exact'))
+    pl = Planner(spec, graph_config(layering='geodesic', variant='exact'))
     if voxels:     # decided from the voxel cells of each move, as the searches reach them
         assert pl.collision.sole_voxel_grid() is not None
     res = pl.plan()
@@ -147,7 +153,7 @@ def test_exact_optimum_equals_networkx_on_the_same_edges(radius, voxels):
 
 @pytest.mark.parametrize('seed', range(3))
 def test_aco_reaches_the_optimum_and_repeats_by_seed(seed):
-    pl = Planner(u_world(), PlannerConfig(layering='geodesic', seed=seed))
+    pl = Planner(u_world(), graph_config(layering='geodesic', seed=seed))
     a, b = pl.plan(), pl.plan()
     assert a.status is PlanStatus.EXACT and a.gap_percent == pytest.approx(0.0, abs=1e-9)
     np.testing.assert_array_equal(a.path, b.path)
@@ -158,7 +164,7 @@ def test_aco_reaches_the_optimum_and_repeats_by_seed(seed):
 def test_distance_factor_is_the_papers_on_each_allowed_set():
     from aco_planner.core.aco import line_distance
     from aco_planner.core.geodesic import distance_factor_rows
-    pl = Planner(u_world(), PlannerConfig(layering='geodesic'))
+    pl = Planner(u_world(), graph_config(layering='geodesic'))
     pl.plan()
     graph = next(iter(pl._geodesic.values()))[0]
     start, goal = graph.points[graph.start_node], graph.points[graph.goal_node]
@@ -178,7 +184,7 @@ def test_region_grows_when_the_only_route_leaves_the_first_box():
     wall = {'type': 'box', 'center': [10, 7, 2], 'size': [0.5, 24, 6]}
     spec = parse_world({'bounds': {'min': [0, 0, 0], 'max': [20, 20, 4]}, 'resolution': 1,
                         'start': [9, 2, 2], 'goal': [11, 2, 2], 'obstacles': [wall]})
-    pl = Planner(spec, PlannerConfig(layering='geodesic', region_margin=1))
+    pl = Planner(spec, graph_config(layering='geodesic', region_margin=1))
     r = pl.plan()
     assert r.ok and r.layering == 'geodesic'
     assert_collision_free(pl, r.path)
@@ -194,7 +200,7 @@ def test_planes_skip_when_the_world_is_large_and_the_region_small():
     # a 400 x 400 x 5 world: the planes would span 800,000 points, the route needs a few
     spec = parse_world({'bounds': {'min': [0, 0, 0], 'max': [399, 399, 4]}, 'resolution': 1,
                         'start': [3, 3, 2], 'goal': [8, 5, 2]})
-    pl = Planner(spec, PlannerConfig(max_grid_points=500_000))
+    pl = Planner(spec, graph_config(max_grid_points=500_000))
     r = pl.plan()
     assert r.ok and r.layering == 'geodesic' and r.region_points < 2_000
     planes = pl.plan(config=pl.config.replace(layering='planes'))
@@ -210,7 +216,7 @@ def test_result_names_the_layering_and_region(world_path):
 
 
 def test_a_time_limit_spent_building_still_answers_the_exact_path():
-    pl = Planner(u_world(), PlannerConfig(layering='geodesic', max_planning_time=1e-6))
+    pl = Planner(u_world(), graph_config(layering='geodesic', max_planning_time=1e-6))
     r = pl.plan()
     assert r.status is PlanStatus.TIMEOUT and r.ok and r.path_source == 'exact'
     assert r.length == pytest.approx(r.optimum) and 'build' in r.phase_times_s
@@ -222,7 +228,7 @@ def test_a_time_limit_spent_building_still_answers_the_exact_path():
 def test_adopt_keeps_the_graphs_a_change_cannot_touch():
     spec = parse_world({'bounds': {'min': [0, 0, 0], 'max': [30, 6, 6]}, 'resolution': 1,
                         'start': [1, 3, 3], 'goal': [5, 3, 3]})
-    pl = Planner(spec, PlannerConfig(layering='geodesic'))
+    pl = Planner(spec, graph_config(layering='geodesic'))
     pl.plan()
     (key,) = pl._geodesic
     lo, hi = pl._geodesic[key][1].bounds(pl.grid)

@@ -82,12 +82,15 @@ def test_plan_on_a_map_around_a_wall(tmp_path):
     cells = [f'3 {y} {z}' for y in range(5) for z in range(3) if (y, z) != (4, 1)]
     path = write(tmp_path, 'voxel 7 5 3\n' + '\n'.join(cells) + '\n')
     spec = load_world(path)
-    pl = Planner(spec, PlannerConfig(layering='geodesic'))
+    pl = Planner(spec, PlannerConfig(layering='geodesic', shortcut=False))
     r = pl.plan([0, 0, 1], [6, 0, 1])
     assert r.ok, r.error
     assert np.any(np.all(np.isclose(r.path, [3, 4, 1]), axis=1))
-    free = pl.collision.segments_free(r.path[:-1], r.path[1:])
-    assert free.all()
+    assert pl.collision.segments_free_reference(r.path[:-1], r.path[1:]).all()
+    # shortened (the default), it still goes through the gap, clear of every cube
+    short = pl.plan([0, 0, 1], [6, 0, 1], pl.config.replace(shortcut=True))
+    assert short.length < r.length
+    assert pl.collision.segments_free_reference(short.path[:-1], short.path[1:]).all()
 
 
 @pytest.mark.skipif(not (SHARED / 'Simple.3dmap').is_file(),
@@ -164,7 +167,7 @@ def test_planner_on_an_octomap_scan(tmp_path):
     pl = Planner(spec)
     r = pl.plan([0.3, 0.3, 0.5], [1.7, 0.3, 0.5])
     assert r.ok and r.layering == 'geodesic', r.error
-    assert pl.collision.segments_free(r.path[:-1], r.path[1:]).all()
+    assert pl.collision.segments_free_reference(r.path[:-1], r.path[1:]).all()
     crossing = r.path[np.argmin(np.abs(r.path[:, 0] - 1.05))]
     assert abs(crossing[1] - 1.0) < 0.25                        # through the hole
 

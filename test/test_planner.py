@@ -22,6 +22,7 @@ VARIANTS = ['improved', 'conventional', 'exact']
 
 def planner_for(world_path, name, **cfg):
     cfg.setdefault('layering', 'planes')
+    cfg.setdefault('shortcut', False)           # the graph's own paths (test_shortcut.py)
     return Planner(load_world(world_path(name)), PlannerConfig(**cfg))
 
 

@@ -94,8 +94,9 @@ class PlannerConfig:
                                   lo=1, hi=5)
     local_search_rounds: int = _p(20, 'most corridor rounds per local search (each recentres '
                                   'on the improved path)', lo=1, hi=1000)
-    shortcut: bool = _p(False, 'shorten the final path by FCL line-of-sight shortcuts (the '
-                        'result then leaves the layered graph)')
+    shortcut: bool = _p(True, 'shorten the final path by exact line-of-sight shortcuts with '
+                        'the robot radius (the result then leaves the layered graph; the '
+                        'paper preset turns it off)')
     goal_tolerance: float = _p(0.0, 'if the goal is occupied, use the nearest free grid point '
                                'within this distance [m] (3D)', lo=0.0)
     max_grid_points: int = _p(4_000_000, 'most grid points of the region one plan builds '

@@ -206,7 +206,7 @@ def main(argv=None) -> int:
             return rec
 
         record('exact layered', opt.path, opt.planning_time_s)
-        for label, cfg in (('aco_planner', PlannerConfig()),
+        for label, cfg in (('aco_planner', PlannerConfig(shortcut=False)),
                            ('aco_planner + shortcut', PlannerConfig(shortcut=True))):
             for s in range(seeds):
                 r = planner.plan(config=cfg.replace(seed=s))

@@ -1,0 +1,37 @@
+"""The line-of-sight shortcut that shortens every default plan: exact, with the robot radius."""
+
+from aco_planner.core.params import PlannerConfig
+from aco_planner.core.planner import Planner
+from aco_planner.core.world import Voxels, WorldSpec
+import numpy as np
+import pytest
+
+
+def random_voxels(seed, radius, n=14):
+    """Unit voxels at random on a lattice a fraction off the grid (no exact contacts)."""
+    rng = np.random.default_rng(seed)
+    cells = np.unique(rng.integers(1, n - 1, (n * n * n // 6, 3)), axis=0)
+    cells = cells[~np.all(np.isin(cells, [1, n - 2]), axis=1)]     # keep the two corners clear
+    return WorldSpec(bounds_min=(0.0, 0.0, 0.0), bounds_max=(float(n - 1),) * 3, resolution=1.0,
+                     robot_radius=radius,
+                     obstacles=(Voxels(cells.astype(float) + [0.137, 0.071, 0.043], 1.0),))
+
+
+@pytest.mark.parametrize('radius', [0.0, 0.3])
+@pytest.mark.parametrize('seed', range(4))
+def test_the_default_shortcut_never_touches_an_occupied_cell(radius, seed):
+    spec = random_voxels(seed, radius)
+    planner = Planner(spec)
+    assert planner.config.shortcut                               # on by default
+    start, goal = (1.0, 1.0, 1.0), (12.0, 12.0, 12.0)
+    short = planner.plan(start, goal)
+    graph = planner.plan(start, goal, planner.config.replace(shortcut=False))
+    assert short.ok and graph.ok, (short.error, graph.error)
+    # one-by-one FCL with the robot radius, not the batched test the shortcut used
+    assert planner.collision.segments_free_reference(short.path[:-1], short.path[1:]).all()
+    assert short.length <= graph.length + 1e-9
+    np.testing.assert_allclose(short.path[[0, -1]], [start, goal])
+
+
+def test_the_paper_preset_keeps_the_graphs_path():
+    assert not PlannerConfig.preset('paper').shortcut
