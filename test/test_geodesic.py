@@ -193,7 +193,7 @@ def test_region_grows_when_the_only_route_leaves_the_first_box():
     lo, hi = np.array(r.region[0]), np.array(r.region[1])
     assert np.all(r.path >= lo - 1e-9) and np.all(r.path <= hi + 1e-9)
     small = pl.plan(config=pl.config.replace(max_grid_points=60))
-    assert small.status is PlanStatus.NO_VALID_PATH and 'max_grid_points = 60' in small.error
+    assert small.status is PlanStatus.TOO_LARGE and 'max_grid_points = 60' in small.error
 
 
 def test_planes_skip_when_the_world_is_large_and_the_region_small():
@@ -204,7 +204,7 @@ def test_planes_skip_when_the_world_is_large_and_the_region_small():
     r = pl.plan()
     assert r.ok and r.layering == 'geodesic' and r.region_points < 2_000
     planes = pl.plan(config=pl.config.replace(layering='planes'))
-    assert planes.status is PlanStatus.NO_VALID_PATH and 'whole world grid' in planes.error
+    assert planes.status is PlanStatus.TOO_LARGE and 'whole world grid' in planes.error
 
 
 def test_result_names_the_layering_and_region(world_path):

@@ -52,7 +52,7 @@ def test_grid_point_cap_is_named():
     near = pl.plan([1, 1, 1], [1.5, 1.2, 1.1])
     assert near.ok and near.layering == 'geodesic' and near.region_points <= 5000
     far = pl.plan([1, 1, 1], [9, 9, 9])
-    assert far.status is PlanStatus.NO_VALID_PATH and 'max_grid_points = 5000' in far.error
+    assert far.status is PlanStatus.TOO_LARGE and 'max_grid_points = 5000' in far.error
     planes = pl.plan([1, 1, 1], [9, 9, 9], pl.config.replace(layering='planes'))
     assert 'max_grid_points = 5000' in planes.error
 

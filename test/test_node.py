@@ -781,3 +781,13 @@ def test_the_full_queue_is_refused_for_max_queue_1(harness):
     busy = [d for d in diags if d['error_code'] == 'UNKNOWN']
     assert len(busy) == 1 and 'max_queue = 1' in busy[0]['reason']
     assert sorted(d['status'] for d in diags if d is not busy[0]) == ['TIMEOUT', 'TIMEOUT']
+
+
+def test_a_plan_too_large_is_not_no_valid_path(harness):
+    """max_grid_points refuses the plan with TOO_LARGE (Nav2's UNKNOWN value), not NO_VALID_PATH."""
+    h = harness(world_file='', max_grid_points=50)
+    h.publish_and_wait('occupied_cells', PointCloud2, points_to_cloud([[10, 10, 10]], 'map'))
+    path, diag = h.plan([0, 10, 10], [20, 10, 10])
+    assert not path.poses
+    assert diag['status'] == 'TOO_LARGE' and diag['error_code'] == 'TOO_LARGE'
+    assert diag['error_code_value'] == '300' and 'max_grid_points = 50' in diag['reason']

@@ -212,7 +212,8 @@ class Planner:
         doubled while it holds no route, and it is grown to the box of the ellipsoid of routes
         no longer than the shortest grid route found, so that no shorter route leaves it.
         ``graph`` is None (and ``error`` says why) when no route exists or the region exceeds
-        ``max_grid_points``.
+        ``max_grid_points``; ``error`` is then a :class:`LayeringError`, whose ``status`` is
+        NO_VALID_PATH (a search proved that no route exists) or TOO_LARGE.
         """
         window = cfg.max_lateral_step if cfg.max_lateral_step >= 1 else 2
         key = (tuple(int(v) for v in s_idx), tuple(int(v) for v in g_idx), window,
@@ -227,9 +228,9 @@ class Planner:
         region = self.first_region(s_idx, g_idx, cfg)
         while True:
             if region.size > cfg.max_grid_points:
-                out = (None, region, f'the region {list(region.shape)} has {region.size} grid '
-                                     f'points, more than max_grid_points = '
-                                     f'{cfg.max_grid_points}')
+                out = (None, region, LayeringError(
+                    PlanStatus.TOO_LARGE, f'the region {list(region.shape)} has {region.size} '
+                    f'grid points, more than max_grid_points = {cfg.max_grid_points}'))
                 break
             graph, total, hold = GeodesicGraph.build(g, region, self.collision, s_idx, g_idx,
                                                      window, cfg.geodesic_slack)
@@ -240,7 +241,9 @@ class Planner:
                 region = region.union(hold)
                 continue
             if world.contains(region) and region.contains(world):
-                out = (None, region, 'no collision-free route joins start and goal in the world')
+                out = (None, region, LayeringError(
+                    PlanStatus.NO_VALID_PATH,
+                    'no collision-free route joins start and goal in the world'))
                 break
             margin *= 2
             region = region.union(box_region(g, s_idx, g_idx, margin))
@@ -345,7 +348,9 @@ class Planner:
                 errors.append(why)
         phases['build'] = time.perf_counter() - t1
         if lay is None:
-            return fail(PlanStatus.NO_VALID_PATH, '; '.join(errors), layering=cfg.layering,
+            # the last layering tried says whether it proved that no route exists
+            # (NO_VALID_PATH) or could not be built (TOO_LARGE)
+            return fail(errors[-1].status, '; '.join(map(str, errors)), layering=cfg.layering,
                         sweep_axis=sweep)
         optimum = lay.optimum + joins
         base = {'variant': cfg.variant, 'seed': cfg.seed, 'ants': cfg.ants,
@@ -409,26 +414,36 @@ class Planner:
     def _planes_candidate(self, s_idx, g_idx, cfg, fits):
         """Return ``(layering, None, axis)`` for the paper's planes, or ``(None, why, axis)``."""
         if not fits:
-            return None, (f'the planes need the whole world grid: {self.grid.size} points '
-                          f'{self.grid.shape}, more than max_grid_points = '
-                          f'{cfg.max_grid_points}; use layering geodesic or raise the '
-                          f'resolution'), ''
+            return None, LayeringError(
+                PlanStatus.TOO_LARGE, f'the planes need the whole world grid: {self.grid.size} '
+                f'points {self.grid.shape}, more than max_grid_points = {cfg.max_grid_points}; '
+                f'use layering geodesic or raise the resolution'), ''
 
         axes = [a for a in self._axis_order(s_idx, g_idx, cfg.sweep_axis)
                 if s_idx[a] != g_idx[a]]
         if not axes:
-            return None, (f'start and goal lie on the same plane perpendicular to '
-                          f'{cfg.sweep_axis}; use sweep_axis auto'), ''
+            return None, LayeringError(
+                PlanStatus.NO_VALID_PATH, f'start and goal lie on the same plane '
+                f'perpendicular to {cfg.sweep_axis}; use sweep_axis auto'), ''
         axis = axes[0]
         graph = LayeredGraph.build(self.grid, self.allowed(axis, cfg.max_lateral_step),
                                    s_idx, g_idx)
         ctg, choice = graph.cost_to_go()
         lay = _Planes(graph, ctg, choice, axis)
         if not np.isfinite(lay.optimum):
-            return None, (f'no collision-free path through the planes along '
-                          f'{AXIS_NAMES[axis]} (max_lateral_step {cfg.max_lateral_step})'), \
+            return None, LayeringError(
+                PlanStatus.NO_VALID_PATH, f'no collision-free path through the planes along '
+                f'{AXIS_NAMES[axis]} (max_lateral_step {cfg.max_lateral_step})'), \
                 AXIS_NAMES[axis]
         return lay, None, AXIS_NAMES[axis]
+
+
+class LayeringError(Exception):
+    """Why a layering has no graph: ``status`` NO_VALID_PATH (proved) or TOO_LARGE."""
+
+    def __init__(self, status: PlanStatus, message: str):
+        super().__init__(message)
+        self.status = status
 
 
 class _Layering:

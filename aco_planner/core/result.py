@@ -16,7 +16,8 @@ class PlanStatus(enum.Enum):
     INVALID_GOAL = 'INVALID_GOAL'    # goal outside the bounds or not a finite point
     START_OCCUPIED = 'START_OCCUPIED'
     GOAL_OCCUPIED = 'GOAL_OCCUPIED'
-    NO_VALID_PATH = 'NO_VALID_PATH'  # the layered graph has no path from start to goal
+    NO_VALID_PATH = 'NO_VALID_PATH'  # a search proved that the graph has no path
+    TOO_LARGE = 'TOO_LARGE'          # the graph would exceed max_grid_points: not built
 
     @property
     def has_path(self) -> bool:

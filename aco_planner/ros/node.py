@@ -54,13 +54,17 @@ NODE_NAME = 'aco_planner'
 # Nav2 ComputePathToPose error codes
 ERROR_CODES = {'NONE': 0, 'UNKNOWN': 300, 'TF_ERROR': 302, 'START_OUTSIDE_MAP': 303,
                'GOAL_OUTSIDE_MAP': 304, 'START_OCCUPIED': 305, 'GOAL_OCCUPIED': 306,
-               'TIMEOUT': 307, 'NO_VALID_PATH': 308}
+               'TIMEOUT': 307, 'NO_VALID_PATH': 308,
+               # aco_planner's own: the graph would exceed max_grid_points; its value is
+               # Nav2's UNKNOWN, which is what a client that knows only Nav2's codes sees
+               'TOO_LARGE': 300}
 _STATUS_CODE = {PlanStatus.EXACT: 'NONE', PlanStatus.TIMEOUT: 'TIMEOUT',
                 PlanStatus.INVALID_START: 'START_OUTSIDE_MAP',
                 PlanStatus.INVALID_GOAL: 'GOAL_OUTSIDE_MAP',
                 PlanStatus.START_OCCUPIED: 'START_OCCUPIED',
                 PlanStatus.GOAL_OCCUPIED: 'GOAL_OCCUPIED',
-                PlanStatus.NO_VALID_PATH: 'NO_VALID_PATH'}
+                PlanStatus.NO_VALID_PATH: 'NO_VALID_PATH',
+                PlanStatus.TOO_LARGE: 'TOO_LARGE'}
 # parameters whose change rebuilds the world from its source
 _WORLD_PARAMS = {'frame_id', 'world_file', 'bounds_min', 'bounds_max', 'resolution',
                  'robot_radius', 'cell_size', 'cloud_cells', 'map_height',
