@@ -240,3 +240,37 @@ def test_adopt_keeps_the_graphs_a_change_cannot_touch():
     # the same centre, a cube big enough to reach one metre into the region: dropped
     big = 2.0 * (25.0 - hi[0]) + 2.0
     assert Planner(spec, pl.config).adopt(pl, [[25.0, 3.0, 3.0]], cell=big) == 0
+
+
+def _voxel_box(n, cells, radius=0.0):
+    return WorldSpec(bounds_min=(0.0, 0.0, 0.0), bounds_max=(float(n - 1),) * 3,
+                     resolution=1.0, robot_radius=radius,
+                     obstacles=(Voxels(np.asarray(cells, float), 1.0),))
+
+
+def test_a_time_limit_spent_building_answers_the_grid_route():
+    """The first search finishes (a few hundred points), the next is stopped by the clock."""
+    pl = Planner(_voxel_box(30, [[29, 29, 29]]), graph_config(layering='geodesic'))
+    r = pl.plan([1, 1, 1], [27, 20, 9], pl.config.replace(max_planning_time=1e-9))
+    assert r.status is PlanStatus.TIMEOUT and r.ok and r.path_source == 'grid', r.error
+    np.testing.assert_allclose(r.path[[0, -1]], [[1, 1, 1], [27, 20, 9]])
+    assert_collision_free(pl, r.path)
+    # the grid route: 26-connected moves, as long as the octile distance on an empty grid
+    steps = np.diff(r.path, axis=0)
+    assert np.all(np.abs(steps).max(axis=1) == 1)
+    assert r.length == pytest.approx(math.sqrt(3) * 8 + math.sqrt(2) * 11 + 7)
+    short = pl.plan([1, 1, 1], [27, 20, 9], pl.config.replace(max_planning_time=1e-9,
+                                                               shortcut=True))
+    assert short.path_source == 'grid' and short.length < r.length
+    assert_collision_free(pl, short.path)
+
+
+def test_a_time_limit_before_any_route_is_timeout_without_a_path():
+    # a wall with one hole far to the side: the first search needs thousands of points
+    n = 40
+    wall = [[20, y, z] for y in range(n) for z in range(n) if (y, z) != (38, 38)]
+    pl = Planner(_voxel_box(n, wall), graph_config(layering='geodesic'))
+    r = pl.plan([2, 2, 2], [37, 2, 2], pl.config.replace(max_planning_time=1e-9))
+    assert r.status is PlanStatus.TIMEOUT and not r.ok and 'max_planning_time' in r.error
+    full = pl.plan([2, 2, 2], [37, 2, 2])
+    assert full.ok and full.status is PlanStatus.EXACT

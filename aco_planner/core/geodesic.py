@@ -29,10 +29,11 @@ The ants' walk, the deposit, the local search and the exact optimum are compiled
 
 from dataclasses import dataclass
 import math
+import time
 
 import numpy as np
 
-from .voxelgrid import njit, stencil_hits
+from .voxelgrid import njit, objmode, stencil_hits
 from .workspace import Grid
 
 # the 13 offsets of one half of the 26-neighbourhood (the other half is their negation)
@@ -191,14 +192,16 @@ class GeodesicGraph:
     # ------------------------------------------------------------------ building
     @classmethod
     def build(cls, grid: Grid, region: Region, collision, start_idx, goal_idx, window: int,
-              slack: float):
+              slack: float, deadline: float = np.inf) -> 'Build':
         """
         Build the graph between grid indices ``start_idx`` and ``goal_idx`` in ``region``.
 
-        Returns ``(graph, phi_start, hold)``: ``graph`` is None when no route joins them
-        inside the region (``phi_start`` inf), or when ``hold``, the box of every route no
-        longer than the shortest grid route found (:func:`ellipse_region`), is not inside the
-        region: a shorter route may leave it, so the caller grows the region first.
+        Returns a :class:`Build`: its ``graph`` is None when no route joins them inside the
+        region (``total`` inf), when ``hold``, the box of every route no longer than the
+        shortest grid route found (:func:`ellipse_region`), is not inside the region (a
+        shorter route may leave it, so the caller grows the region first), or when the clock
+        passed ``deadline`` (``timed_out``; ``route`` then holds the shortest grid route's
+        points [m] if the first search had finished).
         """
         shape = region.shape
         n = region.size
@@ -241,15 +244,26 @@ class GeodesicGraph:
             checked[:] = (np.int64(1) << 26) - 1
         args = (free3, checked, bits, occ, ptr, cells, boxes, base, m, sat)
         # phi(start) by A*, then phi and phi_start over what a corridor route may reach
-        total = float(_grid_search(*args, grid.resolution, s_flat, g_flat, -1, np.inf)[g_flat])
+        d_s, done = _grid_search(*args, grid.resolution, s_flat, g_flat, -1, np.inf, deadline)
+        if not done:
+            return Build(None, np.inf, None, timed_out=True)
+        total = float(d_s[g_flat])
         if not np.isfinite(total):
-            return None, total, None
+            return Build(None, total, None)
+        route_flat = _backtrack(d_s, bits, s_flat, g_flat, np.array(shape, np.int64),
+                                grid.resolution)
+        route = sub.point(np.stack(np.unravel_index(route_flat, shape), axis=1))
         hold = ellipse_region(grid, grid.point(start_idx), grid.point(goal_idx), total)
         if not region.contains(hold):
-            return None, total, hold
+            return Build(None, total, hold, route)
         bound = (1.0 + slack) * total + 1e-9 * max(total, 1.0)
-        phi_all = _grid_search(*args, grid.resolution, g_flat, -1, s_flat, bound)
-        phi_s = _grid_search(*args, grid.resolution, s_flat, -1, g_flat, bound)
+        phi_all, done = _grid_search(*args, grid.resolution, g_flat, -1, s_flat, bound,
+                                     deadline)
+        if done:
+            phi_s, done = _grid_search(*args, grid.resolution, s_flat, -1, g_flat, bound,
+                                       deadline)
+        if not done:
+            return Build(None, total, hold, route, timed_out=True)
         in_corr = np.isfinite(phi_all) & np.isfinite(phi_s) & (phi_all + phi_s <= bound)
         nodes = np.flatnonzero(in_corr)
         local = np.full(n, -1, dtype=np.int64)
@@ -260,9 +274,11 @@ class GeodesicGraph:
         # the grid edges among them are known from the bits above
         as26 = np.array([_index26(o) for o in offs], dtype=np.int64)
         if lazy:                                   # checked in the same compiled pass
-            indptr, e_dst, e_off = _window_rows_voxels(
+            indptr, e_dst, e_off, done = _window_rows_voxels(
                 coords, local.reshape(shape), phi, offs, as26, bits, occ, ptr, cells, boxes,
-                base, m, sat)
+                base, m, sat, deadline)
+            if not done:
+                return Build(None, total, hold, route, timed_out=True)
         else:
             strides = np.array([shape[1] * shape[2], shape[2], 1], dtype=np.int64)
             known_src, known_dst, known_off, todo_src, todo_dst, todo_off = _window_pairs(
@@ -283,7 +299,24 @@ class GeodesicGraph:
                     indptr=indptr, indices=np.asarray(e_dst, dtype=np.int64), dist=dist,
                     start_node=int(local[s_flat]), goal_node=int(local[g_flat]), region=region,
                     region_index=local.reshape(shape), order=np.argsort(phi, kind='stable'))
-        return graph, total, hold
+        return Build(graph, total, hold, route)
+
+
+@dataclass
+class Build:
+    """
+    The outcome of :meth:`GeodesicGraph.build`.
+
+    ``graph`` (None when not built), ``total`` the shortest grid route [m] (inf: none in the
+    region), ``hold`` the box of the routes no longer than it, ``route`` that route's points
+    [m] (None before it is known), ``timed_out`` whether the clock stopped the build.
+    """
+
+    graph: 'GeodesicGraph'
+    total: float
+    hold: 'Region'
+    route: np.ndarray = None
+    timed_out: bool = False
 
 
 def _reach(collision, grid, cells):
@@ -419,8 +452,16 @@ def _expand_bits(v, free3, checked, bits, occ, ptr, cells, boxes, base, m, sat):
 
 
 @njit(cache=True)
+def _now():
+    """Return ``time.perf_counter()`` from compiled code."""
+    with objmode(t='float64'):
+        t = time.perf_counter()
+    return t
+
+
+@njit(cache=True)
 def _grid_search(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, res, source,
-                 target, other, bound):
+                 target, other, bound, deadline=np.inf):
     """
     Shortest distances [m] from ``source`` over the grid edges (binary-heap Dijkstra).
 
@@ -428,7 +469,9 @@ def _grid_search(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, res
     Otherwise a Dijkstra that keeps only points w with d(w) + octile(w, ``other``) <=
     ``bound`` (nothing else can lie on a route of at most ``bound`` through ``other``).
     Points not settled stay inf.  Edges not in ``checked`` yet are decided on first use
-    from the voxel cells of each move (``stencil_hits``).
+    from the voxel cells of each move (``stencil_hits``).  Returns ``(dist, finished)``:
+    the search looks at the clock every 4096 points and stops unfinished after
+    ``deadline`` (a ``time.perf_counter()`` value).
     """
     nx, ny, nz = free3.shape
     n = nx * ny * nz
@@ -442,7 +485,13 @@ def _grid_search(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, res
     heap_d[0] = 0.0
     heap_v[0] = source
     size = 1
+    popped = 0
+    finished = True
     while size > 0:
+        popped += 1
+        if (popped & 4095) == 0 and deadline < np.inf and _now() > deadline:
+            finished = False
+            break
         d = heap_d[0]
         v = heap_v[0]
         size -= 1
@@ -506,7 +555,34 @@ def _grid_search(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, res
     for v in range(n):
         if not done[v]:
             dist[v] = np.inf
-    return dist
+    return dist, finished
+
+
+@njit(cache=True)
+def _backtrack(dist, bits, source, target, shape, res):
+    """Return the grid route source -> target of a search's distances (flat indices)."""
+    nx, ny, nz = shape
+    out = [target]
+    v = target
+    while v != source:
+        k = v % nz
+        j = (v // nz) % ny
+        i = v // (ny * nz)
+        pick = -1
+        for e in range(26):
+            if not (bits[v] >> e) & 1:
+                continue
+            a, b, c = i + OFFSETS_26_NB[e, 0], j + OFFSETS_26_NB[e, 1], k + OFFSETS_26_NB[e, 2]
+            w = (a * ny + b) * nz + c
+            if abs(dist[w] + res * STEPS_26[e] - dist[v]) <= 1e-9 * max(dist[v], 1.0):
+                pick = w
+                break
+        if pick < 0:
+            return np.empty(0, dtype=np.int64)
+        v = pick
+        out.append(v)
+    route = np.array(out)
+    return route[::-1].copy()
 
 
 @njit(cache=True)
@@ -524,12 +600,13 @@ def _window_target(p, i, j, k, o, offs, local3, phi):
 
 @njit(cache=True)
 def _window_rows_voxels(coords, local3, phi, offs, as26, bits, occ, ptr, cells, boxes, base, m,
-                        sat):
+                        sat, deadline=np.inf):
     """
     Allowed(P) of every node as compressed rows, each move checked by its voxel cells.
 
     The same edges as :func:`_window_pairs` followed by the collision check, in one pass
-    (window move o is stencil move 27 + o): returns (indptr, indices, offset index).
+    (window move o is stencil move 27 + o): returns (indptr, indices, offset index,
+    finished); unfinished (the rows incomplete) when the clock passed ``deadline``.
     """
     nx, ny, nz = local3.shape
     n_nodes = coords.shape[0]
@@ -539,6 +616,8 @@ def _window_rows_voxels(coords, local3, phi, offs, as26, bits, occ, ptr, cells, 
     offidx = np.empty(cap, dtype=np.int64)
     at = 0
     for p in range(n_nodes):
+        if (p & 1023) == 1023 and deadline < np.inf and _now() > deadline:
+            return indptr, indices[:at].copy(), offidx[:at].copy(), False
         i, j, k = coords[p, 0], coords[p, 1], coords[p, 2]
         flat = (i * ny + j) * nz + k
         for o in range(offs.shape[0]):
@@ -557,7 +636,7 @@ def _window_rows_voxels(coords, local3, phi, offs, as26, bits, occ, ptr, cells, 
             offidx[at] = o
             at += 1
         indptr[p + 1] = at
-    return indptr, indices[:at].copy(), offidx[:at].copy()
+    return indptr, indices[:at].copy(), offidx[:at].copy(), True
 
 
 @njit(cache=True)

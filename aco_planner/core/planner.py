@@ -203,7 +203,7 @@ class Planner:
             ellipse_region(g, g.point(s_idx), g.point(g_idx),
                            (1.0 + cfg.geodesic_slack) * free_space))
 
-    def geodesic_graph(self, s_idx, g_idx, cfg: PlannerConfig):
+    def geodesic_graph(self, s_idx, g_idx, cfg: PlannerConfig, deadline: float = np.inf):
         """
         Return ``(graph, region, error)`` of the geodesic layering between two grid indices.
 
@@ -213,7 +213,10 @@ class Planner:
         no longer than the shortest grid route found, so that no shorter route leaves it.
         ``graph`` is None (and ``error`` says why) when no route exists or the region exceeds
         ``max_grid_points``; ``error`` is then a :class:`LayeringError`, whose ``status`` is
-        NO_VALID_PATH (a search proved that no route exists) or TOO_LARGE.
+        NO_VALID_PATH (a search proved that no route exists), TOO_LARGE, or TIMEOUT when
+        the clock passed ``deadline`` (a ``time.perf_counter()`` value) during the build; its
+        ``route`` is then the shortest grid route's points [m] if it was found.  Results that
+        timed out are not kept.
         """
         window = cfg.max_lateral_step if cfg.max_lateral_step >= 1 else 2
         key = (tuple(int(v) for v in s_idx), tuple(int(v) for v in g_idx), window,
@@ -232,13 +235,18 @@ class Planner:
                     PlanStatus.TOO_LARGE, f'the region {list(region.shape)} has {region.size} '
                     f'grid points, more than max_grid_points = {cfg.max_grid_points}'))
                 break
-            graph, total, hold = GeodesicGraph.build(g, region, self.collision, s_idx, g_idx,
-                                                     window, cfg.geodesic_slack)
-            if graph is not None:
-                out = (graph, region, None)
+            built = GeodesicGraph.build(g, region, self.collision, s_idx, g_idx, window,
+                                        cfg.geodesic_slack, deadline)
+            if built.graph is not None:
+                out = (built.graph, region, None)
                 break
-            if hold is not None:                  # a shorter route may leave the region
-                region = region.union(hold)
+            if built.timed_out:
+                return None, region, LayeringError(
+                    PlanStatus.TIMEOUT, f'max_planning_time {cfg.max_planning_time} s ran out '
+                    f'while building the graph in the region {list(region.shape)}',
+                    route=built.route)
+            if built.hold is not None:            # a shorter route may leave the region
+                region = region.union(built.hold)
                 continue
             if world.contains(region) and region.contains(world):
                 out = (None, region, LayeringError(
@@ -340,13 +348,26 @@ class Planner:
             if lay is None:
                 errors.append(why)
         if cfg.layering == 'geodesic' or (cfg.layering == 'auto' and lay is None):
-            graph, region, why = self.geodesic_graph(s_idx, g_idx, cfg)
+            graph, region, why = self.geodesic_graph(s_idx, g_idx, cfg, deadline)
             if graph is not None:
                 ctg, choice = graph.cost_to_go()
                 lay = _Geodesic(graph, ctg, choice)
             else:
                 errors.append(why)
         phases['build'] = time.perf_counter() - t1
+        if lay is None and errors and errors[-1].status is PlanStatus.TIMEOUT:
+            # the time limit ran out building: the shortest grid route, shortened, if known
+            route = errors[-1].route
+            if route is None or len(route) == 0:
+                return fail(PlanStatus.TIMEOUT, str(errors[-1]), layering='geodesic')
+            path = _dedupe(np.vstack([start, route, goal]))
+            if cfg.shortcut:
+                path = shortcut_path(path, self.collision.segments_free,
+                                     np.random.default_rng(cfg.seed))
+            return PlanResult(status=PlanStatus.TIMEOUT, variant=cfg.variant, path=path,
+                              length=path_length(path), seed=cfg.seed, ants=cfg.ants,
+                              planning_time_s=time.perf_counter() - t0, phase_times_s=phases,
+                              layering='geodesic', path_source='grid', error=str(errors[-1]))
         if lay is None:
             # the last layering tried says whether it proved that no route exists
             # (NO_VALID_PATH) or could not be built (TOO_LARGE)
@@ -439,11 +460,12 @@ class Planner:
 
 
 class LayeringError(Exception):
-    """Why a layering has no graph: ``status`` NO_VALID_PATH (proved) or TOO_LARGE."""
+    """Why a layering has no graph: ``status`` NO_VALID_PATH (proved), TOO_LARGE or TIMEOUT."""
 
-    def __init__(self, status: PlanStatus, message: str):
+    def __init__(self, status: PlanStatus, message: str, route=None):
         super().__init__(message)
         self.status = status
+        self.route = route              # TIMEOUT: the shortest grid route [m], when known
 
 
 class _Layering:

@@ -25,13 +25,19 @@ import math
 import numpy as np
 
 try:  # pragma: no cover - numba is a pinned requirement; the fallback keeps the core usable
-    from numba import njit
+    from numba import njit, objmode
 except ImportError:  # pragma: no cover
+    import contextlib
+
     def njit(*args, **kwargs):
         """Return the function unchanged (numba is absent)."""
         if args and callable(args[0]):
             return args[0]
         return lambda f: f
+
+    def objmode(**kwargs):
+        """Run the block as it is (numba is absent)."""
+        return contextlib.nullcontext()
 
 LATTICE_TOL = 1e-4   # centres within this fraction of a cell of the lattice lie on it
 #                      (float32 clouds are a few 1e-7 of a cell off)

@@ -892,6 +892,8 @@ class AcoPlannerNode(Node):
             level, message = DiagnosticStatus.WARN, (
                 f'TIMEOUT: best path so far {result.length:.3f} m after '
                 f'{result.iterations} iterations' if result.path_source == 'aco' else
+                f'TIMEOUT while building the graph: sent the shortest grid route, '
+                f'{result.length:.3f} m' if result.path_source == 'grid' else
                 f'TIMEOUT before any ant reached the goal: sent the exact optimum of the '
                 f'graph, {result.length:.3f} m')
         else:
