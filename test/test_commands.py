@@ -29,8 +29,10 @@ def test_two_seed_reproduce(tmp_path, world_path):
         for variant in ('improved', 'conventional'):
             v = p['variants'][variant]
             assert len(v['lengths']) == 2 and len(v['iterations']) == 2
-            # never below the optimum worked out by hand, 4 + 4 sqrt(2)
-            assert all(length >= 4 + 4 * 2 ** 0.5 - 1e-9 for length in v['lengths'] if length)
+            # the paper's graph paths never below the optimum worked out by hand, 4 + 4 sqrt(2);
+            # the default shortcut's never below the straight line, 8
+            least = 4 + 4 * 2 ** 0.5 if preset == 'paper' else 8.0
+            assert all(length >= least - 1e-9 for length in v['lengths'] if length)
     for png in ('paths_paper.png', 'paths_default.png', 'convergence_paper.png',
                 'convergence_default.png'):
         assert (tmp_path / png).read_bytes()[:4] == b'\x89PNG', png
@@ -64,7 +66,11 @@ def test_movingai_command_on_a_whole_map(tmp_path):
     summary = json.loads(out.stdout)
     assert summary['found'] == summary['scenarios'] == 4
     assert summary['collision_free_all'] and summary['ratio']['max'] <= 1.0 + 1e-9
-    assert summary['peer']['ratio']['max'] == pytest.approx(1.0, abs=1e-5)
+    # the A* peer's grid paths have the published lengths; its shortcut and the ACO's paths
+    # are compared query by query
+    assert summary['peer']['grid_equals_published'] == 4
+    assert summary['peer']['length_ratio']['median'] is not None
+    assert summary['peer']['time_ratio']['median'] > 0
     data = json.loads((tmp_path / 'Simple.json').read_text())
     assert len(data['rows']) == 4 and all(r['status'] == 'EXACT' for r in data['rows'])
     assert '| length / published optimum |' in (tmp_path / 'Simple.md').read_text()

@@ -12,11 +12,11 @@ import numpy as np
 import pytest
 
 
-
 def graph_config(**changes):
     """Return settings whose paths are the graph's own: no shortcut (test_shortcut.py)."""
     changes.setdefault('shortcut', False)
     return PlannerConfig(**changes)
+
 
 def assert_collision_free(planner, path):
     """Check every segment with one-by-one FCL calls, with the robot radius."""
@@ -85,8 +85,8 @@ def test_sealed_goal_has_no_route(world_path):
 
 def test_one_box_any_angle_optimum_by_hand(world_path):
     # round the box on (2, 1, 0)-cell moves: four of them, 4 sqrt(5) m (the planes: 4 + 4 r2)
-    pl = Planner(load_world(world_path('one_box')), graph_config(layering='geodesic',
-                                                                  variant='exact'))
+    pl = Planner(load_world(world_path('one_box')),
+                 graph_config(layering='geodesic', variant='exact'))
     r = pl.plan()
     assert r.length == pytest.approx(4 * math.sqrt(5))
     assert_collision_free(pl, r.path)
@@ -259,8 +259,8 @@ def test_a_time_limit_spent_building_answers_the_grid_route():
     steps = np.diff(r.path, axis=0)
     assert np.all(np.abs(steps).max(axis=1) == 1)
     assert r.length == pytest.approx(math.sqrt(3) * 8 + math.sqrt(2) * 11 + 7)
-    short = pl.plan([1, 1, 1], [27, 20, 9], pl.config.replace(max_planning_time=1e-9,
-                                                               shortcut=True))
+    short = pl.plan([1, 1, 1], [27, 20, 9],
+                    pl.config.replace(max_planning_time=1e-9, shortcut=True))
     assert short.path_source == 'grid' and short.length < r.length
     assert_collision_free(pl, short.path)
 

@@ -8,7 +8,7 @@ import time
 import warnings
 
 from aco_planner.core.collision import CollisionWorld
-from aco_planner.core.world import Box, Cylinder, Sphere, Voxels, WorldSpec
+from aco_planner.core.world import Box, Cylinder, load_world, Sphere, Voxels, WorldSpec
 from aco_planner.ros.conversions import message_from_yaml, path_points, points_to_cloud
 from aco_planner.ros.node import AcoPlannerNode, retrying_send
 from aco_planner.ros.ros_client import diag_values, PlanClient
@@ -131,7 +131,10 @@ def test_make_plan_on_the_default_world(harness):
     h = harness()
     path, diag = h.plan([0, 10, 0], [20, 8, 0])
     pts = path_points(path)
-    assert path.header.frame_id == 'map' and len(pts) == 21
+    assert path.header.frame_id == 'map' and len(pts) >= 2
+    paper = load_world(Path(__file__).resolve().parent.parent / 'config' / 'worlds'
+                       / 'paper_terrain.yaml')
+    assert_free(paper, pts)                      # the world file, read by the test
     np.testing.assert_allclose(pts[0], [0, 10, 0])
     np.testing.assert_allclose(pts[-1], [20, 8, 0])
     for p in path.poses:
@@ -147,7 +150,10 @@ def test_make_plan_on_the_default_world(harness):
     for key in ('length', 'optimum', 'gap_percent', 'iterations', 'best_iteration',
                 'planning_time_ms', 'ants', 'dead_ants', 'allowed_edges', 'world_source'):
         assert key in diag
-    assert float(diag['length']) == pytest.approx(float(diag['optimum']), rel=0.02)
+    # shortened by line of sight (the default): at most the graph's optimum (+2 %), at least
+    # the straight line
+    assert float(diag['length']) <= 1.02 * float(diag['optimum'])
+    assert float(diag['length']) >= np.linalg.norm([20.0, -2.0, 0.0]) - 1e-9
     assert h.client.wait_for('/plan', 1) and h.client.wait_for('/aco_planner/convergence', 1)
     conv = h.client.messages('/aco_planner/convergence', Float64MultiArray)[-1]
     assert len(conv.data) == int(diag['iterations'])
@@ -468,8 +474,15 @@ def test_plans_on_a_movingai_map_world_file(harness, tmp_path):
     plan, diag = h.plan([0, 0, 1], [6, 0, 1])
     pts = path_points(plan)
     assert diag['status'] == 'EXACT' and diag['world_source'] == 'file'
-    assert any(np.allclose(p, [3, 4, 1]) for p in pts)          # through the gap
-    assert h.node._planner[1].collision.segments_free(pts[:-1], pts[1:]).all()
+    # through the gap: where the path crosses x = 3 it is inside the gap's cell
+    k = int(np.flatnonzero(np.diff(np.sign(pts[:, 0] - 3.0)))[0])
+    u = (3.0 - pts[k, 0]) / (pts[k + 1, 0] - pts[k, 0]) if pts[k + 1, 0] != pts[k, 0] else 0.0
+    crossing = pts[k] + u * (pts[k + 1] - pts[k])
+    assert 3.5 <= crossing[1] <= 4.5 and 0.5 <= crossing[2] <= 1.5, crossing
+    cells_here = np.array([[3, y, z] for y in range(5) for z in range(3) if (y, z) != (4, 1)])
+    world = WorldSpec(bounds_min=(0.0, 0.0, 0.0), bounds_max=(6.0, 4.0, 2.0), resolution=1.0,
+                      obstacles=(Voxels(cells_here.astype(float), 1.0),))
+    assert CollisionWorld(world).segments_free(pts[:-1], pts[1:]).all()
     assert diag['layering'] in ('planes', 'geodesic') and int(diag['region_points']) > 0
     bad = tmp_path / 'bad.3dmap'
     bad.write_text('voxel 7 5 3\n3 9 1\n')
@@ -784,7 +797,7 @@ def test_the_full_queue_is_refused_for_max_queue_1(harness):
 
 
 def test_a_plan_too_large_is_not_no_valid_path(harness):
-    """max_grid_points refuses the plan with TOO_LARGE (Nav2's UNKNOWN value), not NO_VALID_PATH."""
+    """max_grid_points refuses a plan with TOO_LARGE (Nav2's UNKNOWN value), not NO_VALID_PATH."""
     h = harness(world_file='', max_grid_points=50)
     h.publish_and_wait('occupied_cells', PointCloud2, points_to_cloud([[10, 10, 10]], 'map'))
     path, diag = h.plan([0, 10, 10], [20, 10, 10])

@@ -70,7 +70,7 @@ def test_installed_executable_with_params_file_and_rosbag(installed, client, tmp
     with node:
         assert client.wait_for_service(60.0), (tmp_path / 'node.log').read_text()
         path, _ = client.call([0, 10, 0], [20, 8, 0])
-        assert path is not None and len(path.poses) == 21
+        assert path is not None and len(path.poses) >= 2
         assert client.wait_for('/plan', 1, 10.0) and client.wait_for('/diagnostics', 1, 10.0)
         code, _ = node.stop()
     assert code == 0
@@ -95,8 +95,9 @@ def test_python_m_node_takes_a_bare_params_file(client, tmp_path):
         assert client.wait_for_service(60.0), (tmp_path / 'node.log').read_text()
         path, _ = client.call([0, 3, 3], [8, 3, 3])
         pts = path_points(path)
-        assert len(pts) == 9 and np.linalg.norm(np.diff(pts, axis=0), axis=1).sum() == \
-            pytest.approx(4 + 4 * np.sqrt(2))
+        # one_box's optimum 4 + 4 sqrt(2), shortened by line of sight; at least the line, 8
+        length = np.linalg.norm(np.diff(pts, axis=0), axis=1).sum()
+        assert 8.0 - 1e-9 <= length <= 4 + 4 * np.sqrt(2) + 1e-9
         code, _ = node.stop()
     assert code == 0
 

@@ -8,7 +8,7 @@ import pytest
 
 
 def random_voxels(seed, radius, n=14):
-    """Unit voxels at random on a lattice a fraction off the grid (no exact contacts)."""
+    """Return unit voxels at random on a lattice a fraction off the grid (no exact contact)."""
     rng = np.random.default_rng(seed)
     cells = np.unique(rng.integers(1, n - 1, (n * n * n // 6, 3)), axis=0)
     cells = cells[~np.all(np.isin(cells, [1, n - 2]), axis=1)]     # keep the two corners clear

@@ -38,6 +38,7 @@ AXIS_NAMES = 'xyz'
 # points of the geodesic layering's first region (or their Allowed sets are built already)
 AUTO_PLANES_RATIO = 8.0
 _WARM = False                                       # warm_up() has run in this process
+SHORTCUT_MARGIN = 1e-6                              # [m] clearance a shortcut keeps beyond r
 
 
 class Planner:
@@ -66,6 +67,7 @@ class Planner:
         self.grid = Grid(spec.bounds_min, spec.bounds_max, spec.resolution)
         self.collision = CollisionWorld(spec, robot_radius=robot_radius)
         self._point_free = None
+        self._shortcut_world = None
         self._allowed = {}
         self._geodesic = {}                 # a few recent geodesic graphs, by their inputs
         self._lock = threading.Lock()
@@ -114,6 +116,20 @@ class Planner:
             with self._lock:
                 self._allowed.update(allowed)
         return kept
+
+    def shortcut_collision(self) -> CollisionWorld:
+        """
+        Return the collision world of the shortcut: the robot radius plus SHORTCUT_MARGIN.
+
+        A shortcut joins points anywhere along the path, so a segment may pass within a
+        rounding error of an obstacle; the margin keeps every shortcut clearly free, so that
+        any exact check (FCL's included, whose answer at contact varies) agrees.
+        """
+        with self._lock:
+            if self._shortcut_world is None:
+                self._shortcut_world = CollisionWorld(
+                    self.spec, robot_radius=self.collision.radius + SHORTCUT_MARGIN)
+            return self._shortcut_world
 
     # ------------------------------------------------------------------ building blocks
     @property
@@ -362,7 +378,7 @@ class Planner:
                 return fail(PlanStatus.TIMEOUT, str(errors[-1]), layering='geodesic')
             path = _dedupe(np.vstack([start, route, goal]))
             if cfg.shortcut:
-                path = shortcut_path(path, self.collision.segments_free,
+                path = shortcut_path(path, self.shortcut_collision().segments_free,
                                      np.random.default_rng(cfg.seed))
             return PlanResult(status=PlanStatus.TIMEOUT, variant=cfg.variant, path=path,
                               length=path_length(path), seed=cfg.seed, ants=cfg.ants,
@@ -411,7 +427,7 @@ class Planner:
         path = _dedupe(np.vstack([start, lay.path_points(nodes), goal]))
         if cfg.shortcut:
             t1 = time.perf_counter()
-            path = shortcut_path(path, self.collision.segments_free,
+            path = shortcut_path(path, self.shortcut_collision().segments_free,
                                  np.random.default_rng(cfg.seed))
             phases['shortcut'] = time.perf_counter() - t1
         res = PlanResult(status=status, path=path, length=path_length(path), optimum=optimum,
@@ -566,18 +582,11 @@ def shortcut_path(path, segments_free, rng=None, rounds=60, tries=32):
     First greedily from each kept vertex to the farthest visible one; then, for ``rounds``
     rounds, ``tries`` random pairs of points anywhere along the path (as OMPL's path
     simplifier does): the pair that saves most and sees each other replaces the stretch
-    between them.  ``segments_free(p0, p1)`` is the FCL check with the robot radius, so the
-    result is collision-free whenever the input is.
+    between them; then the greedy pass again, which drops the vertices those rounds made
+    needless.  ``segments_free(p0, p1)`` is the world's exact check with the robot radius, so
+    the result is collision-free whenever the input is.
     """
-    out = [path[0]]
-    i, n = 0, len(path)
-    while i < n - 1:
-        cand = np.arange(n - 1, i, -1)
-        ok = segments_free(np.broadcast_to(path[i], (len(cand), 3)), path[cand])
-        j = int(cand[np.argmax(ok)]) if ok.any() else i + 1
-        out.append(path[j])
-        i = j
-    path = np.array(out)
+    path = _greedy_shortcut(path, segments_free)
     rng = rng or np.random.default_rng(0)
     for _ in range(rounds):
         seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
@@ -599,7 +608,20 @@ def shortcut_path(path, segments_free, rng=None, rounds=60, tries=32):
         best = cand[ok][np.argmax(gain[cand[ok]])]
         a, b = idx[best]
         path = np.vstack([path[:a + 1], pts[best], path[b + 1:]])
-    return _dedupe(path)
+    return _greedy_shortcut(_dedupe(path), segments_free)
+
+
+def _greedy_shortcut(path, segments_free):
+    """Keep, from each kept vertex, the farthest vertex that it sees."""
+    out = [path[0]]
+    i, n = 0, len(path)
+    while i < n - 1:
+        cand = np.arange(n - 1, i, -1)
+        ok = segments_free(np.broadcast_to(path[i], (len(cand), 3)), path[cand])
+        j = int(cand[np.argmax(ok)]) if ok.any() else i + 1
+        out.append(path[j])
+        i = j
+    return np.array(out)
 
 
 def warm_up() -> float:

@@ -54,7 +54,7 @@ def _octile(i, j, k, gi, gj, gk):
 
 @njit(cache=True)
 def _astar(free, g, parent, seen, closed, stamp, offs, cost, box_ptr, box_cells, s, t):
-    """A* from flat index s to t on ``free`` (3D uint8); returns the path (flat) or empty."""
+    """Return the A* path from flat index s to t on ``free`` (3D uint8), or an empty one."""
     nx, ny, nz = free.shape
     ti, tj, tk = t // (ny * nz), (t // nz) % ny, t % nz
     cap = 1024
@@ -70,7 +70,7 @@ def _astar(free, g, parent, seen, closed, stamp, offs, cost, box_ptr, box_cells,
     size = 1
     found = False
     while size > 0:
-        f, gv, v = hf[0], hg[0], hv[0]
+        gv, v = hg[0], hv[0]
         size -= 1
         if size > 0:                                  # pop: sift the last element down
             lf, lg, lv = hf[size], hg[size], hv[size]
@@ -183,18 +183,34 @@ class AStarShortcut:
         self.dims = tuple(int(round((b - a) / res)) + 1
                           for a, b in zip(spec.bounds_min, spec.bounds_max))
         self.res = res
-        free = np.ones(self.dims, dtype=np.uint8)
-        idx = np.indices(self.dims).reshape(3, -1).T
-        occ = ~self.collision.points_free(self.origin + res * idx)
-        free.reshape(-1)[occ] = 0
-        self.free = free
-        n = free.size
+        self.free = self._free_points(vox, res)
+        n = self.free.size
         self._g = np.empty(n)
-        self._parent = np.empty(n, dtype=np.int64)
+        self._parent = np.empty(n, dtype=np.int32)
         self._seen = np.zeros(n, dtype=np.int32)
         self._closed = np.zeros(n, dtype=np.int32)
         self._stamp = 0
         self._vox = vox
+
+    def _free_points(self, vox, res):
+        """Return 1 where a grid point is free: its own voxel (the lattice is the grid's)."""
+        shift = (self.origin - vox.origin) / vox.size
+        if vox.size == res and np.allclose(shift, np.round(shift)) and \
+                self.collision.radius == 0.0:
+            free = np.ones(self.dims, dtype=np.uint8)
+            lo = np.round(shift).astype(np.int64)
+            a = np.maximum(lo, 0)
+            b = np.minimum(lo + np.asarray(self.dims), np.asarray(vox.occ.shape))
+            src = vox.occ[a[0]:b[0], a[1]:b[1], a[2]:b[2]]
+            o = a - lo
+            free[o[0]:o[0] + src.shape[0], o[1]:o[1] + src.shape[1],
+                 o[2]:o[2] + src.shape[2]] = 1 - src
+            return free
+        idx = np.indices(self.dims).reshape(3, -1).T
+        occ = ~self.collision.points_free(self.origin + res * idx)
+        free = np.ones(self.dims, dtype=np.uint8)
+        free.reshape(-1)[occ] = 0
+        return free
 
     def _flat(self, p):
         i = np.rint((np.asarray(p, float) - self.origin) / self.res).astype(np.int64)

@@ -12,10 +12,14 @@ test, and prints, and writes to ``--out`` (``MAP.md``, ``MAP.json``, ``MAP.png``
 * the ACO's gap to the exact optimum of its own graph, and the share within 2 %;
 * load time and per-query plan time (median, 95th percentile, max), the compiled loops
   loaded before (:func:`~aco_planner.core.planner.warm_up`), as the node does at startup;
-* the peer on the same queries: a ``scipy.sparse.csgraph`` Dijkstra over the map's
-  26-connected free grid with the benchmark's rule (a move needs every voxel of its bounding
-  box free), built once, each query searched with a growing distance limit (1.25, 1.5, 2,
-  3, ... times the free-space distance) until it reaches the goal.
+* the peer on the same queries, the planner a user would pick instead: a compiled grid A*
+  (26-connected, the benchmark's corner rule, octile heuristic, flat arrays reused across
+  queries) followed by a greedy line-of-sight shortcut with the same exact voxel test
+  (:mod:`aco_planner.evaluation.astar_peer`); its grid lengths equal the published optima
+  (checked), and the figures are per query: the ACO's time / the peer's, and the ACO's
+  length / the peer's shortened length (median, 95th percentile, max), and the share of
+  queries where the ACO's path is shorter.  Queries alternate between the two, in the same
+  process.
 
 The map files are not part of the repository: give their paths (the test suite reads the
 two maps of ``../shared/data/movingai`` when they are there).
@@ -24,11 +28,13 @@ two maps of ``../shared/data/movingai`` when they are there).
 import argparse
 import json
 from pathlib import Path
+import resource
 import sys
 import time
 
 import numpy as np
 
+from .astar_peer import AStarShortcut, path_length
 from ..core.mapfiles import load_3dmap, load_3dscen
 from ..core.params import PlannerConfig
 from ..core.planner import Planner, warm_up
@@ -42,48 +48,54 @@ def sample_scenarios(scenarios, n, seed):
     return [scenarios[int(rng.choice(g))] for g in groups if len(g)]
 
 
-class GridDijkstra:
-    """The peer: scipy's Dijkstra on the 26-connected free voxel grid of a whole map."""
+def tile_map(map_path, reps, out_dir, pairs=300, seed=0):
+    """
+    Write a larger map: ``map_path`` tiled ``reps`` (nx, ny, nz) times, with scenarios.
 
-    def __init__(self, spec):
-        from scipy.sparse import csr_matrix
-        t0 = time.perf_counter()
-        dims = tuple(int(round(b)) + 1 for b in spec.bounds_max)
-        free = np.ones(dims, dtype=bool)
-        for obs in spec.obstacles:
-            c = np.rint(obs.centers).astype(np.int64)
-            free[c[:, 0], c[:, 1], c[:, 2]] = False
-        strides = np.array([dims[1] * dims[2], dims[2], 1])
-        idx = np.arange(free.size, dtype=np.int64).reshape(dims)
-        src, dst, wts = [], [], []
-        for off in [(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1)
-                    if (i, j, k) > (0, 0, 0)]:
-            base = tuple(slice(max(0, -o), d - max(0, o)) for o, d in zip(off, dims))
-            ok = np.ones(tuple(d - abs(o) for o, d in zip(off, dims)), dtype=bool)
-            for step in np.ndindex(*(abs(o) + 1 for o in off)):     # the move's bounding box
-                sh = [int(np.sign(o)) * s for o, s in zip(off, step)]
-                ok &= free[tuple(slice(b.start + x, b.stop + x) for b, x in zip(base, sh))]
-            a = idx[base][ok]
-            src.append(a.astype(np.int32))
-            dst.append((a + int(np.dot(off, strides))).astype(np.int32))
-            wts.append(np.full(len(a), np.linalg.norm(off), dtype=np.float32))
-        self.dims = dims
-        edges = (np.concatenate(src), np.concatenate(dst))
-        self.graph = csr_matrix((np.concatenate(wts), edges), shape=(free.size, free.size))
-        self.load_time_s = time.perf_counter() - t0
-
-    def length(self, start, goal):
-        """Return the shortest grid length [m] from start to goal (inf: none)."""
-        from scipy.sparse.csgraph import dijkstra
-        s = int(np.ravel_multi_index(tuple(int(v) for v in start), self.dims))
-        g = int(np.ravel_multi_index(tuple(int(v) for v in goal), self.dims))
-        d = np.sort(np.abs(np.subtract(goal, start)))[::-1]
+    The scenarios are ``pairs`` random pairs of free voxels (uniform over the map, plus the
+    pairs of opposite corner regions, so that the longest routes are among them); their
+    optimal lengths come from the A* peer (the benchmark's 26-connected rule), and pairs
+    that no route joins are dropped.  Returns the paths of the ``.3dmap`` and ``.3dscen``.
+    """
+    from ..core.mapfiles import save_3dmap
+    from ..core.world import Voxels, WorldSpec
+    map_path, out_dir = Path(map_path), Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    spec = load_3dmap(map_path)
+    dims = np.array([int(round(b)) + 1 for b in spec.bounds_max])
+    cells = np.vstack([o.centers for o in spec.obstacles])
+    shifts = np.array([(i, j, k) for i in range(reps[0]) for j in range(reps[1])
+                       for k in range(reps[2])]) * dims
+    big = np.vstack([cells + sh for sh in shifts])
+    big_dims = dims * np.asarray(reps)
+    tiled = WorldSpec(bounds_min=(0.0, 0.0, 0.0), bounds_max=tuple(float(d - 1) for d in big_dims),
+                      resolution=1.0, obstacles=(Voxels(big, 1.0),))
+    name = f'{map_path.stem}_{reps[0]}x{reps[1]}x{reps[2]}'
+    out_map = out_dir / f'{name}.3dmap'
+    save_3dmap(tiled, out_map)
+    peer = AStarShortcut(tiled)
+    rng = np.random.default_rng(seed)
+    free = np.argwhere(peer.free)
+    lines = ['version 1', out_map.name]
+    corner = big_dims // 4
+    for t in range(pairs):
+        if t % 4 == 0:      # far corners: among the longest routes of the map
+            lo = free[np.all(free < corner, axis=1)]
+            hi = free[np.all(free >= big_dims - corner, axis=1)]
+            a, b = lo[rng.integers(len(lo))], hi[rng.integers(len(hi))]
+        else:
+            a, b = free[rng.integers(len(free))], free[rng.integers(len(free))]
+        grid_path, _ = peer.plan(a.astype(float), b.astype(float))
+        if len(grid_path) == 0 or np.array_equal(a, b):
+            continue
+        length = path_length(grid_path)
+        d = np.sort(np.abs(b - a))[::-1]
         octile = np.sqrt(3) * d[2] + np.sqrt(2) * (d[1] - d[2]) + (d[0] - d[1])
-        for factor in (1.25, 1.5, 2.0, 3.0, 5.0, 10.0, np.inf):
-            dist = dijkstra(self.graph, directed=False, indices=s, limit=factor * octile + 1e-6)
-            if np.isfinite(dist[g]):
-                return float(dist[g])
-        return float('inf')
+        lines.append(f'{a[0]} {a[1]} {a[2]} {b[0]} {b[1]} {b[2]} {length:.8f} '
+                     f'{length / octile:.8f}')
+    out_scen = out_dir / f'{name}.3dmap.3dscen'
+    out_scen.write_text('\n'.join(lines) + '\n')
+    return out_map, out_scen
 
 
 def _stats(values):
@@ -113,7 +125,12 @@ def run(map_path, scen_path=None, n=100, seed=0, peer=True, config=None, progres
     planner = Planner(spec, cfg)
     load_s = time.perf_counter() - t0
     chosen = sample_scenarios(load_3dscen(scen_path), n, seed)
-    peer_obj = GridDijkstra(spec) if peer else None
+    peer_obj = None
+    if peer:
+        t = time.perf_counter()
+        peer_obj = AStarShortcut(spec)
+        peer_obj.plan(chosen[0].start, chosen[0].goal)        # compiled before the timing
+        peer_load_s = time.perf_counter() - t
     rows = []
     for i, sc in enumerate(chosen):
         t = time.perf_counter()
@@ -132,8 +149,13 @@ def run(map_path, scen_path=None, n=100, seed=0, peer=True, config=None, progres
                         else None)
         if peer_obj is not None:
             t = time.perf_counter()
-            row['peer_length'] = peer_obj.length(sc.start, sc.goal)
+            grid_path, short = peer_obj.plan(sc.start, sc.goal)
             row['peer_s'] = time.perf_counter() - t
+            row['peer_grid_length'] = path_length(grid_path) if len(grid_path) else None
+            row['peer_length'] = path_length(short) if len(short) else None
+            row['time_ratio'] = plan_s / row['peer_s']
+            row['length_ratio'] = (r.length / row['peer_length']
+                                   if r.ok and row['peer_length'] else None)
         rows.append(row)
         if progress:
             _progress(i + 1, len(chosen))
@@ -149,15 +171,27 @@ def run(map_path, scen_path=None, n=100, seed=0, peer=True, config=None, progres
         'gap_percent': _stats(gaps),
         'within_2_percent_share': (sum(g <= 2.0 for g in gaps) / len(gaps)) if gaps else 0.0,
         'load_s': load_s, 'plan_s': _stats(r['plan_s'] for r in rows),
+        'statuses': {k: sum(r['status'] == k for r in rows) for k in
+                     sorted({r['status'] for r in rows})},
+        'peak_rss_mib': resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
         'layerings': sorted({r['layering'] for r in found}),
         'rows': rows,
     }
     if peer_obj is not None:
-        report['peer'] = {'name': 'scipy.sparse.csgraph Dijkstra, 26-connected grid',
-                          'load_s': peer_obj.load_time_s,
-                          'plan_s': _stats(r['peer_s'] for r in rows),
-                          'ratio': _stats(r['peer_length'] / r['published'] for r in rows
-                                          if r['published'] > 0)}
+        with_len = [r for r in rows if r['length_ratio'] is not None]
+        report['peer'] = {
+            'name': 'compiled grid A* + line-of-sight shortcut',
+            'load_s': peer_load_s,
+            'plan_s': _stats(r['peer_s'] for r in rows),
+            'grid_equals_published': sum(
+                r['peer_grid_length'] is not None
+                and abs(r['peer_grid_length'] - r['published']) <= 1e-6 * max(1, r['published'])
+                for r in rows),
+            'time_ratio': _stats(r['time_ratio'] for r in rows),
+            'length_ratio': _stats(r['length_ratio'] for r in with_len),
+            'shorter_share': (sum(r['length_ratio'] < 1 - 1e-9 for r in with_len)
+                              / max(len(with_len), 1)),
+        }
     return report
 
 
@@ -176,8 +210,10 @@ def render(report) -> str:
              row("ACO gap to its graph's exact optimum [%]", report['gap_percent'], '.2f'),
              row('plan time per query [s]', report['plan_s'])]
     if 'peer' in report:
-        lines.append(row(f"peer ({report['peer']['name']}) per query [s]",
-                         report['peer']['plan_s']))
+        pe = report['peer']
+        lines += [row(f"peer ({pe['name']}) per query [s]", pe['plan_s']),
+                  row('plan time, ACO / peer (per query)', pe['time_ratio'], '.1f'),
+                  row('length, ACO / peer (per query)', pe['length_ratio'], '.4f')]
     lines += ['', f"- a path for {report['found']} of {report['scenarios']} scenarios "
                   f"({100 * report['found_share']:.1f} %), every one collision-free: "
                   f"{report['collision_free_all']}; layerings used: "
@@ -186,10 +222,11 @@ def render(report) -> str:
               f"{100 * report['within_2_percent_share']:.1f} % of them",
               f"- load (read the map, build the collision world): {report['load_s']:.3f} s"]
     if 'peer' in report:
-        pr = report['peer']['ratio']
-        lines.append(f"- peer: graph built in {report['peer']['load_s']:.2f} s; its length / "
-                     f"published optimum: median {f(pr['median'], '.4f')}, max "
-                     f"{f(pr['max'], '.4f')}")
+        pe = report['peer']
+        lines.append(f"- peer: set up in {pe['load_s']:.2f} s; its grid path has the published "
+                     f"length on {pe['grid_equals_published']} of {report['scenarios']} "
+                     f"queries; the ACO's path is shorter than the peer's on "
+                     f"{100 * pe['shorter_share']:.1f} % of them")
     return '\n'.join(lines) + '\n'
 
 
@@ -199,7 +236,13 @@ def plot(report, path):
     plt = _pyplot()
     rows = [r for r in report['rows'] if r['ratio'] is not None]
     fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4))
-    a.scatter([r['published'] for r in rows], [r['ratio'] for r in rows], s=12)
+    a.scatter([r['published'] for r in rows], [r['ratio'] for r in rows], s=12,
+              label='aco_planner')
+    if 'peer' in report:
+        a.scatter([r['published'] for r in report['rows'] if r['peer_length']],
+                  [r['peer_length'] / r['published'] for r in report['rows']
+                   if r['peer_length']], s=12, marker='x', label='A* + shortcut')
+        a.legend()
     a.axhline(1.0, color='k', lw=0.8)
     a.set_xlabel('published optimal length [m]')
     a.set_ylabel('length / published optimum')
@@ -208,7 +251,8 @@ def plot(report, path):
               label='aco_planner')
     if 'peer' in report:
         b.scatter([r['published'] for r in report['rows']],
-                  [r['peer_s'] for r in report['rows']], s=12, marker='x', label='peer')
+                  [r['peer_s'] for r in report['rows']], s=12, marker='x',
+                  label='A* + shortcut')
     b.set_yscale('log')
     b.set_xlabel('published optimal length [m]')
     b.set_ylabel('time per query [s]')
@@ -227,9 +271,16 @@ def main(argv=None) -> int:
     parser.add_argument('--n', type=int, default=100, help='scenarios to plan (default 100)')
     parser.add_argument('--seed', type=int, default=0, help='seed of the sample (default 0)')
     parser.add_argument('--out', default='docs/movingai', help='output directory')
-    parser.add_argument('--no-peer', action='store_true', help='skip the Dijkstra peer')
+    parser.add_argument('--no-peer', action='store_true', help='skip the A* + shortcut peer')
     parser.add_argument('--json', action='store_true', help='print the report as JSON')
+    parser.add_argument('--tile', nargs=3, type=int, metavar=('NX', 'NY', 'NZ'),
+                        help='first write MAP tiled NX x NY x NZ times (with scenarios whose '
+                             'optima come from the A* peer) into --out, then run on it')
+    parser.add_argument('--pairs', type=int, default=300,
+                        help='--tile: random start-goal pairs to draw (default 300)')
     args = parser.parse_args(argv)
+    if args.tile:
+        args.map, args.scen = tile_map(args.map, args.tile, args.out, args.pairs, args.seed)
     report = run(args.map, args.scen, n=args.n, seed=args.seed, peer=not args.no_peer)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -177,7 +177,7 @@ def load_scenario(clients=4, calls=125, rate=10.0, workdir=None):
         f = work / f'client{i}.json'
         answers += json.loads(f.read_text()) if f.exists() else []
     worlds = {}
-    wrong, unanswered, stamps = 0, 0, set()
+    wrong, unanswered, stamps, details = 0, 0, set(), []
     for a in answers:
         if not a['answered'] or a['diag'] is None:
             unanswered += 1
@@ -186,6 +186,7 @@ def load_scenario(clients=4, calls=125, rate=10.0, workdir=None):
         stamps.add(stamp)
         if not a['path']:
             wrong += 1                            # start and goal are always free here
+            details.append({'why': 'empty path', 'diag': a['diag']})
             continue
         k = int(float(stamp)) if stamp else None
         if k not in worlds:
@@ -198,11 +199,15 @@ def load_scenario(clients=4, calls=125, rate=10.0, workdir=None):
         ok = (np.allclose(pts[0], a['start']) and np.allclose(pts[-1], GOAL)
               and worlds[k].segments_free_reference(pts[:-1], pts[1:]).all())
         wrong += not ok
+        if not ok:
+            details.append({'why': 'collides or misses its ends', 'path': a['path'],
+                            'world_stamp': stamp})
     total = rss[-1][0] if rss else 0.0
     warm = [m for t, m in rss if m is not None and t >= 0.25 * total]   # after warm-up
     figures.update({
         'answers': len(answers), 'unanswered': figures['calls'] - len(answers) + unanswered,
-        'wrong_answers': wrong, 'worlds_planned_in': len(stamps),
+        'wrong_answers': wrong, 'wrong_details': details[:5],
+        'worlds_planned_in': len(stamps),
         'worlds_after_publisher_restart': sum(1 for s in stamps if s and float(s) >= 1000),
         'node_alive_at_end': alive, 'node_exit_code': code,
         'rss_after_warmup_mib': warm[0] if warm else None,
