@@ -15,7 +15,8 @@ The command line (:mod:`aco_planner.cli`) sits on top and may call any of them.
 from .core.params import PlannerConfig
 from .core.planner import Planner
 from .core.result import PlanResult, PlanStatus
-from .core.world import load_world, parse_world, WorldError, WorldSpec
+from .core.world import parse_world, WorldError, WorldSpec
+from .core.worldfiles import load_world
 
 __all__ = ['Planner', 'PlannerConfig', 'PlanResult', 'PlanStatus', 'WorldError', 'WorldSpec',
            'load_world', 'parse_world']

@@ -13,7 +13,8 @@ import json
 import sys
 
 from .core.params import PlannerConfig, PRESETS, schema
-from .core.world import bundled_world_path, load_world, WorldError
+from .core.world import bundled_world_path, WorldError
+from .core.worldfiles import load_world
 
 EXIT_OK, EXIT_NO_PATH, EXIT_USAGE = 0, 1, 2
 

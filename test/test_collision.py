@@ -3,7 +3,8 @@
 from dataclasses import replace
 
 from aco_planner.core.collision import CollisionWorld
-from aco_planner.core.world import load_world, parse_world, Terrain
+from aco_planner.core.world import parse_world, Terrain
+from aco_planner.core.worldfiles import load_world
 import numpy as np
 import pytest
 

@@ -6,7 +6,8 @@ from aco_planner.core.geodesic import window_offsets
 from aco_planner.core.params import PlannerConfig
 from aco_planner.core.planner import Planner
 from aco_planner.core.result import PlanStatus
-from aco_planner.core.world import load_world, parse_world, Voxels, WorldSpec
+from aco_planner.core.world import parse_world, Voxels, WorldSpec
+from aco_planner.core.worldfiles import load_world
 import networkx as nx
 import numpy as np
 import pytest
@@ -163,7 +164,7 @@ def test_aco_reaches_the_optimum_and_repeats_by_seed(seed):
 
 def test_distance_factor_is_the_papers_on_each_allowed_set():
     from aco_planner.core.aco import line_distance
-    from aco_planner.core.geodesic import distance_factor_rows
+    from aco_planner.core.geodesic_walk import distance_factor_rows
     pl = Planner(u_world(), graph_config(layering='geodesic'))
     pl.plan()
     graph = next(iter(pl._geodesic.values()))[0]

@@ -73,3 +73,30 @@ def test_the_checker_sees_a_wrong_import(tmp_path):
     found = [m for m, _ in imports_of(fake, tmp_path)]
     assert found == ['aco_planner.ros.node', 'aco_planner.core.aco', 'rclpy']
     assert [layer_of(m) for m in found] == ['ros', 'core', None]
+
+
+def test_no_import_cycles():
+    """The package's modules import each other without a cycle (function-level imports too)."""
+    graph = {}
+    for path in modules():
+        name = '.'.join(path.relative_to(PKG.parent).with_suffix('').parts)
+        name = name[:-len('.__init__')] if name.endswith('.__init__') else name
+        graph[name] = {m for m, _ in imports_of(path) if m.startswith('aco_planner.')}
+    known = set(graph)
+    for name in graph:
+        graph[name] = {m if m in known else m.rsplit('.', 1)[0] for m in graph[name]} & known
+        graph[name].discard(name)
+        graph[name].discard('aco_planner')          # the package's own __init__ re-exports
+    state = {}
+
+    def visit(node, trail):
+        state[node] = 'open'
+        for nxt in sorted(graph[node]):
+            if state.get(nxt) == 'open':
+                pytest.fail('import cycle: ' + ' -> '.join(trail + [node, nxt]))
+            if nxt not in state:
+                visit(nxt, trail + [node])
+        state[node] = 'done'
+    for name in sorted(graph):
+        if name not in state:
+            visit(name, [])

@@ -5,7 +5,8 @@ from pathlib import Path
 from aco_planner.core.mapfiles import load_3dscen, occupied_cells, save_3dmap
 from aco_planner.core.params import PlannerConfig
 from aco_planner.core.planner import Planner
-from aco_planner.core.world import load_world, Voxels, world_file_path, WorldError, WorldSpec
+from aco_planner.core.world import Voxels, world_file_path, WorldError, WorldSpec
+from aco_planner.core.worldfiles import load_world
 import numpy as np
 import pytest
 

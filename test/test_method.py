@@ -21,10 +21,11 @@ import math
 
 from aco_planner.core.aco import fuzzy_q, line_distance, run_aco, run_aco_geodesic
 from aco_planner.core.fuzzy import FuzzyQ
-from aco_planner.core.geodesic import GeodesicGraph, Region
+from aco_planner.core.geodesic import GeodesicGraph
 from aco_planner.core.layered import LayeredGraph
 from aco_planner.core.params import PlannerConfig
 from aco_planner.core.planner import Planner
+from aco_planner.core.region import Region
 from aco_planner.core.world import parse_world
 import numpy as np
 import pytest

@@ -8,7 +8,8 @@ import time
 import warnings
 
 from aco_planner.core.collision import CollisionWorld
-from aco_planner.core.world import Box, Cylinder, load_world, Sphere, Voxels, WorldSpec
+from aco_planner.core.world import Box, Cylinder, Sphere, Voxels, WorldSpec
+from aco_planner.core.worldfiles import load_world
 from aco_planner.ros.conversions import message_from_yaml, path_points, points_to_cloud
 from aco_planner.ros.node import AcoPlannerNode, retrying_send
 from aco_planner.ros.ros_client import diag_values, PlanClient

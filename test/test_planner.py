@@ -12,7 +12,8 @@ from aco_planner.core.layered import LayeredGraph
 from aco_planner.core.params import PlannerConfig
 from aco_planner.core.planner import Planner
 from aco_planner.core.result import PlanStatus
-from aco_planner.core.world import load_world, parse_world
+from aco_planner.core.world import parse_world
+from aco_planner.core.worldfiles import load_world
 import networkx as nx
 import numpy as np
 import pytest

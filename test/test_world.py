@@ -1,7 +1,7 @@
 """World files: the bundled worlds load; every malformed field is named in the error."""
 
-from aco_planner.core.world import (Box, load_world, parse_world, Sphere, Terrain, Voxels,
-                                    WorldError)
+from aco_planner.core.world import Box, parse_world, Sphere, Terrain, Voxels, WorldError
+from aco_planner.core.worldfiles import load_world
 import numpy as np
 import pytest
 import yaml

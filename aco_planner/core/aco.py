@@ -293,7 +293,7 @@ def run_aco_geodesic(graph, config: PlannerConfig, rng: np.random.Generator, *,
     ant, every axis).  ``best_nodes`` is the node sequence of the best path; ``pheromone`` is
     per node.
     """
-    from .geodesic import corridor_dp, deposit, distance_factor_rows, walk_ants
+    from .geodesic_walk import corridor_dp, deposit, distance_factor_rows, walk_ants
     ants = config.ants
     rho = config.rho
     if improved:

@@ -26,9 +26,10 @@ import numpy as np
 
 from .aco import line_distance, run_aco, run_aco_geodesic
 from .collision import CollisionWorld
-from .geodesic import box_region, ellipse_region, GeodesicGraph, Region
+from .geodesic import GeodesicGraph
 from .layered import LayeredGraph
 from .params import PlannerConfig
+from .region import box_region, ellipse_region, Region
 from .result import PlanResult, PlanStatus
 from .workspace import AXES, build_axis_allowed, Grid
 from .world import WorldSpec

@@ -29,7 +29,6 @@ from pathlib import Path
 from typing import Optional, Tuple, Union
 
 import numpy as np
-import yaml
 
 Vec3 = Tuple[float, float, float]
 
@@ -288,39 +287,6 @@ def world_file_path(name: str) -> Path:
     if '/' in name or Path(name).suffix.lower() in WORLD_SUFFIXES:
         return Path(name)
     return bundled_world_path(name)
-
-
-def load_world(path, *, unknown_is_occupied: bool = False, **overrides) -> WorldSpec:
-    """
-    Read and validate a world file: world YAML (safe loader only), a ``.3dmap``, an OctoMap.
-
-    ``overrides`` (``resolution``, ``robot_radius``, ``bounds_min``, ``bounds_max``) replace
-    the file's values (:func:`with_overrides`); ``unknown_is_occupied`` applies to OctoMap
-    files (``.bt``, ``.ot``), whose unknown space is free otherwise.
-
-    Raises
-    ------
-    WorldError
-        When the file cannot be read, is not YAML, or has a malformed field.
-
-    """
-    path = Path(path)
-    if path.suffix.lower() in ('.bt', '.ot'):
-        from .mapfiles import load_octomap
-        spec = load_octomap(path, unknown_is_occupied=unknown_is_occupied)
-        return with_overrides(spec, **overrides)
-    if path.suffix.lower() in MAP_SUFFIXES:
-        from .mapfiles import load_3dmap
-        return with_overrides(load_3dmap(path), **overrides)
-    try:
-        text = path.read_text(encoding='utf-8')
-    except OSError as exc:
-        raise WorldError(f'{path}: cannot read the world file: {exc.strerror or exc}') from exc
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise WorldError(f'{path}: not valid YAML: {exc}') from exc
-    return with_overrides(parse_world(data, source=str(path)), **overrides)
 
 
 def with_overrides(spec: WorldSpec, *, resolution=None, robot_radius=None, bounds_min=None,

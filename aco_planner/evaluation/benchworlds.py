@@ -7,7 +7,8 @@ obstacles are kept clear of both.  ``city`` also makes the scaling series.
 
 import numpy as np
 
-from ..core.world import bundled_world_path, load_world, parse_world
+from ..core.world import bundled_world_path, parse_world
+from ..core.worldfiles import load_world
 
 
 def _clear(c, r, ends, margin=2.0):

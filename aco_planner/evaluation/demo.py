@@ -88,7 +88,8 @@ def main(argv=None) -> int:
 def _plot(pts, history, diag, filename):
     from ..core.planner import Planner
     from .plotting import _pyplot, draw_convergence, draw_path, draw_world
-    from ..core.world import bundled_world_path, load_world
+    from ..core.world import bundled_world_path
+    from ..core.worldfiles import load_world
     plt = _pyplot()
     planner = Planner(load_world(bundled_world_path()), precompute=False)
     fig = plt.figure(figsize=(12, 5.2))

@@ -42,6 +42,7 @@ class Mutant:
 
 ACO = 'aco_planner/core/aco.py'
 GEO = 'aco_planner/core/geodesic.py'
+WALK = 'aco_planner/core/geodesic_walk.py'
 LAY = 'aco_planner/core/layered.py'
 VOX = 'aco_planner/core/voxelgrid.py'
 WSP = 'aco_planner/core/workspace.py'
@@ -105,10 +106,10 @@ MUTANTS = (
              'np.argsort(vals, axis=1)[:, 1], np.argmin(vals, axis=1))'),)),
     Mutant('dp-second-best-geodesic', "the exact optimum's programme takes the second best "
            'continuation (geodesic)',
-           ((GEO, '        best = np.inf\n        pick = -1\n        for e in range(indptr[p]',
+           ((WALK, '        best = np.inf\n        pick = -1\n        for e in range(indptr[p]',
              '        best = np.inf\n        pick = -1\n        second = np.inf\n'
              '        pick2 = -1\n        for e in range(indptr[p]'),
-            (GEO, _DAG_BEST, _DAG_SECOND))),
+            (WALK, _DAG_BEST, _DAG_SECOND))),
     Mutant('corridor-slack-ignored', 'the corridor keeps every reachable point, whatever '
            'geodesic_slack says',
            ((GEO, 'bound = (1.0 + slack) * total + 1e-9 * max(total, 1.0)',

@@ -26,7 +26,8 @@ import numpy as np
 
 from ..core.params import PlannerConfig
 from ..core.planner import Planner
-from ..core.world import bundled_world_path, load_world
+from ..core.world import bundled_world_path
+from ..core.worldfiles import load_world
 
 PAPER = {  # Table 2 of the paper: experiments 1-3 and the average
     'improved': {'length': [35.032, 34.871, 34.904], 'length_avg': 34.936,

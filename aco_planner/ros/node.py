@@ -46,8 +46,8 @@ from ..core.mapfiles import occupied_cells
 from ..core.params import NodeConfig, PlannerConfig, PRESETS, schema
 from ..core.planner import Planner, warm_up
 from ..core.result import PlanStatus
-from ..core.world import (load_world, Terrain, Voxels, world_file_path, WorldError,
-                          WorldSpec)
+from ..core.world import Terrain, Voxels, world_file_path, WorldError, WorldSpec
+from ..core.worldfiles import load_world
 
 NODE_NAME = 'aco_planner'
 

@@ -1,0 +1,258 @@
+"""
+Compiled searches on the 26-connected grid of a region, deciding collisions as they go.
+
+Grid points and edges are decided on first use: a point is free when the voxel cells of move
+0 are, an edge when the cells its capsule touches are (``VoxelGrid.stencils``); for other
+worlds every edge is decided before the search (``checked`` full).  :func:`_grid_search` is
+an A* with the octile heuristic or a bounded Dijkstra on a binary heap over flat arrays, that
+looks at the clock every 4,096 points; :func:`_backtrack` reads a route off its distances.
+"""
+
+import math
+import time
+
+import numpy as np
+
+from .voxelgrid import njit, objmode, stencil_hits
+
+# the 13 offsets of one half of the 26-neighbourhood (the other half is their negation)
+HALF_26 = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1)
+                    if (i, j, k) > (0, 0, 0)], dtype=np.int64)
+OFFSETS_26 = np.concatenate([HALF_26, -HALF_26])        # bit d of a point's edge bits
+OFFSETS_26_NB = OFFSETS_26.copy()                       # (module globals are constants in numba)
+STEPS_26 = np.linalg.norm(OFFSETS_26, axis=1)
+SQRT2, SQRT3 = math.sqrt(2.0), math.sqrt(3.0)
+ALL_26 = (1 << 26) - 1
+
+
+@njit(cache=True)
+def _grid_pairs(free3, half):
+    """Return (src, dst, d) of every pair of free grid points P, P + half[d] (flat indices)."""
+    nx, ny, nz = free3.shape
+    total = 0
+    for pass_ in range(2):
+        if pass_ == 1:
+            src = np.empty(total, dtype=np.int64)
+            dst = np.empty(total, dtype=np.int64)
+            dirs = np.empty(total, dtype=np.int64)
+        at = 0
+        for i in range(nx):
+            for j in range(ny):
+                for k in range(nz):
+                    if not free3[i, j, k]:
+                        continue
+                    for d in range(half.shape[0]):
+                        a, b, c = i + half[d, 0], j + half[d, 1], k + half[d, 2]
+                        if a < 0 or a >= nx or b < 0 or b >= ny or c < 0 or c >= nz:
+                            continue
+                        if not free3[a, b, c]:
+                            continue
+                        if pass_ == 1:
+                            src[at] = (i * ny + j) * nz + k
+                            dst[at] = (a * ny + b) * nz + c
+                            dirs[at] = d
+                        at += 1
+        total = at
+    return src, dst, dirs
+
+
+@njit(cache=True)
+def _edge_bits(src, dst, dirs, ok, n):
+    """Per grid point, bit d set when the edge along OFFSETS_26[d] passed the check."""
+    bits = np.zeros(n, dtype=np.int64)
+    for e in range(src.shape[0]):
+        if ok[e]:
+            bits[src[e]] |= np.int64(1) << dirs[e]
+            bits[dst[e]] |= np.int64(1) << (dirs[e] + 13)
+    return bits
+
+
+@njit(cache=True)
+def _octile(i, j, k, t, nz, ny, res):
+    """Return the 26-connected free-space distance [m] from grid point (i, j, k) to flat t."""
+    tk = t % nz
+    tj = (t // nz) % ny
+    ti = t // (ny * nz)
+    a, b, c = abs(i - ti), abs(j - tj), abs(k - tk)
+    if a < b:
+        a, b = b, a
+    if b < c:
+        b, c = c, b
+    if a < b:
+        a, b = b, a
+    return res * (SQRT3 * c + SQRT2 * (b - c) + (a - b))
+
+
+@njit(cache=True)
+def _point_free(v, free3, occ, ptr, cells, boxes, base, m, sat):
+    """Whether grid point v is free; decided from its cells (move 0) on first use."""
+    nx, ny, nz = free3.shape
+    k = v % nz
+    j = (v // nz) % ny
+    i = v // (ny * nz)
+    if free3[i, j, k] < 0:
+        free3[i, j, k] = 0 if stencil_hits(i, j, k, 0, ptr, cells, boxes, base, m, sat,
+                                           occ) else 1
+    return free3[i, j, k] == 1
+
+
+@njit(cache=True)
+def _expand_bits(v, free3, checked, bits, occ, ptr, cells, boxes, base, m, sat):
+    """Decide the unchecked grid edges of point v with the voxel cells, both ways."""
+    nx, ny, nz = free3.shape
+    k = v % nz
+    j = (v // nz) % ny
+    i = v // (ny * nz)
+    here = _point_free(v, free3, occ, ptr, cells, boxes, base, m, sat)
+    for e in range(26):
+        if (checked[v] >> e) & 1:
+            continue
+        a, b, c = i + OFFSETS_26_NB[e, 0], j + OFFSETS_26_NB[e, 1], k + OFFSETS_26_NB[e, 2]
+        back = e + 13 if e < 13 else e - 13
+        ok = False
+        w = -1
+        if 0 <= a < nx and 0 <= b < ny and 0 <= c < nz:
+            w = (a * ny + b) * nz + c
+            if here and _point_free(w, free3, occ, ptr, cells, boxes, base, m, sat):
+                ok = not stencil_hits(i, j, k, 1 + e, ptr, cells, boxes, base, m, sat, occ)
+        checked[v] |= np.int64(1) << e
+        if ok:
+            bits[v] |= np.int64(1) << e
+        if w >= 0:
+            checked[w] |= np.int64(1) << back
+            if ok:
+                bits[w] |= np.int64(1) << back
+
+
+@njit(cache=True)
+def _now():
+    """Return ``time.perf_counter()`` from compiled code."""
+    with objmode(t='float64'):
+        t = time.perf_counter()
+    return t
+
+
+@njit(cache=True)
+def _grid_search(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, res, source,
+                 target, other, bound, deadline=np.inf):
+    """
+    Shortest distances [m] from ``source`` over the grid edges (binary-heap Dijkstra).
+
+    ``target`` >= 0: A* toward it with the octile heuristic, stopping when it is settled.
+    Otherwise a Dijkstra that keeps only points w with d(w) + octile(w, ``other``) <=
+    ``bound`` (nothing else can lie on a route of at most ``bound`` through ``other``).
+    Points not settled stay inf.  Edges not in ``checked`` yet are decided on first use
+    from the voxel cells of each move (``stencil_hits``).  Returns ``(dist, finished)``:
+    the search looks at the clock every 4096 points and stops unfinished after
+    ``deadline`` (a ``time.perf_counter()`` value).
+    """
+    nx, ny, nz = free3.shape
+    n = nx * ny * nz
+    dist = np.full(n, np.inf)
+    done = np.zeros(n, dtype=np.bool_)
+    heap_k = np.empty(64, dtype=np.float64)
+    heap_d = np.empty(64, dtype=np.float64)
+    heap_v = np.empty(64, dtype=np.int64)
+    dist[source] = 0.0
+    heap_k[0] = 0.0
+    heap_d[0] = 0.0
+    heap_v[0] = source
+    size = 1
+    popped = 0
+    finished = True
+    while size > 0:
+        popped += 1
+        if (popped & 4095) == 0 and deadline < np.inf and _now() > deadline:
+            finished = False
+            break
+        d = heap_d[0]
+        v = heap_v[0]
+        size -= 1
+        if size > 0:                                  # pop: sift the last element down
+            lk, ld, lv = heap_k[size], heap_d[size], heap_v[size]
+            i = 0
+            while True:
+                c = 2 * i + 1
+                if c >= size:
+                    break
+                if c + 1 < size and heap_k[c + 1] < heap_k[c]:
+                    c += 1
+                if heap_k[c] < lk:
+                    heap_k[i], heap_d[i], heap_v[i] = heap_k[c], heap_d[c], heap_v[c]
+                    i = c
+                else:
+                    break
+            heap_k[i], heap_d[i], heap_v[i] = lk, ld, lv
+        if done[v] or d > dist[v]:
+            continue
+        done[v] = True
+        if v == target:
+            break
+        if checked[v] != ALL_26:
+            _expand_bits(v, free3, checked, bits, occ, ptr, cells, boxes, base, m, sat)
+        bv = bits[v]
+        if bv == 0:
+            continue
+        k = v % nz
+        j = (v // nz) % ny
+        i = v // (ny * nz)
+        for e in range(26):
+            if not (bv >> e) & 1:
+                continue
+            a, b, c = i + OFFSETS_26_NB[e, 0], j + OFFSETS_26_NB[e, 1], k + OFFSETS_26_NB[e, 2]
+            w = (a * ny + b) * nz + c
+            nd = d + res * STEPS_26[e]
+            if not nd < dist[w]:
+                continue
+            if target >= 0:
+                key = nd + _octile(a, b, c, target, nz, ny, res)
+            else:
+                key = nd
+                if nd + _octile(a, b, c, other, nz, ny, res) > bound:
+                    continue
+            dist[w] = nd
+            if size == heap_k.shape[0]:
+                heap_k = np.concatenate((heap_k, np.empty(size, dtype=np.float64)))
+                heap_d = np.concatenate((heap_d, np.empty(size, dtype=np.float64)))
+                heap_v = np.concatenate((heap_v, np.empty(size, dtype=np.int64)))
+            i2 = size                                 # push: sift up
+            size += 1
+            while i2 > 0:
+                par = (i2 - 1) // 2
+                if heap_k[par] > key:
+                    heap_k[i2], heap_d[i2], heap_v[i2] = heap_k[par], heap_d[par], heap_v[par]
+                    i2 = par
+                else:
+                    break
+            heap_k[i2], heap_d[i2], heap_v[i2] = key, nd, w
+    for v in range(n):
+        if not done[v]:
+            dist[v] = np.inf
+    return dist, finished
+
+
+@njit(cache=True)
+def _backtrack(dist, bits, source, target, shape, res):
+    """Return the grid route source -> target of a search's distances (flat indices)."""
+    nx, ny, nz = shape
+    out = [target]
+    v = target
+    while v != source:
+        k = v % nz
+        j = (v // nz) % ny
+        i = v // (ny * nz)
+        pick = -1
+        for e in range(26):
+            if not (bits[v] >> e) & 1:
+                continue
+            a, b, c = i + OFFSETS_26_NB[e, 0], j + OFFSETS_26_NB[e, 1], k + OFFSETS_26_NB[e, 2]
+            w = (a * ny + b) * nz + c
+            if abs(dist[w] + res * STEPS_26[e] - dist[v]) <= 1e-9 * max(dist[v], 1.0):
+                pick = w
+                break
+        if pick < 0:
+            return np.empty(0, dtype=np.int64)
+        v = pick
+        out.append(v)
+    route = np.array(out)
+    return route[::-1].copy()
