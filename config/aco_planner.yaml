@@ -39,7 +39,7 @@ aco_planner:
     # the layers the ants step through: planes (the paper: the planes perpendicular to sweep_axis, routes monotone along it), geodesic (every step strictly closer to the goal by the geodesic distance over the free grid: admits every route) or auto (both where the planes fit, the one with the shorter exact optimum; geodesic otherwise)
     layering: 'auto'
     # geodesic layering: keep the grid points on routes at most this fraction longer than the shortest grid route
-    geodesic_slack: 0.1
+    geodesic_slack: 0.02
     # geodesic layering: grid cells around the start-goal box of the first region (doubled while the region holds no route; grown to hold every route no longer than the best)
     region_margin: 4
     # drop from the Allowed sets the points from which the goal cannot be reached (beyond the paper: no ant dead-ends)

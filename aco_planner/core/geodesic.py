@@ -29,6 +29,7 @@ compressed rows, in :mod:`aco_planner.core.geodesic_walk`.
 """
 
 from dataclasses import dataclass
+import functools
 
 import numpy as np
 
@@ -207,7 +208,7 @@ class GeodesicGraph:
         coords = np.stack(np.unravel_index(nodes, shape), axis=1).astype(np.int64)
         # Allowed(P): window offsets to corridor points of smaller phi with a free segment;
         # the grid edges among them are known from the bits above
-        as26 = np.array([_index26(o) for o in offs], dtype=np.int64)
+        as26 = _as26(window)
         if lazy:                                   # checked in the same compiled pass
             indptr, e_dst, e_off, done = _window_rows_voxels(
                 coords, local.reshape(shape), phi, offs, as26, bits, occ, ptr, cells, boxes,
@@ -273,6 +274,12 @@ def _checked(collision, pts, src, dst, clear=None, chunk=4_000_000):
         part = todo[s:s + chunk]
         ok[part] = collision.pairs_free(pts, src[part], dst[part])
     return ok
+
+
+@functools.lru_cache(maxsize=8)
+def _as26(window: int) -> np.ndarray:
+    """Return the grid-edge bit of every window offset (-1: not a grid edge), once a window."""
+    return np.array([_index26(o) for o in window_offsets(window)], dtype=np.int64)
 
 
 def _index26(off):

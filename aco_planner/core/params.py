@@ -74,7 +74,7 @@ class PlannerConfig:
                        'grid: admits every route) or auto (both where the planes fit, the one '
                        'with the shorter exact optimum; geodesic otherwise)',
                        choices=('auto', 'planes', 'geodesic'))
-    geodesic_slack: float = _p(0.1, 'geodesic layering: keep the grid points on routes at most '
+    geodesic_slack: float = _p(0.02, 'geodesic layering: keep the grid points on routes at most '
                                'this fraction longer than the shortest grid route', lo=0.0,
                                hi=10.0)
     region_margin: int = _p(4, 'geodesic layering: grid cells around the start-goal box of the '

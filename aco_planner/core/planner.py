@@ -576,7 +576,7 @@ def path_length(path) -> float:
     return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()) if len(path) > 1 else 0.0
 
 
-def shortcut_path(path, segments_free, rng=None, rounds=60, tries=32):
+def shortcut_path(path, segments_free, rng=None, rounds=60, tries=32, patience=10):
     """
     Shorten a path by line-of-sight shortcuts, checked with ``segments_free``.
 
@@ -584,12 +584,17 @@ def shortcut_path(path, segments_free, rng=None, rounds=60, tries=32):
     rounds, ``tries`` random pairs of points anywhere along the path (as OMPL's path
     simplifier does): the pair that saves most and sees each other replaces the stretch
     between them; then the greedy pass again, which drops the vertices those rounds made
-    needless.  ``segments_free(p0, p1)`` is the world's exact check with the robot radius, so
-    the result is collision-free whenever the input is.
+    needless.  The rounds stop early after ``patience`` rounds in a row that found nothing.
+    ``segments_free(p0, p1)`` is the world's exact check with the robot radius, so the result
+    is collision-free whenever the input is.
     """
     path = _greedy_shortcut(path, segments_free)
     rng = rng or np.random.default_rng(0)
+    idle = 0
     for _ in range(rounds):
+        if idle >= patience:
+            break
+        idle += 1
         seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
         arc = np.r_[0.0, np.cumsum(seg)]
         if len(path) < 3 or arc[-1] <= 0:
@@ -607,6 +612,7 @@ def shortcut_path(path, segments_free, rng=None, rounds=60, tries=32):
         if not ok.any():
             continue
         best = cand[ok][np.argmax(gain[cand[ok]])]
+        idle = 0
         a, b = idx[best]
         path = np.vstack([path[:a + 1], pts[best], path[b + 1:]])
     return _greedy_shortcut(_dedupe(path), segments_free)
