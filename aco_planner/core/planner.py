@@ -31,6 +31,7 @@ from .layered import LayeredGraph
 from .params import PlannerConfig
 from .region import box_region, ellipse_region, Region
 from .result import PlanResult, PlanStatus
+from .shortcut import _dedupe, path_length, shortcut_path, shortcut_path_voxels
 from .workspace import AXES, build_axis_allowed, Grid
 from .world import WorldSpec
 
@@ -131,6 +132,20 @@ class Planner:
                 self._shortcut_world = CollisionWorld(
                     self.spec, robot_radius=self.collision.radius + SHORTCUT_MARGIN)
             return self._shortcut_world
+
+    def shortcut(self, path, seed=0):
+        """
+        Return ``path`` shortened by line of sight (:mod:`aco_planner.core.shortcut`).
+
+        On a world of voxels on one lattice the whole simplifier is one compiled call; on
+        others it calls the world's batched check.  Either way with the robot radius plus
+        SHORTCUT_MARGIN, and from the seed ``seed``.
+        """
+        world = self.shortcut_collision()
+        vox = world.sole_voxel_grid()
+        if vox is not None:
+            return shortcut_path_voxels(path, vox, world.radius, seed)
+        return shortcut_path(path, world.segments_free, np.random.default_rng(seed))
 
     # ------------------------------------------------------------------ building blocks
     @property
@@ -379,8 +394,7 @@ class Planner:
                 return fail(PlanStatus.TIMEOUT, str(errors[-1]), layering='geodesic')
             path = _dedupe(np.vstack([start, route, goal]))
             if cfg.shortcut:
-                path = shortcut_path(path, self.shortcut_collision().segments_free,
-                                     np.random.default_rng(cfg.seed))
+                path = self.shortcut(path, cfg.seed)
             return PlanResult(status=PlanStatus.TIMEOUT, variant=cfg.variant, path=path,
                               length=path_length(path), seed=cfg.seed, ants=cfg.ants,
                               planning_time_s=time.perf_counter() - t0, phase_times_s=phases,
@@ -426,14 +440,14 @@ class Planner:
                 res.optimum = optimum
                 return res
         path = _dedupe(np.vstack([start, lay.path_points(nodes), goal]))
+        graph_length = path_length(path)
         if cfg.shortcut:
             t1 = time.perf_counter()
-            path = shortcut_path(path, self.shortcut_collision().segments_free,
-                                 np.random.default_rng(cfg.seed))
+            path = self.shortcut(path, cfg.seed)
             phases['shortcut'] = time.perf_counter() - t1
         res = PlanResult(status=status, path=path, length=path_length(path), optimum=optimum,
                          planning_time_s=time.perf_counter() - t0, phase_times_s=phases,
-                         path_source=source, **base)
+                         path_source=source, graph_length=graph_length, **base)
         if run is not None:
             _fill_run(res, run, joins)
             if run.pheromone is not None and fits:
@@ -563,72 +577,6 @@ def _fill_run(res, run, joins):
     res.history_best = [v + joins for v in run.history_best]
     res.history_mean = [v + joins for v in run.history_mean]
     res.dead_ants = run.dead_ants
-
-
-def _dedupe(path):
-    keep = np.ones(len(path), dtype=bool)
-    keep[1:] = np.linalg.norm(np.diff(path, axis=0), axis=1) > 1e-12
-    return path[keep]
-
-
-def path_length(path) -> float:
-    """Return the length [m] of a polyline (N, 3)."""
-    return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()) if len(path) > 1 else 0.0
-
-
-def shortcut_path(path, segments_free, rng=None, rounds=60, tries=32, patience=10):
-    """
-    Shorten a path by line-of-sight shortcuts, checked with ``segments_free``.
-
-    First greedily from each kept vertex to the farthest visible one; then, for ``rounds``
-    rounds, ``tries`` random pairs of points anywhere along the path (as OMPL's path
-    simplifier does): the pair that saves most and sees each other replaces the stretch
-    between them; then the greedy pass again, which drops the vertices those rounds made
-    needless.  The rounds stop early after ``patience`` rounds in a row that found nothing.
-    ``segments_free(p0, p1)`` is the world's exact check with the robot radius, so the result
-    is collision-free whenever the input is.
-    """
-    path = _greedy_shortcut(path, segments_free)
-    rng = rng or np.random.default_rng(0)
-    idle = 0
-    for _ in range(rounds):
-        if idle >= patience:
-            break
-        idle += 1
-        seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
-        arc = np.r_[0.0, np.cumsum(seg)]
-        if len(path) < 3 or arc[-1] <= 0:
-            break
-        s = np.sort(rng.uniform(0, arc[-1], (tries, 2)), axis=1)
-        idx = np.clip(np.searchsorted(arc, s, side='right') - 1, 0, len(seg) - 1)
-        frac = (s - arc[idx]) / np.where(seg[idx] > 0, seg[idx], 1.0)
-        pts = path[idx] + frac[..., None] * (path[idx + 1] - path[idx])
-        gain = (s[:, 1] - s[:, 0]) - np.linalg.norm(pts[:, 1] - pts[:, 0], axis=1)
-        keep = (gain > 1e-9) & (idx[:, 1] > idx[:, 0])
-        if not keep.any():
-            continue
-        cand = np.flatnonzero(keep)
-        ok = segments_free(pts[cand, 0], pts[cand, 1])
-        if not ok.any():
-            continue
-        best = cand[ok][np.argmax(gain[cand[ok]])]
-        idle = 0
-        a, b = idx[best]
-        path = np.vstack([path[:a + 1], pts[best], path[b + 1:]])
-    return _greedy_shortcut(_dedupe(path), segments_free)
-
-
-def _greedy_shortcut(path, segments_free):
-    """Keep, from each kept vertex, the farthest vertex that it sees."""
-    out = [path[0]]
-    i, n = 0, len(path)
-    while i < n - 1:
-        cand = np.arange(n - 1, i, -1)
-        ok = segments_free(np.broadcast_to(path[i], (len(cand), 3)), path[cand])
-        j = int(cand[np.argmax(ok)]) if ok.any() else i + 1
-        out.append(path[j])
-        i = j
-    return np.array(out)
 
 
 def warm_up() -> float:

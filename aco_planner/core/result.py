@@ -56,7 +56,9 @@ class PlanResult:
     layering: str = ''
     region: Optional[List[List[float]]] = None      # [[x, y, z] min, [x, y, z] max] [m]
     region_points: int = 0
-    path_source: str = ''           # 'aco' (the best ant), 'exact' (the graph's optimum) or ''
+    path_source: str = ''           # 'aco' (the best ant), 'exact' (the graph's optimum),
+    #                                 'grid' (the first search's route: a time limit) or ''
+    graph_length: float = float('nan')  # the path in the graph, before the shortcut [m]
     pheromone: Optional[np.ndarray] = field(default=None, repr=False)
 
     @property
@@ -73,6 +75,15 @@ class PlanResult:
             return 0.0
         return 100.0 * (self.length - self.optimum) / self.optimum
 
+    @property
+    def graph_gap_percent(self) -> Optional[float]:
+        """Return the gap of the path in the graph (before the shortcut) to the optimum [%]."""
+        if self.optimum is None or not self.ok or not np.isfinite(self.graph_length):
+            return None
+        if self.optimum <= 0:
+            return 0.0
+        return 100.0 * (self.graph_length - self.optimum) / self.optimum
+
     def to_dict(self) -> dict:
         """Return a JSON-ready dict (the CLI's ``--json`` output)."""
         def num(v):
@@ -88,6 +99,8 @@ class PlanResult:
             'history_mean': [num(v) for v in self.history_mean],
             'optimum': num(self.optimum),
             'gap_percent': num(self.gap_percent),
+            'graph_length': num(self.graph_length),
+            'graph_gap_percent': num(self.graph_gap_percent),
             'dead_ants': int(self.dead_ants),
             'ants': int(self.ants),
             'allowed_edges': int(self.allowed_edges),

@@ -9,7 +9,8 @@ test, and prints, and writes to ``--out`` (``MAP.md``, ``MAP.json``, ``MAP.png``
 * the share of scenarios with a path;
 * length / published optimum (median, 95th percentile, max); the published optimum is the
   26-connected grid optimum without corner cutting, so any-angle paths may be shorter;
-* the ACO's gap to the exact optimum of its own graph, and the share within 2 %;
+* the ACO's gap to the exact optimum of its own graph (its path in the graph, before the
+  shortcut), and the share within 2 %;
 * load time and per-query plan time (median, 95th percentile, max), the compiled loops
   loaded before (:func:`~aco_planner.core.planner.warm_up`), as the node does at startup;
 * the peer on the same queries, the planner a user would pick instead: a compiled grid A*
@@ -141,7 +142,8 @@ def run(map_path, scen_path=None, n=100, seed=0, peer=True, config=None, progres
                'published': sc.optimal_length, 'heuristic_ratio': sc.heuristic_ratio,
                'status': r.status.value, 'collision_free': free,
                'length': r.length if r.ok else None, 'optimum': r.optimum,
-               'gap_percent': r.gap_percent, 'plan_s': plan_s, 'layering': r.layering,
+               'gap_percent': r.gap_percent, 'graph_gap_percent': r.graph_gap_percent,
+               'plan_s': plan_s, 'layering': r.layering,
                'region_points': r.region_points, 'allowed_edges': r.allowed_edges,
                'build_s': r.phase_times_s.get('build'),
                'error': r.error}
@@ -160,7 +162,7 @@ def run(map_path, scen_path=None, n=100, seed=0, peer=True, config=None, progres
         if progress:
             _progress(i + 1, len(chosen))
     found = [r for r in rows if r['length'] is not None and r['collision_free']]
-    gaps = [r['gap_percent'] for r in found]
+    gaps = [r['graph_gap_percent'] for r in found]
     report = {
         'map': map_path.name, 'scenarios': len(rows), 'seed': seed,
         'dims': [int(round(b)) + 1 for b in spec.bounds_max],
@@ -207,7 +209,8 @@ def render(report) -> str:
              f"{report['seed']}), whole map {report['dims']} with {report['voxels']} voxels",
              '', '| figure | median | 95th percentile | max |', '|---|---|---|---|',
              row('length / published optimum', report['ratio']),
-             row("ACO gap to its graph's exact optimum [%]", report['gap_percent'], '.2f'),
+             row("ACO gap to its graph's exact optimum (before the shortcut) [%]",
+                 report['gap_percent'], '.2f'),
              row('plan time per query [s]', report['plan_s'])]
     if 'peer' in report:
         pe = report['peer']
@@ -262,6 +265,15 @@ def plot(report, path):
     plt.close(fig)
 
 
+def _param(text):
+    """Return (name, value) of a ``NAME=VALUE`` option; the value is read as YAML."""
+    import yaml
+    name, sep, value = text.partition('=')
+    if not sep:
+        raise ValueError(f'--param takes NAME=VALUE, got {text!r}')
+    return name.strip(), yaml.safe_load(value)
+
+
 def main(argv=None) -> int:
     """Entry point of ``python -m aco_planner movingai``."""
     parser = argparse.ArgumentParser(prog='aco_planner movingai', description=__doc__.split(
@@ -278,10 +290,19 @@ def main(argv=None) -> int:
                              'optima come from the A* peer) into --out, then run on it')
     parser.add_argument('--pairs', type=int, default=300,
                         help='--tile: random start-goal pairs to draw (default 300)')
+    parser.add_argument('--param', action='append', default=[], metavar='NAME=VALUE',
+                        help='a planner parameter other than its default (repeatable), e.g. '
+                             '--param geodesic_slack=0.1')
     args = parser.parse_args(argv)
+    try:
+        cfg = PlannerConfig(**dict(_param(p) for p in args.param))
+    except (TypeError, ValueError) as exc:
+        parser.error(str(exc))
     if args.tile:
         args.map, args.scen = tile_map(args.map, args.tile, args.out, args.pairs, args.seed)
-    report = run(args.map, args.scen, n=args.n, seed=args.seed, peer=not args.no_peer)
+    report = run(args.map, args.scen, n=args.n, seed=args.seed, peer=not args.no_peer,
+                 config=cfg)
+    report['params'] = dict(_param(p) for p in args.param)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     stem = Path(args.map).stem

@@ -1,0 +1,179 @@
+"""
+Line-of-sight path shortening: the simplifier every default plan runs on its final path.
+
+:func:`shortcut_path` first keeps, from each kept vertex, the farthest vertex that it sees;
+then, for up to ``rounds`` rounds, it draws ``tries`` pairs of points anywhere along the path
+(as OMPL's path simplifier does) and the pair that saves most and sees each other replaces
+the stretch between them; the rounds stop after ``patience`` rounds in a row that found
+nothing; then the first pass again drops the vertices those rounds made needless.
+``segments_free(p0, p1)`` is the world's exact check, so the result is collision-free
+whenever the input is.  :func:`shortcut_path_voxels` is the same simplifier as one compiled
+call on a voxel bitmap (no Python work per segment), its random numbers from numba's
+generator seeded by ``seed``.
+"""
+
+import numpy as np
+
+from .voxelgrid import _capsule_hits, njit
+
+
+def _dedupe(path):
+    keep = np.ones(len(path), dtype=bool)
+    keep[1:] = np.linalg.norm(np.diff(path, axis=0), axis=1) > 1e-12
+    return path[keep]
+
+
+def path_length(path) -> float:
+    """Return the length [m] of a polyline (N, 3)."""
+    return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()) if len(path) > 1 else 0.0
+
+
+def shortcut_path(path, segments_free, rng=None, rounds=60, tries=32, patience=10):
+    """
+    Shorten a path by line-of-sight shortcuts, checked with ``segments_free``.
+
+    First greedily from each kept vertex to the farthest visible one; then, for ``rounds``
+    rounds, ``tries`` random pairs of points anywhere along the path (as OMPL's path
+    simplifier does): the pair that saves most and sees each other replaces the stretch
+    between them; then the greedy pass again, which drops the vertices those rounds made
+    needless.  The rounds stop early after ``patience`` rounds in a row that found nothing.
+    ``segments_free(p0, p1)`` is the world's exact check with the robot radius, so the result
+    is collision-free whenever the input is.
+    """
+    path = _greedy_shortcut(path, segments_free)
+    rng = rng or np.random.default_rng(0)
+    idle = 0
+    for _ in range(rounds):
+        if idle >= patience:
+            break
+        idle += 1
+        seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
+        arc = np.r_[0.0, np.cumsum(seg)]
+        if len(path) < 3 or arc[-1] <= 0:
+            break
+        s = np.sort(rng.uniform(0, arc[-1], (tries, 2)), axis=1)
+        idx = np.clip(np.searchsorted(arc, s, side='right') - 1, 0, len(seg) - 1)
+        frac = (s - arc[idx]) / np.where(seg[idx] > 0, seg[idx], 1.0)
+        pts = path[idx] + frac[..., None] * (path[idx + 1] - path[idx])
+        gain = (s[:, 1] - s[:, 0]) - np.linalg.norm(pts[:, 1] - pts[:, 0], axis=1)
+        keep = (gain > 1e-9) & (idx[:, 1] > idx[:, 0])
+        if not keep.any():
+            continue
+        cand = np.flatnonzero(keep)
+        ok = segments_free(pts[cand, 0], pts[cand, 1])
+        if not ok.any():
+            continue
+        best = cand[ok][np.argmax(gain[cand[ok]])]
+        idle = 0
+        a, b = idx[best]
+        path = np.vstack([path[:a + 1], pts[best], path[b + 1:]])
+    return _greedy_shortcut(_dedupe(path), segments_free)
+
+
+def _greedy_shortcut(path, segments_free):
+    """Keep, from each kept vertex, the farthest vertex that it sees."""
+    out = [path[0]]
+    i, n = 0, len(path)
+    while i < n - 1:
+        cand = np.arange(n - 1, i, -1)
+        ok = segments_free(np.broadcast_to(path[i], (len(cand), 3)), path[cand])
+        j = int(cand[np.argmax(ok)]) if ok.any() else i + 1
+        out.append(path[j])
+        i = j
+    return np.array(out)
+
+
+def shortcut_path_voxels(path, vox, radius, seed=0, rounds=60, tries=32, patience=10):
+    """Return :func:`shortcut_path` of ``path`` on the voxel bitmap ``vox``, compiled."""
+    pts = np.ascontiguousarray(path, dtype=float)
+    if len(pts) < 2:
+        return pts
+    return _shortcut_voxels(pts, float(radius), vox.occ, vox.origin, float(vox.size),
+                            int(seed), rounds, tries, patience)
+
+
+@njit(cache=True)
+def _sees(a, b, r, occ, origin, e):
+    return not _capsule_hits(a[0], a[1], a[2], b[0], b[1], b[2], r, occ, origin, e)
+
+
+@njit(cache=True)
+def _greedy_voxels(path, r, occ, origin, e):
+    n = path.shape[0]
+    keep = [0]
+    i = 0
+    while i < n - 1:
+        j = i + 1
+        for c in range(n - 1, i + 1, -1):
+            if _sees(path[i], path[c], r, occ, origin, e):
+                j = c
+                break
+        keep.append(j)
+        i = j
+    out = np.empty((len(keep), 3))
+    for t in range(len(keep)):
+        out[t] = path[keep[t]]
+    return out
+
+
+@njit(cache=True)
+def _shortcut_voxels(path, r, occ, origin, e, seed, rounds, tries, patience):
+    np.random.seed(seed)
+    path = _greedy_voxels(path, r, occ, origin, e)
+    idle = 0
+    for _ in range(rounds):
+        if idle >= patience or path.shape[0] < 3:
+            break
+        idle += 1
+        n = path.shape[0]
+        arc = np.zeros(n)
+        for t in range(1, n):
+            d = path[t] - path[t - 1]
+            arc[t] = arc[t - 1] + np.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+        total = arc[n - 1]
+        if total <= 0.0:
+            break
+        best_gain, best = 0.0, -1
+        bi0, bi1 = 0, 0
+        bp0 = np.zeros(3)
+        bp1 = np.zeros(3)
+        for _t in range(tries):
+            s0, s1 = np.random.random() * total, np.random.random() * total
+            if s0 > s1:
+                s0, s1 = s1, s0
+            i0 = min(max(np.searchsorted(arc, s0, side='right') - 1, 0), n - 2)
+            i1 = min(max(np.searchsorted(arc, s1, side='right') - 1, 0), n - 2)
+            if i1 <= i0:
+                continue
+            seg0, seg1 = arc[i0 + 1] - arc[i0], arc[i1 + 1] - arc[i1]
+            f0 = (s0 - arc[i0]) / seg0 if seg0 > 0 else 0.0
+            f1 = (s1 - arc[i1]) / seg1 if seg1 > 0 else 0.0
+            p0 = path[i0] + f0 * (path[i0 + 1] - path[i0])
+            p1 = path[i1] + f1 * (path[i1 + 1] - path[i1])
+            d = p1 - p0
+            gain = (s1 - s0) - np.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+            if gain > 1e-9 and gain > best_gain and _sees(p0, p1, r, occ, origin, e):
+                best_gain, best = gain, 1
+                bi0, bi1 = i0, i1
+                bp0[:] = p0
+                bp1[:] = p1
+        if best < 0:
+            continue
+        idle = 0
+        out = np.empty((bi0 + 1 + 2 + (n - bi1 - 1), 3))
+        out[:bi0 + 1] = path[:bi0 + 1]
+        out[bi0 + 1] = bp0
+        out[bi0 + 2] = bp1
+        out[bi0 + 3:] = path[bi1 + 1:]
+        path = _dedupe_c(out)
+    return _greedy_voxels(path, r, occ, origin, e)
+
+
+@njit(cache=True)
+def _dedupe_c(path):
+    n = path.shape[0]
+    keep = np.ones(n, dtype=np.bool_)
+    for t in range(1, n):
+        d = path[t] - path[t - 1]
+        keep[t] = np.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) > 1e-12
+    return path[keep]
