@@ -38,7 +38,7 @@ setup(
     entry_points={
         'console_scripts': [
             'aco_planner = aco_planner.cli:main',
-            'aco_planner_node = aco_planner.ros.node:main',
+            'aco_planner_node = aco_planner.ros.entry:main',
         ],
     },
 )

@@ -10,14 +10,28 @@ Three subpackages, imports one way only (evaluation -> ros -> core):
   and the plots.
 
 The command line (:mod:`aco_planner.cli`) sits on top and may call any of them.
+
+The names below are imported on first use (PEP 562), so that importing the package, as the
+node's executable does before it handles signals, costs nothing.
 """
 
-from .core.params import PlannerConfig
-from .core.planner import Planner
-from .core.result import PlanResult, PlanStatus
-from .core.world import parse_world, WorldError, WorldSpec
-from .core.worldfiles import load_world
+import importlib
 
-__all__ = ['Planner', 'PlannerConfig', 'PlanResult', 'PlanStatus', 'WorldError', 'WorldSpec',
-           'load_world', 'parse_world']
+_EXPORTS = {'Planner': '.core.planner', 'PlannerConfig': '.core.params',
+            'PlanResult': '.core.result', 'PlanStatus': '.core.result',
+            'WorldError': '.core.world', 'WorldSpec': '.core.world',
+            'parse_world': '.core.world', 'load_world': '.core.worldfiles'}
+__all__ = sorted(_EXPORTS)
 __version__ = '0.1.0'
+
+
+def __getattr__(name):
+    """Import an exported name from its module on first use."""
+    if name in _EXPORTS:
+        return getattr(importlib.import_module(_EXPORTS[name], __name__), name)
+    raise AttributeError(f'module {__name__!r} has no attribute {name!r}')
+
+
+def __dir__():
+    """List the exported names with the module's own."""
+    return sorted(set(globals()) | set(__all__))

@@ -20,7 +20,7 @@ EXIT_OK, EXIT_NO_PATH, EXIT_USAGE = 0, 1, 2
 
 # the commands that own their arguments: name -> (module with main(argv), help)
 DELEGATED = {
-    'node': ('.ros.node', 'run the ROS 2 node (then: --ros-args -p name:=value, '
+    'node': ('.ros.entry', 'run the ROS 2 node (then: --ros-args -p name:=value, '
                           '--params-file FILE)'),
     'demo': ('.evaluation.demo', 'start the node, call GetPlan through ROS, write a PNG and '
                                  'a rosbag2'),
@@ -191,8 +191,9 @@ def main(argv=None) -> int:
     """Entry point of ``python -m aco_planner``; returns the exit code."""
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv[:1] == ['node']:
-        # the ROS node takes ROS arguments (--ros-args -p name:=value, --params-file F)
-        from .ros.node import main as node_main
+        # the ROS node takes ROS arguments (--ros-args -p name:=value, --params-file F);
+        # its entry module handles signals before the node's heavy imports
+        from .ros.entry import main as node_main
         return node_main(['aco_planner_node'] + argv[1:])
     if argv[:1] == ['params']:
         return cmd_params(argv[1:])

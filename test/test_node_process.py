@@ -3,6 +3,7 @@
 import os
 from pathlib import Path
 import shutil
+import signal
 import subprocess
 import sys
 
@@ -109,3 +110,52 @@ def test_demo_command(tmp_path):
     assert 'status EXACT' in out.stdout and 'exit code 0' in out.stdout
     assert (tmp_path / 'plan.png').read_bytes()[:4] == b'\x89PNG'
     assert '/plan' in read_bag(tmp_path / 'plan_bag')
+
+
+SIGNALS = {'SIGINT': (signal.SIGINT,), 'SIGINT twice': (signal.SIGINT, signal.SIGINT),
+           'SIGTERM': (signal.SIGTERM,)}
+
+
+@pytest.mark.parametrize('when', ['starting', 'idle', 'planning'])
+@pytest.mark.parametrize('name', sorted(SIGNALS))
+def test_signals_end_the_installed_node_cleanly(installed, client, tmp_path, name, when):
+    """
+    A Ctrl-C (SIGINT; twice, as a terminal's group and then launch send it) or a SIGTERM.
+
+    Sent while the node is being built (its loops are compiled, its debug line is in the log:
+    the service, the parameters and the world come next), once it serves, or while it plans
+    (a plan of up to 30 s is running: its debug line is in the log): exit code 0, no
+    traceback, no ERROR line.  (A signal during the imports before that ends the start with
+    exit code 0 too: ``aco_planner/ros/entry.py``.)
+    """
+    exe = installed / 'lib' / 'aco_planner' / 'aco_planner_node'
+    log = tmp_path / 'node.log'
+    node = NodeProcess(['-p', 'world_file:=one_box', '-p', 'replan_period:=0.0',
+                        '-p', 'stall_iterations:=0', '-p', 'iterations:=1000000',
+                        '-p', 'max_planning_time:=30.0', '--log-level', 'aco_planner:=debug'],
+                       command=[str(exe)], log_path=log, env=installed_env(installed))
+    with node:
+        if when == 'starting':
+            assert client.wait_until(lambda: 'planner loops compiled' in log.read_text(), 60.0)
+        else:
+            assert client.wait_for_service(60.0), log.read_text()
+        if when == 'planning':
+            req = client_request([0, 3, 3], [8, 3, 3])
+            client.client.call_async(req)
+            assert client.wait_until(lambda: 'planning ' in log.read_text(), 30.0)
+        for sig in SIGNALS[name]:
+            node.proc.send_signal(sig)
+        code = node.proc.wait(timeout=30)
+    text = log.read_text()
+    assert code == 0, text
+    assert 'Traceback' not in text and '[ERROR]' not in text, text
+
+
+def client_request(start, goal):
+    from nav_msgs.srv import GetPlan
+    req = GetPlan.Request()
+    for pose, p in ((req.start, start), (req.goal, goal)):
+        pose.header.frame_id = 'map'
+        pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = map(float, p)
+    req.goal.pose.orientation.w = 1.0
+    return req

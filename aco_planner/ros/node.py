@@ -17,6 +17,7 @@ import ctypes
 from dataclasses import fields
 import math
 import queue
+import signal
 import sys
 import threading
 from typing import Optional
@@ -864,6 +865,8 @@ class AcoPlannerNode(Node):
             return self._fail('UNKNOWN', 'no world: set world_file or publish occupied_cells, '
                               'obstacles or map', start, goal), None
         spec, revision, source, world_stamp = world
+        self.get_logger().debug(f'planning {_xyz(start)} -> {_xyz(goal)} on world revision '
+                                f'{revision}')
         cfg = self.planner_cfg.replace(goal_tolerance=float(tolerance))
         try:
             planner = self._planner_for(spec, revision)
@@ -1038,21 +1041,38 @@ def limit_malloc_arenas(arenas=2):
 
 
 def main(args=None) -> int:
-    """Run the node until SIGINT or shutdown; returns the exit code."""
+    """
+    Run the node until SIGINT, SIGTERM or shutdown; returns the exit code.
+
+    Every way a signal can end the node exits with code 0 and no traceback: before rclpy is
+    up (the start is abandoned), while the node is being built (rclpy's handler shuts the
+    context down under the constructor, whose error is then the signal's doing, not a
+    fault), while it spins (``ExternalShutdownException`` or ``KeyboardInterrupt``), and a
+    second signal during the cleanup (a terminal's Ctrl-C reaches the whole process group,
+    then ``ros2 launch`` sends its own): the cleanup ignores further SIGINT and SIGTERM.
+    Any other failure raises (exit code 1, with its traceback).
+    """
+    if signal.getsignal(signal.SIGTERM) in (signal.SIG_DFL, None):
+        signal.signal(signal.SIGTERM, _stop_starting)   # run directly, not via ros/entry.py
     limit_malloc_arenas()
     argv = _normalise_args(sys.argv if args is None else args)
-    rclpy.init(args=argv)
     node = executor = None
     try:
+        rclpy.init(args=argv)
         node = AcoPlannerNode()
         # plans run on the node's planning thread, so a few executor threads serve the
         # service's admission, parameters, world topics and the timer whatever max_queue is
         executor = MultiThreadedExecutor(num_threads=4)
         executor.add_node(node)
         executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
+    except (KeyboardInterrupt, ExternalShutdownException, SystemExit):
         pass
+    except Exception:  # noqa: BLE001 - re-raised unless a signal caused it
+        if rclpy.ok():
+            raise
     finally:
+        for sig in (signal.SIGINT, signal.SIGTERM):     # the cleanup runs to its end
+            signal.signal(sig, signal.SIG_IGN)
         if node is not None:
             node.shutdown_plans()                   # cancel: a running plan ends at once
             if executor is not None:
@@ -1060,6 +1080,13 @@ def main(args=None) -> int:
             node.destroy_node()                     # then destroy
         rclpy.try_shutdown()
     return 0
+
+
+def _stop_starting(signum, frame):
+    """Abandon the start: exit 0, and let no further signal interrupt the way out."""
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, signal.SIG_IGN)
+    raise SystemExit(0)
 
 
 if __name__ == '__main__':
