@@ -21,7 +21,7 @@ EXIT_OK, EXIT_NO_PATH, EXIT_USAGE = 0, 1, 2
 # the commands that own their arguments: name -> (module with main(argv), help)
 DELEGATED = {
     'node': ('.ros.entry', 'run the ROS 2 node (then: --ros-args -p name:=value, '
-                          '--params-file FILE)'),
+                           '--params-file FILE)'),
     'demo': ('.evaluation.demo', 'start the node, call GetPlan through ROS, write a PNG and '
                                  'a rosbag2'),
     'node-bench': ('.evaluation.node_bench', "measure the node's overhead over the core"),

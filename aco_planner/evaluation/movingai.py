@@ -162,7 +162,7 @@ def run(map_path, scen_path=None, n=100, seed=0, peer=True, config=None, progres
         if progress:
             _progress(i + 1, len(chosen))
     found = [r for r in rows if r['length'] is not None and r['collision_free']]
-    gaps = [r['graph_gap_percent'] for r in found]
+    gaps = [r['graph_gap_percent'] for r in found if r['graph_gap_percent'] is not None]
     report = {
         'map': map_path.name, 'scenarios': len(rows), 'seed': seed,
         'dims': [int(round(b)) + 1 for b in spec.bounds_max],
