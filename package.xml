@@ -12,7 +12,11 @@
   <maintainer email="aco_planner@example.com">aco_planner developers</maintainer>
   <license>Apache-2.0</license>
 
+  <!-- every import of the installed package has a rosdep key here (test/test_package.py);
+       octomap-python has none: requirements-system.txt installs it with pip -->
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
@@ -21,11 +25,22 @@
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
+  <exec_depend>python-fcl-pip</exec_depend>
+  <!-- the evaluation commands: plots, bags, bad-input cases -->
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-rosbags-pip</exec_depend>
+  <exec_depend>python3-hypothesis</exec_depend>
+  <!-- the launch file, and RViz for its rviz:=true -->
+  <exec_depend>launch_ros</exec_depend>
+  <exec_depend>ros2launch</exec_depend>
+  <exec_depend>rviz2</exec_depend>
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-scipy</test_depend>
+  <test_depend>python3-networkx</test_depend>
 
   <export>
     <build_type>ament_python</build_type>
