@@ -10,6 +10,7 @@ import re
 import xml.etree.ElementTree as ET
 
 from aco_planner.core.params import NodeConfig, PlannerConfig, schema
+import pytest
 import yaml
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -26,21 +27,79 @@ def test_launch_file_starts_the_installed_node_with_real_parameters():
     assert root.tag == 'launch'
     args = {a.get('name'): a.get('default') for a in root.findall('arg')}
     assert {'params_file', 'world_file'} <= set(args)
-    node = next(n for n in root.findall('node') if n.get('pkg') == 'aco_planner')
-    assert node.get('exec') in console_scripts()
-    assert node.get('name') == 'aco_planner'
+    nodes = [n for n in root.findall('node') if n.get('pkg') == 'aco_planner']
+    assert {n.get('exec') for n in nodes} <= set(console_scripts())
+    assert {n.get('name') for n in nodes} == {'aco_planner'}
+    node = nodes[-1]
     # the params file named by default is the one setup.py installs, and it is the schema's
     rel = SHARE.match(args['params_file']).group(1)
     assert (ROOT / rel).is_file()
     params = yaml.safe_load((ROOT / rel).read_text())
     assert node.get('name') in params
     names = {n for cls in (PlannerConfig, NodeConfig) for n, *_ in schema(cls)}
-    for p in node.findall('param'):
-        if p.get('from') is not None:
-            assert p.get('from') == '$(var params_file)'
+    for n in nodes:
+        for p in n.findall('param'):
+            if p.get('from') is not None:
+                assert p.get('from') == '$(var params_file)'
+            else:
+                assert p.get('name') in names, p.get('name')
+
+
+# what the launch file runs for each combination of its arguments: its conditions use only
+# $(var NAME), $(equals A B) and $(not-equals A B), evaluated here as launch defines them
+_SUBST = re.compile(r'\$\((var|equals|not-equals) ([^()]*)\)')
+
+
+def _evaluate(text, values):
+    while True:
+        m = _SUBST.search(text)
+        if m is None:
+            return text
+        kind, body = m.group(1), m.group(2).split()
+        if kind == 'var':
+            out = values[body[0]]
         else:
-            assert p.get('name') in names, p.get('name')
-    assert args['world_file'] == NodeConfig().world_file
+            same = body[0] == body[1]
+            out = str(same if kind == 'equals' else not same).lower()
+        text = text[:m.start()] + out + text[m.end():]
+
+
+def would_run(**given):
+    """Return [(pkg, {param name: value}, has params file)] that the launch file starts."""
+    root = ET.parse(ROOT / 'launch' / 'aco_planner.launch.xml').getroot()
+    values = {a.get('name'): a.get('default') for a in root.findall('arg')}
+    values.update(given)
+    started = []
+    for n in root.findall('node'):
+        cond = n.get('if')
+        if cond is not None and _evaluate(cond, values) not in ('true', '1'):
+            continue
+        params = {p.get('name'): _evaluate(p.get('value'), values) for p in n.findall('param')
+                  if p.get('name')}
+        started.append((n.get('pkg'), params,
+                        any(p.get('from') for p in n.findall('param'))))
+    return started
+
+
+@pytest.mark.parametrize('given, world', [
+    ({}, None),                                      # the params file's world_file stands
+    ({'world_file': 'one_box'}, 'one_box'),
+    ({'world_file': "''"}, "''"),                    # no world: launch reads '' as empty
+    ({'params_file': '/tmp/my.yaml'}, None),
+    ({'params_file': '/tmp/my.yaml', 'world_file': '/maps/Complex.3dmap'},
+     '/maps/Complex.3dmap'),
+])
+@pytest.mark.parametrize('rviz', ['false', 'true'])
+def test_what_the_launch_file_runs(given, world, rviz):
+    started = would_run(rviz=rviz, **given)
+    planners = [s for s in started if s[0] == 'aco_planner']
+    assert len(planners) == 1                        # exactly one planner node
+    _, params, from_file = planners[0]
+    assert from_file
+    assert params.get('world_file') == world          # set only when the argument is given
+    # RViz, when asked for, comes first: without rviz2 the launch stops before the planner
+    assert [s[0] for s in started] == (['rviz2', 'aco_planner'] if rviz == 'true'
+                                       else ['aco_planner'])
 
 
 def test_rviz_config_shows_the_node_topics():
