@@ -36,7 +36,7 @@ aco_planner:
     max_lateral_step: 2
     # axis perpendicular to the planes: x (the paper), y, z, or auto (the axis along which start and goal differ most)
     sweep_axis: 'auto'
-    # the layers the ants step through: planes (the paper: the planes perpendicular to sweep_axis, routes monotone along it), geodesic (every step strictly closer to the goal by the geodesic distance over the free grid: admits every route) or auto (both where the planes fit, the one with the shorter exact optimum; geodesic otherwise)
+    # the layers the ants step through: planes (the paper: the planes perpendicular to sweep_axis, routes monotone along it), geodesic (every step strictly closer to the goal by the geodesic distance over the free grid: admits every route) or auto (the planes where they are cheap: their Allowed sets built, or the world grid small against the route and not all voxels; geodesic when the planes are not tried or hold no path)
     layering: 'auto'
     # geodesic layering: keep the grid points on routes at most this fraction longer than the shortest grid route
     geodesic_slack: 0.02
@@ -94,7 +94,7 @@ aco_planner:
     start: [0.0, 10.0, 0.0]
     # timer replanning period [s] (0: no timer)
     replan_period: 1.0
-    # GetPlan requests that may wait while a plan runs; more are refused (the executor threads are sized from it at startup)
+    # GetPlan requests that may wait while a plan runs; more are refused (waiting requests hold no executor thread)
     max_queue: 4
     # refuse occupied_cells clouds with more points (or more cells once pruned leaves are expanded), and obstacle MarkerArrays whose voxel cube lists (one edge, not rotated) hold more cubes
     max_points_per_cloud: 1000000

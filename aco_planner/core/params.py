@@ -71,8 +71,10 @@ class PlannerConfig:
     layering: str = _p('auto', 'the layers the ants step through: planes (the paper: the planes '
                        'perpendicular to sweep_axis, routes monotone along it), geodesic (every '
                        'step strictly closer to the goal by the geodesic distance over the free '
-                       'grid: admits every route) or auto (both where the planes fit, the one '
-                       'with the shorter exact optimum; geodesic otherwise)',
+                       'grid: admits every route) or auto (the planes where they are cheap: '
+                       'their Allowed sets built, or the world grid small against the route '
+                       'and not all voxels; geodesic when the planes are not tried or hold no '
+                       'path)',
                        choices=('auto', 'planes', 'geodesic'))
     geodesic_slack: float = _p(0.02, 'geodesic layering: keep the grid points on routes at most '
                                'this fraction longer than the shortest grid route', lo=0.0,
@@ -164,7 +166,7 @@ class NodeConfig:
                                            'parameter')
     replan_period: float = _p(1.0, 'timer replanning period [s] (0: no timer)', lo=0.0)
     max_queue: int = _p(4, 'GetPlan requests that may wait while a plan runs; more are refused '
-                        '(the executor threads are sized from it at startup)', lo=0, hi=64)
+                        '(waiting requests hold no executor thread)', lo=0, hi=64)
     max_points_per_cloud: int = _p(1_000_000, 'refuse occupied_cells clouds with more points '
                                    '(or more cells once pruned leaves are expanded), and '
                                    'obstacle MarkerArrays whose voxel cube lists (one edge, not '
