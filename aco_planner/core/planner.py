@@ -69,7 +69,6 @@ class Planner:
         self.grid = Grid(spec.bounds_min, spec.bounds_max, spec.resolution)
         self.collision = CollisionWorld(spec, robot_radius=robot_radius)
         self._point_free = None
-        self._shortcut_world = None
         self._allowed = {}
         self._geodesic = {}                 # a few recent geodesic graphs, by their inputs
         self._lock = threading.Lock()
@@ -119,33 +118,20 @@ class Planner:
                 self._allowed.update(allowed)
         return kept
 
-    def shortcut_collision(self) -> CollisionWorld:
-        """
-        Return the collision world of the shortcut: the robot radius plus SHORTCUT_MARGIN.
-
-        A shortcut joins points anywhere along the path, so a segment may pass within a
-        rounding error of an obstacle; the margin keeps every shortcut clearly free, so that
-        any exact check (FCL's included, whose answer at contact varies) agrees.
-        """
-        with self._lock:
-            if self._shortcut_world is None:
-                self._shortcut_world = CollisionWorld(
-                    self.spec, robot_radius=self.collision.radius + SHORTCUT_MARGIN)
-            return self._shortcut_world
-
     def shortcut(self, path, seed=0):
         """
         Return ``path`` shortened by line of sight (:mod:`aco_planner.core.shortcut`).
 
-        On a world of voxels on one lattice the whole simplifier is one compiled call; on
-        others it calls the world's batched check.  Either way with the robot radius plus
-        SHORTCUT_MARGIN, and from the seed ``seed``.
+        On a world of voxels on one lattice the whole simplifier is one compiled call, with
+        the robot radius plus SHORTCUT_MARGIN; on others it calls the world's batched check
+        (FCL's, which the one-by-one reference agrees with) with the robot radius.  The
+        random rounds draw from the seed ``seed``.
         """
-        world = self.shortcut_collision()
-        vox = world.sole_voxel_grid()
+        vox = self.collision.sole_voxel_grid()
         if vox is not None:
-            return shortcut_path_voxels(path, vox, world.radius, seed)
-        return shortcut_path(path, world.segments_free, np.random.default_rng(seed))
+            return shortcut_path_voxels(path, vox, self.collision.radius + SHORTCUT_MARGIN,
+                                        seed)
+        return shortcut_path(path, self.collision.segments_free, np.random.default_rng(seed))
 
     # ------------------------------------------------------------------ building blocks
     @property
