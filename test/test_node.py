@@ -219,10 +219,12 @@ def test_volatile_world_topics(harness):
     pub = h.client.node.create_publisher(PointCloud2, '/occupied_cells', 10)   # volatile
     cloud = message_from_yaml(EXAMPLES / 'occupied_cells.yaml', PointCloud2)
     before = h.node.world_revision
-    deadline = time.monotonic() + 10
-    while h.node.world_revision == before and time.monotonic() < deadline:
-        pub.publish(cloud)              # volatile: repeat until the subscription has matched
-        h.client.spin_for(0.1)
+    # volatile: a message sent before the subscription matched is lost, so send it until
+    # the node takes it (each wait ends as soon as the world's revision changes)
+    for _ in range(100):
+        pub.publish(cloud)
+        if h.client.wait_until(lambda: h.node.world_revision != before, 0.1):
+            break
     assert h.node.world_source == 'occupied_cells'
 
 

@@ -40,7 +40,10 @@ AXIS_NAMES = 'xyz'
 # points of the geodesic layering's first region (or their Allowed sets are built already)
 AUTO_PLANES_RATIO = 8.0
 _WARM = False                                       # warm_up() has run in this process
-SHORTCUT_MARGIN = 1e-6                              # [m] clearance a shortcut keeps beyond r
+# [m] clearance a shortcut on a voxel world keeps beyond the robot radius: its segments join
+# points anywhere along the path, and FCL's answer (the tests' one-by-one reference) is
+# unreliable within about 1e-4 m of a cube (a segment 6e-5 m from one was a collision to it)
+SHORTCUT_MARGIN = 1e-3
 
 
 class Planner:
