@@ -26,15 +26,27 @@ class ConversionError(ValueError):
     """A message that cannot be used; the message says why."""
 
 
+class FrameError(ConversionError):
+    """A message in a frame other than the node's ``frame_id``."""
+
+
+class PositionError(ConversionError):
+    """A position with a NaN or infinite component."""
+
+
+class OrientationError(ConversionError):
+    """An orientation that is no rotation (non-finite, or a zero quaternion)."""
+
+
 # ------------------------------------------------------------------ geometry helpers
 def quaternion_to_rpy(q):
     """Return roll, pitch, yaw [rad] of a geometry_msgs Quaternion (normalised first)."""
     v = np.array([q.x, q.y, q.z, q.w], dtype=float)
     if not np.all(np.isfinite(v)):
-        raise ConversionError(f'orientation has a non-finite component {v.tolist()}')
+        raise OrientationError(f'orientation has a non-finite component {v.tolist()}')
     n = float(np.linalg.norm(v))
     if n < 1e-9:
-        raise ConversionError('orientation is a zero quaternion')
+        raise OrientationError('orientation is a zero quaternion')
     x, y, z, w = v / n
     roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
     pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
@@ -55,7 +67,7 @@ def point_of(msg_point):
     """Return a geometry_msgs Point as a float array (raises on NaN or inf)."""
     p = np.array([msg_point.x, msg_point.y, msg_point.z], dtype=float)
     if not np.all(np.isfinite(p)):
-        raise ConversionError(f'position has a non-finite component {p.tolist()}')
+        raise PositionError(f'position has a non-finite component {p.tolist()}')
     return p
 
 

@@ -667,7 +667,7 @@ class AcoPlannerNode(Node):
     def _check_pose(self, msg, orientation):
         frame = msg.header.frame_id
         if frame not in ('', self.node_cfg.frame_id):
-            raise conv.ConversionError(f'frame {frame!r} is not {self.node_cfg.frame_id!r}')
+            raise conv.FrameError(f'frame {frame!r} is not {self.node_cfg.frame_id!r}')
         p = conv.point_of(msg.pose.position)
         if orientation:
             conv.quaternion_to_rpy(msg.pose.orientation)
@@ -776,13 +776,13 @@ class AcoPlannerNode(Node):
         try:
             start = self._check_pose(request.start, orientation=False)
         except conv.ConversionError as exc:
-            code = 'TF_ERROR' if 'frame' in str(exc) else 'START_OUTSIDE_MAP'
+            code = 'TF_ERROR' if isinstance(exc, conv.FrameError) else 'START_OUTSIDE_MAP'
             return self._fail(code, f'start: {exc}')
         try:
             goal = self._check_pose(request.goal, orientation=True)
         except conv.ConversionError as exc:
-            code = ('TF_ERROR' if 'frame' in str(exc) else
-                    'GOAL_OUTSIDE_MAP' if 'position' in str(exc) else 'UNKNOWN')
+            code = ('TF_ERROR' if isinstance(exc, conv.FrameError) else
+                    'GOAL_OUTSIDE_MAP' if isinstance(exc, conv.PositionError) else 'UNKNOWN')
             return self._fail(code, f'goal: {exc}')
         tol = float(request.tolerance)
         if not math.isfinite(tol) or tol < 0:
