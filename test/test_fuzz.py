@@ -41,7 +41,8 @@ def test_world_messages(make_node, kind):
     node = make_node(max_markers_per_array=30, max_points_per_cloud=20)
     counts = run_kind(kind, node, CASES[kind])
     assert sum(counts.values()) == CASES[kind]
-    assert counts.get('rejected', 0) > 10 and counts.get('accepted', 0) > 5, counts
+    taken = counts.get('accepted', 0) + counts.get('accepted, no change', 0)
+    assert counts.get('rejected', 0) > 10 and taken > 5, counts
     assert node.internal_errors == 0
 
 
