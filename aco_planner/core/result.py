@@ -69,20 +69,19 @@ class PlanResult:
     @property
     def gap_percent(self) -> Optional[float]:
         """Return the gap to the layered optimum in percent (None without both)."""
-        if self.optimum is None or not self.ok or not np.isfinite(self.length):
-            return None
-        if self.optimum <= 0:
-            return 0.0
-        return 100.0 * (self.length - self.optimum) / self.optimum
+        return self._gap(self.length)
 
     @property
     def graph_gap_percent(self) -> Optional[float]:
         """Return the gap of the path in the graph (before the shortcut) to the optimum [%]."""
-        if self.optimum is None or not self.ok or not np.isfinite(self.graph_length):
+        return self._gap(self.graph_length)
+
+    def _gap(self, length) -> Optional[float]:
+        if self.optimum is None or not self.ok or not np.isfinite(length):
             return None
         if self.optimum <= 0:
             return 0.0
-        return 100.0 * (self.graph_length - self.optimum) / self.optimum
+        return 100.0 * (length - self.optimum) / self.optimum
 
     def to_dict(self) -> dict:
         """Return a JSON-ready dict (the CLI's ``--json`` output)."""
