@@ -181,3 +181,49 @@ def test_contact_at_exactly_the_radius_on_the_stencils(name):
         assert not hits(p0, r - 1e-9)
     else:
         assert not hits(p0 + 1e-5 * np.asarray(away, float), 0.0)
+
+
+# the occupancy masks of a cube of cells (read once per point) answer as the moves' cells do
+@pytest.mark.parametrize('radius, spacing', [(0.0, 1.0), (0.25, 1.0), (0.375, 1.0),
+                                             (0.0, 2.0), (0.6, 1.0)])
+def test_move_masks_answer_as_the_stencil_cells(radius, spacing):
+    from aco_planner.core.geodesic import window_offsets
+    from aco_planner.core.gridsearch import OFFSETS_26, search_masks
+    from aco_planner.core.voxelgrid import cube_mask, mask_hits, move_masks, stencil_hits
+    rng = np.random.default_rng(7)
+    centres = rng.integers(0, 9, size=(120, 3)).astype(float)
+    g = VoxelGrid.from_centers(np.unique(centres, axis=0), 1.0)
+    offs = window_offsets(2)
+    moves = np.concatenate([np.zeros((1, 3), np.int64), OFFSETS_26, offs])
+    ptr, cells, boxes, base, m, sat = g.stencils(np.zeros(3), spacing, moves, radius)
+    reach, masks = search_masks(ptr, cells, m)
+    wreach, wmasks = move_masks(ptr, cells, [(27 + o, (0, 0, 0)) for o in range(len(offs))])
+    # the window's moves reach three cells each way with r = 0.6, four with two cells a step:
+    # no masks for them, their cells are read one by one
+    wide = radius == 0.6 or spacing == 2.0
+    assert reach >= 0 and (wreach == -1) == wide
+    if wide:
+        assert len(wmasks) == 0
+        wreach, wmasks = 0, np.zeros((len(offs), 1), np.int64)
+    cube = np.zeros(masks.shape[1], np.int64)
+    wcube = np.zeros(wmasks.shape[1], np.int64)
+    top = int(10 / spacing)
+    checked = 0
+    for i in range(-1, top + 1):
+        for j in range(-1, top + 1):
+            for k in range(-1, top + 1):
+                c = base + m * np.array([i, j, k])
+                cube_mask(c[0], c[1], c[2], reach, g.occ, cube)
+                cube_mask(c[0], c[1], c[2], wreach, g.occ, wcube)
+                for mv in range(27):
+                    assert mask_hits(cube, masks, mv) == stencil_hits(
+                        i, j, k, mv, ptr, cells, boxes, base, m, sat, g.occ)
+                for e, off in enumerate(OFFSETS_26):     # the neighbour's point, shifted
+                    a, b, cc = i + off[0], j + off[1], k + off[2]
+                    assert mask_hits(cube, masks, 27 + e) == stencil_hits(
+                        a, b, cc, 0, ptr, cells, boxes, base, m, sat, g.occ)
+                for o in range(len(offs)):
+                    hit = stencil_hits(i, j, k, 27 + o, ptr, cells, boxes, base, m, sat, g.occ)
+                    assert wide or mask_hits(wcube, wmasks, o) == hit
+                    checked += hit
+    assert checked > 1000                                  # the map is neither empty nor full

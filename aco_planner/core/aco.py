@@ -310,6 +310,9 @@ def run_aco_geodesic(graph, config: PlannerConfig, rng: np.random.Generator, *,
                   + 64))
     rank = np.empty(graph.node_count, dtype=np.int64)
     rank[graph.order] = np.arange(graph.node_count)
+    work = (np.zeros(graph.node_count, dtype=np.bool_), np.full(graph.node_count, np.inf),
+            np.full(graph.node_count, -1, dtype=np.int64))        # corridor_dp's work arrays
+    searched = {}                                 # the local search's answers, per input path
     run = AcoRun(best_nodes=None, best_length=np.inf, iterations=0, best_iteration=0)
     best_nodes, best_len, best_iter = None, np.inf, 0
     counts = np.zeros(ants, dtype=np.int64)
@@ -335,10 +338,14 @@ def run_aco_geodesic(graph, config: PlannerConfig, rng: np.random.Generator, *,
                 for _ in range(config.local_search_rounds):
                     if time.perf_counter() > deadline:
                         break
-                    new_nodes, new_len = corridor_dp(
-                        nodes, config.local_search_radius, graph.coords, graph.region_index,
-                        rank, graph.indptr, graph.indices, graph.dist, graph.start_node,
-                        graph.goal_node)
+                    key = nodes.tobytes()              # the programme depends on the path only
+                    got = searched.get(key)
+                    if got is None:
+                        got = searched[key] = corridor_dp(
+                            nodes, config.local_search_radius, graph.coords,
+                            graph.region_index, rank, graph.indptr, graph.indices, graph.dist,
+                            graph.start_node, graph.goal_node, *work)
+                    new_nodes, new_len = got
                     if not new_len < cur_len - 1e-9:
                         break
                     nodes, cur_len = new_nodes, float(new_len)

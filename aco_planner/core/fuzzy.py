@@ -22,13 +22,16 @@ Rules (Table 1)::
 
 Each of the nine cells is its own rule (``NC is X and d is Y -> Q is Z``); AND is min,
 implication min (clipping), aggregation max, defuzzification the centroid of the aggregate,
-computed exactly (the aggregate is piecewise linear).  (The three ``dB`` rules are not the
-same as one ``d is B -> Q is S``: under max-min, max_i min(mu_NCi, mu_dB) =
-min(max_i mu_NCi, mu_dB), which is below mu_dB wherever no NC set is fully true.)  The
-controller is built once and evaluated vectorised over all ants of an iteration.
+computed exactly (the aggregate is piecewise linear) in one compiled loop.  (The three
+``dB`` rules are not the same as one ``d is B -> Q is S``: under max-min,
+max_i min(mu_NCi, mu_dB) = min(max_i mu_NCi, mu_dB), which is below mu_dB wherever no NC
+set is fully true.)  The controller is built once and evaluated over all ants of an
+iteration in one call.
 """
 
 import numpy as np
+
+from .voxelgrid import njit
 
 # Table 1: RULES[nc_set][d_set] -> Q set, with sets indexed S=0, M=1, B=2
 RULES = ((1, 0, 0),
@@ -98,41 +101,78 @@ class FuzzyQ:
     def __call__(self, nc, d):
         """Return Q for arrays (or scalars) of NC and d, broadcast together."""
         nc, d = np.broadcast_arrays(np.asarray(nc, float), np.asarray(d, float))
-        mu_nc = tri_memberships(nc.ravel(), 0.0, self.nc_max, self.nc_points)      # (N, 3)
-        mu_d = tri_memberships(d.ravel(), self.d_min, self.d_max, self.d_points)   # (N, 3)
-        strength = np.zeros((nc.size, 3))     # firing strength of each output set
-        for i in range(3):
-            for j in range(3):                # the nine rules of Table 1: min for AND
-                o = RULES[i][j]
-                strength[:, o] = np.maximum(strength[:, o], np.minimum(mu_nc[:, i], mu_d[:, j]))
-        q = self._centroid(strength)
+        q = _fuzzy_q(np.ascontiguousarray(nc.ravel()), np.ascontiguousarray(d.ravel()),
+                     self.nc_max, self.d_min, self.d_max, self.q_max,
+                     np.array(self.nc_points), np.array(self.d_points),
+                     np.array(self.q_points), self._fixed, self._slopes, _RULES)
         return q.reshape(nc.shape) if nc.shape else float(q[0])
 
-    def _centroid(self, strength):
-        """
-        Centroid of the max-aggregate of the clipped output sets, exactly.
 
-        The aggregate is piecewise linear; its kinks lie at the sets' breakpoints, where
-        adjacent sets cross, or where a slope reaches a firing strength.  Sampling it there
-        and integrating each linear piece gives the continuous centroid.
-        """
-        n = len(strength)
-        zero, one = self._slopes[:, 0], self._slopes[:, 1]
-        lv = strength[:, None, :]                                            # (N, 1, 3)
-        cuts = zero[None, :, None] + lv * (one - zero)[None, :, None]        # (N, 4, 3)
-        x = np.sort(np.concatenate([np.broadcast_to(self._fixed, (n, len(self._fixed))),
-                                    cuts.reshape(n, -1)], axis=1), axis=1)
-        x = np.clip(x, 0.0, self.q_max)
-        mu = tri_memberships(x, 0.0, self.q_max, self.q_points)              # (N, M, 3)
-        y = np.max(np.minimum(mu, strength[:, None, :]), axis=2)             # (N, M)
-        return _centroid(x, y)
+_RULES = np.array(RULES, dtype=np.int64)
 
 
-def _centroid(x, y):
-    """Centroid of piecewise-linear functions y (N, M) sampled at x (N, M), row by row."""
-    dx = np.diff(x, axis=1)
-    y1, y2 = y[:, :-1], y[:, 1:]
-    area = 0.5 * dx * (y1 + y2)
-    moment = 0.5 * dx * (x[:, :-1] * (y1 + y2) + dx * (y1 + 2.0 * y2) / 3.0)
-    a = area.sum(axis=1)
-    return moment.sum(axis=1) / np.maximum(a, np.finfo(float).eps)
+@njit(cache=True)
+def _tri(x, lo, hi, f, out):
+    """Write the S, M, B memberships of one value x into ``out`` (:func:`tri_memberships`)."""
+    p0, p1, p2 = lo + f[0] * (hi - lo), lo + f[1] * (hi - lo), lo + f[2] * (hi - lo)
+    x = min(max(x, lo), hi)
+    out[0] = 1.0 if x <= p0 else min(max((p1 - x) / max(p1 - p0, 1e-300), 0.0), 1.0)
+    if x <= p1:
+        mv = (x - p0) / max(p1 - p0, 1e-300) if p1 > p0 else 1.0
+    else:
+        mv = (p2 - x) / max(p2 - p1, 1e-300) if p2 > p1 else 1.0
+    out[1] = min(max(mv, 0.0), 1.0)
+    out[2] = 1.0 if x >= p2 else min(max((x - p1) / max(p2 - p1, 1e-300), 0.0), 1.0)
+
+
+@njit(cache=True)
+def _fuzzy_q(nc, d, nc_max, d_min, d_max, q_max, nc_f, d_f, q_f, fixed, slopes, rules):
+    """
+    Q of every (nc[i], d[i]): the nine rules, then the centroid of the aggregate, exactly.
+
+    AND is min, implication min, aggregation max.  The aggregate is piecewise linear; its
+    kinks lie at the output sets' breakpoints (``fixed``), where adjacent sets cross, or
+    where a slope (``slopes``: the x where it is 0 and where it is 1) reaches a firing
+    strength; sampling it there and integrating each linear piece gives the continuous
+    centroid.
+    """
+    n = nc.shape[0]
+    out = np.empty(n)
+    mu_nc = np.empty(3)
+    mu_d = np.empty(3)
+    mu = np.empty(3)
+    strength = np.empty(3)
+    n_x = fixed.shape[0] + 3 * slopes.shape[0]
+    xs = np.empty(n_x)
+    ys = np.empty(n_x)
+    for t in range(n):
+        _tri(nc[t], 0.0, nc_max, nc_f, mu_nc)
+        _tri(d[t], d_min, d_max, d_f, mu_d)
+        strength[:] = 0.0
+        for i in range(3):
+            for j in range(3):                   # the nine rules of Table 1
+                o = rules[i, j]
+                strength[o] = max(strength[o], min(mu_nc[i], mu_d[j]))
+        at = 0
+        for c in range(fixed.shape[0]):
+            xs[at] = fixed[c]
+            at += 1
+        for c in range(slopes.shape[0]):
+            for o in range(3):
+                xs[at] = slopes[c, 0] + strength[o] * (slopes[c, 1] - slopes[c, 0])
+                at += 1
+        xs.sort()
+        for c in range(n_x):
+            xs[c] = min(max(xs[c], 0.0), q_max)
+            _tri(xs[c], 0.0, q_max, q_f, mu)
+            ys[c] = max(min(mu[0], strength[0]), min(mu[1], strength[1]),
+                        min(mu[2], strength[2]))
+        area = 0.0
+        moment = 0.0
+        for c in range(n_x - 1):
+            dx = xs[c + 1] - xs[c]
+            area += 0.5 * dx * (ys[c] + ys[c + 1])
+            moment += 0.5 * dx * (xs[c] * (ys[c] + ys[c + 1])
+                                  + dx * (ys[c] + 2.0 * ys[c + 1]) / 3.0)
+        out[t] = moment / max(area, 2.220446049250313e-16)
+    return out

@@ -35,9 +35,9 @@ import numpy as np
 
 from .geodesic_walk import _dag_cost_to_go
 from .gridsearch import (_backtrack, _edge_bits, _grid_pairs, _grid_search, _now, HALF_26,
-                         OFFSETS_26)
+                         OFFSETS_26, search_masks)
 from .region import ellipse_region, Region
-from .voxelgrid import njit, stencil_hits
+from .voxelgrid import cube_mask, mask_hits, move_masks, njit, stencil_hits
 from .workspace import Grid
 
 
@@ -156,9 +156,11 @@ class GeodesicGraph:
         lazy = sten is not None
         checked = np.zeros(n, dtype=np.int64)
         bits = np.zeros(n, dtype=np.int64)             # bit d: the edge along OFFSETS_26[d]
+        reach, masks = -1, np.zeros((0, 1), np.int64)
         if lazy:
             free = np.full(n, -1, dtype=np.int8)       # -1: not decided yet
             occ, (ptr, cells, boxes, base, m, sat) = vox.occ, sten
+            reach, masks = _search_masks(ptr, cells, m)
             pts = None
         else:
             idx3 = np.indices(shape).reshape(3, -1).T
@@ -178,7 +180,7 @@ class GeodesicGraph:
             ok = _checked(collision, pts, src, dst, clear)
             bits = _edge_bits(src, dst, direction, ok, n)
             checked[:] = (np.int64(1) << 26) - 1
-        args = (free3, checked, bits, occ, ptr, cells, boxes, base, m, sat)
+        args = (free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, reach, masks)
         # phi(start) by A*, then phi and phi_start over what a corridor route may reach
         d_s, done = _grid_search(*args, grid.resolution, s_flat, g_flat, -1, np.inf, deadline)
         if not done:
@@ -196,8 +198,9 @@ class GeodesicGraph:
         phi_all, done = _grid_search(*args, grid.resolution, g_flat, -1, s_flat, bound,
                                      deadline)
         if done:
+            # phi_start only where phi + phi_start can stay within the bound: the corridor
             phi_s, done = _grid_search(*args, grid.resolution, s_flat, -1, g_flat, bound,
-                                       deadline)
+                                       deadline, phi_all)
         if not done:
             return Build(None, total, hold, route, timed_out=True)
         in_corr = np.isfinite(phi_all) & np.isfinite(phi_s) & (phi_all + phi_s <= bound)
@@ -210,9 +213,10 @@ class GeodesicGraph:
         # the grid edges among them are known from the bits above
         as26 = _as26(window)
         if lazy:                                   # checked in the same compiled pass
+            wreach, wmasks = _window_masks(ptr, cells, len(offs))
             indptr, e_dst, e_off, done = _window_rows_voxels(
                 coords, local.reshape(shape), phi, offs, as26, bits, occ, ptr, cells, boxes,
-                base, m, sat, deadline)
+                base, m, sat, wreach, wmasks, deadline)
             if not done:
                 return Build(None, total, hold, route, timed_out=True)
         else:
@@ -276,6 +280,31 @@ def _checked(collision, pts, src, dst, clear=None, chunk=4_000_000):
     return ok
 
 
+_MASKS = {}
+
+
+def _kept_masks(kind, ptr, cells, arg, make):
+    """Masks of a stencil, kept per stencil (as the stencils are)."""
+    key = (kind, ptr.tobytes(), cells.tobytes(), int(arg))
+    got = _MASKS.get(key)
+    if got is None:
+        if len(_MASKS) >= 16:
+            _MASKS.pop(next(iter(_MASKS)))
+        got = _MASKS[key] = make()
+    return got
+
+
+def _search_masks(ptr, cells, m):
+    """:func:`search_masks` of a stencil (the grid searches' moves)."""
+    return _kept_masks('search', ptr, cells, m, lambda: search_masks(ptr, cells, m))
+
+
+def _window_masks(ptr, cells, n_offs):
+    """Return the masks of the window moves (stencil moves 27 + o) for the rows."""
+    return _kept_masks('window', ptr, cells, n_offs, lambda: move_masks(
+        ptr, cells, [(27 + o, (0, 0, 0)) for o in range(n_offs)]))
+
+
 @functools.lru_cache(maxsize=8)
 def _as26(window: int) -> np.ndarray:
     """Return the grid-edge bit of every window offset (-1: not a grid edge), once a window."""
@@ -309,13 +338,15 @@ def _window_target(p, i, j, k, o, offs, local3, phi):
 
 @njit(cache=True)
 def _window_rows_voxels(coords, local3, phi, offs, as26, bits, occ, ptr, cells, boxes, base, m,
-                        sat, deadline=np.inf):
+                        sat, reach, masks, deadline=np.inf):
     """
     Allowed(P) of every node as compressed rows, each move checked by its voxel cells.
 
     The same edges as :func:`_window_pairs` followed by the collision check, in one pass
-    (window move o is stencil move 27 + o): returns (indptr, indices, offset index,
-    finished); unfinished (the rows incomplete) when the clock passed ``deadline``.
+    (window move o is stencil move 27 + o; with ``reach`` >= 0, row o of ``masks`` against
+    one occupancy mask of the cube around the node's cell): returns (indptr, indices,
+    offset index, finished); unfinished (the rows incomplete) when the clock passed
+    ``deadline``.
     """
     nx, ny, nz = local3.shape
     n_nodes = coords.shape[0]
@@ -323,18 +354,27 @@ def _window_rows_voxels(coords, local3, phi, offs, as26, bits, occ, ptr, cells, 
     cap = max(16, 8 * n_nodes)
     indices = np.empty(cap, dtype=np.int64)
     offidx = np.empty(cap, dtype=np.int64)
+    cube = np.zeros(max(masks.shape[1], 1), dtype=np.int64)
     at = 0
     for p in range(n_nodes):
         if (p & 1023) == 1023 and deadline < np.inf and _now() > deadline:
             return indptr, indices[:at].copy(), offidx[:at].copy(), False
         i, j, k = coords[p, 0], coords[p, 1], coords[p, 2]
         flat = (i * ny + j) * nz + k
+        have_cube = False
         for o in range(offs.shape[0]):
             q = _window_target(p, i, j, k, o, offs, local3, phi)
             if q < 0:
                 continue
             if as26[o] >= 0:
                 if not (bits[flat] >> as26[o]) & 1:
+                    continue
+            elif reach >= 0:
+                if not have_cube:
+                    cube_mask(base[0] + m * i, base[1] + m * j, base[2] + m * k, reach, occ,
+                              cube)
+                    have_cube = True
+                if mask_hits(cube, masks, o):
                     continue
             elif stencil_hits(i, j, k, 27 + o, ptr, cells, boxes, base, m, sat, occ):
                 continue

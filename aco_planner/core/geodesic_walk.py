@@ -119,17 +119,21 @@ def deposit(tau, visited, counts, amounts):
 
 @njit(cache=True)
 def corridor_dp(path, radius, coords, region_index, order_rank, indptr, indices, dist,
-                start, goal):
+                start, goal, allowed, ctg, choice):
     """
     Local search: the shortest path of the graph within ``radius`` cells of ``path``.
 
     Marks the nodes within ``radius`` cells (every axis) of a node of ``path`` and runs the
     cost-to-go programme over them in increasing phi.  Returns (nodes, length).
+    ``allowed`` (False), ``ctg`` (inf) and ``choice`` (-1), one entry per node, are work
+    arrays that the call leaves as it found them, so that a call costs what it marks, not
+    the size of the graph.
     """
     nx, ny, nz = region_index.shape
-    m = coords.shape[0]
-    allowed = np.zeros(m, dtype=np.bool_)
-    marked = []
+    side = 2 * radius + 1
+    sel = np.empty(min(path.shape[0] * side * side * side, coords.shape[0]), dtype=np.int64)
+    ranks = np.empty(sel.shape[0], dtype=np.int64)
+    at = 0
     for p in path:
         cx, cy, cz = coords[p, 0], coords[p, 1], coords[p, 2]
         for i in range(max(cx - radius, 0), min(cx + radius, nx - 1) + 1):
@@ -138,20 +142,25 @@ def corridor_dp(path, radius, coords, region_index, order_rank, indptr, indices,
                     q = region_index[i, j, k]
                     if q >= 0 and not allowed[q]:
                         allowed[q] = True
-                        marked.append(q)
-    sel = np.array(marked)
-    ranks = np.empty(sel.shape[0], dtype=np.int64)
-    for i in range(sel.shape[0]):
-        ranks[i] = order_rank[sel[i]]
-    local_order = sel[np.argsort(ranks)]
-    ctg = np.full(m, np.inf)
-    choice = np.full(m, -1, dtype=np.int64)
+                        sel[at] = q
+                        ranks[at] = order_rank[q]
+                        at += 1
+    sel = sel[:at]
+    local_order = sel[np.argsort(ranks[:at])]
     _dag_cost_to_go(local_order, indptr, indices, dist, goal, allowed, ctg, choice)
-    if not np.isfinite(ctg[start]):
-        return path.copy(), np.inf
-    out = [start]
-    n = start
-    while n != goal:
-        n = indices[choice[n]]
-        out.append(n)
-    return np.array(out), ctg[start]
+    best = ctg[start]
+    if np.isfinite(best):
+        out = [start]
+        n = start
+        while n != goal:
+            n = indices[choice[n]]
+            out.append(n)
+        nodes = np.array(out)
+    else:
+        nodes = path.copy()
+    for q in sel:                                     # leave the work arrays as they were
+        allowed[q] = False
+        ctg[q] = np.inf
+        choice[q] = -1
+    ctg[goal] = np.inf
+    return nodes, best

@@ -13,7 +13,7 @@ import time
 
 import numpy as np
 
-from .voxelgrid import njit, objmode, stencil_hits
+from .voxelgrid import cube_mask, mask_hits, move_masks, njit, objmode, stencil_hits
 
 # the 13 offsets of one half of the 26-neighbourhood (the other half is their negation)
 HALF_26 = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1)
@@ -23,6 +23,7 @@ OFFSETS_26_NB = OFFSETS_26.copy()                       # (module globals are co
 STEPS_26 = np.linalg.norm(OFFSETS_26, axis=1)
 SQRT2, SQRT3 = math.sqrt(2.0), math.sqrt(3.0)
 ALL_26 = (1 << 26) - 1
+NO_BOUND = np.zeros(0)                                  # _grid_search: prune by the octile
 
 
 @njit(cache=True)
@@ -97,13 +98,27 @@ def _point_free(v, free3, occ, ptr, cells, boxes, base, m, sat):
 
 
 @njit(cache=True)
-def _expand_bits(v, free3, checked, bits, occ, ptr, cells, boxes, base, m, sat):
-    """Decide the unchecked grid edges of point v with the voxel cells, both ways."""
+def _expand_bits(v, free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, reach, masks,
+                 cube):
+    """
+    Decide the unchecked grid edges of point v with the voxel cells, both ways.
+
+    With ``reach`` >= 0 the cells come from one occupancy mask of the cube around v's cell
+    (``masks``: :func:`search_masks`; ``cube`` its work words), otherwise from each move's
+    cells.
+    """
     nx, ny, nz = free3.shape
     k = v % nz
     j = (v // nz) % ny
     i = v // (ny * nz)
-    here = _point_free(v, free3, occ, ptr, cells, boxes, base, m, sat)
+    use_mask = reach >= 0
+    if use_mask:
+        cube_mask(base[0] + m * i, base[1] + m * j, base[2] + m * k, reach, occ, cube)
+        if free3[i, j, k] < 0:
+            free3[i, j, k] = 0 if mask_hits(cube, masks, 0) else 1
+        here = free3[i, j, k] == 1
+    else:
+        here = _point_free(v, free3, occ, ptr, cells, boxes, base, m, sat)
     for e in range(26):
         if (checked[v] >> e) & 1:
             continue
@@ -113,7 +128,11 @@ def _expand_bits(v, free3, checked, bits, occ, ptr, cells, boxes, base, m, sat):
         w = -1
         if 0 <= a < nx and 0 <= b < ny and 0 <= c < nz:
             w = (a * ny + b) * nz + c
-            if here and _point_free(w, free3, occ, ptr, cells, boxes, base, m, sat):
+            if use_mask:
+                if free3[a, b, c] < 0:
+                    free3[a, b, c] = 0 if mask_hits(cube, masks, 27 + e) else 1
+                ok = here and free3[a, b, c] == 1 and not mask_hits(cube, masks, 1 + e)
+            elif here and _point_free(w, free3, occ, ptr, cells, boxes, base, m, sat):
                 ok = not stencil_hits(i, j, k, 1 + e, ptr, cells, boxes, base, m, sat, occ)
         checked[v] |= np.int64(1) << e
         if ok:
@@ -122,6 +141,18 @@ def _expand_bits(v, free3, checked, bits, occ, ptr, cells, boxes, base, m, sat):
             checked[w] |= np.int64(1) << back
             if ok:
                 bits[w] |= np.int64(1) << back
+
+
+def search_masks(ptr, cells, m):
+    """
+    Return ``(reach, masks)`` of the searches' moves for :func:`_expand_bits`.
+
+    Rows 0..26: the point (stencil move 0) and its 26 grid edges (moves 1..26); rows
+    27..52: the point of each grid neighbour (move 0 shifted by ``m`` cells per grid step).
+    """
+    rows = [(mv, (0, 0, 0)) for mv in range(27)]
+    rows += [(0, tuple(int(m) * o for o in off)) for off in OFFSETS_26]
+    return move_masks(ptr, cells, rows)
 
 
 @njit(cache=True)
@@ -133,16 +164,20 @@ def _now():
 
 
 @njit(cache=True)
-def _grid_search(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, res, source,
-                 target, other, bound, deadline=np.inf):
+def _grid_search(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, reach, masks,
+                 res, source, target, other, bound, deadline=np.inf, h_other=NO_BOUND):
     """
     Shortest distances [m] from ``source`` over the grid edges (binary-heap Dijkstra).
 
     ``target`` >= 0: A* toward it with the octile heuristic, stopping when it is settled.
     Otherwise a Dijkstra that keeps only points w with d(w) + octile(w, ``other``) <=
-    ``bound`` (nothing else can lie on a route of at most ``bound`` through ``other``).
+    ``bound`` (nothing else can lie on a route of at most ``bound`` through ``other``), or,
+    when ``h_other`` holds the exact distances to ``other`` of every point (inf where not
+    known), d(w) + h_other[w] <= ``bound``: then exactly the points of such routes are
+    settled, since every point of a shortest route to one of them is one too.
     Points not settled stay inf.  Edges not in ``checked`` yet are decided on first use
-    from the voxel cells of each move (``stencil_hits``).  Returns ``(dist, finished)``:
+    from the voxel cells of each move (``reach`` and ``masks`` from :func:`search_masks`,
+    or ``reach`` -1: ``stencil_hits``).  Returns ``(dist, finished)``:
     the search looks at the clock every 4096 points and stops unfinished after
     ``deadline`` (a ``time.perf_counter()`` value).
     """
@@ -150,6 +185,7 @@ def _grid_search(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, res
     n = nx * ny * nz
     dist = np.full(n, np.inf)
     done = np.zeros(n, dtype=np.bool_)
+    cube = np.zeros(max(masks.shape[1], 1), dtype=np.int64)
     heap_k = np.empty(64, dtype=np.float64)
     heap_d = np.empty(64, dtype=np.float64)
     heap_v = np.empty(64, dtype=np.int64)
@@ -189,7 +225,8 @@ def _grid_search(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, res
         if v == target:
             break
         if checked[v] != ALL_26:
-            _expand_bits(v, free3, checked, bits, occ, ptr, cells, boxes, base, m, sat)
+            _expand_bits(v, free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, reach,
+                         masks, cube)
         bv = bits[v]
         if bv == 0:
             continue
@@ -208,7 +245,10 @@ def _grid_search(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, res
                 key = nd + _octile(a, b, c, target, nz, ny, res)
             else:
                 key = nd
-                if nd + _octile(a, b, c, other, nz, ny, res) > bound:
+                if h_other.shape[0] == n:
+                    if not nd + h_other[w] <= bound:
+                        continue
+                elif nd + _octile(a, b, c, other, nz, ny, res) > bound:
                     continue
             dist[w] = nd
             if size == heap_k.shape[0]:

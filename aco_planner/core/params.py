@@ -131,6 +131,9 @@ class NodeConfig:
     preset: str = _p('default', 'planner preset applied at startup under the parameters given '
                      'explicitly: default (the best measured settings) or paper (the '
                      'paper-faithful ones)', choices=('default', 'paper'))
+    managed: bool = _p(False, 'a managed (lifecycle) node: it waits for configure and '
+                       'activate, as Nav2 servers do, and plans only while active; false: it '
+                       'configures and activates itself at startup; read at startup')
     frame_id: str = _p('map', 'frame of every input and output; messages in other frames are '
                        'refused')
     world_file: str = _p('paper_terrain', 'world YAML, MovingAI .3dmap or OctoMap .bt/.ot '

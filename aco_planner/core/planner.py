@@ -121,6 +121,16 @@ class Planner:
                 self._allowed.update(allowed)
         return kept
 
+    def cached_graphs(self) -> frozenset:
+        """Return the keys of the geodesic graphs kept for the next plans."""
+        with self._lock:
+            return frozenset(self._geodesic)
+
+    @property
+    def cached_graph_count(self) -> int:
+        """Return how many geodesic graphs are kept for the next plans."""
+        return len(self.cached_graphs())
+
     def shortcut(self, path, seed=0):
         """
         Return ``path`` shortened by line of sight (:mod:`aco_planner.core.shortcut`).
