@@ -62,6 +62,8 @@ aco_planner:
     max_grid_points: 4000000
     # planner preset applied at startup under the parameters given explicitly: default (the best measured settings) or paper (the paper-faithful ones)
     preset: 'default'
+    # a managed (lifecycle) node: it waits for configure and activate, as Nav2 servers do, and plans only while active; false: it configures and activates itself at startup; read at startup
+    managed: false
     # frame of every input and output; messages in other frames are refused
     frame_id: 'map'
     # world YAML, MovingAI .3dmap or OctoMap .bt/.ot file (an OctoMap takes resolution and robot_radius from these parameters); a bare name (no "/", no suffix) is a bundled world of config/worlds; empty: no world until a world topic delivers one

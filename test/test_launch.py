@@ -132,8 +132,7 @@ def test_node_serves_the_topics_the_files_name():
         try:
             pubs = {p.topic_name for p in node.publishers}
             subs = {s.topic_name for s in node.subscriptions}
-            services = {name for name, _ in node.get_service_names_and_types_by_node(
-                node.get_name(), node.get_namespace())}
+            services = {node.resolve_service_name(s.srv_name) for s in node.services}
         finally:
             node.destroy_node()
     finally:

@@ -98,15 +98,15 @@ def test_node_refuses_over_the_caps():
     try:
         node = AcoPlannerNode(context=ctx, parameter_overrides=[
             Parameter('replan_period', value=0.0), Parameter('max_points_per_cloud', value=5)])
-        before = node._world
-        node._on_cloud(points_to_cloud([[1, 1, 1]] * 6, 'map'))
-        assert node._world is before and node.internal_errors == 0
+        before = node.world
+        node.on_cloud(points_to_cloud([[1, 1, 1]] * 6, 'map'))
+        assert node.world is before and node.internal_errors == 0
         assert node.set_parameters([Parameter('max_grid_points', value=100)])[0].successful
         req = GetPlan.Request()
         req.start.header.frame_id = req.goal.header.frame_id = 'map'
         req.goal.pose.position.x = 20.0
         req.goal.pose.orientation.w = 1.0
-        res = node._on_make_plan(req, GetPlan.Response())
+        res = node.make_plan(req, GetPlan.Response())
         assert not res.plan.poses            # the world is over the cap: an empty answer
         node.destroy_node()
     finally:

@@ -33,7 +33,7 @@ EXAMPLES = Path(__file__).resolve().parent.parent / 'msg_examples'
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 TOPICS = ('/plan', '/diagnostics', '/aco_planner/convergence', '/aco_planner/markers')
-CALLBACKS = {'occupied_cells': '_on_cloud', 'obstacles': '_on_markers', 'map': '_on_map'}
+CALLBACKS = {'occupied_cells': 'on_cloud', 'obstacles': 'on_markers', 'map': 'on_map'}
 
 # the worlds of msg_examples, written out here (not converted by the node's code)
 EXAMPLE_CELLS = WorldSpec(
@@ -197,7 +197,7 @@ def test_world_from_markers_with_delete(harness):
     h = harness(world_file='')
     ma = message_from_yaml(EXAMPLES / 'obstacles.yaml', MarkerArray)
     h.wait_world(h.publish('obstacles', MarkerArray, ma))
-    spec = h.node._world[0]
+    spec = h.node.world_spec
     assert len(spec.obstacles) == 3 + 1 + 2      # CUBE_LIST -> one voxels entry, SPHERE_LIST -> 2
     path, diag = h.plan([0, 10, 10], [20, 10, 10])
     assert diag['world_source'] == 'obstacles' and path.poses
@@ -206,10 +206,10 @@ def test_world_from_markers_with_delete(harness):
         [[0, 10, 10]], [[20, 10, 10]])[0]        # the straight line would hit them
     h.wait_world(h.publish('obstacles', MarkerArray,
                            message_from_yaml(EXAMPLES / 'obstacles_delete.yaml', MarkerArray)))
-    assert len(h.node._world[0].obstacles) == 5
+    assert len(h.node.world_spec.obstacles) == 5
     clear = MarkerArray(markers=[Marker(action=Marker.DELETEALL)])
     h.wait_world(h.publish('obstacles', MarkerArray, clear))
-    assert h.node._world[0].obstacles == ()
+    assert h.node.world_spec.obstacles == ()
     _, diag = h.plan([0, 10, 10], [20, 10, 10])
     assert float(diag['length']) == pytest.approx(20.0)
 
@@ -321,8 +321,8 @@ def test_timer_replanning_and_warm_start(harness):
     assert h.client.wait_for('/plan', 1, 10.0)
     first = h.client.messages('/plan', PathMsg)[-1]
     np.testing.assert_allclose(path_points(first)[-1], [20, 8, 0])
-    plans, ticks = h.node.handled_count('plans'), h.node.handled_count('_on_timer')
-    assert h.client.wait_until(lambda: h.node.handled_count('_on_timer') >= ticks + 3)
+    plans, ticks = h.node.handled_count('plans'), h.node.handled_count('on_timer')
+    assert h.client.wait_until(lambda: h.node.handled_count('on_timer') >= ticks + 3)
     assert h.node.handled_count('plans') == plans == 1   # nothing changed: no new plan
     assert len(h.client.received['/plan']) == 1
     goal.pose.position.y = 12.0
@@ -495,15 +495,15 @@ def test_plans_on_a_movingai_map_world_file(harness, tmp_path):
 def test_messages_that_change_nothing_keep_the_world(harness):
     """An empty MarkerArray, deletes of unknown markers, the same cloud again: no new world."""
     h = harness()
-    before = h.node._world
+    before = h.node.world
     for msg in (MarkerArray(), MarkerArray(markers=[Marker(action=Marker.DELETE, id=7)])):
-        h.node._on_markers(msg)
-        assert h.node._world is before and h.node.world_source == 'file'
+        h.node.on_markers(msg)
+        assert h.node.world is before and h.node.world_source == 'file'
     cloud = message_from_yaml(EXAMPLES / 'occupied_cells.yaml', PointCloud2)
-    h.node._on_cloud(cloud)
+    h.node.on_cloud(cloud)
     rev = h.node.world_revision
-    assert rev == before[1] + 1 and h.node.world_source == 'occupied_cells'
-    h.node._on_cloud(cloud)                             # republished, as octomap_server does
+    assert rev == before.revision + 1 and h.node.world_source == 'occupied_cells'
+    h.node.on_cloud(cloud)                             # republished, as octomap_server does
     assert h.node.world_revision == rev
 
 
@@ -512,21 +512,20 @@ def test_a_cloud_changed_far_from_a_route_keeps_its_graph(harness, phase):
     h = harness(world_file='', bounds_max=[40.0, 20.0, 20.0])
     cells = [[10, y, z] for y in range(5, 16) for z in range(5, 16)]      # a wall piece
     cells = (np.array(cells, float) + phase).tolist()
-    h.node._on_cloud(points_to_cloud(cells, 'map'))
+    h.node.on_cloud(points_to_cloud(cells, 'map'))
     path, diag = h.plan([0, 10, 10], [20, 10, 10])
     assert diag['layering'] == 'geodesic' and path.poses
-    spec, revision = h.node._world[0], h.node._world[1]
-    old = h.node._planner_for(spec, revision)
-    keys = set(old._geodesic)
+    old = h.node.planner()
+    keys = old.cached_graphs()
     far, near = [38 + phase, 2 + phase, 2 + phase], [12 + phase, 10 + phase, 10 + phase]
-    h.node._on_cloud(points_to_cloud(cells + [far], 'map'))              # far from the region
-    new = h.node._planner_for(h.node._world[0], h.node._world[1])
-    assert new is not old and keys <= set(new._geodesic)
-    h.node._on_cloud(points_to_cloud(cells + [far, near], 'map'))        # on it
-    newer = h.node._planner_for(h.node._world[0], h.node._world[1])
-    assert not keys & set(newer._geodesic)
+    h.node.on_cloud(points_to_cloud(cells + [far], 'map'))              # far from the region
+    new = h.node.planner()
+    assert new is not old and keys <= new.cached_graphs()
+    h.node.on_cloud(points_to_cloud(cells + [far, near], 'map'))        # on it
+    newer = h.node.planner()
+    assert not keys & newer.cached_graphs()
     path, diag = h.plan([0, 10, 10], [20, 10, 10])
-    assert_free(h.node._world[0], path_points(path))
+    assert_free(h.node.world_spec, path_points(path))
 
 
 def test_plans_on_an_octomap_world_file_with_the_parameters(harness, tmp_path):
@@ -539,12 +538,12 @@ def test_plans_on_an_octomap_world_file_with_the_parameters(harness, tmp_path):
     save_octomap(np.vstack([wall[~hole], corners]), 0.05, bt)
     h = harness(world_file=str(bt), resolution=0.1, robot_radius=0.05)
     path, diag = h.plan([0.3, 0.3, 0.5], [1.7, 0.3, 0.5])
-    spec = h.node._world[0]
+    spec = h.node.world_spec
     assert diag['status'] == 'EXACT' and spec.resolution == 0.1 and spec.robot_radius == 0.05
     assert_free(spec, path_points(path))
     rev = h.node.world_revision                       # a new radius re-reads the file
     assert h.node.set_parameters([Parameter('robot_radius', value=0.3)])[0].successful
-    assert h.node.world_revision == rev + 1 and h.node._world[0].robot_radius == 0.3
+    assert h.node.world_revision == rev + 1 and h.node.world_spec.robot_radius == 0.3
     cut = tmp_path / 'cut.bt'
     cut.write_bytes(bt.read_bytes()[:50])
     res = h.node.set_parameters([Parameter('world_file', value=str(cut))])[0]
@@ -553,17 +552,17 @@ def test_plans_on_an_octomap_world_file_with_the_parameters(harness, tmp_path):
 
 def test_map_and_cloud_parameters_convert_the_last_message_again(harness):
     h = harness(world_file='', bounds_max=[19.0, 19.0, 4.0], map_height=2.0)
-    h.node._on_map(message_from_yaml(EXAMPLES / 'map.yaml', OccupancyGrid))
-    low = h.node._world[0]
+    h.node.on_map(message_from_yaml(EXAMPLES / 'map.yaml', OccupancyGrid))
+    low = h.node.world_spec
     assert h.node.set_parameters([Parameter('map_height', value=3.5)])[0].successful
-    high = h.node._world[0]
+    high = h.node.world_spec
     assert high is not low and h.node.world_source == 'map'
     assert max(o.center[2] + o.size[2] / 2 for o in high.obstacles) == pytest.approx(3.5)
     # a cloud, then a bigger cell size: the same centres, cubes of the new edge
-    h.node._on_cloud(points_to_cloud([[5, 5, 1], [6, 5, 1]], 'map'))
-    assert h.node._world[0].obstacles[0].size == 1.0
+    h.node.on_cloud(points_to_cloud([[5, 5, 1], [6, 5, 1]], 'map'))
+    assert h.node.world_spec.obstacles[0].size == 1.0
     assert h.node.set_parameters([Parameter('cell_size', value=3.0)])[0].successful
-    assert h.node._world[0].obstacles[0].size == 3.0
+    assert h.node.world_spec.obstacles[0].size == 3.0
 
 
 def test_world_file_emptied_at_run_time_means_no_world(harness):
@@ -576,14 +575,14 @@ def test_world_file_emptied_at_run_time_means_no_world(harness):
 
 def test_frame_changes_drop_topic_worlds_and_refuse_an_empty_frame(harness):
     h = harness()                                # the paper world file, frame map
-    h.node._on_cloud(points_to_cloud([[5, 5, 5]], 'map'))
+    h.node.on_cloud(points_to_cloud([[5, 5, 5]], 'map'))
     assert h.node.world_source == 'occupied_cells'
     res = h.node.set_parameters([Parameter('frame_id', value='odom')])[0]
     assert res.successful, res.reason            # the file is not in use: not validated
     assert h.node.world_source == 'none' and h.node.node_cfg.frame_id == 'odom'
     refused = h.node.set_parameters([Parameter('frame_id', value='')])[0]
     assert not refused.successful and 'frame_id' in refused.reason
-    h.node._on_cloud(points_to_cloud([[5, 5, 5]], 'odom'))
+    h.node.on_cloud(points_to_cloud([[5, 5, 5]], 'odom'))
     assert h.node.world_source == 'occupied_cells'
     _, diag = h.plan([0, 10, 0], [20, 8, 0], frame='odom')
     assert diag['status'] == 'EXACT'
@@ -595,7 +594,7 @@ def test_parameters_that_do_not_apply_change_nothing(harness):
     for name, value in (('robot_radius', 3.0), ('resolution', 0.5)):
         assert h.node.set_parameters([Parameter(name, value=value)])[0].successful
         assert h.node.world_revision == rev and h.node.world_source == 'file'
-    assert h.node._world[0].robot_radius == 0.0
+    assert h.node.world_spec.robot_radius == 0.0
 
 
 def test_plans_never_take_the_threads_of_parameters_and_topics(harness):
@@ -626,7 +625,7 @@ def test_plans_never_take_the_threads_of_parameters_and_topics(harness):
     assert client.wait_until(lambda: h.node.world_revision != rev, 20.0)
     assert h.node.world_revision == rev + 1
     assert sum(f.done() for f in futures) <= 1    # both before the plans were through
-    h.node._cancel.set()                          # end the waiting plans quickly
+    h.node.shutdown_plans()                          # end the waiting plans quickly
 
 
 def test_pruned_octomap_leaves_in_a_cloud_fill_their_blocks(harness):
@@ -636,18 +635,18 @@ def test_pruned_octomap_leaves_in_a_cloud_fill_their_blocks(harness):
     leaves = [[12.0, y, z] for y in (4.0, 12.0, 20.0) for z in (4.0, 12.0, 20.0)]
     h.wait_world(h.publish('occupied_cells', PointCloud2,
                            points_to_cloud(leaves + [[2.5, 2.5, 2.5]], 'map')))
-    voxels = h.node._world[0].obstacles[0]
+    voxels = h.node.world_spec.obstacles[0]
     assert len(voxels.centers) == 8 * 21 * 21 + 1   # the cells within a cell of the volume
     sealed, diag = h.plan([0, 10, 10], [20, 10, 10])
     assert not sealed.poses and diag['error_code'] == 'NO_VALID_PATH'
     # read as one cell a point (the old reading), the slab is nine cubes with room around them
     assert h.node.set_parameters([Parameter('cloud_cells', value='uniform')])[0].successful
-    assert len(h.node._world[0].obstacles[0].centers) == 10
+    assert len(h.node.world_spec.obstacles[0].centers) == 10
     path, diag = h.plan([0, 10, 10], [20, 10, 10])
     assert path.poses and diag['world_source'] == 'occupied_cells'
     # octree forced on a cloud with a point that is no leaf centre: refused, world kept
-    h.node._on_cloud(points_to_cloud(leaves + [[3.2, 2.5, 2.5]], 'map'))
-    assert len(h.node._world[0].obstacles[0].centers) == 10
+    h.node.on_cloud(points_to_cloud(leaves + [[3.2, 2.5, 2.5]], 'map'))
+    assert len(h.node.world_spec.obstacles[0].centers) == 10
     res = h.node.set_parameters([Parameter('cloud_cells', value='octree')])[0]
     assert not res.successful and 'not centres of OctoMap leaves' in res.reason
 
@@ -669,18 +668,17 @@ def test_octomap_server_cloud_and_vis_array_give_the_scan_itself(harness, tmp_pa
                 robot_radius=0.05, max_markers_per_array=len(centres) - 1)   # cubes: cells
     for feed in ('cloud', 'markers'):                  # the latest world wins
         if feed == 'cloud':
-            h.node._on_cloud(points_to_cloud(centres, 'map'))
+            h.node.on_cloud(points_to_cloud(centres, 'map'))
         else:
-            h.node._on_markers(markers)
-        spec, revision = h.node._world[0], h.node._world[1]
-        collision = h.node._planner_for(spec, revision).collision
+            h.node.on_markers(markers)
+        collision = h.node.planner().collision
         assert collision.sole_voxel_grid() is not None                 # one bitmap
         assert collision.voxel_grids[0].count == len(cells)            # every cell, once
         path, diag = h.plan([0.3, 0.3, 0.5], [1.7, 0.3, 0.5])
         assert diag['status'] == 'EXACT'
         assert diag['world_source'] == ('occupied_cells' if feed == 'cloud' else 'obstacles')
         pts = path_points(path)
-        assert_free(spec, pts)
+        assert_free(h.node.world_spec, pts)
         crossing = pts[np.argmin(np.abs(pts[:, 0] - 1.0))]
         assert abs(crossing[1] - 1.0) < 0.3                             # through the hole
         lengths.append(float(diag['length']))

@@ -30,7 +30,14 @@ def installed(tmp_path_factory):
     out = subprocess.run([str(VENV_BIN / 'colcon'), 'build', '--base-paths', 'src'], cwd=ws,
                          env=env, capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stdout + out.stderr
-    return ws / 'install' / 'aco_planner'
+    prefix = ws / 'install' / 'aco_planner'
+    # the first start after an install compiles the planner's loops into the install's cache
+    # (about a minute here); done once, so that every test's node starts as a user's does
+    warm = subprocess.run([sys.executable, '-c', 'from aco_planner.core.planner import '
+                           'warm_up; warm_up()'], cwd=ws, env=installed_env(prefix),
+                          capture_output=True, text=True, timeout=600)
+    assert warm.returncode == 0, warm.stdout + warm.stderr
+    return prefix
 
 
 def installed_env(prefix):

@@ -165,27 +165,27 @@ def _node_times(cells, bt=None):
         req.goal.pose.position.x, req.goal.pose.position.y, req.goal.pose.position.z = GOAL
         req.goal.pose.orientation.w = 1.0
         t0 = time.perf_counter()
-        node._on_cloud(first)
+        node.on_cloud(first)
         taken = time.perf_counter() - t0
-        res = node._on_make_plan(req, GetPlan.Response())
+        res = node.make_plan(req, GetPlan.Response())
         answered = time.perf_counter() - t0
         rev = node.world_revision
         t1 = time.perf_counter()
-        node._on_cloud(second)
+        node.on_cloud(second)
         second_taken = time.perf_counter() - t1
         assert node.world_revision == rev + 1
-        res2 = node._on_make_plan(req, GetPlan.Response())
+        res2 = node.make_plan(req, GetPlan.Response())
         replanned = time.perf_counter() - t1
         # a third: a box of cells put in the far corner of the second room, away from the
         # route's region: the cached graph is kept
         corner = (_box_surface(np.array([246, 4, 1]), np.array([252, 10, 8])) + 0.5) * CELL
         third = points_to_cloud(np.vstack([moved_furniture(cells), corner]), 'map')
         t2 = time.perf_counter()
-        node._on_cloud(third)
+        node.on_cloud(third)
         third_taken = time.perf_counter() - t2
-        res3 = node._on_make_plan(req, GetPlan.Response())
+        res3 = node.make_plan(req, GetPlan.Response())
         third_answered = time.perf_counter() - t2
-        kept = len(node._planner[1]._geodesic)
+        kept = node.planner().cached_graph_count
         node.flush()
         node.destroy_node()
         out = {'first_cloud_taken_s': taken, 'first_answer_s': answered,
@@ -206,13 +206,13 @@ def _octomap_server_times(ctx, bt, req):
     from ..ros.conversions import path_points, points_to_cloud
     centres, per_size, markers = octomap_server_messages(bt)
     out = {'octomap_leaves': {f'{size:g}': n for size, n in per_size.items()}}
-    for name, feed in (('cloud', lambda node: node._on_cloud(points_to_cloud(centres, 'map'))),
-                       ('markers', lambda node: node._on_markers(markers))):
+    for name, feed in (('cloud', lambda node: node.on_cloud(points_to_cloud(centres, 'map'))),
+                       ('markers', lambda node: node.on_markers(markers))):
         node = _topic_node(ctx)
         t0 = time.perf_counter()
         feed(node)
         taken = time.perf_counter() - t0
-        res = node._on_make_plan(req, GetPlan.Response())
+        res = node.make_plan(req, GetPlan.Response())
         answered = time.perf_counter() - t0
         pts = path_points(res.plan) if res.plan.poses else np.zeros((0, 3))
         out[f'octomap_{name}_taken_s'] = taken

@@ -275,23 +275,24 @@ def _expect_grid(node, msg):
 
 def check_message(node, kind, msg):
     """Feed one message to the node; assert the world changes exactly when it should."""
-    callback, expect = {'point_cloud': (node._on_cloud, _expect_cloud),
-                        'marker_array': (node._on_markers, _expect_markers),
-                        'occupancy_grid': (node._on_map, _expect_grid)}[kind]
+    callback, expect = {'point_cloud': (node.on_cloud, _expect_cloud),
+                        'marker_array': (node.on_markers, _expect_markers),
+                        'occupancy_grid': (node.on_map, _expect_grid)}[kind]
     errors = node.internal_errors
-    before = node._world
-    topics, markers = dict(node._topic_obstacles), dict(node._marker_obstacles)
+    before = node.world
+    inputs = node.world_inputs
+    topics, markers = dict(inputs.topic_obstacles), dict(inputs.marker_obstacles)
     accepted = expect(node, msg)
     callback(msg)
     assert node.internal_errors == errors, 'an exception escaped to the callback guard'
     if accepted:
-        if node._world is before:
+        if node.world is before:
             # a message equal to what the world holds (or deletes of nothing) changes nothing
-            assert node._topic_obstacles == topics and node._marker_obstacles == markers
+            assert inputs.topic_obstacles == topics and inputs.marker_obstacles == markers
             return 'accepted, no change'
-        assert node._world[1] == before[1] + 1
+        assert node.world_revision == before.revision + 1
         return 'accepted'
-    assert node._world is before, 'a rejected message changed the world'
+    assert node.world is before, 'a rejected message changed the world'
     return 'rejected'
 
 
@@ -327,7 +328,7 @@ def check_request(node, req, margin=None):
     from nav_msgs.srv import GetPlan
     errors = node.internal_errors
     t0 = time.perf_counter()
-    res = node._on_make_plan(req, GetPlan.Response())
+    res = node.make_plan(req, GetPlan.Response())
     elapsed = time.perf_counter() - t0
     assert res is not None and res.plan.header.frame_id == node.node_cfg.frame_id
     if margin is not None:
@@ -376,12 +377,13 @@ _param = st.one_of(st.tuples(st.sampled_from(_names), _param_value),
 def check_parameter(node, name, value):
     """Set one parameter; accepted iff the schema accepts it, else the old value stays."""
     from rclpy.parameter import Parameter
-    from ..ros.node import _coerce
+    from ..ros.node import STARTUP_ONLY
+    from ..ros.parameters import coerce as _coerce
     try:
         param = Parameter(name, value=value)
     except Exception:  # noqa: BLE001 - a value rclpy itself cannot carry is not a case
         return 'not a ROS value'
-    cls, default = node._names[name]
+    cls, default = node.parameters.names[name]
     old_value = node.get_parameter(name).value
     old_cfg = (node.planner_cfg, node.node_cfg)
     errors = node.internal_errors
@@ -401,7 +403,7 @@ def check_parameter(node, name, value):
     assert (node.planner_cfg, node.node_cfg) == old_cfg
     # the schema accepts, yet refused: the world file could not be (re)loaded, or a
     # startup-only parameter
-    assert not schema_ok or name in ('world_file', 'frame_id', 'preset'), \
+    assert not schema_ok or name in ('world_file', 'frame_id') + STARTUP_ONLY, \
         (name, value, result.reason)
     return 'refused'
 

@@ -5,7 +5,7 @@ Importing the node (numba, FCL, the message packages) and compiling its loops ta
 A SIGINT or SIGTERM in that time (a Ctrl-C, ``docker stop``, launch's escalation) would end
 the process with a traceback or by the signal itself; here it ends the start cleanly with
 exit code 0.  Once rclpy is initialised its own handlers take over, and
-:func:`aco_planner.ros.node.main` turns every later signal into a clean shutdown.
+:func:`aco_planner.ros.main.main` turns every later signal into a clean shutdown.
 """
 
 import signal
@@ -24,7 +24,7 @@ def main(args=None) -> int:
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, _stop_starting)
     try:
-        from .node import main as node_main
+        from .main import main as node_main
     except SystemExit:
         return 0
     return node_main(args)

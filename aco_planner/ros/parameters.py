@@ -1,0 +1,148 @@
+"""
+The node's parameters: declared from the one schema, coerced, validated apart from applying.
+
+As Nav2's ParameterHandler does, a change is first validated into new configurations
+(:meth:`ParameterHandler.validate`), and only a change that is valid as a whole is applied by
+the node; a refused change leaves every value as it was.
+"""
+
+from dataclasses import dataclass, fields
+from typing import FrozenSet
+
+import numpy as np
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+import rclpy
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+
+from ..core.params import NodeConfig, PlannerConfig, PRESETS, schema
+
+
+def descriptor(name, default, description, meta) -> ParameterDescriptor:
+    """Return the ROS descriptor of one schema entry (its range or choices as constraints)."""
+    d = ParameterDescriptor(name=name, description=description, dynamic_typing=True)
+    lo, hi = meta.get('lo'), meta.get('hi')
+    if meta.get('choices'):
+        d.additional_constraints = f'one of {list(meta["choices"])}'
+    elif lo is not None or hi is not None:
+        d.additional_constraints = (f'{"(" if meta.get("lo_open") else "["}'
+                                    f'{lo if lo is not None else "-inf"}, '
+                                    f'{hi if hi is not None else "inf"}'
+                                    f'{")" if meta.get("hi_open") else "]"}')
+        if lo is not None and hi is not None and not isinstance(default, bool):
+            if isinstance(default, int):
+                d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
+            else:
+                d.floating_point_range = [FloatingPointRange(from_value=float(lo),
+                                                             to_value=float(hi), step=0.0)]
+    return d
+
+
+def ros_value(default):
+    """Return a schema value as ROS carries it (tuples as lists)."""
+    return list(default) if isinstance(default, tuple) else default
+
+
+def coerce(default, value):
+    """Map a ROS parameter value onto the schema's type (an int is taken for a double)."""
+    if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    if isinstance(default, tuple) and isinstance(value, (list, tuple, np.ndarray)):
+        return tuple(float(v) if isinstance(v, (int, float)) and not isinstance(v, bool)
+                     else v for v in value)
+    return value
+
+
+class ParameterRefused(Exception):
+    """A parameter change that is not valid; its message is the reason given to the caller."""
+
+
+@dataclass(frozen=True)
+class ParameterChange:
+    """A validated change: the configurations it makes and the names whose value changes."""
+
+    planner_cfg: PlannerConfig
+    node_cfg: NodeConfig
+    changed: FrozenSet[str]
+
+
+class ParameterHandler:
+    """
+    Declares every schema parameter on a node and turns changes into configurations.
+
+    ``names`` maps each parameter to ``(config class, default)``.
+    """
+
+    def __init__(self, node):
+        self.node = node
+        self.names = {}
+        for cls in (PlannerConfig, NodeConfig):
+            for name, default, description, meta in schema(cls):
+                desc = descriptor(name, default, description, meta)
+                try:
+                    node.declare_parameter(name, ros_value(default), desc)
+                except (InvalidParameterValueException, InvalidParameterTypeException) as exc:
+                    # a bad value from the command line or a parameters file: keep the default
+                    node.get_logger().error(f'parameter {name}: {exc}; using the default '
+                                            f'{ros_value(default)!r}')
+                    node.declare_parameter(name, ros_value(default), desc, ignore_override=True)
+                self.names[name] = (cls, default)
+
+    def initial_configs(self):
+        """
+        Return ``(PlannerConfig, NodeConfig)`` of the declared values, the preset applied.
+
+        The preset's values give way to parameters set explicitly; an invalid value is logged
+        and replaced by its default, keeping every valid one.
+        """
+        node = self.node
+        values = {name: coerce(default, node.get_parameter(name).value)
+                  for name, (_, default) in self.names.items()}
+        if values['preset'] in PRESETS:
+            explicit = set(getattr(node, '_parameter_overrides', {}) or {})
+            preset = {k: v for k, v in PRESETS[values['preset']].items() if k not in explicit}
+            values.update(preset)
+            node.set_parameters([rclpy.parameter.Parameter(k, value=ros_value(v))
+                                 for k, v in preset.items()])
+        configs = []
+        for cls in (PlannerConfig, NodeConfig):
+            own = {f.name: values[f.name] for f in fields(cls)}
+            try:
+                configs.append(cls(**own))
+            except ValueError:
+                good = {}
+                for name, value in own.items():
+                    try:
+                        cls(**{**good, name: value})
+                        good[name] = value
+                    except ValueError as exc:
+                        node.get_logger().error(f'parameter {name}: {exc}; using the default '
+                                                f'{ros_value(self.names[name][1])!r}')
+                        node.set_parameters([rclpy.parameter.Parameter(
+                            name, value=ros_value(self.names[name][1]))])
+                configs.append(cls(**good))
+        return configs
+
+    def validate(self, params, planner_cfg: PlannerConfig,
+                 node_cfg: NodeConfig) -> ParameterChange:
+        """
+        Return the configurations that ``params`` make from the current ones.
+
+        Raises :class:`ParameterRefused` when a value is invalid or the change applies at
+        startup only (``preset``).  Names outside the schema are ignored.
+        """
+        changes = {p.name: coerce(self.names[p.name][1], p.value) for p in params
+                   if p.name in self.names}
+        if 'preset' in changes and changes['preset'] != node_cfg.preset:
+            raise ParameterRefused('preset applies at startup only; set the planner '
+                                   'parameters themselves')
+        try:
+            pcfg = planner_cfg.replace(**{k: v for k, v in changes.items()
+                                          if self.names[k][0] is PlannerConfig})
+            ncfg = node_cfg.replace(**{k: v for k, v in changes.items()
+                                       if self.names[k][0] is NodeConfig})
+        except (ValueError, TypeError) as exc:
+            raise ParameterRefused(str(exc)) from None
+        changed = frozenset(k for k, v in changes.items()
+                            if v != getattr(node_cfg if self.names[k][0] is NodeConfig
+                                            else planner_cfg, k))
+        return ParameterChange(pcfg, ncfg, changed)

@@ -1,0 +1,365 @@
+"""
+The world a node plans on: a world file or the last world message, and its revisions.
+
+:class:`WorldInputs` keeps the world in use as an immutable :class:`WorldSnapshot` (a plan in
+progress keeps the one it started with), the last message of each world topic (to convert
+again when a parameter that its conversion reads changes), the rules of what a parameter
+change does to the world (:meth:`WorldInputs.world_action`), and the lattice difference
+between two voxel worlds, which lets the next planner keep the graphs that no changed cell
+touches.  It needs no node: a logger and a function returning the current configurations.
+"""
+
+from dataclasses import dataclass
+import threading
+from typing import Callable, Optional, Tuple
+
+import numpy as np
+
+from . import conversions as conv
+from ..core.mapfiles import occupied_cells
+from ..core.params import NodeConfig, PlannerConfig
+from ..core.planner import Planner
+from ..core.world import Voxels, world_file_path, WorldError, WorldSpec
+from ..core.worldfiles import load_world
+
+# parameters whose change rebuilds the world from its source
+WORLD_PARAMS = frozenset({'frame_id', 'world_file', 'bounds_min', 'bounds_max', 'resolution',
+                          'robot_radius', 'cell_size', 'cloud_cells', 'map_height',
+                          'map_occupied_threshold', 'map_unknown_is_occupied',
+                          'max_grid_points', 'octomap_unknown_is_occupied'})
+# the parameters that each conversion reads (a change converts the last message again)
+CLOUD_PARAMS = frozenset({'cell_size', 'cloud_cells', 'resolution', 'bounds_min',
+                          'bounds_max', 'robot_radius'})
+MAP_PARAMS = frozenset({'map_height', 'map_occupied_threshold', 'map_unknown_is_occupied'})
+SPEC_PARAMS = frozenset({'bounds_min', 'bounds_max', 'resolution', 'robot_radius'})
+OCTOMAP_PARAMS = frozenset({'resolution', 'robot_radius', 'octomap_unknown_is_occupied'})
+
+
+@dataclass(frozen=True)
+class WorldSnapshot:
+    """The world in use: its spec, revision, source (file or a topic) and message stamp."""
+
+    spec: WorldSpec
+    revision: int
+    source: str
+    stamp: str = ''
+
+
+@dataclass(frozen=True)
+class WorldDelta:
+    """The cells in which revision ``revision`` differs from the world of ``previous``."""
+
+    revision: int
+    previous: Planner
+    changed: np.ndarray
+    cell: float
+
+
+@dataclass(frozen=True)
+class CachedPlanner:
+    """The planner built for one world revision."""
+
+    revision: int
+    planner: Planner
+
+
+def changed_cells(before, after):
+    """Return the centres of the cells in one of two voxel worlds but not both, or None."""
+    if not before or not after or len(before) != 1 or len(after) != 1:
+        return None
+    a, b = before[0], after[0]
+    if a.size != b.size or not len(a.centers) or not len(b.centers):
+        return None
+    size = a.size
+    # the lattice of the first world (centres at phase + k size: an OctoMap's are half-offset)
+    phase = a.centers[0] - size * np.round(a.centers[0] / size)
+    ka, kb = lattice_keys(a.centers, phase, size), lattice_keys(b.centers, phase, size)
+    if ka is None or kb is None:
+        return None
+    # each cell as one integer (its index in the box of both worlds): a sort, not a row compare
+    lo = np.minimum(ka.min(axis=0), kb.min(axis=0))
+    dims = np.maximum(ka.max(axis=0), kb.max(axis=0)) - lo + 1
+    if float(np.prod(dims.astype(float))) >= 2.0 ** 62:
+        return None
+    ia = np.ravel_multi_index(tuple((ka - lo).T), tuple(dims))
+    ib = np.ravel_multi_index(tuple((kb - lo).T), tuple(dims))
+    total = int(np.prod(dims))
+    if total <= 64 * (len(ia) + len(ib)) + 1_000_000:      # a bitmap of the box: no sort
+        marks = np.zeros(total, dtype=np.uint8)
+        marks[ia] = 1
+        marks[ib] |= 2
+        diff = np.flatnonzero((marks == 1) | (marks == 2))
+    else:
+        diff = np.setxor1d(ia, ib)
+    k = np.stack(np.unravel_index(diff, tuple(dims)), axis=1) + lo
+    return k * size + phase
+
+
+def lattice_keys(centers, phase, size):
+    """Return the lattice indices of cell centres at phase + k size, or None if off it."""
+    q = (np.asarray(centers, dtype=float) - phase) / size
+    k = np.rint(q)
+    if np.max(np.abs(q - k)) > 1e-3:
+        return None
+    return k.astype(np.int64)
+
+
+class WorldInputs:
+    """
+    The world in use and the inputs it comes from.
+
+    ``configs()`` returns the current ``(PlannerConfig, NodeConfig)``; ``on_world(snapshot)``
+    is called after every new world (the node publishes its markers).  World changes come
+    from one thread at a time (the node's world callback group); readers take ``snapshot``,
+    which is replaced, never changed.
+    """
+
+    def __init__(self, logger, configs: Callable[[], Tuple[PlannerConfig, NodeConfig]],
+                 on_world: Optional[Callable[[WorldSnapshot], None]] = None):
+        self.log = logger
+        self.configs = configs
+        self.on_world = on_world
+        self.lock = threading.Lock()
+        self.snapshot: Optional[WorldSnapshot] = None
+        self.revision = 0
+        self.topic_obstacles = {}                 # source -> obstacle list of that topic
+        self.topic_msgs = {}                      # source -> its last message, to convert again
+        self.topic_stamps = {}                    # source -> header stamp of its message
+        self.marker_obstacles = {}                # (ns, id) -> obstacles
+        self._planner: Optional[CachedPlanner] = None
+        self._delta: Optional[WorldDelta] = None
+
+    @property
+    def source(self) -> str:
+        """Return where the world in use came from (file, occupied_cells, obstacles, map)."""
+        s = self.snapshot
+        return 'none' if s is None else s.source
+
+    # ------------------------------------------------------------------ worlds
+    def load_world_file(self, ncfg: NodeConfig) -> WorldSpec:
+        """Read ``ncfg.world_file`` (WorldError names the file and field when it is bad)."""
+        path = world_file_path(ncfg.world_file)
+        if path.suffix.lower() in ('.bt', '.ot'):
+            # an OctoMap holds cells, not a plan's settings: those come from the parameters
+            spec = load_world(path, resolution=ncfg.resolution, robot_radius=ncfg.robot_radius,
+                              unknown_is_occupied=ncfg.octomap_unknown_is_occupied)
+        else:
+            spec = load_world(path)
+        if spec.frame_id != ncfg.frame_id:
+            raise WorldError(f"{path}: field 'frame_id': {spec.frame_id!r} is not the "
+                             f"node's frame_id {ncfg.frame_id!r}")
+        return spec
+
+    def set_world(self, spec: WorldSpec, source: str, stamp: str = '', changed=None):
+        """Use ``spec`` from ``source``; a file world's planner is built at once."""
+        pcfg, _ = self.configs()
+        planner = None
+        if source == 'file':
+            # loaded once: build the collision world and Allowed sets now, not on the first
+            # request (topic worlds, which may change often, are built on their first plan)
+            try:
+                planner = Planner(spec, pcfg)
+            except ValueError as exc:
+                self.log.error(f'world from {spec.source} unusable: {exc}')
+        with self.lock:
+            self.revision += 1
+            snapshot = WorldSnapshot(spec, self.revision, source, stamp)
+            # cells that differ from the previous world: its planner's unaffected graphs are
+            # taken over by the next one (see planner_for)
+            previous = self._planner
+            self._delta = (None if changed is None or previous is None else
+                           WorldDelta(self.revision, previous.planner, changed,
+                                      spec.obstacles[0].size))
+            if planner is not None:
+                self._planner = CachedPlanner(self.revision, planner)
+            self.snapshot = snapshot
+        self.log.info(f'world revision {snapshot.revision} from {source}: '
+                      f'{len(spec.obstacles)} obstacle entries')
+        if self.on_world is not None:
+            self.on_world(snapshot)
+        return snapshot
+
+    def replace_world(self, spec: Optional[WorldSpec]):
+        """Use the file world ``spec``, or no world (None): plans answer 'no world'."""
+        if spec is not None:
+            return self.set_world(spec, 'file')
+        with self.lock:
+            self.revision += 1
+            self.snapshot = None
+            self._planner = None
+            self._delta = None
+        self.log.info(f'world revision {self.revision}: no world until a world topic '
+                      'delivers one')
+        return None
+
+    def clear(self):
+        """Drop the world, the topics' last messages and the planner (a node's cleanup)."""
+        self.topic_obstacles.clear()
+        self.topic_msgs.clear()
+        self.topic_stamps.clear()
+        self.marker_obstacles = {}
+        self.replace_world(None)
+
+    def drop_planner(self):
+        """Forget the planner built for the world in use (it is built again on the next plan)."""
+        with self.lock:
+            self._planner = None
+
+    def planner_for(self, snapshot: WorldSnapshot) -> Planner:
+        """Return the planner of ``snapshot``, built on first use (keeping unaffected graphs)."""
+        cached = self._planner
+        if cached is not None and cached.revision == snapshot.revision:
+            return cached.planner
+        pcfg, _ = self.configs()
+        planner = Planner(snapshot.spec, pcfg, precompute=False)
+        delta = self._delta
+        if delta is not None and delta.revision == snapshot.revision:
+            kept = planner.adopt(delta.previous, delta.changed, cell=delta.cell)
+            self.log.debug(f'world revision {snapshot.revision}: {len(delta.changed)} cells '
+                           f'changed, {kept} cached graph(s) kept')
+        self._planner = CachedPlanner(snapshot.revision, planner)
+        return planner
+
+    # ------------------------------------------------------------------ topics
+    def topic_spec(self, obstacles, ncfg: NodeConfig) -> WorldSpec:
+        """Return the world of a topic's obstacles in the node's volume and settings."""
+        return WorldSpec(bounds_min=ncfg.bounds_min, bounds_max=ncfg.bounds_max,
+                         resolution=ncfg.resolution, robot_radius=ncfg.robot_radius,
+                         frame_id=ncfg.frame_id, obstacles=tuple(obstacles), source='topics')
+
+    def rebuild_topic_world(self, source, stamp=None, changed=None):
+        """Build the world of ``source`` from its obstacles with the current settings."""
+        if stamp is not None:
+            self.topic_stamps[source] = stamp
+        _, ncfg = self.configs()
+        return self.set_world(self.topic_spec(self.topic_obstacles.get(source, []), ncfg),
+                              source, self.topic_stamps.get(source, ''), changed)
+
+    def cloud_obstacles(self, msg, ncfg: NodeConfig):
+        """Convert an occupied_cells cloud with the settings ``ncfg`` (ConversionError)."""
+        if msg.header.frame_id != ncfg.frame_id:
+            raise conv.FrameError(f'frame {msg.header.frame_id!r} is not {ncfg.frame_id!r}')
+        pts = conv.cloud_to_points(msg, ncfg.max_points_per_cloud)
+        size = ncfg.cell_size or ncfg.resolution
+        try:
+            pts, pruned = occupied_cells(pts, size, ncfg.cloud_cells, ncfg.max_points_per_cloud)
+        except ValueError as exc:
+            raise conv.ConversionError(f'cloud_cells {ncfg.cloud_cells}: {exc}') from None
+        if pruned:
+            self.log.debug(f'occupied_cells: {pruned} pruned OctoMap leaves expanded to their '
+                           'cells')
+        lo = np.asarray(ncfg.bounds_min) - size - ncfg.robot_radius
+        hi = np.asarray(ncfg.bounds_max) + size + ncfg.robot_radius
+        inside = np.all((pts >= lo) & (pts <= hi), axis=1)
+        if not inside.all():
+            self.log.info(f'occupied_cells: {int((~inside).sum())} points outside the planning '
+                          'volume ignored')
+        return [Voxels(centers=pts[inside], size=float(size))] if inside.any() else []
+
+    @staticmethod
+    def map_obstacles(msg, ncfg: NodeConfig):
+        """Convert a map with the settings ``ncfg`` (ConversionError)."""
+        return conv.grid_to_obstacles(msg, ncfg.frame_id, ncfg.map_height,
+                                      ncfg.map_occupied_threshold, ncfg.map_unknown_is_occupied)
+
+    def take_topic_world(self, source, msg, obstacles, stamp):
+        """Use a converted world message, unless it equals the world in use."""
+        previous = self.topic_obstacles.get(source)
+        self.topic_msgs[source] = msg
+        if self.source == source and previous == obstacles:
+            self.log.debug(f'{source}: the same world again, unchanged')
+            return
+        self.topic_obstacles[source] = obstacles
+        changed = changed_cells(previous, obstacles) if self.source == source else None
+        self.rebuild_topic_world(source, stamp, changed)
+
+    def take_markers(self, msg, ops, stamp):
+        """Apply a MarkerArray's operations (ADD, DELETE, DELETEALL) to the marker world."""
+        state = dict(self.marker_obstacles)
+        for op in ops:
+            if op[0] == 'deleteall':
+                state.clear()
+            elif op[0] == 'delete':
+                if state.pop(op[1], None) is None:
+                    self.log.debug(f'obstacles: DELETE of unknown marker {op[1]}')
+            else:
+                state[op[1]] = op[2]
+        if state == self.marker_obstacles and (self.source == 'obstacles' or not state):
+            # empty, or deletes of markers that do not exist, or the same markers again
+            self.log.debug('obstacles: no change, world unchanged')
+            return
+        self.marker_obstacles = state
+        self.topic_msgs['obstacles'] = msg
+        self.topic_obstacles['obstacles'] = [o for obs in state.values() for o in obs]
+        self.rebuild_topic_world('obstacles', stamp)
+
+    # ------------------------------------------------------------------ parameter changes
+    def world_action(self, changed, old: NodeConfig, new: NodeConfig) -> Callable[[], None]:
+        """
+        Decide what a parameter change does to the world; return it as a function to run.
+
+        Validates against the source in use only, and raises (WorldError, ConversionError)
+        to refuse the change.  A change that does not apply to the world in use is a warning
+        that names the source whose values win, and changes nothing.  The function runs
+        once the node uses the new configurations.
+        """
+        source = self.source
+        if 'frame_id' in changed:
+            return self._frame_action(source, old, new)
+        if 'world_file' in changed:
+            if source not in ('file', 'none'):
+                self.log.info(f'world_file {new.world_file!r} set; the world from {source} '
+                              'stays in use until the file is loaded')
+            if not new.world_file:
+                return _nothing if source != 'file' else (lambda: self.replace_world(None))
+            spec = self.load_world_file(new)
+            return lambda: self.set_world(spec, 'file')
+        world_params = changed & WORLD_PARAMS - {'max_grid_points'}
+        if not world_params or source == 'none':
+            return _nothing
+        if source == 'file':
+            name = str(world_file_path(new.world_file))
+            octomap = name.lower().endswith(('.bt', '.ot'))
+            if octomap and world_params & OCTOMAP_PARAMS:
+                spec = self.load_world_file(new)
+                return lambda: self.set_world(spec, 'file')
+            self.log.warning(
+                f'{", ".join(sorted(world_params))}: the world in use comes from the file '
+                f'{name}, whose own values win; the parameter applies to topic worlds'
+                + (' and OctoMap files' if not octomap else ''))
+            return _nothing
+        # a topic world: convert its last message again with the new settings, then rebuild
+        msg = self.topic_msgs.get(source)
+        if source == 'occupied_cells' and msg is not None and world_params & CLOUD_PARAMS:
+            obstacles = self.cloud_obstacles(msg, new)
+        elif source == 'map' and msg is not None and world_params & MAP_PARAMS:
+            obstacles = self.map_obstacles(msg, new)
+        else:
+            obstacles = None
+        if obstacles is None and not world_params & SPEC_PARAMS:
+            return _nothing
+
+        def rebuild():
+            if obstacles is not None:
+                self.topic_obstacles[source] = obstacles
+            self.rebuild_topic_world(source)
+        return rebuild
+
+    def _frame_action(self, source, old: NodeConfig, new: NodeConfig):
+        # topic worlds arrived in the old frame: they are dropped, not reinterpreted
+        if source not in ('file', 'none') or self.topic_msgs:
+            self.log.warning(f'frame_id {old.frame_id!r} -> {new.frame_id!r}: the world from '
+                             f'{source} is in the old frame and is dropped')
+        spec = (self.load_world_file(new) if new.world_file and source in ('file', 'none')
+                else None)
+
+        def new_frame():
+            self.topic_obstacles.clear()
+            self.topic_msgs.clear()
+            self.marker_obstacles = {}
+            self.replace_world(spec)
+        return new_frame
+
+
+def _nothing():
+    """Leave the world as it is (a parameter change that does not touch it)."""
