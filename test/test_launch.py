@@ -27,7 +27,7 @@ def test_launch_file_starts_the_installed_node_with_real_parameters():
     assert root.tag == 'launch'
     args = {a.get('name'): a.get('default') for a in root.findall('arg')}
     assert {'params_file', 'world_file'} <= set(args)
-    nodes = [n for n in root.findall('node') if n.get('pkg') == 'aco_planner']
+    nodes = [n for n in root.iter('node') if n.get('pkg') == 'aco_planner']
     assert {n.get('exec') for n in nodes} <= set(console_scripts())
     assert {n.get('name') for n in nodes} == {'aco_planner'}
     node = nodes[-1]
@@ -70,14 +70,21 @@ def would_run(**given):
     values = {a.get('name'): a.get('default') for a in root.findall('arg')}
     values.update(given)
     started = []
-    for n in root.findall('node'):
-        cond = n.get('if')
-        if cond is not None and _evaluate(cond, values) not in ('true', '1'):
-            continue
-        params = {p.get('name'): _evaluate(p.get('value'), values) for p in n.findall('param')
-                  if p.get('name')}
-        started.append((n.get('pkg'), params,
-                        any(p.get('from') for p in n.findall('param'))))
+
+    def holds(element):
+        cond = element.get('if')
+        return cond is None or _evaluate(cond, values) in ('true', '1')
+
+    def visit(parent):
+        for e in parent:
+            if e.tag == 'group' and holds(e):
+                visit(e)
+            elif e.tag == 'node' and holds(e):
+                params = {p.get('name'): _evaluate(p.get('value'), values)
+                          for p in e.findall('param') if p.get('name')}
+                started.append((e.get('pkg'), params,
+                                any(p.get('from') for p in e.findall('param'))))
+    visit(root)
     return started
 
 
@@ -89,14 +96,17 @@ def would_run(**given):
     ({'params_file': '/tmp/my.yaml', 'world_file': '/maps/Complex.3dmap'},
      '/maps/Complex.3dmap'),
 ])
+@pytest.mark.parametrize('managed', [None, 'true', 'false'])
 @pytest.mark.parametrize('rviz', ['false', 'true'])
-def test_what_the_launch_file_runs(given, world, rviz):
-    started = would_run(rviz=rviz, **given)
+def test_what_the_launch_file_runs(given, world, rviz, managed):
+    extra = {} if managed is None else {'managed': managed}
+    started = would_run(rviz=rviz, **given, **extra)
     planners = [s for s in started if s[0] == 'aco_planner']
     assert len(planners) == 1                        # exactly one planner node
     _, params, from_file = planners[0]
     assert from_file
     assert params.get('world_file') == world          # set only when the argument is given
+    assert params.get('managed') == managed           # the same for managed
     # RViz, when asked for, comes first: without rviz2 the launch stops before the planner
     assert [s[0] for s in started] == (['rviz2', 'aco_planner'] if rviz == 'true'
                                        else ['aco_planner'])

@@ -100,8 +100,9 @@ def main(args=None) -> int:
         if node is not None:
             node.shutdown_plans()                   # cancel: a running plan ends at once
             if executor is not None:
-                executor.shutdown(timeout_sec=2.0)  # join the callbacks
-            node.destroy_node()                     # then destroy
+                executor.shutdown(timeout_sec=2.0)  # no new callbacks
+            node.plans.wait_idle(3.0)               # the running ones end (rclpy does not
+            node.destroy_node()                     # wait for them), then destroy
         rclpy.try_shutdown()
     return 0
 

@@ -14,6 +14,7 @@ from concurrent.futures import ThreadPoolExecutor
 import math
 import queue
 import threading
+import time
 import warnings
 
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -108,6 +109,7 @@ class PlanService:
         self.cancel = threading.Event()            # set at shutdown: running plans stop
         self._queue_cond = threading.Condition()
         self._pending = 0
+        self._in_flight = 0                        # requests taken and not answered yet
         self._planning = ThreadPoolExecutor(max_workers=1, thread_name_prefix='aco_plan')
         self._after_answer = {}
         self._last_pheromone = None                # (revision, array) for warm starts
@@ -162,6 +164,8 @@ class PlanService:
 
     async def serve(self, request, response):
         """Serve ``~/make_plan``; a request that must wait does so without an executor thread."""
+        with self._queue_cond:
+            self._in_flight += 1                   # until its answer is sent (_answer_sent)
         if not self._admit():
             response.plan = self.empty_path()
             return response
@@ -203,6 +207,24 @@ class PlanService:
         """Hand the publications that follow an answer to the publisher thread."""
         for job in self._after_answer.pop(id(response), ()):
             self.outbox.put(job)
+        with self._queue_cond:
+            self._in_flight -= 1
+            self._queue_cond.notify_all()
+
+    def wait_idle(self, timeout=5.0) -> bool:
+        """
+        Wait until no plan runs and every request taken has been answered; return whether.
+
+        The executor's own shutdown does not wait for running callbacks: the node waits
+        here before it is destroyed, so that no callback outlives the node's handles.
+        """
+        deadline = time.monotonic() + timeout
+        if not self.lock.acquire(timeout=max(timeout, 0.0)):
+            return False
+        self.lock.release()
+        with self._queue_cond:
+            return self._queue_cond.wait_for(lambda: self._in_flight <= 0,
+                                             max(deadline - time.monotonic(), 0.0))
 
     def _guarded_plan(self, request, after=None) -> Path:
         """Plan one request under the plan lock; any failure is an answer, never a crash."""
