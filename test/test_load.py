@@ -115,7 +115,7 @@ def test_node_refuses_over_the_caps():
 
 def test_big_voxel_worlds_are_drawn_in_coarser_cubes_that_cover_them():
     from aco_planner.core.world import Voxels, WorldSpec
-    from aco_planner.ros.conversions import display_cubes, obstacle_markers
+    from aco_planner.ros.markers import display_cubes, obstacle_markers
     rng = np.random.default_rng(2)
     cells = (np.unique(rng.integers(0, 60, (5000, 3)), axis=0) + 0.5) * 0.05
     centres, edge = display_cubes(cells, 0.05, 600)

@@ -10,8 +10,10 @@ import warnings
 from aco_planner.core.collision import CollisionWorld
 from aco_planner.core.world import Box, Cylinder, Sphere, Voxels, WorldSpec
 from aco_planner.core.worldfiles import load_world
-from aco_planner.ros.conversions import message_from_yaml, path_points, points_to_cloud
-from aco_planner.ros.node import AcoPlannerNode, retrying_send
+from aco_planner.ros.conversions import path_points, points_to_cloud
+from aco_planner.ros.msg_yaml import message_from_yaml
+from aco_planner.ros.node import AcoPlannerNode
+from aco_planner.ros.resend import retrying_send
 from aco_planner.ros.ros_client import diag_values, PlanClient
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped

@@ -14,12 +14,11 @@ from geometry_msgs.msg import Point, PoseStamped
 from nav_msgs.msg import Path
 import numpy as np
 from sensor_msgs.msg import PointCloud2, PointField
-from std_msgs.msg import ColorRGBA, Float64MultiArray
+from std_msgs.msg import Float64MultiArray
 from visualization_msgs.msg import Marker, MarkerArray
-import yaml
 
 from ..core.collision import rpy_to_matrix
-from ..core.world import Box, Cylinder, Sphere, Terrain, Voxels
+from ..core.world import Box, Cylinder, Sphere, Voxels
 
 
 class ConversionError(ValueError):
@@ -68,6 +67,21 @@ def point_of(msg_point):
     p = np.array([msg_point.x, msg_point.y, msg_point.z], dtype=float)
     if not np.all(np.isfinite(p)):
         raise PositionError(f'position has a non-finite component {p.tolist()}')
+    return p
+
+
+def pose_position(msg, frame_id: str, orientation: bool) -> np.ndarray:
+    """
+    Return a PoseStamped's position; FrameError, PositionError or OrientationError.
+
+    An empty frame is taken as ``frame_id``; ``orientation``: the quaternion must be one.
+    """
+    frame = msg.header.frame_id
+    if frame not in ('', frame_id):
+        raise FrameError(f'frame {frame!r} is not {frame_id!r}')
+    p = point_of(msg.pose.position)
+    if orientation:
+        quaternion_to_rpy(msg.pose.orientation)
     return p
 
 
@@ -347,193 +361,3 @@ def convergence_msg(history) -> Float64MultiArray:
     msg = Float64MultiArray()
     msg.data = [float(v) if math.isfinite(v) else float('nan') for v in history]
     return msg
-
-
-def _marker(ns, mid, mtype, frame_id, stamp, rgba):
-    m = Marker()
-    m.header.frame_id = frame_id
-    m.header.stamp = stamp
-    m.ns, m.id, m.type, m.action = ns, mid, mtype, Marker.ADD
-    m.pose.orientation.w = 1.0
-    m.color = ColorRGBA(r=rgba[0], g=rgba[1], b=rgba[2], a=rgba[3])
-    return m
-
-
-def _set_pose(m, centre, rpy=(0.0, 0.0, 0.0)):
-    m.pose.position = Point(x=float(centre[0]), y=float(centre[1]), z=float(centre[2]))
-    x, y, z, w = rpy_to_quaternion(*rpy)
-    m.pose.orientation.x, m.pose.orientation.y, m.pose.orientation.z = x, y, z
-    m.pose.orientation.w = w
-
-
-def world_markers(spec, terrains, frame_id, stamp, path=None, start=None, goal=None,
-                  obstacles=None):
-    """
-    Return a MarkerArray of what the planner saw: obstacles, path, start and goal.
-
-    ``terrains`` are the collision world's TerrainField meshes (drawn as triangle lists);
-    ``obstacles`` may pass the result of :func:`obstacle_markers` built earlier.  The array
-    starts with DELETEALL so that stale markers vanish.
-    """
-    out = MarkerArray()
-    clear = Marker()
-    clear.action = Marker.DELETEALL
-    clear.header.frame_id = frame_id
-    out.markers.append(clear)
-    out.markers.extend(obstacles if obstacles is not None
-                       else obstacle_markers(spec, terrains, frame_id, stamp))
-    if path is not None and len(path) > 1:
-        m = _marker('path', 0, Marker.LINE_STRIP, frame_id, stamp, (0.9, 0.1, 0.2, 1.0))
-        m.scale.x = 0.1 * spec.resolution + 0.02
-        m.points = [Point(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in path]
-        out.markers.append(m)
-    for ns, p, rgba in (('start', start, (0.1, 0.8, 0.2, 1.0)), ('goal', goal,
-                                                                 (0.1, 0.3, 0.9, 1.0))):
-        if p is not None:
-            m = _marker(ns, 0, Marker.SPHERE, frame_id, stamp, rgba)
-            _set_pose(m, p)
-            m.scale.x = m.scale.y = m.scale.z = 0.5 * spec.resolution + 0.1
-            out.markers.append(m)
-    return out
-
-
-def display_cubes(centers, size: float, max_cubes: int):
-    """
-    Return (centres, edge) of at most ``max_cubes`` cubes that cover the given cells.
-
-    Cells beyond the cap are shown in blocks of 2^k x 2^k x 2^k cells on the lattice of
-    multiples of the block edge, a block drawn where any of its cells is occupied (a view at
-    least as big as the obstacles; planning always uses the cells themselves).
-    """
-    c = np.asarray(centers, dtype=float).reshape(-1, 3)
-    edge = float(size)
-    while len(c) > max_cubes:
-        edge *= 2.0
-        k = np.floor(c / edge).astype(np.int64)
-        lo = k.min(axis=0)
-        dims = tuple(int(v) for v in k.max(axis=0) - lo + 1)
-        flat = np.unique(np.ravel_multi_index(tuple((k - lo).T), dims))
-        c = (np.stack(np.unravel_index(flat, dims), axis=1) + lo + 0.5) * edge
-    return c, edge
-
-
-def obstacle_markers(spec, terrains, frame_id, stamp, max_cubes: int = 20_000):
-    """
-    Return the markers of a world's obstacles (namespaces obstacles and terrain).
-
-    A voxel entry of more than ``max_cubes`` cells is drawn in coarser cubes
-    (:func:`display_cubes`): building its list of points is Python work per cube.
-    """
-    out = []
-    grey = (0.6, 0.6, 0.65, 0.8)
-    mid = 0
-    for obs in spec.obstacles:
-        if isinstance(obs, Box):
-            m = _marker('obstacles', mid, Marker.CUBE, frame_id, stamp, grey)
-            _set_pose(m, obs.center, obs.rpy)
-            m.scale.x, m.scale.y, m.scale.z = (float(v) for v in obs.size)
-        elif isinstance(obs, Sphere):
-            m = _marker('obstacles', mid, Marker.SPHERE, frame_id, stamp, grey)
-            _set_pose(m, obs.center)
-            m.scale.x = m.scale.y = m.scale.z = 2.0 * obs.radius
-        elif isinstance(obs, Cylinder):
-            m = _marker('obstacles', mid, Marker.CYLINDER, frame_id, stamp, grey)
-            _set_pose(m, obs.center, obs.rpy)
-            m.scale.x = m.scale.y = 2.0 * obs.radius
-            m.scale.z = obs.height
-        elif isinstance(obs, Voxels):
-            m = _marker('obstacles', mid, Marker.CUBE_LIST, frame_id, stamp, grey)
-            centers, edge = display_cubes(obs.centers, obs.size, max_cubes)
-            m.scale.x = m.scale.y = m.scale.z = edge
-            m.points = [Point(x=x, y=y, z=z) for x, y, z in centers.tolist()]
-        elif isinstance(obs, Terrain):
-            continue
-        out.append(m)
-        mid += 1
-    for field in terrains:
-        m = _marker('terrain', mid, Marker.TRIANGLE_LIST, frame_id, stamp, (0.45, 0.6, 0.35, 1))
-        m.scale.x = m.scale.y = m.scale.z = 1.0
-        m.points = _terrain_triangles(field, spec)
-        out.append(m)
-        mid += 1
-    return out
-
-
-def _terrain_triangles(field, spec):
-    xs = field.origin[0] + field.spacing * np.arange(field.shape[0])
-    ys = field.origin[1] + field.spacing * np.arange(field.shape[1])
-    ix = np.flatnonzero((xs >= spec.bounds_min[0] - 1e-9) & (xs <= spec.bounds_max[0] + 1e-9))
-    iy = np.flatnonzero((ys >= spec.bounds_min[1] - 1e-9) & (ys <= spec.bounds_max[1] + 1e-9))
-    h = field.heights
-    pts = []
-    for i in ix[:-1]:
-        for j in iy[:-1]:
-            c = {(a, b): Point(x=float(xs[i + a]), y=float(ys[j + b]),
-                               z=float(max(h[i + a, j + b], spec.bounds_min[2])))
-                 for a in (0, 1) for b in (0, 1)}
-            pts += [c[0, 0], c[1, 0], c[1, 1], c[0, 0], c[1, 1], c[0, 1]]
-    return pts
-
-
-# ------------------------------------------------------------------ YAML examples
-def fill_message(msg, values: dict):
-    """Set the fields of a message from a dict (the YAML of ``ros2 topic pub``), in place."""
-    if not isinstance(values, dict):
-        raise ConversionError(f'{type(msg).__name__}: expected a mapping, got {values!r}')
-    types = msg.get_fields_and_field_types()
-    for key, value in values.items():
-        if key not in types:
-            raise ConversionError(f'{type(msg).__name__} has no field {key!r}')
-        current = getattr(msg, key)
-        kind = types[key]
-        if hasattr(current, 'get_fields_and_field_types'):
-            fill_message(current, value)
-        elif kind.startswith('sequence<') and '/' in kind:
-            elem_cls = _element_class(msg, key)
-            items = []
-            for v in value:
-                item = elem_cls()
-                fill_message(item, v)
-                items.append(item)
-            setattr(msg, key, items)
-        elif kind in ('sequence<uint8>', 'sequence<int8>') or kind.startswith('uint8['):
-            setattr(msg, key, bytes(value) if kind != 'sequence<int8>' else list(value))
-        else:
-            setattr(msg, key, value)
-    return msg
-
-
-def _element_class(msg, key):
-    import importlib
-    slot_types = dict(zip(msg.__slots__, msg.SLOT_TYPES))
-    t = slot_types['_' + key]
-    vt = t.value_type
-    mod = importlib.import_module('.'.join(vt.namespaces))
-    return getattr(mod, vt.name)
-
-
-def message_to_dict(msg):
-    """Return the fields of a message as plain Python values (the inverse of fill_message)."""
-    out = {}
-    for key in msg.get_fields_and_field_types():
-        v = getattr(msg, key)
-        if hasattr(v, 'get_fields_and_field_types'):
-            out[key] = message_to_dict(v)
-        elif isinstance(v, (list, tuple)) and v and hasattr(v[0], 'get_fields_and_field_types'):
-            out[key] = [message_to_dict(x) for x in v]
-        elif isinstance(v, (bytes, bytearray)):
-            out[key] = list(v)
-        elif hasattr(v, 'tolist'):
-            out[key] = v.tolist()
-        elif isinstance(v, (list, tuple)):
-            out[key] = list(v)
-        else:
-            out[key] = v
-    return out
-
-
-def message_from_yaml(path, msg_type):
-    """Load a message of ``msg_type`` from a YAML file (safe loader)."""
-    with open(path, encoding='utf-8') as fh:
-        data = yaml.safe_load(fh)
-    return fill_message(msg_type(), data or {})

@@ -27,7 +27,6 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import OccupancyGrid, Path
 from nav_msgs.srv import GetPlan
-import numpy as np
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
@@ -37,19 +36,15 @@ from std_msgs.msg import Float64MultiArray
 from visualization_msgs.msg import MarkerArray
 
 from . import conversions as conv
+from .markers import MarkerPublisher
 from .parameters import ParameterHandler, ParameterRefused
-from .plan_service import ERROR_CODES, PlanService, retrying_send  # noqa: F401 - public names
+from .plan_service import ERROR_CODES, PlanService  # noqa: F401 - ERROR_CODES: public
 from .world_inputs import WorldInputs, WorldSnapshot
-from ..core.collision import TerrainField
 from ..core.planner import Planner, warm_up
-from ..core.world import Terrain, WorldError, WorldSpec
+from ..core.world import WorldError, WorldSpec
 
 NODE_NAME = 'aco_planner'
 STARTUP_ONLY = ('preset', 'managed')      # parameters read at startup only
-
-
-def _stamp(t) -> str:
-    return f'{t.sec}.{t.nanosec:09d}'
 
 
 def _guarded(callback):
@@ -83,6 +78,10 @@ class AcoPlannerNode(LifecycleNode):
     response)`` answers a GetPlan request in the calling thread; ``world`` is the world
     snapshot in use, ``planner()`` its planner; ``handled_count``, ``busy`` and ``pending``
     tell what has been dealt with.
+
+    Over 300 lines because rclpy makes the lifecycle transitions, the subscriptions' and
+    the parameters' callbacks methods of the node; each is a few lines that hand the work
+    to a room (``parameters``, ``world_inputs``, ``plans``, ``markers``).
     """
 
     def __init__(self, **kwargs):
@@ -98,9 +97,7 @@ class AcoPlannerNode(LifecycleNode):
         self.finished = threading.Event()         # set by the shutdown transition
         self._goal = self._start_pose = None      # PoseStamped of goal_pose, start_pose
         self._timer = None
-        self._timer_state = None                  # (goal key, start key, revision)
         self._subscriptions_made = []
-        self._obstacle_markers = None             # (WorldSpec, cap, [Marker]), once a world
         self.world_inputs = WorldInputs(self.get_logger(),
                                         lambda: (self.planner_cfg, self.node_cfg),
                                         self._on_new_world)
@@ -117,11 +114,15 @@ class AcoPlannerNode(LifecycleNode):
         marker_qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                                 durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.marker_pub = self.create_lifecycle_publisher(MarkerArray, '~/markers', marker_qos)
+        self.markers = MarkerPublisher(
+            self.marker_pub, lambda: (self.node_cfg.frame_id, self.node_cfg.max_marker_cubes),
+            lambda: self.get_clock().now().to_msg(), self.get_logger(),
+            lambda: self.plans.cancel.is_set())
         # a plan done on the planning thread wakes the executor to send its answer
         wake = self.create_guard_condition(lambda: None, callback_group=self._plan_group)
         self.plans = PlanService(self, wake)
         self.add_on_set_parameters_callback(self._on_set_parameters)
-        self._guard_change_state()
+        _guard_change_state(self)
         if not self.managed:
             self.trigger_configure()
             self.trigger_activate()
@@ -202,30 +203,8 @@ class AcoPlannerNode(LifecycleNode):
         self._configured = False
         with self.world_inputs.lock:
             self._goal = self._start_pose = None
-        self._timer_state = None
+        self.plans.forget_timer()
         self.world_inputs.clear()
-
-    def _guard_change_state(self):
-        """
-        Answer a transition that the current state does not have with success false.
-
-        rclpy's change_state raises instead (RCLError: no transition matching it), which
-        would leave the caller without an answer and end the executor's spin.
-        """
-        service = self._service_change_state
-        inner = service.callback
-
-        def change_state(request, response):
-            try:
-                return inner(request, response)
-            except Exception as exc:  # noqa: BLE001 - a bad request never takes the node down
-                self.get_logger().warning(
-                    f'change_state: transition {request.transition.id} '
-                    f'{request.transition.label!r} refused in state {self.state_label()}: '
-                    f'{exc}')
-                response.success = False
-                return response
-        service.callback = change_state
 
     def is_active(self) -> bool:
         """Return whether the node plans (the lifecycle state is active)."""
@@ -315,43 +294,23 @@ class AcoPlannerNode(LifecycleNode):
             # its markers; a world replaced before its turn publishes none
             def publish_world_markers():
                 if self.world_revision == snapshot.revision:
-                    self.publish_markers(snapshot.spec)
+                    self.markers.publish(snapshot.spec)
             self.plans.outbox.put(publish_world_markers)
-
-    def _drop(self, topic, why):
-        self.get_logger().warning(f'{topic}: message dropped, world unchanged '
-                                  f'(revision {self.world_revision}): {why}')
 
     @_guarded
     def on_cloud(self, msg: PointCloud2):
         """Take an occupied_cells cloud (the world becomes its cells)."""
-        try:
-            obstacles = self.world_inputs.cloud_obstacles(msg, self.node_cfg)
-        except conv.ConversionError as exc:
-            return self._drop('occupied_cells', exc)
-        self.world_inputs.take_topic_world('occupied_cells', msg, obstacles,
-                                           _stamp(msg.header.stamp))
+        self.world_inputs.take_cloud(msg)
 
     @_guarded
     def on_markers(self, msg: MarkerArray):
         """Take an obstacles MarkerArray (ADD, DELETE, DELETEALL on the marker world)."""
-        n = self.node_cfg
-        try:
-            ops = conv.markers_to_operations(msg, n.frame_id, n.max_markers_per_array,
-                                             n.max_points_per_cloud)
-        except conv.ConversionError as exc:
-            return self._drop('obstacles', exc)
-        self.world_inputs.take_markers(msg, ops, _stamp(msg.markers[0].header.stamp)
-                                       if msg.markers else '')
+        self.world_inputs.take_marker_array(msg)
 
     @_guarded
     def on_map(self, msg: OccupancyGrid):
         """Take an OccupancyGrid (extruded to map_height)."""
-        try:
-            boxes = self.world_inputs.map_obstacles(msg, self.node_cfg)
-        except conv.ConversionError as exc:
-            return self._drop('map', exc)
-        self.world_inputs.take_topic_world('map', msg, boxes, _stamp(msg.header.stamp))
+        self.world_inputs.take_map(msg)
 
     @_guarded
     def on_goal(self, msg: PoseStamped):
@@ -365,7 +324,7 @@ class AcoPlannerNode(LifecycleNode):
 
     def _on_pose(self, topic, msg):
         try:
-            self.check_pose(msg, orientation=topic == 'goal_pose')
+            conv.pose_position(msg, self.node_cfg.frame_id, orientation=topic == 'goal_pose')
         except conv.ConversionError as exc:
             self.get_logger().warning(f'{topic}: pose ignored: {exc}')
             return
@@ -375,16 +334,6 @@ class AcoPlannerNode(LifecycleNode):
             else:
                 self._start_pose = msg
 
-    def check_pose(self, msg, orientation):
-        """Return a pose's position; ConversionError for a wrong frame or bad numbers."""
-        frame = msg.header.frame_id
-        if frame not in ('', self.node_cfg.frame_id):
-            raise conv.FrameError(f'frame {frame!r} is not {self.node_cfg.frame_id!r}')
-        p = conv.point_of(msg.pose.position)
-        if orientation:
-            conv.quaternion_to_rpy(msg.pose.orientation)
-        return p
-
     # ------------------------------------------------------------------ planning
     def make_plan(self, request, response):
         """Answer a GetPlan request in the calling thread (tools and tests call it)."""
@@ -392,30 +341,12 @@ class AcoPlannerNode(LifecycleNode):
 
     def on_timer(self):
         """Replan to the last goal_pose when the goal, the start or the world changed."""
-        if not self.plans.lock.acquire(blocking=False):
-            self.count('on_timer')
-            return                                   # a plan runs: try again next tick
         try:
             with self.world_inputs.lock:
                 goal_msg, start_msg = self._goal, self._start_pose
-            if goal_msg is None or not self._active:
-                return
-            if self.node_cfg.start_source == 'parameter':
-                start = np.asarray(self.node_cfg.start, float)
-            elif start_msg is not None:
-                start = conv.point_of(start_msg.pose.position)
-            else:
-                return
-            goal = conv.point_of(goal_msg.pose.position)
-            key = (tuple(goal), tuple(start), self.world_revision)
-            if key == self._timer_state:
-                return                               # nothing changed since the last plan
-            self._timer_state = key
-            self.plans.plan(start, goal, goal_msg.pose.orientation, 0.0, warm=True)
-        except Exception as exc:  # noqa: BLE001 - the timer never takes the node down
-            self.get_logger().error(f'replanning failed: {type(exc).__name__}: {exc}')
+            if self._active:
+                self.plans.replan(goal_msg, start_msg)
         finally:
-            self.plans.lock.release()
             self.count('on_timer')
 
     def count(self, name):
@@ -457,22 +388,24 @@ class AcoPlannerNode(LifecycleNode):
         self.plans.shutdown()
         return super().destroy_node()
 
-    def publish_markers(self, spec, path=None, start=None, goal=None):
-        """Publish ~/markers: the world's obstacles, and a path, start and goal if given."""
+
+def _guard_change_state(node):
+    """
+    Answer a transition that the current state does not have with success false.
+
+    rclpy's change_state raises instead (RCLError: no transition matching it), which would
+    leave the caller without an answer and end the executor's spin.
+    """
+    service = node._service_change_state
+    inner = service.callback
+
+    def change_state(request, response):
         try:
-            cached = self._obstacle_markers
-            cap = self.node_cfg.max_marker_cubes
-            frame = self.node_cfg.frame_id
-            if cached is None or cached[0] is not spec or cached[1] != cap:
-                bmin, bmax = np.asarray(spec.bounds_min), np.asarray(spec.bounds_max)
-                fields_ = [TerrainField(o, bmin[:2], bmax[:2], spec.resolution)
-                           for o in spec.obstacles if isinstance(o, Terrain)]
-                cached = (spec, cap, conv.obstacle_markers(
-                    spec, fields_, frame, self.get_clock().now().to_msg(), cap))
-                self._obstacle_markers = cached
-            self.marker_pub.publish(conv.world_markers(
-                spec, (), frame, self.get_clock().now().to_msg(), path=path, start=start,
-                goal=goal, obstacles=cached[2]))
-        except Exception as exc:  # noqa: BLE001 - markers are best effort
-            if not self.plans.cancel.is_set():
-                self.get_logger().warning(f'markers not published: {exc}')
+            return inner(request, response)
+        except Exception as exc:  # noqa: BLE001 - a bad request never takes the node down
+            node.get_logger().warning(
+                f'change_state: transition {request.transition.id} '
+                f'{request.transition.label!r} refused in state {node.state_label()}: {exc}')
+            response.success = False
+            return response
+    service.callback = change_state

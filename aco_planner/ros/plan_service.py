@@ -15,14 +15,15 @@ import math
 import queue
 import threading
 import time
-import warnings
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import Quaternion
 from nav_msgs.msg import Path
+import numpy as np
 from rclpy.task import Future
 
 from . import conversions as conv
+from .resend import retrying_send
 from ..core.result import PlanStatus
 
 # Nav2 ComputePathToPose error codes
@@ -41,51 +42,6 @@ STATUS_CODE = {PlanStatus.EXACT: 'NONE', PlanStatus.TIMEOUT: 'TIMEOUT',
                PlanStatus.NO_VALID_PATH: 'NO_VALID_PATH',
                PlanStatus.TOO_LARGE: 'TOO_LARGE'}
 
-# Fast DDS drops an answer when the client's response reader has not matched the server's
-# writer within 100 ms (``failed to send response (timeout)``, a RuntimeWarning from rclpy),
-# which happens when a client calls right after discovering the service on a busy machine.
-# Nothing is written in that case, so sending again is safe.  ``catch_warnings`` swaps
-# process-wide state, hence one lock around every send.
-RESPONSE_ATTEMPTS = 20
-_SEND_LOCK = threading.Lock()
-
-
-def retrying_send(send, logger, attempts=RESPONSE_ATTEMPTS, sent=None, closing=None):
-    """
-    Wrap ``Service.send_response`` so that an answer dropped on a timeout is sent again.
-
-    ``sent(response)``, when given, is called once the answer is out (or given up); while
-    ``closing()`` is true (the node shuts down) an answer that cannot be sent is dropped
-    quietly.
-    """
-    def send_response(response, header):
-        try:
-            _send(response, header)
-        except Exception:  # noqa: BLE001 - re-raised unless the node is shutting down
-            if closing is None or not closing():
-                raise
-        finally:
-            if sent is not None:
-                sent(response)
-
-    def _send(response, header):
-        for attempt in range(1, attempts + 1):
-            with _SEND_LOCK, warnings.catch_warnings(record=True) as caught:
-                warnings.simplefilter('always')
-                send(response, header)
-            dropped = [w for w in caught if issubclass(w.category, RuntimeWarning)
-                       and 'failed to send response' in str(w.message)]
-            for w in caught:
-                if w not in dropped:
-                    warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
-            if not dropped:
-                if attempt > 1:
-                    logger.info(f'answer sent on attempt {attempt} (the client had not '
-                                'matched yet)')
-                return
-        logger.error(f'answer dropped after {attempts} attempts: {dropped[-1].message}')
-    return send_response
-
 
 def xyz(p) -> str:
     """Return a point as 'x,y,z' (the diagnostics' format)."""
@@ -97,8 +53,8 @@ class PlanService:
     Serves GetPlan for ``node`` and runs its plans (the timer's too).
 
     The node provides ``planner_cfg``, ``node_cfg``, ``world_inputs``, the publishers
-    ``plan_pub``, ``diag_pub`` and ``conv_pub``, ``publish_markers(spec, path, start,
-    goal)``, ``count(name)`` and ``is_active()``.
+    ``plan_pub``, ``diag_pub`` and ``conv_pub``, ``markers`` (a MarkerPublisher),
+    ``count(name)``, ``is_active()`` and ``state_label()``.
     """
 
     def __init__(self, node, wake):
@@ -113,6 +69,7 @@ class PlanService:
         self._planning = ThreadPoolExecutor(max_workers=1, thread_name_prefix='aco_plan')
         self._after_answer = {}
         self._last_pheromone = None                # (revision, array) for warm starts
+        self._timer_state = None                   # (goal, start, revision) of the timer
         self.outbox = queue.Queue()                # publications that follow an answer
         self._publisher = threading.Thread(target=self._publish_loop, name='aco_publisher',
                                            daemon=True)
@@ -242,12 +199,12 @@ class PlanService:
     def _plan_request(self, request, after=None) -> Path:
         node = self.node
         try:
-            start = node.check_pose(request.start, orientation=False)
+            start = conv.pose_position(request.start, node.node_cfg.frame_id, orientation=False)
         except conv.ConversionError as exc:
             code = 'TF_ERROR' if isinstance(exc, conv.FrameError) else 'START_OUTSIDE_MAP'
             return self.fail(code, f'start: {exc}')
         try:
-            goal = node.check_pose(request.goal, orientation=True)
+            goal = conv.pose_position(request.goal, node.node_cfg.frame_id, orientation=True)
         except conv.ConversionError as exc:
             code = ('TF_ERROR' if isinstance(exc, conv.FrameError) else
                     'GOAL_OUTSIDE_MAP' if isinstance(exc, conv.PositionError) else 'UNKNOWN')
@@ -258,6 +215,42 @@ class PlanService:
             tol = 0.0
         path, _ = self.plan(start, goal, request.goal.pose.orientation, tol, after=after)
         return path
+
+    # ------------------------------------------------------------------ timer
+    def replan(self, goal_msg, start_msg):
+        """
+        Plan for the timer: to ``goal_msg`` from ``start_msg`` or the ``start`` parameter.
+
+        Skipped while a plan runs (the next tick tries again), without a goal or start, and
+        when goal, start and world are those of the last timer plan; warm-started from that
+        plan's pheromone when the world is unchanged.
+        """
+        if not self.lock.acquire(blocking=False):
+            return                                   # a plan runs: try again next tick
+        node = self.node
+        try:
+            if goal_msg is None:
+                return
+            if node.node_cfg.start_source == 'parameter':
+                start = np.asarray(node.node_cfg.start, float)
+            elif start_msg is not None:
+                start = conv.point_of(start_msg.pose.position)
+            else:
+                return
+            goal = conv.point_of(goal_msg.pose.position)
+            key = (tuple(goal), tuple(start), node.world_revision)
+            if key == self._timer_state:
+                return                               # nothing changed since the last plan
+            self._timer_state = key
+            self.plan(start, goal, goal_msg.pose.orientation, 0.0, warm=True)
+        except Exception as exc:  # noqa: BLE001 - the timer never takes the node down
+            self.log.error(f'replanning failed: {type(exc).__name__}: {exc}')
+        finally:
+            self.lock.release()
+
+    def forget_timer(self):
+        """Forget the last timer plan (the next tick plans again)."""
+        self._timer_state = None
 
     # ------------------------------------------------------------------ one plan
     def plan(self, start, goal, goal_orientation: Quaternion, tolerance, warm=False,
@@ -300,7 +293,7 @@ class PlanService:
             node.conv_pub.publish(conv.convergence_msg(result.history_best))
             node.diag_pub.publish(conv.diagnostics_msg(stamp, level, message, values))
             if markers:
-                node.publish_markers(world.spec, result.path if result.ok else None, start,
+                node.markers.publish(world.spec, result.path if result.ok else None, start,
                                      goal)
         # the answer goes out first; convergence, diagnostics and markers follow it
         if after is not None:

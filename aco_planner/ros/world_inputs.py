@@ -273,6 +273,36 @@ class WorldInputs:
         changed = changed_cells(previous, obstacles) if self.source == source else None
         self.rebuild_topic_world(source, stamp, changed)
 
+    def _drop(self, topic, why):
+        self.log.warning(f'{topic}: message dropped, world unchanged (revision '
+                         f'{0 if self.snapshot is None else self.snapshot.revision}): {why}')
+
+    def take_cloud(self, msg):
+        """Take an occupied_cells cloud, or drop it with the reason (ConversionError)."""
+        try:
+            obstacles = self.cloud_obstacles(msg, self.configs()[1])
+        except conv.ConversionError as exc:
+            return self._drop('occupied_cells', exc)
+        self.take_topic_world('occupied_cells', msg, obstacles, _stamp(msg.header.stamp))
+
+    def take_map(self, msg):
+        """Take an OccupancyGrid, or drop it with the reason."""
+        try:
+            boxes = self.map_obstacles(msg, self.configs()[1])
+        except conv.ConversionError as exc:
+            return self._drop('map', exc)
+        self.take_topic_world('map', msg, boxes, _stamp(msg.header.stamp))
+
+    def take_marker_array(self, msg):
+        """Take an obstacles MarkerArray, or drop it with the reason."""
+        n = self.configs()[1]
+        try:
+            ops = conv.markers_to_operations(msg, n.frame_id, n.max_markers_per_array,
+                                             n.max_points_per_cloud)
+        except conv.ConversionError as exc:
+            return self._drop('obstacles', exc)
+        self.take_markers(msg, ops, _stamp(msg.markers[0].header.stamp) if msg.markers else '')
+
     def take_markers(self, msg, ops, stamp):
         """Apply a MarkerArray's operations (ADD, DELETE, DELETEALL) to the marker world."""
         state = dict(self.marker_obstacles)
@@ -359,6 +389,10 @@ class WorldInputs:
             self.marker_obstacles = {}
             self.replace_world(spec)
         return new_frame
+
+
+def _stamp(t) -> str:
+    return f'{t.sec}.{t.nanosec:09d}'
 
 
 def _nothing():
