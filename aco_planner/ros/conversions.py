@@ -1,9 +1,9 @@
 """
-Message <-> numpy and message <-> core conversions: the one module touching both.
+Message <-> numpy and message <-> core conversions (the markers are in ``markers``).
 
-The core (``aco_planner`` minus this module and ``node``) imports no message types.  Every
-parser here raises :class:`ConversionError` with a reason that the node logs before dropping
-the message.
+The core (``aco_planner.core``) imports no message types.  Every parser here raises
+:class:`ConversionError` (or its kinds: FrameError, PositionError, OrientationError) with a
+reason that the node logs before dropping the message.
 """
 
 import math
