@@ -224,3 +224,25 @@ def test_clouds_that_are_no_octree_stay_uniform():
         occupied_cells(far, 1.0, 'octree')
     with pytest.raises(ValueError, match='layout must be one of'):
         occupied_cells(off, 1.0, 'leaves')
+
+
+def test_the_longest_route_of_a_tiled_map_is_planned(tmp_path):
+    from aco_planner.core.collision import CollisionWorld
+    from aco_planner.evaluation.movingai import tile_map
+    # a room with two walls, each with one hole at the far end from the other's: tiled 2 x 2,
+    # the route from one corner to the opposite one winds through four rooms
+    nx, ny, nz = 30, 24, 8
+    cells = [(x, y, z) for x in (9, 20) for y in range(ny) for z in range(nz)
+             if not (3 <= z <= 5 and ((x == 9 and 18 <= y <= 21) or (x == 20 and 2 <= y <= 5)))]
+    base = WorldSpec(bounds_min=(0.0, 0.0, 0.0), bounds_max=(nx - 1.0, ny - 1.0, nz - 1.0),
+                     resolution=1.0, obstacles=(Voxels(np.array(cells, float), 1.0),))
+    save_3dmap(base, tmp_path / 'rooms.3dmap')
+    big, scen = tile_map(tmp_path / 'rooms.3dmap', (2, 2, 1), tmp_path / 'tiled', pairs=12)
+    longest = max(load_3dscen(scen), key=lambda s: s.optimal_length)
+    assert longest.optimal_length > nx + ny and longest.heuristic_ratio > 1.1   # it winds
+    spec = load_world(big)
+    r = Planner(spec).plan(longest.start, longest.goal)
+    assert r.status.value == 'EXACT', r.error
+    assert np.allclose(r.path[0], longest.start) and np.allclose(r.path[-1], longest.goal)
+    assert CollisionWorld(spec).segments_free_reference(r.path[:-1], r.path[1:]).all()
+    assert r.length <= longest.optimal_length + 1e-9           # any-angle, shortened

@@ -35,7 +35,7 @@ import numpy as np
 
 from .geodesic_walk import _dag_cost_to_go
 from .gridsearch import (_backtrack, _edge_bits, _grid_pairs, _grid_search, _now, HALF_26,
-                         OFFSETS_26, search_masks)
+                         NO_BOUND, OFFSETS_26, search_masks)
 from .region import ellipse_region, Region
 from .voxelgrid import cube_mask, mask_hits, move_masks, njit, stencil_hits
 from .workspace import Grid
@@ -182,7 +182,8 @@ class GeodesicGraph:
             checked[:] = (np.int64(1) << 26) - 1
         args = (free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, reach, masks)
         # phi(start) by A*, then phi and phi_start over what a corridor route may reach
-        d_s, done = _grid_search(*args, grid.resolution, s_flat, g_flat, -1, np.inf, deadline)
+        d_s, done = _grid_search(*args, grid.resolution, s_flat, g_flat, -1, np.inf, deadline,
+                                 NO_BOUND)
         if not done:
             return Build(None, np.inf, None, timed_out=True)
         total = float(d_s[g_flat])
@@ -196,7 +197,7 @@ class GeodesicGraph:
             return Build(None, total, hold, route)
         bound = (1.0 + slack) * total + 1e-9 * max(total, 1.0)
         phi_all, done = _grid_search(*args, grid.resolution, g_flat, -1, s_flat, bound,
-                                     deadline)
+                                     deadline, NO_BOUND)
         if done:
             # phi_start only where phi + phi_start can stay within the bound: the corridor
             phi_s, done = _grid_search(*args, grid.resolution, s_flat, -1, g_flat, bound,

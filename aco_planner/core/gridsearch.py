@@ -165,7 +165,7 @@ def _now():
 
 @njit(cache=True)
 def _grid_search(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, reach, masks,
-                 res, source, target, other, bound, deadline=np.inf, h_other=NO_BOUND):
+                 res, source, target, other, bound, deadline, h_other):
     """
     Shortest distances [m] from ``source`` over the grid edges (binary-heap Dijkstra).
 
@@ -174,7 +174,9 @@ def _grid_search(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, rea
     ``bound`` (nothing else can lie on a route of at most ``bound`` through ``other``), or,
     when ``h_other`` holds the exact distances to ``other`` of every point (inf where not
     known), d(w) + h_other[w] <= ``bound``: then exactly the points of such routes are
-    settled, since every point of a shortest route to one of them is one too.
+    settled, since every point of a shortest route to one of them is one too (pass
+    ``NO_BOUND`` for the octile; no default: numba keys an omitted array argument by its
+    identity, so a default would compile the search again in every process).
     Points not settled stay inf.  Edges not in ``checked`` yet are decided on first use
     from the voxel cells of each move (``reach`` and ``masks`` from :func:`search_masks`,
     or ``reach`` -1: ``stencil_hits``).  Returns ``(dist, finished)``:
