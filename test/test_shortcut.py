@@ -35,3 +35,18 @@ def test_the_default_shortcut_never_touches_an_occupied_cell(radius, seed):
 
 def test_the_paper_preset_keeps_the_graphs_path():
     assert not PlannerConfig.preset('paper').shortcut
+
+
+def test_the_shortcut_stops_where_it_is_at_its_deadline():
+    from aco_planner.core.shortcut import shortcut_path
+    checked = []
+
+    def free(p0, p1):                            # an empty world: every segment is free
+        checked.append(len(p0))
+        return np.ones(len(p0), dtype=bool)
+    zigzag = np.array([[x, x % 2, 0.0] for x in range(40)], dtype=float)
+    short = shortcut_path(zigzag, free)
+    assert len(short) == 2 and np.array_equal(short, zigzag[[0, -1]])   # start to goal
+    checked.clear()
+    late = shortcut_path(zigzag, free, deadline=-np.inf)                  # already past
+    assert np.array_equal(late, zigzag) and not checked                 # untouched, unasked

@@ -44,6 +44,7 @@ _WARM = False                                       # warm_up() has run in this 
 # points anywhere along the path, and FCL's answer (the tests' one-by-one reference) is
 # unreliable within about 1e-4 m of a cube (a segment 6e-5 m from one was a collision to it)
 SHORTCUT_MARGIN = 1e-3
+SHORTCUT_GRACE = (0.08, 0.02)         # the shortcut's time beyond the limit: 8 % + 20 ms
 
 
 class Planner:
@@ -131,20 +132,23 @@ class Planner:
         """Return how many geodesic graphs are kept for the next plans."""
         return len(self.cached_graphs())
 
-    def shortcut(self, path, seed=0):
+    def shortcut(self, path, seed=0, deadline=np.inf):
         """
         Return ``path`` shortened by line of sight (:mod:`aco_planner.core.shortcut`).
 
         On a world of voxels on one lattice the whole simplifier is one compiled call, with
         the robot radius plus SHORTCUT_MARGIN; on others it calls the world's batched check
         (FCL's, which the one-by-one reference agrees with) with the robot radius.  The
-        random rounds draw from the seed ``seed``.
+        random rounds draw from the seed ``seed``.  Past ``deadline`` (a
+        ``time.perf_counter()`` value) the simplifier on other worlds stops where it is (the
+        compiled one takes milliseconds and always finishes).
         """
         vox = self.collision.sole_voxel_grid()
         if vox is not None:
             return shortcut_path_voxels(path, vox, self.collision.radius + SHORTCUT_MARGIN,
                                         seed)
-        return shortcut_path(path, self.collision.segments_free, np.random.default_rng(seed))
+        return shortcut_path(path, self.collision.segments_free, np.random.default_rng(seed),
+                             deadline=deadline)
 
     # ------------------------------------------------------------------ building blocks
     @property
@@ -393,7 +397,7 @@ class Planner:
                 return fail(PlanStatus.TIMEOUT, str(errors[-1]), layering='geodesic')
             path = _dedupe(np.vstack([start, route, goal]))
             if cfg.shortcut:
-                path = self.shortcut(path, cfg.seed)
+                path = self.shortcut(path, cfg.seed, _shortcut_deadline(t0, cfg))
             return PlanResult(status=PlanStatus.TIMEOUT, variant=cfg.variant, path=path,
                               length=path_length(path), seed=cfg.seed, ants=cfg.ants,
                               planning_time_s=time.perf_counter() - t0, phase_times_s=phases,
@@ -442,7 +446,7 @@ class Planner:
         graph_length = path_length(path)
         if cfg.shortcut:
             t1 = time.perf_counter()
-            path = self.shortcut(path, cfg.seed)
+            path = self.shortcut(path, cfg.seed, _shortcut_deadline(t0, cfg))
             phases['shortcut'] = time.perf_counter() - t1
         res = PlanResult(status=status, path=path, length=path_length(path), optimum=optimum,
                          planning_time_s=time.perf_counter() - t0, phase_times_s=phases,
@@ -562,6 +566,18 @@ class _Geodesic(_Layering):
     def region_bounds(self, grid):
         lo, hi = self.graph.region.bounds(grid)
         return [list(map(float, lo)), list(map(float, hi))]
+
+
+def _shortcut_deadline(t0, cfg) -> float:
+    """
+    Return when the shortcut must stop: inside the overrun the time limit allows.
+
+    A plan may end ``SHORTCUT_GRACE`` = (8 % of ``max_planning_time`` + 20 ms) after its
+    limit, within the 10 % + 50 ms that ``max_planning_time`` promises, so a plan whose ants
+    used the whole limit still has its path shortened as far as that time goes.
+    """
+    limit = cfg.max_planning_time
+    return t0 + limit + SHORTCUT_GRACE[0] * limit + SHORTCUT_GRACE[1]
 
 
 def _octile_length(a, b) -> float:

@@ -12,6 +12,8 @@ call on a voxel bitmap (no Python work per segment), its random numbers from num
 generator seeded by ``seed``.
 """
 
+import time
+
 import numpy as np
 
 from .voxelgrid import _capsule_hits, njit
@@ -28,7 +30,8 @@ def path_length(path) -> float:
     return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()) if len(path) > 1 else 0.0
 
 
-def shortcut_path(path, segments_free, rng=None, rounds=60, tries=32, patience=10):
+def shortcut_path(path, segments_free, rng=None, rounds=60, tries=32, patience=10,
+                  deadline=np.inf):
     """
     Shorten a path by line-of-sight shortcuts, checked with ``segments_free``.
 
@@ -38,13 +41,14 @@ def shortcut_path(path, segments_free, rng=None, rounds=60, tries=32, patience=1
     between them; then the greedy pass again, which drops the vertices those rounds made
     needless.  The rounds stop early after ``patience`` rounds in a row that found nothing.
     ``segments_free(p0, p1)`` is the world's exact check with the robot radius, so the result
-    is collision-free whenever the input is.
+    is collision-free whenever the input is.  Once the clock (``time.perf_counter()``) passes
+    ``deadline`` the path is returned as it stands, every step so far being checked.
     """
-    path = _greedy_shortcut(path, segments_free)
+    path = _greedy_shortcut(path, segments_free, deadline)
     rng = rng or np.random.default_rng(0)
     idle = 0
     for _ in range(rounds):
-        if idle >= patience:
+        if idle >= patience or time.perf_counter() > deadline:
             break
         idle += 1
         seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
@@ -67,17 +71,29 @@ def shortcut_path(path, segments_free, rng=None, rounds=60, tries=32, patience=1
         idle = 0
         a, b = idx[best]
         path = np.vstack([path[:a + 1], pts[best], path[b + 1:]])
-    return _greedy_shortcut(_dedupe(path), segments_free)
+    return _greedy_shortcut(_dedupe(path), segments_free, deadline)
 
 
-def _greedy_shortcut(path, segments_free):
-    """Keep, from each kept vertex, the farthest vertex that it sees."""
+def _greedy_shortcut(path, segments_free, deadline=np.inf, chunk=16):
+    """
+    Keep, from each kept vertex, the farthest vertex that it sees (until ``deadline``).
+
+    The candidates are checked farthest first in batches of ``chunk``, the clock read
+    between batches; the first batch with a visible vertex gives the farthest one.
+    """
     out = [path[0]]
     i, n = 0, len(path)
     while i < n - 1:
-        cand = np.arange(n - 1, i, -1)
-        ok = segments_free(np.broadcast_to(path[i], (len(cand), 3)), path[cand])
-        j = int(cand[np.argmax(ok)]) if ok.any() else i + 1
+        j = i + 1
+        for hi in range(n - 1, i + 1, -chunk):
+            if time.perf_counter() > deadline:
+                out.extend(path[i + 1:])           # the rest as it was
+                return np.array(out)
+            cand = np.arange(hi, max(hi - chunk, i + 1), -1)
+            ok = segments_free(np.broadcast_to(path[i], (len(cand), 3)), path[cand])
+            if ok.any():
+                j = int(cand[np.argmax(ok)])
+                break
         out.append(path[j])
         i = j
     return np.array(out)
