@@ -38,7 +38,7 @@ from visualization_msgs.msg import MarkerArray
 from . import conversions as conv
 from .markers import MarkerPublisher
 from .parameters import ParameterHandler, ParameterRefused
-from .plan_service import ERROR_CODES, PlanService  # noqa: F401 - ERROR_CODES: public
+from .plan_service import PlanService
 from .world_inputs import WorldInputs, WorldSnapshot
 from ..core.planner import Planner, warm_up
 from ..core.world import WorldError, WorldSpec
