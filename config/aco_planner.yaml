@@ -10,6 +10,8 @@ aco_planner:
     iterations: 100
     # stop after this many iterations without a shorter best path (0: never)
     stall_iterations: 15
+    # stop once the best path is as short as the exact optimum of the same graph, which every plan computes (beyond the paper; the paper preset turns it off)
+    stop_at_optimum: true
     # time limit of one plan [s]; on expiry the best path so far is returned with status TIMEOUT
     max_planning_time: 5.0
     # seed of the numpy.random.Generator that draws every random number

@@ -40,6 +40,7 @@ def test_plan_json_on_the_default_world():
 def test_options_reach_the_core(world_path):
     out = run('plan', '--json', '--world', str(world_path('one_box')), '--variant',
               'conventional', '--ants', '5', '--iterations', '7', '--stall-iterations', '0',
+              '--no-stop-at-optimum',
               '--start', '0', '3', '3', '--goal', '8', '2', '3')
     d = json.loads(out.stdout)
     assert d['variant'] == 'conventional' and d['iterations'] == 7 and d['ants'] == 5

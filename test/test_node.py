@@ -368,7 +368,8 @@ def test_paper_preset_parameter(harness):
 
 
 def test_requests_beyond_the_queue_are_refused(harness):
-    h = harness(max_queue=0, stall_iterations=0, iterations=100000, max_planning_time=1.5)
+    h = harness(max_queue=0, stall_iterations=0, iterations=100000, stop_at_optimum=False,
+                max_planning_time=1.5)
     req = message_from_yaml(EXAMPLES / 'get_plan_request.yaml', GetPlan.Request)
     slow = h.client.client.call_async(req)
     assert h.client.wait_until(lambda: h.node.busy)   # the first plan runs
@@ -384,7 +385,8 @@ def test_requests_beyond_the_queue_are_refused(harness):
 
 
 def test_a_world_update_never_changes_a_plan_in_progress(harness):
-    h = harness(stall_iterations=0, iterations=100000, max_planning_time=1.0)
+    h = harness(stall_iterations=0, iterations=100000, max_planning_time=1.0,
+                stop_at_optimum=False)
     req = message_from_yaml(EXAMPLES / 'get_plan_request.yaml', GetPlan.Request)
     running = h.client.client.call_async(req)
     assert h.client.wait_until(lambda: h.node.busy)
@@ -602,6 +604,7 @@ def test_parameters_that_do_not_apply_change_nothing(harness):
 def test_plans_never_take_the_threads_of_parameters_and_topics(harness):
     """max_queue raised at run time: waiting plans leave the executor's threads free."""
     h = harness(max_planning_time=3.0, stall_iterations=0, iterations=1000000,
+                stop_at_optimum=False,
                 local_search=False)
     assert h.node.set_parameters([Parameter('max_queue', value=20)])[0].successful
     client = h.client
@@ -758,7 +761,8 @@ def test_an_empty_request_frame_means_frame_id(harness):
 
 def test_diagnostics_levels(harness):
     """EXACT: OK; TIMEOUT with a path: WARN; a failure: ERROR."""
-    h = harness(stall_iterations=0, iterations=1000000, max_planning_time=0.3)
+    h = harness(stall_iterations=0, iterations=1000000, max_planning_time=0.3,
+                stop_at_optimum=False)
     h.plan([0, 10, 0], [20, 8, 0])
     h.node.set_parameters([Parameter('iterations', value=3)])
     h.plan([0, 10, 0], [20, 8, 0])
@@ -783,7 +787,8 @@ def test_no_warm_start_after_a_world_change(harness):
 
 
 def test_the_full_queue_is_refused_for_max_queue_1(harness):
-    h = harness(max_queue=1, stall_iterations=0, iterations=1000000, max_planning_time=1.0)
+    h = harness(max_queue=1, stall_iterations=0, iterations=1000000, max_planning_time=1.0,
+                stop_at_optimum=False)
     req = message_from_yaml(EXAMPLES / 'get_plan_request.yaml', GetPlan.Request)
     first = h.client.client.call_async(req)
     assert h.client.wait_until(lambda: h.node.busy)

@@ -139,6 +139,7 @@ def test_signals_end_the_installed_node_cleanly(installed, client, tmp_path, nam
     log = tmp_path / 'node.log'
     node = NodeProcess(['-p', 'world_file:=one_box', '-p', 'replan_period:=0.0',
                         '-p', 'stall_iterations:=0', '-p', 'iterations:=1000000',
+                        '-p', 'stop_at_optimum:=false',
                         '-p', 'max_planning_time:=30.0', '--log-level', 'aco_planner:=debug'],
                        command=[str(exe)], log_path=log, env=installed_env(installed))
     with node:

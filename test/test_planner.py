@@ -218,7 +218,8 @@ def test_timeout_returns_the_best_so_far(world_path):
         polls.append(1)
         return len(polls) >= 5
 
-    r = pl.plan(config=pl.config.replace(stall_iterations=0, iterations=100000),
+    r = pl.plan(config=pl.config.replace(stall_iterations=0, iterations=100000,
+                                         stop_at_optimum=False),
                 should_stop=stop_after_five)
     assert r.status is PlanStatus.TIMEOUT and r.ok
     assert r.iterations == 5 and len(r.history_best) == 5
@@ -233,11 +234,26 @@ def test_timeout_returns_the_best_so_far(world_path):
 
 def test_stall_stop(world_path):
     pl = planner_for(world_path, 'paper_terrain')
-    r = pl.plan(config=pl.config.replace(stall_iterations=3))
+    r = pl.plan(config=pl.config.replace(stall_iterations=3, stop_at_optimum=False))
     assert r.iterations == r.best_iteration + 3
-    full = pl.plan(config=pl.config.replace(stall_iterations=0, iterations=30))
+    full = pl.plan(config=pl.config.replace(stall_iterations=0, iterations=30,
+                                            stop_at_optimum=False))
     assert full.iterations == 30 and len(full.history_best) == 30
     assert all(a >= b for a, b in zip(full.history_best, full.history_best[1:]))
+
+
+@pytest.mark.parametrize('layering', ['planes', 'geodesic'])
+def test_the_colony_stops_at_its_graphs_optimum(world_path, layering):
+    pl = planner_for(world_path, 'paper_terrain')
+    cfg = pl.config.replace(layering=layering, stall_iterations=0, iterations=200)
+    on = pl.plan(config=cfg)
+    assert on.graph_gap_percent <= 1e-7                    # the ants found the optimum ...
+    assert on.iterations == on.best_iteration < 200        # ... and stopped right there
+    off = pl.plan(config=cfg.replace(stop_at_optimum=False))
+    assert off.iterations == 200                           # the paper's way: every iteration
+    assert off.best_iteration == on.best_iteration and off.length == on.length
+    paper = PlannerConfig.preset('paper')
+    assert not paper.stop_at_optimum and PlannerConfig().stop_at_optimum
 
 
 def test_warm_start_takes_the_previous_pheromone(world_path):

@@ -51,6 +51,7 @@ class AcoRun:
     history_mean: List[float] = field(default_factory=list)
     dead_ants: int = 0
     timed_out: bool = False
+    reached_optimum: bool = False            # stopped by stop_at_optimum
     pheromone: Optional[np.ndarray] = None      # (T + 1, Nl), layered
 
 
@@ -145,7 +146,8 @@ def line_distance(points: np.ndarray, a, b) -> np.ndarray:
 def run_aco(graph: LayeredGraph, config: PlannerConfig, rng: np.random.Generator, *,
             improved: bool, pl: Optional[np.ndarray], straight: float,
             deadline: float = float('inf'), extra_nodes: int = 0,
-            initial_pheromone: Optional[np.ndarray] = None, should_stop=None) -> AcoRun:
+            initial_pheromone: Optional[np.ndarray] = None, should_stop=None,
+            optimum: Optional[float] = None) -> AcoRun:
     """
     Run the improved or the conventional ACO (paper section 4, steps 1-4).
 
@@ -171,6 +173,9 @@ def run_aco(graph: LayeredGraph, config: PlannerConfig, rng: np.random.Generator
         Warm start; ``config.tau0`` everywhere otherwise.
     should_stop : callable, optional
         Polled after every iteration; True stops the run like the deadline does.
+    optimum : float, optional
+        The exact optimum of ``graph`` [m]: with ``config.stop_at_optimum`` the run stops
+        once its best path is that short.
 
     """
     steps, nl, kk = graph.mask.shape
@@ -246,7 +251,7 @@ def run_aco(graph: LayeredGraph, config: PlannerConfig, rng: np.random.Generator
             q_best = fuzzy(it, best_len) if improved else config.q_fixed
             tau[np.arange(steps + 1), best_nodes] += config.elitist_weight * q_best / nt
         if _close_iteration(run, tau, config, it, best_nodes, best_len, best_iter, deadline,
-                            should_stop):
+                            should_stop, optimum):
             break
     run.best_nodes, run.best_length, run.best_iteration = best_nodes, best_len, best_iter
     run.pheromone = tau
@@ -262,14 +267,23 @@ def fuzzy_q(config: PlannerConfig, straight: float) -> FuzzyQ:
 
 
 def _close_iteration(run, tau, config, it, best_nodes, best_len, best_iter, deadline,
-                     should_stop) -> bool:
-    """Apply the pheromone floor, record the iteration, and return whether to stop."""
+                     should_stop, optimum=None) -> bool:
+    """
+    Apply the pheromone floor, record the iteration, and return whether to stop.
+
+    With ``stop_at_optimum`` the run ends once its best path is as short as ``optimum``,
+    the exact optimum of the same graph (no later iteration can find a shorter one).
+    """
     if config.tau_min_ratio > 0.0:
         np.maximum(tau, config.tau_min_ratio * tau.max(), out=tau)
     run.history_best.append(best_len)
     run.iterations = it
     if (config.stall_iterations and best_nodes is not None
             and it - best_iter >= config.stall_iterations):
+        return True
+    if (config.stop_at_optimum and optimum is not None and best_nodes is not None
+            and best_len <= optimum + 1e-9 * max(abs(optimum), 1.0)):
+        run.reached_optimum = True
         return True
     if time.perf_counter() > deadline or (should_stop is not None and should_stop()):
         run.timed_out = it < config.iterations
@@ -281,7 +295,7 @@ def run_aco_geodesic(graph, config: PlannerConfig, rng: np.random.Generator, *,
                      improved: bool, pl: Optional[np.ndarray], straight: float,
                      deadline: float = float('inf'), extra_nodes: int = 0,
                      initial_pheromone: Optional[np.ndarray] = None,
-                     should_stop=None) -> AcoRun:
+                     should_stop=None, optimum: Optional[float] = None) -> AcoRun:
     """
     Run the improved or the conventional ACO on the geodesic layering (steps 1-4 as above).
 
@@ -371,7 +385,7 @@ def run_aco_geodesic(graph, config: PlannerConfig, rng: np.random.Generator, *,
             q_best = fuzzy(it, best_len) if improved else config.q_fixed
             tau[best_nodes] += config.elitist_weight * q_best / (len(best_nodes) + extra_nodes)
         if _close_iteration(run, tau, config, it, best_nodes, best_len, best_iter, deadline,
-                            should_stop):
+                            should_stop, optimum):
             break
     run.best_nodes, run.best_length, run.best_iteration = best_nodes, best_len, best_iter
     run.pheromone = tau

@@ -38,6 +38,9 @@ class PlannerConfig:
     iterations: int = _p(100, 'maximum number of iterations (NC)', lo=1, hi=1000000)
     stall_iterations: int = _p(15, 'stop after this many iterations without a shorter best '
                                'path (0: never)', lo=0, hi=1000000)
+    stop_at_optimum: bool = _p(True, 'stop once the best path is as short as the exact '
+                               'optimum of the same graph, which every plan computes (beyond '
+                               'the paper; the paper preset turns it off)')
     max_planning_time: float = _p(5.0, 'time limit of one plan [s]; on expiry the best path so '
                                   'far is returned with status TIMEOUT', lo=0.0, lo_open=True,
                                   hi=86400.0)
@@ -307,6 +310,6 @@ PRESETS = {
     'default': {},
     'paper': {'rho': 0.7, 'max_lateral_step': -1, 'prune_dead_ends': False,
               'tau_min_ratio': 0.0, 'elitist_weight': 0.0, 'shortcut': False,
-              'local_search': False,
+              'local_search': False, 'stop_at_optimum': False,
               'stall_iterations': 0, 'layering': 'planes'},
 }

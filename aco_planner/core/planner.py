@@ -426,7 +426,8 @@ class Planner:
             if initial_pheromone is not None and np.shape(initial_pheromone) == self.grid.shape:
                 init = np.asarray(initial_pheromone, float).reshape(-1)[lay.grid_flat]
             run = lay.run(cfg, start, goal, deadline=deadline, extra_nodes=extra,
-                          initial_pheromone=init, should_stop=should_stop)
+                          initial_pheromone=init, should_stop=should_stop,
+                          optimum=lay.optimum)
             phases['aco'] = time.perf_counter() - t1
             nodes = run.best_nodes
             if run.timed_out:

@@ -218,7 +218,8 @@ def load_scenario(clients=4, calls=125, rate=10.0, workdir=None):
     return figures
 
 
-SLOW = ['-p', 'replan_period:=0.0', '-p', 'stall_iterations:=0', '-p', 'iterations:=1000000',
+SLOW = ['-p', 'replan_period:=0.0', '-p', 'stop_at_optimum:=false',
+        '-p', 'stall_iterations:=0', '-p', 'iterations:=1000000',
         '-p', 'max_planning_time:=20.0']     # a plan that runs until something stops it
 
 
@@ -317,7 +318,8 @@ def timeout_scenario(limits=(0.5, 1.0, 2.0)):
     planner = Planner(city(81, 81, 41))
     rows = []
     for limit in limits:
-        cfg = PlannerConfig(max_planning_time=limit, stall_iterations=0, iterations=1000000)
+        cfg = PlannerConfig(max_planning_time=limit, stall_iterations=0, iterations=1000000,
+                            stop_at_optimum=False)
         res = planner.plan(config=cfg)
         rows.append({'limit_s': limit, 'planning_s': res.planning_time_s,
                      'error_percent': 100 * (res.planning_time_s - limit) / limit,
