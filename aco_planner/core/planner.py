@@ -127,11 +127,6 @@ class Planner:
         with self._lock:
             return frozenset(self._geodesic)
 
-    @property
-    def cached_graph_count(self) -> int:
-        """Return how many geodesic graphs are kept for the next plans."""
-        return len(self.cached_graphs())
-
     def shortcut(self, path, seed=0, deadline=np.inf):
         """
         Return ``path`` shortened by line of sight (:mod:`aco_planner.core.shortcut`).

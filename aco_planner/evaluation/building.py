@@ -185,7 +185,7 @@ def _node_times(cells, bt=None):
         third_taken = time.perf_counter() - t2
         res3 = node.make_plan(req, GetPlan.Response())
         third_answered = time.perf_counter() - t2
-        kept = node.planner().cached_graph_count
+        kept = len(node.planner().cached_graphs())
         node.flush()
         node.destroy_node()
         out = {'first_cloud_taken_s': taken, 'first_answer_s': answered,
