@@ -34,10 +34,11 @@ import functools
 import numpy as np
 
 from .geodesic_walk import _dag_cost_to_go
-from .gridsearch import (_backtrack, _edge_bits, _grid_pairs, _grid_search, _now, HALF_26,
-                         NO_BOUND, OFFSETS_26, search_masks)
+from .gridsearch import (_backtrack, _edge_bits, _grid_pairs, _grid_search, _now, _search_resume,
+                         _search_start, _settled, HALF_26, NO_BOUND, OFFSETS_26, search_masks,
+                         SEARCH_PAUSED, SEARCH_TIMED_OUT)
 from .region import ellipse_region, Region
-from .voxelgrid import cube_mask, mask_hits, move_masks, njit, stencil_hits
+from .voxelgrid import cube_mask, move_masks, njit, stencil_hits
 from .workspace import Grid
 
 
@@ -181,28 +182,32 @@ class GeodesicGraph:
             bits = _edge_bits(src, dst, direction, ok, n)
             checked[:] = (np.int64(1) << 26) - 1
         args = (free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, reach, masks)
-        # phi(start) by A*, then phi and phi_start over what a corridor route may reach
-        d_s, done = _grid_search(*args, grid.resolution, s_flat, g_flat, -1, np.inf, deadline,
-                                 NO_BOUND)
-        if not done:
+        # phi by an A* from the goal toward the start (key phi + octile to the start): paused
+        # when it settles the start (phi(start), the shortest grid route), then resumed with
+        # the corridor's bound, it settles exactly the points of phi + octile <= bound with
+        # their exact phi; then phi_start over what a corridor route may reach
+        res = grid.resolution
+        dist, settled, hk, hd, hv, size = _search_start(n, g_flat)
+        hk, hd, hv, size, outcome = _search_resume(*args, res, dist, settled, hk, hd, hv, size,
+                                                   s_flat, s_flat, np.inf, deadline, NO_BOUND)
+        if outcome == SEARCH_TIMED_OUT:
             return Build(None, np.inf, None, timed_out=True)
-        total = float(d_s[g_flat])
-        if not np.isfinite(total):
-            return Build(None, total, None)
-        route_flat = _backtrack(d_s, bits, s_flat, g_flat, np.array(shape, np.int64),
-                                grid.resolution)
-        route = sub.point(np.stack(np.unravel_index(route_flat, shape), axis=1))
+        if outcome != SEARCH_PAUSED:
+            return Build(None, np.inf, None)
+        total = float(dist[s_flat])
+        route_flat = _backtrack(dist, bits, g_flat, s_flat, np.array(shape, np.int64), res)
+        route = sub.point(np.stack(np.unravel_index(route_flat[::-1], shape), axis=1))
         hold = ellipse_region(grid, grid.point(start_idx), grid.point(goal_idx), total)
         if not region.contains(hold):
             return Build(None, total, hold, route)
         bound = (1.0 + slack) * total + 1e-9 * max(total, 1.0)
-        phi_all, done = _grid_search(*args, grid.resolution, g_flat, -1, s_flat, bound,
-                                     deadline, NO_BOUND)
-        if done:
+        outcome = _search_resume(*args, res, dist, settled, hk, hd, hv, size, -1, s_flat, bound,
+                                 deadline, NO_BOUND)[4]
+        phi_all = _settled(dist, settled)
+        if outcome != SEARCH_TIMED_OUT:
             # phi_start only where phi + phi_start can stay within the bound: the corridor
-            phi_s, done = _grid_search(*args, grid.resolution, s_flat, -1, g_flat, bound,
-                                       deadline, phi_all)
-        if not done:
+            phi_s, done = _grid_search(*args, res, s_flat, -1, bound, deadline, phi_all)
+        if outcome == SEARCH_TIMED_OUT or not done:
             return Build(None, total, hold, route, timed_out=True)
         in_corr = np.isfinite(phi_all) & np.isfinite(phi_s) & (phi_all + phi_s <= bound)
         nodes = np.flatnonzero(in_corr)
@@ -347,35 +352,58 @@ def _window_rows_voxels(coords, local3, phi, offs, as26, bits, occ, ptr, cells, 
     (window move o is stencil move 27 + o; with ``reach`` >= 0, row o of ``masks`` against
     one occupancy mask of the cube around the node's cell): returns (indptr, indices,
     offset index, finished); unfinished (the rows incomplete) when the clock passed
-    ``deadline``.
+    ``deadline``.  A node at least a window from the region's faces reads its targets at
+    fixed flat distances, without bounds checks.
     """
     nx, ny, nz = local3.shape
+    local = local3.ravel()
     n_nodes = coords.shape[0]
+    n_offs = offs.shape[0]
+    delta = np.empty(n_offs, dtype=np.int64)
+    span = 0
+    for o in range(n_offs):
+        delta[o] = (offs[o, 0] * ny + offs[o, 1]) * nz + offs[o, 2]
+        span = max(span, abs(offs[o, 0]), abs(offs[o, 1]), abs(offs[o, 2]))
     indptr = np.zeros(n_nodes + 1, dtype=np.int64)
     cap = max(16, 8 * n_nodes)
     indices = np.empty(cap, dtype=np.int64)
     offidx = np.empty(cap, dtype=np.int64)
-    cube = np.zeros(max(masks.shape[1], 1), dtype=np.int64)
+    words = masks.shape[1]
+    cube = np.zeros(max(words, 1), dtype=np.int64)
     at = 0
     for p in range(n_nodes):
         if (p & 1023) == 1023 and deadline < np.inf and _now() > deadline:
             return indptr, indices[:at].copy(), offidx[:at].copy(), False
         i, j, k = coords[p, 0], coords[p, 1], coords[p, 2]
         flat = (i * ny + j) * nz + k
+        inner = (span <= i < nx - span and span <= j < ny - span and span <= k < nz - span)
+        below = phi[p] - 1e-12
+        bp = bits[flat]
         have_cube = False
-        for o in range(offs.shape[0]):
-            q = _window_target(p, i, j, k, o, offs, local3, phi)
-            if q < 0:
+        for o in range(n_offs):
+            if inner:
+                q = local[flat + delta[o]]
+            else:
+                a, b, c = i + offs[o, 0], j + offs[o, 1], k + offs[o, 2]
+                if a < 0 or a >= nx or b < 0 or b >= ny or c < 0 or c >= nz:
+                    continue
+                q = local3[a, b, c]
+            if q < 0 or not phi[q] < below:
                 continue
             if as26[o] >= 0:
-                if not (bits[flat] >> as26[o]) & 1:
+                if not (bp >> as26[o]) & 1:
                     continue
             elif reach >= 0:
                 if not have_cube:
                     cube_mask(base[0] + m * i, base[1] + m * j, base[2] + m * k, reach, occ,
                               cube)
                     have_cube = True
-                if mask_hits(cube, masks, o):
+                hit = False
+                for w in range(words):
+                    if cube[w] & masks[o, w]:
+                        hit = True
+                        break
+                if hit:
                     continue
             elif stencil_hits(i, j, k, 27 + o, ptr, cells, boxes, base, m, sat, occ):
                 continue

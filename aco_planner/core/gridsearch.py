@@ -3,9 +3,11 @@ Compiled searches on the 26-connected grid of a region, deciding collisions as t
 
 Grid points and edges are decided on first use: a point is free when the voxel cells of move
 0 are, an edge when the cells its capsule touches are (``VoxelGrid.stencils``); for other
-worlds every edge is decided before the search (``checked`` full).  :func:`_grid_search` is
-an A* with the octile heuristic or a bounded Dijkstra on a binary heap over flat arrays, that
-looks at the clock every 4,096 points; :func:`_backtrack` reads a route off its distances.
+worlds every edge is decided before the search (``checked`` full).  :func:`_search_resume`
+is an A* with the octile heuristic or a bounded Dijkstra on a binary heap over flat arrays,
+that looks at the clock every 4,096 points and can pause at a point and go on from there
+(:func:`_grid_search` runs one in a single call); :func:`_backtrack` reads a route off its
+distances.
 """
 
 import math
@@ -23,7 +25,7 @@ OFFSETS_26_NB = OFFSETS_26.copy()                       # (module globals are co
 STEPS_26 = np.linalg.norm(OFFSETS_26, axis=1)
 SQRT2, SQRT3 = math.sqrt(2.0), math.sqrt(3.0)
 ALL_26 = (1 << 26) - 1
-NO_BOUND = np.zeros(0)                                  # _grid_search: prune by the octile
+NO_BOUND = np.zeros(0)                                  # _search_resume: no h_other
 
 
 @njit(cache=True)
@@ -163,31 +165,14 @@ def _now():
     return t
 
 
-@njit(cache=True)
-def _grid_search(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, reach, masks,
-                 res, source, target, other, bound, deadline, h_other):
-    """
-    Shortest distances [m] from ``source`` over the grid edges (binary-heap Dijkstra).
+SEARCH_DONE, SEARCH_PAUSED, SEARCH_TIMED_OUT = 0, 1, 2   # _search_resume's outcomes
 
-    ``target`` >= 0: A* toward it with the octile heuristic, stopping when it is settled.
-    Otherwise a Dijkstra that keeps only points w with d(w) + octile(w, ``other``) <=
-    ``bound`` (nothing else can lie on a route of at most ``bound`` through ``other``), or,
-    when ``h_other`` holds the exact distances to ``other`` of every point (inf where not
-    known), d(w) + h_other[w] <= ``bound``: then exactly the points of such routes are
-    settled, since every point of a shortest route to one of them is one too (pass
-    ``NO_BOUND`` for the octile; no default: numba keys an omitted array argument by its
-    identity, so a default would compile the search again in every process).
-    Points not settled stay inf.  Edges not in ``checked`` yet are decided on first use
-    from the voxel cells of each move (``reach`` and ``masks`` from :func:`search_masks`,
-    or ``reach`` -1: ``stencil_hits``).  Returns ``(dist, finished)``:
-    the search looks at the clock every 4096 points and stops unfinished after
-    ``deadline`` (a ``time.perf_counter()`` value).
-    """
-    nx, ny, nz = free3.shape
-    n = nx * ny * nz
+
+@njit(cache=True)
+def _search_start(n, source):
+    """Return the state of a search from flat point ``source`` over ``n`` points."""
     dist = np.full(n, np.inf)
     done = np.zeros(n, dtype=np.bool_)
-    cube = np.zeros(max(masks.shape[1], 1), dtype=np.int64)
     heap_k = np.empty(64, dtype=np.float64)
     heap_d = np.empty(64, dtype=np.float64)
     heap_v = np.empty(64, dtype=np.int64)
@@ -195,14 +180,44 @@ def _grid_search(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, rea
     heap_k[0] = 0.0
     heap_d[0] = 0.0
     heap_v[0] = source
-    size = 1
+    return dist, done, heap_k, heap_d, heap_v, 1
+
+
+@njit(cache=True)
+def _search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, reach, masks,
+                   res, dist, done, heap_k, heap_d, heap_v, size, pause_at, towards, bound,
+                   deadline, h_other):
+    """
+    Go on with a shortest-distance search (binary heap) over the grid edges.
+
+    The state (``dist``, ``done``, the heap of keys, distances and points, its ``size``)
+    comes from :func:`_search_start` or an earlier call.  ``towards`` >= 0: an A* toward
+    that flat point (key d + octile), pruned to the points of key <= ``bound``; with a
+    consistent heuristic every settled point has its exact distance, so an A* that goes on
+    past ``towards`` with a finite bound settles exactly the points w of d(w) + octile(w,
+    towards) <= bound.  ``towards`` < 0: a Dijkstra (key d) that keeps only points w with
+    d(w) + h_other[w] <= ``bound`` when ``h_other`` holds exact distances to some other point
+    of every point (inf where not known): exactly the points of routes of at most ``bound``
+    through it, since every point of a shortest route to one of them is one too; without
+    ``h_other`` (pass ``NO_BOUND``; no default: numba keys an omitted array argument by its
+    identity, so a default would compile the search again in every process) d(w) <= bound.
+    Settling ``pause_at`` (expanded first) returns ``SEARCH_PAUSED``; an empty heap or a key
+    past ``bound`` ``SEARCH_DONE``; the clock past ``deadline`` (looked at every 4,096
+    points) ``SEARCH_TIMED_OUT``.  Returns ``(heap_k, heap_d, heap_v, size, outcome)``.
+    Edges not in ``checked`` yet are decided on first use from the voxel cells of each move
+    (``reach`` and ``masks`` from :func:`search_masks`, or ``reach`` -1: ``stencil_hits``).
+    """
+    nx, ny, nz = free3.shape
+    n = nx * ny * nz
+    with_h = h_other.shape[0] == n
+    cube = np.zeros(max(masks.shape[1], 1), dtype=np.int64)
     popped = 0
-    finished = True
     while size > 0:
         popped += 1
         if (popped & 4095) == 0 and deadline < np.inf and _now() > deadline:
-            finished = False
-            break
+            return heap_k, heap_d, heap_v, size, SEARCH_TIMED_OUT
+        if heap_k[0] > bound:
+            return heap_k, heap_d, heap_v, size, SEARCH_DONE
         d = heap_d[0]
         v = heap_v[0]
         size -= 1
@@ -224,14 +239,10 @@ def _grid_search(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, rea
         if done[v] or d > dist[v]:
             continue
         done[v] = True
-        if v == target:
-            break
         if checked[v] != ALL_26:
             _expand_bits(v, free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, reach,
                          masks, cube)
         bv = bits[v]
-        if bv == 0:
-            continue
         k = v % nz
         j = (v // nz) % ny
         i = v // (ny * nz)
@@ -243,14 +254,16 @@ def _grid_search(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, rea
             nd = d + res * STEPS_26[e]
             if not nd < dist[w]:
                 continue
-            if target >= 0:
-                key = nd + _octile(a, b, c, target, nz, ny, res)
+            if towards >= 0:
+                key = nd + _octile(a, b, c, towards, nz, ny, res)
+                if key > bound:
+                    continue
             else:
                 key = nd
-                if h_other.shape[0] == n:
+                if with_h:
                     if not nd + h_other[w] <= bound:
                         continue
-                elif nd + _octile(a, b, c, other, nz, ny, res) > bound:
+                elif nd > bound:
                     continue
             dist[w] = nd
             if size == heap_k.shape[0]:
@@ -267,10 +280,37 @@ def _grid_search(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, rea
                 else:
                     break
             heap_k[i2], heap_d[i2], heap_v[i2] = key, nd, w
-    for v in range(n):
+        if v == pause_at:
+            return heap_k, heap_d, heap_v, size, SEARCH_PAUSED
+    return heap_k, heap_d, heap_v, size, SEARCH_DONE
+
+
+@njit(cache=True)
+def _settled(dist, done):
+    """Return the distances of the settled points, inf elsewhere (a copy)."""
+    out = dist.copy()
+    for v in range(out.shape[0]):
         if not done[v]:
-            dist[v] = np.inf
-    return dist, finished
+            out[v] = np.inf
+    return out
+
+
+@njit(cache=True)
+def _grid_search(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, reach, masks,
+                 res, source, target, bound, deadline, h_other):
+    """
+    Shortest distances [m] from ``source`` over the grid edges, in one call.
+
+    ``target`` >= 0: an A* toward it that stops once it is settled; otherwise the pruned
+    Dijkstra of :func:`_search_resume` (``h_other`` and ``bound``).  Points not settled are
+    inf.  Returns ``(dist, finished)``: unfinished when the clock passed ``deadline``.
+    """
+    nx, ny, nz = free3.shape
+    dist, done, heap_k, heap_d, heap_v, size = _search_start(nx * ny * nz, source)
+    outcome = _search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, reach,
+                             masks, res, dist, done, heap_k, heap_d, heap_v, size, target,
+                             target, bound, deadline, h_other)[4]
+    return _settled(dist, done), outcome != SEARCH_TIMED_OUT
 
 
 @njit(cache=True)
