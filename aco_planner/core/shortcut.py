@@ -16,7 +16,7 @@ import time
 
 import numpy as np
 
-from .voxelgrid import _capsule_hits, njit
+from .voxelgrid import _capsule_hits_sat, njit
 
 
 def _dedupe(path):
@@ -105,23 +105,23 @@ def shortcut_path_voxels(path, vox, radius, seed=0, rounds=60, tries=32, patienc
     if len(pts) < 2:
         return pts
     return _shortcut_voxels(pts, float(radius), vox.occ, vox.origin, float(vox.size),
-                            int(seed), rounds, tries, patience)
+                            vox.summed(), int(seed), rounds, tries, patience)
 
 
 @njit(cache=True)
-def _sees(a, b, r, occ, origin, e):
-    return not _capsule_hits(a[0], a[1], a[2], b[0], b[1], b[2], r, occ, origin, e)
+def _sees(a, b, r, occ, origin, e, sat):
+    return not _capsule_hits_sat(a[0], a[1], a[2], b[0], b[1], b[2], r, occ, origin, e, sat)
 
 
 @njit(cache=True)
-def _greedy_voxels(path, r, occ, origin, e):
+def _greedy_voxels(path, r, occ, origin, e, sat):
     n = path.shape[0]
     keep = [0]
     i = 0
     while i < n - 1:
         j = i + 1
         for c in range(n - 1, i + 1, -1):
-            if _sees(path[i], path[c], r, occ, origin, e):
+            if _sees(path[i], path[c], r, occ, origin, e, sat):
                 j = c
                 break
         keep.append(j)
@@ -133,9 +133,9 @@ def _greedy_voxels(path, r, occ, origin, e):
 
 
 @njit(cache=True)
-def _shortcut_voxels(path, r, occ, origin, e, seed, rounds, tries, patience):
+def _shortcut_voxels(path, r, occ, origin, e, sat, seed, rounds, tries, patience):
     np.random.seed(seed)
-    path = _greedy_voxels(path, r, occ, origin, e)
+    path = _greedy_voxels(path, r, occ, origin, e, sat)
     idle = 0
     for _ in range(rounds):
         if idle >= patience or path.shape[0] < 3:
@@ -168,7 +168,7 @@ def _shortcut_voxels(path, r, occ, origin, e, seed, rounds, tries, patience):
             p1 = path[i1] + f1 * (path[i1 + 1] - path[i1])
             d = p1 - p0
             gain = (s1 - s0) - np.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
-            if gain > 1e-9 and gain > best_gain and _sees(p0, p1, r, occ, origin, e):
+            if gain > 1e-9 and gain > best_gain and _sees(p0, p1, r, occ, origin, e, sat):
                 best_gain, best = gain, 1
                 bi0, bi1 = i0, i1
                 bp0[:] = p0
@@ -182,7 +182,7 @@ def _shortcut_voxels(path, r, occ, origin, e, seed, rounds, tries, patience):
         out[bi0 + 2] = bp1
         out[bi0 + 3:] = path[bi1 + 1:]
         path = _dedupe_c(out)
-    return _greedy_voxels(path, r, occ, origin, e)
+    return _greedy_voxels(path, r, occ, origin, e, sat)
 
 
 @njit(cache=True)

@@ -21,6 +21,7 @@ in ``requirements.txt``); without it the same functions run as Python, slowly bu
 """
 
 import math
+import threading
 
 import numpy as np
 
@@ -42,6 +43,7 @@ except ImportError:  # pragma: no cover
 LATTICE_TOL = 1e-4   # centres within this fraction of a cell of the lattice lie on it
 #                      (float32 clouds are a few 1e-7 of a cell off)
 MAX_CELLS = 400_000_000
+NO_SAT = np.zeros((0, 0, 0), dtype=np.int32)  # _capsule_hits_sat: no table
 SAT_FROM_CELLS = 32  # stencil_hits reads the summed-volume table first for moves of more cells
 MASK_REACH = 2       # move_masks: the widest neighbourhood (cells each way) read as one mask
 
@@ -70,7 +72,6 @@ class VoxelGrid:
         self.occ = np.ascontiguousarray(occ, dtype=np.uint8)
         self.origin = np.asarray(origin, dtype=float)
         self.size = float(size)
-        self._stencils = {}
         self._sat = None
 
     @classmethod
@@ -122,7 +123,7 @@ class VoxelGrid:
         touches the cells ``base + m * grid_index + cells[ptr[k]:ptr[k + 1]]``, all inside
         the box ``boxes[k]`` (lo, hi); ``sat`` is the bitmap's summed-volume table; or None
         when the grid is not aligned.  A move is free iff none of its cells is occupied.
-        The cells are kept per grid phase, spacing and radius.
+        The cells are kept per voxel size, grid phase, spacing and radius, for all bitmaps.
         """
         ratio = float(spacing) / self.size
         m = int(round(ratio))
@@ -132,36 +133,17 @@ class VoxelGrid:
         rel = (point - self.origin) / self.size
         base = np.floor(rel + 1e-6).astype(np.int64)
         offsets = np.asarray(offsets, dtype=np.int64).reshape(-1, 3)
-        # the cells relative to the start's depend only on where a grid point lies in its cell
+        # the cells relative to the start's depend only on where a grid point lies in its
+        # cell: computed on a lattice through the origin, and kept for every bitmap (a
+        # changed scan of the same lattice reuses them)
         phase = tuple(np.round(np.clip(rel - base, 0.0, None), 6).tolist())
-        key = (phase, float(spacing), float(radius), offsets.tobytes())
-        got = self._stencils.get(key)
-        if got is None:
-            ref = self.origin + self.size * (base + np.asarray(phase))
-            ptr, cells, boxes = [0], [], []
-            for off in offsets:
-                end = ref + spacing * off
-                lo = np.minimum(ref, end) - radius
-                hi = np.maximum(ref, end) + radius
-                c0 = np.ceil((lo - self.origin) / self.size - 0.5 - 1e-9).astype(np.int64)
-                c1 = np.floor((hi - self.origin) / self.size + 0.5 + 1e-9).astype(np.int64)
-                touched = _cells_touched(ref, end, float(radius), self.origin, self.size,
-                                         c0, c1) - base
-                cells.append(touched)
-                ptr.append(ptr[-1] + len(touched))
-                boxes.append(np.concatenate([touched.min(axis=0), touched.max(axis=0)])
-                             if len(touched) else np.array([1, 1, 1, 0, 0, 0]))
-            got = (np.array(ptr, dtype=np.int64), np.vstack(cells).astype(np.int64),
-                   np.array(boxes, dtype=np.int64))
-            self._stencils[key] = got
+        got = _stencil_cells(self.size, phase, float(spacing), float(radius), offsets)
         return got[0], got[1], got[2], base, m, self.summed()
 
     def summed(self) -> np.ndarray:
         """Return the summed-volume table of the bitmap, shape (nx + 1, ny + 1, nz + 1)."""
         if self._sat is None:
-            sat = np.zeros(tuple(s + 1 for s in self.occ.shape), dtype=np.int32)
-            sat[1:, 1:, 1:] = self.occ.astype(np.int32).cumsum(0).cumsum(1).cumsum(2)
-            self._sat = sat
+            self._sat = _summed(self.occ)
         return self._sat
 
     def segments_free(self, p0, p1, radius: float) -> np.ndarray:
@@ -255,7 +237,20 @@ def _segment_meets_box(ax, ay, az, dx, dy, dz, lx, ly, lz, hx, hy, hz):
 @njit(cache=True)
 def _capsule_hits(ax, ay, az, fx, fy, fz, r, occ, origin, e):
     """Whether the capsule of radius r along a-f meets an occupied cell of ``occ``."""
+    return _capsule_hits_sat(ax, ay, az, fx, fy, fz, r, occ, origin, e, NO_SAT)
+
+
+@njit(cache=True)
+def _capsule_hits_sat(ax, ay, az, fx, fy, fz, r, occ, origin, e, sat):
+    """
+    :func:`_capsule_hits`, skipping the pieces whose box of cells ``sat`` shows empty.
+
+    ``sat`` is the bitmap's summed-volume table (:meth:`VoxelGrid.summed`), or ``NO_SAT``;
+    it is read for pieces whose box holds more than ``SAT_FROM_CELLS`` cells (a robot radius
+    of several cells), where eight reads replace hundreds.
+    """
     nx, ny, nz = occ.shape
+    use_sat = sat.shape[0] == nx + 1
     h = 0.5 * e
     r2 = r * r
     dx, dy, dz = fx - ax, fy - ay, fz - az
@@ -273,6 +268,14 @@ def _capsule_hits(ax, ay, az, fx, fy, fz, r, occ, origin, e):
         j1 = min(int(math.floor((max(by, ey) + r - origin[1]) / e + 0.5)), ny - 1)
         k0 = max(int(math.ceil((min(bz, ez) - r - origin[2]) / e - 0.5)), 0)
         k1 = min(int(math.floor((max(bz, ez) + r - origin[2]) / e + 0.5)), nz - 1)
+        if i1 < i0 or j1 < j0 or k1 < k0:
+            continue
+        if use_sat and (i1 - i0 + 1) * (j1 - j0 + 1) * (k1 - k0 + 1) > SAT_FROM_CELLS:
+            a0, a1, a2, b0, b1, b2 = i0, j0, k0, i1 + 1, j1 + 1, k1 + 1
+            if (sat[b0, b1, b2] - sat[a0, b1, b2] - sat[b0, a1, b2] - sat[b0, b1, a2]
+                    + sat[a0, a1, b2] + sat[a0, b1, a2] + sat[b0, a1, a2]
+                    - sat[a0, a1, a2]) == 0:
+                continue
         for i in range(i0, i1 + 1):
             cx = origin[0] + i * e
             for j in range(j0, j1 + 1):
@@ -307,6 +310,59 @@ def _pairs_free(points, src, dst, r, occ, origin, e, out):
             a, b = src[s], dst[s]
             out[s] = not _capsule_hits(points[a, 0], points[a, 1], points[a, 2], points[b, 0],
                                        points[b, 1], points[b, 2], r, occ, origin, e)
+
+
+_STENCILS = {}
+_STENCILS_LOCK = threading.Lock()
+
+
+def _stencil_cells(size, phase, spacing, radius, offsets):
+    """
+    Return ``(ptr, cells, boxes)`` of :meth:`VoxelGrid.stencils`, kept per geometry.
+
+    The moves start at ``phase`` (in cells) inside cell 0 of a lattice of cells ``size``
+    through the origin; the cells touched depend on nothing else.
+    """
+    key = (float(size), phase, spacing, radius, offsets.tobytes())
+    with _STENCILS_LOCK:
+        got = _STENCILS.get(key)
+    if got is not None:
+        return got
+    origin = np.zeros(3)
+    ref = size * np.asarray(phase, dtype=float)
+    ptr, cells, boxes = [0], [], []
+    for off in offsets:
+        end = ref + spacing * off
+        lo = np.minimum(ref, end) - radius
+        hi = np.maximum(ref, end) + radius
+        c0 = np.ceil(lo / size - 0.5 - 1e-9).astype(np.int64)
+        c1 = np.floor(hi / size + 0.5 + 1e-9).astype(np.int64)
+        touched = _cells_touched(ref, end, radius, origin, size, c0, c1)
+        cells.append(touched)
+        ptr.append(ptr[-1] + len(touched))
+        boxes.append(np.concatenate([touched.min(axis=0), touched.max(axis=0)])
+                     if len(touched) else np.array([1, 1, 1, 0, 0, 0]))
+    got = (np.array(ptr, dtype=np.int64), np.vstack(cells).astype(np.int64),
+           np.array(boxes, dtype=np.int64))
+    with _STENCILS_LOCK:
+        if len(_STENCILS) >= 32:
+            _STENCILS.pop(next(iter(_STENCILS)))
+        _STENCILS[key] = got
+    return got
+
+
+@njit(cache=True)
+def _summed(occ):
+    """Return the summed-volume table of ``occ``, shape (nx + 1, ny + 1, nz + 1), int32."""
+    nx, ny, nz = occ.shape
+    sat = np.zeros((nx + 1, ny + 1, nz + 1), dtype=np.int32)
+    for i in range(1, nx + 1):
+        for j in range(1, ny + 1):
+            run = 0
+            for k in range(1, nz + 1):
+                run += occ[i - 1, j - 1, k - 1]
+                sat[i, j, k] = run + sat[i - 1, j, k] + sat[i, j - 1, k] - sat[i - 1, j - 1, k]
+    return sat
 
 
 @njit(cache=True)
