@@ -26,7 +26,18 @@ import threading
 import numpy as np
 
 try:  # pragma: no cover - numba is a pinned requirement; the fallback keeps the core usable
-    from numba import njit, objmode
+    from numba import njit as _numba_njit, objmode
+
+    def njit(*args, **kwargs):
+        """
+        Return numba's ``njit`` of the function, releasing the GIL while it runs.
+
+        The compiled loops touch no Python object (the clock is read in an ``objmode``
+        block, which takes the GIL back), so a node's callbacks (a cloud being taken in) run
+        on another core beside a plan.
+        """
+        kwargs.setdefault('nogil', True)
+        return _numba_njit(*args, **kwargs)
 except ImportError:  # pragma: no cover
     import contextlib
 

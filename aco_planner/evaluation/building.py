@@ -224,6 +224,97 @@ def _octomap_server_times(ctx, bt, req):
     return out
 
 
+def _stream_times(cells, seconds, clients, period=1.0):
+    """
+    The node on a changing scan: a cloud every ``period`` s, GetPlan from ``clients`` threads.
+
+    Cloud k is the scan with about 1 % of its cells changed (:func:`moved_furniture` with seed
+    k, so consecutive clouds differ by about 1 %), handed to the node's callback in a thread
+    of its own, as an executor would; every client calls GetPlan again as soon as it has an
+    answer.  Every path is checked against the clouds of the revisions before and after its
+    call (it must be clear of one of them, with the robot radius).  Returns the figures.
+    """
+    import threading
+    import rclpy
+    from rclpy.context import Context
+    from nav_msgs.srv import GetPlan
+    from ..core.voxelgrid import VoxelGrid
+    from ..ros.conversions import points_to_cloud
+    from ..ros.ros_client import use_ros_env
+    use_ros_env()
+    n_clouds = int(np.ceil(seconds / period)) + 1
+    scans = [cells] + [moved_furniture(cells, seed=k) for k in range(1, n_clouds)]
+    msgs = [points_to_cloud(c, 'map') for c in scans]
+    grids = [VoxelGrid.from_centers(c, CELL) for c in scans]
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        node = _topic_node(ctx)
+        node.on_cloud(msgs[0])
+        scan_of = {node.world_revision: 0}
+        stop = threading.Event()
+        taken = []
+
+        def feed():
+            t0 = time.perf_counter()
+            for k in range(1, n_clouds):
+                if stop.wait(max(t0 + k * period - time.perf_counter(), 0.0)):
+                    return
+                t = time.perf_counter()
+                node.on_cloud(msgs[k])
+                taken.append(time.perf_counter() - t)
+                scan_of[node.world_revision] = k
+
+        rows, lock = [], threading.Lock()
+
+        def client():
+            req = GetPlan.Request()
+            req.start.header.frame_id = req.goal.header.frame_id = 'map'
+            (req.start.pose.position.x, req.start.pose.position.y,
+             req.start.pose.position.z) = START
+            (req.goal.pose.position.x, req.goal.pose.position.y,
+             req.goal.pose.position.z) = GOAL
+            req.goal.pose.orientation.w = 1.0
+            while not stop.is_set():
+                before = node.world_revision
+                t = time.perf_counter()
+                res = node.make_plan(req, GetPlan.Response())
+                dt = time.perf_counter() - t
+                after = node.world_revision
+                pts = np.array([[p.pose.position.x, p.pose.position.y, p.pose.position.z]
+                                for p in res.plan.poses])
+                clear = None
+                if len(pts) > 1:
+                    clear = any(bool(grids[scan_of[r]].segments_free(pts[:-1], pts[1:],
+                                                                     RADIUS).all())
+                                for r in {before, after} if r in scan_of)
+                with lock:
+                    rows.append((dt, len(pts) > 1, clear, before != after))
+
+        feeder = threading.Thread(target=feed)
+        workers = [threading.Thread(target=client) for _ in range(clients)]
+        feeder.start()
+        for w in workers:
+            w.start()
+        time.sleep(seconds)
+        stop.set()
+        feeder.join()
+        for w in workers:
+            w.join()
+        node.flush()
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+    times = np.array([r[0] for r in rows])
+    return {'stream_seconds': seconds, 'stream_clients': clients, 'stream_clouds': len(taken) + 1,
+            'stream_plans': len(rows), 'stream_paths': sum(r[1] for r in rows),
+            'stream_paths_clear': sum(bool(r[2]) for r in rows),
+            'stream_plan_s': {'median': float(np.median(times)),
+                              'p95': float(np.percentile(times, 95)), 'max': float(times.max())},
+            'stream_cloud_taken_s': {'median': float(np.median(taken)) if taken else None,
+                                     'max': float(max(taken)) if taken else None}}
+
+
 def main(argv=None) -> int:
     """Entry point of ``python -m aco_planner building``."""
     parser = argparse.ArgumentParser(prog='aco_planner building',
@@ -232,7 +323,26 @@ def main(argv=None) -> int:
     parser.add_argument('--seed', type=int, default=0)
     parser.add_argument('--no-node', action='store_true', help='skip the node measurement')
     parser.add_argument('--json', action='store_true', help='print the figures as JSON')
+    parser.add_argument('--stream', type=float, default=0.0, metavar='SECONDS',
+                        help='only the node on a changing scan: a cloud a second with 1 %% of '
+                             'its cells changed, GetPlan continuously, for SECONDS')
+    parser.add_argument('--clients', type=int, default=1,
+                        help='--stream: client threads calling GetPlan (default 1)')
     args = parser.parse_args(argv)
+    if args.stream > 0:
+        cells, _ = building_cells(args.seed)
+        figures = _stream_times(cells, args.stream, max(args.clients, 1))
+        if args.json:
+            print(json.dumps(figures))
+        else:
+            p, c = figures['stream_plan_s'], figures['stream_cloud_taken_s']
+            print(f"{figures['stream_clouds']} clouds ({len(cells)} cells, 1 % changed each) "
+                  f"in {args.stream:g} s, {figures['stream_clients']} client(s): "
+                  f"{figures['stream_plans']} plans, {figures['stream_paths']} paths, "
+                  f"{figures['stream_paths_clear']} clear of their world; plan median "
+                  f"{p['median']:.3f} s, p95 {p['p95']:.3f}, max {p['max']:.3f}; cloud taken "
+                  f"median {c['median']:.3f} s, max {c['max']:.3f}")
+        return 0 if figures['stream_paths_clear'] == figures['stream_plans'] else 1
     from ..core.mapfiles import save_octomap
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
