@@ -140,6 +140,11 @@ def test_exact_optimum_equals_networkx_on_the_same_edges(radius, voxels):
     # the DAG: window moves to corridor points of smaller phi, each segment checked by FCL
     dag = nx.DiGraph()
     index = {tuple(int(v) for v in c + lo): n for n, c in enumerate(graph.coords)}
+    # the corridor: exactly the points of phi + phi_start within the bound (the A* from the
+    # goal, resumed past the start, settles them all)
+    phi_s = nx.single_source_dijkstra_path_length(grid26, s)
+    bound = (1.0 + pl.config.geodesic_slack) * phi[s] + 1e-9 * max(phi[s], 1.0)
+    assert set(index) == {p for p in phi if p in phi_s and phi[p] + phi_s[p] <= bound}
     for p, n in index.items():
         for off in window_offsets(2):
             q = tuple(int(v) for v in np.add(p, off))

@@ -227,3 +227,64 @@ def test_move_masks_answer_as_the_stencil_cells(radius, spacing):
                     assert wide or mask_hits(wcube, wmasks, o) == hit
                     checked += hit
     assert checked > 1000                                  # the map is neither empty nor full
+
+
+def test_the_summed_table_counts_the_cells_of_every_box():
+    rng = np.random.default_rng(3)
+    g = VoxelGrid((rng.random((7, 9, 5)) < 0.3).astype(np.uint8), np.zeros(3), 1.0)
+    sat = g.summed()
+    assert sat.shape == (8, 10, 6)
+    for _ in range(200):
+        lo = rng.integers(0, [7, 9, 5])
+        hi = lo + rng.integers(0, [7, 9, 5] - lo) + 1
+        box = (sat[hi[0], hi[1], hi[2]] - sat[lo[0], hi[1], hi[2]] - sat[hi[0], lo[1], hi[2]]
+               - sat[hi[0], hi[1], lo[2]] + sat[lo[0], lo[1], hi[2]] + sat[lo[0], hi[1], lo[2]]
+               + sat[hi[0], lo[1], lo[2]] - sat[lo[0], lo[1], lo[2]])
+        assert box == g.occ[lo[0]:hi[0], lo[1]:hi[1], lo[2]:hi[2]].sum()
+
+
+# the capsule test that skips the pieces the summed table shows empty answers as the full one
+@pytest.mark.parametrize('radius', [0.0, 0.3, 0.6])
+def test_the_capsule_test_with_the_summed_table_answers_as_without(radius):
+    from aco_planner.core.voxelgrid import _capsule_hits, _capsule_hits_sat
+    rng = np.random.default_rng(11)
+    size = 0.25
+    centres = np.unique(rng.integers(0, 20, (250, 3)), axis=0) * size
+    g = VoxelGrid.from_centers(centres, size)
+    sat = g.summed()
+    a0 = rng.uniform(-0.5, 5.5, (600, 3))
+    a1 = a0 + rng.uniform(-2.0, 2.0, (600, 3))
+    g0, g1 = grazing_segments(rng, 200, size, 1e-9)     # touching faces, edges, corners
+    hits = 0
+    for a, b in zip(np.vstack([a0, g0]), np.vstack([a1, g1])):
+        want = _capsule_hits(*a, *b, radius, g.occ, g.origin, g.size)
+        assert _capsule_hits_sat(*a, *b, radius, g.occ, g.origin, g.size, sat) == want
+        hits += want
+    assert 40 < hits < 760                                 # both answers, often
+
+
+def test_stencils_are_shared_by_bitmaps_of_one_lattice():
+    # two scans of the same lattice (different extents, so different origins) use the same
+    # cells for every move, computed once; a grid of another phase gets its own
+    from aco_planner.core.gridsearch import OFFSETS_26
+    a = VoxelGrid.from_centers(np.array([[0.5, 0.5, 0.5], [3.5, 2.5, 1.5]]), 1.0)
+    b = VoxelGrid.from_centers(np.array([[-4.5, 0.5, 7.5], [9.5, 2.5, 1.5]]), 1.0)
+    assert not np.allclose(a.origin, b.origin)
+    sa = a.stencils(np.zeros(3), 2.0, OFFSETS_26, 0.4)
+    sb = b.stencils(np.array([2.0, -6.0, 4.0]), 2.0, OFFSETS_26, 0.4)
+    assert all(x is y for x, y in zip(sa[:3], sb[:3]))
+    other = a.stencils(np.full(3, 0.5), 2.0, OFFSETS_26, 0.4)     # the cells' centres
+    assert other[1] is not sa[1]
+    # the shared cells are those of the capsule: each move from a grid point of b is hit
+    # exactly when its capsule meets an occupied cell of b
+    from aco_planner.core.voxelgrid import stencil_hits
+    ptr, cells, boxes, base, m, sat = sb
+    for i in range(-1, 5):
+        for j in range(-1, 6):
+            for k in range(-4, 1):
+                p = np.array([2.0, -6.0, 4.0]) + 2.0 * np.array([i, j, k])
+                for d, off in enumerate(OFFSETS_26):
+                    q = p + 2.0 * off
+                    want = not b.segments_free(p[None], q[None], 0.4)[0]
+                    assert stencil_hits(i, j, k, d, ptr, cells, boxes, base, m, sat,
+                                        b.occ) == want
