@@ -226,7 +226,7 @@ def _octomap_server_times(ctx, bt, req):
 
 def _stream_times(cells, seconds, clients, period=1.0):
     """
-    The node on a changing scan: a cloud every ``period`` s, GetPlan from ``clients`` threads.
+    Measure the node on a changing scan: a cloud every ``period`` s, GetPlan from ``clients``.
 
     Cloud k is the scan with about 1 % of its cells changed (:func:`moved_furniture` with seed
     k, so consecutive clouds differ by about 1 %), handed to the node's callback in a thread
