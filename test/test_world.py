@@ -108,3 +108,19 @@ def test_unreadable_files(tmp_path, text, why):
 def test_missing_file_names_the_file(tmp_path):
     with pytest.raises(WorldError, match='nope.yaml: cannot read'):
         load_world(tmp_path / 'nope.yaml')
+
+
+def test_changed_cells_are_none_unless_both_worlds_are_cells_of_one_size():
+    # the node compares two topic worlds cell by cell only when both are voxel cells; a
+    # world of boxes (an occupancy grid's runs) beside one of cells is no error
+    from aco_planner.core.world import Box, Voxels
+    from aco_planner.ros.world_inputs import changed_cells
+    cells = Voxels(np.array([[0.5, 0.5, 0.5], [1.5, 0.5, 0.5]]), 1.0)
+    moved = Voxels(np.array([[0.5, 0.5, 0.5], [2.5, 0.5, 0.5]]), 1.0)
+    box = Box((1.0, 1.0, 1.0), (1.0, 1.0, 1.0))
+    assert changed_cells([box], [cells]) is None
+    assert changed_cells([cells], [box]) is None
+    assert changed_cells([box], [box]) is None
+    assert changed_cells([cells], [Voxels(cells.centers, 0.5)]) is None
+    got = changed_cells([cells], [moved])
+    assert sorted(map(tuple, np.asarray(got).tolist())) == [(1.5, 0.5, 0.5), (2.5, 0.5, 0.5)]

@@ -68,6 +68,8 @@ def changed_cells(before, after):
     if not before or not after or len(before) != 1 or len(after) != 1:
         return None
     a, b = before[0], after[0]
+    if not (isinstance(a, Voxels) and isinstance(b, Voxels)):
+        return None                                # boxes (a grid's runs): no cell lattice
     if a.size != b.size or not len(a.centers) or not len(b.centers):
         return None
     size = a.size
