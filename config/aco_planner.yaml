@@ -60,7 +60,7 @@ aco_planner:
     shortcut: true
     # if the goal is occupied, use the nearest free grid point within this distance [m] (3D)
     goal_tolerance: 0.0
-    # most grid points of the region one plan builds (the planes need the whole world grid within it)
+    # most grid points of the region one plan builds; on a voxel world, most grid points its searches settle (the planes need the whole world grid within it)
     max_grid_points: 4000000
     # planner preset applied at startup under the parameters given explicitly: default (the best measured settings) or paper (the paper-faithful ones)
     preset: 'default'

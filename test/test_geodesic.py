@@ -280,3 +280,45 @@ def test_a_time_limit_before_any_route_is_timeout_without_a_path():
     assert r.status is PlanStatus.TIMEOUT and not r.ok and 'max_planning_time' in r.error
     full = pl.plan([2, 2, 2], [37, 2, 2])
     assert full.ok and full.status is PlanStatus.EXACT
+
+
+def voxel_wall_world():
+    """Return a 60 x 40 x 6 voxel world: a wall across x = 30 with one hole near y = 36."""
+    wall = np.array([(30, y, z) for y in range(40) for z in range(6)
+                     if not (34 <= y <= 37 and 1 <= z <= 3)], dtype=float)
+    return WorldSpec(bounds_min=(0.0, 0.0, 0.0), bounds_max=(59.0, 39.0, 5.0), resolution=1.0,
+                     obstacles=(Voxels(wall, 1.0),), start=(3.0, 3.0, 2.0),
+                     goal=(56.0, 4.0, 2.0))
+
+
+def test_a_voxel_world_past_the_grid_cap_is_planned_in_the_whole_world():
+    # the route's box holds more than max_grid_points: on a voxel world the plan searches the
+    # whole world instead of refusing, settles at most the cap, and answers as without one
+    spec = voxel_wall_world()
+    free = Planner(spec, graph_config(layering='geodesic'))
+    ref = free.plan()
+    assert ref.ok and ref.region_points > 0
+    cap = ref.region_points + 10                    # the points the searches need, and a few
+    # the box that holds the route round the wall is over the cap: as a box the plan would be
+    # refused (TOO_LARGE), so an answer comes from the whole world
+    assert cap < free.grid.size
+    pl = Planner(spec, graph_config(layering='geodesic', max_grid_points=cap))
+    whole = pl.plan()
+    assert whole.ok and whole.region_points <= cap
+    assert whole.length == pytest.approx(ref.length, abs=1e-9)
+    assert whole.optimum == pytest.approx(ref.optimum, abs=1e-9)
+    assert_collision_free(pl, whole.path)
+    assert whole.path[:, 1].max() >= 33.0                      # through the hole
+    # fewer points than the searches need: refused for size, with its own status
+    short = pl.plan(config=pl.config.replace(max_grid_points=ref.region_points // 3))
+    assert short.status is PlanStatus.TOO_LARGE and 'settle more than' in short.error
+    # a sealed goal is still proved unreachable in the whole world (past the cap as a box,
+    # its start's side within the cap as settled points)
+    sealed = WorldSpec(bounds_min=spec.bounds_min, bounds_max=spec.bounds_max, resolution=1.0,
+                       obstacles=(Voxels(np.array([(x, y, z) for x in range(59)
+                                                   for y in (0, 39) for z in range(6)] +
+                                                  [(30, y, z) for y in range(40)
+                                                   for z in range(6)], float), 1.0),),
+                       start=spec.start, goal=spec.goal)
+    cut = Planner(sealed, graph_config(layering='geodesic', max_grid_points=10_000)).plan()
+    assert cut.status is PlanStatus.NO_VALID_PATH

@@ -80,12 +80,12 @@ def geodesic_graph():
     dist = np.concatenate([D_SG, D_SG])
     phi = np.concatenate([[STRAIGHT], D_SG, [0.0]])
     coords = points.astype(np.int64)
-    region_index = np.full((3, 4, 1), -1, dtype=np.int64)
-    region_index[tuple(coords.T)] = np.arange(6)
+    cell_node = np.zeros((3, 4, 1), dtype=np.int64)              # 1 + node, 0: none
+    cell_node[tuple(coords.T)] = np.arange(1, 7)
     graph = GeodesicGraph(points=points, grid_flat=np.arange(6), coords=coords, phi=phi,
                           indptr=indptr, indices=indices, dist=dist, start_node=0, goal_node=5,
                           region=Region(np.zeros(3, np.int64), np.array([2, 3, 0])),
-                          region_index=region_index, order=np.argsort(phi, kind='stable'))
+                          cell_node=cell_node, order=np.argsort(phi, kind='stable'))
     tau = np.ones(6)
     tau[1:5] = TAU_CAND
     return graph, tau, line_distance(points, START, GOAL)
@@ -305,7 +305,7 @@ def test_exact_optimum_is_the_best_route_not_a_good_one():
     graph = GeodesicGraph(points=points, grid_flat=np.arange(4), coords=points.astype(int),
                           phi=phi, indptr=indptr, indices=indices, dist=dist, start_node=0,
                           goal_node=3, region=Region(np.zeros(3, np.int64), np.array([2, 1, 0])),
-                          region_index=np.zeros((3, 2, 1), np.int64),
+                          cell_node=np.zeros((3, 2, 1), np.int64),
                           order=np.argsort(phi, kind='stable'))
     ctg, choice = graph.cost_to_go()
     np.testing.assert_allclose(ctg, [2.0, 1.0, 1.0, 0.0])

@@ -357,7 +357,7 @@ def run_aco_geodesic(graph, config: PlannerConfig, rng: np.random.Generator, *,
                     if got is None:
                         got = searched[key] = corridor_dp(
                             nodes, config.local_search_radius, graph.coords,
-                            graph.region_index, rank, graph.indptr, graph.indices, graph.dist,
+                            graph.cell_node, rank, graph.indptr, graph.indices, graph.dist,
                             graph.start_node, graph.goal_node, *work)
                     new_nodes, new_len = got
                     if not new_len < cur_len - 1e-9:

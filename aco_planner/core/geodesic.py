@@ -34,9 +34,9 @@ import functools
 import numpy as np
 
 from .geodesic_walk import _dag_cost_to_go
-from .gridsearch import (_backtrack, _edge_bits, _grid_pairs, _grid_search, _now, _search_resume,
-                         _search_start, _settled, HALF_26, NO_BOUND, OFFSETS_26, search_masks,
-                         SEARCH_PAUSED, SEARCH_TIMED_OUT)
+from .gridsearch import (_backtrack, _edge_bits, _grid_pairs, _now, BLOCKED, FREE, HALF_26,
+                         OFFSETS_26, Search, SEARCH_DONE, SEARCH_FULL, search_masks,
+                         SEARCH_PAUSED, SEARCH_TIMED_OUT, SETTLED)
 from .region import ellipse_region, Region
 from .voxelgrid import cube_mask, move_masks, njit, stencil_hits
 from .workspace import Grid
@@ -69,11 +69,19 @@ class GeodesicGraph:
     start_node, goal_node : int
         The snapped start and goal.
     region : Region
-        The box of the world grid the graph was built in.
-    region_index : ndarray of int, region shape
-        Node of every region grid point (-1 outside the corridor).
+        The box of the world grid the graph was built in (``coords`` are relative to it).
+    cell_node : ndarray of int, region shape
+        1 + the node of every region grid point, 0 outside the corridor (zero-filled, so
+        that its memory follows the corridor, not the region).
     order : ndarray (Nc,) of int
         The nodes sorted by phi, goal first (a topological order of the DAG, reversed).
+    extent : Region
+        The box of the grid points whose collisions the build decided (the points its
+        searches settled, all of the region when it was decided at once): no change of
+        the world outside it, grown by what a move reaches, changes the graph (default: the
+        region).
+    searched : int
+        The number of grid points the searches settled.
 
     """
 
@@ -87,8 +95,14 @@ class GeodesicGraph:
     start_node: int
     goal_node: int
     region: Region
-    region_index: np.ndarray
+    cell_node: np.ndarray
     order: np.ndarray
+    extent: Region = None
+    searched: int = 0
+
+    def __post_init__(self):
+        if self.extent is None:
+            self.extent = self.region
 
     @property
     def edge_count(self) -> int:
@@ -129,16 +143,19 @@ class GeodesicGraph:
     # ------------------------------------------------------------------ building
     @classmethod
     def build(cls, grid: Grid, region: Region, collision, start_idx, goal_idx, window: int,
-              slack: float, deadline: float = np.inf) -> 'Build':
+              slack: float, deadline: float = np.inf, limit: int = 2 ** 62) -> 'Build':
         """
         Build the graph between grid indices ``start_idx`` and ``goal_idx`` in ``region``.
 
         Returns a :class:`Build`: its ``graph`` is None when no route joins them inside the
         region (``total`` inf), when ``hold``, the box of every route no longer than the
         shortest grid route found (:func:`ellipse_region`), is not inside the region (a
-        shorter route may leave it, so the caller grows the region first), or when the clock
-        passed ``deadline`` (``timed_out``; ``route`` then holds the shortest grid route's
-        points [m] if the first search had finished).
+        shorter route may leave it, so the caller grows the region first), when a search
+        would settle more than ``limit`` grid points (``too_large``), or when the clock
+        passed ``deadline`` (``timed_out``); ``route`` then holds the shortest grid route's
+        points [m] if the first search had found it.  On a voxel world the region may be the
+        whole world: every per-point array is zero-filled and only what the searches reach
+        is written, so the memory follows the points touched.
         """
         shape = region.shape
         n = region.size
@@ -149,8 +166,8 @@ class GeodesicGraph:
         g_flat = int(np.ravel_multi_index(tuple(g_loc), shape))
         offs = window_offsets(window)
         moves = np.concatenate([np.zeros((1, 3), np.int64), OFFSETS_26, offs])
-        # free points (1) and grid edges: decided as the searches reach them from the cells
-        # each move touches (a world of one voxel bitmap aligned with the grid), or all at once
+        # free points and grid edges: decided as the searches reach them from the cells each
+        # move touches (a world of one voxel bitmap aligned with the grid), or all at once
         vox = collision.sole_voxel_grid()
         sten = None if vox is None else vox.stencils(sub.origin, grid.resolution, moves,
                                                      collision.radius)
@@ -159,19 +176,19 @@ class GeodesicGraph:
         bits = np.zeros(n, dtype=np.int64)             # bit d: the edge along OFFSETS_26[d]
         reach, masks = -1, np.zeros((0, 1), np.int64)
         if lazy:
-            free = np.full(n, -1, dtype=np.int8)       # -1: not decided yet
+            free = np.zeros(n, dtype=np.int8)          # UNDECIDED
             occ, (ptr, cells, boxes, base, m, sat) = vox.occ, sten
             reach, masks = _search_masks(ptr, cells, m)
             pts = None
         else:
             idx3 = np.indices(shape).reshape(3, -1).T
             pts = sub.point(idx3)
-            free = collision.points_free(pts).astype(np.int8)
+            free = np.where(collision.points_free(pts), FREE, BLOCKED).astype(np.int8)
             occ = np.zeros((1, 1, 1), np.uint8)
             ptr, cells, boxes, base, m = (np.zeros(1, np.int64), np.zeros((0, 3), np.int64),
                                           np.zeros((0, 6), np.int64), np.zeros(3, np.int64), 1)
             sat = np.zeros((1, 1, 1), np.int32)
-        free[s_flat] = free[g_flat] = 1                # the snapped points are known free
+        free[s_flat] = free[g_flat] = FREE             # the snapped points are known free
         free3 = free.reshape(shape)
         if not lazy:
             # a point whose ball of radius r + (longest grid edge) is free has all its grid
@@ -181,39 +198,43 @@ class GeodesicGraph:
             ok = _checked(collision, pts, src, dst, clear)
             bits = _edge_bits(src, dst, direction, ok, n)
             checked[:] = (np.int64(1) << 26) - 1
-        args = (free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, reach, masks)
+        world = (free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, reach, masks)
         # phi by an A* from the goal toward the start (key phi + octile to the start): paused
         # when it settles the start (phi(start), the shortest grid route), then resumed with
         # the corridor's bound, it settles exactly the points of phi + octile <= bound with
         # their exact phi; then phi_start over what a corridor route may reach
         res = grid.resolution
-        dist, settled, hk, hd, hv, size = _search_start(n, g_flat)
-        hk, hd, hv, size, outcome = _search_resume(*args, res, dist, settled, hk, hd, hv, size,
-                                                   s_flat, s_flat, np.inf, deadline, NO_BOUND)
+        phi_search = Search(n, g_flat)
+        outcome = phi_search.resume(world, res, s_flat, s_flat, np.inf, deadline, limit)
         if outcome == SEARCH_TIMED_OUT:
             return Build(None, np.inf, None, timed_out=True)
+        if outcome == SEARCH_FULL:
+            return Build(None, np.inf, None, too_large=True)
         if outcome != SEARCH_PAUSED:
             return Build(None, np.inf, None)
-        total = float(dist[s_flat])
-        route_flat = _backtrack(dist, bits, g_flat, s_flat, np.array(shape, np.int64), res)
+        total = float(phi_search.dist[s_flat])
+        route_flat = _backtrack(phi_search.dist, phi_search.state, bits, g_flat, s_flat,
+                                np.array(shape, np.int64), res)
         route = sub.point(np.stack(np.unravel_index(route_flat[::-1], shape), axis=1))
         hold = ellipse_region(grid, grid.point(start_idx), grid.point(goal_idx), total)
         if not region.contains(hold):
             return Build(None, total, hold, route)
         bound = (1.0 + slack) * total + 1e-9 * max(total, 1.0)
-        outcome = _search_resume(*args, res, dist, settled, hk, hd, hv, size, -1, s_flat, bound,
-                                 deadline, NO_BOUND)[4]
-        phi_all = _settled(dist, settled)
-        if outcome != SEARCH_TIMED_OUT:
+        outcome = phi_search.resume(world, res, -1, s_flat, bound, deadline, limit)
+        if outcome == SEARCH_DONE:
             # phi_start only where phi + phi_start can stay within the bound: the corridor
-            phi_s, done = _grid_search(*args, res, s_flat, -1, bound, deadline, phi_all)
-        if outcome == SEARCH_TIMED_OUT or not done:
+            start_search = Search(n, s_flat)
+            outcome = start_search.resume(world, res, -1, -1, bound, deadline, limit,
+                                          h=phi_search)
+        if outcome == SEARCH_FULL:
+            return Build(None, total, hold, route, too_large=True)
+        if outcome != SEARCH_DONE:
             return Build(None, total, hold, route, timed_out=True)
-        in_corr = np.isfinite(phi_all) & np.isfinite(phi_s) & (phi_all + phi_s <= bound)
-        nodes = np.flatnonzero(in_corr)
-        local = np.full(n, -1, dtype=np.int64)
-        local[nodes] = np.arange(len(nodes))
-        phi = phi_all[nodes]
+        nodes = _corridor(phi_search.settled(), phi_search.dist, start_search.dist,
+                          start_search.state, bound)
+        cell_node = np.zeros(n, dtype=np.int64)
+        cell_node[nodes] = np.arange(1, len(nodes) + 1)
+        phi = phi_search.dist[nodes]
         coords = np.stack(np.unravel_index(nodes, shape), axis=1).astype(np.int64)
         # Allowed(P): window offsets to corridor points of smaller phi with a free segment;
         # the grid edges among them are known from the bits above
@@ -221,14 +242,16 @@ class GeodesicGraph:
         if lazy:                                   # checked in the same compiled pass
             wreach, wmasks = _window_masks(ptr, cells, len(offs))
             indptr, e_dst, e_off, done = _window_rows_voxels(
-                coords, local.reshape(shape), phi, offs, as26, bits, occ, ptr, cells, boxes,
-                base, m, sat, wreach, wmasks, deadline)
+                coords, cell_node.reshape(shape), phi, offs, as26, bits, occ, ptr, cells,
+                boxes, base, m, sat, wreach, wmasks, deadline)
             if not done:
                 return Build(None, total, hold, route, timed_out=True)
+            seen = phi_search.settled()
+            extent = Region(region.lo + _box_lo(seen, shape), region.lo + _box_hi(seen, shape))
         else:
             strides = np.array([shape[1] * shape[2], shape[2], 1], dtype=np.int64)
             known_src, known_dst, known_off, todo_src, todo_dst, todo_off = _window_pairs(
-                coords, local.reshape(shape), phi, offs, as26, bits, strides)
+                coords, cell_node.reshape(shape), phi, offs, as26, bits, strides)
             longest = float(np.max(np.linalg.norm(offs, axis=1)))
             clear = np.zeros(n, dtype=bool)
             clear[nodes] = collision.points_clear(pts[nodes], _reach(collision, grid, longest))
@@ -239,13 +262,38 @@ class GeodesicGraph:
             order = np.argsort(e_src, kind='stable')
             e_dst, e_off = e_dst[order], e_off[order]
             indptr = np.concatenate([[0], np.cumsum(np.bincount(e_src, minlength=len(nodes)))])
+            extent = region
         dist = (grid.resolution * np.linalg.norm(offs, axis=1))[e_off]
         grid_flat = np.ravel_multi_index(tuple((coords + region.lo).T), grid.shape)
         graph = cls(points=sub.point(coords), grid_flat=grid_flat, coords=coords, phi=phi,
                     indptr=indptr, indices=np.asarray(e_dst, dtype=np.int64), dist=dist,
-                    start_node=int(local[s_flat]), goal_node=int(local[g_flat]), region=region,
-                    region_index=local.reshape(shape), order=np.argsort(phi, kind='stable'))
+                    start_node=int(cell_node[s_flat] - 1), goal_node=int(cell_node[g_flat] - 1),
+                    region=region, cell_node=cell_node.reshape(shape),
+                    order=np.argsort(phi, kind='stable'), extent=extent,
+                    searched=int(phi_search.count + start_search.count))
         return Build(graph, total, hold, route)
+
+
+@njit(cache=True)
+def _corridor(settled, phi, phi_s, phi_s_state, bound):
+    """Return the points of phi + phi_start <= ``bound`` among ``settled``, sorted."""
+    out = np.empty(settled.shape[0], dtype=np.int64)
+    at = 0
+    for p in settled:
+        if phi_s_state[p] == SETTLED and phi[p] + phi_s[p] <= bound:
+            out[at] = p
+            at += 1
+    return np.sort(out[:at])
+
+
+def _box_lo(flat, shape):
+    """Return the smallest index along each axis of flat points ``flat`` of ``shape``."""
+    return np.array([int(a.min()) for a in np.unravel_index(flat, shape)], dtype=np.int64)
+
+
+def _box_hi(flat, shape):
+    """Return the largest index along each axis of flat points ``flat`` of ``shape``."""
+    return np.array([int(a.max()) for a in np.unravel_index(flat, shape)], dtype=np.int64)
 
 
 @dataclass
@@ -255,7 +303,8 @@ class Build:
 
     ``graph`` (None when not built), ``total`` the shortest grid route [m] (inf: none in the
     region), ``hold`` the box of the routes no longer than it, ``route`` that route's points
-    [m] (None before it is known), ``timed_out`` whether the clock stopped the build.
+    [m] (None before it is known), ``timed_out`` whether the clock stopped the build,
+    ``too_large`` whether a search reached its limit of grid points.
     """
 
     graph: 'GeodesicGraph'
@@ -263,6 +312,7 @@ class Build:
     hold: 'Region'
     route: np.ndarray = None
     timed_out: bool = False
+    too_large: bool = False
 
 
 def _reach(collision, grid, cells):
@@ -331,12 +381,16 @@ def _index26(off):
 
 @njit(cache=True)
 def _window_target(p, i, j, k, o, offs, local3, phi):
-    """Return the corridor node at window offset o from node p at (i, j, k) if phi drops."""
+    """
+    Return the corridor node at window offset o from node p at (i, j, k) if phi drops.
+
+    ``local3`` holds 1 + the node of every region grid point, 0 outside the corridor.
+    """
     nx, ny, nz = local3.shape
     a, b, c = i + offs[o, 0], j + offs[o, 1], k + offs[o, 2]
     if a < 0 or a >= nx or b < 0 or b >= ny or c < 0 or c >= nz:
         return -1
-    q = local3[a, b, c]
+    q = local3[a, b, c] - 1
     if q < 0 or not phi[q] < phi[p] - 1e-12:
         return -1
     return q
@@ -382,12 +436,12 @@ def _window_rows_voxels(coords, local3, phi, offs, as26, bits, occ, ptr, cells, 
         have_cube = False
         for o in range(n_offs):
             if inner:
-                q = local[flat + delta[o]]
+                q = local[flat + delta[o]] - 1
             else:
                 a, b, c = i + offs[o, 0], j + offs[o, 1], k + offs[o, 2]
                 if a < 0 or a >= nx or b < 0 or b >= ny or c < 0 or c >= nz:
                     continue
-                q = local3[a, b, c]
+                q = local3[a, b, c] - 1
             if q < 0 or not phi[q] < below:
                 continue
             if as26[o] >= 0:

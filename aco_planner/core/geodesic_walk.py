@@ -118,18 +118,19 @@ def deposit(tau, visited, counts, amounts):
 
 
 @njit(cache=True)
-def corridor_dp(path, radius, coords, region_index, order_rank, indptr, indices, dist,
+def corridor_dp(path, radius, coords, cell_node, order_rank, indptr, indices, dist,
                 start, goal, allowed, ctg, choice):
     """
     Local search: the shortest path of the graph within ``radius`` cells of ``path``.
 
-    Marks the nodes within ``radius`` cells (every axis) of a node of ``path`` and runs the
+    Marks the nodes within ``radius`` cells (every axis) of a node of ``path`` (``cell_node``:
+    1 + the node of every region grid point, 0 outside the corridor) and runs the
     cost-to-go programme over them in increasing phi.  Returns (nodes, length).
     ``allowed`` (False), ``ctg`` (inf) and ``choice`` (-1), one entry per node, are work
     arrays that the call leaves as it found them, so that a call costs what it marks, not
     the size of the graph.
     """
-    nx, ny, nz = region_index.shape
+    nx, ny, nz = cell_node.shape
     side = 2 * radius + 1
     sel = np.empty(min(path.shape[0] * side * side * side, coords.shape[0]), dtype=np.int64)
     ranks = np.empty(sel.shape[0], dtype=np.int64)
@@ -139,7 +140,7 @@ def corridor_dp(path, radius, coords, region_index, order_rank, indptr, indices,
         for i in range(max(cx - radius, 0), min(cx + radius, nx - 1) + 1):
             for j in range(max(cy - radius, 0), min(cy + radius, ny - 1) + 1):
                 for k in range(max(cz - radius, 0), min(cz + radius, nz - 1) + 1):
-                    q = region_index[i, j, k]
+                    q = cell_node[i, j, k] - 1
                     if q >= 0 and not allowed[q]:
                         allowed[q] = True
                         sel[at] = q

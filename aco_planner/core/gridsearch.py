@@ -6,8 +6,8 @@ Grid points and edges are decided on first use: a point is free when the voxel c
 worlds every edge is decided before the search (``checked`` full).  :func:`_search_resume`
 is an A* with the octile heuristic or a bounded Dijkstra on a binary heap over flat arrays,
 that looks at the clock every 4,096 points and can pause at a point and go on from there
-(:func:`_grid_search` runs one in a single call); :func:`_backtrack` reads a route off its
-distances.
+(:class:`Search` holds its state); :func:`_backtrack` reads a route off its distances.
+Every per-point array starts as zeros, so that its memory follows the points touched.
 """
 
 import math
@@ -26,6 +26,12 @@ STEPS_26 = np.linalg.norm(OFFSETS_26, axis=1)
 SQRT2, SQRT3 = math.sqrt(2.0), math.sqrt(3.0)
 ALL_26 = (1 << 26) - 1
 NO_BOUND = np.zeros(0)                                  # _search_resume: no h_other
+NO_STATE = np.zeros(0, dtype=np.uint8)
+# a point's free3 entry; zero is "not decided yet", so that a zero-filled array serves and
+# its memory follows the points the searches touch
+UNDECIDED, FREE, BLOCKED = 0, 1, 2
+# a point's state in a search; zero again for the points it has not reached
+UNSEEN, OPEN, SETTLED = 0, 1, 2
 
 
 @njit(cache=True)
@@ -42,13 +48,13 @@ def _grid_pairs(free3, half):
         for i in range(nx):
             for j in range(ny):
                 for k in range(nz):
-                    if not free3[i, j, k]:
+                    if free3[i, j, k] != FREE:
                         continue
                     for d in range(half.shape[0]):
                         a, b, c = i + half[d, 0], j + half[d, 1], k + half[d, 2]
                         if a < 0 or a >= nx or b < 0 or b >= ny or c < 0 or c >= nz:
                             continue
-                        if not free3[a, b, c]:
+                        if free3[a, b, c] != FREE:
                             continue
                         if pass_ == 1:
                             src[at] = (i * ny + j) * nz + k
@@ -93,10 +99,10 @@ def _point_free(v, free3, occ, ptr, cells, boxes, base, m, sat):
     k = v % nz
     j = (v // nz) % ny
     i = v // (ny * nz)
-    if free3[i, j, k] < 0:
-        free3[i, j, k] = 0 if stencil_hits(i, j, k, 0, ptr, cells, boxes, base, m, sat,
-                                           occ) else 1
-    return free3[i, j, k] == 1
+    if free3[i, j, k] == UNDECIDED:
+        free3[i, j, k] = BLOCKED if stencil_hits(i, j, k, 0, ptr, cells, boxes, base, m, sat,
+                                                 occ) else FREE
+    return free3[i, j, k] == FREE
 
 
 @njit(cache=True)
@@ -116,9 +122,9 @@ def _expand_bits(v, free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, 
     use_mask = reach >= 0
     if use_mask:
         cube_mask(base[0] + m * i, base[1] + m * j, base[2] + m * k, reach, occ, cube)
-        if free3[i, j, k] < 0:
-            free3[i, j, k] = 0 if mask_hits(cube, masks, 0) else 1
-        here = free3[i, j, k] == 1
+        if free3[i, j, k] == UNDECIDED:
+            free3[i, j, k] = BLOCKED if mask_hits(cube, masks, 0) else FREE
+        here = free3[i, j, k] == FREE
     else:
         here = _point_free(v, free3, occ, ptr, cells, boxes, base, m, sat)
     for e in range(26):
@@ -131,9 +137,9 @@ def _expand_bits(v, free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, 
         if 0 <= a < nx and 0 <= b < ny and 0 <= c < nz:
             w = (a * ny + b) * nz + c
             if use_mask:
-                if free3[a, b, c] < 0:
-                    free3[a, b, c] = 0 if mask_hits(cube, masks, 27 + e) else 1
-                ok = here and free3[a, b, c] == 1 and not mask_hits(cube, masks, 1 + e)
+                if free3[a, b, c] == UNDECIDED:
+                    free3[a, b, c] = BLOCKED if mask_hits(cube, masks, 27 + e) else FREE
+                ok = here and free3[a, b, c] == FREE and not mask_hits(cube, masks, 1 + e)
             elif here and _point_free(w, free3, occ, ptr, cells, boxes, base, m, sat):
                 ok = not stencil_hits(i, j, k, 1 + e, ptr, cells, boxes, base, m, sat, occ)
         checked[v] |= np.int64(1) << e
@@ -159,65 +165,93 @@ def search_masks(ptr, cells, m):
 
 @njit(cache=True)
 def _now():
-    """Return ``time.perf_counter()`` from compiled code."""
+    """Return ``time.perf_counter()`` from compiled code (the GIL taken for it)."""
     with objmode(t='float64'):
         t = time.perf_counter()
     return t
 
 
-SEARCH_DONE, SEARCH_PAUSED, SEARCH_TIMED_OUT = 0, 1, 2   # _search_resume's outcomes
+SEARCH_DONE, SEARCH_PAUSED, SEARCH_TIMED_OUT, SEARCH_FULL = 0, 1, 2, 3   # _search_resume
 
 
-@njit(cache=True)
-def _search_start(n, source):
-    """Return the state of a search from flat point ``source`` over ``n`` points."""
-    dist = np.full(n, np.inf)
-    done = np.zeros(n, dtype=np.bool_)
-    heap_k = np.empty(64, dtype=np.float64)
-    heap_d = np.empty(64, dtype=np.float64)
-    heap_v = np.empty(64, dtype=np.int64)
-    dist[source] = 0.0
-    heap_k[0] = 0.0
-    heap_d[0] = 0.0
-    heap_v[0] = source
-    return dist, done, heap_k, heap_d, heap_v, 1
+class Search:
+    """
+    The state of one search over the flat points of a region (zero-filled arrays).
+
+    ``dist[v]`` holds for ``state[v]`` != UNSEEN (final when SETTLED); ``order[:count]`` the
+    settled points in the order settled; the heap of keys, distances and points, its
+    ``size``.  Memory follows the points reached: the arrays are zeros until written.
+    """
+
+    def __init__(self, n, source):
+        self.dist = np.zeros(n)
+        self.state = np.zeros(n, dtype=np.uint8)
+        self.state[source] = OPEN
+        self.heap_k = np.zeros(64)
+        self.heap_d = np.zeros(64)
+        self.heap_v = np.zeros(64, dtype=np.int64)
+        self.heap_v[0] = source
+        self.size = 1
+        self.order = np.zeros(1024, dtype=np.int64)
+        self.count = 0
+
+    def settled(self) -> np.ndarray:
+        """Return the settled points, in the order settled."""
+        return self.order[:self.count]
+
+    def resume(self, world, res, pause_at, towards, bound, deadline, limit, h=None) -> int:
+        """
+        Run :func:`_search_resume` on ``world`` (the region's collision arrays) from here.
+
+        ``h``: another :class:`Search` whose settled distances prune this one.  Returns the
+        outcome (``SEARCH_*``).
+        """
+        h_dist, h_state = (NO_BOUND, NO_STATE) if h is None else (h.dist, h.state)
+        (self.heap_k, self.heap_d, self.heap_v, self.size, self.order, self.count,
+         outcome) = _search_resume(*world, res, self.dist, self.state, self.heap_k,
+                                   self.heap_d, self.heap_v, self.size, self.order,
+                                   self.count, pause_at, towards, bound, deadline, limit,
+                                   h_dist, h_state)
+        return int(outcome)
 
 
 @njit(cache=True)
 def _search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, reach, masks,
-                   res, dist, done, heap_k, heap_d, heap_v, size, pause_at, towards, bound,
-                   deadline, h_other):
+                   res, dist, state, heap_k, heap_d, heap_v, size, order, count, pause_at,
+                   towards, bound, deadline, limit, h_dist, h_state):
     """
     Go on with a shortest-distance search (binary heap) over the grid edges.
 
-    The state (``dist``, ``done``, the heap of keys, distances and points, its ``size``)
-    comes from :func:`_search_start` or an earlier call.  ``towards`` >= 0: an A* toward
-    that flat point (key d + octile), pruned to the points of key <= ``bound``; with a
-    consistent heuristic every settled point has its exact distance, so an A* that goes on
-    past ``towards`` with a finite bound settles exactly the points w of d(w) + octile(w,
-    towards) <= bound.  ``towards`` < 0: a Dijkstra (key d) that keeps only points w with
-    d(w) + h_other[w] <= ``bound`` when ``h_other`` holds exact distances to some other point
-    of every point (inf where not known): exactly the points of routes of at most ``bound``
-    through it, since every point of a shortest route to one of them is one too; without
-    ``h_other`` (pass ``NO_BOUND``; no default: numba keys an omitted array argument by its
+    The state (``dist`` and ``state`` per point, the heap of keys, distances and points, its
+    ``size``, the settled points ``order[:count]``) comes from :class:`Search`.
+    ``towards`` >= 0: an A* toward that flat point (key d + octile), pruned to the points of
+    key <= ``bound``; with a consistent heuristic every settled point has its exact
+    distance, so an A* that goes on past ``towards`` with a finite bound settles exactly
+    the points w of d(w) + octile(w, towards) <= bound.  ``towards`` < 0: a Dijkstra (key
+    d) that keeps only points w with d(w) + h(w) <= ``bound``, h(w) the distance that
+    another search settled (``h_dist``, ``h_state``; a point it did not settle is not kept):
+    exactly the points of routes of at most ``bound`` through that search's source, since
+    every point of a shortest route to one of them is one too; without it (pass
+    ``NO_BOUND`` and ``NO_STATE``; no defaults: numba keys an omitted array argument by its
     identity, so a default would compile the search again in every process) d(w) <= bound.
     Settling ``pause_at`` (expanded first) returns ``SEARCH_PAUSED``; an empty heap or a key
-    past ``bound`` ``SEARCH_DONE``; the clock past ``deadline`` (looked at every 4,096
-    points) ``SEARCH_TIMED_OUT``.  Returns ``(heap_k, heap_d, heap_v, size, outcome)``.
-    Edges not in ``checked`` yet are decided on first use from the voxel cells of each move
-    (``reach`` and ``masks`` from :func:`search_masks`, or ``reach`` -1: ``stencil_hits``).
+    past ``bound`` ``SEARCH_DONE``; ``limit`` settled points ``SEARCH_FULL``; the clock past
+    ``deadline`` (looked at every 4,096 points) ``SEARCH_TIMED_OUT``.  Returns the heap, its
+    size, the settled points, their count and the outcome.  Edges not in ``checked`` yet are
+    decided on first use from the voxel cells of each move (``reach`` and ``masks`` from
+    :func:`search_masks`, or ``reach`` -1: ``stencil_hits``).
     """
     nx, ny, nz = free3.shape
     n = nx * ny * nz
-    with_h = h_other.shape[0] == n
+    with_h = h_state.shape[0] == n
     cube = np.zeros(max(masks.shape[1], 1), dtype=np.int64)
     popped = 0
     while size > 0:
         popped += 1
         if (popped & 4095) == 0 and deadline < np.inf and _now() > deadline:
-            return heap_k, heap_d, heap_v, size, SEARCH_TIMED_OUT
+            return heap_k, heap_d, heap_v, size, order, count, SEARCH_TIMED_OUT
         if heap_k[0] > bound:
-            return heap_k, heap_d, heap_v, size, SEARCH_DONE
+            return heap_k, heap_d, heap_v, size, order, count, SEARCH_DONE
         d = heap_d[0]
         v = heap_v[0]
         size -= 1
@@ -236,9 +270,15 @@ def _search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, r
                 else:
                     break
             heap_k[i], heap_d[i], heap_v[i] = lk, ld, lv
-        if done[v] or d > dist[v]:
+        if state[v] == SETTLED or d > dist[v]:
             continue
-        done[v] = True
+        if count == limit:
+            return heap_k, heap_d, heap_v, size, order, count, SEARCH_FULL
+        state[v] = SETTLED
+        if count == order.shape[0]:
+            order = np.concatenate((order, np.empty(count, dtype=np.int64)))
+        order[count] = v
+        count += 1
         if checked[v] != ALL_26:
             _expand_bits(v, free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, reach,
                          masks, cube)
@@ -252,7 +292,7 @@ def _search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, r
             a, b, c = i + OFFSETS_26_NB[e, 0], j + OFFSETS_26_NB[e, 1], k + OFFSETS_26_NB[e, 2]
             w = (a * ny + b) * nz + c
             nd = d + res * STEPS_26[e]
-            if not nd < dist[w]:
+            if state[w] != UNSEEN and not nd < dist[w]:
                 continue
             if towards >= 0:
                 key = nd + _octile(a, b, c, towards, nz, ny, res)
@@ -261,11 +301,12 @@ def _search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, r
             else:
                 key = nd
                 if with_h:
-                    if not nd + h_other[w] <= bound:
+                    if h_state[w] != SETTLED or not nd + h_dist[w] <= bound:
                         continue
                 elif nd > bound:
                     continue
             dist[w] = nd
+            state[w] = OPEN
             if size == heap_k.shape[0]:
                 heap_k = np.concatenate((heap_k, np.empty(size, dtype=np.float64)))
                 heap_d = np.concatenate((heap_d, np.empty(size, dtype=np.float64)))
@@ -281,41 +322,13 @@ def _search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, r
                     break
             heap_k[i2], heap_d[i2], heap_v[i2] = key, nd, w
         if v == pause_at:
-            return heap_k, heap_d, heap_v, size, SEARCH_PAUSED
-    return heap_k, heap_d, heap_v, size, SEARCH_DONE
+            return heap_k, heap_d, heap_v, size, order, count, SEARCH_PAUSED
+    return heap_k, heap_d, heap_v, size, order, count, SEARCH_DONE
 
 
 @njit(cache=True)
-def _settled(dist, done):
-    """Return the distances of the settled points, inf elsewhere (a copy)."""
-    out = dist.copy()
-    for v in range(out.shape[0]):
-        if not done[v]:
-            out[v] = np.inf
-    return out
-
-
-@njit(cache=True)
-def _grid_search(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, reach, masks,
-                 res, source, target, bound, deadline, h_other):
-    """
-    Shortest distances [m] from ``source`` over the grid edges, in one call.
-
-    ``target`` >= 0: an A* toward it that stops once it is settled; otherwise the pruned
-    Dijkstra of :func:`_search_resume` (``h_other`` and ``bound``).  Points not settled are
-    inf.  Returns ``(dist, finished)``: unfinished when the clock passed ``deadline``.
-    """
-    nx, ny, nz = free3.shape
-    dist, done, heap_k, heap_d, heap_v, size = _search_start(nx * ny * nz, source)
-    outcome = _search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, reach,
-                             masks, res, dist, done, heap_k, heap_d, heap_v, size, target,
-                             target, bound, deadline, h_other)[4]
-    return _settled(dist, done), outcome != SEARCH_TIMED_OUT
-
-
-@njit(cache=True)
-def _backtrack(dist, bits, source, target, shape, res):
-    """Return the grid route source -> target of a search's distances (flat indices)."""
+def _backtrack(dist, state, bits, source, target, shape, res):
+    """Return the grid route source -> target of a search's settled distances (flat)."""
     nx, ny, nz = shape
     out = [target]
     v = target
@@ -329,7 +342,8 @@ def _backtrack(dist, bits, source, target, shape, res):
                 continue
             a, b, c = i + OFFSETS_26_NB[e, 0], j + OFFSETS_26_NB[e, 1], k + OFFSETS_26_NB[e, 2]
             w = (a * ny + b) * nz + c
-            if abs(dist[w] + res * STEPS_26[e] - dist[v]) <= 1e-9 * max(dist[v], 1.0):
+            if state[w] == SETTLED and (abs(dist[w] + res * STEPS_26[e] - dist[v])
+                                        <= 1e-9 * max(dist[v], 1.0)):
                 pick = w
                 break
         if pick < 0:

@@ -104,8 +104,9 @@ class PlannerConfig:
                         'paper preset turns it off)')
     goal_tolerance: float = _p(0.0, 'if the goal is occupied, use the nearest free grid point '
                                'within this distance [m] (3D)', lo=0.0)
-    max_grid_points: int = _p(4_000_000, 'most grid points of the region one plan builds '
-                              '(the planes need the whole world grid within it)', lo=1)
+    max_grid_points: int = _p(4_000_000, 'most grid points of the region one plan builds; on '
+                              'a voxel world, most grid points its searches settle (the '
+                              'planes need the whole world grid within it)', lo=1)
 
     def __post_init__(self):
         """Validate every field against its type and range or choices."""

@@ -92,11 +92,11 @@ class Planner:
 
         ``changed_points`` (N, 3) [m] are the centres of the cells (cubes of edge ``cell``)
         that differ between the previous world and this one (both on the same grid).  A
-        geodesic graph is kept when no changed cell comes within its region grown by the
-        robot radius, one window of moves and a grid step: every region its build tried lies
-        inside, so building it again would give the same graph.  The planes' Allowed sets,
-        which span the whole world, are kept only when nothing changed.  Returns the number
-        of graphs kept.
+        geodesic graph is kept when no changed cell comes within its extent (the box of the
+        points whose collisions its build decided) grown by the robot radius, one window of
+        moves and a grid step: building it again would give the same graph.  The planes'
+        Allowed sets, which span the whole world, are kept only when nothing changed.
+        Returns the number of graphs kept.
         """
         if (previous is None or previous.grid.shape != self.grid.shape
                 or not np.allclose(previous.grid.origin, self.grid.origin)
@@ -111,7 +111,7 @@ class Planner:
         for key, (graph, region, why) in entries:
             if graph is None:
                 continue
-            lo, hi = region.bounds(self.grid)
+            lo, hi = graph.extent.bounds(self.grid)
             pad = self.collision.radius + self.grid.resolution * (key[2] + 1) + 0.5 * cell
             if not np.any(np.all((pts >= lo - pad) & (pts <= hi + pad), axis=1)):
                 with self._lock:
@@ -220,6 +220,13 @@ class Planner:
         j = int(np.argmin(d))
         return None if d[j] > tolerance else g.point(sub[j])
 
+    def _voxel_searches(self, window: int) -> bool:
+        """Whether the geodesic searches decide collisions from one voxel bitmap's cells."""
+        vox = self.collision.sole_voxel_grid()
+        return vox is not None and vox.stencils(self.grid.origin, self.grid.resolution,
+                                                np.zeros((1, 3), np.int64),
+                                                self.collision.radius) is not None
+
     def first_region(self, s_idx, g_idx, cfg: PlannerConfig) -> Region:
         """
         Return the first region of the geodesic layering between two grid indices.
@@ -240,13 +247,15 @@ class Planner:
         The region starts as the start-goal box plus ``region_margin`` cells (and the box of
         the routes up to ``1 + geodesic_slack`` times the free-space distance); its margin is
         doubled while it holds no route, and it is grown to the box of the ellipsoid of routes
-        no longer than the shortest grid route found, so that no shorter route leaves it.
-        ``graph`` is None (and ``error`` says why) when no route exists or the region exceeds
-        ``max_grid_points``; ``error`` is then a :class:`LayeringError`, whose ``status`` is
-        NO_VALID_PATH (a search proved that no route exists), TOO_LARGE, or TIMEOUT when
-        the clock passed ``deadline`` (a ``time.perf_counter()`` value) during the build; its
-        ``route`` is then the shortest grid route's points [m] if it was found.  Results that
-        timed out are not kept.
+        no longer than the shortest grid route found, so that no shorter route leaves it.  On
+        a voxel world a box past ``max_grid_points`` becomes the whole world, where the
+        searches settle at most ``max_grid_points`` points.  ``graph`` is None (and ``error``
+        says why) when no route exists, or the region (on other worlds) or the searches (on a
+        voxel world) exceed ``max_grid_points``; ``error`` is then a :class:`LayeringError`,
+        whose ``status`` is NO_VALID_PATH (a search proved that no route exists), TOO_LARGE,
+        or TIMEOUT when the clock passed ``deadline`` (a ``time.perf_counter()`` value)
+        during the build; its ``route`` is then the shortest grid route's points [m] if it
+        was found.  Results that timed out are not kept.
         """
         window = cfg.max_lateral_step if cfg.max_lateral_step >= 1 else 2
         key = (tuple(int(v) for v in s_idx), tuple(int(v) for v in g_idx), window,
@@ -258,15 +267,24 @@ class Planner:
         g = self.grid
         world = Region(np.zeros(3, dtype=np.int64), np.asarray(g.shape, dtype=np.int64) - 1)
         margin = max(int(cfg.region_margin), 1)
+        # a box of the world, grown while it may cut routes off; on a voxel world, where the
+        # searches decide collisions as they go and every per-point array is zero-filled
+        # (its memory follows the points touched), a box past max_grid_points becomes the
+        # whole world, and max_grid_points bounds the points the searches settle instead
+        lazy = self._voxel_searches(window)
         region = self.first_region(s_idx, g_idx, cfg)
         while True:
-            if region.size > cfg.max_grid_points:
+            whole = lazy and region.size > cfg.max_grid_points
+            if whole:
+                region = world
+            elif region.size > cfg.max_grid_points:
                 out = (None, region, LayeringError(
                     PlanStatus.TOO_LARGE, f'the region {list(region.shape)} has {region.size} '
                     f'grid points, more than max_grid_points = {cfg.max_grid_points}'))
                 break
             built = GeodesicGraph.build(g, region, self.collision, s_idx, g_idx, window,
-                                        cfg.geodesic_slack, deadline)
+                                        cfg.geodesic_slack, deadline,
+                                        limit=cfg.max_grid_points if whole else 2 ** 62)
             if built.graph is not None:
                 out = (built.graph, region, None)
                 break
@@ -275,8 +293,14 @@ class Planner:
                     PlanStatus.TIMEOUT, f'max_planning_time {cfg.max_planning_time} s ran out '
                     f'while building the graph in the region {list(region.shape)}',
                     route=built.route)
-            if built.hold is not None:            # a shorter route may leave the region
-                region = region.union(built.hold)
+            if built.too_large:
+                out = (None, region, LayeringError(
+                    PlanStatus.TOO_LARGE, f'the searches would settle more than '
+                    f'max_grid_points = {cfg.max_grid_points} grid points',
+                    route=built.route))
+                break
+            if built.hold is not None and not region.contains(built.hold):
+                region = region.union(built.hold)  # a shorter route may leave the region
                 continue
             if world.contains(region) and region.contains(world):
                 out = (None, region, LayeringError(
@@ -557,10 +581,10 @@ class _Geodesic(_Layering):
 
     def __init__(self, graph: GeodesicGraph, ctg, choice):
         super().__init__(graph, ctg, choice, ctg[graph.start_node])
-        self.region_points = graph.region.size
+        self.region_points = graph.searched or graph.region.size
 
     def region_bounds(self, grid):
-        lo, hi = self.graph.region.bounds(grid)
+        lo, hi = self.graph.extent.bounds(grid)
         return [list(map(float, lo)), list(map(float, hi))]
 
 

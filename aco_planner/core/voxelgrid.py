@@ -22,11 +22,16 @@ in ``requirements.txt``); without it the same functions run as Python, slowly bu
 
 import math
 import threading
+import warnings
 
 import numpy as np
 
 try:  # pragma: no cover - numba is a pinned requirement; the fallback keeps the core usable
-    from numba import njit as _numba_njit, objmode
+    from numba import njit as _numba_njit, NumbaWarning, objmode
+
+    # the clock is read in an objmode block, which takes the GIL back on purpose
+    warnings.filterwarnings('ignore', message="Code running in object mode won't allow",
+                            category=NumbaWarning)
 
     def njit(*args, **kwargs):
         """

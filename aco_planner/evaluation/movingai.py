@@ -76,16 +76,25 @@ def tile_map(map_path, reps, out_dir, pairs=300, seed=0):
     save_3dmap(tiled, out_map)
     peer = AStarShortcut(tiled)
     rng = np.random.default_rng(seed)
-    free = np.argwhere(peer.free)
+    free3 = peer.free.reshape(tuple(int(d) for d in big_dims))
     lines = ['version 1', out_map.name]
     corner = big_dims // 4
+
+    def draw(lo, hi):
+        """Return a free voxel drawn uniformly from the box lo..hi - 1 (None if none is found)."""
+        for _ in range(10_000):
+            p = rng.integers(lo, hi)
+            if free3[tuple(p)]:
+                return p
+        return None
+
     for t in range(pairs):
         if t % 4 == 0:      # far corners: among the longest routes of the map
-            lo = free[np.all(free < corner, axis=1)]
-            hi = free[np.all(free >= big_dims - corner, axis=1)]
-            a, b = lo[rng.integers(len(lo))], hi[rng.integers(len(hi))]
+            a, b = draw(np.zeros(3, int), corner), draw(big_dims - corner, big_dims)
         else:
-            a, b = free[rng.integers(len(free))], free[rng.integers(len(free))]
+            a, b = draw(np.zeros(3, int), big_dims), draw(np.zeros(3, int), big_dims)
+        if a is None or b is None:
+            continue
         grid_path, _ = peer.plan(a.astype(float), b.astype(float))
         if len(grid_path) == 0 or np.array_equal(a, b):
             continue
