@@ -23,30 +23,24 @@ shortest route, so the guarantees above hold inside it.
 
 Everything is built inside a *region* of the world grid, the box around start and goal
 (:mod:`aco_planner.core.region`), so that a whole voxel map or building scan is an ordinary
-world.  The grid searches are in :mod:`aco_planner.core.gridsearch`; the ants' walk, the
+world.  The grid searches are in :mod:`aco_planner.core.gridsearch`, the Allowed rows'
+kernels in :mod:`aco_planner.core.allowed_rows`; the ants' walk, the
 deposit, the local search and the exact optimum, compiled loops (numba) over the graph's
 compressed rows, in :mod:`aco_planner.core.geodesic_walk`.
 """
 
 from dataclasses import dataclass
-import functools
 
 import numpy as np
 
+from .allowed_rows import _as26, _window_pairs, _window_rows_voxels, window_offsets
 from .geodesic_walk import _dag_cost_to_go
-from .gridsearch import (_backtrack, _edge_bits, _grid_pairs, _now, BLOCKED, FREE, HALF_26,
+from .gridsearch import (_backtrack, _edge_bits, _grid_pairs, BLOCKED, FREE, HALF_26,
                          OFFSETS_26, Search, SEARCH_DONE, SEARCH_FULL, search_masks,
                          SEARCH_PAUSED, SEARCH_TIMED_OUT, SETTLED)
 from .region import ellipse_region, Region
-from .voxelgrid import cube_mask, move_masks, njit, stencil_hits
+from .voxelgrid import move_masks, njit
 from .workspace import Grid
-
-
-def window_offsets(window: int) -> np.ndarray:
-    """Return the cube of offsets within ``window`` cells along every axis, without 0."""
-    r = np.arange(-window, window + 1)
-    offs = np.stack(np.meshgrid(r, r, r, indexing='ij'), -1).reshape(-1, 3)
-    return offs[np.any(offs != 0, axis=1)]
 
 
 @dataclass
@@ -359,160 +353,3 @@ def _window_masks(ptr, cells, n_offs):
     """Return the masks of the window moves (stencil moves 27 + o) for the rows."""
     return _kept_masks('window', ptr, cells, n_offs, lambda: move_masks(
         ptr, cells, [(27 + o, (0, 0, 0)) for o in range(n_offs)]))
-
-
-@functools.lru_cache(maxsize=8)
-def _as26(window: int) -> np.ndarray:
-    """Return the grid-edge bit of every window offset (-1: not a grid edge), once a window."""
-    return np.array([_index26(o) for o in window_offsets(window)], dtype=np.int64)
-
-
-def _index26(off):
-    """Return the bit of offset ``off`` in the grid-edge bits (-1: not a grid edge)."""
-    if np.max(np.abs(off)) != 1:
-        return -1
-    for d, h in enumerate(HALF_26):
-        if np.array_equal(off, h):
-            return d
-        if np.array_equal(off, -h):
-            return d + 13
-    return -1                                         # pragma: no cover
-
-
-@njit(cache=True)
-def _window_target(p, i, j, k, o, offs, local3, phi):
-    """
-    Return the corridor node at window offset o from node p at (i, j, k) if phi drops.
-
-    ``local3`` holds 1 + the node of every region grid point, 0 outside the corridor.
-    """
-    nx, ny, nz = local3.shape
-    a, b, c = i + offs[o, 0], j + offs[o, 1], k + offs[o, 2]
-    if a < 0 or a >= nx or b < 0 or b >= ny or c < 0 or c >= nz:
-        return -1
-    q = local3[a, b, c] - 1
-    if q < 0 or not phi[q] < phi[p] - 1e-12:
-        return -1
-    return q
-
-
-@njit(cache=True)
-def _window_rows_voxels(coords, local3, phi, offs, as26, bits, occ, ptr, cells, boxes, base, m,
-                        sat, reach, masks, deadline=np.inf):
-    """
-    Allowed(P) of every node as compressed rows, each move checked by its voxel cells.
-
-    The same edges as :func:`_window_pairs` followed by the collision check, in one pass
-    (window move o is stencil move 27 + o; with ``reach`` >= 0, row o of ``masks`` against
-    one occupancy mask of the cube around the node's cell): returns (indptr, indices,
-    offset index, finished); unfinished (the rows incomplete) when the clock passed
-    ``deadline``.  A node at least a window from the region's faces reads its targets at
-    fixed flat distances, without bounds checks.
-    """
-    nx, ny, nz = local3.shape
-    local = local3.ravel()
-    n_nodes = coords.shape[0]
-    n_offs = offs.shape[0]
-    delta = np.empty(n_offs, dtype=np.int64)
-    span = 0
-    for o in range(n_offs):
-        delta[o] = (offs[o, 0] * ny + offs[o, 1]) * nz + offs[o, 2]
-        span = max(span, abs(offs[o, 0]), abs(offs[o, 1]), abs(offs[o, 2]))
-    indptr = np.zeros(n_nodes + 1, dtype=np.int64)
-    cap = max(16, 8 * n_nodes)
-    indices = np.empty(cap, dtype=np.int64)
-    offidx = np.empty(cap, dtype=np.int64)
-    words = masks.shape[1]
-    cube = np.zeros(max(words, 1), dtype=np.int64)
-    at = 0
-    for p in range(n_nodes):
-        if (p & 1023) == 1023 and deadline < np.inf and _now() > deadline:
-            return indptr, indices[:at].copy(), offidx[:at].copy(), False
-        i, j, k = coords[p, 0], coords[p, 1], coords[p, 2]
-        flat = (i * ny + j) * nz + k
-        inner = (span <= i < nx - span and span <= j < ny - span and span <= k < nz - span)
-        below = phi[p] - 1e-12
-        bp = bits[flat]
-        have_cube = False
-        for o in range(n_offs):
-            if inner:
-                q = local[flat + delta[o]] - 1
-            else:
-                a, b, c = i + offs[o, 0], j + offs[o, 1], k + offs[o, 2]
-                if a < 0 or a >= nx or b < 0 or b >= ny or c < 0 or c >= nz:
-                    continue
-                q = local3[a, b, c] - 1
-            if q < 0 or not phi[q] < below:
-                continue
-            if as26[o] >= 0:
-                if not (bp >> as26[o]) & 1:
-                    continue
-            elif reach >= 0:
-                if not have_cube:
-                    cube_mask(base[0] + m * i, base[1] + m * j, base[2] + m * k, reach, occ,
-                              cube)
-                    have_cube = True
-                hit = False
-                for w in range(words):
-                    if cube[w] & masks[o, w]:
-                        hit = True
-                        break
-                if hit:
-                    continue
-            elif stencil_hits(i, j, k, 27 + o, ptr, cells, boxes, base, m, sat, occ):
-                continue
-            if at == indices.shape[0]:
-                indices = np.concatenate((indices, np.empty(at, dtype=np.int64)))
-                offidx = np.concatenate((offidx, np.empty(at, dtype=np.int64)))
-            indices[at] = q
-            offidx[at] = o
-            at += 1
-        indptr[p + 1] = at
-    return indptr, indices[:at].copy(), offidx[:at].copy(), True
-
-
-@njit(cache=True)
-def _window_pairs(coords, local3, phi, offs, as26, bits, strides):
-    """
-    Return the candidate edges P -> P + off of the window with phi strictly decreasing.
-
-    Grid edges (``as26 >= 0``) are decided by ``bits`` already: (known_src, known_dst,
-    known_off); the others still need a collision check: (todo_src, todo_dst, todo_off).
-    Node indices, not flat; ``*_off`` the index of the offset in ``offs``.
-    """
-    nx, ny, nz = local3.shape
-    n_known = 0
-    n_todo = 0
-    for pass_ in range(2):
-        if pass_ == 1:
-            known_src = np.empty(n_known, dtype=np.int64)
-            known_dst = np.empty(n_known, dtype=np.int64)
-            known_off = np.empty(n_known, dtype=np.int64)
-            todo_src = np.empty(n_todo, dtype=np.int64)
-            todo_dst = np.empty(n_todo, dtype=np.int64)
-            todo_off = np.empty(n_todo, dtype=np.int64)
-        ak = 0
-        at = 0
-        for p in range(coords.shape[0]):
-            i, j, k = coords[p, 0], coords[p, 1], coords[p, 2]
-            flat = i * strides[0] + j * strides[1] + k * strides[2]
-            for o in range(offs.shape[0]):
-                q = _window_target(p, i, j, k, o, offs, local3, phi)
-                if q < 0:
-                    continue
-                if as26[o] >= 0:
-                    if (bits[flat] >> as26[o]) & 1:
-                        if pass_ == 1:
-                            known_src[ak] = p
-                            known_dst[ak] = q
-                            known_off[ak] = o
-                        ak += 1
-                else:
-                    if pass_ == 1:
-                        todo_src[at] = p
-                        todo_dst[at] = q
-                        todo_off[at] = o
-                    at += 1
-        n_known = ak
-        n_todo = at
-    return known_src, known_dst, known_off, todo_src, todo_dst, todo_off
