@@ -140,6 +140,7 @@ def test_exact_optimum_equals_networkx_on_the_same_edges(radius, voxels):
     # the DAG: window moves to corridor points of smaller phi, each segment checked by FCL
     dag = nx.DiGraph()
     index = {tuple(int(v) for v in c + lo): n for n, c in enumerate(graph.coords)}
+    assert len(index) == graph.node_count                  # every node its own grid point
     # the corridor: exactly the points of phi + phi_start within the bound (the A* from the
     # goal, resumed past the start, settles them all)
     phi_s = nx.single_source_dijkstra_path_length(grid26, s)
@@ -322,3 +323,18 @@ def test_a_voxel_world_past_the_grid_cap_is_planned_in_the_whole_world():
                        start=spec.start, goal=spec.goal)
     cut = Planner(sealed, graph_config(layering='geodesic', max_grid_points=10_000)).plan()
     assert cut.status is PlanStatus.NO_VALID_PATH
+
+
+@pytest.mark.parametrize('voxels', [False, True])
+def test_every_node_of_the_graph_is_its_own_grid_point(voxels):
+    # the searches settle a point once, even where a new sum falls an ulp below its distance
+    spec = parse_world({'bounds': {'min': [0, 0, 0], 'max': [12, 6, 4]}, 'resolution': 0.5,
+                        'start': [1, 1, 1], 'goal': [11, 5, 3],
+                        'obstacles': [{'type': 'box', 'center': [6, 3, 2], 'size': [1, 4, 4]}]})
+    if voxels:
+        spec = u_world(voxels=True)
+    pl = Planner(spec, graph_config(layering='geodesic'))
+    assert pl.plan().ok
+    for graph, _, _ in pl._geodesic.values():
+        assert len(np.unique(graph.grid_flat)) == graph.node_count
+        assert np.all(np.diff(graph.grid_flat) > 0)                  # sorted, once each

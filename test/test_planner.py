@@ -278,3 +278,31 @@ def test_history_and_result_dict(world_path):
         assert key in d
     assert d['error'] is None and len(d['history']) == d['iterations']
     assert d['history'][d['best_iteration'] - 1] == pytest.approx(d['length'])
+
+
+def test_the_pheromone_of_a_plan_is_kept_as_its_points_and_warm_starts_a_chain():
+    # a result's pheromone holds the grid points of its graph (the rest is the initial
+    # pheromone); as a warm start it gives the next plan the same values as its dense array
+    from aco_planner.core.result import Pheromone
+    spec = parse_world({'bounds': {'min': [0, 0, 0], 'max': [12, 6, 4]}, 'resolution': 0.5,
+                        'start': [1, 1, 1], 'goal': [11, 5, 3],
+                        'obstacles': [{'type': 'box', 'center': [6, 3, 2],
+                                       'size': [1, 4, 4]}]})
+    pl = Planner(spec, PlannerConfig(layering='geodesic', stop_at_optimum=False,
+                                     iterations=3))
+    first = pl.plan()
+    tau = first.pheromone
+    assert isinstance(tau, Pheromone) and tau.shape == pl.grid.shape
+    dense = np.asarray(tau)
+    assert dense.shape == pl.grid.shape
+    assert np.count_nonzero(dense != pl.config.tau0) <= len(tau.flat) < pl.grid.size
+    flat = np.arange(pl.grid.size)
+    np.testing.assert_array_equal(tau.at(flat), dense.reshape(-1))
+    # a chain: the second plan warm-started from the first, by the object or by its array
+    other = pl.plan([1, 5, 1], [11, 1, 3], initial_pheromone=tau)
+    by_array = pl.plan([1, 5, 1], [11, 1, 3], initial_pheromone=dense)
+    np.testing.assert_array_equal(other.path, by_array.path)
+    np.testing.assert_array_equal(np.asarray(other.pheromone), np.asarray(by_array.pheromone))
+    assert other.pheromone.base == pl.config.tau0             # still one level deep
+    third = pl.plan(initial_pheromone=other.pheromone)
+    assert third.ok and np.isscalar(third.pheromone.base)

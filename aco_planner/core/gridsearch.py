@@ -292,8 +292,8 @@ def _search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, r
             a, b, c = i + OFFSETS_26_NB[e, 0], j + OFFSETS_26_NB[e, 1], k + OFFSETS_26_NB[e, 2]
             w = (a * ny + b) * nz + c
             nd = d + res * STEPS_26[e]
-            if state[w] != UNSEEN and not nd < dist[w]:
-                continue
+            if state[w] == SETTLED or (state[w] == OPEN and not nd < dist[w]):
+                continue                      # (settled: final, even 1 ulp off the new sum)
             if towards >= 0:
                 key = nd + _octile(a, b, c, towards, nz, ny, res)
                 if key > bound:

@@ -30,7 +30,7 @@ from .geodesic import GeodesicGraph
 from .layered import LayeredGraph
 from .params import PlannerConfig
 from .region import box_region, ellipse_region, Region
-from .result import PlanResult, PlanStatus
+from .result import Pheromone, PlanResult, PlanStatus
 from .shortcut import _dedupe, path_length, shortcut_path, shortcut_path_voxels
 from .workspace import AXES, build_axis_allowed, Grid
 from .world import WorldSpec
@@ -317,14 +317,14 @@ class Planner:
 
     # ------------------------------------------------------------------ planning
     def plan(self, start=None, goal=None, config: Optional[PlannerConfig] = None, *,
-             initial_pheromone: Optional[np.ndarray] = None, should_stop=None) -> PlanResult:
+             initial_pheromone=None, should_stop=None) -> PlanResult:
         """
         Plan from ``start`` to ``goal`` [m] (default: the world's own).
 
-        ``initial_pheromone`` (an array of the grid's shape, e.g. a previous result's
-        ``pheromone``) warm-starts the ACO.  ``should_stop()``, polled after every iteration,
-        ends the run early like the time limit (status TIMEOUT).  Never raises on bad start
-        or goal: the result's status and ``error`` say what is wrong.
+        ``initial_pheromone`` (a previous result's ``pheromone``, a :class:`Pheromone`, or
+        an array of the grid's shape) warm-starts the ACO.  ``should_stop()``, polled after
+        every iteration, ends the run early like the time limit (status TIMEOUT).  Never
+        raises on bad start or goal: the result's status and ``error`` say what is wrong.
         """
         cfg = config or self.config
         t0 = time.perf_counter()
@@ -442,7 +442,11 @@ class Planner:
             nodes, run, status, source = lay.exact_nodes(), None, PlanStatus.TIMEOUT, 'exact'
         else:
             t1 = time.perf_counter()
-            if initial_pheromone is not None and np.shape(initial_pheromone) == self.grid.shape:
+            if isinstance(initial_pheromone, Pheromone):
+                if initial_pheromone.shape == self.grid.shape:
+                    init = initial_pheromone.at(lay.grid_flat)
+            elif (initial_pheromone is not None
+                  and np.shape(initial_pheromone) == self.grid.shape):
                 init = np.asarray(initial_pheromone, float).reshape(-1)[lay.grid_flat]
             run = lay.run(cfg, start, goal, deadline=deadline, extra_nodes=extra,
                           initial_pheromone=init, should_stop=should_stop,
@@ -473,11 +477,10 @@ class Planner:
                          path_source=source, graph_length=graph_length, **base)
         if run is not None:
             _fill_run(res, run, joins)
-            if run.pheromone is not None and fits:
-                tau3 = (np.array(initial_pheromone, float, copy=True)
-                        if init is not None else np.full(self.grid.shape, cfg.tau0))
-                tau3.reshape(-1)[lay.grid_flat] = run.pheromone
-                res.pheromone = tau3
+            if run.pheromone is not None:
+                res.pheromone = Pheromone(self.grid.shape,
+                                          initial_pheromone if init is not None else cfg.tau0,
+                                          lay.grid_flat, run.pheromone)
         return res
 
     def _planes_cached(self, s_idx, g_idx, cfg) -> bool:

@@ -25,6 +25,54 @@ class PlanStatus(enum.Enum):
         return self in (PlanStatus.EXACT, PlanStatus.TIMEOUT)
 
 
+class Pheromone:
+    """
+    The pheromone of a plan on the world grid, held as the grid points its graph touched.
+
+    Everywhere else it is ``base``: a number (the initial pheromone) or an array of the
+    grid's shape that the plan started from.  ``at(flat)`` reads it at flat grid indices
+    (what a warm start needs); ``dense()`` and ``numpy.asarray`` give the whole grid, a new
+    array.  A warm start from a :class:`Pheromone` gives one over the union of both plans'
+    points on the first one's base, so a chain of warm starts stays one level deep.
+    """
+
+    def __init__(self, shape, base, flat, values):
+        flat = np.asarray(flat, dtype=np.int64).reshape(-1)
+        values = np.asarray(values, dtype=float).reshape(-1)
+        order = np.argsort(flat, kind='stable')
+        flat, values = flat[order], values[order]
+        if isinstance(base, Pheromone):
+            union = np.union1d(base.flat, flat)
+            merged = base.at(union)
+            merged[np.searchsorted(union, flat)] = values
+            base, flat, values = base.base, union, merged
+        elif not np.isscalar(base):
+            base = np.array(base, dtype=float, copy=True).reshape(tuple(shape))
+        self.shape = tuple(int(s) for s in shape)
+        self.base, self.flat, self.values = base, flat, values
+
+    def at(self, flat) -> np.ndarray:
+        """Return the pheromone at the flat grid indices ``flat`` (a new array)."""
+        flat = np.asarray(flat, dtype=np.int64).reshape(-1)
+        out = (np.full(len(flat), float(self.base)) if np.isscalar(self.base)
+               else self.base.reshape(-1)[flat].copy())
+        pos = np.minimum(np.searchsorted(self.flat, flat), max(len(self.flat) - 1, 0))
+        hit = (self.flat[pos] == flat) if len(self.flat) else np.zeros(len(flat), bool)
+        out[hit] = self.values[pos[hit]]
+        return out
+
+    def dense(self) -> np.ndarray:
+        """Return the pheromone of every grid point, an array of the grid's shape."""
+        tau = (np.full(self.shape, float(self.base)) if np.isscalar(self.base)
+               else self.base.copy())
+        tau.reshape(-1)[self.flat] = self.values
+        return tau
+
+    def __array__(self, dtype=None, copy=None):
+        tau = self.dense()
+        return tau if dtype is None else tau.astype(dtype)
+
+
 @dataclass
 class PlanResult:
     """
@@ -59,7 +107,7 @@ class PlanResult:
     path_source: str = ''           # 'aco' (the best ant), 'exact' (the graph's optimum),
     #                                 'grid' (the first search's route: a time limit) or ''
     graph_length: float = float('nan')  # the path in the graph, before the shortcut [m]
-    pheromone: Optional[np.ndarray] = field(default=None, repr=False)
+    pheromone: Optional['Pheromone'] = field(default=None, repr=False)   # for warm starts
 
     @property
     def ok(self) -> bool:
