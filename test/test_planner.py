@@ -306,3 +306,18 @@ def test_the_pheromone_of_a_plan_is_kept_as_its_points_and_warm_starts_a_chain()
     assert other.pheromone.base == pl.config.tau0             # still one level deep
     third = pl.plan(initial_pheromone=other.pheromone)
     assert third.ok and np.isscalar(third.pheromone.base)
+
+
+def test_a_warm_start_from_a_result_on_the_planes(world_path):
+    # the planes' graph holds its points per plane (a 2-D index): the result's pheromone
+    # warm-starts the next plan there as on the geodesic layering, like its dense array
+    pl = planner_for(world_path, 'paper_terrain')
+    cfg = pl.config.replace(local_search=False, iterations=2, layering='planes')
+    first = pl.plan(config=cfg)
+    assert first.layering == 'planes' and first.pheromone is not None
+    by_object = pl.plan(config=cfg, initial_pheromone=first.pheromone)
+    by_array = pl.plan(config=cfg, initial_pheromone=np.asarray(first.pheromone))
+    assert by_object.ok and by_object.layering == 'planes'
+    np.testing.assert_array_equal(by_object.path, by_array.path)
+    np.testing.assert_array_equal(np.asarray(by_object.pheromone),
+                                  np.asarray(by_array.pheromone))

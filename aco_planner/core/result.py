@@ -41,6 +41,9 @@ class Pheromone:
         values = np.asarray(values, dtype=float).reshape(-1)
         order = np.argsort(flat, kind='stable')
         flat, values = flat[order], values[order]
+        last = np.ones(len(flat), dtype=bool)           # a point given twice: its last value
+        last[:-1] = flat[1:] != flat[:-1]
+        flat, values = flat[last], values[last]
         if isinstance(base, Pheromone):
             union = np.union1d(base.flat, flat)
             merged = base.at(union)
@@ -52,14 +55,15 @@ class Pheromone:
         self.base, self.flat, self.values = base, flat, values
 
     def at(self, flat) -> np.ndarray:
-        """Return the pheromone at the flat grid indices ``flat`` (a new array)."""
+        """Return the pheromone at the flat grid indices ``flat`` (a new array, its shape)."""
+        shape = np.shape(flat)
         flat = np.asarray(flat, dtype=np.int64).reshape(-1)
         out = (np.full(len(flat), float(self.base)) if np.isscalar(self.base)
                else self.base.reshape(-1)[flat].copy())
         pos = np.minimum(np.searchsorted(self.flat, flat), max(len(self.flat) - 1, 0))
         hit = (self.flat[pos] == flat) if len(self.flat) else np.zeros(len(flat), bool)
         out[hit] = self.values[pos[hit]]
-        return out
+        return out.reshape(shape)
 
     def dense(self) -> np.ndarray:
         """Return the pheromone of every grid point, an array of the grid's shape."""
