@@ -338,3 +338,35 @@ def test_every_node_of_the_graph_is_its_own_grid_point(voxels):
     for graph, _, _ in pl._geodesic.values():
         assert len(np.unique(graph.grid_flat)) == graph.node_count
         assert np.all(np.diff(graph.grid_flat) > 0)                  # sorted, once each
+
+
+def test_a_time_limit_in_a_grown_region_answers_the_route_of_the_smaller_one(monkeypatch):
+    # the first box holds a route but may cut a shorter one off, so the region grows; when the
+    # clock stops the search in the grown region before it reaches the start, the route of
+    # the first box (collision-free, maybe not the shortest) is the answer, not nothing
+    import aco_planner.core.planner as planner_module
+    from aco_planner.core.geodesic import Build, GeodesicGraph
+    # a wall across x = 30 with a hole at y = 24, inside the first box but 4 cells off the
+    # start-goal line: the route through it is long enough for its ellipse to leave the box
+    wall = np.array([(30, y, z) for y in range(40) for z in range(6)
+                     if not (y == 24 and 1 <= z <= 3)], dtype=float)
+    spec = WorldSpec(bounds_min=(0.0, 0.0, 0.0), bounds_max=(59.0, 39.0, 5.0), resolution=1.0,
+                     obstacles=(Voxels(wall, 1.0),), start=(3.0, 20.0, 2.0),
+                     goal=(56.0, 20.0, 2.0))
+    real = GeodesicGraph.build.__func__
+    calls = []
+
+    def build(cls, grid, region, *args, **kwargs):
+        calls.append(region.size)
+        if len(calls) == 1:
+            return real(cls, grid, region, *args, **kwargs)
+        return Build(None, np.inf, None, timed_out=True)     # the clock, in the A*
+
+    monkeypatch.setattr(planner_module.GeodesicGraph, 'build', classmethod(build))
+    pl = Planner(spec, graph_config(layering='geodesic', shortcut=False))
+    r = pl.plan()
+    assert len(calls) == 2 and calls[1] > calls[0]             # the region grew once
+    assert r.status is PlanStatus.TIMEOUT and r.ok and r.path_source == 'grid', r.error
+    np.testing.assert_allclose(r.path[[0, -1]], [spec.start, spec.goal])
+    assert_collision_free(pl, r.path)
+    assert np.any(np.all(np.round(r.path).astype(int)[:, :2] == [30, 24], axis=1))  # the hole

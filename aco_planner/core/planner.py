@@ -24,10 +24,10 @@ from typing import Optional
 
 import numpy as np
 
-from .aco import line_distance, run_aco, run_aco_geodesic
 from .collision import CollisionWorld
 from .geodesic import GeodesicGraph
 from .layered import LayeredGraph
+from .layerings import AXIS_NAMES, Geodesic, LayeringError, Planes
 from .params import PlannerConfig
 from .region import box_region, ellipse_region, Region
 from .result import Pheromone, PlanResult, PlanStatus
@@ -35,7 +35,6 @@ from .shortcut import _dedupe, path_length, shortcut_path, shortcut_path_voxels
 from .workspace import AXES, build_axis_allowed, Grid
 from .world import WorldSpec
 
-AXIS_NAMES = 'xyz'
 # layering auto: the planes are tried when the world grid has at most this many times the
 # points of the geodesic layering's first region (or their Allowed sets are built already)
 AUTO_PLANES_RATIO = 8.0
@@ -254,8 +253,9 @@ class Planner:
         voxel world) exceed ``max_grid_points``; ``error`` is then a :class:`LayeringError`,
         whose ``status`` is NO_VALID_PATH (a search proved that no route exists), TOO_LARGE,
         or TIMEOUT when the clock passed ``deadline`` (a ``time.perf_counter()`` value)
-        during the build; its ``route`` is then the shortest grid route's points [m] if it
-        was found.  Results that timed out are not kept.
+        during the build; its ``route`` is then the points [m] of the last grid route a
+        search found (in the region that timed out, or in a smaller one before it).  Results
+        that timed out are not kept.
         """
         window = cfg.max_lateral_step if cfg.max_lateral_step >= 1 else 2
         key = (tuple(int(v) for v in s_idx), tuple(int(v) for v in g_idx), window,
@@ -273,6 +273,7 @@ class Planner:
         # whole world, and max_grid_points bounds the points the searches settle instead
         lazy = self._voxel_searches(window)
         region = self.first_region(s_idx, g_idx, cfg)
+        route = None                        # the last grid route found, for a time limit
         while True:
             whole = lazy and region.size > cfg.max_grid_points
             if whole:
@@ -288,16 +289,17 @@ class Planner:
             if built.graph is not None:
                 out = (built.graph, region, None)
                 break
+            if built.route is not None:
+                route = built.route         # a collision-free route, if not the shortest
             if built.timed_out:
                 return None, region, LayeringError(
                     PlanStatus.TIMEOUT, f'max_planning_time {cfg.max_planning_time} s ran out '
                     f'while building the graph in the region {list(region.shape)}',
-                    route=built.route)
+                    route=route)
             if built.too_large:
                 out = (None, region, LayeringError(
                     PlanStatus.TOO_LARGE, f'the searches would settle more than '
-                    f'max_grid_points = {cfg.max_grid_points} grid points',
-                    route=built.route))
+                    f'max_grid_points = {cfg.max_grid_points} grid points', route=route))
                 break
             if built.hold is not None and not region.contains(built.hold):
                 region = region.union(built.hold)  # a shorter route may leave the region
@@ -405,7 +407,7 @@ class Planner:
             graph, region, why = self.geodesic_graph(s_idx, g_idx, cfg, deadline)
             if graph is not None:
                 ctg, choice = graph.cost_to_go()
-                lay = _Geodesic(graph, ctg, choice)
+                lay = Geodesic(graph, ctg, choice)
             else:
                 errors.append(why)
         phases['build'] = time.perf_counter() - t1
@@ -507,88 +509,13 @@ class Planner:
         graph = LayeredGraph.build(self.grid, self.allowed(axis, cfg.max_lateral_step),
                                    s_idx, g_idx)
         ctg, choice = graph.cost_to_go()
-        lay = _Planes(graph, ctg, choice, axis)
+        lay = Planes(graph, ctg, choice, axis)
         if not np.isfinite(lay.optimum):
             return None, LayeringError(
                 PlanStatus.NO_VALID_PATH, f'no collision-free path through the planes along '
                 f'{AXIS_NAMES[axis]} (max_lateral_step {cfg.max_lateral_step})'), \
                 AXIS_NAMES[axis]
         return lay, None, AXIS_NAMES[axis]
-
-
-class LayeringError(Exception):
-    """Why a layering has no graph: ``status`` NO_VALID_PATH (proved), TOO_LARGE or TIMEOUT."""
-
-    def __init__(self, status: PlanStatus, message: str, route=None):
-        super().__init__(message)
-        self.status = status
-        self.route = route              # TIMEOUT: the shortest grid route [m], when known
-
-
-class _Layering:
-    """One plan's graph on a layering: its exact optimum, its path, an ACO run on it."""
-
-    name = ''
-    sweep_axis = ''
-    aco = None                      # the ACO of this kind of graph
-
-    def __init__(self, graph, ctg, choice, optimum):
-        self.graph, self.ctg, self.choice = graph, ctg, choice
-        self.optimum = float(optimum)
-        self.edge_count = graph.edge_count
-        self.grid_flat = graph.grid_flat
-
-    def exact_nodes(self):
-        return self.graph.follow(self.choice)
-
-    def path_points(self, nodes):
-        return self.graph.path_points(nodes)
-
-    def run(self, cfg, start, goal, **kw):
-        graph = self.graph
-        self.prepare(cfg)
-        pl = line_distance(graph.points, start, goal) if cfg.variant == 'improved' else None
-        return type(self).aco(graph, cfg, np.random.default_rng(cfg.seed),
-                              improved=cfg.variant == 'improved', pl=pl,
-                              straight=float(np.linalg.norm(goal - start)), **kw)
-
-    def prepare(self, cfg):
-        """Adjust the graph for the run (nothing by default)."""
-
-
-class _Planes(_Layering):
-    """The paper's planes."""
-
-    name = 'planes'
-    aco = run_aco
-
-    def __init__(self, graph: LayeredGraph, ctg, choice, axis):
-        super().__init__(graph, ctg, choice, ctg[0, graph.start_node])
-        self.sweep_axis = AXIS_NAMES[axis]
-        self.region_points = int(graph.grid_flat.size)
-
-    def region_bounds(self, grid):
-        return [list(map(float, grid.origin)),
-                list(map(float, grid.point(np.asarray(grid.shape) - 1)))]
-
-    def prepare(self, cfg):
-        if cfg.prune_dead_ends:
-            self.graph.mask &= np.isfinite(self.ctg[1:][:, self.graph.nbr])
-
-
-class _Geodesic(_Layering):
-    """The geodesic layering (no dead ends to prune: every step nears the goal)."""
-
-    name = 'geodesic'
-    aco = run_aco_geodesic
-
-    def __init__(self, graph: GeodesicGraph, ctg, choice):
-        super().__init__(graph, ctg, choice, ctg[graph.start_node])
-        self.region_points = graph.searched or graph.region.size
-
-    def region_bounds(self, grid):
-        lo, hi = self.graph.extent.bounds(grid)
-        return [list(map(float, lo)), list(map(float, hi))]
 
 
 def _shortcut_deadline(t0, cfg) -> float:

@@ -1,0 +1,91 @@
+"""
+One plan's graph on a layering, behind one interface: its exact optimum, its path, an ACO run.
+
+:class:`Planner` builds the graph (the paper's planes, :mod:`aco_planner.core.layered`, or
+the geodesic layering, :mod:`aco_planner.core.geodesic`) and wraps it in :class:`Planes` or
+:class:`Geodesic`; a :class:`LayeringError` says why a layering has no graph.
+"""
+
+import numpy as np
+
+from .aco import line_distance, run_aco, run_aco_geodesic
+from .geodesic import GeodesicGraph
+from .layered import LayeredGraph
+from .result import PlanStatus
+
+AXIS_NAMES = 'xyz'
+
+
+class LayeringError(Exception):
+    """Why a layering has no graph: ``status`` NO_VALID_PATH (proved), TOO_LARGE or TIMEOUT."""
+
+    def __init__(self, status: PlanStatus, message: str, route=None):
+        super().__init__(message)
+        self.status = status
+        self.route = route              # TIMEOUT: the shortest grid route [m], when known
+
+
+class Layering:
+    """One plan's graph on a layering: its exact optimum, its path, an ACO run on it."""
+
+    name = ''
+    sweep_axis = ''
+    aco = None                      # the ACO of this kind of graph
+
+    def __init__(self, graph, ctg, choice, optimum):
+        self.graph, self.ctg, self.choice = graph, ctg, choice
+        self.optimum = float(optimum)
+        self.edge_count = graph.edge_count
+        self.grid_flat = graph.grid_flat
+
+    def exact_nodes(self):
+        return self.graph.follow(self.choice)
+
+    def path_points(self, nodes):
+        return self.graph.path_points(nodes)
+
+    def run(self, cfg, start, goal, **kw):
+        graph = self.graph
+        self.prepare(cfg)
+        pl = line_distance(graph.points, start, goal) if cfg.variant == 'improved' else None
+        return type(self).aco(graph, cfg, np.random.default_rng(cfg.seed),
+                              improved=cfg.variant == 'improved', pl=pl,
+                              straight=float(np.linalg.norm(goal - start)), **kw)
+
+    def prepare(self, cfg):
+        """Adjust the graph for the run (nothing by default)."""
+
+
+class Planes(Layering):
+    """The paper's planes."""
+
+    name = 'planes'
+    aco = run_aco
+
+    def __init__(self, graph: LayeredGraph, ctg, choice, axis):
+        super().__init__(graph, ctg, choice, ctg[0, graph.start_node])
+        self.sweep_axis = AXIS_NAMES[axis]
+        self.region_points = int(graph.grid_flat.size)
+
+    def region_bounds(self, grid):
+        return [list(map(float, grid.origin)),
+                list(map(float, grid.point(np.asarray(grid.shape) - 1)))]
+
+    def prepare(self, cfg):
+        if cfg.prune_dead_ends:
+            self.graph.mask &= np.isfinite(self.ctg[1:][:, self.graph.nbr])
+
+
+class Geodesic(Layering):
+    """The geodesic layering (no dead ends to prune: every step nears the goal)."""
+
+    name = 'geodesic'
+    aco = run_aco_geodesic
+
+    def __init__(self, graph: GeodesicGraph, ctg, choice):
+        super().__init__(graph, ctg, choice, ctg[graph.start_node])
+        self.region_points = graph.searched or graph.region.size
+
+    def region_bounds(self, grid):
+        lo, hi = self.graph.extent.bounds(grid)
+        return [list(map(float, lo)), list(map(float, hi))]
