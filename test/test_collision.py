@@ -132,3 +132,21 @@ def test_a_clear_point_has_every_short_segment_free(world_path):
     # terrain: no point is taken as clear
     terrain = CollisionWorld(load_world(world_path('paper_terrain')))
     assert not terrain.points_clear([[10.0, 10.0, 19.0]], 0.5).any()
+
+
+def test_the_reference_takes_no_near_miss_for_a_contact():
+    # fcl.collide reports a segment of radius 0 that passes 1.003 mm from a unit cube as a
+    # contact (a path of the load scenario); the reference asks fcl.distance before it
+    # agrees, and still finds the segments that touch or cross the cube
+    from aco_planner.core.world import Voxels, WorldSpec
+    cube = np.array([[5.0, 3.0, 3.0]])
+    world = CollisionWorld(WorldSpec(bounds_min=(0.0, 0.0, 0.0), bounds_max=(12.0, 12.0, 12.0),
+                                     resolution=1.0, obstacles=(Voxels(cube, 1.0),)))
+    a = np.array([4.4762191860985086, 3.492859532282254, 3.492859532282254])
+    b = np.array([12.0, 6.0, 6.0])
+    touching = np.array([[4.0, 2.0, 2.0], [4.5, 3.5, 3.5], [4.0, 3.0, 3.0]])   # through it,
+    ends = np.array([[6.0, 4.0, 4.0], [6.5, 3.5, 3.5], [6.0, 3.0, 3.0]])       # along an edge
+    p0, p1 = np.vstack([a, touching]), np.vstack([b, ends])
+    np.testing.assert_array_equal(world.segments_free_reference(p0, p1),
+                                  [True, False, False, False])
+    np.testing.assert_array_equal(world.segments_free(p0, p1), [True, False, False, False])

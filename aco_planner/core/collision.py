@@ -37,6 +37,7 @@ from .voxelgrid import LATTICE_TOL, njit, VoxelGrid
 from .world import Box, Cylinder, Sphere, Terrain, Voxels, WorldSpec
 
 TERRAIN_CONTACT_EPS = 1e-6  # [m] the ground is walkable: points on it are free
+REFERENCE_CONTACT = 1e-5    # [m] segments_free_reference: fcl.distance of a real contact
 
 
 def rpy_to_matrix(rpy):
@@ -382,13 +383,22 @@ class CollisionWorld:
         return out
 
     def segments_free_reference(self, p0, p1) -> np.ndarray:
-        """Answer :meth:`segments_free` by one ``fcl.collide`` per (segment, object) pair."""
+        """
+        Answer :meth:`segments_free` by one ``fcl.collide`` per (segment, object) pair.
+
+        A contact that ``fcl.collide`` reports is kept only when ``fcl.distance`` puts the
+        two within ``REFERENCE_CONTACT`` [m]: collide's test of a capsule of radius 0 against
+        a box reports contact up to about a millimetre away (a segment 1.003 mm from a cube
+        was a collision to it, its distance exactly 1.003 mm).
+        """
         p0 = np.asarray(p0, dtype=float).reshape(-1, 3)
         p1 = np.asarray(p1, dtype=float).reshape(-1, 3)
         out = np.ones(len(p0), dtype=bool)
         for n, obj in enumerate(self._swept_objects(p0, p1, np.arange(len(p0)))):
             for o in self.objects:
-                if fcl.collide(obj, o, self._request, fcl.CollisionResult()):
+                if (fcl.collide(obj, o, self._request, fcl.CollisionResult())
+                        and fcl.distance(obj, o, fcl.DistanceRequest(),
+                                         fcl.DistanceResult()) <= REFERENCE_CONTACT):
                     out[n] = False
                     break
         return out
