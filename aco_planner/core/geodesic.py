@@ -240,8 +240,8 @@ class GeodesicGraph:
                 boxes, base, m, sat, wreach, wmasks, deadline)
             if not done:
                 return Build(None, total, hold, route, timed_out=True)
-            seen = phi_search.settled()
-            extent = Region(region.lo + _box_lo(seen, shape), region.lo + _box_hi(seen, shape))
+            lo, hi = _box(phi_search.settled(), shape)
+            extent = Region(region.lo + lo, region.lo + hi)
         else:
             strides = np.array([shape[1] * shape[2], shape[2], 1], dtype=np.int64)
             known_src, known_dst, known_off, todo_src, todo_dst, todo_off = _window_pairs(
@@ -280,14 +280,11 @@ def _corridor(settled, phi, phi_s, phi_s_state, bound):
     return np.sort(out[:at])
 
 
-def _box_lo(flat, shape):
-    """Return the smallest index along each axis of flat points ``flat`` of ``shape``."""
-    return np.array([int(a.min()) for a in np.unravel_index(flat, shape)], dtype=np.int64)
-
-
-def _box_hi(flat, shape):
-    """Return the largest index along each axis of flat points ``flat`` of ``shape``."""
-    return np.array([int(a.max()) for a in np.unravel_index(flat, shape)], dtype=np.int64)
+def _box(flat, shape):
+    """Return the smallest and largest index along each axis of flat points of ``shape``."""
+    axes = np.unravel_index(flat, shape)
+    return (np.array([int(a.min()) for a in axes], dtype=np.int64),
+            np.array([int(a.max()) for a in axes], dtype=np.int64))
 
 
 @dataclass

@@ -279,21 +279,21 @@ class WorldInputs:
         self.log.warning(f'{topic}: message dropped, world unchanged (revision '
                          f'{0 if self.snapshot is None else self.snapshot.revision}): {why}')
 
+    def _take(self, topic, convert, msg):
+        """Convert a world message with ``convert``, take it, or drop it with the reason."""
+        try:
+            obstacles = convert(msg, self.configs()[1])
+        except conv.ConversionError as exc:
+            return self._drop(topic, exc)
+        self.take_topic_world(topic, msg, obstacles, _stamp(msg.header.stamp))
+
     def take_cloud(self, msg):
         """Take an occupied_cells cloud, or drop it with the reason (ConversionError)."""
-        try:
-            obstacles = self.cloud_obstacles(msg, self.configs()[1])
-        except conv.ConversionError as exc:
-            return self._drop('occupied_cells', exc)
-        self.take_topic_world('occupied_cells', msg, obstacles, _stamp(msg.header.stamp))
+        return self._take('occupied_cells', self.cloud_obstacles, msg)
 
     def take_map(self, msg):
         """Take an OccupancyGrid, or drop it with the reason."""
-        try:
-            boxes = self.map_obstacles(msg, self.configs()[1])
-        except conv.ConversionError as exc:
-            return self._drop('map', exc)
-        self.take_topic_world('map', msg, boxes, _stamp(msg.header.stamp))
+        return self._take('map', self.map_obstacles, msg)
 
     def take_marker_array(self, msg):
         """Take an obstacles MarkerArray, or drop it with the reason."""
