@@ -6,7 +6,7 @@ from aco_planner.core.geodesic import window_offsets
 from aco_planner.core.params import PlannerConfig
 from aco_planner.core.planner import Planner
 from aco_planner.core.result import PlanStatus
-from aco_planner.core.world import parse_world, Voxels, WorldSpec
+from aco_planner.core.world import Box, parse_world, Voxels, WorldSpec
 from aco_planner.core.worldfiles import load_world
 import networkx as nx
 import numpy as np
@@ -343,16 +343,16 @@ def test_every_node_of_the_graph_is_its_own_grid_point(voxels):
 def test_a_time_limit_in_a_grown_region_answers_the_route_of_the_smaller_one(monkeypatch):
     # the first box holds a route but may cut a shorter one off, so the region grows; when the
     # clock stops the search in the grown region before it reaches the start, the route of
-    # the first box (collision-free, maybe not the shortest) is the answer, not nothing
+    # the first box (collision-free, maybe not the shortest) is the answer, not nothing.
+    # Boxes, not voxels: on a voxel world the region is the whole world from the start
     import aco_planner.core.planner as planner_module
     from aco_planner.core.geodesic import Build, GeodesicGraph
     # a wall across x = 30 with a hole at y = 24, inside the first box but 4 cells off the
     # start-goal line: the route through it is long enough for its ellipse to leave the box
-    wall = np.array([(30, y, z) for y in range(40) for z in range(6)
-                     if not (y == 24 and 1 <= z <= 3)], dtype=float)
+    wall = (Box((30.0, 11.5, 2.5), (1.0, 24.0, 6.0)), Box((30.0, 32.0, 2.5), (1.0, 15.0, 6.0)),
+            Box((30.0, 24.0, 0.0), (1.0, 1.0, 1.0)), Box((30.0, 24.0, 4.5), (1.0, 1.0, 2.0)))
     spec = WorldSpec(bounds_min=(0.0, 0.0, 0.0), bounds_max=(59.0, 39.0, 5.0), resolution=1.0,
-                     obstacles=(Voxels(wall, 1.0),), start=(3.0, 20.0, 2.0),
-                     goal=(56.0, 20.0, 2.0))
+                     obstacles=wall, start=(3.0, 20.0, 2.0), goal=(56.0, 20.0, 2.0))
     real = GeodesicGraph.build.__func__
     calls = []
 
@@ -370,3 +370,87 @@ def test_a_time_limit_in_a_grown_region_answers_the_route_of_the_smaller_one(mon
     np.testing.assert_allclose(r.path[[0, -1]], [spec.start, spec.goal])
     assert_collision_free(pl, r.path)
     assert np.any(np.all(np.round(r.path).astype(int)[:, :2] == [30, 24], axis=1))  # the hole
+
+
+@pytest.mark.parametrize('lead', [0, 1])
+def test_either_end_may_lead_the_race_and_the_graph_is_the_same(monkeypatch, lead):
+    # the search that reaches its target first gives the shortest grid route; made to be the
+    # one from the goal (0) or the one from the start (1), the corridor, phi and the Allowed
+    # sets are those of the race as it runs
+    import aco_planner.core.geodesic as geodesic_module
+    spec = u_world(voxels=True)
+    ref = Planner(spec, graph_config(layering='geodesic', variant='exact'))
+    assert ref.plan().ok
+    want = next(iter(ref._geodesic.values()))[0]
+
+    def race(ends, targets, world, res, deadline, limit, turn=4096):
+        return lead, ends[lead].resume(world, res, targets[lead], targets[lead], np.inf,
+                                       deadline, limit)
+
+    monkeypatch.setattr(geodesic_module, '_race', race)
+    pl = Planner(spec, graph_config(layering='geodesic', variant='exact'))
+    r = pl.plan()
+    assert r.ok
+    got = next(iter(pl._geodesic.values()))[0]
+    assert np.array_equal(got.grid_flat, want.grid_flat)
+    np.testing.assert_allclose(got.phi, want.phi, rtol=0, atol=1e-9)
+    assert np.array_equal(got.indptr, want.indptr)
+    assert np.array_equal(got.indices, want.indices)
+    assert got.start_node == want.start_node and got.goal_node == want.goal_node
+
+
+def test_the_search_memory_is_zero_after_each_plan_and_changes_no_graph():
+    # a voxel world's searches run on the planner's arrays, kept from plan to plan with their
+    # collision decisions: after every plan the search arrays are zero again, and each graph
+    # is the one a new planner builds
+    spec = u_world(voxels=True)
+    pl = Planner(spec, graph_config(layering='geodesic'))
+    pairs = [((5, 5, 5), (9, 5, 5)), ((1, 1, 1), (9, 9, 9)), ((9, 1, 5), (1, 9, 5)),
+             ((5, 5, 5), (9, 5, 5))]
+    for s, g in pairs:
+        pl._geodesic.clear()
+        r = pl.plan(start=s, goal=g)
+        assert r.ok, r.error
+        mem = pl._memory
+        for dist, state in mem._arrays:
+            assert not dist.any() and not state.any()
+        assert not mem.cell_node.any()
+        assert mem.checked.any() and mem.bits.any()        # kept for the next plan
+        fresh = Planner(spec, graph_config(layering='geodesic'))
+        f = fresh.plan(start=s, goal=g)
+        a = next(iter(pl._geodesic.values()))[0]
+        b = next(iter(fresh._geodesic.values()))[0]
+        assert np.array_equal(a.grid_flat, b.grid_flat)
+        assert np.array_equal(a.indices, b.indices)
+        np.testing.assert_array_equal(r.path, f.path)
+    # held by another plan: this one builds on arrays of its own
+    held = pl._memory
+    assert held.take()
+    pl._geodesic.clear()
+    assert pl.plan(start=(1, 1, 1), goal=(9, 9, 9)).ok
+    assert pl._memory is held
+    held.release()
+    # once its searches have settled more than max_grid_points, new arrays
+    held.settled = pl.config.max_grid_points + 1
+    pl._geodesic.clear()
+    assert pl.plan(start=(1, 1, 1), goal=(9, 9, 9)).ok
+    assert pl._memory is not held
+
+
+def test_an_extra_length_bounds_the_corridor_where_the_slack_would_widen_it():
+    # an empty voxel world (one voxel far off the route): along x, a route that strays d cells
+    # to the side is 2 d (sqrt 2 - 1) longer; 9 % of a 58-cell route (5.2 cells) lets the
+    # corridor spread 6 cells to each side, geodesic_extra 2 cells keeps 2
+    spec = WorldSpec(bounds_min=(0.0, 0.0, 0.0), bounds_max=(59.0, 20.0, 20.0), resolution=1.0,
+                     obstacles=(Voxels(np.array([[59.0, 20.0, 20.0]]), 1.0),),
+                     start=(0.0, 10.0, 10.0), goal=(58.0, 10.0, 10.0))
+    spread = {}
+    for extra in (0.0, 2.0):
+        pl = Planner(spec, graph_config(layering='geodesic', geodesic_slack=0.09,
+                                        geodesic_extra=extra))
+        r = pl.plan()
+        assert r.status is PlanStatus.EXACT and r.length == pytest.approx(58.0)
+        graph = next(iter(pl._geodesic.values()))[0]
+        lateral = np.abs(graph.coords + graph.region.lo - [0, 10, 10])[:, 1:]
+        spread[extra] = int(lateral.max())
+    assert spread == {0.0: 6, 2.0: 2}

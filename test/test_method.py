@@ -264,12 +264,13 @@ def test_planes_allowed_sets_are_the_lateral_window(window):
         assert middle[n].sum() == inside
 
 
-@pytest.mark.parametrize('slack', [0.0, 0.05, 0.3])
-def test_corridor_is_exactly_the_routes_within_the_slack(slack):
-    """Nodes: the free points with phi_s(P) + phi_g(P) <= (1 + slack) phi_s(G), by Dijkstra."""
+@pytest.mark.parametrize('slack, extra', [(0.0, 0.0), (0.05, 0.0), (0.3, 0.0), (0.3, 1.0)])
+def test_corridor_is_exactly_the_routes_within_the_slack(slack, extra):
+    """Nodes: the points of phi_s + phi_g <= min((1 + slack) L, L + extra), by Dijkstra."""
     n = 7
     planner = Planner(empty_world(n))
-    cfg = PlannerConfig(layering='geodesic', geodesic_slack=slack, region_margin=8)
+    cfg = PlannerConfig(layering='geodesic', geodesic_slack=slack, geodesic_extra=extra,
+                        region_margin=8)
     s_idx, g_idx = np.array([0, 1, 2]), np.array([6, 4, 3])
     graph, _, _ = planner.geodesic_graph(s_idx, g_idx, cfg)
     assert graph.region.size == n ** 3                          # the whole world
@@ -288,8 +289,10 @@ def test_corridor_is_exactly_the_routes_within_the_slack(slack):
     m = csr_matrix((w, (rows, cols)), shape=(len(idx), len(idx)))
     d = dijkstra(m, indices=[flat[tuple(s_idx)], flat[tuple(g_idx)]])
     total = d[0, flat[tuple(g_idx)]]
-    want = {tuple(v) for i, v in enumerate(idx)
-            if d[0, i] + d[1, i] <= (1 + slack) * total + 1e-9}
+    bound = min((1 + slack) * total, total + extra if extra > 0 else np.inf)
+    want = {tuple(v) for i, v in enumerate(idx) if d[0, i] + d[1, i] <= bound + 1e-9}
+    if extra > 0:
+        assert len(want) < sum(d[0] + d[1] <= (1 + slack) * total + 1e-9)   # the extra cuts
     got = {tuple(c) for c in graph.coords}
     assert got == want
     np.testing.assert_allclose(graph.phi, [d[1, flat[tuple(c)]] for c in graph.coords])

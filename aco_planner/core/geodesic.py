@@ -37,7 +37,7 @@ from .allowed_rows import _as26, _window_pairs, _window_rows_voxels, window_offs
 from .geodesic_walk import _dag_cost_to_go
 from .gridsearch import (_backtrack, _edge_bits, _grid_pairs, BLOCKED, FREE, HALF_26,
                          OFFSETS_26, Search, SEARCH_DONE, SEARCH_FULL, search_masks,
-                         SEARCH_PAUSED, SEARCH_TIMED_OUT, SETTLED)
+                         SEARCH_PAUSED, SEARCH_SLICED, SEARCH_TIMED_OUT, SearchMemory)
 from .region import ellipse_region, Region
 from .voxelgrid import move_masks, njit
 from .workspace import Grid
@@ -63,7 +63,9 @@ class GeodesicGraph:
     start_node, goal_node : int
         The snapped start and goal.
     region : Region
-        The box of the world grid the graph was built in (``coords`` are relative to it).
+        The box of the world grid that holds the nodes (``coords`` are relative to it): the
+        region the graph was built in, or on a voxel world, where that is the whole world,
+        the box of the nodes.
     cell_node : ndarray of int, region shape
         1 + the node of every region grid point, 0 outside the corridor (zero-filled, so
         that its memory follows the corridor, not the region).
@@ -137,7 +139,8 @@ class GeodesicGraph:
     # ------------------------------------------------------------------ building
     @classmethod
     def build(cls, grid: Grid, region: Region, collision, start_idx, goal_idx, window: int,
-              slack: float, deadline: float = np.inf, limit: int = 2 ** 62) -> 'Build':
+              slack: float, deadline: float = np.inf, limit: int = 2 ** 62,
+              memory: SearchMemory = None, extra: float = 0.0) -> 'Build':
         """
         Build the graph between grid indices ``start_idx`` and ``goal_idx`` in ``region``.
 
@@ -149,7 +152,10 @@ class GeodesicGraph:
         passed ``deadline`` (``timed_out``); ``route`` then holds the shortest grid route's
         points [m] if the first search had found it.  On a voxel world the region may be the
         whole world: every per-point array is zero-filled and only what the searches reach
-        is written, so the memory follows the points touched.
+        is written, so the memory follows the points touched.  ``memory`` (a
+        :class:`~aco_planner.core.gridsearch.SearchMemory` of the region's size, held by the
+        caller, who releases it) lends its arrays instead: the collision decisions of the
+        plans before, and no new memory.
         """
         shape = region.shape
         n = region.size
@@ -166,11 +172,16 @@ class GeodesicGraph:
         sten = None if vox is None else vox.stencils(sub.origin, grid.resolution, moves,
                                                      collision.radius)
         lazy = sten is not None
-        checked = np.zeros(n, dtype=np.int64)
-        bits = np.zeros(n, dtype=np.int64)             # bit d: the edge along OFFSETS_26[d]
+        kept = lazy and memory is not None and memory.n == n
+        if kept:
+            checked, bits, free = memory.checked, memory.bits, memory.free
+        else:
+            checked = np.zeros(n, dtype=np.int64)
+            bits = np.zeros(n, dtype=np.int64)         # bit d: the edge along OFFSETS_26[d]
         reach, masks = -1, np.zeros((0, 1), np.int64)
         if lazy:
-            free = np.zeros(n, dtype=np.int8)          # UNDECIDED
+            if not kept:
+                free = np.zeros(n, dtype=np.int8)      # UNDECIDED
             occ, (ptr, cells, boxes, base, m, sat) = vox.occ, sten
             reach, masks = _search_masks(ptr, cells, m)
             pts = None
@@ -193,55 +204,73 @@ class GeodesicGraph:
             bits = _edge_bits(src, dst, direction, ok, n)
             checked[:] = (np.int64(1) << 26) - 1
         world = (free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, reach, masks)
-        # phi by an A* from the goal toward the start (key phi + octile to the start): paused
-        # when it settles the start (phi(start), the shortest grid route), then resumed with
-        # the corridor's bound, it settles exactly the points of phi + octile <= bound with
-        # their exact phi; then phi_start over what a corridor route may reach
+        # the shortest grid route by two A* searches that take turns, one from each end
+        # (which one settles fewer points depends on the map, by orders of magnitude): the
+        # first to settle its target gives the route and its length; resumed with the
+        # corridor's bound, it settles exactly the points of d + octile <= bound with their
+        # exact distance d; a Dijkstra from the other end over what a corridor route may
+        # reach then gives the other distance.  phi is the one from the goal.
         res = grid.resolution
-        phi_search = Search(n, g_flat)
-        outcome = phi_search.resume(world, res, s_flat, s_flat, np.inf, deadline, limit)
+        new_search = memory.search if kept else (lambda source: Search(n, source))
+        ends = (new_search(g_flat), new_search(s_flat))      # toward the start, the goal
+        targets = (s_flat, g_flat)
+        first, outcome = _race(ends, targets, world, res, deadline, limit)
         if outcome == SEARCH_TIMED_OUT:
             return Build(None, np.inf, None, timed_out=True)
         if outcome == SEARCH_FULL:
             return Build(None, np.inf, None, too_large=True)
         if outcome != SEARCH_PAUSED:
             return Build(None, np.inf, None)
-        total = float(phi_search.dist[s_flat])
-        route_flat = _backtrack(phi_search.dist, phi_search.state, bits, g_flat, s_flat,
-                                np.array(shape, np.int64), res)
-        route = sub.point(np.stack(np.unravel_index(route_flat[::-1], shape), axis=1))
+        lead, target = ends[first], targets[first]
+        total = float(lead.dist[target])
+        route_flat = _backtrack(lead.dist, lead.state, bits, targets[1 - first], target,
+                                np.array(shape, np.int64), res)      # source -> target
+        if first == 0:
+            route_flat = route_flat[::-1]                    # start -> goal
+        route = sub.point(np.stack(np.unravel_index(route_flat, shape), axis=1))
         hold = ellipse_region(grid, grid.point(start_idx), grid.point(goal_idx), total)
         if not region.contains(hold):
             return Build(None, total, hold, route)
-        bound = (1.0 + slack) * total + 1e-9 * max(total, 1.0)
-        outcome = phi_search.resume(world, res, -1, s_flat, bound, deadline, limit)
+        bound = corridor_bound(total, slack, extra * res)
+        outcome = lead.resume(world, res, -1, target, bound, deadline, limit)
         if outcome == SEARCH_DONE:
-            # phi_start only where phi + phi_start can stay within the bound: the corridor
-            start_search = Search(n, s_flat)
-            outcome = start_search.resume(world, res, -1, -1, bound, deadline, limit,
-                                          h=phi_search)
+            # the other end's distances only where d + d_lead can stay within the bound
+            other = new_search(target)
+            outcome = other.resume(world, res, -1, -1, bound, deadline, limit, h=lead)
         if outcome == SEARCH_FULL:
             return Build(None, total, hold, route, too_large=True)
         if outcome != SEARCH_DONE:
             return Build(None, total, hold, route, timed_out=True)
-        nodes = _corridor(phi_search.settled(), phi_search.dist, start_search.dist,
-                          start_search.state, bound)
-        cell_node = np.zeros(n, dtype=np.int64)
+        phi_search, start_search = (lead, other) if first == 0 else (other, lead)
+        nodes = _corridor(other.settled(), phi_search.dist, start_search.dist, bound)
+        cell_node = memory.cell_node if kept else np.zeros(n, dtype=np.int64)
         cell_node[nodes] = np.arange(1, len(nodes) + 1)
         phi = phi_search.dist[nodes]
         coords = np.stack(np.unravel_index(nodes, shape), axis=1).astype(np.int64)
+        start_node, goal_node = int(cell_node[s_flat] - 1), int(cell_node[g_flat] - 1)
         # Allowed(P): window offsets to corridor points of smaller phi with a free segment;
         # the grid edges among them are known from the bits above
         as26 = _as26(window)
         if lazy:                                   # checked in the same compiled pass
             wreach, wmasks = _window_masks(ptr, cells, len(offs))
-            indptr, e_dst, e_off, done = _window_rows_voxels(
-                coords, cell_node.reshape(shape), phi, offs, as26, bits, occ, ptr, cells,
-                boxes, base, m, sat, wreach, wmasks, deadline)
+            try:
+                indptr, e_dst, e_off, done = _window_rows_voxels(
+                    coords, cell_node.reshape(shape), phi, offs, as26, bits, occ, ptr, cells,
+                    boxes, base, m, sat, wreach, wmasks, deadline)
+            finally:
+                if kept:
+                    cell_node[nodes] = 0           # the memory's, zero again
             if not done:
                 return Build(None, total, hold, route, timed_out=True)
-            lo, hi = _box(phi_search.settled(), shape)
+            lo, hi = _box(np.concatenate([e.settled() for e in ends]), shape)
             extent = Region(region.lo + lo, region.lo + hi)
+            # the graph's region: the box of its nodes (not the world the searches ran in)
+            lo, hi = coords.min(axis=0), coords.max(axis=0)
+            region = Region(region.lo + lo, region.lo + hi)
+            coords = coords - lo
+            cell_node = np.zeros(region.size, dtype=np.int64)
+            cell_node[np.ravel_multi_index(tuple(coords.T), region.shape)] = np.arange(
+                1, len(nodes) + 1)
         else:
             strides = np.array([shape[1] * shape[2], shape[2], 1], dtype=np.int64)
             known_src, known_dst, known_off, todo_src, todo_dst, todo_off = _window_pairs(
@@ -259,25 +288,56 @@ class GeodesicGraph:
             extent = region
         dist = (grid.resolution * np.linalg.norm(offs, axis=1))[e_off]
         grid_flat = np.ravel_multi_index(tuple((coords + region.lo).T), grid.shape)
-        graph = cls(points=sub.point(coords), grid_flat=grid_flat, coords=coords, phi=phi,
-                    indptr=indptr, indices=np.asarray(e_dst, dtype=np.int64), dist=dist,
-                    start_node=int(cell_node[s_flat] - 1), goal_node=int(cell_node[g_flat] - 1),
-                    region=region, cell_node=cell_node.reshape(shape),
+        graph = cls(points=grid.point(coords + region.lo), grid_flat=grid_flat, coords=coords,
+                    phi=phi, indptr=indptr, indices=np.asarray(e_dst, dtype=np.int64),
+                    dist=dist, start_node=start_node, goal_node=goal_node, region=region,
+                    cell_node=cell_node.reshape(region.shape),
                     order=np.argsort(phi, kind='stable'), extent=extent,
-                    searched=int(phi_search.count + start_search.count))
+                    searched=int(ends[0].count + ends[1].count + other.count))
         return Build(graph, total, hold, route)
 
 
+def corridor_bound(total, slack, extra):
+    """
+    Return the longest route [m] the corridor of a shortest grid route ``total`` [m] keeps.
+
+    (1 + ``slack``) ``total``, and with ``extra`` [m] > 0 at most ``total`` + ``extra``: on
+    the grid, a route that strays d cells to the side of a straight one is about 0.83 d cells
+    longer (two diagonal steps for two straight ones), so an extra length bounds the
+    corridor's width whatever the route's length, where a slack widens it with the route.
+    (A relative tolerance of 1e-9 keeps the routes that ties leave a rounding error over.)
+    """
+    bound = (1.0 + slack) * total
+    if extra > 0.0:
+        bound = min(bound, total + extra)
+    return bound + 1e-9 * max(total, 1.0)
+
+
 @njit(cache=True)
-def _corridor(settled, phi, phi_s, phi_s_state, bound):
+def _corridor(settled, phi, phi_s, bound):
     """Return the points of phi + phi_start <= ``bound`` among ``settled``, sorted."""
     out = np.empty(settled.shape[0], dtype=np.int64)
     at = 0
     for p in settled:
-        if phi_s_state[p] == SETTLED and phi[p] + phi_s[p] <= bound:
+        if phi[p] + phi_s[p] <= bound:
             out[at] = p
             at += 1
     return np.sort(out[:at])
+
+
+def _race(ends, targets, world, res, deadline, limit, turn=4096):
+    """
+    Run the searches ``ends`` toward their ``targets`` in turns of ``turn`` settled points.
+
+    Returns ``(i, outcome)``: the search that ended first (paused at its target: a route;
+    done: none exists) and how, or a time limit or ``limit`` that ended both.
+    """
+    while True:
+        for i in (0, 1):
+            outcome = ends[i].resume(world, res, targets[i], targets[i], np.inf, deadline,
+                                     limit, budget=turn)
+            if outcome != SEARCH_SLICED:
+                return i, outcome
 
 
 def _box(flat, shape):

@@ -11,6 +11,7 @@ Every per-point array starts as zeros, so that its memory follows the points tou
 """
 
 import math
+import threading
 import time
 
 import numpy as np
@@ -171,7 +172,7 @@ def _now():
     return t
 
 
-SEARCH_DONE, SEARCH_PAUSED, SEARCH_TIMED_OUT, SEARCH_FULL = 0, 1, 2, 3   # _search_resume
+SEARCH_DONE, SEARCH_PAUSED, SEARCH_TIMED_OUT, SEARCH_FULL, SEARCH_SLICED = 0, 1, 2, 3, 4
 
 
 class Search:
@@ -183,9 +184,11 @@ class Search:
     ``size``.  Memory follows the points reached: the arrays are zeros until written.
     """
 
-    def __init__(self, n, source):
-        self.dist = np.zeros(n)
-        self.state = np.zeros(n, dtype=np.uint8)
+    def __init__(self, n, source, arrays=None):
+        # ``arrays``: (dist, state) of n points, zero, to use (a SearchMemory's); reset() clears
+        # what the search wrote
+        self.dist, self.state = arrays if arrays is not None else (
+            np.zeros(n), np.zeros(n, dtype=np.uint8))
         self.state[source] = OPEN
         self.heap_k = np.zeros(64)
         self.heap_d = np.zeros(64)
@@ -199,26 +202,80 @@ class Search:
         """Return the settled points, in the order settled."""
         return self.order[:self.count]
 
-    def resume(self, world, res, pause_at, towards, bound, deadline, limit, h=None) -> int:
+    def reset(self):
+        """Zero what the search wrote in ``dist`` and ``state`` (its settled and open points)."""
+        for touched in (self.order[:self.count], self.heap_v[:self.size]):
+            self.state[touched] = UNSEEN
+            self.dist[touched] = 0.0
+
+    def resume(self, world, res, pause_at, towards, bound, deadline, limit, h=None,
+               budget=-1) -> int:
         """
         Run :func:`_search_resume` on ``world`` (the region's collision arrays) from here.
 
-        ``h``: another :class:`Search` whose settled distances prune this one.  Returns the
-        outcome (``SEARCH_*``).
+        ``h``: another :class:`Search` whose settled distances prune this one; ``budget`` >= 0:
+        return ``SEARCH_SLICED`` after settling that many more points.  Returns the outcome
+        (``SEARCH_*``).
         """
         h_dist, h_state = (NO_BOUND, NO_STATE) if h is None else (h.dist, h.state)
         (self.heap_k, self.heap_d, self.heap_v, self.size, self.order, self.count,
          outcome) = _search_resume(*world, res, self.dist, self.state, self.heap_k,
                                    self.heap_d, self.heap_v, self.size, self.order,
                                    self.count, pause_at, towards, bound, deadline, limit,
-                                   h_dist, h_state)
+                                   h_dist, h_state, budget)
         return int(outcome)
+
+
+class SearchMemory:
+    """
+    Per-point arrays over a whole world grid, kept from one plan to the next on one world.
+
+    ``free``, ``checked`` and ``bits`` hold the collision decisions the searches made (a point
+    free, the grid edges decided, those free): they depend on the world alone, so a later
+    plan finds the points and edges an earlier one decided.  ``searches`` hands out the
+    distance and state arrays of up to three :class:`Search` es, zero again after
+    :meth:`release`.  One plan at a time: :meth:`take` returns False while another holds
+    it.  ``settled`` counts the points settled since the arrays were made; their memory
+    follows the points touched (zero-filled until written).
+    """
+
+    SEARCHES = 3
+
+    def __init__(self, n):
+        self.n = n
+        self.free = np.zeros(n, dtype=np.int8)
+        self.checked = np.zeros(n, dtype=np.int64)
+        self.bits = np.zeros(n, dtype=np.int64)
+        self.cell_node = np.zeros(n, dtype=np.int64)     # the build's corridor, zero after
+        self._arrays = [(np.zeros(n), np.zeros(n, dtype=np.uint8))
+                        for _ in range(self.SEARCHES)]
+        self._lent = []
+        self._lock = threading.Lock()
+        self.settled = 0
+
+    def take(self) -> bool:
+        """Hold the arrays for one plan; False when another plan holds it."""
+        return self._lock.acquire(blocking=False)
+
+    def search(self, source) -> Search:
+        """Return a new :class:`Search` from ``source`` on the next free arrays."""
+        s = Search(self.n, source, self._arrays[len(self._lent)])
+        self._lent.append(s)
+        return s
+
+    def release(self):
+        """Zero what the searches wrote, count their points, and let the next plan take it."""
+        for s in self._lent:
+            self.settled += s.count
+            s.reset()
+        self._lent = []
+        self._lock.release()
 
 
 @njit(cache=True)
 def _search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, reach, masks,
                    res, dist, state, heap_k, heap_d, heap_v, size, order, count, pause_at,
-                   towards, bound, deadline, limit, h_dist, h_state):
+                   towards, bound, deadline, limit, h_dist, h_state, budget):
     """
     Go on with a shortest-distance search (binary heap) over the grid edges.
 
@@ -236,22 +293,27 @@ def _search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, r
     identity, so a default would compile the search again in every process) d(w) <= bound.
     Settling ``pause_at`` (expanded first) returns ``SEARCH_PAUSED``; an empty heap or a key
     past ``bound`` ``SEARCH_DONE``; ``limit`` settled points ``SEARCH_FULL``; the clock past
-    ``deadline`` (looked at every 4,096 points) ``SEARCH_TIMED_OUT``.  Returns the heap, its
-    size, the settled points, their count and the outcome.  Edges not in ``checked`` yet are
-    decided on first use from the voxel cells of each move (``reach`` and ``masks`` from
-    :func:`search_masks`, or ``reach`` -1: ``stencil_hits``).
+    ``deadline`` (looked at every 4,096 points) ``SEARCH_TIMED_OUT``; ``budget`` >= 0 more
+    settled points ``SEARCH_SLICED`` (so that two searches can take turns).  Among keys
+    that tie, the point of the larger distance comes first (as the A* peer does).  Returns
+    the heap, its size, the settled points, their count and the outcome.  Edges not in
+    ``checked`` yet are decided on first use from the voxel cells of each move (``reach``
+    and ``masks`` from :func:`search_masks`, or ``reach`` -1: ``stencil_hits``).
     """
     nx, ny, nz = free3.shape
     n = nx * ny * nz
     with_h = h_state.shape[0] == n
     cube = np.zeros(max(masks.shape[1], 1), dtype=np.int64)
     popped = 0
+    stop_at = count + budget if budget >= 0 else -1
     while size > 0:
         popped += 1
         if (popped & 4095) == 0 and deadline < np.inf and _now() > deadline:
             return heap_k, heap_d, heap_v, size, order, count, SEARCH_TIMED_OUT
         if heap_k[0] > bound:
             return heap_k, heap_d, heap_v, size, order, count, SEARCH_DONE
+        if count == stop_at:
+            return heap_k, heap_d, heap_v, size, order, count, SEARCH_SLICED
         d = heap_d[0]
         v = heap_v[0]
         size -= 1
@@ -262,9 +324,10 @@ def _search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, r
                 c = 2 * i + 1
                 if c >= size:
                     break
-                if c + 1 < size and heap_k[c + 1] < heap_k[c]:
+                if c + 1 < size and (heap_k[c + 1] < heap_k[c] or (
+                        heap_k[c + 1] == heap_k[c] and heap_d[c + 1] > heap_d[c])):
                     c += 1
-                if heap_k[c] < lk:
+                if heap_k[c] < lk or (heap_k[c] == lk and heap_d[c] > ld):
                     heap_k[i], heap_d[i], heap_v[i] = heap_k[c], heap_d[c], heap_v[c]
                     i = c
                 else:
@@ -315,7 +378,7 @@ def _search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, r
             size += 1
             while i2 > 0:
                 par = (i2 - 1) // 2
-                if heap_k[par] > key:
+                if heap_k[par] > key or (heap_k[par] == key and heap_d[par] < nd):
                     heap_k[i2], heap_d[i2], heap_v[i2] = heap_k[par], heap_d[par], heap_v[par]
                     i2 = par
                 else:

@@ -26,6 +26,7 @@ import numpy as np
 
 from .collision import CollisionWorld
 from .geodesic import GeodesicGraph
+from .gridsearch import SearchMemory
 from .layered import LayeredGraph
 from .layerings import AXIS_NAMES, Geodesic, LayeringError, Planes
 from .params import PlannerConfig
@@ -74,6 +75,7 @@ class Planner:
         self._point_free = None
         self._allowed = {}
         self._geodesic = {}                 # a few recent geodesic graphs, by their inputs
+        self._memory = None              # the voxel searches' arrays (geodesic_graph)
         self._lock = threading.Lock()
         if (precompute and spec.start is not None and spec.goal is not None
                 and self.grid.size <= self.config.max_grid_points
@@ -259,7 +261,7 @@ class Planner:
         """
         window = cfg.max_lateral_step if cfg.max_lateral_step >= 1 else 2
         key = (tuple(int(v) for v in s_idx), tuple(int(v) for v in g_idx), window,
-               cfg.geodesic_slack, cfg.region_margin, cfg.max_grid_points)
+               cfg.geodesic_slack, cfg.geodesic_extra, cfg.region_margin, cfg.max_grid_points)
         with self._lock:
             got = self._geodesic.get(key)
         if got is not None:
@@ -267,25 +269,29 @@ class Planner:
         g = self.grid
         world = Region(np.zeros(3, dtype=np.int64), np.asarray(g.shape, dtype=np.int64) - 1)
         margin = max(int(cfg.region_margin), 1)
-        # a box of the world, grown while it may cut routes off; on a voxel world, where the
-        # searches decide collisions as they go and every per-point array is zero-filled
-        # (its memory follows the points touched), a box past max_grid_points becomes the
-        # whole world, and max_grid_points bounds the points the searches settle instead
+        # on a voxel world, where the searches decide collisions as they go, the region is
+        # the whole world (max_grid_points bounds the points the searches settle), on the
+        # arrays of the planner's SearchMemory: its memory follows the points touched, and the
+        # collision decisions of earlier plans serve again; elsewhere a box of the world,
+        # grown while it may cut routes off
         lazy = self._voxel_searches(window)
-        region = self.first_region(s_idx, g_idx, cfg)
+        region = world if lazy else self.first_region(s_idx, g_idx, cfg)
         route = None                        # the last grid route found, for a time limit
         while True:
-            whole = lazy and region.size > cfg.max_grid_points
-            if whole:
-                region = world
-            elif region.size > cfg.max_grid_points:
+            if not lazy and region.size > cfg.max_grid_points:
                 out = (None, region, LayeringError(
                     PlanStatus.TOO_LARGE, f'the region {list(region.shape)} has {region.size} '
                     f'grid points, more than max_grid_points = {cfg.max_grid_points}'))
                 break
-            built = GeodesicGraph.build(g, region, self.collision, s_idx, g_idx, window,
-                                        cfg.geodesic_slack, deadline,
-                                        limit=cfg.max_grid_points if whole else 2 ** 62)
+            memory = self._take_memory(cfg.max_grid_points) if lazy else None
+            try:
+                built = GeodesicGraph.build(g, region, self.collision, s_idx, g_idx, window,
+                                            cfg.geodesic_slack, deadline,
+                                            limit=cfg.max_grid_points if lazy else 2 ** 62,
+                                            memory=memory, extra=cfg.geodesic_extra)
+            finally:
+                if memory is not None:
+                    memory.release()
             if built.graph is not None:
                 out = (built.graph, region, None)
                 break
@@ -316,6 +322,21 @@ class Planner:
                 self._geodesic.pop(next(iter(self._geodesic)))
             self._geodesic[key] = out
         return out
+
+    def _take_memory(self, budget: int):
+        """
+        Return the planner's :class:`SearchMemory`, taken for one build (None while it is held).
+
+        It is made anew once its searches have settled more than ``budget`` points since it
+        was made, which gives its memory back.
+        """
+        with self._lock:
+            ws = self._memory
+            if ws is not None and ws.settled <= budget:
+                return ws if ws.take() else None
+            ws = self._memory = SearchMemory(self.grid.size)
+            ws.take()
+            return ws
 
     # ------------------------------------------------------------------ planning
     def plan(self, start=None, goal=None, config: Optional[PlannerConfig] = None, *,
