@@ -149,11 +149,12 @@ def _shortcut_voxels(path, r, occ, origin, e, sat, seed, rounds, tries, patience
         total = arc[n - 1]
         if total <= 0.0:
             break
-        best_gain, best = 0.0, -1
-        bi0, bi1 = 0, 0
-        bp0 = np.zeros(3)
-        bp1 = np.zeros(3)
-        for _t in range(tries):
+        # the round's pairs first (the same draws as one by one), then their visibility in
+        # decreasing gain: the first pair that sees is the best one that does
+        gains = np.zeros(tries)
+        ends = np.zeros((tries, 2, 3))
+        at = np.zeros((tries, 2), dtype=np.int64)
+        for t in range(tries):
             s0, s1 = np.random.random() * total, np.random.random() * total
             if s0 > s1:
                 s0, s1 = s1, s0
@@ -164,18 +165,23 @@ def _shortcut_voxels(path, r, occ, origin, e, sat, seed, rounds, tries, patience
             seg0, seg1 = arc[i0 + 1] - arc[i0], arc[i1 + 1] - arc[i1]
             f0 = (s0 - arc[i0]) / seg0 if seg0 > 0 else 0.0
             f1 = (s1 - arc[i1]) / seg1 if seg1 > 0 else 0.0
-            p0 = path[i0] + f0 * (path[i0 + 1] - path[i0])
-            p1 = path[i1] + f1 * (path[i1 + 1] - path[i1])
-            d = p1 - p0
-            gain = (s1 - s0) - np.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
-            if gain > 1e-9 and gain > best_gain and _sees(p0, p1, r, occ, origin, e, sat):
-                best_gain, best = gain, 1
-                bi0, bi1 = i0, i1
-                bp0[:] = p0
-                bp1[:] = p1
+            ends[t, 0] = path[i0] + f0 * (path[i0 + 1] - path[i0])
+            ends[t, 1] = path[i1] + f1 * (path[i1 + 1] - path[i1])
+            d = ends[t, 1] - ends[t, 0]
+            gains[t] = (s1 - s0) - np.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+            at[t, 0], at[t, 1] = i0, i1
+        best = -1
+        for t in np.argsort(-gains, kind='mergesort'):
+            if not gains[t] > 1e-9:
+                break
+            if _sees(ends[t, 0], ends[t, 1], r, occ, origin, e, sat):
+                best = t
+                break
         if best < 0:
             continue
         idle = 0
+        bi0, bi1 = at[best, 0], at[best, 1]
+        bp0, bp1 = ends[best, 0], ends[best, 1]
         out = np.empty((bi0 + 1 + 2 + (n - bi1 - 1), 3))
         out[:bi0 + 1] = path[:bi0 + 1]
         out[bi0 + 1] = bp0
