@@ -414,7 +414,6 @@ def test_the_search_memory_is_zero_after_each_plan_and_changes_no_graph():
         mem = pl._memory
         for dist, state in mem._arrays:
             assert not dist.any() and not state.any()
-        assert not mem.cell_node.any()
         assert mem.checked.any() and mem.bits.any()        # kept for the next plan
         fresh = Planner(spec, graph_config(layering='geodesic'))
         f = fresh.plan(start=s, goal=g)

@@ -64,6 +64,9 @@ def _window_rows_voxels(coords, local3, phi, offs, as26, bits, occ, ptr, cells, 
     """
     Allowed(P) of every node as compressed rows, each move checked by its voxel cells.
 
+    ``coords`` index ``local3`` (1 + the node of every point of a box, 0 elsewhere), ``base``
+    is the cell of the box's first point and ``bits[p]`` node p's grid edge bits.
+
     The same edges as :func:`_window_pairs` followed by the collision check, in one pass
     (window move o is stencil move 27 + o; with ``reach`` >= 0, row o of ``masks`` against
     one occupancy mask of the cube around the node's cell): returns (indptr, indices,
@@ -94,7 +97,7 @@ def _window_rows_voxels(coords, local3, phi, offs, as26, bits, occ, ptr, cells, 
         flat = (i * ny + j) * nz + k
         inner = (span <= i < nx - span and span <= j < ny - span and span <= k < nz - span)
         below = phi[p] - 1e-12
-        bp = bits[flat]
+        bp = bits[p]
         have_cube = False
         for o in range(n_offs):
             if inner:

@@ -243,35 +243,34 @@ class GeodesicGraph:
             return Build(None, total, hold, route, timed_out=True)
         phi_search, start_search = (lead, other) if first == 0 else (other, lead)
         nodes = _corridor(other.settled(), phi_search.dist, start_search.dist, bound)
-        cell_node = memory.cell_node if kept else np.zeros(n, dtype=np.int64)
-        cell_node[nodes] = np.arange(1, len(nodes) + 1)
         phi = phi_search.dist[nodes]
         coords = np.stack(np.unravel_index(nodes, shape), axis=1).astype(np.int64)
-        start_node, goal_node = int(cell_node[s_flat] - 1), int(cell_node[g_flat] - 1)
         # Allowed(P): window offsets to corridor points of smaller phi with a free segment;
         # the grid edges among them are known from the bits above
         as26 = _as26(window)
         if lazy:                                   # checked in the same compiled pass
+            # on the box of the nodes (the graph's region), not the world the searches ran in
+            lo, hi = coords.min(axis=0), coords.max(axis=0)
+            box = Region(region.lo + lo, region.lo + hi)
+            coords = coords - lo
+            cell_node = np.zeros(box.size, dtype=np.int64)
+            cell_node[np.ravel_multi_index(tuple(coords.T), box.shape)] = np.arange(
+                1, len(nodes) + 1)
             wreach, wmasks = _window_masks(ptr, cells, len(offs))
-            try:
-                indptr, e_dst, e_off, done = _window_rows_voxels(
-                    coords, cell_node.reshape(shape), phi, offs, as26, bits, occ, ptr, cells,
-                    boxes, base, m, sat, wreach, wmasks, deadline)
-            finally:
-                if kept:
-                    cell_node[nodes] = 0           # the memory's, zero again
+            indptr, e_dst, e_off, done = _window_rows_voxels(
+                coords, cell_node.reshape(box.shape), phi, offs, as26, bits[nodes], occ, ptr,
+                cells, boxes, base + m * lo, m, sat, wreach, wmasks, deadline)
             if not done:
                 return Build(None, total, hold, route, timed_out=True)
+            start_node = int(cell_node[np.ravel_multi_index(tuple(s_loc - lo), box.shape)] - 1)
+            goal_node = int(cell_node[np.ravel_multi_index(tuple(g_loc - lo), box.shape)] - 1)
             lo, hi = _box(np.concatenate([e.settled() for e in ends]), shape)
             extent = Region(region.lo + lo, region.lo + hi)
-            # the graph's region: the box of its nodes (not the world the searches ran in)
-            lo, hi = coords.min(axis=0), coords.max(axis=0)
-            region = Region(region.lo + lo, region.lo + hi)
-            coords = coords - lo
-            cell_node = np.zeros(region.size, dtype=np.int64)
-            cell_node[np.ravel_multi_index(tuple(coords.T), region.shape)] = np.arange(
-                1, len(nodes) + 1)
+            region = box
         else:
+            cell_node = np.zeros(n, dtype=np.int64)
+            cell_node[nodes] = np.arange(1, len(nodes) + 1)
+            start_node, goal_node = int(cell_node[s_flat] - 1), int(cell_node[g_flat] - 1)
             strides = np.array([shape[1] * shape[2], shape[2], 1], dtype=np.int64)
             known_src, known_dst, known_off, todo_src, todo_dst, todo_off = _window_pairs(
                 coords, cell_node.reshape(shape), phi, offs, as26, bits, strides)

@@ -246,7 +246,6 @@ class SearchMemory:
         self.free = np.zeros(n, dtype=np.int8)
         self.checked = np.zeros(n, dtype=np.int64)
         self.bits = np.zeros(n, dtype=np.int64)
-        self.cell_node = np.zeros(n, dtype=np.int64)     # the build's corridor, zero after
         self._arrays = [(np.zeros(n), np.zeros(n, dtype=np.uint8))
                         for _ in range(self.SEARCHES)]
         self._lent = []
