@@ -128,23 +128,23 @@ class Planner:
         with self._lock:
             return frozenset(self._geodesic)
 
-    def shortcut(self, path, seed=0, deadline=np.inf):
+    def shortcut(self, path, deadline=np.inf):
         """
         Return ``path`` shortened by line of sight (:mod:`aco_planner.core.shortcut`).
 
         On a world of voxels on one lattice the whole simplifier is one compiled call, with
         the robot radius plus SHORTCUT_MARGIN; on others it calls the world's batched check
-        (FCL's, which the one-by-one reference agrees with) with the robot radius.  The
-        random rounds draw from the seed ``seed``.  Past ``deadline`` (a
-        ``time.perf_counter()`` value) the simplifier on other worlds stops where it is (the
-        compiled one takes milliseconds and always finishes).
+        (FCL's, which the one-by-one reference agrees with) with the robot radius.  Corners
+        are cut while a cut saves more than a thousandth of the grid spacing.  Past
+        ``deadline`` (a ``time.perf_counter()`` value) the simplifier on other worlds stops
+        where it is (the compiled one takes milliseconds and always finishes).
         """
+        min_gain = 1e-3 * self.grid.resolution
         vox = self.collision.sole_voxel_grid()
         if vox is not None:
             return shortcut_path_voxels(path, vox, self.collision.radius + SHORTCUT_MARGIN,
-                                        seed)
-        return shortcut_path(path, self.collision.segments_free, np.random.default_rng(seed),
-                             deadline=deadline)
+                                        min_gain)
+        return shortcut_path(path, self.collision.segments_free, min_gain, deadline=deadline)
 
     # ------------------------------------------------------------------ building blocks
     @property
@@ -439,7 +439,7 @@ class Planner:
                 return fail(PlanStatus.TIMEOUT, str(errors[-1]), layering='geodesic')
             path = _dedupe(np.vstack([start, route, goal]))
             if cfg.shortcut:
-                path = self.shortcut(path, cfg.seed, _shortcut_deadline(t0, cfg))
+                path = self.shortcut(path, _shortcut_deadline(t0, cfg))
             return PlanResult(status=PlanStatus.TIMEOUT, variant=cfg.variant, path=path,
                               length=path_length(path), seed=cfg.seed, ants=cfg.ants,
                               planning_time_s=time.perf_counter() - t0, phase_times_s=phases,
@@ -493,7 +493,7 @@ class Planner:
         graph_length = path_length(path)
         if cfg.shortcut:
             t1 = time.perf_counter()
-            path = self.shortcut(path, cfg.seed, _shortcut_deadline(t0, cfg))
+            path = self.shortcut(path, _shortcut_deadline(t0, cfg))
             phases['shortcut'] = time.perf_counter() - t1
         res = PlanResult(status=status, path=path, length=path_length(path), optimum=optimum,
                          planning_time_s=time.perf_counter() - t0, phase_times_s=phases,

@@ -1,15 +1,23 @@
 """
 Line-of-sight path shortening: the simplifier every default plan runs on its final path.
 
-:func:`shortcut_path` first keeps, from each kept vertex, the farthest vertex that it sees;
-then, for up to ``rounds`` rounds, it draws ``tries`` pairs of points anywhere along the path
-(as OMPL's path simplifier does) and the pair that saves most and sees each other replaces
-the stretch between them; the rounds stop after ``patience`` rounds in a row that found
-nothing; then the first pass again drops the vertices those rounds made needless.
+:func:`shortcut_path` works in three steps, each move checked by the world's exact test:
+
+1. greedy: from each kept vertex, the farthest vertex that it sees;
+2. corner cutting, for up to ``passes`` passes over the path: at each inner vertex P, between
+   the point kept before it (A) and the next vertex (B), P goes when A sees B; otherwise the
+   largest t in (0, 1) (bisection, ``steps`` halvings) for which P + t (A - P) sees
+   P + t (B - P) replaces P by those two points, when that saves more than ``min_gain``.
+   The segments A - P + t (A - P) and P + t (B - P) - B lie on the path's own, so only the
+   new one is checked.  The passes stop after one that saved no more than ``min_gain``, and
+   no pass makes the path longer than ``max_points`` vertices (each cut adds one);
+3. the greedy step again, which drops the vertices the cuts made needless.
+
+The cuts pull the path taut round the corners it bends at, the way a string pulled at both
+ends lies, which a vertex-to-vertex shortcut cannot do (it keeps the grid's corners).
 ``segments_free(p0, p1)`` is the world's exact check, so the result is collision-free
 whenever the input is.  :func:`shortcut_path_voxels` is the same simplifier as one compiled
-call on a voxel bitmap (no Python work per segment), its random numbers from numba's
-generator seeded by ``seed``.
+call on a voxel bitmap (no Python work per segment).
 """
 
 import time
@@ -17,6 +25,8 @@ import time
 import numpy as np
 
 from .voxelgrid import _capsule_hits_sat, njit
+
+PASSES, STEPS = 30, 8          # corner cutting: most passes, bisection halvings per corner
 
 
 def _dedupe(path):
@@ -30,48 +40,68 @@ def path_length(path) -> float:
     return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()) if len(path) > 1 else 0.0
 
 
-def shortcut_path(path, segments_free, rng=None, rounds=60, tries=32, patience=10,
+def shortcut_path(path, segments_free, min_gain=1e-3, passes=PASSES, steps=STEPS,
                   deadline=np.inf):
     """
     Shorten a path by line-of-sight shortcuts, checked with ``segments_free``.
 
-    First greedily from each kept vertex to the farthest visible one; then, for ``rounds``
-    rounds, ``tries`` random pairs of points anywhere along the path (as OMPL's path
-    simplifier does): the pair that saves most and sees each other replaces the stretch
-    between them; then the greedy pass again, which drops the vertices those rounds made
-    needless.  The rounds stop early after ``patience`` rounds in a row that found nothing.
+    The greedy step, corner cutting and the greedy step again (module docstring).
     ``segments_free(p0, p1)`` is the world's exact check with the robot radius, so the result
     is collision-free whenever the input is.  Once the clock (``time.perf_counter()``) passes
     ``deadline`` the path is returned as it stands, every step so far being checked.
     """
-    path = _greedy_shortcut(path, segments_free, deadline)
-    rng = rng or np.random.default_rng(0)
-    idle = 0
-    for _ in range(rounds):
-        if idle >= patience or time.perf_counter() > deadline:
+    path = _greedy_shortcut(np.asarray(path, dtype=float), segments_free, deadline)
+
+    def sees(a, b):
+        return bool(segments_free(a[None], b[None])[0])
+
+    max_points = 4 * len(path) + 16
+    for _ in range(passes):
+        if len(path) < 3 or time.perf_counter() > deadline:
             break
-        idle += 1
-        seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
-        arc = np.r_[0.0, np.cumsum(seg)]
-        if len(path) < 3 or arc[-1] <= 0:
+        path, gained = _cut_pass(path, sees, min_gain, steps, max_points, deadline)
+        if gained <= min_gain:
             break
-        s = np.sort(rng.uniform(0, arc[-1], (tries, 2)), axis=1)
-        idx = np.clip(np.searchsorted(arc, s, side='right') - 1, 0, len(seg) - 1)
-        frac = (s - arc[idx]) / np.where(seg[idx] > 0, seg[idx], 1.0)
-        pts = path[idx] + frac[..., None] * (path[idx + 1] - path[idx])
-        gain = (s[:, 1] - s[:, 0]) - np.linalg.norm(pts[:, 1] - pts[:, 0], axis=1)
-        keep = (gain > 1e-9) & (idx[:, 1] > idx[:, 0])
-        if not keep.any():
-            continue
-        cand = np.flatnonzero(keep)
-        ok = segments_free(pts[cand, 0], pts[cand, 1])
-        if not ok.any():
-            continue
-        best = cand[ok][np.argmax(gain[cand[ok]])]
-        idle = 0
-        a, b = idx[best]
-        path = np.vstack([path[:a + 1], pts[best], path[b + 1:]])
     return _greedy_shortcut(_dedupe(path), segments_free, deadline)
+
+
+def _cut_pass(path, sees, min_gain, steps, max_points, deadline):
+    """One pass of corner cutting (module docstring); returns the path and what it saved."""
+    out = [path[0]]
+    gained = 0.0
+    n = len(path)
+    for i in range(1, n - 1):
+        a, p, b = out[-1], path[i], path[i + 1]
+        if time.perf_counter() > deadline:
+            out.extend(path[i:-1])                 # the rest as it was
+            break
+        if sees(a, b):
+            gained += _corner(a, p, b, 1.0)
+            continue                               # P is needless
+        t = 0.0
+        if len(out) + (n - i) + 1 < max_points:
+            lo, hi = 0.0, 1.0
+            for _ in range(steps):
+                mid = 0.5 * (lo + hi)
+                if sees(p + mid * (a - p), p + mid * (b - p)):
+                    lo = mid
+                else:
+                    hi = mid
+            t = lo
+        gain = _corner(a, p, b, t)
+        if t > 0.0 and gain > min_gain:
+            out.extend([p + t * (a - p), p + t * (b - p)])
+            gained += gain
+        else:
+            out.append(p)
+    out.append(path[-1])
+    return _dedupe(np.array(out)), gained
+
+
+def _corner(a, p, b, t):
+    """Return what cutting the corner a-p-b at t saves [m]."""
+    q0, q1 = p + t * (a - p), p + t * (b - p)
+    return t * (np.linalg.norm(a - p) + np.linalg.norm(b - p)) - np.linalg.norm(q1 - q0)
 
 
 def _greedy_shortcut(path, segments_free, deadline=np.inf, chunk=16):
@@ -99,13 +129,13 @@ def _greedy_shortcut(path, segments_free, deadline=np.inf, chunk=16):
     return np.array(out)
 
 
-def shortcut_path_voxels(path, vox, radius, seed=0, rounds=60, tries=32, patience=10):
+def shortcut_path_voxels(path, vox, radius, min_gain=1e-3, passes=PASSES, steps=STEPS):
     """Return :func:`shortcut_path` of ``path`` on the voxel bitmap ``vox``, compiled."""
     pts = np.ascontiguousarray(path, dtype=float)
     if len(pts) < 2:
         return pts
     return _shortcut_voxels(pts, float(radius), vox.occ, vox.origin, float(vox.size),
-                            vox.summed(), int(seed), rounds, tries, patience)
+                            vox.summed(), float(min_gain), int(passes), int(steps))
 
 
 @njit(cache=True)
@@ -133,61 +163,53 @@ def _greedy_voxels(path, r, occ, origin, e, sat):
 
 
 @njit(cache=True)
-def _shortcut_voxels(path, r, occ, origin, e, sat, seed, rounds, tries, patience):
-    np.random.seed(seed)
+def _norm(d):
+    return np.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+
+
+@njit(cache=True)
+def _shortcut_voxels(path, r, occ, origin, e, sat, min_gain, passes, steps):
     path = _greedy_voxels(path, r, occ, origin, e, sat)
-    idle = 0
-    for _ in range(rounds):
-        if idle >= patience or path.shape[0] < 3:
-            break
-        idle += 1
+    max_points = 4 * path.shape[0] + 16
+    for _ in range(passes):
         n = path.shape[0]
-        arc = np.zeros(n)
-        for t in range(1, n):
-            d = path[t] - path[t - 1]
-            arc[t] = arc[t - 1] + np.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
-        total = arc[n - 1]
-        if total <= 0.0:
+        if n < 3:
             break
-        # the round's pairs first (the same draws as one by one), then their visibility in
-        # decreasing gain: the first pair that sees is the best one that does
-        gains = np.zeros(tries)
-        ends = np.zeros((tries, 2, 3))
-        at = np.zeros((tries, 2), dtype=np.int64)
-        for t in range(tries):
-            s0, s1 = np.random.random() * total, np.random.random() * total
-            if s0 > s1:
-                s0, s1 = s1, s0
-            i0 = min(max(np.searchsorted(arc, s0, side='right') - 1, 0), n - 2)
-            i1 = min(max(np.searchsorted(arc, s1, side='right') - 1, 0), n - 2)
-            if i1 <= i0:
-                continue
-            seg0, seg1 = arc[i0 + 1] - arc[i0], arc[i1 + 1] - arc[i1]
-            f0 = (s0 - arc[i0]) / seg0 if seg0 > 0 else 0.0
-            f1 = (s1 - arc[i1]) / seg1 if seg1 > 0 else 0.0
-            ends[t, 0] = path[i0] + f0 * (path[i0 + 1] - path[i0])
-            ends[t, 1] = path[i1] + f1 * (path[i1 + 1] - path[i1])
-            d = ends[t, 1] - ends[t, 0]
-            gains[t] = (s1 - s0) - np.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
-            at[t, 0], at[t, 1] = i0, i1
-        best = -1
-        for t in np.argsort(-gains, kind='mergesort'):
-            if not gains[t] > 1e-9:
-                break
-            if _sees(ends[t, 0], ends[t, 1], r, occ, origin, e, sat):
-                best = t
-                break
-        if best < 0:
-            continue
-        idle = 0
-        bi0, bi1 = at[best, 0], at[best, 1]
-        bp0, bp1 = ends[best, 0], ends[best, 1]
-        out = np.empty((bi0 + 1 + 2 + (n - bi1 - 1), 3))
-        out[:bi0 + 1] = path[:bi0 + 1]
-        out[bi0 + 1] = bp0
-        out[bi0 + 2] = bp1
-        out[bi0 + 3:] = path[bi1 + 1:]
-        path = _dedupe_c(out)
+        out = np.empty((2 * n, 3))
+        out[0] = path[0]
+        m = 1
+        gained = 0.0
+        for i in range(1, n - 1):
+            a, p, b = out[m - 1].copy(), path[i], path[i + 1]
+            if _sees(a, b, r, occ, origin, e, sat):
+                gained += _norm(p - a) + _norm(b - p) - _norm(b - a)
+                continue                                  # P is needless
+            t = 0.0
+            if m + (n - i) + 1 < max_points:
+                lo, hi = 0.0, 1.0
+                for _s in range(steps):
+                    mid = 0.5 * (lo + hi)
+                    if _sees(p + mid * (a - p), p + mid * (b - p), r, occ, origin, e, sat):
+                        lo = mid
+                    else:
+                        hi = mid
+                t = lo
+            q0 = p + t * (a - p)
+            q1 = p + t * (b - p)
+            gain = t * (_norm(a - p) + _norm(b - p)) - _norm(q1 - q0)
+            if t > 0.0 and gain > min_gain:
+                out[m] = q0
+                out[m + 1] = q1
+                m += 2
+                gained += gain
+            else:
+                out[m] = p
+                m += 1
+        out[m] = path[n - 1]
+        m += 1
+        path = _dedupe_c(out[:m].copy())
+        if gained <= min_gain:
+            break
     return _greedy_voxels(path, r, occ, origin, e, sat)
 
 
