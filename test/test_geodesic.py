@@ -372,18 +372,25 @@ def test_a_time_limit_in_a_grown_region_answers_the_route_of_the_smaller_one(mon
     assert np.any(np.all(np.round(r.path).astype(int)[:, :2] == [30, 24], axis=1))  # the hole
 
 
-@pytest.mark.parametrize('lead', [0, 1])
+@pytest.mark.parametrize('lead', [0, 1, 'met'])
 def test_either_end_may_lead_the_race_and_the_graph_is_the_same(monkeypatch, lead):
     # the search that reaches its target first gives the shortest grid route; made to be the
-    # one from the goal (0) or the one from the start (1), the corridor, phi and the Allowed
-    # sets are those of the race as it runs
+    # one from the goal (0) or the one from the start (1), or the two made to meet first
+    # (turns of a few points), the corridor, phi and the Allowed sets are those of the race
+    # as it runs
     import aco_planner.core.geodesic as geodesic_module
+    from aco_planner.core.gridsearch import SEARCH_MET
+    real = geodesic_module._race
     spec = u_world(voxels=True)
     ref = Planner(spec, graph_config(layering='geodesic', variant='exact'))
     assert ref.plan().ok
     want = next(iter(ref._geodesic.values()))[0]
 
-    def race(ends, targets, world, res, deadline, limit, turn=4096):
+    def race(ends, targets, world, res, deadline, limit, meet, turn=4096):
+        if lead == 'met':
+            first, outcome = real(ends, targets, world, res, deadline, limit, meet, turn=4)
+            assert outcome == SEARCH_MET
+            return first, outcome
         return lead, ends[lead].resume(world, res, targets[lead], targets[lead], np.inf,
                                        deadline, limit)
 
@@ -397,6 +404,36 @@ def test_either_end_may_lead_the_race_and_the_graph_is_the_same(monkeypatch, lea
     assert np.array_equal(got.indptr, want.indptr)
     assert np.array_equal(got.indices, want.indices)
     assert got.start_node == want.start_node and got.goal_node == want.goal_node
+
+
+def test_a_time_limit_after_the_searches_met_answers_the_route_they_met_on(monkeypatch):
+    # the two searches have met (a route through the meeting is known) when the clock stops
+    # them: the answer is that route, collision-free, from start to goal, with TIMEOUT
+    import aco_planner.core.geodesic as geodesic_module
+    from aco_planner.core.gridsearch import SEARCH_TIMED_OUT
+    real = geodesic_module._race
+    met = []
+
+    def race(ends, targets, world, res, deadline, limit, meet, turn=4096):
+        # turns of a few points, so that both searches run before either arrives
+        first, outcome = real(ends, targets, world, res, deadline, limit, meet, turn=4)
+        met.append(float(meet[0]))
+        return first, SEARCH_TIMED_OUT
+
+    spec = u_world(voxels=True)
+    exact = Planner(spec, graph_config(layering='geodesic', variant='exact')).plan()
+    monkeypatch.setattr(geodesic_module, '_race', race)
+    pl = Planner(spec, graph_config(layering='geodesic'))
+    r = pl.plan()
+    assert met and met[0] > 0.0
+    assert r.status is PlanStatus.TIMEOUT and r.ok and r.path_source == 'grid', r.error
+    np.testing.assert_allclose(r.path[[0, -1]], [spec.start, spec.goal])
+    assert_collision_free(pl, r.path)
+    steps = np.abs(np.diff(np.round(r.path[1:-1]), axis=0))
+    assert steps.max() <= 1                                       # grid moves
+    # the shortest grid route: as long as the one the meeting found (the graph's optimum,
+    # with its any-angle moves, may be shorter)
+    assert r.length == pytest.approx(met[0], abs=1e-9) and exact.length <= met[0] + 1e-9
 
 
 def test_the_search_memory_is_zero_after_each_plan_and_changes_no_graph():

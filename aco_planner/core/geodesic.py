@@ -37,7 +37,7 @@ from .allowed_rows import _as26, _window_pairs, _window_rows_voxels, window_offs
 from .geodesic_walk import _dag_cost_to_go
 from .gridsearch import (_backtrack, _edge_bits, _grid_pairs, BLOCKED, FREE, HALF_26,
                          OFFSETS_26, Search, SEARCH_DONE, SEARCH_FULL, search_masks,
-                         SEARCH_PAUSED, SEARCH_SLICED, SEARCH_TIMED_OUT, SearchMemory)
+                         SEARCH_MET, SEARCH_PAUSED, SEARCH_SLICED, SEARCH_TIMED_OUT, SearchMemory)
 from .region import ellipse_region, Region
 from .voxelgrid import move_masks, njit
 from .workspace import Grid
@@ -205,29 +205,43 @@ class GeodesicGraph:
             checked[:] = (np.int64(1) << 26) - 1
         world = (free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, reach, masks)
         # the shortest grid route by two A* searches that take turns, one from each end
-        # (which one settles fewer points depends on the map, by orders of magnitude): the
-        # first to settle its target gives the route and its length; resumed with the
-        # corridor's bound, it settles exactly the points of d + octile <= bound with their
-        # exact distance d; a Dijkstra from the other end over what a corridor route may
-        # reach then gives the other distance.  phi is the one from the goal.
+        # (which one settles fewer points depends on the map, by orders of magnitude): a
+        # route is known once they meet, the shortest once the smallest key of one reaches
+        # its length (or one settles its target); that one, resumed with the corridor's
+        # bound, settles exactly the points of d + octile <= bound with their exact distance
+        # d; a Dijkstra from the other end over what a corridor route may reach then gives
+        # the other distance.  phi is the one from the goal.
         res = grid.resolution
         new_search = memory.search if kept else (lambda source: Search(n, source))
         ends = (new_search(g_flat), new_search(s_flat))      # toward the start, the goal
         targets = (s_flat, g_flat)
-        first, outcome = _race(ends, targets, world, res, deadline, limit)
+        meet = np.full(3, -1.0)
+        first, outcome = _race(ends, targets, world, res, deadline, limit, meet)
+        route = None
+        if meet[0] >= 0.0:               # the two searches met: the route through the meeting
+            dims = np.array(shape, np.int64)
+            half_g = _backtrack(ends[0].dist, ends[0].state, bits, g_flat, int(meet[1]), dims,
+                                res)
+            half_s = _backtrack(ends[1].dist, ends[1].state, bits, s_flat, int(meet[2]), dims,
+                                res)
+            route_flat = np.concatenate([half_s, half_g[::-1][int(meet[1] == meet[2]):]])
+            route = sub.point(np.stack(np.unravel_index(route_flat, shape), axis=1))
         if outcome == SEARCH_TIMED_OUT:
-            return Build(None, np.inf, None, timed_out=True)
+            return Build(None, np.inf, None, route, timed_out=True)
         if outcome == SEARCH_FULL:
-            return Build(None, np.inf, None, too_large=True)
-        if outcome != SEARCH_PAUSED:
+            return Build(None, np.inf, None, route, too_large=True)
+        if outcome not in (SEARCH_PAUSED, SEARCH_MET):
             return Build(None, np.inf, None)
         lead, target = ends[first], targets[first]
-        total = float(lead.dist[target])
-        route_flat = _backtrack(lead.dist, lead.state, bits, targets[1 - first], target,
-                                np.array(shape, np.int64), res)      # source -> target
-        if first == 0:
-            route_flat = route_flat[::-1]                    # start -> goal
-        route = sub.point(np.stack(np.unravel_index(route_flat, shape), axis=1))
+        if outcome == SEARCH_PAUSED:     # the lead settled its target: its own route
+            total = float(lead.dist[target])
+            route_flat = _backtrack(lead.dist, lead.state, bits, targets[1 - first], target,
+                                    np.array(shape, np.int64), res)   # source -> target
+            if first == 0:
+                route_flat = route_flat[::-1]                    # start -> goal
+            route = sub.point(np.stack(np.unravel_index(route_flat, shape), axis=1))
+        else:
+            total = float(meet[0])
         hold = ellipse_region(grid, grid.point(start_idx), grid.point(goal_idx), total)
         if not region.contains(hold):
             return Build(None, total, hold, route)
@@ -324,17 +338,18 @@ def _corridor(settled, phi, phi_s, bound):
     return np.sort(out[:at])
 
 
-def _race(ends, targets, world, res, deadline, limit, turn=4096):
+def _race(ends, targets, world, res, deadline, limit, meet, turn=4096):
     """
     Run the searches ``ends`` toward their ``targets`` in turns of ``turn`` settled points.
 
-    Returns ``(i, outcome)``: the search that ended first (paused at its target: a route;
-    done: none exists) and how, or a time limit or ``limit`` that ended both.
+    Returns ``(i, outcome)``: the search that ended first (met: the route in ``meet`` is the
+    shortest; paused at its target: a route; done: none exists) and how, or a time limit or
+    ``limit`` that ended both (``meet`` then holds the route they met on, if any).
     """
     while True:
         for i in (0, 1):
             outcome = ends[i].resume(world, res, targets[i], targets[i], np.inf, deadline,
-                                     limit, budget=turn)
+                                     limit, budget=turn, other=ends[1 - i], meet=meet, side=i)
             if outcome != SEARCH_SLICED:
                 return i, outcome
 

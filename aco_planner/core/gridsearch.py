@@ -172,7 +172,8 @@ def _now():
     return t
 
 
-SEARCH_DONE, SEARCH_PAUSED, SEARCH_TIMED_OUT, SEARCH_FULL, SEARCH_SLICED = 0, 1, 2, 3, 4
+SEARCH_DONE, SEARCH_PAUSED, SEARCH_TIMED_OUT, SEARCH_FULL, SEARCH_SLICED, SEARCH_MET = range(6)
+NO_MEET = np.full(3, -1.0)                              # _search_resume: no other end
 
 
 class Search:
@@ -209,20 +210,22 @@ class Search:
             self.dist[touched] = 0.0
 
     def resume(self, world, res, pause_at, towards, bound, deadline, limit, h=None,
-               budget=-1) -> int:
+               budget=-1, other=None, meet=NO_MEET, side=0) -> int:
         """
         Run :func:`_search_resume` on ``world`` (the region's collision arrays) from here.
 
         ``h``: another :class:`Search` whose settled distances prune this one; ``budget`` >= 0:
-        return ``SEARCH_SLICED`` after settling that many more points.  Returns the outcome
-        (``SEARCH_*``).
+        return ``SEARCH_SLICED`` after settling that many more points; ``other``: the search
+        from the other end, ``meet`` and ``side`` as :func:`_search_resume` has them.
+        Returns the outcome (``SEARCH_*``).
         """
         h_dist, h_state = (NO_BOUND, NO_STATE) if h is None else (h.dist, h.state)
+        o_dist, o_state = (NO_BOUND, NO_STATE) if other is None else (other.dist, other.state)
         (self.heap_k, self.heap_d, self.heap_v, self.size, self.order, self.count,
          outcome) = _search_resume(*world, res, self.dist, self.state, self.heap_k,
                                    self.heap_d, self.heap_v, self.size, self.order,
                                    self.count, pause_at, towards, bound, deadline, limit,
-                                   h_dist, h_state, budget)
+                                   h_dist, h_state, budget, o_dist, o_state, meet, side)
         return int(outcome)
 
 
@@ -274,7 +277,8 @@ class SearchMemory:
 @njit(cache=True)
 def _search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, reach, masks,
                    res, dist, state, heap_k, heap_d, heap_v, size, order, count, pause_at,
-                   towards, bound, deadline, limit, h_dist, h_state, budget):
+                   towards, bound, deadline, limit, h_dist, h_state, budget, o_dist, o_state,
+                   meet, side):
     """
     Go on with a shortest-distance search (binary heap) over the grid edges.
 
@@ -293,7 +297,13 @@ def _search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, r
     Settling ``pause_at`` (expanded first) returns ``SEARCH_PAUSED``; an empty heap or a key
     past ``bound`` ``SEARCH_DONE``; ``limit`` settled points ``SEARCH_FULL``; the clock past
     ``deadline`` (looked at every 4,096 points) ``SEARCH_TIMED_OUT``; ``budget`` >= 0 more
-    settled points ``SEARCH_SLICED`` (so that two searches can take turns).  Among keys
+    settled points ``SEARCH_SLICED`` (so that two searches can take turns).  With the
+    distances and states of the search from the other end (``o_dist``, ``o_state``; else
+    ``NO_BOUND``, ``NO_STATE``), every edge from a settled point to one the other search
+    settled is a route: ``meet`` holds the shortest one's length and its two points (the
+    one of the search from the goal first; ``side`` 0: this is that search, 1: the one from
+    the start), and once the smallest key reaches that length no shorter route exists (a
+    shorter one would pass an open point of smaller key): ``SEARCH_MET``.  Among keys
     that tie, the point of the larger distance comes first (as the A* peer does).  Returns
     the heap, its size, the settled points, their count and the outcome.  Edges not in
     ``checked`` yet are decided on first use from the voxel cells of each move (``reach``
@@ -302,6 +312,7 @@ def _search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, r
     nx, ny, nz = free3.shape
     n = nx * ny * nz
     with_h = h_state.shape[0] == n
+    with_other = o_state.shape[0] == n
     cube = np.zeros(max(masks.shape[1], 1), dtype=np.int64)
     popped = 0
     stop_at = count + budget if budget >= 0 else -1
@@ -313,6 +324,8 @@ def _search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, r
             return heap_k, heap_d, heap_v, size, order, count, SEARCH_DONE
         if count == stop_at:
             return heap_k, heap_d, heap_v, size, order, count, SEARCH_SLICED
+        if with_other and meet[0] >= 0.0 and heap_k[0] >= meet[0]:
+            return heap_k, heap_d, heap_v, size, order, count, SEARCH_MET
         d = heap_d[0]
         v = heap_v[0]
         size -= 1
@@ -348,12 +361,16 @@ def _search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, r
         k = v % nz
         j = (v // nz) % ny
         i = v // (ny * nz)
+        if with_other and o_state[v] == SETTLED:
+            _meet(meet, d + o_dist[v], v, v, side)
         for e in range(26):
             if not (bv >> e) & 1:
                 continue
             a, b, c = i + OFFSETS_26_NB[e, 0], j + OFFSETS_26_NB[e, 1], k + OFFSETS_26_NB[e, 2]
             w = (a * ny + b) * nz + c
             nd = d + res * STEPS_26[e]
+            if with_other and o_state[w] == SETTLED:
+                _meet(meet, nd + o_dist[w], v, w, side)
             if state[w] == SETTLED or (state[w] == OPEN and not nd < dist[w]):
                 continue                      # (settled: final, even 1 ulp off the new sum)
             if towards >= 0:
@@ -386,6 +403,15 @@ def _search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, r
         if v == pause_at:
             return heap_k, heap_d, heap_v, size, order, count, SEARCH_PAUSED
     return heap_k, heap_d, heap_v, size, order, count, SEARCH_DONE
+
+
+@njit(cache=True)
+def _meet(meet, length, mine, theirs, side):
+    """Keep the route through ``mine`` (this search's) and ``theirs`` if it is the shortest."""
+    if meet[0] < 0.0 or length < meet[0]:
+        meet[0] = length
+        meet[1 + side] = mine
+        meet[2 - side] = theirs
 
 
 @njit(cache=True)
