@@ -17,7 +17,8 @@ The cuts pull the path taut round the corners it bends at, the way a string pull
 ends lies, which a vertex-to-vertex shortcut cannot do (it keeps the grid's corners).
 ``segments_free(p0, p1)`` is the world's exact check, so the result is collision-free
 whenever the input is.  :func:`shortcut_path_voxels` is the same simplifier as one compiled
-call on a voxel bitmap (no Python work per segment).
+call on a voxel bitmap (no Python work per segment), with ``PASSES`` passes where
+:func:`shortcut_path`, which calls the world's check for every step, makes ``FCL_PASSES``.
 """
 
 import time
@@ -27,6 +28,11 @@ import numpy as np
 from .voxelgrid import _capsule_hits_sat, njit
 
 PASSES, STEPS = 30, 8          # corner cutting: most passes, bisection halvings per corner
+# on worlds checked by FCL every bisection step is a call of the world's check (about a
+# millisecond with terrain or spheres); three passes gave the bench worlds nearly all of
+# the thirty's gain (paper 26.320 against 26.306 m, spheres_wall 44.436 against 44.401) for a
+# third of the calls
+FCL_PASSES = 3
 
 
 def _dedupe(path):
@@ -40,7 +46,7 @@ def path_length(path) -> float:
     return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()) if len(path) > 1 else 0.0
 
 
-def shortcut_path(path, segments_free, min_gain=1e-3, passes=PASSES, steps=STEPS,
+def shortcut_path(path, segments_free, min_gain=1e-3, passes=FCL_PASSES, steps=STEPS,
                   deadline=np.inf):
     """
     Shorten a path by line-of-sight shortcuts, checked with ``segments_free``.
