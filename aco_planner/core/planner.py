@@ -195,6 +195,10 @@ class Planner:
         """
         p = np.asarray(point, float)
         g = self.grid
+        near = np.rint((p - g.origin) / g.resolution).astype(np.int64)
+        if (np.all(near >= 0) and np.all(near < np.asarray(g.shape))
+                and np.array_equal(g.point(near), p) and self.collision.point_free(p)):
+            return near                    # a free grid point: its own nearest, at distance 0
         base = np.floor((p - g.origin) / g.resolution).astype(int)
         idx, free = self._local_free(base - search_cells + 1, base + search_cells + 1)
         idx = idx[free]
