@@ -50,3 +50,20 @@ def test_the_shortcut_stops_where_it_is_at_its_deadline():
     checked.clear()
     late = shortcut_path(zigzag, free, deadline=-np.inf)                  # already past
     assert np.array_equal(late, zigzag) and not checked                 # untouched, unasked
+
+
+def test_the_compiled_shortcut_stops_at_its_deadline_too():
+    from aco_planner.core.shortcut import shortcut_path_voxels
+    from aco_planner.core.voxelgrid import VoxelGrid
+    # out along y = 0 and back along y = 2 round a wall at y = 1 (x up to 99), in unit steps:
+    # from the start the greedy step tries about a hundred vertices before one it sees
+    vox = VoxelGrid.from_centers(np.array([[x, 1.0, 0.0] for x in range(-1, 100)]), 1.0)
+    out = [[x, 0.0, 0.0] for x in range(101)] + [[101.0, 1.0, 0.0]]
+    path = np.array(out + [[x, 2.0, 0.0] for x in range(100, -1, -1)], dtype=float)
+    short = shortcut_path_voxels(path, vox, 0.0)
+    assert len(short) <= 6 and np.array_equal(short[[0, -1]], path[[0, -1]])
+    late = shortcut_path_voxels(path, vox, 0.0, deadline=-np.inf)       # already past
+    # the clock stops each step at its first reading (the 63rd test, the 8th corner): most
+    # vertices stay, and what was changed was checked
+    assert len(late) > 150 and np.array_equal(late[[0, -1]], path[[0, -1]])
+    assert vox.segments_free(late[:-1], late[1:], 0.0).all()

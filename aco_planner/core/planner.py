@@ -136,14 +136,15 @@ class Planner:
         the robot radius plus SHORTCUT_MARGIN; on others it calls the world's batched check
         (FCL's, which the one-by-one reference agrees with) with the robot radius.  Corners
         are cut while a cut saves more than a thousandth of the grid spacing.  Past
-        ``deadline`` (a ``time.perf_counter()`` value) the simplifier on other worlds stops
-        where it is (the compiled one takes milliseconds and always finishes).
+        ``deadline`` (a ``time.perf_counter()`` value) the simplifier stops where it is
+        (the compiled one reads the clock every 64 tests of its greedy step, every 8
+        corners).
         """
         min_gain = 1e-3 * self.grid.resolution
         vox = self.collision.sole_voxel_grid()
         if vox is not None:
             return shortcut_path_voxels(path, vox, self.collision.radius + SHORTCUT_MARGIN,
-                                        min_gain)
+                                        min_gain, deadline=deadline)
         return shortcut_path(path, self.collision.segments_free, min_gain, deadline=deadline)
 
     # ------------------------------------------------------------------ building blocks

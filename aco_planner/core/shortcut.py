@@ -25,6 +25,7 @@ import time
 
 import numpy as np
 
+from .gridsearch import _now
 from .voxelgrid import _capsule_hits_sat, njit
 
 PASSES, STEPS = 30, 8          # corner cutting: most passes, bisection halvings per corner
@@ -135,13 +136,20 @@ def _greedy_shortcut(path, segments_free, deadline=np.inf, chunk=16):
     return np.array(out)
 
 
-def shortcut_path_voxels(path, vox, radius, min_gain=1e-3, passes=PASSES, steps=STEPS):
-    """Return :func:`shortcut_path` of ``path`` on the voxel bitmap ``vox``, compiled."""
+def shortcut_path_voxels(path, vox, radius, min_gain=1e-3, passes=PASSES, steps=STEPS,
+                         deadline=np.inf):
+    """
+    Return :func:`shortcut_path` of ``path`` on the voxel bitmap ``vox``, compiled.
+
+    The clock is read every 64 segment tests of the greedy step and every 8 corners: past
+    ``deadline`` the path is returned as it stands, every step so far being checked.
+    """
     pts = np.ascontiguousarray(path, dtype=float)
     if len(pts) < 2:
         return pts
     return _shortcut_voxels(pts, float(radius), vox.occ, vox.origin, float(vox.size),
-                            vox.summed(), float(min_gain), int(passes), int(steps))
+                            vox.summed(), float(min_gain), int(passes), int(steps),
+                            float(deadline))
 
 
 @njit(cache=True)
@@ -150,16 +158,29 @@ def _sees(a, b, r, occ, origin, e, sat):
 
 
 @njit(cache=True)
-def _greedy_voxels(path, r, occ, origin, e, sat):
+def _late(tests, deadline):
+    """Whether the clock, read every 64 tests, is past ``deadline``."""
+    return (tests & 63) == 63 and deadline < np.inf and _now() > deadline
+
+
+@njit(cache=True)
+def _greedy_voxels(path, r, occ, origin, e, sat, deadline):
     n = path.shape[0]
     keep = [0]
     i = 0
+    tests = 0
+    late = False
     while i < n - 1:
         j = i + 1
-        for c in range(n - 1, i + 1, -1):
-            if _sees(path[i], path[c], r, occ, origin, e, sat):
-                j = c
-                break
+        if not late:
+            for c in range(n - 1, i + 1, -1):
+                tests += 1
+                if _late(tests, deadline):
+                    late = True                           # the rest as it is
+                    break
+                if _sees(path[i], path[c], r, occ, origin, e, sat):
+                    j = c
+                    break
         keep.append(j)
         i = j
     out = np.empty((len(keep), 3))
@@ -174,12 +195,13 @@ def _norm(d):
 
 
 @njit(cache=True)
-def _shortcut_voxels(path, r, occ, origin, e, sat, min_gain, passes, steps):
-    path = _greedy_voxels(path, r, occ, origin, e, sat)
+def _shortcut_voxels(path, r, occ, origin, e, sat, min_gain, passes, steps, deadline):
+    path = _greedy_voxels(path, r, occ, origin, e, sat, deadline)
     max_points = 4 * path.shape[0] + 16
+    late = False
     for _ in range(passes):
         n = path.shape[0]
-        if n < 3:
+        if n < 3 or late:
             break
         out = np.empty((2 * n, 3))
         out[0] = path[0]
@@ -187,6 +209,12 @@ def _shortcut_voxels(path, r, occ, origin, e, sat, min_gain, passes, steps):
         gained = 0.0
         for i in range(1, n - 1):
             a, p, b = out[m - 1].copy(), path[i], path[i + 1]
+            # the clock every 8 corners (at most 9 tests each)
+            if late or ((i & 7) == 7 and deadline < np.inf and _now() > deadline):
+                late = True                               # the rest as it is
+                out[m] = p
+                m += 1
+                continue
             if _sees(a, b, r, occ, origin, e, sat):
                 gained += _norm(p - a) + _norm(b - p) - _norm(b - a)
                 continue                                  # P is needless
@@ -216,7 +244,7 @@ def _shortcut_voxels(path, r, occ, origin, e, sat, min_gain, passes, steps):
         path = _dedupe_c(out[:m].copy())
         if gained <= min_gain:
             break
-    return _greedy_voxels(path, r, occ, origin, e, sat)
+    return _greedy_voxels(path, r, occ, origin, e, sat, deadline)
 
 
 @njit(cache=True)
