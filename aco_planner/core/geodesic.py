@@ -338,18 +338,21 @@ def _corridor(settled, phi, phi_s, bound):
     return np.sort(out[:at])
 
 
-def _race(ends, targets, world, res, deadline, limit, meet, turn=4096):
+def _race(ends, targets, world, res, deadline, limit, meet, turn=4096, lead=3):
     """
-    Run the searches ``ends`` toward their ``targets`` in turns of ``turn`` settled points.
+    Run the searches ``ends`` toward their ``targets`` in turns of settled points.
 
-    Returns ``(i, outcome)``: the search that ended first (met: the route in ``meet`` is the
-    shortest; paused at its target: a route; done: none exists) and how, or a time limit or
-    ``limit`` that ended both (``meet`` then holds the route they met on, if any).
+    The one from the goal (``ends[0]``, whose distances are phi) settles ``lead`` times
+    ``turn`` points a turn, the one from the start ``turn``.  Returns ``(i, outcome)``: the
+    search that ended first (met: the route in ``meet`` is the shortest; paused at its
+    target: a route; done: none exists) and how, or a time limit or ``limit`` that ended
+    both (``meet`` then holds the route they met on, if any).
     """
     while True:
         for i in (0, 1):
             outcome = ends[i].resume(world, res, targets[i], targets[i], np.inf, deadline,
-                                     limit, budget=turn, other=ends[1 - i], meet=meet, side=i)
+                                     limit, budget=turn * (lead if i == 0 else 1),
+                                     other=ends[1 - i], meet=meet, side=i)
             if outcome != SEARCH_SLICED:
                 return i, outcome
 
