@@ -17,14 +17,17 @@ of (2, 1, 0) cells).  The graph is a DAG ordered by phi; its exact shortest path
 dynamic programme in that order, so every plan reports its gap as with the planes.
 
 The graph is restricted to the *corridor* of near-optimal routes: the points P with
-phi_start(P) + phi(P) <= (1 + ``geodesic_slack``) phi(start), where phi_start is the
-geodesic distance from the start.  The corridor keeps each point's next point on its
-shortest route, so the guarantees above hold inside it.
+phi_start(P) + phi(P) <= min((1 + ``geodesic_slack``) L, L + ``geodesic_extra`` cells), L =
+phi(start), where phi_start is the geodesic distance from the start (:func:`corridor_bound`).
+The corridor keeps each point's next point on its shortest route, so the guarantees above
+hold inside it.  L comes from two A* searches, one from each end, that take turns
+(:func:`_race`).
 
-Everything is built inside a *region* of the world grid, the box around start and goal
-(:mod:`aco_planner.core.region`), so that a whole voxel map or building scan is an ordinary
-world.  The grid searches are in :mod:`aco_planner.core.gridsearch`, the Allowed rows'
-kernels in :mod:`aco_planner.core.allowed_rows`; the ants' walk, the
+Everything is built inside a *region* of the world grid: on a voxel world the whole world,
+on the arrays of a :class:`~aco_planner.core.gridsearch.SearchMemory` that the planner keeps;
+elsewhere the box around start and goal (:mod:`aco_planner.core.region`), grown while it
+may cut a shorter route off.  The grid searches are in :mod:`aco_planner.core.gridsearch`,
+the Allowed rows' kernels in :mod:`aco_planner.core.allowed_rows`; the ants' walk, the
 deposit, the local search and the exact optimum, compiled loops (numba) over the graph's
 compressed rows, in :mod:`aco_planner.core.geodesic_walk`.
 """
