@@ -254,15 +254,16 @@ class Planner:
         the routes up to ``1 + geodesic_slack`` times the free-space distance); its margin is
         doubled while it holds no route, and it is grown to the box of the ellipsoid of routes
         no longer than the shortest grid route found, so that no shorter route leaves it.  On
-        a voxel world a box past ``max_grid_points`` becomes the whole world, where the
-        searches settle at most ``max_grid_points`` points.  ``graph`` is None (and ``error``
+        a voxel world the region is the whole world from the start, the searches run on the
+        planner's :class:`SearchMemory` and settle at most ``max_grid_points`` points.
+        ``graph`` is None (and ``error``
         says why) when no route exists, or the region (on other worlds) or the searches (on a
         voxel world) exceed ``max_grid_points``; ``error`` is then a :class:`LayeringError`,
         whose ``status`` is NO_VALID_PATH (a search proved that no route exists), TOO_LARGE,
         or TIMEOUT when the clock passed ``deadline`` (a ``time.perf_counter()`` value)
-        during the build; its ``route`` is then the points [m] of the last grid route a
-        search found (in the region that timed out, or in a smaller one before it).  Results
-        that timed out are not kept.
+        during the build; its ``route`` is then the points [m] of the last grid route the
+        searches found (where they met, or in a smaller region before the one that timed
+        out).  Results that timed out are not kept.
         """
         window = cfg.max_lateral_step if cfg.max_lateral_step >= 1 else 2
         key = (tuple(int(v) for v in s_idx), tuple(int(v) for v in g_idx), window,
