@@ -220,6 +220,10 @@ class GeodesicGraph:
         targets = (s_flat, g_flat)
         meet = np.full(3, -1.0)
         first, outcome = _race(ends, targets, world, res, deadline, limit, meet)
+
+        def points(flat):
+            return sub.point(np.stack(np.unravel_index(flat, shape), axis=1))
+
         route = None
         if meet[0] >= 0.0:               # the two searches met: the route through the meeting
             dims = np.array(shape, np.int64)
@@ -227,8 +231,7 @@ class GeodesicGraph:
                                 res)
             half_s = _backtrack(ends[1].dist, ends[1].state, bits, s_flat, int(meet[2]), dims,
                                 res)
-            route_flat = np.concatenate([half_s, half_g[::-1][int(meet[1] == meet[2]):]])
-            route = sub.point(np.stack(np.unravel_index(route_flat, shape), axis=1))
+            route = points(np.concatenate([half_s, half_g[::-1][int(meet[1] == meet[2]):]]))
         if outcome == SEARCH_TIMED_OUT:
             return Build(None, np.inf, None, route, timed_out=True)
         if outcome == SEARCH_FULL:
@@ -240,9 +243,7 @@ class GeodesicGraph:
             total = float(lead.dist[target])
             route_flat = _backtrack(lead.dist, lead.state, bits, targets[1 - first], target,
                                     np.array(shape, np.int64), res)   # source -> target
-            if first == 0:
-                route_flat = route_flat[::-1]                    # start -> goal
-            route = sub.point(np.stack(np.unravel_index(route_flat, shape), axis=1))
+            route = points(route_flat[::-1] if first == 0 else route_flat)   # start -> goal
         else:
             total = float(meet[0])
         hold = ellipse_region(grid, grid.point(start_idx), grid.point(goal_idx), total)

@@ -158,9 +158,9 @@ def _sees(a, b, r, occ, origin, e, sat):
 
 
 @njit(cache=True)
-def _late(tests, deadline):
-    """Whether the clock, read every 64 tests, is past ``deadline``."""
-    return (tests & 63) == 63 and deadline < np.inf and _now() > deadline
+def _past(deadline):
+    """Whether the clock is past ``deadline`` (read only for a finite one)."""
+    return deadline < np.inf and _now() > deadline
 
 
 @njit(cache=True)
@@ -175,7 +175,7 @@ def _greedy_voxels(path, r, occ, origin, e, sat, deadline):
         if not late:
             for c in range(n - 1, i + 1, -1):
                 tests += 1
-                if _late(tests, deadline):
+                if (tests & 63) == 63 and _past(deadline):      # the clock every 64 tests
                     late = True                           # the rest as it is
                     break
                 if _sees(path[i], path[c], r, occ, origin, e, sat):
@@ -210,7 +210,7 @@ def _shortcut_voxels(path, r, occ, origin, e, sat, min_gain, passes, steps, dead
         for i in range(1, n - 1):
             a, p, b = out[m - 1].copy(), path[i], path[i + 1]
             # the clock every 8 corners (at most 9 tests each)
-            if late or ((i & 7) == 7 and deadline < np.inf and _now() > deadline):
+            if late or ((i & 7) == 7 and _past(deadline)):
                 late = True                               # the rest as it is
                 out[m] = p
                 m += 1
