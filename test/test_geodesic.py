@@ -222,7 +222,17 @@ def test_result_names_the_layering_and_region(world_path):
     assert 'build' in d['phase_times_s']
 
 
-def test_a_time_limit_spent_building_still_answers_the_exact_path():
+def test_a_time_limit_spent_building_still_answers_the_exact_path(monkeypatch):
+    # the build finishes after the limit, past its last look at the clock (here: it never
+    # looks): the graph is there, the ants get no time, the answer is its exact path
+    import aco_planner.core.planner as planner_module
+    from aco_planner.core.geodesic import GeodesicGraph
+    real = GeodesicGraph.build.__func__
+
+    def build(cls, grid, region, collision, s_idx, g_idx, window, slack, deadline, **kw):
+        return real(cls, grid, region, collision, s_idx, g_idx, window, slack, np.inf, **kw)
+
+    monkeypatch.setattr(planner_module.GeodesicGraph, 'build', classmethod(build))
     pl = Planner(u_world(), graph_config(layering='geodesic', max_planning_time=1e-6))
     r = pl.plan()
     assert r.status is PlanStatus.TIMEOUT and r.ok and r.path_source == 'exact'
@@ -281,6 +291,31 @@ def test_a_time_limit_before_any_route_is_timeout_without_a_path():
     assert r.status is PlanStatus.TIMEOUT and not r.ok and 'max_planning_time' in r.error
     full = pl.plan([2, 2, 2], [37, 2, 2])
     assert full.ok and full.status is PlanStatus.EXACT
+
+
+def test_a_race_that_has_not_met_by_its_share_of_the_time_answers_a_weighted_route(monkeypatch):
+    # the searches for the shortest grid route have RACE_SHARE of the time (0 here: the clock
+    # stops them at their first look, after 1,024 points, before they meet); a weighted A*
+    # then looks for a route in the time left: TIMEOUT with that route, through the hole
+    import aco_planner.core.geodesic as geodesic_module
+    n = 40
+    wall = [[20, y, z] for y in range(n) for z in range(n) if (y, z) != (38, 38)]
+    spec = _voxel_box(n, wall)
+    exact = Planner(spec, graph_config(layering='geodesic')).plan([2, 2, 2], [37, 2, 2])
+    assert exact.status is PlanStatus.EXACT
+    monkeypatch.setattr(geodesic_module, 'RACE_SHARE', 0.0)
+    pl = Planner(spec, graph_config(layering='geodesic'))
+    r = pl.plan([2, 2, 2], [37, 2, 2])
+    assert r.status is PlanStatus.TIMEOUT and r.ok and r.path_source == 'grid', r.error
+    np.testing.assert_allclose(r.path[[0, -1]], [[2, 2, 2], [37, 2, 2]])
+    assert_collision_free(pl, r.path)
+    assert np.any(np.all(np.round(r.path).astype(int) == [20, 38, 38], axis=1))
+    assert exact.optimum - 1e-9 <= r.length <= geodesic_module.QUICK_WEIGHT * exact.optimum
+    assert not pl._geodesic                                  # an answer of the clock: not kept
+    # a sealed goal: the weighted search runs out of points, which proves there is no route
+    sealed = _voxel_box(n, [[20, y, z] for y in range(n) for z in range(n)])
+    cut = Planner(sealed, graph_config(layering='geodesic')).plan([2, 2, 2], [37, 2, 2])
+    assert cut.status is PlanStatus.NO_VALID_PATH, cut.error
 
 
 def voxel_wall_world():

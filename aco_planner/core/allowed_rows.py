@@ -16,11 +16,14 @@ from .gridsearch import _now, HALF_26
 from .voxelgrid import cube_mask, njit, stencil_hits
 
 
+@functools.lru_cache(maxsize=8)
 def window_offsets(window: int) -> np.ndarray:
-    """Return the cube of offsets within ``window`` cells along every axis, without 0."""
+    """Return the cube of offsets within ``window`` cells along every axis, without 0 (kept)."""
     r = np.arange(-window, window + 1)
     offs = np.stack(np.meshgrid(r, r, r, indexing='ij'), -1).reshape(-1, 3)
-    return offs[np.any(offs != 0, axis=1)]
+    offs = offs[np.any(offs != 0, axis=1)]
+    offs.flags.writeable = False                 # one array for every caller
+    return offs
 
 
 @functools.lru_cache(maxsize=8)
@@ -91,7 +94,7 @@ def _window_rows_voxels(coords, local3, phi, offs, as26, bits, occ, ptr, cells, 
     cube = np.zeros(max(words, 1), dtype=np.int64)
     at = 0
     for p in range(n_nodes):
-        if (p & 1023) == 1023 and deadline < np.inf and _now() > deadline:
+        if (p & 63) == 63 and deadline < np.inf and _now() > deadline:
             return indptr, indices[:at].copy(), offidx[:at].copy(), False
         i, j, k = coords[p, 0], coords[p, 1], coords[p, 2]
         flat = (i * ny + j) * nz + k

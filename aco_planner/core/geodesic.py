@@ -33,17 +33,25 @@ compressed rows, in :mod:`aco_planner.core.geodesic_walk`.
 """
 
 from dataclasses import dataclass
+import time
 
 import numpy as np
 
 from .allowed_rows import _as26, _window_pairs, _window_rows_voxels, window_offsets
 from .geodesic_walk import _dag_cost_to_go
-from .gridsearch import (_backtrack, _edge_bits, _grid_pairs, BLOCKED, FREE, HALF_26,
+from .gridsearch import (_backtrack, _edge_bits, _grid_pairs, BLOCKED, EDGE_WORD, FREE, HALF_26,
                          OFFSETS_26, Search, SEARCH_DONE, SEARCH_FULL, search_masks,
-                         SEARCH_MET, SEARCH_PAUSED, SEARCH_SLICED, SEARCH_TIMED_OUT, SearchMemory)
+                         SEARCH_MET, SEARCH_PAUSED, SEARCH_SLICED, SEARCH_TIMED_OUT, SearchMemory,
+                         sparse_zeros)
 from .region import ellipse_region, Region
 from .voxelgrid import move_masks, njit
 from .workspace import Grid
+
+# the share of a build's time that the search for the shortest grid route may take before,
+# with no route known yet, a weighted A* looks for one (the answer of the time limit), and
+# its weight: a route at most that many times the shortest, found with far fewer points
+RACE_SHARE = 0.5
+QUICK_WEIGHT = 3.0
 
 
 @dataclass
@@ -143,7 +151,7 @@ class GeodesicGraph:
     @classmethod
     def build(cls, grid: Grid, region: Region, collision, start_idx, goal_idx, window: int,
               slack: float, deadline: float = np.inf, limit: int = 2 ** 62,
-              memory: SearchMemory = None, extra: float = 0.0) -> 'Build':
+              memory: SearchMemory = None, extra: float = 0.0, soft=None) -> 'Build':
         """
         Build the graph between grid indices ``start_idx`` and ``goal_idx`` in ``region``.
 
@@ -158,7 +166,10 @@ class GeodesicGraph:
         is written, so the memory follows the points touched.  ``memory`` (a
         :class:`~aco_planner.core.gridsearch.SearchMemory` of the region's size, held by the
         caller, who releases it) lends its arrays instead: the collision decisions of the
-        plans before, and no new memory.
+        plans before, and no new memory.  The two searches that look for the shortest grid
+        route have until ``soft`` (default: ``RACE_SHARE`` of the time to ``deadline``); if
+        they have not met by then, a weighted A* (``QUICK_WEIGHT``) looks for a route in the
+        time that is left: ``timed_out``, with that ``route``.
         """
         shape = region.shape
         n = region.size
@@ -179,12 +190,12 @@ class GeodesicGraph:
         if kept:
             checked, bits, free = memory.checked, memory.bits, memory.free
         else:
-            checked = np.zeros(n, dtype=np.int64)
-            bits = np.zeros(n, dtype=np.int64)         # bit d: the edge along OFFSETS_26[d]
+            checked = sparse_zeros(n, EDGE_WORD)
+            bits = sparse_zeros(n, EDGE_WORD)          # bit d: the edge along OFFSETS_26[d]
         reach, masks = -1, np.zeros((0, 1), np.int64)
         if lazy:
             if not kept:
-                free = np.zeros(n, dtype=np.int8)      # UNDECIDED
+                free = sparse_zeros(n, np.int8)        # UNDECIDED
             occ, (ptr, cells, boxes, base, m, sat) = vox.occ, sten
             reach, masks = _search_masks(ptr, cells, m)
             pts = None
@@ -219,11 +230,28 @@ class GeodesicGraph:
         ends = (new_search(g_flat), new_search(s_flat))      # toward the start, the goal
         targets = (s_flat, g_flat)
         meet = np.full(3, -1.0)
-        first, outcome = _race(ends, targets, world, res, deadline, limit, meet)
+        # the race has RACE_SHARE of the time left; if the searches have not met by then, a
+        # weighted A* takes the rest for a route (the answer of the time limit)
+        now = time.perf_counter()
+        soft = now + RACE_SHARE * (deadline - now) if soft is None else min(soft, deadline)
+        first, outcome = _race(ends, targets, world, res, soft, limit, meet)
+        if outcome == SEARCH_TIMED_OUT and meet[0] >= 0.0 and soft < deadline:
+            first, outcome = _race(ends, targets, world, res, deadline, limit, meet)
 
         def points(flat):
             return sub.point(np.stack(np.unravel_index(flat, shape), axis=1))
 
+        if outcome == SEARCH_TIMED_OUT and meet[0] < 0.0:
+            # no route known: a weighted A* from the start, on the third search's arrays
+            quick = new_search(s_flat)
+            got = quick.resume(world, res, g_flat, g_flat, np.inf, deadline, limit,
+                               weight=QUICK_WEIGHT)
+            if got == SEARCH_PAUSED:
+                route = points(_backtrack(quick.dist, quick.state, bits, s_flat, g_flat,
+                                          np.array(shape, np.int64), res))
+                return Build(None, np.inf, None, route, timed_out=True)
+            if got == SEARCH_DONE:       # it ran out of points: no route exists
+                return Build(None, np.inf, None)
         route = None
         if meet[0] >= 0.0:               # the two searches met: the route through the meeting
             dims = np.array(shape, np.int64)
@@ -278,7 +306,7 @@ class GeodesicGraph:
             indptr, e_dst, e_off, done = _window_rows_voxels(
                 coords, cell_node.reshape(box.shape), phi, offs, as26, bits[nodes], occ, ptr,
                 cells, boxes, base + m * lo, m, sat, wreach, wmasks, deadline)
-            if not done:
+            if not done or time.perf_counter() > deadline:
                 return Build(None, total, hold, route, timed_out=True)
             start_node = int(cell_node[np.ravel_multi_index(tuple(s_loc - lo), box.shape)] - 1)
             goal_node = int(cell_node[np.ravel_multi_index(tuple(g_loc - lo), box.shape)] - 1)

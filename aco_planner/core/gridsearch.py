@@ -5,12 +5,14 @@ Grid points and edges are decided on first use: a point is free when the voxel c
 0 are, an edge when the cells its capsule touches are (``VoxelGrid.stencils``); for other
 worlds every edge is decided before the search (``checked`` full).  :func:`_search_resume`
 is an A* with the octile heuristic or a bounded Dijkstra on a binary heap over flat arrays,
-that looks at the clock every 4,096 points and can pause at a point and go on from there
+that looks at the clock every 1,024 points and can pause at a point and go on from there
 (:class:`Search` holds its state); :func:`_backtrack` reads a route off its distances.
-Every per-point array starts as zeros, so that its memory follows the points touched.
+Every per-point array starts as zeros (:func:`sparse_zeros`), so that its memory follows the
+points touched.
 """
 
 import math
+import mmap
 import threading
 import time
 
@@ -26,6 +28,7 @@ OFFSETS_26_NB = OFFSETS_26.copy()                       # (module globals are co
 STEPS_26 = np.linalg.norm(OFFSETS_26, axis=1)
 SQRT2, SQRT3 = math.sqrt(2.0), math.sqrt(3.0)
 ALL_26 = (1 << 26) - 1
+EDGE_WORD = np.int32                                    # per point: 26 edge bits fit in 32
 NO_BOUND = np.zeros(0)                                  # _search_resume: no h_other
 NO_STATE = np.zeros(0, dtype=np.uint8)
 # a point's free3 entry; zero is "not decided yet", so that a zero-filled array serves and
@@ -33,6 +36,26 @@ NO_STATE = np.zeros(0, dtype=np.uint8)
 UNDECIDED, FREE, BLOCKED = 0, 1, 2
 # a point's state in a search; zero again for the points it has not reached
 UNSEEN, OPEN, SETTLED = 0, 1, 2
+
+
+def sparse_zeros(n, dtype=np.float64) -> np.ndarray:
+    """
+    Return a zero-filled array of ``n`` elements whose memory follows the pages written.
+
+    An anonymous mapping, zero until written, with transparent huge pages off
+    (``MADV_NOHUGEPAGE``): numpy asks the kernel for huge pages on large arrays, and a
+    search that touches a thin band of a whole map's per-point arrays then makes 2 MiB
+    resident (and zeroes it) for every 4 KiB it writes.  Where the platform has no such
+    advice, a plain ``np.zeros`` (equally lazy, with whatever pages the kernel picks).
+    """
+    dtype = np.dtype(dtype)
+    size = int(n) * dtype.itemsize
+    advice = getattr(mmap, 'MADV_NOHUGEPAGE', None)
+    if size == 0 or advice is None:
+        return np.zeros(n, dtype=dtype)
+    buf = mmap.mmap(-1, size)
+    buf.madvise(advice)
+    return np.frombuffer(buf, dtype=dtype, count=int(n))
 
 
 @njit(cache=True)
@@ -69,7 +92,7 @@ def _grid_pairs(free3, half):
 @njit(cache=True)
 def _edge_bits(src, dst, dirs, ok, n):
     """Per grid point, bit d set when the edge along OFFSETS_26[d] passed the check."""
-    bits = np.zeros(n, dtype=np.int64)
+    bits = np.zeros(n, dtype=np.int32)
     for e in range(src.shape[0]):
         if ok[e]:
             bits[src[e]] |= np.int64(1) << dirs[e]
@@ -189,7 +212,7 @@ class Search:
         # ``arrays``: (dist, state) of n points, zero, to use (a SearchMemory's); reset() clears
         # what the search wrote
         self.dist, self.state = arrays if arrays is not None else (
-            np.zeros(n), np.zeros(n, dtype=np.uint8))
+            sparse_zeros(n), sparse_zeros(n, np.uint8))
         self.state[source] = OPEN
         self.heap_k = np.zeros(64)
         self.heap_d = np.zeros(64)
@@ -210,13 +233,14 @@ class Search:
             self.dist[touched] = 0.0
 
     def resume(self, world, res, pause_at, towards, bound, deadline, limit, h=None,
-               budget=-1, other=None, meet=NO_MEET, side=0) -> int:
+               budget=-1, other=None, meet=NO_MEET, side=0, weight=1.0) -> int:
         """
         Run :func:`_search_resume` on ``world`` (the region's collision arrays) from here.
 
         ``h``: another :class:`Search` whose settled distances prune this one; ``budget`` >= 0:
         return ``SEARCH_SLICED`` after settling that many more points; ``other``: the search
-        from the other end, ``meet`` and ``side`` as :func:`_search_resume` has them.
+        from the other end, ``meet`` and ``side`` as :func:`_search_resume` has them;
+        ``weight`` > 1: a weighted A* (a route soon, not the shortest).
         Returns the outcome (``SEARCH_*``).
         """
         h_dist, h_state = (NO_BOUND, NO_STATE) if h is None else (h.dist, h.state)
@@ -225,7 +249,8 @@ class Search:
          outcome) = _search_resume(*world, res, self.dist, self.state, self.heap_k,
                                    self.heap_d, self.heap_v, self.size, self.order,
                                    self.count, pause_at, towards, bound, deadline, limit,
-                                   h_dist, h_state, budget, o_dist, o_state, meet, side)
+                                   h_dist, h_state, budget, o_dist, o_state, meet, side,
+                                   float(weight))
         return int(outcome)
 
 
@@ -246,10 +271,10 @@ class SearchMemory:
 
     def __init__(self, n):
         self.n = n
-        self.free = np.zeros(n, dtype=np.int8)
-        self.checked = np.zeros(n, dtype=np.int64)
-        self.bits = np.zeros(n, dtype=np.int64)
-        self._arrays = [(np.zeros(n), np.zeros(n, dtype=np.uint8))
+        self.free = sparse_zeros(n, np.int8)
+        self.checked = sparse_zeros(n, EDGE_WORD)
+        self.bits = sparse_zeros(n, EDGE_WORD)
+        self._arrays = [(sparse_zeros(n), sparse_zeros(n, np.uint8))
                         for _ in range(self.SEARCHES)]
         self._lent = []
         self._lock = threading.Lock()
@@ -278,7 +303,7 @@ class SearchMemory:
 def _search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, reach, masks,
                    res, dist, state, heap_k, heap_d, heap_v, size, order, count, pause_at,
                    towards, bound, deadline, limit, h_dist, h_state, budget, o_dist, o_state,
-                   meet, side):
+                   meet, side, weight):
     """
     Go on with a shortest-distance search (binary heap) over the grid edges.
 
@@ -296,7 +321,7 @@ def _search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, r
     identity, so a default would compile the search again in every process) d(w) <= bound.
     Settling ``pause_at`` (expanded first) returns ``SEARCH_PAUSED``; an empty heap or a key
     past ``bound`` ``SEARCH_DONE``; ``limit`` settled points ``SEARCH_FULL``; the clock past
-    ``deadline`` (looked at every 4,096 points) ``SEARCH_TIMED_OUT``; ``budget`` >= 0 more
+    ``deadline`` (looked at every 1,024 points) ``SEARCH_TIMED_OUT``; ``budget`` >= 0 more
     settled points ``SEARCH_SLICED`` (so that two searches can take turns).  With the
     distances and states of the search from the other end (``o_dist``, ``o_state``; else
     ``NO_BOUND``, ``NO_STATE``), every edge from a settled point to one the other search
@@ -305,7 +330,10 @@ def _search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, r
     the start), and once the smallest key reaches that length no shorter route exists (a
     shorter one would pass an open point of smaller key): ``SEARCH_MET``.  Among keys
     that tie, the point of the larger distance comes first (as the A* peer does).  Returns
-    the heap, its size, the settled points, their count and the outcome.  Edges not in
+    the heap, its size, the settled points, their count and the outcome.  ``weight`` > 1
+    makes the A* a weighted one (key d + ``weight`` octile): its settled distances are then
+    those of the routes it found, not the shortest, and its route to ``towards`` is at most
+    ``weight`` times the shortest; 1 is the exact search.  Edges not in
     ``checked`` yet are decided on first use from the voxel cells of each move (``reach``
     and ``masks`` from :func:`search_masks`, or ``reach`` -1: ``stencil_hits``).
     """
@@ -318,7 +346,7 @@ def _search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, r
     stop_at = count + budget if budget >= 0 else -1
     while size > 0:
         popped += 1
-        if (popped & 4095) == 0 and deadline < np.inf and _now() > deadline:
+        if (popped & 1023) == 0 and deadline < np.inf and _now() > deadline:
             return heap_k, heap_d, heap_v, size, order, count, SEARCH_TIMED_OUT
         if heap_k[0] > bound:
             return heap_k, heap_d, heap_v, size, order, count, SEARCH_DONE
@@ -374,7 +402,7 @@ def _search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, r
             if state[w] == SETTLED or (state[w] == OPEN and not nd < dist[w]):
                 continue                      # (settled: final, even 1 ulp off the new sum)
             if towards >= 0:
-                key = nd + _octile(a, b, c, towards, nz, ny, res)
+                key = nd + weight * _octile(a, b, c, towards, nz, ny, res)
                 if key > bound:
                     continue
             else:

@@ -76,6 +76,7 @@ class Planner:
         self._allowed = {}
         self._geodesic = {}                 # a few recent geodesic graphs, by their inputs
         self._memory = None              # the voxel searches' arrays (geodesic_graph)
+        self._voxel_lazy = None          # whether they decide collisions from voxel cells
         self._lock = threading.Lock()
         if (precompute and spec.start is not None and spec.goal is not None
                 and self.grid.size <= self.config.max_grid_points
@@ -228,10 +229,12 @@ class Planner:
 
     def _voxel_searches(self, window: int) -> bool:
         """Whether the geodesic searches decide collisions from one voxel bitmap's cells."""
-        vox = self.collision.sole_voxel_grid()
-        return vox is not None and vox.stencils(self.grid.origin, self.grid.resolution,
-                                                np.zeros((1, 3), np.int64),
-                                                self.collision.radius) is not None
+        if self._voxel_lazy is None:              # the world's and the grid's: decided once
+            vox = self.collision.sole_voxel_grid()
+            self._voxel_lazy = vox is not None and vox.stencils(
+                self.grid.origin, self.grid.resolution, np.zeros((1, 3), np.int64),
+                self.collision.radius) is not None
+        return self._voxel_lazy
 
     def first_region(self, s_idx, g_idx, cfg: PlannerConfig) -> Region:
         """

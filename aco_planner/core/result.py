@@ -109,7 +109,7 @@ class PlanResult:
     region: Optional[List[List[float]]] = None      # [[x, y, z] min, [x, y, z] max] [m]
     region_points: int = 0
     path_source: str = ''           # 'aco' (the best ant), 'exact' (the graph's optimum),
-    #                                 'grid' (the first search's route: a time limit) or ''
+    #                                 'grid' (a grid search's route: a time limit) or ''
     graph_length: float = float('nan')  # the path in the graph, before the shortcut [m]
     pheromone: Optional['Pheromone'] = field(default=None, repr=False)   # for warm starts
 
