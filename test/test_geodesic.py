@@ -360,6 +360,31 @@ def test_a_voxel_world_past_the_grid_cap_is_planned_in_the_whole_world():
     assert cut.status is PlanStatus.NO_VALID_PATH
 
 
+def test_the_kept_graphs_hold_a_bounded_number_of_edges(monkeypatch):
+    # up to four graphs are kept for the next plans, as many of the newest as hold at most
+    # KEPT_EDGES_PER_POINT x max_grid_points edges in all; the newest always
+    import aco_planner.core.planner as planner_module
+    spec = _voxel_box(20, [[10, y, z] for y in range(20) for z in range(20) if y < 15])
+    ends = [([2, 2, 2], [17, 2, 2]), ([2, 5, 5], [17, 5, 5]), ([2, 8, 8], [17, 8, 8])]
+    roomy = Planner(spec, graph_config(layering='geodesic'))
+    edges = [roomy.plan(s, g).allowed_edges for s, g in ends]
+    assert len(roomy.cached_graphs()) == 3
+    cap = roomy.config.max_grid_points
+    # a budget for the two newest graphs, not the three
+    monkeypatch.setattr(planner_module, 'KEPT_EDGES_PER_POINT', (edges[1] + edges[2]) / cap)
+    tight = Planner(spec, roomy.config)
+    for s, g in ends:
+        assert tight.plan(s, g).ok
+    kept = tight.cached_graphs()
+    assert len(kept) == 2 and all(k[0] != (2, 2, 2) for k in kept)
+    # a budget smaller than one graph keeps the newest
+    monkeypatch.setattr(planner_module, 'KEPT_EDGES_PER_POINT', min(edges) / 4 / cap)
+    one = Planner(spec, roomy.config)
+    for s, g in ends:
+        one.plan(s, g)
+    assert [k[0] for k in one.cached_graphs()] == [(2, 8, 8)]
+
+
 @pytest.mark.parametrize('voxels', [False, True])
 def test_every_node_of_the_graph_is_its_own_grid_point(voxels):
     # the searches settle a point once, even where a new sum falls an ulp below its distance

@@ -73,8 +73,7 @@ def _window_rows_voxels(coords, local3, phi, offs, as26, bits, occ, ptr, cells, 
     The same edges as :func:`_window_pairs` followed by the collision check, in one pass
     (window move o is stencil move 27 + o; with ``reach`` >= 0, row o of ``masks`` against
     one occupancy mask of the cube around the node's cell): returns (indptr, indices,
-    offset index, finished); unfinished (the rows incomplete) when the clock passed
-    ``deadline``.  A node at least a window from the region's faces reads its targets at
+    offset index, finished); unfinished (and no rows) when the clock passed ``deadline``.  A node at least a window from the region's faces reads its targets at
     fixed flat distances, without bounds checks.
     """
     nx, ny, nz = local3.shape
@@ -95,7 +94,7 @@ def _window_rows_voxels(coords, local3, phi, offs, as26, bits, occ, ptr, cells, 
     at = 0
     for p in range(n_nodes):
         if (p & 63) == 63 and deadline < np.inf and _now() > deadline:
-            return indptr, indices[:at].copy(), offidx[:at].copy(), False
+            return indptr, indices[:0].copy(), offidx[:0].copy(), False
         i, j, k = coords[p, 0], coords[p, 1], coords[p, 2]
         flat = (i * ny + j) * nz + k
         inner = (span <= i < nx - span and span <= j < ny - span and span <= k < nz - span)
@@ -130,6 +129,8 @@ def _window_rows_voxels(coords, local3, phi, offs, as26, bits, occ, ptr, cells, 
             elif stencil_hits(i, j, k, 27 + o, ptr, cells, boxes, base, m, sat, occ):
                 continue
             if at == indices.shape[0]:
+                if deadline < np.inf and _now() > deadline:     # (a copy of every row so far)
+                    return indptr, indices[:0].copy(), offidx[:0].copy(), False
                 indices = np.concatenate((indices, np.empty(at, dtype=np.int64)))
                 offidx = np.concatenate((offidx, np.empty(at, dtype=np.int64)))
             indices[at] = q

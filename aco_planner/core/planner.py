@@ -33,6 +33,7 @@ from .params import PlannerConfig
 from .region import box_region, ellipse_region, Region
 from .result import Pheromone, PlanResult, PlanStatus
 from .shortcut import _dedupe, path_length, shortcut_path, shortcut_path_voxels
+from .snapping import nearest_free_within, snap
 from .workspace import AXES, build_axis_allowed, Grid
 from .world import WorldSpec
 
@@ -45,6 +46,10 @@ _WARM = False                                       # warm_up() has run in this 
 # unreliable within about 1e-4 m of a cube (a segment 6e-5 m from one was a collision to it)
 SHORTCUT_MARGIN = 1e-3
 SHORTCUT_GRACE = (0.08, 0.02)         # the shortcut's time beyond the limit: 8 % + 20 ms
+# the geodesic graphs kept for the next plans hold at most this many Allowed edges per
+# max_grid_points in all (about 16 bytes each): a few large graphs of long routes on a big
+# map would otherwise stay resident beside the searches' arrays
+KEPT_EDGES_PER_POINT = 2
 
 
 class Planner:
@@ -177,55 +182,14 @@ class Planner:
         diff = np.abs(np.asarray(goal, float) - np.asarray(start, float))
         return [int(a) for a in np.argsort(-diff, kind='stable')]
 
-    def _local_free(self, lo, hi):
-        """Return the grid indices in the box lo..hi (clipped) and whether each is free."""
-        lo = np.maximum(lo, 0)
-        hi = np.minimum(hi, np.asarray(self.grid.shape))
-        if np.any(hi <= lo):
-            return np.zeros((0, 3), dtype=np.int64), np.zeros(0, dtype=bool)
-        idx = np.indices(hi - lo).reshape(3, -1).T + lo
-        if self._point_free is not None:
-            return idx, self._point_free[tuple(idx.T)]
-        return idx, self.collision.points_free(self.grid.point(idx))
-
     def snap(self, point, search_cells: int = 2):
         """
         Return the nearest free grid index whose join segment from ``point`` is free.
 
         Grid points within ``search_cells`` cells are tried in order of distance; None when
-        none qualifies.
+        none qualifies (:func:`aco_planner.core.snapping.snap`).
         """
-        p = np.asarray(point, float)
-        g = self.grid
-        near = np.rint((p - g.origin) / g.resolution).astype(np.int64)
-        if (np.all(near >= 0) and np.all(near < np.asarray(g.shape))
-                and np.array_equal(g.point(near), p) and self.collision.point_free(p)):
-            return near                    # a free grid point: its own nearest, at distance 0
-        base = np.floor((p - g.origin) / g.resolution).astype(int)
-        idx, free = self._local_free(base - search_cells + 1, base + search_cells + 1)
-        idx = idx[free]
-        if len(idx) == 0:
-            return None
-        pts = g.point(idx)
-        order = np.argsort(np.linalg.norm(pts - p, axis=1), kind='stable')
-        idx, pts = idx[order], pts[order]
-        ok = self.collision.segments_free(np.broadcast_to(p, pts.shape), pts)
-        hit = np.flatnonzero(ok)
-        return None if len(hit) == 0 else idx[hit[0]]
-
-    def _nearest_free_within(self, point, tolerance):
-        p = np.asarray(point, float)
-        g = self.grid
-        cells = int(np.ceil(tolerance / g.resolution)) + 1
-        cells = min(cells, int(round(self.config.max_grid_points ** (1 / 3) / 2)) + 1)
-        lo = np.floor((p - g.origin) / g.resolution).astype(int) - cells
-        sub, free = self._local_free(lo, lo + 2 * cells + 2)
-        sub = sub[free]
-        if len(sub) == 0:
-            return None
-        d = np.linalg.norm(g.point(sub) - p, axis=1)
-        j = int(np.argmin(d))
-        return None if d[j] > tolerance else g.point(sub[j])
+        return snap(self.grid, self.collision, point, search_cells, self._point_free)
 
     def _voxel_searches(self, window: int) -> bool:
         """Whether the geodesic searches decide collisions from one voxel bitmap's cells."""
@@ -327,9 +291,14 @@ class Planner:
             margin *= 2
             region = region.union(box_region(g, s_idx, g_idx, margin))
         with self._lock:
-            if len(self._geodesic) >= 4:
-                self._geodesic.pop(next(iter(self._geodesic)))
             self._geodesic[key] = out
+            # the last four, and of those, as many of the newest as hold at most
+            # KEPT_EDGES_PER_POINT x max_grid_points edges in all (the newest always)
+            budget = KEPT_EDGES_PER_POINT * cfg.max_grid_points
+            while len(self._geodesic) > 4 or (len(self._geodesic) > 1 and sum(
+                    0 if got[0] is None else got[0].edge_count
+                    for got in self._geodesic.values()) > budget):
+                self._geodesic.pop(next(iter(self._geodesic)))
         return out
 
     def _take_memory(self, budget: int):
@@ -388,7 +357,8 @@ class Planner:
             return fail(PlanStatus.START_OCCUPIED,
                         f'start {start.tolist()} is in an obstacle (robot radius {r} m)')
         if not self.collision.point_free(goal):
-            alt = (self._nearest_free_within(goal, cfg.goal_tolerance)
+            alt = (nearest_free_within(self.grid, self.collision, goal, cfg.goal_tolerance,
+                                       self.config.max_grid_points, self._point_free)
                    if cfg.goal_tolerance > 0 else None)
             if alt is None:
                 return fail(PlanStatus.GOAL_OCCUPIED,

@@ -1,0 +1,71 @@
+"""
+Start and goal onto the grid: the nearest free grid point that a free segment joins.
+
+A plan's start and goal are any points of the world; its graph is one of grid points.
+:func:`snap` picks the grid point a plan starts or ends at, :func:`nearest_free_within` the
+free grid point that stands in for a goal in an obstacle (``goal_tolerance``).  Both look at
+a small box of grid points around the point (:func:`local_free`), never the whole grid.
+"""
+
+import numpy as np
+
+
+def local_free(grid, collision, lo, hi, point_free=None):
+    """
+    Return the grid indices in the box lo..hi (clipped to the grid) and whether each is free.
+
+    ``point_free``: the world grid's free-point mask, when it is known already.
+    """
+    lo = np.maximum(lo, 0)
+    hi = np.minimum(hi, np.asarray(grid.shape))
+    if np.any(hi <= lo):
+        return np.zeros((0, 3), dtype=np.int64), np.zeros(0, dtype=bool)
+    idx = np.indices(hi - lo).reshape(3, -1).T + lo
+    if point_free is not None:
+        return idx, point_free[tuple(idx.T)]
+    return idx, collision.points_free(grid.point(idx))
+
+
+def snap(grid, collision, point, search_cells: int = 2, point_free=None):
+    """
+    Return the nearest free grid index whose join segment from ``point`` [m] is free.
+
+    A free grid point is its own.  Otherwise the grid points within ``search_cells`` cells are
+    tried in order of distance; None when none qualifies.
+    """
+    p = np.asarray(point, float)
+    near = np.rint((p - grid.origin) / grid.resolution).astype(np.int64)
+    if (np.all(near >= 0) and np.all(near < np.asarray(grid.shape))
+            and np.array_equal(grid.point(near), p) and collision.point_free(p)):
+        return near                        # a free grid point: its own nearest, at distance 0
+    base = np.floor((p - grid.origin) / grid.resolution).astype(int)
+    idx, free = local_free(grid, collision, base - search_cells + 1, base + search_cells + 1,
+                           point_free)
+    idx = idx[free]
+    if len(idx) == 0:
+        return None
+    pts = grid.point(idx)
+    order = np.argsort(np.linalg.norm(pts - p, axis=1), kind='stable')
+    idx, pts = idx[order], pts[order]
+    ok = collision.segments_free(np.broadcast_to(p, pts.shape), pts)
+    hit = np.flatnonzero(ok)
+    return None if len(hit) == 0 else idx[hit[0]]
+
+
+def nearest_free_within(grid, collision, point, tolerance, max_points, point_free=None):
+    """
+    Return the free grid point [m] nearest to ``point`` within ``tolerance`` [m], or None.
+
+    The box looked at holds at most about ``max_points`` grid points.
+    """
+    p = np.asarray(point, float)
+    cells = int(np.ceil(tolerance / grid.resolution)) + 1
+    cells = min(cells, int(round(max_points ** (1 / 3) / 2)) + 1)
+    lo = np.floor((p - grid.origin) / grid.resolution).astype(int) - cells
+    sub, free = local_free(grid, collision, lo, lo + 2 * cells + 2, point_free)
+    sub = sub[free]
+    if len(sub) == 0:
+        return None
+    d = np.linalg.norm(grid.point(sub) - p, axis=1)
+    j = int(np.argmin(d))
+    return None if d[j] > tolerance else grid.point(sub[j])
