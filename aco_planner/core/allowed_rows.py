@@ -73,8 +73,10 @@ def _window_rows_voxels(coords, local3, phi, offs, as26, bits, occ, ptr, cells, 
     The same edges as :func:`_window_pairs` followed by the collision check, in one pass
     (window move o is stencil move 27 + o; with ``reach`` >= 0, row o of ``masks`` against
     one occupancy mask of the cube around the node's cell): returns (indptr, indices,
-    offset index, finished); unfinished (and no rows) when the clock passed ``deadline``.  A node at least a window from the region's faces reads its targets at
-    fixed flat distances, without bounds checks.
+    offset index, finished); unfinished (and no rows) when the clock passed ``deadline``
+    (looked at every 64 nodes and before the rows' arrays grow).  A node at least a window
+    from the region's faces reads its targets at fixed flat distances, without bounds
+    checks.
     """
     nx, ny, nz = local3.shape
     local = local3.ravel()
