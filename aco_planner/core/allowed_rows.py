@@ -139,7 +139,7 @@ def _window_rows_voxels(coords, local3, phi, offs, as26, bits, occ, ptr, cells, 
             offidx[at] = o
             at += 1
         indptr[p + 1] = at
-    return indptr, indices[:at].copy(), offidx[:at].copy(), True
+    return indptr, indices[:at], offidx[:at], True       # (views: no copy of a big graph)
 
 
 @njit(cache=True)

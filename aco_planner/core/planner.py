@@ -306,12 +306,17 @@ class Planner:
         Return the planner's :class:`SearchMemory`, taken for one build (None while it is held).
 
         It is made anew once its searches have settled more than ``budget`` points since it
-        was made, which gives its memory back.
+        was made, which gives its memory back (in a thread of its own: unmapping a gigabyte of
+        pages takes most of a second, which is not the plan's).
         """
         with self._lock:
             ws = self._memory
             if ws is not None and ws.settled <= budget:
                 return ws if ws.take() else None
+            if ws is not None:
+                threading.Thread(target=_let_go, args=([ws],), daemon=True,
+                                 name='aco_planner-free').start()
+                del ws
             ws = self._memory = SearchMemory(self.grid.size)
             ws.take()
             return ws
@@ -516,6 +521,11 @@ class Planner:
                 f'{AXIS_NAMES[axis]} (max_lateral_step {cfg.max_lateral_step})'), \
                 AXIS_NAMES[axis]
         return lay, None, AXIS_NAMES[axis]
+
+
+def _let_go(held: list):
+    """Drop the last references in ``held`` (their memory is given back in this thread)."""
+    held.clear()
 
 
 def _shortcut_deadline(t0, cfg) -> float:
