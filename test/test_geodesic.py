@@ -311,6 +311,7 @@ def test_a_race_that_has_not_met_by_its_share_of_the_time_answers_a_weighted_rou
     assert_collision_free(pl, r.path)
     assert np.any(np.all(np.round(r.path).astype(int) == [20, 38, 38], axis=1))
     assert exact.optimum - 1e-9 <= r.length <= geodesic_module.QUICK_WEIGHT * exact.optimum
+    assert "weighted A*'s route" in r.error
     assert not pl._geodesic                                  # an answer of the clock: not kept
     # a sealed goal: the weighted search runs out of points, which proves there is no route
     sealed = _voxel_box(n, [[20, y, z] for y in range(n) for z in range(n)])
@@ -487,6 +488,7 @@ def test_a_time_limit_after_the_searches_met_answers_the_route_they_met_on(monke
     r = pl.plan()
     assert met and met[0] > 0.0
     assert r.status is PlanStatus.TIMEOUT and r.ok and r.path_source == 'grid', r.error
+    assert 'the shortest grid route the searches found' in r.error
     np.testing.assert_allclose(r.path[[0, -1]], [spec.start, spec.goal])
     assert_collision_free(pl, r.path)
     steps = np.abs(np.diff(np.round(r.path[1:-1]), axis=0))

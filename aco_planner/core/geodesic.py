@@ -249,7 +249,7 @@ class GeodesicGraph:
             if got == SEARCH_PAUSED:
                 route = points(_backtrack(quick.dist, quick.state, bits, s_flat, g_flat,
                                           np.array(shape, np.int64), res))
-                return Build(None, np.inf, None, route, timed_out=True)
+                return Build(None, np.inf, None, route, timed_out=True, weighted=True)
             if got == SEARCH_DONE:       # it ran out of points: no route exists
                 return Build(None, np.inf, None)
         route = None
@@ -404,7 +404,8 @@ class Build:
     ``graph`` (None when not built), ``total`` the shortest grid route [m] (inf: none in the
     region), ``hold`` the box of the routes no longer than it, ``route`` that route's points
     [m] (None before it is known), ``timed_out`` whether the clock stopped the build,
-    ``too_large`` whether a search reached its limit of grid points.
+    ``too_large`` whether a search reached its limit of grid points, ``weighted`` whether
+    ``route`` is a weighted A*'s (a time limit's answer before the searches met).
     """
 
     graph: 'GeodesicGraph'
@@ -413,6 +414,7 @@ class Build:
     route: np.ndarray = None
     timed_out: bool = False
     too_large: bool = False
+    weighted: bool = False
 
 
 def _reach(collision, grid, cells):

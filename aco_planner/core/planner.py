@@ -271,9 +271,13 @@ class Planner:
             if built.route is not None:
                 route = built.route         # a collision-free route, if not the shortest
             if built.timed_out:
+                known = ('' if route is None else
+                         "; the answer is a weighted A*'s route (the searches for the shortest "
+                         'had not met by half of the time)' if built.weighted else
+                         '; the answer is the shortest grid route the searches found')
                 return None, region, LayeringError(
                     PlanStatus.TIMEOUT, f'max_planning_time {cfg.max_planning_time} s ran out '
-                    f'while building the graph in the region {list(region.shape)}',
+                    f'while building the graph in the region {list(region.shape)}{known}',
                     route=route)
             if built.too_large:
                 out = (None, region, LayeringError(
