@@ -225,14 +225,13 @@ def test_result_names_the_layering_and_region(world_path):
 def test_a_time_limit_spent_building_still_answers_the_exact_path(monkeypatch):
     # the build finishes after the limit, past its last look at the clock (here: it never
     # looks): the graph is there, the ants get no time, the answer is its exact path
-    import aco_planner.core.planner as planner_module
     from aco_planner.core.geodesic import GeodesicGraph
     real = GeodesicGraph.build.__func__
 
     def build(cls, grid, region, collision, s_idx, g_idx, window, slack, deadline, **kw):
         return real(cls, grid, region, collision, s_idx, g_idx, window, slack, np.inf, **kw)
 
-    monkeypatch.setattr(planner_module.GeodesicGraph, 'build', classmethod(build))
+    monkeypatch.setattr(GeodesicGraph, 'build', classmethod(build))
     pl = Planner(u_world(), graph_config(layering='geodesic', max_planning_time=1e-6))
     r = pl.plan()
     assert r.status is PlanStatus.TIMEOUT and r.ok and r.path_source == 'exact'
@@ -364,7 +363,7 @@ def test_a_voxel_world_past_the_grid_cap_is_planned_in_the_whole_world():
 def test_the_kept_graphs_hold_a_bounded_number_of_edges(monkeypatch):
     # up to four graphs are kept for the next plans, as many of the newest as hold at most
     # KEPT_EDGES_PER_POINT x max_grid_points edges in all; the newest always
-    import aco_planner.core.planner as planner_module
+    import aco_planner.core.geodesic_graphs as graphs_module
     spec = _voxel_box(20, [[10, y, z] for y in range(20) for z in range(20) if y < 15])
     ends = [([2, 2, 2], [17, 2, 2]), ([2, 5, 5], [17, 5, 5]), ([2, 8, 8], [17, 8, 8])]
     roomy = Planner(spec, graph_config(layering='geodesic'))
@@ -372,14 +371,14 @@ def test_the_kept_graphs_hold_a_bounded_number_of_edges(monkeypatch):
     assert len(roomy.cached_graphs()) == 3
     cap = roomy.config.max_grid_points
     # a budget for the two newest graphs, not the three
-    monkeypatch.setattr(planner_module, 'KEPT_EDGES_PER_POINT', (edges[1] + edges[2]) / cap)
+    monkeypatch.setattr(graphs_module, 'KEPT_EDGES_PER_POINT', (edges[1] + edges[2]) / cap)
     tight = Planner(spec, roomy.config)
     for s, g in ends:
         assert tight.plan(s, g).ok
     kept = tight.cached_graphs()
     assert len(kept) == 2 and all(k[0] != (2, 2, 2) for k in kept)
     # a budget smaller than one graph keeps the newest
-    monkeypatch.setattr(planner_module, 'KEPT_EDGES_PER_POINT', min(edges) / 4 / cap)
+    monkeypatch.setattr(graphs_module, 'KEPT_EDGES_PER_POINT', min(edges) / 4 / cap)
     one = Planner(spec, roomy.config)
     for s, g in ends:
         one.plan(s, g)
@@ -406,7 +405,6 @@ def test_a_time_limit_in_a_grown_region_answers_the_route_of_the_smaller_one(mon
     # clock stops the search in the grown region before it reaches the start, the route of
     # the first box (collision-free, maybe not the shortest) is the answer, not nothing.
     # Boxes, not voxels: on a voxel world the region is the whole world from the start
-    import aco_planner.core.planner as planner_module
     from aco_planner.core.geodesic import Build, GeodesicGraph
     # a wall across x = 30 with a hole at y = 24, inside the first box but 4 cells off the
     # start-goal line: the route through it is long enough for its ellipse to leave the box
@@ -423,7 +421,7 @@ def test_a_time_limit_in_a_grown_region_answers_the_route_of_the_smaller_one(mon
             return real(cls, grid, region, *args, **kwargs)
         return Build(None, np.inf, None, timed_out=True)     # the clock, in the A*
 
-    monkeypatch.setattr(planner_module.GeodesicGraph, 'build', classmethod(build))
+    monkeypatch.setattr(GeodesicGraph, 'build', classmethod(build))
     pl = Planner(spec, graph_config(layering='geodesic', shortcut=False))
     r = pl.plan()
     assert len(calls) == 2 and calls[1] > calls[0]             # the region grew once

@@ -1,0 +1,189 @@
+"""
+The geodesic layering's graphs of one world: built in regions, kept for the next plans.
+
+:class:`GeodesicGraphs` belongs to a :class:`~aco_planner.core.planner.Planner`: it builds a
+plan's graph (:meth:`GeodesicGraphs.graph`: the region of interest, grown while it may cut a
+shorter route off, or on a voxel world the whole world), keeps the last few graphs for the
+next plans (within an edge budget), and holds the searches' arrays that the plans on a voxel
+world share (:class:`~aco_planner.core.gridsearch.SearchMemory`).
+"""
+
+import threading
+
+import numpy as np
+
+from .geodesic import GeodesicGraph
+from .gridsearch import SearchMemory
+from .layerings import LayeringError
+from .params import PlannerConfig
+from .region import box_region, ellipse_region, Region
+from .result import PlanStatus
+
+# the graphs kept for the next plans hold at most this many Allowed edges per
+# max_grid_points in all (about 16 bytes each): a few large graphs of long routes on a big
+# map would otherwise stay resident beside the searches' arrays
+KEPT_EDGES_PER_POINT = 2
+
+
+class GeodesicGraphs:
+    """
+    The geodesic graphs of one world (grid and collision world), and the arrays they share.
+
+    ``kept`` maps a plan's inputs (start and goal grid points and settings) to its
+    ``(graph, region, error)``, the last four and within the edge budget; ``memory`` is the
+    :class:`SearchMemory` of the voxel searches (made on first use).  ``lock`` is the
+    planner's, shared with its other caches.
+    """
+
+    def __init__(self, grid, collision, lock):
+        self.grid = grid
+        self.collision = collision
+        self.kept = {}                       # a few recent geodesic graphs, by their inputs
+        self.memory = None                   # the voxel searches' arrays
+        self._lazy = None                    # whether they decide collisions from voxel cells
+        self._lock = lock
+
+    def voxel_searches(self, window: int) -> bool:
+        """Whether the geodesic searches decide collisions from one voxel bitmap's cells."""
+        if self._lazy is None:              # the world's and the grid's: decided once
+            vox = self.collision.sole_voxel_grid()
+            self._lazy = vox is not None and vox.stencils(
+                self.grid.origin, self.grid.resolution, np.zeros((1, 3), np.int64),
+                self.collision.radius) is not None
+        return self._lazy
+
+    def first_region(self, s_idx, g_idx, cfg: PlannerConfig) -> Region:
+        """
+        Return the first region of the geodesic layering between two grid indices.
+
+        The start-goal box plus ``region_margin`` cells, and the box of every route up to
+        ``1 + geodesic_slack`` times the shortest route in free space.
+        """
+        g = self.grid
+        free_space = _octile_length(s_idx, g_idx) * g.resolution
+        return box_region(g, s_idx, g_idx, max(int(cfg.region_margin), 1)).union(
+            ellipse_region(g, g.point(s_idx), g.point(g_idx),
+                           (1.0 + cfg.geodesic_slack) * free_space))
+
+    def graph(self, s_idx, g_idx, cfg: PlannerConfig, deadline: float = np.inf):
+        """
+        Return ``(graph, region, error)`` of the geodesic layering between two grid indices.
+
+        The region starts as the start-goal box plus ``region_margin`` cells (and the box of
+        the routes up to ``1 + geodesic_slack`` times the free-space distance); its margin is
+        doubled while it holds no route, and it is grown to the box of the ellipsoid of routes
+        no longer than the shortest grid route found, so that no shorter route leaves it.  On
+        a voxel world the region is the whole world from the start, the searches run on the
+        world's :class:`SearchMemory` and settle at most ``max_grid_points`` points.
+        ``graph`` is None (and ``error``
+        says why) when no route exists, or the region (on other worlds) or the searches (on a
+        voxel world) exceed ``max_grid_points``; ``error`` is then a :class:`LayeringError`,
+        whose ``status`` is NO_VALID_PATH (a search proved that no route exists), TOO_LARGE,
+        or TIMEOUT when the clock passed ``deadline`` (a ``time.perf_counter()`` value)
+        during the build; its ``route`` is then the points [m] of the last grid route the
+        searches found (where they met, or in a smaller region before the one that timed
+        out).  Results that timed out are not kept.
+        """
+        window = cfg.max_lateral_step if cfg.max_lateral_step >= 1 else 2
+        key = (tuple(int(v) for v in s_idx), tuple(int(v) for v in g_idx), window,
+               cfg.geodesic_slack, cfg.geodesic_extra, cfg.region_margin, cfg.max_grid_points)
+        with self._lock:
+            got = self.kept.get(key)
+        if got is not None:
+            return got
+        g = self.grid
+        world = Region(np.zeros(3, dtype=np.int64), np.asarray(g.shape, dtype=np.int64) - 1)
+        margin = max(int(cfg.region_margin), 1)
+        # on a voxel world, where the searches decide collisions as they go, the region is
+        # the whole world (max_grid_points bounds the points the searches settle), on the
+        # arrays of the world's SearchMemory: its memory follows the points touched, and the
+        # collision decisions of earlier plans serve again; elsewhere a box of the world,
+        # grown while it may cut routes off
+        lazy = self.voxel_searches(window)
+        region = world if lazy else self.first_region(s_idx, g_idx, cfg)
+        route = None                        # the last grid route found, for a time limit
+        while True:
+            if not lazy and region.size > cfg.max_grid_points:
+                out = (None, region, LayeringError(
+                    PlanStatus.TOO_LARGE, f'the region {list(region.shape)} has {region.size} '
+                    f'grid points, more than max_grid_points = {cfg.max_grid_points}'))
+                break
+            memory = self.take_memory(cfg.max_grid_points) if lazy else None
+            try:
+                built = GeodesicGraph.build(g, region, self.collision, s_idx, g_idx, window,
+                                            cfg.geodesic_slack, deadline,
+                                            limit=cfg.max_grid_points if lazy else 2 ** 62,
+                                            memory=memory, extra=cfg.geodesic_extra)
+            finally:
+                if memory is not None:
+                    memory.release()
+            if built.graph is not None:
+                out = (built.graph, region, None)
+                break
+            if built.route is not None:
+                route = built.route         # a collision-free route, if not the shortest
+            if built.timed_out:
+                known = ('' if route is None else
+                         "; the answer is a weighted A*'s route (the searches for the shortest "
+                         'had not met by half of the time)' if built.weighted else
+                         '; the answer is the shortest grid route the searches found')
+                return None, region, LayeringError(
+                    PlanStatus.TIMEOUT, f'max_planning_time {cfg.max_planning_time} s ran out '
+                    f'while building the graph in the region {list(region.shape)}{known}',
+                    route=route)
+            if built.too_large:
+                out = (None, region, LayeringError(
+                    PlanStatus.TOO_LARGE, f'the searches would settle more than '
+                    f'max_grid_points = {cfg.max_grid_points} grid points', route=route))
+                break
+            if built.hold is not None and not region.contains(built.hold):
+                region = region.union(built.hold)  # a shorter route may leave the region
+                continue
+            if world.contains(region) and region.contains(world):
+                out = (None, region, LayeringError(
+                    PlanStatus.NO_VALID_PATH,
+                    'no collision-free route joins start and goal in the world'))
+                break
+            margin *= 2
+            region = region.union(box_region(g, s_idx, g_idx, margin))
+        with self._lock:
+            self.kept[key] = out
+            # the last four, and of those, as many of the newest as hold at most
+            # KEPT_EDGES_PER_POINT x max_grid_points edges in all (the newest always)
+            budget = KEPT_EDGES_PER_POINT * cfg.max_grid_points
+            while len(self.kept) > 4 or (len(self.kept) > 1 and sum(
+                    0 if got[0] is None else got[0].edge_count
+                    for got in self.kept.values()) > budget):
+                self.kept.pop(next(iter(self.kept)))
+        return out
+
+    def take_memory(self, budget: int):
+        """
+        Return the world's :class:`SearchMemory`, taken for one build (None while it is held).
+
+        It is made anew once its searches have settled more than ``budget`` points since it
+        was made, which gives its memory back (in a thread of its own: unmapping a gigabyte of
+        pages takes most of a second, which is not the plan's).
+        """
+        with self._lock:
+            ws = self.memory
+            if ws is not None and ws.settled <= budget:
+                return ws if ws.take() else None
+            if ws is not None:
+                threading.Thread(target=_let_go, args=([ws],), daemon=True,
+                                 name='aco_planner-free').start()
+                del ws
+            ws = self.memory = SearchMemory(self.grid.size)
+            ws.take()
+            return ws
+
+
+def _octile_length(a, b) -> float:
+    """Return the 26-connected free-space distance between grid indices, in cells."""
+    d = np.sort(np.abs(np.asarray(a) - np.asarray(b)))[::-1]
+    return float(np.sqrt(3.0) * d[2] + np.sqrt(2.0) * (d[1] - d[2]) + (d[0] - d[1]))
+
+
+def _let_go(held: list):
+    """Drop the last references in ``held`` (their memory is given back in this thread)."""
+    held.clear()
