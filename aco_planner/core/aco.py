@@ -137,10 +137,16 @@ def line_distance(points: np.ndarray, a, b) -> np.ndarray:
     """Distance [m] from points (..., 3) to the infinite straight line through a and b."""
     a = np.asarray(a, float)
     u = np.asarray(b, float) - a
-    n = np.linalg.norm(u)
+    n = float(np.sqrt(u @ u))
+    d = np.asarray(points, float) - a
     if n == 0.0:
-        return np.linalg.norm(points - a, axis=-1)
-    return np.linalg.norm(np.cross(points - a, u / n), axis=-1)
+        return np.sqrt(np.einsum('...i,...i->...', d, d))
+    u = u / n
+    # |d x u|, written out (np.cross costs more than the arithmetic on a plan's few points)
+    cx = d[..., 1] * u[2] - d[..., 2] * u[1]
+    cy = d[..., 2] * u[0] - d[..., 0] * u[2]
+    cz = d[..., 0] * u[1] - d[..., 1] * u[0]
+    return np.sqrt(cx * cx + cy * cy + cz * cz)
 
 
 def run_aco(graph: LayeredGraph, config: PlannerConfig, rng: np.random.Generator, *,

@@ -175,14 +175,15 @@ class Planner:
         diff = np.abs(np.asarray(goal, float) - np.asarray(start, float))
         return [int(a) for a in np.argsort(-diff, kind='stable')]
 
-    def snap(self, point, search_cells: int = 2):
+    def snap(self, point, search_cells: int = 2, free=None):
         """
         Return the nearest free grid index whose join segment from ``point`` is free.
 
         Grid points within ``search_cells`` cells are tried in order of distance; None when
-        none qualifies (:func:`aco_planner.core.snapping.snap`).
+        none qualifies (:func:`aco_planner.core.snapping.snap`; ``free``: whether ``point``
+        is free, when known).
         """
-        return snap(self.grid, self.collision, point, search_cells, self._point_free)
+        return snap(self.grid, self.collision, point, search_cells, self._point_free, free)
 
     def first_region(self, s_idx, g_idx, cfg: PlannerConfig) -> Region:
         """Return the geodesic layering's first region (:class:`GeodesicGraphs`)."""
@@ -257,7 +258,7 @@ class Planner:
                             + (f' and no free grid point lies within the tolerance '
                                f'{cfg.goal_tolerance} m' if cfg.goal_tolerance > 0 else ''))
             goal = alt
-        s_idx, g_idx = self.snap(start), self.snap(goal)
+        s_idx, g_idx = self.snap(start, free=True), self.snap(goal, free=True)
         if s_idx is None:
             return fail(PlanStatus.NO_VALID_PATH,
                         f'no free grid point near the start {start.tolist()} can be joined')

@@ -26,17 +26,19 @@ def local_free(grid, collision, lo, hi, point_free=None):
     return idx, collision.points_free(grid.point(idx))
 
 
-def snap(grid, collision, point, search_cells: int = 2, point_free=None):
+def snap(grid, collision, point, search_cells: int = 2, point_free=None, free=None):
     """
     Return the nearest free grid index whose join segment from ``point`` [m] is free.
 
-    A free grid point is its own.  Otherwise the grid points within ``search_cells`` cells are
-    tried in order of distance; None when none qualifies.
+    A free grid point is its own (``free``: whether ``point`` is free, when the caller has
+    checked it already).  Otherwise the grid points within ``search_cells`` cells are tried
+    in order of distance; None when none qualifies.
     """
     p = np.asarray(point, float)
     near = np.rint((p - grid.origin) / grid.resolution).astype(np.int64)
     if (np.all(near >= 0) and np.all(near < np.asarray(grid.shape))
-            and np.array_equal(grid.point(near), p) and collision.point_free(p)):
+            and np.array_equal(grid.point(near), p)
+            and (collision.point_free(p) if free is None else free)):
         return near                        # a free grid point: its own nearest, at distance 0
     base = np.floor((p - grid.origin) / grid.resolution).astype(int)
     idx, free = local_free(grid, collision, base - search_cells + 1, base + search_cells + 1,
