@@ -9,9 +9,9 @@ below the surface are solid (an FCL triangle mesh alone only reports surface cro
 The robot is a sphere of ``robot_radius`` at a point and a capsule of that radius swept along
 a segment.  Batch queries (:meth:`CollisionWorld.segments_free`) give the same answers as
 one-by-one ``fcl.collide`` calls (:meth:`CollisionWorld.segments_free_reference`) but first
-apply pre-screens that are exact.  Voxels on a lattice are decided without FCL, by the
-occupancy bitmap of :mod:`aco_planner.core.voxelgrid`; FCL stays their reference.  For the
-other obstacles:
+apply pre-screens that are exact (:mod:`aco_planner.core.prescreens`).  Voxels on a lattice
+are decided without FCL, by the occupancy bitmap of :mod:`aco_planner.core.voxelgrid`; FCL
+stays their reference.  For the other obstacles:
 
 * an occupancy count of the obstacles' axis-aligned boxes (a summed-volume table): a capsule
   whose bounding box meets no obstacle's bounding box is free;
@@ -33,7 +33,8 @@ import fcl
 import numpy as np
 
 from .mapfiles import leaf_cells
-from .voxelgrid import LATTICE_TOL, njit, VoxelGrid
+from .prescreens import Bins, BoxCountTable, BoxShape, RangeMax2D, SphereShape
+from .voxelgrid import LATTICE_TOL, VoxelGrid
 from .world import Box, Cylinder, Sphere, Terrain, Voxels, WorldSpec
 
 TERRAIN_CONTACT_EPS = 1e-6  # [m] the ground is walkable: points on it are free
@@ -79,7 +80,7 @@ class TerrainField:
         ys = self.origin[1] + spacing * np.arange(self.shape[1])
         self.heights = terrain.height(xs[:, None], ys[None, :]) - TERRAIN_CONTACT_EPS
         self.max_height = float(self.heights.max())
-        self._range_max = _RangeMax2D(self.heights)
+        self._range_max = RangeMax2D(self.heights)
 
     def max_height_over(self, lo, hi):
         """
@@ -252,9 +253,9 @@ class CollisionWorld:
         self._terrain_manager = _manager(terrain_objects)
         self._voxel_manager = _manager(voxel_objects)
         lo_t, hi_t = bmin - margin, bmax + margin
-        self._prim_table = (_BoxCountTable(prim_boxes, lo_t, hi_t, spec.resolution)
+        self._prim_table = (BoxCountTable(prim_boxes, lo_t, hi_t, spec.resolution)
                             if prim_boxes else None)
-        self._voxel_table = (_BoxCountTable(voxel_boxes, lo_t, hi_t, spec.resolution)
+        self._voxel_table = (BoxCountTable(voxel_boxes, lo_t, hi_t, spec.resolution)
                              if voxel_boxes else None)
         self._capsules = {}
 
@@ -335,7 +336,7 @@ class CollisionWorld:
         hi = np.maximum(p0, p1) + r
         if self._prim_table is not None:
             near = np.flatnonzero(free & self._prim_table.any_overlap(lo, hi))
-            bins = _Bins(lo[near], hi[near], self.spec.resolution) if len(near) else None
+            bins = Bins(lo[near], hi[near], self.spec.resolution) if len(near) else None
             for obj, olo, ohi, shape in self._shapes:
                 if bins is None:
                     break
@@ -482,19 +483,19 @@ def _primitive_objects(obs):
     if isinstance(obs, Sphere):
         c = np.asarray(obs.center, float)
         yield (fcl.CollisionObject(fcl.Sphere(obs.radius), fcl.Transform(c)),
-               c - obs.radius, c + obs.radius, _SphereShape(c, obs.radius))
+               c - obs.radius, c + obs.radius, SphereShape(c, obs.radius))
     elif isinstance(obs, (Box, Cylinder)):
         c = np.asarray(obs.center, float)
         rot = rpy_to_matrix(obs.rpy)
         if isinstance(obs, Box):
             half = 0.5 * np.asarray(obs.size, float)
             geom = fcl.Box(*obs.size)
-            shape = _BoxShape(c, rot, half, half)
+            shape = BoxShape(c, rot, half, half)
         else:
             half = np.array([obs.radius, obs.radius, 0.5 * obs.height])
             geom = fcl.Cylinder(obs.radius, obs.height)
             inner = np.array([obs.radius / math.sqrt(2.0)] * 2 + [0.5 * obs.height])
-            shape = _BoxShape(c, rot, half, inner, cylinder=True)
+            shape = BoxShape(c, rot, half, inner, cylinder=True)
         ext = np.abs(rot) @ half
         yield fcl.CollisionObject(geom, fcl.Transform(rot, c)), c - ext, c + ext, shape
     elif isinstance(obs, Voxels):
@@ -505,196 +506,3 @@ def _primitive_objects(obs):
             yield obj, c - half, c + half, None
     else:  # pragma: no cover - parse_world admits no other type
         raise TypeError(f'unknown obstacle {obs!r}')
-
-
-class _Bins:
-    """
-    Boxes (N, 3) sorted into a uniform lattice of bins by their lower corner.
-
-    ``overlapping(lo, hi)`` returns the indices of the boxes that meet [lo, hi], exactly,
-    looking only at the bins that can hold such boxes.
-    """
-
-    def __init__(self, lo, hi, cell):
-        self.lo, self.hi = lo, hi
-        self.ext = (hi - lo).max(axis=0)              # the largest box extent per axis
-        self.size = max(float(cell) * 4.0, float(self.ext.max()))
-        self.origin = lo.min(axis=0)
-        idx = np.floor((lo - self.origin) / self.size).astype(np.int64)
-        self.shape = idx.max(axis=0) + 1
-        flat = np.ravel_multi_index(tuple(idx.T), tuple(self.shape))
-        self.order = np.argsort(flat, kind='stable')
-        self.sorted = flat[self.order]
-
-    def overlapping(self, qlo, qhi):
-        # a box meeting [qlo, qhi] has its lower corner in [qlo - ext, qhi]
-        a = np.floor((np.asarray(qlo) - self.ext - self.origin) / self.size).astype(np.int64)
-        b = np.floor((np.asarray(qhi) - self.origin) / self.size).astype(np.int64)
-        a = np.maximum(a, 0)
-        b = np.minimum(b, self.shape - 1)
-        if np.any(b < a):
-            return np.zeros(0, dtype=np.int64)
-        grid = np.stack(np.meshgrid(*[np.arange(a[i], b[i] + 1) for i in range(3)],
-                                    indexing='ij'), -1).reshape(-1, 3)
-        ids = np.ravel_multi_index(tuple(grid.T), tuple(self.shape))
-        left = np.searchsorted(self.sorted, ids, 'left')
-        right = np.searchsorted(self.sorted, ids, 'right')
-        keep = right > left
-        if not keep.any():
-            return np.zeros(0, dtype=np.int64)
-        counts = right[keep] - left[keep]
-        starts = np.repeat(left[keep] - np.cumsum(np.r_[0, counts[:-1]]), counts)
-        sel = self.order[starts + np.arange(counts.sum())]
-        meet = np.all((self.lo[sel] <= qhi) & (self.hi[sel] >= qlo), axis=1)
-        return np.sort(sel[meet])
-
-
-def _slab_hit(a, d, half):
-    """Whether segments a + t d, t in [0, 1] (N, 3), meet the box |x_i| <= half_i."""
-    tmin = np.zeros(len(a))
-    tmax = np.ones(len(a))
-    hit = np.ones(len(a), dtype=bool)
-    for i in range(3):
-        di, ai, hi = d[:, i], a[:, i], half[i]
-        flat = np.abs(di) < 1e-15
-        hit &= ~(flat & (np.abs(ai) > hi))
-        safe = np.where(flat, 1.0, di)
-        t1 = (-hi - ai) / safe
-        t2 = (hi - ai) / safe
-        tmin = np.where(flat, tmin, np.maximum(tmin, np.minimum(t1, t2)))
-        tmax = np.where(flat, tmax, np.minimum(tmax, np.maximum(t1, t2)))
-    return hit & (tmin <= tmax)
-
-
-class _BoxShape:
-    """
-    Exact verdicts for a capsule against an oriented box or cylinder, where cheap.
-
-    In the shape's frame: the segment missing the box of half extents ``outer + r`` proves
-    the capsule free (that box contains the shape grown by r); the segment crossing the box
-    of half extents ``inner`` (inside the shape) proves a collision.  Between: unknown (0).
-    """
-
-    def __init__(self, centre, rot, outer, inner, cylinder=False):
-        self.c, self.rot, self.outer, self.inner = centre, rot, outer, inner
-        self.cylinder = cylinder
-
-    def classify(self, p0, p1, r):
-        a = (p0 - self.c) @ self.rot
-        d = (p1 - p0) @ self.rot
-        verdict = np.zeros(len(a), dtype=np.int8)
-        verdict[~_slab_hit(a, d, self.outer + r)] = -1
-        verdict[_slab_hit(a, d, self.inner)] = 1
-        # a sphere (a segment of length 0): its centre's exact distance to the shape decides
-        pt = np.flatnonzero((verdict == 0) & ~np.any(d != 0.0, axis=1))
-        if len(pt):
-            q = np.abs(a[pt])
-            if self.cylinder:
-                gap = np.stack([np.hypot(q[:, 0], q[:, 1]) - self.outer[0],
-                                q[:, 2] - self.outer[2]], axis=1)
-            else:
-                gap = q - self.outer
-            gap = np.maximum(gap, 0.0)
-            verdict[pt] = np.where(np.einsum('ij,ij->i', gap, gap) <= r * r, 1, -1)
-        return verdict
-
-
-class _SphereShape:
-    """Exact verdict for a capsule against a sphere: the segment's distance to the centre."""
-
-    def __init__(self, centre, radius):
-        self.c, self.radius = centre, radius
-
-    def classify(self, p0, p1, r):
-        d = p1 - p0
-        dd = np.einsum('ij,ij->i', d, d)
-        t = np.clip(np.einsum('ij,ij->i', self.c - p0, d) / np.where(dd > 0, dd, 1.0), 0, 1)
-        gap = np.linalg.norm(p0 + t[:, None] * d - self.c, axis=1)
-        return np.where(gap <= self.radius + r, 1, -1).astype(np.int8)
-
-
-class _RangeMax2D:
-    """Sparse table answering the maximum of a 2D array over index boxes in O(1)."""
-
-    def __init__(self, a):
-        self.levels = {}
-        nu, nv = a.shape
-        row = [a]
-        lu = 0
-        while True:
-            cur = row[-1]
-            cols = [cur]
-            lv = 0
-            while (2 << lv) <= nv:
-                prev = cols[-1]
-                half = 1 << lv
-                cols.append(np.maximum(prev[:, :-half], prev[:, half:]))
-                lv += 1
-            for lvv, arr in enumerate(cols):
-                self.levels[(lu, lvv)] = arr
-            if (2 << lu) > nu:
-                break
-            half = 1 << lu
-            row.append(np.maximum(cur[:-half], cur[half:]))
-            lu += 1
-
-    def query(self, i0, i1, j0, j1):
-        """Max over a[i0:i1+1, j0:j1+1] for index arrays (inclusive bounds)."""
-        du = np.floor(np.log2(np.maximum(i1 - i0 + 1, 1))).astype(np.int64)
-        dv = np.floor(np.log2(np.maximum(j1 - j0 + 1, 1))).astype(np.int64)
-        out = np.full(len(i0), -np.inf)
-        for lu, lv in set(zip(du.tolist(), dv.tolist())):
-            sel = np.flatnonzero((du == lu) & (dv == lv))
-            t = self.levels[(lu, lv)]
-            a0, b0 = i0[sel], j0[sel]
-            a1, b1 = i1[sel] - (1 << lu) + 1, j1[sel] - (1 << lv) + 1
-            out[sel] = np.maximum(np.maximum(t[a0, b0], t[a1, b0]),
-                                  np.maximum(t[a0, b1], t[a1, b1]))
-        return out
-
-
-class _BoxCountTable:
-    """
-    Summed-volume table of obstacle bounding boxes rasterised on a lattice.
-
-    ``any_overlap`` is conservative in the safe direction: a query box that meets no
-    obstacle box always counts zero, so "no overlap" proves the capsule free.
-    """
-
-    def __init__(self, boxes, lo, hi, cell):
-        self.lo = np.asarray(lo, float)
-        self.cell = float(cell)
-        n = np.maximum(np.ceil((np.asarray(hi, float) - self.lo) / cell).astype(int), 1)
-        occ = np.zeros(n, dtype=np.int64)
-        for blo, bhi in boxes:
-            a = np.clip(np.floor((np.asarray(blo) - self.lo) / cell).astype(int), 0, n - 1)
-            b = np.clip(np.floor((np.asarray(bhi) - self.lo) / cell).astype(int), 0, n - 1)
-            occ[a[0]:b[0] + 1, a[1]:b[1] + 1, a[2]:b[2] + 1] += 1
-        sat = np.zeros(n + 1, dtype=np.int64)
-        sat[1:, 1:, 1:] = occ.cumsum(0).cumsum(1).cumsum(2)
-        self.sat = sat
-        self.n = n
-
-    def any_overlap(self, qlo, qhi):
-        return _sat_any(self.sat, self.lo, self.cell, self.n.astype(np.int64),
-                        np.ascontiguousarray(qlo, dtype=float),
-                        np.ascontiguousarray(qhi, dtype=float))
-
-
-@njit(cache=True)
-def _sat_any(s, lo, cell, n, qlo, qhi):
-    """Whether the summed-volume table ``s`` counts a box in each query box [qlo, qhi]."""
-    out = np.empty(qlo.shape[0], dtype=np.bool_)
-    a = np.empty(3, dtype=np.int64)
-    b = np.empty(3, dtype=np.int64)
-    for i in range(qlo.shape[0]):
-        for k in range(3):
-            ak = np.int64(np.floor((qlo[i, k] - lo[k]) / cell))
-            bk = np.int64(np.floor((qhi[i, k] - lo[k]) / cell))
-            a[k] = min(max(ak, 0), n[k] - 1)
-            b[k] = min(max(bk, 0), n[k] - 1) + 1
-        total = (s[b[0], b[1], b[2]] - s[a[0], b[1], b[2]] - s[b[0], a[1], b[2]]
-                 - s[b[0], b[1], a[2]] + s[a[0], a[1], b[2]] + s[a[0], b[1], a[2]]
-                 + s[b[0], a[1], a[2]] - s[a[0], a[1], a[2]])
-        out[i] = total > 0
-    return out
