@@ -6,8 +6,9 @@ Line-of-sight path shortening: the simplifier every default plan runs on its fin
 1. greedy: from each kept vertex, the farthest vertex that it sees;
 2. corner cutting, for up to ``passes`` passes over the path: at each inner vertex P, between
    the point kept before it (A) and the next vertex (B), P goes when A sees B; otherwise the
-   largest t in (0, 1) (bisection, ``steps`` halvings) for which P + t (A - P) sees
-   P + t (B - P) replaces P by those two points, when that saves more than ``min_gain``.
+   largest t in (0, 1) (to 2^-``steps``: bisection in the compiled simplifier, two batches
+   of candidates in :func:`shortcut_path`) for which P + t (A - P) sees P + t (B - P)
+   replaces P by those two points, when that saves more than ``min_gain``.
    The segments A - P + t (A - P) and P + t (B - P) - B lie on the path's own, so only the
    new one is checked.  The passes stop after one that saved no more than ``min_gain``, and
    no pass makes the path longer than ``max_points`` vertices (each cut adds one);
@@ -58,43 +59,53 @@ def shortcut_path(path, segments_free, min_gain=1e-3, passes=FCL_PASSES, steps=S
     ``deadline`` the path is returned as it stands, every step so far being checked.
     """
     path = _greedy_shortcut(np.asarray(path, dtype=float), segments_free, deadline)
-
-    def sees(a, b):
-        return bool(segments_free(a[None], b[None])[0])
-
     max_points = 4 * len(path) + 16
     for _ in range(passes):
         if len(path) < 3 or time.perf_counter() > deadline:
             break
-        path, gained = _cut_pass(path, sees, min_gain, steps, max_points, deadline)
+        path, gained = _cut_pass(path, segments_free, min_gain, steps, max_points, deadline)
         if gained <= min_gain:
             break
     return _greedy_shortcut(_dedupe(path), segments_free, deadline)
 
 
-def _cut_pass(path, sees, min_gain, steps, max_points, deadline):
-    """One pass of corner cutting (module docstring); returns the path and what it saved."""
+def _cut_pass(path, segments_free, min_gain, steps, max_points, deadline):
+    """
+    One pass of corner cutting (module docstring); returns the path and what it saved.
+
+    Each corner costs two calls of the world's check instead of a bisection's ``steps``:
+    A-B with the cuts at t = k / 2^h (h = ceil(steps / 2), k = 1 .. 2^h - 1), then, after
+    the largest t0 of those whose cut is free (0 if none), the cuts at t0 + j / 2^steps;
+    the largest free t is taken (any free cut is a valid one: its other two segments lie on
+    the path's own).
+    """
     out = [path[0]]
     gained = 0.0
     n = len(path)
+    h = (steps + 1) // 2
+    coarse = np.arange(1, 2 ** h) / 2.0 ** h
+    fine = np.arange(1, 2 ** (steps - h)) / 2.0 ** steps
     for i in range(1, n - 1):
         a, p, b = out[-1], path[i], path[i + 1]
         if time.perf_counter() > deadline:
             out.extend(path[i:-1])                 # the rest as it was
             break
-        if sees(a, b):
+        room = len(out) + (n - i) + 1 < max_points
+        ts = coarse if room else coarse[:0]
+        ok = segments_free(np.vstack([a[None], p + ts[:, None] * (a - p)]),
+                           np.vstack([b[None], p + ts[:, None] * (b - p)]))
+        if ok[0]:
             gained += _corner(a, p, b, 1.0)
             continue                               # P is needless
         t = 0.0
-        if len(out) + (n - i) + 1 < max_points:
-            lo, hi = 0.0, 1.0
-            for _ in range(steps):
-                mid = 0.5 * (lo + hi)
-                if sees(p + mid * (a - p), p + mid * (b - p)):
-                    lo = mid
-                else:
-                    hi = mid
-            t = lo
+        if room:
+            free = np.flatnonzero(ok[1:])
+            t = float(ts[free[-1]]) if len(free) else 0.0
+            if len(fine):
+                tf = t + fine
+                okf = segments_free(p + tf[:, None] * (a - p), p + tf[:, None] * (b - p))
+                if okf.any():
+                    t = float(tf[np.flatnonzero(okf)[-1]])
         gain = _corner(a, p, b, t)
         if t > 0.0 and gain > min_gain:
             out.extend([p + t * (a - p), p + t * (b - p)])

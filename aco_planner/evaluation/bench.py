@@ -189,7 +189,7 @@ def main(argv=None) -> int:
         planner = Planner(spec, PlannerConfig())
         load_s = time.perf_counter() - t0
         tick(f'{name}: load')
-        opt = planner.plan(config=PlannerConfig(variant='exact'))
+        opt = planner.plan(config=PlannerConfig(variant='exact', shortcut=False))  # the optimum
         optimum = opt.optimum
         tick(f'{name}: exact')
 
