@@ -43,7 +43,7 @@ aco_planner:
     # geodesic layering: keep the grid points on routes at most this fraction longer than the shortest grid route
     geodesic_slack: 0.02
     # geodesic layering: keep at most the routes this many cells longer than the shortest grid route, whatever geodesic_slack allows (0: no limit); the corridor is then as wide for a long route as for a short one, so that a plan costs in proportion to the route (beyond the paper)
-    geodesic_extra: 1.0
+    geodesic_extra: 0.5
     # geodesic layering: grid cells around the start-goal box of the first region (doubled while the region holds no route; grown to hold every route no longer than the best)
     region_margin: 4
     # drop from the Allowed sets the points from which the goal cannot be reached (beyond the paper: no ant dead-ends)

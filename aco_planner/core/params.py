@@ -82,7 +82,7 @@ class PlannerConfig:
     geodesic_slack: float = _p(0.02, 'geodesic layering: keep the grid points on routes at most '
                                'this fraction longer than the shortest grid route', lo=0.0,
                                hi=10.0)
-    geodesic_extra: float = _p(1.0, 'geodesic layering: keep at most the routes this many '
+    geodesic_extra: float = _p(0.5, 'geodesic layering: keep at most the routes this many '
                                'cells longer than the shortest grid route, whatever '
                                'geodesic_slack allows (0: no limit); the corridor is then as wide '
                                'for a long route as for a short one, so that a plan costs in '
