@@ -86,3 +86,11 @@ def test_scenario_sample_spreads_over_the_lengths():
     assert len(got) == 10
     assert all(100 * k <= v < 100 * (k + 1) for k, v in enumerate(got))   # one per tenth
     assert got == sorted(s.optimal_length for s in sample_scenarios(scen, 10, seed=0))
+
+
+def test_every_mutant_still_applies_to_the_source():
+    # `mutants --check`: the text each mutant changes is still in the source, so that a
+    # refactor that moves it makes this fail here, not `python -m aco_planner mutants` later
+    out = run('mutants', '--check', timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert 'mutants apply' in out.stdout

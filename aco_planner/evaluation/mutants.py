@@ -112,8 +112,7 @@ MUTANTS = (
             (WALK, _DAG_BEST, _DAG_SECOND))),
     Mutant('corridor-slack-ignored', 'the corridor keeps every reachable point, whatever '
            'geodesic_slack says',
-           ((GEO, 'bound = (1.0 + slack) * total + 1e-9 * max(total, 1.0)',
-             'bound = np.inf'),)),
+           ((GEO, 'return bound + 1e-9 * max(total, 1.0)', 'return np.inf'),)),
     Mutant('contact-open-radius', 'contact at exactly the robot radius counted as free '
            '(< for <=; the bitmap test and the stencils)',
            ((VOX, '_segment_box_dist2(ax, ay, az, dx, dy, dz, cx, cy, cz, h) <= r2:',
