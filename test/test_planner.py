@@ -182,15 +182,15 @@ def test_off_grid_start_and_goal_are_joined(world_path):
 @pytest.mark.parametrize('voxels', [False, True])
 def test_snap_keeps_a_free_grid_point_and_takes_the_nearest_for_others(voxels):
     # a unit cube of obstacle at (5, 5, 5): a free grid point is its own snap; a point off the
-    # grid goes to its nearest free grid point; a grid point in the cube to a free neighbour
+    # grid goes to its nearest free grid point; a point in the cube has none
     data = {'bounds': {'min': [0, 0, 0], 'max': [10, 10, 10]}, 'resolution': 1,
             'obstacles': [{'type': 'voxels', 'size': 1.0, 'centers': [[5, 5, 5]]} if voxels
                           else {'type': 'box', 'center': [5, 5, 5], 'size': [1, 1, 1]}]}
     pl = Planner(parse_world(data))
     assert pl.snap((3.0, 3.0, 3.0)).tolist() == [3, 3, 3]
     assert pl.snap((3.2, 2.9, 3.4)).tolist() == [3, 3, 3]
-    got = pl.snap((5.0, 5.0, 5.0))
-    assert got is None or (np.abs(got - 5).max() == 1 and pl.collision.point_free(got * 1.0))
+    # a point in the cube: every join segment from it starts in the obstacle, so none
+    assert pl.snap((5.0, 5.0, 5.0)) is None
 
 
 def test_distance_factor_by_hand():

@@ -43,7 +43,7 @@ class GeodesicGraphs:
         self._lazy = None                    # whether they decide collisions from voxel cells
         self._lock = lock
 
-    def voxel_searches(self, window: int) -> bool:
+    def voxel_searches(self) -> bool:
         """Whether the geodesic searches decide collisions from one voxel bitmap's cells."""
         if self._lazy is None:              # the world's and the grid's: decided once
             vox = self.collision.sole_voxel_grid()
@@ -99,7 +99,7 @@ class GeodesicGraphs:
         # arrays of the world's SearchMemory: its memory follows the points touched, and the
         # collision decisions of earlier plans serve again; elsewhere a box of the world,
         # grown while it may cut routes off
-        lazy = self.voxel_searches(window)
+        lazy = self.voxel_searches()
         region = world if lazy else self.first_region(s_idx, g_idx, cfg)
         route = None                        # the last grid route found, for a time limit
         while True:

@@ -92,7 +92,7 @@ def _grid_pairs(free3, half):
 @njit(cache=True)
 def _edge_bits(src, dst, dirs, ok, n):
     """Per grid point, bit d set when the edge along OFFSETS_26[d] passed the check."""
-    bits = np.zeros(n, dtype=np.int32)
+    bits = np.zeros(n, dtype=EDGE_WORD)
     for e in range(src.shape[0]):
         if ok[e]:
             bits[src[e]] |= np.int64(1) << dirs[e]

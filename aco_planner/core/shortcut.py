@@ -30,10 +30,10 @@ from .gridsearch import _now
 from .voxelgrid import _capsule_hits_sat, njit
 
 PASSES, STEPS = 30, 8          # corner cutting: most passes, bisection halvings per corner
-# on worlds checked by FCL every bisection step is a call of the world's check (about a
-# millisecond with terrain or spheres); three passes gave the bench worlds nearly all of
-# the thirty's gain (paper 26.320 against 26.306 m, spheres_wall 44.436 against 44.401) for a
-# third of the calls
+# on worlds checked by FCL every corner costs two calls of the world's check (about a
+# millisecond each with terrain or spheres); three passes gave the bench worlds nearly all of
+# the thirty's gain (paper 26.320 against 26.306 m, spheres_wall 44.436 against 44.401,
+# measured with the bisection, for a third of its calls)
 FCL_PASSES = 3
 
 
