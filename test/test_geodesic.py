@@ -533,6 +533,43 @@ def test_the_search_memory_is_zero_after_each_plan_and_changes_no_graph():
     assert pl._memory is not held
 
 
+def test_the_race_s_other_search_goes_on_to_the_corridor_and_leaves_no_trace(monkeypatch):
+    # the search of the race that did not finish first goes on as the corridor's Dijkstra
+    # from what it settled (Search.rekey): with turns of a few points both searches run far,
+    # and the open points it drops (off the corridor) must still be zeroed after the plan;
+    # the graph is the one of a planner whose race ran as usual
+    import aco_planner.core.geodesic as geodesic_module
+    from aco_planner.core.gridsearch import Search
+    real_race, real_rekey = geodesic_module._race, Search.rekey
+    dropped = []
+
+    def race(ends, targets, world, res, deadline, limit, meet, turn=4096):
+        return real_race(ends, targets, world, res, deadline, limit, meet, turn=4)
+
+    def rekey(self, h, bound):
+        real_rekey(self, h, bound)
+        dropped.append(int(np.isinf(self.heap_k[:self.size]).sum()))
+
+    spec = u_world(voxels=True)
+    ref = Planner(spec, graph_config(layering='geodesic'))
+    monkeypatch.setattr(geodesic_module, '_race', race)
+    monkeypatch.setattr(Search, 'rekey', rekey)
+    pl = Planner(spec, graph_config(layering='geodesic'))
+    for s, g in [((1, 1, 1), (9, 9, 9)), ((9, 1, 5), (1, 9, 5)), ((5, 5, 5), (9, 5, 5))]:
+        pl._geodesic.clear()
+        ref._geodesic.clear()
+        r, want = pl.plan(start=s, goal=g), ref.plan(start=s, goal=g)
+        assert r.ok and want.ok, (r.error, want.error)
+        for dist, state in pl._memory._arrays:
+            assert not dist.any() and not state.any()
+        a = next(iter(pl._geodesic.values()))[0]
+        b = next(iter(ref._geodesic.values()))[0]
+        assert np.array_equal(a.grid_flat, b.grid_flat)
+        np.testing.assert_allclose(a.phi, b.phi, rtol=0, atol=1e-9)
+        assert np.array_equal(a.indptr, b.indptr) and np.array_equal(a.indices, b.indices)
+    assert max(dropped) > 0                        # open points off the corridor were dropped
+
+
 def test_an_extra_length_bounds_the_corridor_where_the_slack_would_widen_it():
     # an empty voxel world (one voxel far off the route): along x, a route that strays d cells
     # to the side is 2 d (sqrt 2 - 1) longer; 9 % of a 58-cell route (5.2 cells) lets the

@@ -42,6 +42,7 @@ from .geodesic_walk import _dag_cost_to_go
 from .gridsearch import (_backtrack, _edge_bits, _grid_pairs, BLOCKED, EDGE_WORD, FREE, HALF_26,
                          OFFSETS_26, Search, SEARCH_DONE, SEARCH_FULL, search_masks,
                          SEARCH_MET, SEARCH_PAUSED, SEARCH_SLICED, SEARCH_TIMED_OUT, SearchMemory,
+                         SETTLED,
                          sparse_zeros)
 from .region import ellipse_region, Region
 from .voxelgrid import move_masks, njit
@@ -223,8 +224,9 @@ class GeodesicGraph:
         # route is known once they meet, the shortest once the smallest key of one reaches
         # its length (or one settles its target); that one, resumed with the corridor's
         # bound, settles exactly the points of d + octile <= bound with their exact distance
-        # d; a Dijkstra from the other end over what a corridor route may reach then gives
-        # the other distance.  phi is the one from the goal.
+        # d; the other search of the race, gone on as a Dijkstra over what a corridor route
+        # may reach (what it settled in the race is exact), then gives the other distance.
+        # phi is the one from the goal.
         res = grid.resolution
         new_search = memory.search if kept else (lambda source: Search(n, source))
         ends = (new_search(g_flat), new_search(s_flat))      # toward the start, the goal
@@ -279,16 +281,19 @@ class GeodesicGraph:
             return Build(None, total, hold, route)
         bound = corridor_bound(total, slack, extra * res)
         outcome = lead.resume(world, res, -1, target, bound, deadline, limit)
+        other = ends[1 - first]
         if outcome == SEARCH_DONE:
-            # the other end's distances only where d + d_lead can stay within the bound
-            other = new_search(target)
+            # the other end's distances only where d + d_lead can stay within the bound: the
+            # other search of the race goes on as that Dijkstra (what it settled is exact)
+            other.rekey(lead, bound)
             outcome = other.resume(world, res, -1, -1, bound, deadline, limit, h=lead)
         if outcome == SEARCH_FULL:
             return Build(None, total, hold, route, too_large=True)
         if outcome != SEARCH_DONE:
             return Build(None, total, hold, route, timed_out=True)
         phi_search, start_search = (lead, other) if first == 0 else (other, lead)
-        nodes = _corridor(other.settled(), phi_search.dist, start_search.dist, bound)
+        nodes = _corridor(other.settled(), phi_search.dist, start_search.dist, lead.state,
+                          bound)
         phi = phi_search.dist[nodes]
         coords = np.stack(np.unravel_index(nodes, shape), axis=1).astype(np.int64)
         # Allowed(P): window offsets to corridor points of smaller phi with a free segment;
@@ -338,7 +343,7 @@ class GeodesicGraph:
                     dist=dist, start_node=start_node, goal_node=goal_node, region=region,
                     cell_node=cell_node.reshape(region.shape),
                     order=np.argsort(phi, kind='stable'), extent=extent,
-                    searched=int(ends[0].count + ends[1].count + other.count))
+                    searched=int(ends[0].count + ends[1].count))
         return Build(graph, total, hold, route)
 
 
@@ -359,12 +364,17 @@ def corridor_bound(total, slack, extra):
 
 
 @njit(cache=True)
-def _corridor(settled, phi, phi_s, bound):
-    """Return the points of phi + phi_start <= ``bound`` among ``settled``, sorted."""
+def _corridor(settled, phi, phi_s, lead_state, bound):
+    """
+    Return the points of phi + phi_start <= ``bound`` among ``settled``, sorted.
+
+    ``settled`` are the other search's, and only those the lead settled too have both
+    distances (the other search settled some in the race, before the lead's were known).
+    """
     out = np.empty(settled.shape[0], dtype=np.int64)
     at = 0
     for p in settled:
-        if phi[p] + phi_s[p] <= bound:
+        if lead_state[p] == SETTLED and phi[p] + phi_s[p] <= bound:
             out[at] = p
             at += 1
     return np.sort(out[:at])

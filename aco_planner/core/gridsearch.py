@@ -232,6 +232,22 @@ class Search:
             self.state[touched] = UNSEEN
             self.dist[touched] = 0.0
 
+    def rekey(self, h, bound):
+        """
+        Make the open points the front of a Dijkstra pruned by ``h`` and ``bound``.
+
+        The keys become the distances, and only the open points w that ``h`` (another
+        :class:`Search`) settled with d(w) + h(w) <= ``bound`` keep a finite key: what
+        :meth:`resume` with ``towards`` < 0 and that ``h`` would have kept (the others stay
+        in the heap, past any bound, so that :meth:`reset` finds them).  The settled points
+        keep their exact distances, so the search resumed so settles every point of the
+        routes of at most ``bound`` that it had not settled yet (any consistent key order
+        from a settled set and its front gives exact distances).
+        """
+        self.heap_k, self.heap_d, self.heap_v, self.size = _rekey(
+            self.heap_k, self.heap_d, self.heap_v, self.size, self.dist, self.state, h.dist,
+            h.state, bound)
+
     def resume(self, world, res, pause_at, towards, bound, deadline, limit, h=None,
                budget=-1, other=None, meet=NO_MEET, side=0, weight=1.0) -> int:
         """
@@ -431,6 +447,39 @@ def _search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, r
         if v == pause_at:
             return heap_k, heap_d, heap_v, size, order, count, SEARCH_PAUSED
     return heap_k, heap_d, heap_v, size, order, count, SEARCH_DONE
+
+
+@njit(cache=True)
+def _rekey(heap_k, heap_d, heap_v, size, dist, state, h_dist, h_state, bound):
+    """
+    The heap of :meth:`Search.rekey`: the open points kept, keyed by distance.
+
+    The others stay in the heap with key infinity (past any bound: the search ends before
+    it pops them), so that :meth:`Search.reset` still finds every point the search wrote.
+    """
+    for t in range(size):
+        v = heap_v[t]
+        d = heap_d[t]
+        keep = (state[v] == OPEN and d <= dist[v] and h_state[v] == SETTLED
+                and d + h_dist[v] <= bound)
+        heap_k[t] = d if keep else np.inf
+    for top in range((size - 2) // 2, -1, -1):       # heapify: keys, larger distance first
+        i = top
+        k, d, v = heap_k[i], heap_d[i], heap_v[i]
+        while True:
+            c = 2 * i + 1
+            if c >= size:
+                break
+            if c + 1 < size and (heap_k[c + 1] < heap_k[c] or (
+                    heap_k[c + 1] == heap_k[c] and heap_d[c + 1] > heap_d[c])):
+                c += 1
+            if heap_k[c] < k or (heap_k[c] == k and heap_d[c] > d):
+                heap_k[i], heap_d[i], heap_v[i] = heap_k[c], heap_d[c], heap_v[c]
+                i = c
+            else:
+                break
+        heap_k[i], heap_d[i], heap_v[i] = k, d, v
+    return heap_k, heap_d, heap_v, size
 
 
 @njit(cache=True)
