@@ -101,11 +101,8 @@ def _edge_bits(src, dst, dirs, ok, n):
 
 
 @njit(cache=True)
-def _octile(i, j, k, t, nz, ny, res):
-    """Return the 26-connected free-space distance [m] from grid point (i, j, k) to flat t."""
-    tk = t % nz
-    tj = (t // nz) % ny
-    ti = t // (ny * nz)
+def _octile(i, j, k, ti, tj, tk, res):
+    """Return the 26-connected free-space distance [m] from grid point (i, j, k) to another."""
     a, b, c = abs(i - ti), abs(j - tj), abs(k - tk)
     if a < b:
         a, b = b, a
@@ -358,6 +355,7 @@ def _search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, r
     with_h = h_state.shape[0] == n
     with_other = o_state.shape[0] == n
     cube = np.zeros(max(masks.shape[1], 1), dtype=np.int64)
+    ti, tj, tk = towards // (ny * nz), (towards // nz) % ny, towards % nz
     popped = 0
     stop_at = count + budget if budget >= 0 else -1
     while size > 0:
@@ -418,7 +416,7 @@ def _search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, r
             if state[w] == SETTLED or (state[w] == OPEN and not nd < dist[w]):
                 continue                      # (settled: final, even 1 ulp off the new sum)
             if towards >= 0:
-                key = nd + weight * _octile(a, b, c, towards, nz, ny, res)
+                key = nd + weight * _octile(a, b, c, ti, tj, tk, res)
                 if key > bound:
                     continue
             else:
