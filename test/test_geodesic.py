@@ -539,7 +539,7 @@ def test_the_race_s_other_search_goes_on_to_the_corridor_and_leaves_no_trace(mon
     # and the open points it drops (off the corridor) must still be zeroed after the plan;
     # the graph is the one of a planner whose race ran as usual
     import aco_planner.core.geodesic as geodesic_module
-    from aco_planner.core.gridsearch import Search
+    from aco_planner.core.searches import Search
     real_race, real_rekey = geodesic_module._race, Search.rekey
     dropped = []
 

@@ -163,7 +163,7 @@ def test_contact_at_exactly_the_radius_on_the_bitmap(name):
 # r = 0 a grid offset by 1e-5 (the stencils take a grid's phase to 1e-6)
 @pytest.mark.parametrize('name', sorted(TOUCH))
 def test_contact_at_exactly_the_radius_on_the_stencils(name):
-    from aco_planner.core.voxelgrid import stencil_hits
+    from aco_planner.core.cell_masks import stencil_hits
     r, p0, p1, away = TOUCH[name]
     p0, p1 = np.asarray(p0, float), np.asarray(p1, float)
     move = np.round(p1 - p0).astype(np.int64)
@@ -189,7 +189,7 @@ def test_contact_at_exactly_the_radius_on_the_stencils(name):
 def test_move_masks_answer_as_the_stencil_cells(radius, spacing):
     from aco_planner.core.geodesic import window_offsets
     from aco_planner.core.gridsearch import OFFSETS_26, search_masks
-    from aco_planner.core.voxelgrid import cube_mask, mask_hits, move_masks, stencil_hits
+    from aco_planner.core.cell_masks import cube_mask, mask_hits, move_masks, stencil_hits
     rng = np.random.default_rng(7)
     centres = rng.integers(0, 9, size=(120, 3)).astype(float)
     g = VoxelGrid.from_centers(np.unique(centres, axis=0), 1.0)
@@ -277,7 +277,7 @@ def test_stencils_are_shared_by_bitmaps_of_one_lattice():
     assert other[1] is not sa[1]
     # the shared cells are those of the capsule: each move from a grid point of b is hit
     # exactly when its capsule meets an occupied cell of b
-    from aco_planner.core.voxelgrid import stencil_hits
+    from aco_planner.core.cell_masks import stencil_hits
     ptr, cells, boxes, base, m, sat = sb
     for i in range(-1, 5):
         for j in range(-1, 6):

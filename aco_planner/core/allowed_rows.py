@@ -12,8 +12,9 @@ import functools
 
 import numpy as np
 
-from .gridsearch import _now, HALF_26
-from .voxelgrid import cube_mask, njit, stencil_hits
+from .cell_masks import cube_mask, move_masks, stencil_hits
+from .compiled import njit
+from .gridsearch import _now, HALF_26, kept_masks
 
 
 @functools.lru_cache(maxsize=8)
@@ -30,6 +31,12 @@ def window_offsets(window: int) -> np.ndarray:
 def _as26(window: int) -> np.ndarray:
     """Return the grid-edge bit of every window offset (-1: not a grid edge), once a window."""
     return np.array([_index26(o) for o in window_offsets(window)], dtype=np.int64)
+
+
+def kept_window_masks(ptr, cells, n_offs):
+    """Return the masks of the window moves (stencil moves 27 + o) for the rows, kept."""
+    return kept_masks('window', ptr, cells, n_offs, lambda: move_masks(
+        ptr, cells, [(27 + o, (0, 0, 0)) for o in range(n_offs)]))
 
 
 def _index26(off):

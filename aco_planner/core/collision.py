@@ -22,8 +22,9 @@ stays their reference.  For the other obstacles:
   endpoint.  With a zero radius that is the answer; with a radius, segments below the surface
   collide and only those above it go to FCL.
 
-The terrain surface is lowered by ``TERRAIN_CONTACT_EPS`` so that a point lying on the ground
-(z = h) is free, as the world format requires, while FCL counts touching as contact.
+The terrain surface is lowered by ``TERRAIN_CONTACT_EPS``
+(:mod:`aco_planner.core.terrain_field`) so that a point lying on the ground (z = h) is free,
+as the world format requires, while FCL counts touching as contact.
 """
 
 import math
@@ -33,11 +34,11 @@ import fcl
 import numpy as np
 
 from .mapfiles import leaf_cells
-from .prescreens import Bins, BoxCountTable, BoxShape, RangeMax2D, SphereShape
+from .prescreens import Bins, BoxCountTable, BoxShape, SphereShape
+from .terrain_field import TerrainField
 from .voxelgrid import LATTICE_TOL, VoxelGrid
 from .world import Box, Cylinder, Sphere, Terrain, Voxels, WorldSpec
 
-TERRAIN_CONTACT_EPS = 1e-6  # [m] the ground is walkable: points on it are free
 REFERENCE_CONTACT = 1e-5    # [m] segments_free_reference: fcl.distance of a real contact
 
 
@@ -61,116 +62,6 @@ def _segment_rotations(d):
     d = np.where((d[:, 2:3] < 0.0), -d, d)
     q = np.stack([1.0 + d[:, 2], -d[:, 1], d[:, 0], np.zeros(len(d))], axis=1)
     return q / np.linalg.norm(q, axis=1, keepdims=True)
-
-
-class TerrainField:
-    """
-    The height mesh of one terrain: vertex heights on a regular (x, y) lattice.
-
-    Each lattice cell is split along its (i, j)-(i+1, j+1) diagonal; the surface is the
-    linear interpolation of the vertex heights on each triangle.
-    """
-
-    def __init__(self, terrain: Terrain, xy_min, xy_max, spacing: float):
-        self.spacing = float(spacing)
-        self.origin = np.asarray(xy_min, dtype=float)
-        n = np.ceil((np.asarray(xy_max, float) - self.origin) / spacing - 1e-9).astype(int)
-        self.shape = (int(n[0]) + 1, int(n[1]) + 1)
-        xs = self.origin[0] + spacing * np.arange(self.shape[0])
-        ys = self.origin[1] + spacing * np.arange(self.shape[1])
-        self.heights = terrain.height(xs[:, None], ys[None, :]) - TERRAIN_CONTACT_EPS
-        self.max_height = float(self.heights.max())
-        self._range_max = RangeMax2D(self.heights)
-
-    def max_height_over(self, lo, hi):
-        """
-        Return the highest mesh vertex over each (x, y) box [lo, hi] (N, 2) [m].
-
-        The mesh is linear between vertices, so no surface point in the box lies higher.
-        """
-        i0 = np.floor((lo[:, 0] - self.origin[0]) / self.spacing).astype(np.int64)
-        j0 = np.floor((lo[:, 1] - self.origin[1]) / self.spacing).astype(np.int64)
-        i1 = np.ceil((hi[:, 0] - self.origin[0]) / self.spacing).astype(np.int64)
-        j1 = np.ceil((hi[:, 1] - self.origin[1]) / self.spacing).astype(np.int64)
-        nu, nv = self.shape
-        return self._range_max.query(np.clip(i0, 0, nu - 1), np.clip(i1, 0, nu - 1),
-                                     np.clip(j0, 0, nv - 1), np.clip(j1, 0, nv - 1))
-
-    def height_at(self, x, y):
-        """Return the mesh height [m] at arrays x, y (points off the mesh: -inf)."""
-        u = (np.asarray(x, float) - self.origin[0]) / self.spacing
-        v = (np.asarray(y, float) - self.origin[1]) / self.spacing
-        nu, nv = self.shape[0] - 1, self.shape[1] - 1
-        outside = (u < 0) | (v < 0) | (u > nu) | (v > nv)
-        i = np.clip(np.floor(u).astype(np.int64), 0, nu - 1)
-        j = np.clip(np.floor(v).astype(np.int64), 0, nv - 1)
-        fu = np.clip(u - i, 0.0, 1.0)
-        fv = np.clip(v - j, 0.0, 1.0)
-        hh = self.heights
-        h00, h10, h01, h11 = hh[i, j], hh[i + 1, j], hh[i, j + 1], hh[i + 1, j + 1]
-        lower = h00 + fu * (h10 - h00) + fv * (h11 - h10)   # triangle (i,j),(i+1,j),(i+1,j+1)
-        upper = h00 + fv * (h01 - h00) + fu * (h11 - h01)   # triangle (i,j),(i,j+1),(i+1,j+1)
-        h = np.where(fu >= fv, lower, upper)
-        return np.where(outside, -np.inf, h)
-
-    def segments_below(self, p0, p1, chunk=200_000):
-        """
-        Return True where the segment p0-p1 (N, 3) dips below the surface (radius 0).
-
-        Exact for the mesh: on each triangle both the segment's z and the surface are linear
-        in the segment parameter t, so the minimum of z - h lies at an endpoint or where the
-        segment's (x, y) projection crosses a lattice line (u or v integer) or a diagonal
-        (u - v integer).
-        """
-        out = np.zeros(len(p0), dtype=bool)
-        for s in range(0, len(p0), chunk):
-            out[s:s + chunk] = self._below_chunk(p0[s:s + chunk], p1[s:s + chunk])
-        return out
-
-    def _below_chunk(self, p0, p1):
-        u0 = (p0[:, 0] - self.origin[0]) / self.spacing
-        v0 = (p0[:, 1] - self.origin[1]) / self.spacing
-        u1 = (p1[:, 0] - self.origin[0]) / self.spacing
-        v1 = (p1[:, 1] - self.origin[1]) / self.spacing
-        ts = [np.zeros_like(u0), np.ones_like(u0)]
-        for w0, w1 in ((u0, u1), (v0, v1), (u0 - v0, u1 - v1)):
-            dw = w1 - w0
-            lo = np.minimum(w0, w1)
-            hi = np.maximum(w0, w1)
-            kmax = int(np.ceil(np.max(hi - lo, initial=0.0))) + 1
-            safe = np.where(dw == 0.0, 1.0, dw)
-            base = np.floor(lo) + 1.0
-            for k in range(kmax):
-                n = base + k
-                t = (n - w0) / safe
-                ts.append(np.where((n < hi) & (dw != 0.0), t, 0.0))
-        t = np.clip(np.stack(ts, axis=1), 0.0, 1.0)                 # (N, M)
-        d = (p1 - p0)[:, None, :]
-        pts = p0[:, None, :] + t[..., None] * d
-        h = self.height_at(pts[..., 0], pts[..., 1])
-        return np.any(pts[..., 2] < h, axis=1)
-
-    def prisms(self, z_low: float, z_cut: float):
-        """Return FCL convex prisms from ``z_low`` up to each triangle above ``z_cut``."""
-        out = []
-        hh = self.heights
-        s = self.spacing
-        x0, y0 = self.origin
-        faces = np.array([3, 0, 2, 1, 3, 3, 4, 5, 4, 0, 1, 4, 3, 4, 1, 2, 5, 4, 4, 2, 0, 3, 5])
-        for i in range(self.shape[0] - 1):
-            for j in range(self.shape[1] - 1):
-                corners = {(0, 0): hh[i, j], (1, 0): hh[i + 1, j], (0, 1): hh[i, j + 1],
-                           (1, 1): hh[i + 1, j + 1]}
-                for tri in (((0, 0), (1, 0), (1, 1)), ((0, 0), (1, 1), (0, 1))):
-                    tops = [corners[c] for c in tri]
-                    if max(tops) <= z_cut:
-                        continue
-                    xy = [(x0 + (i + a) * s, y0 + (j + b) * s) for a, b in tri]
-                    verts = np.array([[x, y, z_low] for x, y in xy]
-                                     + [[x, y, h] for (x, y), h in zip(xy, tops)])
-                    out.append(fcl.CollisionObject(fcl.Convex(verts, 5, faces),
-                                                   fcl.Transform()))
-        return out
 
 
 class CollisionWorld:
@@ -229,8 +120,8 @@ class CollisionWorld:
             if isinstance(obs, Terrain):
                 field = TerrainField(obs, bmin[:2] - margin, bmax[:2] + margin, spacing)
                 self.terrains.append(field)
-                prisms = field.prisms(z_low=min(bmin[2], 0.0) - margin,
-                                      z_cut=bmin[2] - self.radius - 1e-9)
+                prisms = _terrain_prisms(field, z_low=min(bmin[2], 0.0) - margin,
+                                         z_cut=bmin[2] - self.radius - 1e-9)
                 terrain_objects.extend(prisms)
                 continue
             if isinstance(obs, Voxels):
@@ -506,3 +397,26 @@ def _primitive_objects(obs):
             yield obj, c - half, c + half, None
     else:  # pragma: no cover - parse_world admits no other type
         raise TypeError(f'unknown obstacle {obs!r}')
+
+
+def _terrain_prisms(field, z_low: float, z_cut: float):
+    """Return FCL convex prisms from ``z_low`` up to each triangle of ``field`` above ``z_cut``."""
+    out = []
+    hh = field.heights
+    s = field.spacing
+    x0, y0 = field.origin
+    faces = np.array([3, 0, 2, 1, 3, 3, 4, 5, 4, 0, 1, 4, 3, 4, 1, 2, 5, 4, 4, 2, 0, 3, 5])
+    for i in range(field.shape[0] - 1):
+        for j in range(field.shape[1] - 1):
+            corners = {(0, 0): hh[i, j], (1, 0): hh[i + 1, j], (0, 1): hh[i, j + 1],
+                       (1, 1): hh[i + 1, j + 1]}
+            for tri in (((0, 0), (1, 0), (1, 1)), ((0, 0), (1, 1), (0, 1))):
+                tops = [corners[c] for c in tri]
+                if max(tops) <= z_cut:
+                    continue
+                xy = [(x0 + (i + a) * s, y0 + (j + b) * s) for a, b in tri]
+                verts = np.array([[x, y, z_low] for x, y in xy]
+                                 + [[x, y, h] for (x, y), h in zip(xy, tops)])
+                out.append(fcl.CollisionObject(fcl.Convex(verts, 5, faces),
+                                               fcl.Transform()))
+    return out

@@ -31,7 +31,7 @@ iteration in one call.
 
 import numpy as np
 
-from .voxelgrid import njit
+from .compiled import njit
 
 # Table 1: RULES[nc_set][d_set] -> Q set, with sets indexed S=0, M=1, B=2
 RULES = ((1, 0, 0),

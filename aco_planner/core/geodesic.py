@@ -24,7 +24,7 @@ hold inside it.  L comes from two A* searches, one from each end, that take turn
 (:func:`_race`).
 
 Everything is built inside a *region* of the world grid: on a voxel world the whole world,
-on the arrays of a :class:`~aco_planner.core.gridsearch.SearchMemory` that the planner keeps;
+on the arrays of a :class:`~aco_planner.core.searches.SearchMemory` that the planner keeps;
 elsewhere the box around start and goal (:mod:`aco_planner.core.region`), grown while it
 may cut a shorter route off.  The grid searches are in :mod:`aco_planner.core.gridsearch`,
 the Allowed rows' kernels in :mod:`aco_planner.core.allowed_rows`; the ants' walk, the
@@ -37,15 +37,15 @@ import time
 
 import numpy as np
 
-from .allowed_rows import _as26, _window_pairs, _window_rows_voxels, window_offsets
+from .allowed_rows import (_as26, _window_pairs, _window_rows_voxels, kept_window_masks,
+                           window_offsets)
+from .compiled import njit
 from .geodesic_walk import _dag_cost_to_go
 from .gridsearch import (_backtrack, _edge_bits, _grid_pairs, BLOCKED, EDGE_WORD, FREE, HALF_26,
-                         OFFSETS_26, Search, SEARCH_DONE, SEARCH_FULL, search_masks,
-                         SEARCH_MET, SEARCH_PAUSED, SEARCH_SLICED, SEARCH_TIMED_OUT, SearchMemory,
-                         SETTLED,
-                         sparse_zeros)
+                         kept_search_masks, OFFSETS_26, SEARCH_DONE, SEARCH_FULL, SEARCH_MET,
+                         SEARCH_PAUSED, SEARCH_SLICED, SEARCH_TIMED_OUT, SETTLED)
 from .region import ellipse_region, Region
-from .voxelgrid import move_masks, njit
+from .searches import Search, SearchMemory, sparse_zeros
 from .workspace import Grid
 
 # the share of a build's time that the search for the shortest grid route may take before,
@@ -165,7 +165,7 @@ class GeodesicGraph:
         points [m] if the first search had found it.  On a voxel world the region may be the
         whole world: every per-point array is zero-filled and only what the searches reach
         is written, so the memory follows the points touched.  ``memory`` (a
-        :class:`~aco_planner.core.gridsearch.SearchMemory` of the region's size, held by the
+        :class:`~aco_planner.core.searches.SearchMemory` of the region's size, held by the
         caller, who releases it) lends its arrays instead: the collision decisions of the
         plans before, and no new memory.  The two searches that look for the shortest grid
         route have until ``soft`` (default: ``RACE_SHARE`` of the time to ``deadline``); if
@@ -198,7 +198,7 @@ class GeodesicGraph:
             if not kept:
                 free = sparse_zeros(n, np.int8)        # UNDECIDED
             occ, (ptr, cells, boxes, base, m, sat) = vox.occ, sten
-            reach, masks = _search_masks(ptr, cells, m)
+            reach, masks = kept_search_masks(ptr, cells, m)
             pts = None
         else:
             idx3 = np.indices(shape).reshape(3, -1).T
@@ -307,7 +307,7 @@ class GeodesicGraph:
             cell_node = np.zeros(box.size, dtype=np.int64)
             cell_node[np.ravel_multi_index(tuple(coords.T), box.shape)] = np.arange(
                 1, len(nodes) + 1)
-            wreach, wmasks = _window_masks(ptr, cells, len(offs))
+            wreach, wmasks = kept_window_masks(ptr, cells, len(offs))
             indptr, e_dst, e_off, done = _window_rows_voxels(
                 coords, cell_node.reshape(box.shape), phi, offs, as26, bits[nodes], occ, ptr,
                 cells, boxes, base + m * lo, m, sat, wreach, wmasks, deadline)
@@ -446,28 +446,3 @@ def _checked(collision, pts, src, dst, clear=None, chunk=4_000_000):
         part = todo[s:s + chunk]
         ok[part] = collision.pairs_free(pts, src[part], dst[part])
     return ok
-
-
-_MASKS = {}
-
-
-def _kept_masks(kind, ptr, cells, arg, make):
-    """Masks of a stencil, kept per stencil (as the stencils are)."""
-    key = (kind, ptr.tobytes(), cells.tobytes(), int(arg))
-    got = _MASKS.get(key)
-    if got is None:
-        if len(_MASKS) >= 16:
-            _MASKS.pop(next(iter(_MASKS)))
-        got = _MASKS[key] = make()
-    return got
-
-
-def _search_masks(ptr, cells, m):
-    """:func:`search_masks` of a stencil (the grid searches' moves)."""
-    return _kept_masks('search', ptr, cells, m, lambda: search_masks(ptr, cells, m))
-
-
-def _window_masks(ptr, cells, n_offs):
-    """Return the masks of the window moves (stencil moves 27 + o) for the rows."""
-    return _kept_masks('window', ptr, cells, n_offs, lambda: move_masks(
-        ptr, cells, [(27 + o, (0, 0, 0)) for o in range(n_offs)]))

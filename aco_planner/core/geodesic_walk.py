@@ -8,7 +8,7 @@ phi order (:func:`_dag_cost_to_go`) and the local search (:func:`corridor_dp`).
 
 import numpy as np
 
-from .voxelgrid import njit
+from .compiled import njit
 
 
 def distance_factor_rows(graph, pl: np.ndarray, mode: str = 'sum'):

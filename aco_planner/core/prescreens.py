@@ -11,7 +11,7 @@ free), :class:`Bins` (the boxes a query box may meet), :class:`BoxShape` and
 
 import numpy as np
 
-from .voxelgrid import njit
+from .compiled import njit
 
 
 class Bins:

@@ -26,8 +26,9 @@ import time
 
 import numpy as np
 
+from .compiled import njit
 from .gridsearch import _now
-from .voxelgrid import _capsule_hits_sat, njit
+from .voxelgrid import _capsule_hits_sat
 
 PASSES, STEPS = 30, 8          # corner cutting: most passes, bisection halvings per corner
 # on worlds checked by FCL every corner costs two calls of the world's check (about a

@@ -18,7 +18,8 @@ import math
 
 import numpy as np
 
-from ..core.voxelgrid import _capsule_hits, njit
+from ..core.compiled import njit
+from ..core.voxelgrid import _capsule_hits
 
 _OFFS = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1)
                   if (i, j, k) != (0, 0, 0)], dtype=np.int64)

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from ..core.collision import TerrainField
+from ..core.terrain_field import TerrainField
 
 
 def _pyplot():

@@ -12,7 +12,7 @@ from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
 from .conversions import rpy_to_quaternion
-from ..core.collision import TerrainField
+from ..core.terrain_field import TerrainField
 from ..core.world import Box, Cylinder, Sphere, Terrain, Voxels
 
 

@@ -1,0 +1,153 @@
+"""
+The grid searches' state between compiled calls, and the arrays that plans on a world share.
+
+:class:`Search` holds one search of :func:`~aco_planner.core.gridsearch._search_resume` (its
+per-point distances and states, its heap, the points it settled) so that it can pause and go
+on; :class:`SearchMemory` keeps a voxel world's per-point arrays (its collision decisions and
+the searches' arrays) from one plan to the next.  Every per-point array starts as zeros
+(:func:`sparse_zeros`), so that its memory follows the points touched.
+"""
+
+import mmap
+import threading
+
+import numpy as np
+
+from .gridsearch import (_rekey, _search_resume, EDGE_WORD, NO_BOUND, NO_MEET, NO_STATE,
+                         OPEN, UNSEEN)
+
+
+def sparse_zeros(n, dtype=np.float64) -> np.ndarray:
+    """
+    Return a zero-filled array of ``n`` elements whose memory follows the pages written.
+
+    An anonymous mapping, zero until written, with transparent huge pages off
+    (``MADV_NOHUGEPAGE``): numpy asks the kernel for huge pages on large arrays, and a
+    search that touches a thin band of a whole map's per-point arrays then makes 2 MiB
+    resident (and zeroes it) for every 4 KiB it writes.  Where the platform has no such
+    advice, a plain ``np.zeros`` (equally lazy, with whatever pages the kernel picks).
+    """
+    dtype = np.dtype(dtype)
+    size = int(n) * dtype.itemsize
+    advice = getattr(mmap, 'MADV_NOHUGEPAGE', None)
+    if size == 0 or advice is None:
+        return np.zeros(n, dtype=dtype)
+    buf = mmap.mmap(-1, size)
+    buf.madvise(advice)
+    return np.frombuffer(buf, dtype=dtype, count=int(n))
+
+
+class Search:
+    """
+    The state of one search over the flat points of a region (zero-filled arrays).
+
+    ``dist[v]`` holds for ``state[v]`` != UNSEEN (final when SETTLED); ``order[:count]`` the
+    settled points in the order settled; the heap of keys, distances and points, its
+    ``size``.  Memory follows the points reached: the arrays are zeros until written.
+    """
+
+    def __init__(self, n, source, arrays=None):
+        # ``arrays``: (dist, state) of n points, zero, to use (a SearchMemory's); reset() clears
+        # what the search wrote
+        self.dist, self.state = arrays if arrays is not None else (
+            sparse_zeros(n), sparse_zeros(n, np.uint8))
+        self.state[source] = OPEN
+        self.heap_k = np.zeros(64)
+        self.heap_d = np.zeros(64)
+        self.heap_v = np.zeros(64, dtype=np.int64)
+        self.heap_v[0] = source
+        self.size = 1
+        self.order = np.zeros(1024, dtype=np.int64)
+        self.count = 0
+
+    def settled(self) -> np.ndarray:
+        """Return the settled points, in the order settled."""
+        return self.order[:self.count]
+
+    def reset(self):
+        """Zero what the search wrote in ``dist`` and ``state`` (its settled and open points)."""
+        for touched in (self.order[:self.count], self.heap_v[:self.size]):
+            self.state[touched] = UNSEEN
+            self.dist[touched] = 0.0
+
+    def rekey(self, h, bound):
+        """
+        Make the open points the front of a Dijkstra pruned by ``h`` and ``bound``.
+
+        The keys become the distances, and only the open points w that ``h`` (another
+        :class:`Search`) settled with d(w) + h(w) <= ``bound`` keep a finite key: what
+        :meth:`resume` with ``towards`` < 0 and that ``h`` would have kept (the others stay
+        in the heap, past any bound, so that :meth:`reset` finds them).  The settled points
+        keep their exact distances, so the search resumed so settles every point of the
+        routes of at most ``bound`` that it had not settled yet (any consistent key order
+        from a settled set and its front gives exact distances).
+        """
+        self.heap_k, self.heap_d, self.heap_v, self.size = _rekey(
+            self.heap_k, self.heap_d, self.heap_v, self.size, self.dist, self.state, h.dist,
+            h.state, bound)
+
+    def resume(self, world, res, pause_at, towards, bound, deadline, limit, h=None,
+               budget=-1, other=None, meet=NO_MEET, side=0, weight=1.0) -> int:
+        """
+        Run :func:`_search_resume` on ``world`` (the region's collision arrays) from here.
+
+        ``h``: another :class:`Search` whose settled distances prune this one; ``budget`` >= 0:
+        return ``SEARCH_SLICED`` after settling that many more points; ``other``: the search
+        from the other end, ``meet`` and ``side`` as :func:`_search_resume` has them;
+        ``weight`` > 1: a weighted A* (a route soon, not the shortest).
+        Returns the outcome (``SEARCH_*``).
+        """
+        h_dist, h_state = (NO_BOUND, NO_STATE) if h is None else (h.dist, h.state)
+        o_dist, o_state = (NO_BOUND, NO_STATE) if other is None else (other.dist, other.state)
+        (self.heap_k, self.heap_d, self.heap_v, self.size, self.order, self.count,
+         outcome) = _search_resume(*world, res, self.dist, self.state, self.heap_k,
+                                   self.heap_d, self.heap_v, self.size, self.order,
+                                   self.count, pause_at, towards, bound, deadline, limit,
+                                   h_dist, h_state, budget, o_dist, o_state, meet, side,
+                                   float(weight))
+        return int(outcome)
+
+
+class SearchMemory:
+    """
+    Per-point arrays over a whole world grid, kept from one plan to the next on one world.
+
+    ``free``, ``checked`` and ``bits`` hold the collision decisions the searches made (a point
+    free, the grid edges decided, those free): they depend on the world alone, so a later
+    plan finds the points and edges an earlier one decided.  ``searches`` hands out the
+    distance and state arrays of up to three :class:`Search` es, zero again after
+    :meth:`release`.  One plan at a time: :meth:`take` returns False while another holds
+    it.  ``settled`` counts the points settled since the arrays were made; their memory
+    follows the points touched (zero-filled until written).
+    """
+
+    SEARCHES = 3
+
+    def __init__(self, n):
+        self.n = n
+        self.free = sparse_zeros(n, np.int8)
+        self.checked = sparse_zeros(n, EDGE_WORD)
+        self.bits = sparse_zeros(n, EDGE_WORD)
+        self._arrays = [(sparse_zeros(n), sparse_zeros(n, np.uint8))
+                        for _ in range(self.SEARCHES)]
+        self._lent = []
+        self._lock = threading.Lock()
+        self.settled = 0
+
+    def take(self) -> bool:
+        """Hold the arrays for one plan; False when another plan holds it."""
+        return self._lock.acquire(blocking=False)
+
+    def search(self, source) -> Search:
+        """Return a new :class:`Search` from ``source`` on the next free arrays."""
+        s = Search(self.n, source, self._arrays[len(self._lent)])
+        self._lent.append(s)
+        return s
+
+    def release(self):
+        """Zero what the searches wrote, count their points, and let the next plan take it."""
+        for s in self._lent:
+            self.settled += s.count
+            s.reset()
+        self._lent = []
+        self._lock.release()
