@@ -33,6 +33,42 @@ def _as26(window: int) -> np.ndarray:
     return np.array([_index26(o) for o in window_offsets(window)], dtype=np.int64)
 
 
+@njit(cache=True)
+def node_box(nodes, shape, s_loc, g_loc):
+    """
+    Return the box of flat points ``nodes`` of ``shape``: the rows' grid.
+
+    ``(coords, lo, box_shape, cell_node, start_node, goal_node)``: each node's grid index
+    relative to ``lo``, the box's smallest index and shape, 1 + the node at every point of
+    the box (0: none), and the nodes at local grid indices ``s_loc`` and ``g_loc`` (-1: none).
+    """
+    nx, ny, nz = shape[0], shape[1], shape[2]
+    n = nodes.shape[0]
+    coords = np.empty((n, 3), dtype=np.int64)
+    lo = np.array([nx, ny, nz], dtype=np.int64)
+    hi = np.zeros(3, dtype=np.int64)
+    for t in range(n):
+        v = nodes[t]
+        ijk = (v // (ny * nz), (v // nz) % ny, v % nz)
+        for a in range(3):
+            coords[t, a] = ijk[a]
+            lo[a] = min(lo[a], ijk[a])
+            hi[a] = max(hi[a], ijk[a])
+    box_shape = hi - lo + 1
+    cell_node = np.zeros(box_shape[0] * box_shape[1] * box_shape[2], dtype=np.int64)
+    for t in range(n):
+        for a in range(3):
+            coords[t, a] -= lo[a]
+        cell_node[(coords[t, 0] * box_shape[1] + coords[t, 1]) * box_shape[2]
+                  + coords[t, 2]] = t + 1
+    ends = np.full(2, -1, dtype=np.int64)
+    for e, p in enumerate((s_loc, g_loc)):
+        a, b, c = p[0] - lo[0], p[1] - lo[1], p[2] - lo[2]
+        if 0 <= a < box_shape[0] and 0 <= b < box_shape[1] and 0 <= c < box_shape[2]:
+            ends[e] = cell_node[(a * box_shape[1] + b) * box_shape[2] + c] - 1
+    return coords, lo, box_shape, cell_node, ends[0], ends[1]
+
+
 def kept_window_masks(ptr, cells, n_offs):
     """Return the masks of the window moves (stencil moves 27 + o) for the rows, kept."""
     return kept_masks('window', ptr, cells, n_offs, lambda: move_masks(

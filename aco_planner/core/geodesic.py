@@ -38,12 +38,12 @@ import time
 import numpy as np
 
 from .allowed_rows import (_as26, _window_pairs, _window_rows_voxels, kept_window_masks,
-                           window_offsets)
+                           node_box, window_offsets)
 from .compiled import njit
 from .geodesic_walk import _dag_cost_to_go
-from .gridsearch import (_backtrack, _edge_bits, _grid_pairs, BLOCKED, EDGE_WORD, FREE, HALF_26,
-                         kept_search_masks, OFFSETS_26, SEARCH_DONE, SEARCH_FULL, SEARCH_MET,
-                         SEARCH_PAUSED, SEARCH_SLICED, SEARCH_TIMED_OUT, SETTLED)
+from .gridsearch import (_backtrack, _edge_bits, _grid_pairs, BLOCKED, EDGE_WORD, flat_box, FREE,
+                         HALF_26, kept_search_masks, OFFSETS_26, SEARCH_DONE, SEARCH_FULL,
+                         SEARCH_MET, SEARCH_PAUSED, SEARCH_SLICED, SEARCH_TIMED_OUT, SETTLED)
 from .region import ellipse_region, Region
 from .searches import Search, SearchMemory, sparse_zeros
 from .workspace import Grid
@@ -295,30 +295,31 @@ class GeodesicGraph:
         nodes = _corridor(other.settled(), phi_search.dist, start_search.dist, lead.state,
                           bound)
         phi = phi_search.dist[nodes]
-        coords = np.stack(np.unravel_index(nodes, shape), axis=1).astype(np.int64)
         # Allowed(P): window offsets to corridor points of smaller phi with a free segment;
         # the grid edges among them are known from the bits above
         as26 = _as26(window)
+        dims = np.array(shape, dtype=np.int64)
         if lazy:                                   # checked in the same compiled pass
             # on the box of the nodes (the graph's region), not the world the searches ran in
-            lo, hi = coords.min(axis=0), coords.max(axis=0)
-            box = Region(region.lo + lo, region.lo + hi)
-            coords = coords - lo
-            cell_node = np.zeros(box.size, dtype=np.int64)
-            cell_node[np.ravel_multi_index(tuple(coords.T), box.shape)] = np.arange(
-                1, len(nodes) + 1)
+            coords, lo, box_dims, cell_node, start_node, goal_node = node_box(
+                nodes, dims, s_loc, g_loc)
+            box = Region(region.lo + lo, region.lo + lo + box_dims - 1)
             wreach, wmasks = kept_window_masks(ptr, cells, len(offs))
             indptr, e_dst, e_off, done = _window_rows_voxels(
                 coords, cell_node.reshape(box.shape), phi, offs, as26, bits[nodes], occ, ptr,
                 cells, boxes, base + m * lo, m, sat, wreach, wmasks, deadline)
             if not done or time.perf_counter() > deadline:
                 return Build(None, total, hold, route, timed_out=True)
-            start_node = int(cell_node[np.ravel_multi_index(tuple(s_loc - lo), box.shape)] - 1)
-            goal_node = int(cell_node[np.ravel_multi_index(tuple(g_loc - lo), box.shape)] - 1)
-            lo, hi = _box(np.concatenate([e.settled() for e in ends]), shape)
+            start_node, goal_node = int(start_node), int(goal_node)
+            if start_node < 0 or goal_node < 0:    # (the corridor holds both ends' routes)
+                raise RuntimeError('the corridor misses the start or the goal')
+            lo, hi = dims.copy(), np.zeros(3, dtype=np.int64)
+            for e in ends:
+                flat_box(e.settled(), dims, lo, hi)
             extent = Region(region.lo + lo, region.lo + hi)
             region = box
         else:
+            coords = np.stack(np.unravel_index(nodes, shape), axis=1).astype(np.int64)
             cell_node = np.zeros(n, dtype=np.int64)
             cell_node[nodes] = np.arange(1, len(nodes) + 1)
             start_node, goal_node = int(cell_node[s_flat] - 1), int(cell_node[g_flat] - 1)
@@ -397,13 +398,6 @@ def _race(ends, targets, world, res, deadline, limit, meet, turn=4096, lead=3):
                                      other=ends[1 - i], meet=meet, side=i)
             if outcome != SEARCH_SLICED:
                 return i, outcome
-
-
-def _box(flat, shape):
-    """Return the smallest and largest index along each axis of flat points of ``shape``."""
-    axes = np.unravel_index(flat, shape)
-    return (np.array([int(a.min()) for a in axes], dtype=np.int64),
-            np.array([int(a.max()) for a in axes], dtype=np.int64))
 
 
 @dataclass

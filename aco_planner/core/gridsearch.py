@@ -364,6 +364,17 @@ def _rekey(heap_k, heap_d, heap_v, size, dist, state, h_dist, h_state, bound):
 
 
 @njit(cache=True)
+def flat_box(flat, shape, lo, hi):
+    """Widen the box ``lo``..``hi`` (grid indices) to the flat points ``flat`` of ``shape``."""
+    ny, nz = shape[1], shape[2]
+    for v in flat:
+        ijk = (v // (ny * nz), (v // nz) % ny, v % nz)
+        for a in range(3):
+            lo[a] = min(lo[a], ijk[a])
+            hi[a] = max(hi[a], ijk[a])
+
+
+@njit(cache=True)
 def _meet(meet, length, mine, theirs, side):
     """Keep the route through ``mine`` (this search's) and ``theirs`` if it is the shortest."""
     if meet[0] < 0.0 or length < meet[0]:

@@ -60,14 +60,18 @@ def ellipse_region(grid: Grid, s_pt, g_pt, length: float, pad_cells: int = 1) ->
     Every route from s to g no longer than ``length`` lies in that ellipsoid, so a region
     holding it cannot miss a shorter route than one of ``length``.
     """
-    s_pt, g_pt = np.asarray(s_pt, float), np.asarray(g_pt, float)
-    focal = 0.5 * np.linalg.norm(g_pt - s_pt)
+    # three coordinates: plain floats (numpy's per-call cost outweighs the arithmetic)
+    s = [float(v) for v in s_pt]
+    g = [float(v) for v in g_pt]
+    focal = 0.5 * math.sqrt(sum((g[i] - s[i]) ** 2 for i in range(3)))
     a = max(0.5 * length, focal)
     b = math.sqrt(max(a * a - focal * focal, 0.0))
-    u = (g_pt - s_pt) / (2.0 * focal) if focal > 0 else np.zeros(3)
-    half = np.sqrt(a * a * u * u + b * b * (1.0 - u * u))
-    c = 0.5 * (s_pt + g_pt)
-    lo = np.floor((c - half - grid.origin) / grid.resolution + 1e-9).astype(np.int64) - pad_cells
-    hi = np.ceil((c + half - grid.origin) / grid.resolution - 1e-9).astype(np.int64) + pad_cells
-    top = np.asarray(grid.shape) - 1
-    return Region(np.clip(lo, 0, top), np.clip(hi, 0, top))
+    lo, hi = [], []
+    for i in range(3):
+        u = (g[i] - s[i]) / (2.0 * focal) if focal > 0 else 0.0
+        half = math.sqrt(a * a * u * u + b * b * (1.0 - u * u))
+        c = 0.5 * (s[i] + g[i])
+        o, res, top = float(grid.origin[i]), grid.resolution, grid.shape[i] - 1
+        lo.append(min(max(math.floor((c - half - o) / res + 1e-9) - pad_cells, 0), top))
+        hi.append(min(max(math.ceil((c + half - o) / res - 1e-9) + pad_cells, 0), top))
+    return Region(np.array(lo, dtype=np.int64), np.array(hi, dtype=np.int64))
