@@ -26,6 +26,7 @@ import numpy as np
 
 from .collision import CollisionWorld
 from .geodesic_graphs import GeodesicGraphs
+from .gridsearch import _now
 from .layered import LayeredGraph
 from .layerings import AXIS_NAMES, Geodesic, LayeringError, Planes
 from .params import PlannerConfig
@@ -455,5 +456,8 @@ def warm_up() -> float:
                 planner.plan((0.0, 0.0, 1.0), (5.0, 0.0, 1.0),
                              planner.config.replace(variant=variant))
             planner.collision.segments_free([[0.0, 0.0, 1.0]], [[5.0, 5.0, 1.0]])
+    # the compiled loops read the clock in an object-mode block, compiled on its first run
+    # (0.1 s); the small plans above end before any loop looks at the clock
+    _now()
     _WARM = True
     return time.perf_counter() - t0
