@@ -184,8 +184,16 @@ class GeodesicGraph:
         # free points and grid edges: decided as the searches reach them from the cells each
         # move touches (a world of one voxel bitmap aligned with the grid), or all at once
         vox = collision.sole_voxel_grid()
-        sten = None if vox is None else vox.stencils(sub.origin, grid.resolution, moves,
-                                                     collision.radius)
+        # the stencils and their masks depend on the world and the window alone: kept with
+        # the world's search arrays
+        setups = memory.setups if memory is not None and memory.n == n else {}
+        if window not in setups:
+            sten = None if vox is None else vox.stencils(sub.origin, grid.resolution, moves,
+                                                         collision.radius)
+            setups[window] = (sten, None, None) if sten is None else (
+                sten, kept_search_masks(sten[0], sten[1], sten[4]),
+                kept_window_masks(sten[0], sten[1], len(offs)))
+        sten, search_masks_, window_masks_ = setups[window]
         lazy = sten is not None
         kept = lazy and memory is not None and memory.n == n
         if kept:
@@ -198,7 +206,7 @@ class GeodesicGraph:
             if not kept:
                 free = sparse_zeros(n, np.int8)        # UNDECIDED
             occ, (ptr, cells, boxes, base, m, sat) = vox.occ, sten
-            reach, masks = kept_search_masks(ptr, cells, m)
+            reach, masks = search_masks_
             pts = None
         else:
             idx3 = np.indices(shape).reshape(3, -1).T
@@ -304,7 +312,7 @@ class GeodesicGraph:
             coords, lo, box_dims, cell_node, start_node, goal_node = node_box(
                 nodes, dims, s_loc, g_loc)
             box = Region(region.lo + lo, region.lo + lo + box_dims - 1)
-            wreach, wmasks = kept_window_masks(ptr, cells, len(offs))
+            wreach, wmasks = window_masks_
             indptr, e_dst, e_off, done = _window_rows_voxels(
                 coords, cell_node.reshape(box.shape), phi, offs, as26, bits[nodes], occ, ptr,
                 cells, boxes, base + m * lo, m, sat, wreach, wmasks, deadline)

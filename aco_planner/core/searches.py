@@ -118,7 +118,8 @@ class SearchMemory:
     distance and state arrays of up to three :class:`Search` es, zero again after
     :meth:`release`.  One plan at a time: :meth:`take` returns False while another holds
     it.  ``settled`` counts the points settled since the arrays were made; their memory
-    follows the points touched (zero-filled until written).
+    follows the points touched (zero-filled until written).  ``setups`` keeps the build's
+    stencils and masks per Allowed window (they too depend on the world alone).
     """
 
     SEARCHES = 3
@@ -130,6 +131,7 @@ class SearchMemory:
         self.bits = sparse_zeros(n, EDGE_WORD)
         self._arrays = [(sparse_zeros(n), sparse_zeros(n, np.uint8))
                         for _ in range(self.SEARCHES)]
+        self.setups = {}      # per Allowed window: the stencils and masks of the build
         self._lent = []
         self._lock = threading.Lock()
         self.settled = 0
