@@ -139,7 +139,8 @@ def _load(world_arg, args=None):
 
 def cmd_plan(args) -> int:
     """Run ``plan``: load the world, plan, print, optionally plot."""
-    from .core.planner import Planner, warm_up
+    from .core.planner import Planner
+    from .core.warmup import warm_up
     cfg = config_from_args(args)
     spec = _load(args.world, args)
     planner = Planner(spec, cfg)

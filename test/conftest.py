@@ -30,5 +30,5 @@ _ros_environment()
 
 def pytest_sessionstart(session):
     """Compile the planner's loops once, before any test's time limit starts counting."""
-    from aco_planner.core.planner import warm_up
+    from aco_planner.core.warmup import warm_up
     warm_up()

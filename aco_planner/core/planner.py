@@ -26,7 +26,6 @@ import numpy as np
 
 from .collision import CollisionWorld
 from .geodesic_graphs import GeodesicGraphs
-from .gridsearch import _now
 from .layered import LayeredGraph
 from .layerings import AXIS_NAMES, Geodesic, LayeringError, Planes
 from .params import PlannerConfig
@@ -40,7 +39,6 @@ from .world import WorldSpec
 # layering auto: the planes are tried when the world grid has at most this many times the
 # points of the geodesic layering's first region (or their Allowed sets are built already)
 AUTO_PLANES_RATIO = 8.0
-_WARM = False                                       # warm_up() has run in this process
 # [m] clearance a shortcut on a voxel world keeps beyond the robot radius: its segments join
 # points anywhere along the path, and FCL's answer (the tests' one-by-one reference) is
 # unreliable within about 1e-4 m of a cube (a segment 6e-5 m from one was a collision to it)
@@ -429,35 +427,3 @@ def _fill_run(res, run, joins):
     res.history_best = [v + joins for v in run.history_best]
     res.history_mean = [v + joins for v in run.history_mean]
     res.dead_ants = run.dead_ants
-
-
-def warm_up() -> float:
-    """
-    Compile the planner's compiled loops (numba) now; return the seconds it took.
-
-    The first call of each loop compiles it (seconds in a fresh environment, a fraction of a
-    second once numba's cache on disk holds it).  The node calls this at startup, so that
-    its first plan is not charged for it; the tests call it once before they start.
-    """
-    global _WARM
-    if _WARM:
-        return 0.0                                  # compiled once per process
-    from .world import Box, Voxels, WorldSpec
-    t0 = time.perf_counter()
-    cells = np.array([[2.0, y, z] for y in range(5) for z in range(3) if (y, z) != (4, 1)])
-    for radius in (0.0, 0.3):
-        for obstacles in ((Voxels(cells, 1.0),), (Box(center=(2.0, 2.0, 1.0),
-                                                      size=(1.0, 3.0, 1.0)),)):
-            spec = WorldSpec(bounds_min=(0.0, 0.0, 0.0), bounds_max=(5.0, 5.0, 2.0),
-                             resolution=1.0, robot_radius=radius, obstacles=obstacles)
-            planner = Planner(spec, PlannerConfig(layering='geodesic', iterations=3,
-                                                  max_planning_time=600.0))
-            for variant in ('improved', 'conventional'):
-                planner.plan((0.0, 0.0, 1.0), (5.0, 0.0, 1.0),
-                             planner.config.replace(variant=variant))
-            planner.collision.segments_free([[0.0, 0.0, 1.0]], [[5.0, 5.0, 1.0]])
-    # the compiled loops read the clock in an object-mode block, compiled on its first run
-    # (0.1 s); the small plans above end before any loop looks at the clock
-    _now()
-    _WARM = True
-    return time.perf_counter() - t0

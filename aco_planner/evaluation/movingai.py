@@ -12,7 +12,7 @@ test, and prints, and writes to ``--out`` (``MAP.md``, ``MAP.json``, ``MAP.png``
 * the ACO's gap to the exact optimum of its own graph (its path in the graph, before the
   shortcut), and the share within 2 %;
 * load time and per-query plan time (median, 95th percentile, max), the compiled loops
-  loaded before (:func:`~aco_planner.core.planner.warm_up`), as the node does at startup;
+  loaded before (:func:`~aco_planner.core.warmup.warm_up`), as the node does at startup;
 * the peer on the same queries, the planner a user would pick instead: a compiled grid A*
   (26-connected, the benchmark's corner rule, octile heuristic, flat arrays reused across
   queries) followed by a greedy line-of-sight shortcut with the same exact voxel test
@@ -38,7 +38,8 @@ import numpy as np
 from .astar_peer import AStarShortcut, path_length
 from ..core.mapfiles import load_3dmap, load_3dscen
 from ..core.params import PlannerConfig
-from ..core.planner import Planner, warm_up
+from ..core.planner import Planner
+from ..core.warmup import warm_up
 
 
 def sample_scenarios(scenarios, n, seed):

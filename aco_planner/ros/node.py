@@ -40,7 +40,8 @@ from .markers import MarkerPublisher
 from .parameters import ParameterHandler, ParameterRefused
 from .plan_service import PlanService
 from .world_inputs import WorldInputs, WorldSnapshot
-from ..core.planner import Planner, warm_up
+from ..core.planner import Planner
+from ..core.warmup import warm_up
 from ..core.world import WorldError, WorldSpec
 
 NODE_NAME = 'aco_planner'

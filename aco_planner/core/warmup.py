@@ -1,0 +1,50 @@
+"""
+Compile the planner's loops before the first plan that a user waits for.
+
+:func:`warm_up` plans on small worlds (voxels and a box, radius 0 and 0.3, both variants)
+so that numba compiles, or loads from its cache on disk, every compiled loop a plan runs,
+and runs the clock's object-mode block once.  The node calls it at startup, the benchmarks
+before they time anything, the tests once before they start.
+"""
+
+import time
+
+import numpy as np
+
+from .gridsearch import _now
+from .params import PlannerConfig
+from .planner import Planner
+from .world import Box, Voxels, WorldSpec
+
+_WARM = False                                       # warm_up() has run in this process
+
+
+def warm_up() -> float:
+    """
+    Compile the planner's compiled loops (numba) now; return the seconds it took.
+
+    The first call of each loop compiles it (seconds in a fresh environment, a fraction of a
+    second once numba's cache on disk holds it).  The node calls this at startup, so that
+    its first plan is not charged for it; the tests call it once before they start.
+    """
+    global _WARM
+    if _WARM:
+        return 0.0                                  # compiled once per process
+    t0 = time.perf_counter()
+    cells = np.array([[2.0, y, z] for y in range(5) for z in range(3) if (y, z) != (4, 1)])
+    for radius in (0.0, 0.3):
+        for obstacles in ((Voxels(cells, 1.0),), (Box(center=(2.0, 2.0, 1.0),
+                                                      size=(1.0, 3.0, 1.0)),)):
+            spec = WorldSpec(bounds_min=(0.0, 0.0, 0.0), bounds_max=(5.0, 5.0, 2.0),
+                             resolution=1.0, robot_radius=radius, obstacles=obstacles)
+            planner = Planner(spec, PlannerConfig(layering='geodesic', iterations=3,
+                                                  max_planning_time=600.0))
+            for variant in ('improved', 'conventional'):
+                planner.plan((0.0, 0.0, 1.0), (5.0, 0.0, 1.0),
+                             planner.config.replace(variant=variant))
+            planner.collision.segments_free([[0.0, 0.0, 1.0]], [[5.0, 5.0, 1.0]])
+    # the compiled loops read the clock in an object-mode block, compiled on its first run
+    # (0.1 s); the small plans above end before any loop looks at the clock
+    _now()
+    _WARM = True
+    return time.perf_counter() - t0
