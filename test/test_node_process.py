@@ -33,7 +33,7 @@ def installed(tmp_path_factory):
     prefix = ws / 'install' / 'aco_planner'
     # the first start after an install compiles the planner's loops into the install's cache
     # (about a minute here); done once, so that every test's node starts as a user's does
-    warm = subprocess.run([sys.executable, '-c', 'from aco_planner.core.planner import '
+    warm = subprocess.run([sys.executable, '-c', 'from aco_planner.core.warmup import '
                            'warm_up; warm_up()'], cwd=ws, env=installed_env(prefix),
                           capture_output=True, text=True, timeout=600)
     assert warm.returncode == 0, warm.stdout + warm.stderr

@@ -254,21 +254,8 @@ def _search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, r
         v = heap_v[0]
         size -= 1
         if size > 0:                                  # pop: sift the last element down
-            lk, ld, lv = heap_k[size], heap_d[size], heap_v[size]
-            i = 0
-            while True:
-                c = 2 * i + 1
-                if c >= size:
-                    break
-                if c + 1 < size and (heap_k[c + 1] < heap_k[c] or (
-                        heap_k[c + 1] == heap_k[c] and heap_d[c + 1] > heap_d[c])):
-                    c += 1
-                if heap_k[c] < lk or (heap_k[c] == lk and heap_d[c] > ld):
-                    heap_k[i], heap_d[i], heap_v[i] = heap_k[c], heap_d[c], heap_v[c]
-                    i = c
-                else:
-                    break
-            heap_k[i], heap_d[i], heap_v[i] = lk, ld, lv
+            _sift_down(heap_k, heap_d, heap_v, 0, size, heap_k[size], heap_d[size],
+                       heap_v[size])
         if state[v] == SETTLED or d > dist[v]:
             continue
         if count == limit:
@@ -344,23 +331,31 @@ def _rekey(heap_k, heap_d, heap_v, size, dist, state, h_dist, h_state, bound):
         keep = (state[v] == OPEN and d <= dist[v] and h_state[v] == SETTLED
                 and d + h_dist[v] <= bound)
         heap_k[t] = d if keep else np.inf
-    for top in range((size - 2) // 2, -1, -1):       # heapify: keys, larger distance first
-        i = top
-        k, d, v = heap_k[i], heap_d[i], heap_v[i]
-        while True:
-            c = 2 * i + 1
-            if c >= size:
-                break
-            if c + 1 < size and (heap_k[c + 1] < heap_k[c] or (
-                    heap_k[c + 1] == heap_k[c] and heap_d[c + 1] > heap_d[c])):
-                c += 1
-            if heap_k[c] < k or (heap_k[c] == k and heap_d[c] > d):
-                heap_k[i], heap_d[i], heap_v[i] = heap_k[c], heap_d[c], heap_v[c]
-                i = c
-            else:
-                break
-        heap_k[i], heap_d[i], heap_v[i] = k, d, v
+    for top in range((size - 2) // 2, -1, -1):       # heapify
+        _sift_down(heap_k, heap_d, heap_v, top, size, heap_k[top], heap_d[top], heap_v[top])
     return heap_k, heap_d, heap_v, size
+
+
+@njit(cache=True, inline='always')
+def _sift_down(heap_k, heap_d, heap_v, i, size, k, d, v):
+    """
+    Put (k, d, v) at slot i of the heap's first ``size`` entries and sift it down.
+
+    The smaller key first; among equal keys the larger distance (as the A* peer does).
+    """
+    while True:
+        c = 2 * i + 1
+        if c >= size:
+            break
+        if c + 1 < size and (heap_k[c + 1] < heap_k[c] or (
+                heap_k[c + 1] == heap_k[c] and heap_d[c + 1] > heap_d[c])):
+            c += 1
+        if heap_k[c] < k or (heap_k[c] == k and heap_d[c] > d):
+            heap_k[i], heap_d[i], heap_v[i] = heap_k[c], heap_d[c], heap_v[c]
+            i = c
+        else:
+            break
+    heap_k[i], heap_d[i], heap_v[i] = k, d, v
 
 
 @njit(cache=True)
