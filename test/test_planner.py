@@ -335,3 +335,24 @@ def test_a_warm_start_from_a_result_on_the_planes(world_path):
     np.testing.assert_array_equal(by_object.path, by_array.path)
     np.testing.assert_array_equal(np.asarray(by_object.pheromone),
                                   np.asarray(by_array.pheromone))
+
+
+def test_the_compiled_loops_read_the_clock_of_perf_counter():
+    # the loops compare the clock with deadlines taken from time.perf_counter: a read from
+    # compiled code lies between two reads around it (another clock, such as the wall clock,
+    # would not), also from inside a compiled loop
+    import time
+    from aco_planner.core.compiled import monotonic, njit
+    from aco_planner.core.gridsearch import _now
+
+    @njit
+    def inside(n):
+        t = 0.0
+        for _ in range(n):
+            t = max(t, monotonic())
+        return t
+
+    for clock in (_now, monotonic, lambda: inside(3)):
+        before = time.perf_counter()
+        got = clock()
+        assert before <= got <= time.perf_counter()

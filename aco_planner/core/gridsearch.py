@@ -11,12 +11,11 @@ as zeros); :func:`_backtrack` reads a route off its distances.
 """
 
 import math
-import time
 
 import numpy as np
 
 from .cell_masks import cube_mask, mask_hits, move_masks, stencil_hits
-from .compiled import njit, objmode
+from .compiled import monotonic, njit
 
 # the 13 offsets of one half of the 26-neighbourhood (the other half is their negation)
 HALF_26 = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1)
@@ -183,10 +182,8 @@ def kept_search_masks(ptr, cells, m):
 
 @njit(cache=True)
 def _now():
-    """Return ``time.perf_counter()`` from compiled code (the GIL taken for it)."""
-    with objmode(t='float64'):
-        t = time.perf_counter()
-    return t
+    """Return ``time.perf_counter()`` from compiled code (:func:`~.compiled.monotonic`)."""
+    return monotonic()
 
 
 SEARCH_DONE, SEARCH_PAUSED, SEARCH_TIMED_OUT, SEARCH_FULL, SEARCH_SLICED, SEARCH_MET = range(6)

@@ -2,16 +2,15 @@
 Compile the planner's loops before the first plan that a user waits for.
 
 :func:`warm_up` plans on small worlds (voxels and a box, radius 0 and 0.3, both variants)
-so that numba compiles, or loads from its cache on disk, every compiled loop a plan runs,
-and runs the clock's object-mode block once.  The node calls it at startup, the benchmarks
-before they time anything, the tests once before they start.
+so that numba compiles, or loads from its cache on disk, every compiled loop a plan runs.
+The node calls it at startup, the benchmarks before they time anything, the tests once
+before they start.
 """
 
 import time
 
 import numpy as np
 
-from .gridsearch import _now
 from .params import PlannerConfig
 from .planner import Planner
 from .world import Box, Voxels, WorldSpec
@@ -43,8 +42,5 @@ def warm_up() -> float:
                 planner.plan((0.0, 0.0, 1.0), (5.0, 0.0, 1.0),
                              planner.config.replace(variant=variant))
             planner.collision.segments_free([[0.0, 0.0, 1.0]], [[5.0, 5.0, 1.0]])
-    # the compiled loops read the clock in an object-mode block, compiled on its first run
-    # (0.1 s); the small plans above end before any loop looks at the clock
-    _now()
     _WARM = True
     return time.perf_counter() - t0
