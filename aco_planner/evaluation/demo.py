@@ -49,6 +49,8 @@ def main(argv=None) -> int:
             if not client.wait_for_service(60.0):
                 print(f'error: the node did not offer its service (see {log})', file=sys.stderr)
                 return 1
+            # the answer's topics are volatile: their publishers matched before the call
+            client.wait_for_publishers(('/diagnostics', '/aco_planner/convergence'), 10.0)
             path, seconds = client.call(args.start, args.goal)
             client.wait_for('/diagnostics', 1, 5.0)
             client.wait_for('/aco_planner/convergence', 1, 5.0)
@@ -59,6 +61,10 @@ def main(argv=None) -> int:
         code, stop_s = node.stop()
     if path is None:
         print('error: no answer from the node', file=sys.stderr)
+        return 1
+    if not client.received['/diagnostics']:
+        print(f'error: no /diagnostics from the node after its answer (see {log})',
+              file=sys.stderr)
         return 1
     diag = diag_values(deserialize_message(client.received['/diagnostics'][-1][1],
                                            DiagnosticArray))

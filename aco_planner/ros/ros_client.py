@@ -134,6 +134,17 @@ class PlanClient:
             self.executor.spin_once(timeout_sec=0.05)
         return True
 
+    def wait_for_publishers(self, topics, timeout=10.0) -> bool:
+        """
+        Spin until every topic of ``topics`` has a publisher; return whether they all do.
+
+        A message published before discovery has matched this client's subscription to its
+        publisher is not received (the topics are volatile): wait for this before a call whose
+        answer's topics matter.
+        """
+        return self.wait_until(
+            lambda: all(self.node.count_publishers(t) > 0 for t in topics), timeout)
+
     def call(self, start, goal, tolerance=0.0, frame_id='map', timeout=30.0):
         """Call GetPlan from ``start`` to ``goal`` [m]; return (Path or None, seconds)."""
         req = GetPlan.Request()
