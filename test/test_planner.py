@@ -343,7 +343,6 @@ def test_the_compiled_loops_read_the_clock_of_perf_counter():
     # would not), also from inside a compiled loop
     import time
     from aco_planner.core.compiled import monotonic, njit
-    from aco_planner.core.gridsearch import _now
 
     @njit
     def inside(n):
@@ -352,7 +351,7 @@ def test_the_compiled_loops_read_the_clock_of_perf_counter():
             t = max(t, monotonic())
         return t
 
-    for clock in (_now, monotonic, lambda: inside(3)):
+    for clock in (monotonic, lambda: inside(3)):
         before = time.perf_counter()
         got = clock()
         assert before <= got <= time.perf_counter()

@@ -13,8 +13,8 @@ import functools
 import numpy as np
 
 from .cell_masks import cube_mask, move_masks, stencil_hits
-from .compiled import njit
-from .gridsearch import _now, HALF_26, kept_masks
+from .compiled import monotonic, njit
+from .gridsearch import flat_box, HALF_26, kept_masks
 
 
 @functools.lru_cache(maxsize=8)
@@ -42,23 +42,18 @@ def node_box(nodes, shape, s_loc, g_loc):
     relative to ``lo``, the box's smallest index and shape, 1 + the node at every point of
     the box (0: none), and the nodes at local grid indices ``s_loc`` and ``g_loc`` (-1: none).
     """
-    nx, ny, nz = shape[0], shape[1], shape[2]
+    ny, nz = shape[1], shape[2]
     n = nodes.shape[0]
-    coords = np.empty((n, 3), dtype=np.int64)
-    lo = np.array([nx, ny, nz], dtype=np.int64)
-    hi = np.zeros(3, dtype=np.int64)
-    for t in range(n):
-        v = nodes[t]
-        ijk = (v // (ny * nz), (v // nz) % ny, v % nz)
-        for a in range(3):
-            coords[t, a] = ijk[a]
-            lo[a] = min(lo[a], ijk[a])
-            hi[a] = max(hi[a], ijk[a])
+    lo, hi = shape.copy(), np.zeros(3, dtype=np.int64)
+    flat_box(nodes, shape, lo, hi)
     box_shape = hi - lo + 1
+    coords = np.empty((n, 3), dtype=np.int64)
     cell_node = np.zeros(box_shape[0] * box_shape[1] * box_shape[2], dtype=np.int64)
     for t in range(n):
-        for a in range(3):
-            coords[t, a] -= lo[a]
+        v = nodes[t]
+        coords[t, 0] = v // (ny * nz) - lo[0]
+        coords[t, 1] = (v // nz) % ny - lo[1]
+        coords[t, 2] = v % nz - lo[2]
         cell_node[(coords[t, 0] * box_shape[1] + coords[t, 1]) * box_shape[2]
                   + coords[t, 2]] = t + 1
     ends = np.full(2, -1, dtype=np.int64)
@@ -138,7 +133,7 @@ def _window_rows_voxels(coords, local3, phi, offs, as26, bits, occ, ptr, cells, 
     cube = np.zeros(max(words, 1), dtype=np.int64)
     at = 0
     for p in range(n_nodes):
-        if (p & 63) == 63 and deadline < np.inf and _now() > deadline:
+        if (p & 63) == 63 and deadline < np.inf and monotonic() > deadline:
             return indptr, indices[:0].copy(), offidx[:0].copy(), False
         i, j, k = coords[p, 0], coords[p, 1], coords[p, 2]
         flat = (i * ny + j) * nz + k
@@ -174,7 +169,7 @@ def _window_rows_voxels(coords, local3, phi, offs, as26, bits, occ, ptr, cells, 
             elif stencil_hits(i, j, k, 27 + o, ptr, cells, boxes, base, m, sat, occ):
                 continue
             if at == indices.shape[0]:
-                if deadline < np.inf and _now() > deadline:     # (a copy of every row so far)
+                if deadline < np.inf and monotonic() > deadline:     # (a copy of every row so far)
                     return indptr, indices[:0].copy(), offidx[:0].copy(), False
                 indices = np.concatenate((indices, np.empty(at, dtype=np.int64)))
                 offidx = np.concatenate((offidx, np.empty(at, dtype=np.int64)))

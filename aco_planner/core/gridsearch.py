@@ -180,12 +180,6 @@ def kept_search_masks(ptr, cells, m):
     return kept_masks('search', ptr, cells, m, lambda: search_masks(ptr, cells, m))
 
 
-@njit(cache=True)
-def _now():
-    """Return ``time.perf_counter()`` from compiled code (:func:`~.compiled.monotonic`)."""
-    return monotonic()
-
-
 SEARCH_DONE, SEARCH_PAUSED, SEARCH_TIMED_OUT, SEARCH_FULL, SEARCH_SLICED, SEARCH_MET = range(6)
 NO_MEET = np.full(3, -1.0)                              # _search_resume: no other end
 
@@ -239,7 +233,7 @@ def _search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, r
     stop_at = count + budget if budget >= 0 else -1
     while size > 0:
         popped += 1
-        if (popped & 1023) == 0 and deadline < np.inf and _now() > deadline:
+        if (popped & 1023) == 0 and deadline < np.inf and monotonic() > deadline:
             return heap_k, heap_d, heap_v, size, order, count, SEARCH_TIMED_OUT
         if heap_k[0] > bound:
             return heap_k, heap_d, heap_v, size, order, count, SEARCH_DONE

@@ -26,8 +26,7 @@ import time
 
 import numpy as np
 
-from .compiled import njit
-from .gridsearch import _now
+from .compiled import monotonic, njit
 from .voxelgrid import _capsule_hits_sat
 
 PASSES, STEPS = 30, 8          # corner cutting: most passes, bisection halvings per corner
@@ -172,7 +171,7 @@ def _sees(a, b, r, occ, origin, e, sat):
 @njit(cache=True)
 def _past(deadline):
     """Whether the clock is past ``deadline`` (read only for a finite one)."""
-    return deadline < np.inf and _now() > deadline
+    return deadline < np.inf and monotonic() > deadline
 
 
 @njit(cache=True)
