@@ -3,19 +3,33 @@ The node's process: rclpy up, the node spun, and a clean exit on every signal.
 
 :func:`main` runs :class:`~aco_planner.ros.node.AcoPlannerNode` until SIGINT, SIGTERM, the
 lifecycle ``shutdown`` transition or rclpy's shutdown, and exits with code 0 in each case.
+
+The process handles SIGINT and SIGTERM itself (rclpy is initialised with
+``SignalHandlerOptions.NO``): a signal is a request to stop that the main thread takes up
+between its steps.  rclpy's own handler would shut the context down from its signal thread
+at any moment, under the node's constructor or a publisher thread still sending, and chain
+to the Python handler that raised in the middle of the main thread's work; a doubled SIGINT
+(a terminal's Ctrl-C reaches the process group under ``ros2 launch``, then launch sends its
+own) could then end the process with SIGSEGV or leave it hanging.
 """
 
 import ctypes
 import signal
 import sys
+import threading
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.logging import get_logger
+from rclpy.signals import SignalHandlerOptions
 
-from .node import AcoPlannerNode
+from .node import AcoPlannerNode, NODE_NAME
+from ..core.warmup import warm_up
 
 # after the shutdown transition, the executor runs this long more so that its answer goes out
 FINAL_SPIN_S = 0.3
+# the longest a stop request waits for the executor's wait to return
+SPIN_STEP_S = 0.1
 
 
 def normalise_args(argv):
@@ -54,13 +68,37 @@ def limit_malloc_arenas(arenas=2):
         pass                                                   # not glibc: nothing to cap
 
 
-def spin(node, executor):
-    """Spin until rclpy shuts down or the node has gone through its shutdown transition."""
-    while rclpy.ok() and not node.finished.is_set():
-        executor.spin_once(timeout_sec=0.2)
-    if node.finished.is_set():
+class StopRequest:
+    """
+    SIGINT and SIGTERM as a request to stop, taken up by the main thread between its steps.
+
+    ``requested`` is set by the first signal and stays set; later signals change nothing.
+    While ``abortable`` (the compile of the planner's loops, before any ROS entity exists)
+    a signal also ends that step at once by ``SystemExit``.
+    """
+
+    def __init__(self):
+        self.requested = threading.Event()
+        self.abortable = False
+
+    def install(self):
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, self)
+
+    def __call__(self, signum, frame):
+        self.requested.set()
+        if self.abortable:
+            self.abortable = False
+            raise SystemExit(0)
+
+
+def spin(node, executor, stop):
+    """Spin until a stop request, rclpy's shutdown or the node's shutdown transition."""
+    while rclpy.ok() and not stop.is_set() and not node.finished.is_set():
+        executor.spin_once(timeout_sec=SPIN_STEP_S)
+    if node.finished.is_set() and not stop.is_set():
         end = node.get_clock().now().nanoseconds + int(FINAL_SPIN_S * 1e9)
-        while rclpy.ok() and node.get_clock().now().nanoseconds < end:
+        while rclpy.ok() and not stop.is_set() and node.get_clock().now().nanoseconds < end:
             executor.spin_once(timeout_sec=0.05)
 
 
@@ -69,34 +107,35 @@ def main(args=None) -> int:
     Run the node until SIGINT, SIGTERM, the shutdown transition or shutdown; return 0.
 
     Every way a signal can end the node exits with code 0 and no traceback: before rclpy is
-    up (the start is abandoned), while the node is being built (rclpy's handler shuts the
-    context down under the constructor, whose error is then the signal's doing, not a
-    fault), while it spins (``ExternalShutdownException`` or ``KeyboardInterrupt``), and a
-    second signal during the cleanup (a terminal's Ctrl-C reaches the whole process group,
-    then ``ros2 launch`` sends its own): the cleanup ignores further SIGINT and SIGTERM.
-    Any other failure raises (exit code 1, with its traceback).
+    up (``ros/entry.py`` abandons the imports), while the loops compile (abandoned at once),
+    while the node is being built (it is finished, then destroyed), while it spins or plans
+    (the running plan is cancelled), and again during the cleanup (it runs to its end).  Any
+    other failure raises (exit code 1, with its traceback).
     """
-    if signal.getsignal(signal.SIGTERM) in (signal.SIG_DFL, None):
-        signal.signal(signal.SIGTERM, _stop_starting)   # run directly, not via ros/entry.py
+    stop = StopRequest()
+    stop.install()
     limit_malloc_arenas()
     argv = normalise_args(sys.argv if args is None else args)
     node = executor = None
     try:
-        rclpy.init(args=argv)
-        node = AcoPlannerNode()
-        # plans run on the node's planning thread, so a few executor threads serve the
-        # service's admission, parameters, world topics, the lifecycle and the timer
-        executor = MultiThreadedExecutor(num_threads=4)
-        executor.add_node(node)
-        spin(node, executor)
+        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+        stop.abortable = not stop.requested.is_set()
+        if stop.abortable:
+            took = warm_up()                  # the compile, before the node joins the graph
+            stop.abortable = False
+            (get_logger(NODE_NAME).info if took > 1.0 else get_logger(NODE_NAME).debug)(
+                f'planner loops compiled in {took:.2f} s')
+        if not stop.requested.is_set():
+            node = AcoPlannerNode()
+            # plans run on the node's planning thread, so a few executor threads serve the
+            # service's admission, parameters, world topics, the lifecycle and the timer
+            executor = MultiThreadedExecutor(num_threads=4)
+            executor.add_node(node)
+            spin(node, executor, stop.requested)
     except (KeyboardInterrupt, ExternalShutdownException, SystemExit):
         pass
-    except Exception:  # noqa: BLE001 - re-raised unless a signal caused it
-        if rclpy.ok():
-            raise
     finally:
-        for sig in (signal.SIGINT, signal.SIGTERM):     # the cleanup runs to its end
-            signal.signal(sig, signal.SIG_IGN)
+        stop.abortable = False
         if node is not None:
             node.shutdown_plans()                   # cancel: a running plan ends at once
             if executor is not None:
@@ -105,13 +144,6 @@ def main(args=None) -> int:
             node.destroy_node()                     # wait for them), then destroy
         rclpy.try_shutdown()
     return 0
-
-
-def _stop_starting(signum, frame):
-    """Abandon the start: exit 0, and let no further signal interrupt the way out."""
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, signal.SIG_IGN)
-    raise SystemExit(0)
 
 
 if __name__ == '__main__':

@@ -9,7 +9,8 @@ and the plan service (:mod:`aco_planner.ros.plan_service`); messages are convert
 It is a lifecycle node.  With ``managed`` false (the default) it configures and activates
 itself at startup and serves at once; with ``managed`` true it waits, as Nav2's servers do,
 for a lifecycle manager or ``ros2 lifecycle set``: ``configure`` loads the world file,
-compiles the planner's loops and subscribes to the world topics; ``activate`` starts the
+compiles the planner's loops (the process has compiled them at its start, ``ros/main.py``;
+a node made in another process compiles them here) and subscribes to the world topics; ``activate`` starts the
 replanning timer and the plan, convergence and marker publishers; ``deactivate`` stops them,
 and GetPlan is answered with an empty path and the code ``INACTIVE`` in every state but
 active; ``cleanup`` drops the world; ``shutdown`` ends the process.
@@ -139,9 +140,10 @@ class AcoPlannerNode(LifecycleNode):
     # ------------------------------------------------------------------ lifecycle
     def on_configure(self, state) -> TransitionCallbackReturn:
         """Load the world file, compile the planner's loops, subscribe to the world topics."""
-        took = warm_up()
-        (self.get_logger().info if took > 1.0 else self.get_logger().debug)(
-            f'planner loops compiled in {took:.2f} s')
+        took = warm_up()                          # done already when ros/main.py runs it
+        if took > 0.0:
+            (self.get_logger().info if took > 1.0 else self.get_logger().debug)(
+                f'planner loops compiled in {took:.2f} s')
         if self.node_cfg.world_file:
             try:
                 self.world_inputs.set_world(
