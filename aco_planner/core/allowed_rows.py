@@ -28,6 +28,14 @@ def window_offsets(window: int) -> np.ndarray:
 
 
 @functools.lru_cache(maxsize=8)
+def offset_lengths(window: int) -> np.ndarray:
+    """Return the length [cells] of every offset of :func:`window_offsets` (kept)."""
+    out = np.linalg.norm(window_offsets(window), axis=1)
+    out.flags.writeable = False
+    return out
+
+
+@functools.lru_cache(maxsize=8)
 def _as26(window: int) -> np.ndarray:
     """Return the grid-edge bit of every window offset (-1: not a grid edge), once a window."""
     return np.array([_index26(o) for o in window_offsets(window)], dtype=np.int64)

@@ -202,6 +202,9 @@ class CollisionWorld:
         """
         p0 = np.asarray(p0, dtype=float).reshape(-1, 3)
         p1 = np.asarray(p1, dtype=float).reshape(-1, 3)
+        vox = self.sole_voxel_grid()
+        if vox is not None:                 # (what the loops below come to on such a world)
+            return vox.segments_free(p0, p1, self.radius)
         free = np.ones(len(p0), dtype=bool)
         if len(p0) == 0:
             return free

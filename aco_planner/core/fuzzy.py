@@ -97,14 +97,22 @@ class FuzzyQ:
         self._fixed = np.array([0.0, q0, q1, q2, 0.5 * (q0 + q1), 0.5 * (q1 + q2), self.q_max])
         # slopes of the output sets as (x where the value is 0, x where it is 1)
         self._slopes = np.array([(q1, q0), (q0, q1), (q2, q1), (q1, q2)])
+        self._fractions = tuple(np.array(f) for f in (self.nc_points, self.d_points,
+                                                      self.q_points))
 
     def __call__(self, nc, d):
         """Return Q for arrays (or scalars) of NC and d, broadcast together."""
-        nc, d = np.broadcast_arrays(np.asarray(nc, float), np.asarray(d, float))
-        q = _fuzzy_q(np.ascontiguousarray(nc.ravel()), np.ascontiguousarray(d.ravel()),
-                     self.nc_max, self.d_min, self.d_max, self.q_max,
-                     np.array(self.nc_points), np.array(self.d_points),
-                     np.array(self.q_points), self._fixed, self._slopes, _RULES)
+        nc, d = np.asarray(nc, dtype=float), np.asarray(d, dtype=float)
+        if nc.shape != d.shape:          # (one iteration's NC for its ants' d: no broadcast)
+            if nc.ndim == 0:
+                nc = np.full(d.shape, float(nc))
+            elif d.ndim == 0:
+                d = np.full(nc.shape, float(d))
+            else:
+                nc, d = np.broadcast_arrays(nc, d)
+        q = _fuzzy_q(np.ascontiguousarray(nc).reshape(-1), np.ascontiguousarray(d).reshape(-1),
+                     self.nc_max, self.d_min, self.d_max, self.q_max, *self._fractions,
+                     self._fixed, self._slopes, _RULES)
         return q.reshape(nc.shape) if nc.shape else float(q[0])
 
 
@@ -161,7 +169,13 @@ def _fuzzy_q(nc, d, nc_max, d_min, d_max, q_max, nc_f, d_f, q_f, fixed, slopes, 
             for o in range(3):
                 xs[at] = slopes[c, 0] + strength[o] * (slopes[c, 1] - slopes[c, 0])
                 at += 1
-        xs.sort()
+        for c in range(1, n_x):                  # insertion sort: a score of values
+            v = xs[c]
+            e = c - 1
+            while e >= 0 and xs[e] > v:
+                xs[e + 1] = xs[e]
+                e -= 1
+            xs[e + 1] = v
         for c in range(n_x):
             xs[c] = min(max(xs[c], 0.0), q_max)
             _tri(xs[c], 0.0, q_max, q_f, mu)

@@ -38,7 +38,7 @@ import time
 import numpy as np
 
 from .allowed_rows import (_as26, _window_pairs, _window_rows_voxels, kept_window_masks,
-                           node_box, window_offsets)
+                           node_box, offset_lengths, window_offsets)
 from .compiled import njit
 from .geodesic_walk import _dag_cost_to_go
 from .gridsearch import (_backtrack, _edge_bits, _grid_pairs, BLOCKED, EDGE_WORD, flat_box, FREE,
@@ -174,13 +174,11 @@ class GeodesicGraph:
         """
         shape = region.shape
         n = region.size
-        sub = Grid(grid.point(region.lo), grid.point(region.hi), grid.resolution)
+        sub_origin = grid.point(region.lo)           # the region's grid point (0, 0, 0) [m]
         s_loc = np.asarray(start_idx) - region.lo
         g_loc = np.asarray(goal_idx) - region.lo
-        s_flat = int(np.ravel_multi_index(tuple(s_loc), shape))
-        g_flat = int(np.ravel_multi_index(tuple(g_loc), shape))
+        s_flat, g_flat = _flat(s_loc, shape), _flat(g_loc, shape)
         offs = window_offsets(window)
-        moves = np.concatenate([np.zeros((1, 3), np.int64), OFFSETS_26, offs])
         # free points and grid edges: decided as the searches reach them from the cells each
         # move touches (a world of one voxel bitmap aligned with the grid), or all at once
         vox = collision.sole_voxel_grid()
@@ -188,7 +186,8 @@ class GeodesicGraph:
         # the world's search arrays
         setups = memory.setups if memory is not None and memory.n == n else {}
         if window not in setups:
-            sten = None if vox is None else vox.stencils(sub.origin, grid.resolution, moves,
+            moves = np.concatenate([np.zeros((1, 3), np.int64), OFFSETS_26, offs])
+            sten = None if vox is None else vox.stencils(sub_origin, grid.resolution, moves,
                                                          collision.radius)
             setups[window] = (sten, None, None) if sten is None else (
                 sten, kept_search_masks(sten[0], sten[1], sten[4]),
@@ -210,7 +209,7 @@ class GeodesicGraph:
             pts = None
         else:
             idx3 = np.indices(shape).reshape(3, -1).T
-            pts = sub.point(idx3)
+            pts = sub_origin + grid.resolution * idx3
             free = np.where(collision.points_free(pts), FREE, BLOCKED).astype(np.int8)
             occ = np.zeros((1, 1, 1), np.uint8)
             ptr, cells, boxes, base, m = (np.zeros(1, np.int64), np.zeros((0, 3), np.int64),
@@ -249,7 +248,7 @@ class GeodesicGraph:
             first, outcome = _race(ends, targets, world, res, deadline, limit, meet)
 
         def points(flat):
-            return sub.point(np.stack(np.unravel_index(flat, shape), axis=1))
+            return sub_origin + res * np.stack(np.unravel_index(flat, shape), axis=1)
 
         if outcome == SEARCH_TIMED_OUT and meet[0] < 0.0:
             # no route known: a weighted A* from the start, on the third search's arrays
@@ -262,31 +261,38 @@ class GeodesicGraph:
                 return Build(None, np.inf, None, route, timed_out=True, weighted=True)
             if got == SEARCH_DONE:       # it ran out of points: no route exists
                 return Build(None, np.inf, None)
-        route = None
-        if meet[0] >= 0.0:               # the two searches met: the route through the meeting
-            dims = np.array(shape, np.int64)
-            half_g = _backtrack(ends[0].dist, ends[0].state, bits, g_flat, int(meet[1]), dims,
-                                res)
-            half_s = _backtrack(ends[1].dist, ends[1].state, bits, s_flat, int(meet[2]), dims,
-                                res)
-            route = points(np.concatenate([half_s, half_g[::-1][int(meet[1] == meet[2]):]]))
+        dims = np.array(shape, np.int64)
+
+        def route():
+            # the points [m] of the grid route known, start -> goal (None before the searches
+            # have met or one has settled its target): built only for an answer without graph
+            if outcome_race == SEARCH_PAUSED:        # the lead settled its target: its own
+                flat = _backtrack(lead.dist, lead.state, bits, targets[1 - first], target,
+                                  dims, res)               # source -> target
+                return points(flat[::-1] if first == 0 else flat)
+            if meet[0] >= 0.0:           # the two searches met: the route through the meeting
+                half_g = _backtrack(ends[0].dist, ends[0].state, bits, g_flat, int(meet[1]),
+                                    dims, res)
+                half_s = _backtrack(ends[1].dist, ends[1].state, bits, s_flat, int(meet[2]),
+                                    dims, res)
+                return points(np.concatenate([half_s, half_g[::-1][int(meet[1] == meet[2]):]]))
+            return None
+
+        outcome_race = outcome
+        lead, target = ends[first], targets[first]
         if outcome == SEARCH_TIMED_OUT:
-            return Build(None, np.inf, None, route, timed_out=True)
+            return Build(None, np.inf, None, route(), timed_out=True)
         if outcome == SEARCH_FULL:
-            return Build(None, np.inf, None, route, too_large=True)
+            return Build(None, np.inf, None, route(), too_large=True)
         if outcome not in (SEARCH_PAUSED, SEARCH_MET):
             return Build(None, np.inf, None)
-        lead, target = ends[first], targets[first]
-        if outcome == SEARCH_PAUSED:     # the lead settled its target: its own route
-            total = float(lead.dist[target])
-            route_flat = _backtrack(lead.dist, lead.state, bits, targets[1 - first], target,
-                                    np.array(shape, np.int64), res)   # source -> target
-            route = points(route_flat[::-1] if first == 0 else route_flat)   # start -> goal
-        else:
-            total = float(meet[0])
-        hold = ellipse_region(grid, grid.point(start_idx), grid.point(goal_idx), total)
-        if not region.contains(hold):
-            return Build(None, total, hold, route)
+        total = float(lead.dist[target]) if outcome == SEARCH_PAUSED else float(meet[0])
+        # no route leaves a region that is the whole grid: its box is needed elsewhere only
+        whole = region.size == grid.size
+        hold = (None if whole else
+                ellipse_region(grid, grid.point(start_idx), grid.point(goal_idx), total))
+        if hold is not None and not region.contains(hold):
+            return Build(None, total, hold, route())
         bound = corridor_bound(total, slack, extra * res)
         outcome = lead.resume(world, res, -1, target, bound, deadline, limit)
         other = ends[1 - first]
@@ -296,9 +302,9 @@ class GeodesicGraph:
             other.rekey(lead, bound)
             outcome = other.resume(world, res, -1, -1, bound, deadline, limit, h=lead)
         if outcome == SEARCH_FULL:
-            return Build(None, total, hold, route, too_large=True)
+            return Build(None, total, hold, route(), too_large=True)
         if outcome != SEARCH_DONE:
-            return Build(None, total, hold, route, timed_out=True)
+            return Build(None, total, hold, route(), timed_out=True)
         phi_search, start_search = (lead, other) if first == 0 else (other, lead)
         nodes = _corridor(other.settled(), phi_search.dist, start_search.dist, lead.state,
                           bound)
@@ -317,7 +323,7 @@ class GeodesicGraph:
                 coords, cell_node.reshape(box.shape), phi, offs, as26, bits[nodes], occ, ptr,
                 cells, boxes, base + m * lo, m, sat, wreach, wmasks, deadline)
             if not done or time.perf_counter() > deadline:
-                return Build(None, total, hold, route, timed_out=True)
+                return Build(None, total, hold, route(), timed_out=True)
             start_node, goal_node = int(start_node), int(goal_node)
             if start_node < 0 or goal_node < 0:    # (the corridor holds both ends' routes)
                 raise RuntimeError('the corridor misses the start or the goal')
@@ -345,15 +351,23 @@ class GeodesicGraph:
             e_dst, e_off = e_dst[order], e_off[order]
             indptr = np.concatenate([[0], np.cumsum(np.bincount(e_src, minlength=len(nodes)))])
             extent = region
-        dist = (grid.resolution * np.linalg.norm(offs, axis=1))[e_off]
-        grid_flat = np.ravel_multi_index(tuple((coords + region.lo).T), grid.shape)
+        dist = grid.resolution * offset_lengths(window)[e_off]
+        # (the nodes' flat indices are the world grid's when the searches ran on all of it)
+        grid_flat = nodes if whole else np.ravel_multi_index(tuple((coords + region.lo).T),
+                                                             grid.shape)
         graph = cls(points=grid.point(coords + region.lo), grid_flat=grid_flat, coords=coords,
                     phi=phi, indptr=indptr, indices=np.asarray(e_dst, dtype=np.int64),
                     dist=dist, start_node=start_node, goal_node=goal_node, region=region,
                     cell_node=cell_node.reshape(region.shape),
                     order=np.argsort(phi, kind='stable'), extent=extent,
                     searched=int(ends[0].count + ends[1].count))
-        return Build(graph, total, hold, route)
+        return Build(graph, total, hold)
+
+
+def _flat(idx, shape) -> int:
+    """Return the flat (C order) index of the grid index ``idx`` in a box of ``shape``."""
+    i, j, k = (int(v) for v in idx)
+    return (i * shape[1] + j) * shape[2] + k
 
 
 def corridor_bound(total, slack, extra):
@@ -414,8 +428,9 @@ class Build:
     The outcome of :meth:`GeodesicGraph.build`.
 
     ``graph`` (None when not built), ``total`` the shortest grid route [m] (inf: none in the
-    region), ``hold`` the box of the routes no longer than it, ``route`` that route's points
-    [m] (None before it is known), ``timed_out`` whether the clock stopped the build,
+    region), ``hold`` the box of the routes no longer than it (None when the region is the
+    whole grid), ``route`` that route's points [m] when no graph was built (None before it
+    is known), ``timed_out`` whether the clock stopped the build,
     ``too_large`` whether a search reached its limit of grid points, ``weighted`` whether
     ``route`` is a weighted A*'s (a time limit's answer before the searches met).
     """

@@ -18,6 +18,7 @@ Examples
 
 """
 
+import math
 import threading
 import time
 from typing import Optional
@@ -272,8 +273,9 @@ class Planner:
                               length=length, optimum=length, seed=cfg.seed, ants=cfg.ants,
                               planning_time_s=time.perf_counter() - t0, phase_times_s=phases,
                               layering=cfg.layering)
-        joins = float(np.linalg.norm(s_pt - start) + np.linalg.norm(goal - g_pt))
-        extra = int(np.linalg.norm(s_pt - start) > 0) + int(np.linalg.norm(goal - g_pt) > 0)
+        join_s, join_g = math.dist(s_pt, start), math.dist(goal, g_pt)
+        joins = join_s + join_g
+        extra = int(join_s > 0) + int(join_g > 0)
 
         # the graph of the layering, with its exact optimum: auto takes the paper's planes
         # where they are cheap (their Allowed sets built already, or the world grid not much
@@ -377,6 +379,8 @@ class Planner:
         return res
 
     def _planes_cached(self, s_idx, g_idx, cfg) -> bool:
+        if not self._allowed:
+            return False
         axes = [a for a in self._axis_order(s_idx, g_idx, cfg.sweep_axis)
                 if s_idx[a] != g_idx[a]]
         with self._lock:

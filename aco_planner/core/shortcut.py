@@ -37,15 +37,22 @@ PASSES, STEPS = 30, 8          # corner cutting: most passes, bisection halvings
 FCL_PASSES = 3
 
 
+def _steps(path) -> np.ndarray:
+    """Return the length [m] of each segment of a polyline (N, 3)."""
+    d = path[1:] - path[:-1]
+    return np.sqrt(np.einsum('ij,ij->i', d, d))
+
+
 def _dedupe(path):
     keep = np.ones(len(path), dtype=bool)
-    keep[1:] = np.linalg.norm(np.diff(path, axis=0), axis=1) > 1e-12
+    keep[1:] = _steps(path) > 1e-12
     return path[keep]
 
 
 def path_length(path) -> float:
     """Return the length [m] of a polyline (N, 3)."""
-    return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()) if len(path) > 1 else 0.0
+    path = np.asarray(path, dtype=float)
+    return float(_steps(path).sum()) if len(path) > 1 else 0.0
 
 
 def shortcut_path(path, segments_free, min_gain=1e-3, passes=FCL_PASSES, steps=STEPS,

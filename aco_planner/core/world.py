@@ -126,10 +126,9 @@ class WorldSpec:
     source: str = '<world>'
 
     def contains(self, point) -> bool:
-        """Return True when ``point`` [m] lies inside the bounds (inclusive)."""
-        p = np.asarray(point, dtype=float)
-        return bool(np.all(p >= np.asarray(self.bounds_min) - 1e-9)
-                    and np.all(p <= np.asarray(self.bounds_max) + 1e-9))
+        """Return True when ``point`` [m] (3 numbers) lies inside the bounds (inclusive)."""
+        return all(lo - 1e-9 <= float(v) <= hi + 1e-9
+                   for v, lo, hi in zip(point, self.bounds_min, self.bounds_max))
 
 
 _TOP_KEYS = {'frame_id', 'bounds', 'resolution', 'robot_radius', 'start', 'goal', 'obstacles'}

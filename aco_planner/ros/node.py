@@ -10,8 +10,9 @@ It is a lifecycle node.  With ``managed`` false (the default) it configures and 
 itself at startup and serves at once; with ``managed`` true it waits, as Nav2's servers do,
 for a lifecycle manager or ``ros2 lifecycle set``: ``configure`` loads the world file,
 compiles the planner's loops (the process has compiled them at its start, ``ros/main.py``;
-a node made in another process compiles them here) and subscribes to the world topics; ``activate`` starts the
-replanning timer and the plan, convergence and marker publishers; ``deactivate`` stops them,
+a node made in another process compiles them here) and subscribes to the world topics;
+``activate`` starts the replanning timer and the plan, convergence and marker publishers;
+``deactivate`` stops them,
 and GetPlan is answered with an empty path and the code ``INACTIVE`` in every state but
 active; ``cleanup`` drops the world; ``shutdown`` ends the process.
 
