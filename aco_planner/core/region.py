@@ -7,6 +7,7 @@ length, which a region must hold so that no shorter route leaves it.
 """
 
 from dataclasses import dataclass
+import functools
 import math
 
 import numpy as np
@@ -21,15 +22,15 @@ class Region:
     lo: np.ndarray
     hi: np.ndarray
 
-    @property
+    @functools.cached_property
     def shape(self):
-        """Return the number of grid points along each axis."""
+        """Return the number of grid points along each axis (a region is not changed)."""
         return tuple(int(v) for v in self.hi - self.lo + 1)
 
-    @property
+    @functools.cached_property
     def size(self) -> int:
         """Return the number of grid points."""
-        return int(np.prod(self.hi - self.lo + 1))
+        return math.prod(self.shape)
 
     def contains(self, other: 'Region') -> bool:
         """Return whether ``other`` lies inside this box."""

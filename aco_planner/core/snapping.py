@@ -36,8 +36,8 @@ def snap(grid, collision, point, search_cells: int = 2, point_free=None, free=No
     """
     p = np.asarray(point, float)
     near = np.rint((p - grid.origin) / grid.resolution).astype(np.int64)
-    if (np.all(near >= 0) and np.all(near < np.asarray(grid.shape))
-            and np.array_equal(grid.point(near), p)
+    if (all(0 <= v < n for v, n in zip(near.tolist(), grid.shape))
+            and bool((grid.point(near) == p).all())
             and (collision.point_free(p) if free is None else free)):
         return near                        # a free grid point: its own nearest, at distance 0
     base = np.floor((p - grid.origin) / grid.resolution).astype(int)
