@@ -159,6 +159,31 @@ def test_signals_end_the_installed_node_cleanly(installed, client, tmp_path, nam
     assert 'Traceback' not in text and '[ERROR]' not in text, text
 
 
+def test_a_signal_abandons_the_compile_of_the_loops(installed, tmp_path):
+    """
+    SIGINT while the process compiles the planner's loops (an empty numba cache: a minute
+    and more here) ends it with exit code 0 at once, not after the compile.
+
+    Sent 8 s after the start, when the imports (2-3 s here) are done and the compile runs.
+    """
+    exe = installed / 'lib' / 'aco_planner' / 'aco_planner_node'
+    env = dict(installed_env(installed), NUMBA_CACHE_DIR=str(tmp_path / 'numba'))
+    log = tmp_path / 'node.log'
+    node = NodeProcess(['-p', 'world_file:=one_box'], command=[str(exe)], log_path=log,
+                       env=env)
+    with node:
+        try:
+            node.proc.wait(timeout=8.0)
+        except subprocess.TimeoutExpired:
+            pass
+        assert node.proc.poll() is None, log.read_text()
+        node.proc.send_signal(signal.SIGINT)
+        code = node.proc.wait(timeout=30)
+    text = log.read_text()
+    assert code == 0, text
+    assert 'Traceback' not in text and 'planner loops compiled' not in text, text
+
+
 def client_request(start, goal):
     from nav_msgs.srv import GetPlan
     req = GetPlan.Request()
