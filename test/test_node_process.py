@@ -161,10 +161,11 @@ def test_signals_end_the_installed_node_cleanly(installed, client, tmp_path, nam
 
 def test_a_signal_abandons_the_compile_of_the_loops(installed, tmp_path):
     """
-    SIGINT while the process compiles the planner's loops (an empty numba cache: a minute
-    and more here) ends it with exit code 0 at once, not after the compile.
+    SIGINT during the compile of the planner's loops ends the process with exit code 0.
 
-    Sent 8 s after the start, when the imports (2-3 s here) are done and the compile runs.
+    An empty numba cache makes the compile a minute and more here; the signal is sent 8 s
+    after the start, when the imports (2-3 s here) are done and the compile runs, and the
+    process must end at once, not after the compile.
     """
     exe = installed / 'lib' / 'aco_planner' / 'aco_planner_node'
     env = dict(installed_env(installed), NUMBA_CACHE_DIR=str(tmp_path / 'numba'))
