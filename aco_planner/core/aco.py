@@ -35,6 +35,7 @@ from typing import List, Optional
 import numpy as np
 
 from .fuzzy import FuzzyQ
+from .geodesic_walk import corridor_dp, deposit, distance_factor_rows, walk_ants
 from .layered import LayeredGraph
 from .params import PlannerConfig
 
@@ -313,7 +314,6 @@ def run_aco_geodesic(graph, config: PlannerConfig, rng: np.random.Generator, *,
     ant, every axis).  ``best_nodes`` is the node sequence of the best path; ``pheromone`` is
     per node.
     """
-    from .geodesic_walk import corridor_dp, deposit, distance_factor_rows, walk_ants
     ants = config.ants
     rho = config.rho
     if improved:

@@ -29,6 +29,8 @@ set is fully true.)  The controller is built once and evaluated over all ants of
 iteration in one call.
 """
 
+import functools
+
 import numpy as np
 
 from .compiled import njit
@@ -93,12 +95,9 @@ class FuzzyQ:
         self.nc_points = _check_fractions('fuzzy_nc_points', nc_points)
         self.d_points = _check_fractions('fuzzy_d_points', d_points)
         self.q_points = _check_fractions('fuzzy_q_points', q_points)
-        q0, q1, q2 = (self.q_max * f for f in self.q_points)
-        self._fixed = np.array([0.0, q0, q1, q2, 0.5 * (q0 + q1), 0.5 * (q1 + q2), self.q_max])
-        # slopes of the output sets as (x where the value is 0, x where it is 1)
-        self._slopes = np.array([(q1, q0), (q0, q1), (q2, q1), (q1, q2)])
-        self._fractions = tuple(np.array(f) for f in (self.nc_points, self.d_points,
-                                                      self.q_points))
+        # (a plan makes one controller: its d universe is the plan's own)
+        self._fixed, self._slopes, self._fractions = _tables(
+            self.q_max, self.nc_points, self.d_points, self.q_points)
 
     def __call__(self, nc, d):
         """Return Q for arrays (or scalars) of NC and d, broadcast together."""
@@ -117,6 +116,24 @@ class FuzzyQ:
 
 
 _RULES = np.array(RULES, dtype=np.int64)
+
+
+@functools.lru_cache(maxsize=16)
+def _tables(q_max, nc_points, d_points, q_points):
+    """
+    Return the arrays of a controller that do not depend on d's universe (kept, read-only).
+
+    The output sets' breakpoints and the x where adjacent sets cross (``fixed``), the slopes
+    of the output sets as (x where the value is 0, x where it is 1), and the breakpoint
+    fractions of NC, d and Q.
+    """
+    q0, q1, q2 = (q_max * f for f in q_points)
+    fixed = np.array([0.0, q0, q1, q2, 0.5 * (q0 + q1), 0.5 * (q1 + q2), q_max])
+    slopes = np.array([(q1, q0), (q0, q1), (q2, q1), (q1, q2)])
+    fractions = tuple(np.array(f) for f in (nc_points, d_points, q_points))
+    for arr in (fixed, slopes) + fractions:
+        arr.flags.writeable = False
+    return fixed, slopes, fractions
 
 
 @njit(cache=True)
