@@ -241,6 +241,24 @@ def test_a_time_limit_spent_building_still_answers_the_exact_path(monkeypatch):
     assert full.status is PlanStatus.EXACT and full.path_source == 'aco'
 
 
+def test_a_graph_whose_tail_would_end_past_the_limit_answers_the_grid_route(monkeypatch):
+    # on a voxel world the rows are done in time, but the work after them (the graph's
+    # arrays, the exact cost to go) grows with the edges and looks at no clock: with each
+    # edge costed at a second it would end past the limit, so the build stops there and the
+    # answer is the grid route the searches found, shortened, in time
+    from aco_planner.core import geodesic
+    monkeypatch.setattr(geodesic, 'TAIL_S_PER_EDGE', 1.0)
+    pl = Planner(u_world(voxels=True), graph_config(layering='geodesic', max_planning_time=5.0))
+    r = pl.plan()
+    assert r.status is PlanStatus.TIMEOUT and r.ok and r.path_source == 'grid', r.error
+    assert 'ran out while building' in r.error
+    assert_collision_free(pl, r.path)
+    assert np.allclose(r.path[0], pl.spec.start) and np.allclose(r.path[-1], pl.spec.goal)
+    monkeypatch.setattr(geodesic, 'TAIL_S_PER_EDGE', 0.0)
+    full = pl.plan()
+    assert full.status is PlanStatus.EXACT and full.path_source == 'aco'
+
+
 def test_adopt_keeps_the_graphs_a_change_cannot_touch():
     spec = parse_world({'bounds': {'min': [0, 0, 0], 'max': [30, 6, 6]}, 'resolution': 1,
                         'start': [1, 3, 3], 'goal': [5, 3, 3]})

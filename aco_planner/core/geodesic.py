@@ -53,6 +53,9 @@ from .workspace import Grid
 # its weight: a route at most that many times the shortest, found with far fewer points
 RACE_SHARE = 0.5
 QUICK_WEIGHT = 3.0
+# [s] per Allowed edge: the graph's arrays after its rows and the exact cost to go over it
+# (about 30 ns measured here on a graph of 19 M edges; with a margin for a slower machine)
+TAIL_S_PER_EDGE = 4e-8
 
 
 @dataclass
@@ -322,7 +325,10 @@ class GeodesicGraph:
             indptr, e_dst, e_off, done = _window_rows_voxels(
                 coords, cell_node.reshape(box.shape), phi, offs, as26, bits[nodes], occ, ptr,
                 cells, boxes, base + m * lo, m, sat, wreach, wmasks, deadline)
-            if not done or time.perf_counter() > deadline:
+            # what follows the rows (the graph's arrays, then the plan's exact cost to go) runs
+            # without the clock, in time that grows with the edges: not begun if it would end
+            # past the limit (the answer is then the grid route, in time)
+            if not done or time.perf_counter() + TAIL_S_PER_EDGE * len(e_dst) > deadline:
                 return Build(None, total, hold, route(), timed_out=True)
             start_node, goal_node = int(start_node), int(goal_node)
             if start_node < 0 or goal_node < 0:    # (the corridor holds both ends' routes)
@@ -351,7 +357,7 @@ class GeodesicGraph:
             e_dst, e_off = e_dst[order], e_off[order]
             indptr = np.concatenate([[0], np.cumsum(np.bincount(e_src, minlength=len(nodes)))])
             extent = region
-        dist = grid.resolution * offset_lengths(window)[e_off]
+        dist = (grid.resolution * offset_lengths(window))[e_off]     # (one pass over edges)
         # (the nodes' flat indices are the world grid's when the searches ran on all of it)
         grid_flat = nodes if whole else np.ravel_multi_index(tuple((coords + region.lo).T),
                                                              grid.shape)
