@@ -127,8 +127,9 @@ class WorldSpec:
 
     def contains(self, point) -> bool:
         """Return True when ``point`` [m] (3 numbers) lies inside the bounds (inclusive)."""
-        return all(lo - 1e-9 <= float(v) <= hi + 1e-9
-                   for v, lo, hi in zip(point, self.bounds_min, self.bounds_max))
+        p = tuple(float(v) for v in point)
+        return len(p) == 3 and all(lo - 1e-9 <= v <= hi + 1e-9
+                                   for v, lo, hi in zip(p, self.bounds_min, self.bounds_max))
 
 
 _TOP_KEYS = {'frame_id', 'bounds', 'resolution', 'robot_radius', 'start', 'goal', 'obstacles'}
