@@ -39,13 +39,12 @@ import numpy as np
 
 from .allowed_rows import (_as26, _window_pairs, _window_rows_voxels, kept_window_masks,
                            node_box, offset_lengths, window_offsets)
-from .compiled import njit
 from .geodesic_walk import _dag_cost_to_go
 from .gridsearch import (_backtrack, _edge_bits, _grid_pairs, BLOCKED, EDGE_WORD, flat_box, FREE,
                          HALF_26, kept_search_masks, OFFSETS_26, SEARCH_DONE, SEARCH_FULL,
-                         SEARCH_MET, SEARCH_PAUSED, SEARCH_SLICED, SEARCH_TIMED_OUT, SETTLED)
+                         SEARCH_MET, SEARCH_PAUSED, SEARCH_SLICED, SEARCH_TIMED_OUT)
 from .region import ellipse_region, Region
-from .searches import Search, SearchMemory, sparse_zeros
+from .searches import _corridor, corridor_bound, Search, SearchMemory, sparse_zeros
 from .workspace import Grid
 
 # the share of a build's time that the search for the shortest grid route may take before,
@@ -374,39 +373,6 @@ def _flat(idx, shape) -> int:
     """Return the flat (C order) index of the grid index ``idx`` in a box of ``shape``."""
     i, j, k = (int(v) for v in idx)
     return (i * shape[1] + j) * shape[2] + k
-
-
-def corridor_bound(total, slack, extra):
-    """
-    Return the longest route [m] the corridor of a shortest grid route ``total`` [m] keeps.
-
-    (1 + ``slack``) ``total``, and with ``extra`` [m] > 0 at most ``total`` + ``extra``: on
-    the grid, a route that strays d cells to the side of a straight one is about 0.83 d cells
-    longer (two diagonal steps for two straight ones), so an extra length bounds the
-    corridor's width whatever the route's length, where a slack widens it with the route.
-    (A relative tolerance of 1e-9 keeps the routes that ties leave a rounding error over.)
-    """
-    bound = (1.0 + slack) * total
-    if extra > 0.0:
-        bound = min(bound, total + extra)
-    return bound + 1e-9 * max(total, 1.0)
-
-
-@njit(cache=True)
-def _corridor(settled, phi, phi_s, lead_state, bound):
-    """
-    Return the points of phi + phi_start <= ``bound`` among ``settled``, sorted.
-
-    ``settled`` are the other search's, and only those the lead settled too have both
-    distances (the other search settled some in the race, before the lead's were known).
-    """
-    out = np.empty(settled.shape[0], dtype=np.int64)
-    at = 0
-    for p in settled:
-        if lead_state[p] == SETTLED and phi[p] + phi_s[p] <= bound:
-            out[at] = p
-            at += 1
-    return np.sort(out[:at])
 
 
 def _race(ends, targets, world, res, deadline, limit, meet, turn=4096, lead=3):

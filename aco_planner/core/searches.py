@@ -13,8 +13,9 @@ import threading
 
 import numpy as np
 
+from .compiled import njit
 from .gridsearch import (_rekey, _search_resume, EDGE_WORD, NO_BOUND, NO_MEET, NO_STATE,
-                         OPEN, UNSEEN)
+                         OPEN, SETTLED, UNSEEN)
 
 
 def sparse_zeros(n, dtype=np.float64) -> np.ndarray:
@@ -153,3 +154,36 @@ class SearchMemory:
             s.reset()
         self._lent = []
         self._lock.release()
+
+
+def corridor_bound(total, slack, extra):
+    """
+    Return the longest route [m] the corridor of a shortest grid route ``total`` [m] keeps.
+
+    (1 + ``slack``) ``total``, and with ``extra`` [m] > 0 at most ``total`` + ``extra``: on
+    the grid, a route that strays d cells to the side of a straight one is about 0.83 d cells
+    longer (two diagonal steps for two straight ones), so an extra length bounds the
+    corridor's width whatever the route's length, where a slack widens it with the route.
+    (A relative tolerance of 1e-9 keeps the routes that ties leave a rounding error over.)
+    """
+    bound = (1.0 + slack) * total
+    if extra > 0.0:
+        bound = min(bound, total + extra)
+    return bound + 1e-9 * max(total, 1.0)
+
+
+@njit(cache=True)
+def _corridor(settled, phi, phi_s, lead_state, bound):
+    """
+    Return the points of phi + phi_start <= ``bound`` among ``settled``, sorted.
+
+    ``settled`` are the other search's, and only those the lead settled too have both
+    distances (the other search settled some in the race, before the lead's were known).
+    """
+    out = np.empty(settled.shape[0], dtype=np.int64)
+    at = 0
+    for p in settled:
+        if lead_state[p] == SETTLED and phi[p] + phi_s[p] <= bound:
+            out[at] = p
+            at += 1
+    return np.sort(out[:at])
