@@ -42,6 +42,7 @@ class Mutant:
 
 ACO = 'aco_planner/core/aco.py'
 GEO = 'aco_planner/core/geodesic.py'
+SRCH = 'aco_planner/core/searches.py'
 WALK = 'aco_planner/core/geodesic_walk.py'
 LAY = 'aco_planner/core/layered.py'
 VOX = 'aco_planner/core/voxelgrid.py'
@@ -112,7 +113,7 @@ MUTANTS = (
             (WALK, _DAG_BEST, _DAG_SECOND))),
     Mutant('corridor-slack-ignored', 'the corridor keeps every reachable point, whatever '
            'geodesic_slack says',
-           ((GEO, 'return bound + 1e-9 * max(total, 1.0)', 'return np.inf'),)),
+           ((SRCH, 'return bound + 1e-9 * max(total, 1.0)', 'return float("inf")'),)),
     Mutant('contact-open-radius', 'contact at exactly the robot radius counted as free '
            '(< for <=; the bitmap test and the stencils)',
            ((VOX, '_segment_box_dist2(ax, ay, az, dx, dy, dz, cx, cy, cz, h) <= r2:',
