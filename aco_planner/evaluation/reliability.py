@@ -98,9 +98,17 @@ def _client_main(client, calls, out_path):
     out = []
     try:
         c.wait_for_service(60.0)
-        seen = 0
+        # the scenario begins once the node has a world: it may start, and the publisher's
+        # first update reach it, seconds apart on a loaded machine (not a call of the count)
+        deadline = time.monotonic() + 60.0
+        while time.monotonic() < deadline:
+            path, _ = c.call((0.0, 0.5, 1.0 + client), GOAL, timeout=30.0)
+            if path is not None and path.poses:
+                break
+            c.spin_for(0.2)
         for j in range(calls):
             start = client_start(client, j)
+            seen = len(c.received['/diagnostics'])      # this call's report comes after
             path, seconds = c.call(start, GOAL, timeout=30.0)
             entry = {'start': start, 'answered': path is not None, 'seconds': seconds,
                      'path': path_points(path).tolist() if path is not None else None}
@@ -146,7 +154,6 @@ def load_scenario(clients=4, calls=125, rate=10.0, workdir=None):
     with NodeProcess(['--params-file', str(params)], log_path=work / 'node.log',
                      env=env) as node:
         publisher = _spawn(pub_code.format(0, rate), env, log)
-        time.sleep(3.0)                          # the first world update is in
         workers = [_spawn('from aco_planner.evaluation.reliability import _client_main as m; '
                           f'm({i}, {calls}, {str(work / f"client{i}.json")!r})', env, log)
                    for i in range(clients)]
