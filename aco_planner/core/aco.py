@@ -35,7 +35,8 @@ from typing import List, Optional
 import numpy as np
 
 from .fuzzy import FuzzyQ
-from .geodesic_walk import corridor_dp, deposit, distance_factor_rows, walk_ants
+from .geodesic_walk import AT_OPTIMUM, BEST_COUNT, BEST_ITER, DEAD, ITERATIONS, TIMED_OUT, \
+    colony, distance_factor_rows
 from .layered import LayeredGraph
 from .params import PlannerConfig
 
@@ -312,16 +313,17 @@ def run_aco_geodesic(graph, config: PlannerConfig, rng: np.random.Generator, *,
     different numbers of points), the pheromone floor, the elitist deposit and the local
     search (the shortest path within ``local_search_radius`` cells of the iteration's best
     ant, every axis).  ``best_nodes`` is the node sequence of the best path; ``pheromone`` is
-    per node.
+    per node.  The iterations run compiled
+    (:func:`~aco_planner.core.geodesic_walk.colony`), all in one call, or one a call when
+    ``should_stop`` is given.
     """
     ants = config.ants
     rho = config.rho
+    fuzzy = fuzzy_q(config, straight)     # (unused by the conventional variant)
     if improved:
         eta = distance_factor_rows(graph, pl, config.distance_factor) / graph.dist
-        fuzzy = fuzzy_q(config, straight)
     else:
         eta = 1.0 / graph.dist
-        fuzzy = None
     tau = (np.array(initial_pheromone, dtype=float, copy=True) if initial_pheromone is not None
            else np.full(graph.node_count, config.tau0))
     max_steps = graph.node_count + 1
@@ -332,67 +334,38 @@ def run_aco_geodesic(graph, config: PlannerConfig, rng: np.random.Generator, *,
     rank[graph.order] = np.arange(graph.node_count)
     work = (np.zeros(graph.node_count, dtype=np.bool_), np.full(graph.node_count, np.inf),
             np.full(graph.node_count, -1, dtype=np.int64))        # corridor_dp's work arrays
-    searched = {}                                 # the local search's answers, per input path
-    run = AcoRun(best_nodes=None, best_length=np.inf, iterations=0, best_iteration=0)
-    best_nodes, best_len, best_iter = None, np.inf, 0
-    counts = np.zeros(ants, dtype=np.int64)
-    lengths = np.zeros(ants)
-    alive = np.zeros(ants, dtype=np.bool_)
-    for it in range(1, config.iterations + 1):
-        if time.perf_counter() > deadline:
-            run.timed_out = True
+    n_iter = config.iterations
+    # one walk seed per iteration from the plan's Generator, drawn at once (the same numbers
+    # as one draw per iteration)
+    seeds = rng.integers(0, 2 ** 31 - 1, size=n_iter)
+    best = np.empty(max_steps, dtype=np.int64)
+    best_len = np.full(1, np.inf)
+    counters = np.zeros(6, dtype=np.int64)
+    hist_best, hist_mean = np.empty(n_iter), np.empty(n_iter)
+    stop_opt = (float(optimum) if config.stop_at_optimum and optimum is not None
+                else float('nan'))
+    head = (graph.indptr, graph.indices, graph.dist, eta, tau, graph.start_node,
+            graph.goal_node, seeds)
+    rest = (n_iter, ants, cap, float(rho), bool(improved), float(config.q_fixed),
+            fuzzy.kernel_args, int(config.local_search_rounds) if config.local_search else 0,
+            int(config.local_search_radius), graph.coords, graph.cell_node, rank, *work,
+            int(extra_nodes), float(config.elitist_weight), float(config.tau_min_ratio),
+            int(config.stall_iterations), stop_opt, float(deadline), best, best_len, counters,
+            hist_best, hist_mean)
+    # every iteration in one call; one a call when should_stop() is asked after each
+    step = n_iter if should_stop is None else 1
+    first = 1
+    while first <= n_iter:
+        if colony(*head, first, min(first + step - 1, n_iter), *rest):
             break
-        visited = np.zeros((ants, cap), dtype=np.int64)
-        walk_ants(graph.indptr, graph.indices, graph.dist, eta, tau, graph.start_node,
-                  graph.goal_node, int(rng.integers(0, 2 ** 31 - 1)), ants, cap, visited,
-                  counts, lengths, alive)
-        run.dead_ants += int((~alive).sum())
-        tau *= (1.0 - rho)                                        # Eq. 2: evaporation everywhere
-        if alive.any():
-            live = np.flatnonzero(alive)
-            lens = lengths[live].copy()
-            if config.local_search:
-                j = live[int(np.argmin(lens))]
-                nodes = visited[j, :counts[j]]
-                cur_len = float(lengths[j])
-                for _ in range(config.local_search_rounds):
-                    if time.perf_counter() > deadline:
-                        break
-                    key = nodes.tobytes()              # the programme depends on the path only
-                    got = searched.get(key)
-                    if got is None:
-                        got = searched[key] = corridor_dp(
-                            nodes, config.local_search_radius, graph.coords,
-                            graph.cell_node, rank, graph.indptr, graph.indices, graph.dist,
-                            graph.start_node, graph.goal_node, *work)
-                    new_nodes, new_len = got
-                    if not new_len < cur_len - 1e-9:
-                        break
-                    nodes, cur_len = new_nodes, float(new_len)
-                if len(nodes) > visited.shape[1]:
-                    visited = np.pad(visited, ((0, 0), (0, len(nodes) - visited.shape[1])))
-                visited[j, :len(nodes)] = nodes
-                counts[j] = len(nodes)
-                lengths[j] = cur_len
-                lens = lengths[live].copy()
-            q = fuzzy(it, lens) if improved else np.full(len(lens), config.q_fixed)
-            nt = counts[live] + extra_nodes                        # points passed by each ant
-            deposit(tau, visited[live], counts[live], q / nt)
-            j = int(np.argmin(lens))
-            if lens[j] < best_len - 1e-12:
-                best_len = float(lens[j])
-                a = live[j]
-                best_nodes = visited[a, :counts[a]].copy()
-                best_iter = it
-            run.history_mean.append(float(lens.mean()))
-        else:
-            run.history_mean.append(float('nan'))
-        if best_nodes is not None and config.elitist_weight > 0.0:
-            q_best = fuzzy(it, best_len) if improved else config.q_fixed
-            tau[best_nodes] += config.elitist_weight * q_best / (len(best_nodes) + extra_nodes)
-        if _close_iteration(run, tau, config, it, best_nodes, best_len, best_iter, deadline,
-                            should_stop, optimum):
+        first = int(counters[ITERATIONS]) + 1
+        if should_stop is not None and should_stop():
+            counters[TIMED_OUT] = first <= n_iter
             break
-    run.best_nodes, run.best_length, run.best_iteration = best_nodes, best_len, best_iter
-    run.pheromone = tau
-    return run
+    done, n_best = int(counters[ITERATIONS]), int(counters[BEST_COUNT])
+    return AcoRun(best_nodes=best[:n_best].copy() if n_best else None,
+                  best_length=float(best_len[0]), iterations=done,
+                  best_iteration=int(counters[BEST_ITER]),
+                  history_best=hist_best[:done].tolist(), history_mean=hist_mean[:done].tolist(),
+                  dead_ants=int(counters[DEAD]), timed_out=bool(counters[TIMED_OUT]),
+                  reached_optimum=bool(counters[AT_OPTIMUM]), pheromone=tau)

@@ -109,10 +109,15 @@ class FuzzyQ:
                 d = np.full(nc.shape, float(d))
             else:
                 nc, d = np.broadcast_arrays(nc, d)
-        q = _fuzzy_q(np.ascontiguousarray(nc).reshape(-1), np.ascontiguousarray(d).reshape(-1),
-                     self.nc_max, self.d_min, self.d_max, self.q_max, *self._fractions,
-                     self._fixed, self._slopes, _RULES)
+        q = q_values(np.ascontiguousarray(nc).reshape(-1), np.ascontiguousarray(d).reshape(-1),
+                     *self.kernel_args)
         return q.reshape(nc.shape) if nc.shape else float(q[0])
+
+    @property
+    def kernel_args(self) -> tuple:
+        """The arguments after ``nc`` and ``d`` of :func:`q_values` for this controller."""
+        return (self.nc_max, self.d_min, self.d_max, self.q_max, *self._fractions,
+                self._fixed, self._slopes, _RULES)
 
 
 _RULES = np.array(RULES, dtype=np.int64)
@@ -151,7 +156,7 @@ def _tri(x, lo, hi, f, out):
 
 
 @njit(cache=True)
-def _fuzzy_q(nc, d, nc_max, d_min, d_max, q_max, nc_f, d_f, q_f, fixed, slopes, rules):
+def q_values(nc, d, nc_max, d_min, d_max, q_max, nc_f, d_f, q_f, fixed, slopes, rules):
     """
     Q of every (nc[i], d[i]): the nine rules, then the centroid of the aggregate, exactly.
 

@@ -2,13 +2,15 @@
 The ACO's compiled loops on the geodesic layering's compressed rows.
 
 Eq. 1's distance factor per Allowed set (:func:`distance_factor_rows`), the ants' roulette walk
-(:func:`walk_ants`), Eq. 2's deposit (:func:`deposit`), the exact cost to go over the DAG in
-phi order (:func:`_dag_cost_to_go`) and the local search (:func:`corridor_dp`).
+(:func:`walk_ants`), the exact cost to go over the DAG in phi order (:func:`_dag_cost_to_go`),
+the local search (:func:`corridor_dp`) and the colony's iterations with Eq. 2's evaporation and
+deposit (:func:`colony`).
 """
 
 import numpy as np
 
-from .compiled import njit
+from .compiled import monotonic, njit
+from .fuzzy import q_values
 
 
 def distance_factor_rows(graph, pl: np.ndarray, mode: str = 'sum'):
@@ -110,14 +112,6 @@ def walk_ants(indptr, indices, dist, eta, tau, start, goal, seed, ants, max_step
 
 
 @njit(cache=True)
-def deposit(tau, visited, counts, amounts):
-    """Eq. 2's deposit: ``amounts[a]`` on every node that ant a passed."""
-    for a in range(visited.shape[0]):
-        for i in range(counts[a]):
-            tau[visited[a, i]] += amounts[a]
-
-
-@njit(cache=True)
 def corridor_dp(path, radius, coords, cell_node, order_rank, indptr, indices, dist,
                 start, goal, allowed, ctg, choice):
     """
@@ -165,3 +159,116 @@ def corridor_dp(path, radius, coords, cell_node, order_rank, indptr, indices, di
         choice[q] = -1
     ctg[goal] = np.inf
     return nodes, best
+
+
+# colony()'s counters: the best path's node count, its iteration, the iterations run, the
+# dead ants, and the flags timed out and reached the optimum
+BEST_COUNT, BEST_ITER, ITERATIONS, DEAD, TIMED_OUT, AT_OPTIMUM = range(6)
+
+
+@njit(cache=True)
+def colony(indptr, indices, dist, eta, tau, start, goal, seeds, first, last, n_iter, ants, cap,
+           rho, improved, q_fixed, fz, ls_rounds, ls_radius, coords, cell_node, rank, work_a,
+           work_c, work_ch, extra_nodes, elitist, floor_ratio, stall, optimum, deadline,
+           best, best_len, counters, hist_best, hist_mean):
+    """
+    Run the colony's iterations ``first``..``last`` (of ``n_iter``); return whether it stopped.
+
+    One iteration: the time limit looked at, the walks (``seeds[it - 1]``, ``cap`` points at
+    most), Eq. 2's evaporation, the local search on the iteration's best ant (at most
+    ``ls_rounds`` rounds of :func:`corridor_dp`, while one shortens it), Eq. 2's deposit
+    Q / Nt (Q of the fuzzy controller ``fz``, :func:`~aco_planner.core.fuzzy.q_values`'s
+    arguments, or ``q_fixed``), the best so far, the elitist deposit, the pheromone floor,
+    then the stops: ``stall`` iterations without a better path, the best as short as
+    ``optimum`` (NaN: no such stop), the clock past ``deadline``.  The run's state lives in
+    the arrays passed: ``tau``, ``best[:counters[BEST_COUNT]]``, ``best_len[0]``,
+    ``counters`` and the histories, so that the caller can ask between two calls whether to
+    go on.
+    """
+    width = cap
+    visited = np.empty((ants, width), dtype=np.int64)
+    counts = np.zeros(ants, dtype=np.int64)
+    lengths = np.zeros(ants)
+    alive = np.zeros(ants, dtype=np.bool_)
+    for it in range(first, last + 1):
+        if monotonic() > deadline:
+            counters[TIMED_OUT] = 1
+            return True
+        walk_ants(indptr, indices, dist, eta, tau, start, goal, seeds[it - 1], ants, cap,
+                  visited, counts, lengths, alive)
+        live = np.flatnonzero(alive)
+        counters[DEAD] += ants - live.shape[0]
+        for i in range(tau.shape[0]):
+            tau[i] *= 1.0 - rho                          # Eq. 2: evaporation everywhere
+        if live.shape[0] > 0:
+            j = live[0]
+            for a in live:
+                if lengths[a] < lengths[j]:
+                    j = a
+            nodes = visited[j, :counts[j]].copy()
+            cur = lengths[j]
+            for _ in range(ls_rounds):
+                if monotonic() > deadline:
+                    break
+                new_nodes, new_len = corridor_dp(nodes, ls_radius, coords, cell_node, rank,
+                                                 indptr, indices, dist, start, goal, work_a,
+                                                 work_c, work_ch)
+                if not new_len < cur - 1e-9:
+                    break
+                nodes, cur = new_nodes, new_len
+            if nodes.shape[0] > width:
+                grown = np.empty((ants, nodes.shape[0]), dtype=np.int64)
+                grown[:, :width] = visited
+                visited, width = grown, nodes.shape[0]
+            visited[j, :nodes.shape[0]] = nodes
+            counts[j] = nodes.shape[0]
+            lengths[j] = cur
+            lens = lengths[live]
+            if improved:
+                q = q_values(np.full(live.shape[0], float(it)), lens, *fz)
+            else:
+                q = np.full(live.shape[0], q_fixed)
+            for t in range(live.shape[0]):             # Eq. 2: Q / Nt on the points passed
+                a = live[t]
+                amount = q[t] / (counts[a] + extra_nodes)
+                for i in range(counts[a]):
+                    tau[visited[a, i]] += amount
+            k = 0
+            for t in range(1, live.shape[0]):
+                if lens[t] < lens[k]:
+                    k = t
+            if lens[k] < best_len[0] - 1e-12:
+                a = live[k]
+                best_len[0] = lens[k]
+                best[:counts[a]] = visited[a, :counts[a]]
+                counters[BEST_COUNT] = counts[a]
+                counters[BEST_ITER] = it
+            hist_mean[it - 1] = lens.sum() / lens.shape[0]
+        else:
+            hist_mean[it - 1] = np.nan
+        n_best = counters[BEST_COUNT]
+        if n_best > 0 and elitist > 0.0:
+            if improved:
+                q_best = q_values(np.full(1, float(it)), np.full(1, best_len[0]), *fz)[0]
+            else:
+                q_best = q_fixed
+            amount = elitist * q_best / (n_best + extra_nodes)
+            for i in range(n_best):
+                tau[best[i]] += amount
+        if floor_ratio > 0.0:
+            floor = floor_ratio * tau.max()
+            for i in range(tau.shape[0]):
+                if tau[i] < floor:
+                    tau[i] = floor
+        hist_best[it - 1] = best_len[0]
+        counters[ITERATIONS] = it
+        if stall > 0 and n_best > 0 and it - counters[BEST_ITER] >= stall:
+            return True
+        if (n_best > 0 and optimum == optimum
+                and best_len[0] <= optimum + 1e-9 * max(abs(optimum), 1.0)):
+            counters[AT_OPTIMUM] = 1
+            return True
+        if monotonic() > deadline:
+            counters[TIMED_OUT] = it < n_iter
+            return True
+    return False
