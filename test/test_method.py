@@ -318,3 +318,41 @@ def test_exact_optimum_is_the_best_route_not_a_good_one():
     ctg, choice = pg.cost_to_go()
     assert ctg[0, 1] == pytest.approx(2.0)
     assert pg.follow(choice).tolist() == [1, 1, 1]
+
+
+def test_should_stop_after_each_iteration_gives_the_run_of_that_many_iterations():
+    """
+    The geodesic colony run one iteration a call (should_stop) equals the run in one call.
+
+    (The conventional variant: the fuzzy Q's NC universe is the number of iterations.)
+    """
+    graph, tau, pl = geodesic_graph()
+    cfg = config(ants=5, iterations=40, elitist_weight=1.0, tau_min_ratio=0.05, seed=4,
+                 local_search=True)
+    polls = []
+
+    def after_three():
+        polls.append(1)
+        return len(polls) >= 3
+
+    kw = {'improved': False, 'pl': pl, 'straight': STRAIGHT, 'initial_pheromone': tau}
+    stopped = run_aco_geodesic(graph, cfg, np.random.default_rng(4), should_stop=after_three,
+                               **kw)
+    three = run_aco_geodesic(graph, cfg.replace(iterations=3), np.random.default_rng(4), **kw)
+    assert stopped.iterations == three.iterations == 3 and len(polls) == 3
+    assert stopped.timed_out and not three.timed_out
+    np.testing.assert_array_equal(stopped.pheromone, three.pheromone)
+    np.testing.assert_array_equal(stopped.best_nodes, three.best_nodes)
+    assert stopped.history_best == three.history_best
+    assert stopped.history_mean == three.history_mean
+
+
+def test_line_distance_of_rows_is_the_cross_product():
+    rng = np.random.default_rng(5)
+    points, a, b = rng.uniform(-5, 5, (40, 3)), rng.uniform(-5, 5, 3), rng.uniform(-5, 5, 3)
+    u = (b - a) / np.linalg.norm(b - a)
+    want = np.linalg.norm(np.cross(points - a, u), axis=1)
+    np.testing.assert_allclose(line_distance(points, a, b), want, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(line_distance(points[None], a, b)[0], want, rtol=1e-12,
+                               atol=1e-12)                 # (..., 3): the numpy path
+    np.testing.assert_allclose(line_distance(points, a, a), np.linalg.norm(points - a, axis=1))

@@ -37,6 +37,11 @@ def test_bitmap_equals_one_by_one_fcl(radius, size):
     reference = world.segments_free_reference(p0, p1)
     np.testing.assert_array_equal(batch, reference)
     assert 0.05 < batch.mean() < 0.95
+    # one point at a time (the start and goal checks) answers as the batch does
+    pts = np.vstack([p0[:200], g0[:200]])
+    one = [world.point_free(p) for p in pts]
+    np.testing.assert_array_equal(one, world.segments_free_reference(pts, pts))
+    assert 0 < sum(one) < len(one)
 
 
 def test_touching_counts_as_contact():

@@ -34,6 +34,7 @@ from typing import List, Optional
 
 import numpy as np
 
+from .compiled import njit
 from .fuzzy import FuzzyQ
 from .geodesic_walk import AT_OPTIMUM, BEST_COUNT, BEST_ITER, DEAD, ITERATIONS, TIMED_OUT, \
     colony, distance_factor_rows
@@ -140,7 +141,10 @@ def line_distance(points: np.ndarray, a, b) -> np.ndarray:
     a = np.asarray(a, float)
     u = np.asarray(b, float) - a
     n = float(np.sqrt(u @ u))
-    d = np.asarray(points, float) - a
+    points = np.asarray(points, float)
+    if points.ndim == 2 and a.shape == (3,) and n > 0.0:       # (N, 3): one compiled pass
+        return _line_distance_rows(np.ascontiguousarray(points), a, u / n)
+    d = points - a
     if n == 0.0:
         return np.sqrt(np.einsum('...i,...i->...', d, d))
     u = u / n
@@ -149,6 +153,19 @@ def line_distance(points: np.ndarray, a, b) -> np.ndarray:
     cy = d[..., 2] * u[0] - d[..., 0] * u[2]
     cz = d[..., 0] * u[1] - d[..., 1] * u[0]
     return np.sqrt(cx * cx + cy * cy + cz * cz)
+
+
+@njit(cache=True)
+def _line_distance_rows(points, a, u):
+    """|(p - a) x u| for every row p of ``points`` (u a unit vector)."""
+    out = np.empty(points.shape[0])
+    for t in range(points.shape[0]):
+        dx, dy, dz = points[t, 0] - a[0], points[t, 1] - a[1], points[t, 2] - a[2]
+        cx = dy * u[2] - dz * u[1]
+        cy = dz * u[0] - dx * u[2]
+        cz = dx * u[1] - dy * u[0]
+        out[t] = np.sqrt(cx * cx + cy * cy + cz * cz)
+    return out
 
 
 def run_aco(graph: LayeredGraph, config: PlannerConfig, rng: np.random.Generator, *,

@@ -187,6 +187,9 @@ class CollisionWorld:
 
     def point_free(self, point) -> bool:
         """Return whether a sphere of the robot radius at ``point`` [m] is free."""
+        vox = self.sole_voxel_grid()
+        if vox is not None and len(point) == 3:      # (segments_free's answer, one point)
+            return vox.point_free(point[0], point[1], point[2], self.radius)
         return bool(self.points_free([point])[0])
 
     def segment_free(self, p0, p1) -> bool:

@@ -37,6 +37,18 @@ class Pheromone:
     """
 
     def __init__(self, shape, base, flat, values):
+        self.shape = tuple(int(s) for s in shape)
+        if not (np.isscalar(base) or isinstance(base, Pheromone)):
+            base = np.array(base, dtype=float, copy=True).reshape(self.shape)
+        # sorted and merged on first use: a plan makes one, a warm start reads one
+        self._given = (base, flat, values)
+        self._held = None
+
+    def _settle(self):
+        held, given = self._held, self._given
+        if held is not None or given is None:       # (None: another thread settled it)
+            return self._held
+        base, flat, values = given
         flat = np.asarray(flat, dtype=np.int64).reshape(-1)
         values = np.asarray(values, dtype=float).reshape(-1)
         order = np.argsort(flat, kind='stable')
@@ -49,10 +61,24 @@ class Pheromone:
             merged = base.at(union)
             merged[np.searchsorted(union, flat)] = values
             base, flat, values = base.base, union, merged
-        elif not np.isscalar(base):
-            base = np.array(base, dtype=float, copy=True).reshape(tuple(shape))
-        self.shape = tuple(int(s) for s in shape)
-        self.base, self.flat, self.values = base, flat, values
+        self._held = (base, flat, values)
+        self._given = None                   # (a base Pheromone is let go once merged)
+        return self._held
+
+    @property
+    def base(self):
+        """The pheromone off the plan's points: a number or an array of the grid's shape."""
+        return self._settle()[0]
+
+    @property
+    def flat(self) -> np.ndarray:
+        """The flat grid indices of the plan's points, increasing."""
+        return self._settle()[1]
+
+    @property
+    def values(self) -> np.ndarray:
+        """The pheromone at ``flat``."""
+        return self._settle()[2]
 
     def at(self, flat) -> np.ndarray:
         """Return the pheromone at the flat grid indices ``flat`` (a new array, its shape)."""

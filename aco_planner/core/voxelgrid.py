@@ -141,6 +141,11 @@ class VoxelGrid:
             _segments_free(p0, p1, float(radius), self.occ, self.origin, self.size, out)
         return out
 
+    def point_free(self, x: float, y: float, z: float, radius: float) -> bool:
+        """Return whether the ball of ``radius`` at (x, y, z) [m] is free (one point)."""
+        return _point_free(float(x), float(y), float(z), float(radius), self.occ, self.origin,
+                           self.size)
+
 
 @njit(cache=True)
 def _segment_box_dist2(ax, ay, az, dx, dy, dz, cx, cy, cz, h):
@@ -287,6 +292,11 @@ def _segments_free(p0, p1, r, occ, origin, e, out):
         if out[s]:
             out[s] = not _capsule_hits(p0[s, 0], p0[s, 1], p0[s, 2], p1[s, 0], p1[s, 1],
                                        p1[s, 2], r, occ, origin, e)
+
+
+@njit(cache=True)
+def _point_free(x, y, z, r, occ, origin, e):
+    return not _capsule_hits(x, y, z, x, y, z, r, occ, origin, e)
 
 
 @njit(cache=True)
