@@ -356,3 +356,16 @@ def test_line_distance_of_rows_is_the_cross_product():
     np.testing.assert_allclose(line_distance(points[None], a, b)[0], want, rtol=1e-12,
                                atol=1e-12)                 # (..., 3): the numpy path
     np.testing.assert_allclose(line_distance(points, a, a), np.linalg.norm(points - a, axis=1))
+
+
+def test_a_seed_gives_the_run_of_its_generator():
+    """run_aco_geodesic with the seed (the kept walk seeds) equals it with the Generator."""
+    graph, tau, pl = geodesic_graph()
+    cfg = config(ants=7, iterations=6, seed=9)
+    kw = {'improved': True, 'pl': pl, 'straight': STRAIGHT, 'initial_pheromone': tau}
+    by_seed = run_aco_geodesic(graph, cfg, 9, **kw)
+    by_rng = run_aco_geodesic(graph, cfg, np.random.default_rng(9), **kw)
+    np.testing.assert_array_equal(by_seed.pheromone, by_rng.pheromone)
+    assert by_seed.history_mean == by_rng.history_mean and by_seed.iterations == 6
+    other = run_aco_geodesic(graph, cfg, 10, **kw)
+    assert not np.array_equal(other.pheromone, by_seed.pheromone)

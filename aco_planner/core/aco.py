@@ -29,6 +29,7 @@ the one ``numpy.random.Generator`` passed in.
 """
 
 from dataclasses import dataclass, field
+import functools
 import time
 from typing import List, Optional
 
@@ -316,7 +317,20 @@ def _close_iteration(run, tau, config, it, best_nodes, best_len, best_iter, dead
     return False
 
 
-def run_aco_geodesic(graph, config: PlannerConfig, rng: np.random.Generator, *,
+@functools.lru_cache(maxsize=8)
+def walk_seeds(seed: int, n: int) -> np.ndarray:
+    """
+    Return the walks' seeds of :func:`run_aco_geodesic` for ``rng`` = ``seed`` (kept).
+
+    The numbers ``numpy.random.default_rng(seed)`` draws first, read-only: a plan of the
+    same seed draws them again otherwise (creating the Generator costs more than a walk).
+    """
+    seeds = np.random.default_rng(seed).integers(0, 2 ** 31 - 1, size=n)
+    seeds.flags.writeable = False
+    return seeds
+
+
+def run_aco_geodesic(graph, config: PlannerConfig, rng, *,
                      improved: bool, pl: Optional[np.ndarray], straight: float,
                      deadline: float = float('inf'), extra_nodes: int = 0,
                      initial_pheromone: Optional[np.ndarray] = None,
@@ -330,7 +344,8 @@ def run_aco_geodesic(graph, config: PlannerConfig, rng: np.random.Generator, *,
     different numbers of points), the pheromone floor, the elitist deposit and the local
     search (the shortest path within ``local_search_radius`` cells of the iteration's best
     ant, every axis).  ``best_nodes`` is the node sequence of the best path; ``pheromone`` is
-    per node.  The iterations run compiled
+    per node.  ``rng`` is the plan's ``numpy.random.Generator``, or its seed (then the
+    walks' seeds are :func:`walk_seeds`, the same numbers).  The iterations run compiled
     (:func:`~aco_planner.core.geodesic_walk.colony`), all in one call, or one a call when
     ``should_stop`` is given.
     """
@@ -354,7 +369,8 @@ def run_aco_geodesic(graph, config: PlannerConfig, rng: np.random.Generator, *,
     n_iter = config.iterations
     # one walk seed per iteration from the plan's Generator, drawn at once (the same numbers
     # as one draw per iteration)
-    seeds = rng.integers(0, 2 ** 31 - 1, size=n_iter)
+    seeds = (walk_seeds(int(rng), n_iter) if isinstance(rng, (int, np.integer))
+             else rng.integers(0, 2 ** 31 - 1, size=n_iter))
     best = np.empty(max_steps, dtype=np.int64)
     best_len = np.full(1, np.inf)
     counters = np.zeros(6, dtype=np.int64)

@@ -48,12 +48,16 @@ class Layering:
         graph = self.graph
         self.prepare(cfg)
         pl = line_distance(graph.points, start, goal) if cfg.variant == 'improved' else None
-        return type(self).aco(graph, cfg, np.random.default_rng(cfg.seed),
+        return type(self).aco(graph, cfg, self.rng(cfg),
                               improved=cfg.variant == 'improved', pl=pl,
                               straight=float(np.linalg.norm(goal - start)), **kw)
 
     def prepare(self, cfg):
         """Adjust the graph for the run (nothing by default)."""
+
+    def rng(self, cfg):
+        """Return what the run draws its random numbers from: the seed's Generator."""
+        return np.random.default_rng(cfg.seed)
 
 
 class Planes(Layering):
@@ -81,6 +85,10 @@ class Geodesic(Layering):
 
     name = 'geodesic'
     aco = run_aco_geodesic
+
+    def rng(self, cfg):
+        """Return the seed: the run draws only its walks' seeds (kept per seed)."""
+        return int(cfg.seed)
 
     def __init__(self, graph: GeodesicGraph, ctg, choice):
         super().__init__(graph, ctg, choice, ctg[graph.start_node])

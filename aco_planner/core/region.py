@@ -25,7 +25,8 @@ class Region:
     @functools.cached_property
     def shape(self):
         """Return the number of grid points along each axis (a region is not changed)."""
-        return tuple(int(v) for v in self.hi - self.lo + 1)
+        lo, hi = (np.asarray(v).tolist() for v in (self.lo, self.hi))
+        return tuple(int(b) - int(a) + 1 for a, b in zip(lo, hi))
 
     @functools.cached_property
     def size(self) -> int:

@@ -127,9 +127,12 @@ class WorldSpec:
 
     def contains(self, point) -> bool:
         """Return True when ``point`` [m] (3 numbers) lies inside the bounds (inclusive)."""
-        p = tuple(float(v) for v in point)
-        return len(p) == 3 and all(lo - 1e-9 <= v <= hi + 1e-9
-                                   for v, lo, hi in zip(p, self.bounds_min, self.bounds_max))
+        p = point.tolist() if isinstance(point, np.ndarray) else [float(v) for v in point]
+        if len(p) != 3:
+            return False
+        (x, y, z), lo, hi = p, self.bounds_min, self.bounds_max
+        return (lo[0] - 1e-9 <= x <= hi[0] + 1e-9 and lo[1] - 1e-9 <= y <= hi[1] + 1e-9
+                and lo[2] - 1e-9 <= z <= hi[2] + 1e-9)
 
 
 _TOP_KEYS = {'frame_id', 'bounds', 'resolution', 'robot_radius', 'start', 'goal', 'obstacles'}
