@@ -514,12 +514,17 @@ def test_a_time_limit_after_the_searches_met_answers_the_route_they_met_on(monke
     assert r.length == pytest.approx(met[0], abs=1e-9) and exact.length <= met[0] + 1e-9
 
 
-def test_the_search_memory_is_zero_after_each_plan_and_changes_no_graph():
+@pytest.mark.parametrize('resident', [True, False])
+def test_the_search_memory_is_zero_after_each_plan_and_changes_no_graph(monkeypatch, resident):
     # a voxel world's searches run on the planner's arrays, kept from plan to plan with their
     # collision decisions: after every plan the search arrays are zero again, and each graph
-    # is the one a new planner builds
+    # is the one a new planner builds; a small world's arrays are mapped whole at load
+    from aco_planner.core import geodesic_graphs
+    if not resident:
+        monkeypatch.setattr(geodesic_graphs, 'RESIDENT_POINTS', 0)
     spec = u_world(voxels=True)
     pl = Planner(spec, graph_config(layering='geodesic'))
+    assert (pl._memory is not None) == resident
     pairs = [((5, 5, 5), (9, 5, 5)), ((1, 1, 1), (9, 9, 9)), ((9, 1, 5), (1, 9, 5)),
              ((5, 5, 5), (9, 5, 5))]
     for s, g in pairs:
@@ -544,11 +549,13 @@ def test_the_search_memory_is_zero_after_each_plan_and_changes_no_graph():
     assert pl.plan(start=(1, 1, 1), goal=(9, 9, 9)).ok
     assert pl._memory is held
     held.release()
-    # once its searches have settled more than max_grid_points, new arrays
+    # once its searches have settled more than max_grid_points, new arrays (that give back
+    # the pages touched), unless they are all resident
+    assert held.resident == resident
     held.settled = pl.config.max_grid_points + 1
     pl._geodesic.clear()
     assert pl.plan(start=(1, 1, 1), goal=(9, 9, 9)).ok
-    assert pl._memory is not held
+    assert (pl._memory is held) == resident
 
 
 def test_the_race_s_other_search_goes_on_to_the_corridor_and_leaves_no_trace(monkeypatch):

@@ -23,6 +23,9 @@ from .searches import SearchMemory
 # max_grid_points in all (about 16 bytes each): a few large graphs of long routes on a big
 # map would otherwise stay resident beside the searches' arrays
 KEPT_EDGES_PER_POINT = 2
+# a voxel world of at most this many grid points maps its searches' arrays whole (about 80
+# MB): its plans then take no page faults; a larger one maps the pages its searches touch
+RESIDENT_POINTS = 2_000_000
 
 
 class GeodesicGraphs:
@@ -157,23 +160,33 @@ class GeodesicGraphs:
                 self.kept.pop(next(iter(self.kept)))
         return out
 
+    def map_memory(self):
+        """Make the resident :class:`SearchMemory` of a small voxel world now (at load)."""
+        with self._lock:
+            if (self.memory is None and self.grid.size <= RESIDENT_POINTS
+                    and self.voxel_searches()):
+                self.memory = SearchMemory(self.grid.size, resident=True)
+
     def take_memory(self, budget: int):
         """
         Return the world's :class:`SearchMemory`, taken for one build (None while it is held).
 
         It is made anew once its searches have settled more than ``budget`` points since it
         was made, which gives its memory back (in a thread of its own: unmapping a gigabyte of
-        pages takes most of a second, which is not the plan's).
+        pages takes most of a second, which is not the plan's).  On a grid of at most
+        ``RESIDENT_POINTS`` points its arrays are mapped whole when made (about 40 bytes a
+        point) and kept: the plans then take no page faults.
         """
         with self._lock:
             ws = self.memory
-            if ws is not None and ws.settled <= budget:
+            if ws is not None and (ws.resident or ws.settled <= budget):
                 return ws if ws.take() else None
             if ws is not None:
                 threading.Thread(target=_let_go, args=([ws],), daemon=True,
                                  name='aco_planner-free').start()
                 del ws
-            ws = self.memory = SearchMemory(self.grid.size)
+            ws = self.memory = SearchMemory(self.grid.size,
+                                            resident=self.grid.size <= RESIDENT_POINTS)
             ws.take()
             return ws
 

@@ -76,6 +76,8 @@ class Planner:
         self._allowed = {}
         self._lock = threading.Lock()
         self._graphs = GeodesicGraphs(self.grid, self.collision, self._lock)
+        if self.config.layering != 'planes':
+            self._graphs.map_memory()          # a small voxel world's: mapped at load
         if (precompute and spec.start is not None and spec.goal is not None
                 and self.grid.size <= self.config.max_grid_points
                 and (self.config.layering == 'planes' or (
@@ -205,7 +207,7 @@ class Planner:
 
     @property
     def _memory(self):
-        """Return the voxel searches' arrays (None before the first voxel plan)."""
+        """Return the voxel searches' arrays (None until a voxel plan, or the load, maps them)."""
         return self._graphs.memory
 
     # ------------------------------------------------------------------ planning

@@ -18,7 +18,7 @@ from .gridsearch import (_rekey, _search_resume, EDGE_WORD, NO_BOUND, NO_MEET, N
                          OPEN, SETTLED, UNSEEN)
 
 
-def sparse_zeros(n, dtype=np.float64) -> np.ndarray:
+def sparse_zeros(n, dtype=np.float64, resident=False) -> np.ndarray:
     """
     Return a zero-filled array of ``n`` elements whose memory follows the pages written.
 
@@ -27,9 +27,17 @@ def sparse_zeros(n, dtype=np.float64) -> np.ndarray:
     search that touches a thin band of a whole map's per-point arrays then makes 2 MiB
     resident (and zeroes it) for every 4 KiB it writes.  Where the platform has no such
     advice, a plain ``np.zeros`` (equally lazy, with whatever pages the kernel picks).
+    ``resident``: every page mapped and zeroed now, in one call (``MAP_POPULATE``), so that
+    no later write takes a page fault; a plain ``np.zeros`` where the flag is missing.
     """
     dtype = np.dtype(dtype)
     size = int(n) * dtype.itemsize
+    if resident:
+        populate = getattr(mmap, 'MAP_POPULATE', None)
+        if size == 0 or populate is None:
+            return np.zeros(n, dtype=dtype)
+        buf = mmap.mmap(-1, size, flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS | populate)
+        return np.frombuffer(buf, dtype=dtype, count=int(n))
     advice = getattr(mmap, 'MADV_NOHUGEPAGE', None)
     if size == 0 or advice is None:
         return np.zeros(n, dtype=dtype)
@@ -119,19 +127,21 @@ class SearchMemory:
     distance and state arrays of up to three :class:`Search` es, zero again after
     :meth:`release`.  One plan at a time: :meth:`take` returns False while another holds
     it.  ``settled`` counts the points settled since the arrays were made; their memory
-    follows the points touched (zero-filled until written).  ``setups`` keeps the build's
+    follows the points touched (zero-filled until written), or, ``resident``, is all mapped
+    at once (a small world's: no page faults in its plans).  ``setups`` keeps the build's
     stencils and masks per Allowed window (they too depend on the world alone).
     """
 
     SEARCHES = 3
 
-    def __init__(self, n):
+    def __init__(self, n, resident=False):
         self.n = n
-        self.free = sparse_zeros(n, np.int8)
-        self.checked = sparse_zeros(n, EDGE_WORD)
-        self.bits = sparse_zeros(n, EDGE_WORD)
-        self._arrays = [(sparse_zeros(n), sparse_zeros(n, np.uint8))
-                        for _ in range(self.SEARCHES)]
+        self.resident = resident
+        self.free = sparse_zeros(n, np.int8, resident)
+        self.checked = sparse_zeros(n, EDGE_WORD, resident)
+        self.bits = sparse_zeros(n, EDGE_WORD, resident)
+        self._arrays = [(sparse_zeros(n, resident=resident),
+                         sparse_zeros(n, np.uint8, resident)) for _ in range(self.SEARCHES)]
         self.setups = {}      # per Allowed window: the stencils and masks of the build
         self._lent = []
         self._lock = threading.Lock()
