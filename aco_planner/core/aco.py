@@ -37,8 +37,8 @@ import numpy as np
 
 from .compiled import njit
 from .fuzzy import FuzzyQ
-from .geodesic_walk import AT_OPTIMUM, BEST_COUNT, BEST_ITER, DEAD, ITERATIONS, TIMED_OUT, \
-    colony, distance_factor_rows
+from .geodesic_walk import AT_OPTIMUM, BEST_COUNT, BEST_ITER, colony, DEAD, \
+    distance_factor_rows, ITERATIONS, TIMED_OUT
 from .layered import LayeredGraph
 from .params import PlannerConfig
 

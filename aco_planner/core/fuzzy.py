@@ -115,7 +115,7 @@ class FuzzyQ:
 
     @property
     def kernel_args(self) -> tuple:
-        """The arguments after ``nc`` and ``d`` of :func:`q_values` for this controller."""
+        """Return the arguments after ``nc`` and ``d`` of :func:`q_values` for this controller."""
         return (self.nc_max, self.d_min, self.d_max, self.q_max, *self._fractions,
                 self._fixed, self._slopes, _RULES)
 

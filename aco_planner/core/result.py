@@ -67,17 +67,17 @@ class Pheromone:
 
     @property
     def base(self):
-        """The pheromone off the plan's points: a number or an array of the grid's shape."""
+        """Return the pheromone off the plan's points: a number or an array of the grid's shape."""
         return self._settle()[0]
 
     @property
     def flat(self) -> np.ndarray:
-        """The flat grid indices of the plan's points, increasing."""
+        """Return the flat grid indices of the plan's points, increasing."""
         return self._settle()[1]
 
     @property
     def values(self) -> np.ndarray:
-        """The pheromone at ``flat``."""
+        """Return the pheromone at ``flat``."""
         return self._settle()[2]
 
     def at(self, flat) -> np.ndarray:

@@ -68,8 +68,8 @@ MUTANTS = (
     Mutant('eq2-no-deposit-planes', "Eq. 2's deposit Q / Nt times 0 (planes)",
            ((ACO, 'dep = np.broadcast_to(q / nt,', 'dep = np.broadcast_to(0.0 * q / nt,'),)),
     Mutant('eq2-no-deposit-geodesic', "Eq. 2's deposit Q / Nt times 0 (geodesic)",
-           ((ACO, 'deposit(tau, visited[live], counts[live], q / nt)',
-             'deposit(tau, visited[live], counts[live], 0.0 * q / nt)'),)),
+           ((WALK, 'amount = q[t] / (counts[a] + extra_nodes)',
+             'amount = 0.0 * q[t] / (counts[a] + extra_nodes)'),)),
     Mutant('eq1-no-d-planes', 'Eq. 1 without the distance factor: eta = 1 / d (planes)',
            ((ACO, 'eta = distance_factor(graph, pl, config.distance_factor)',
              'eta = np.where(graph.mask, 1.0, 0.0)'),)),
@@ -81,18 +81,16 @@ MUTANTS = (
                   'config.q_fixed)\n            dep',
              '            q = np.full(len(lens), config.q_fixed)\n            dep'),)),
     Mutant('fixed-q-geodesic', 'the improved ACO deposits the fixed Q, not fuzzy Q (geodesic)',
-           ((ACO, '            q = fuzzy(it, lens) if improved else np.full(len(lens), '
-                  'config.q_fixed)\n            nt',
-             '            q = np.full(len(lens), config.q_fixed)\n            nt'),)),
+           ((WALK, 'q = q_values(np.full(live.shape[0], float(it)), lens, *fz)',
+             'q = np.full(live.shape[0], q_fixed)'),)),
     Mutant('no-evaporation-planes', 'rho = 0: no evaporation (planes)',
            ((ACO, 'tau *= (1.0 - rho)                                        # Eq. 2: '
                   'evaporation everywhere\n        if alive.any():\n            lens = '
                   'length[alive]',
              'tau *= 1.0\n        if alive.any():\n            lens = length[alive]'),)),
     Mutant('no-evaporation-geodesic', 'rho = 0: no evaporation (geodesic)',
-           ((ACO, 'tau *= (1.0 - rho)                                        # Eq. 2: '
-                  'evaporation everywhere\n        if alive.any():\n            live',
-             'tau *= 1.0\n        if alive.any():\n            live'),)),
+           ((WALK, 'tau[i] *= 1.0 - rho                          # Eq. 2: evaporation',
+             'tau[i] *= 1.0                                # Eq. 2: evaporation'),)),
     Mutant('window-plus-one-planes', 'the Allowed window widened by one cell (planes)',
            ((WSP, 'offs = np.array([(u, v) for u in range(-window, window + 1)\n'
                   '                         for v in range(-window, window + 1)])',
