@@ -23,7 +23,7 @@ from .searches import SearchMemory
 # max_grid_points in all (about 16 bytes each): a few large graphs of long routes on a big
 # map would otherwise stay resident beside the searches' arrays
 KEPT_EDGES_PER_POINT = 2
-# a voxel world of at most this many grid points maps its searches' arrays whole (about 80
+# a voxel world of at most this many grid points maps its searches' arrays whole (72
 # MB): its plans then take no page faults; a larger one maps the pages its searches touch
 RESIDENT_POINTS = 2_000_000
 
@@ -174,7 +174,7 @@ class GeodesicGraphs:
         It is made anew once its searches have settled more than ``budget`` points since it
         was made, which gives its memory back (in a thread of its own: unmapping a gigabyte of
         pages takes most of a second, which is not the plan's).  On a grid of at most
-        ``RESIDENT_POINTS`` points its arrays are mapped whole when made (about 40 bytes a
+        ``RESIDENT_POINTS`` points its arrays are mapped whole when made (36 bytes a
         point) and kept: the plans then take no page faults.
         """
         with self._lock:
