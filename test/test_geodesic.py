@@ -259,6 +259,24 @@ def test_a_graph_whose_tail_would_end_past_the_limit_answers_the_grid_route(monk
     assert full.status is PlanStatus.EXACT and full.path_source == 'aco'
 
 
+
+def test_rows_that_would_grow_past_the_limit_answer_the_grid_route(monkeypatch):
+    # growing the rows' arrays copies every edge so far; with each edge costed at a second
+    # the first growth would end past the limit, so the rows stop before it and the answer is
+    # the grid route the searches found, in time
+    from aco_planner.core import geodesic
+    monkeypatch.setattr(geodesic, 'GROW_S_PER_EDGE', 1.0)
+    pl = Planner(u_world(voxels=True), graph_config(                # about 20 edges a node
+        layering='geodesic', max_planning_time=5.0, geodesic_slack=0.1, geodesic_extra=0.0))
+    r = pl.plan()
+    assert r.status is PlanStatus.TIMEOUT and r.ok and r.path_source == 'grid', r.error
+    assert_collision_free(pl, r.path)
+    monkeypatch.setattr(geodesic, 'GROW_S_PER_EDGE', 0.0)
+    pl._geodesic.clear()
+    full = pl.plan()
+    graph = next(iter(pl._geodesic.values()))[0]
+    assert full.status is PlanStatus.EXACT and full.allowed_edges > 8 * graph.node_count
+
 def test_adopt_keeps_the_graphs_a_change_cannot_touch():
     spec = parse_world({'bounds': {'min': [0, 0, 0], 'max': [30, 6, 6]}, 'resolution': 1,
                         'start': [1, 3, 3], 'goal': [5, 3, 3]})

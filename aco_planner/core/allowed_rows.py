@@ -109,7 +109,7 @@ def _window_target(p, i, j, k, o, offs, local3, phi):
 
 @njit(cache=True)
 def _window_rows_voxels(coords, local3, phi, offs, as26, bits, occ, ptr, cells, boxes, base, m,
-                        sat, reach, masks, deadline=np.inf):
+                        sat, reach, masks, deadline=np.inf, grow_s_per_edge=0.0):
     """
     Allowed(P) of every node as compressed rows, each move checked by its voxel cells.
 
@@ -120,7 +120,8 @@ def _window_rows_voxels(coords, local3, phi, offs, as26, bits, occ, ptr, cells, 
     (window move o is stencil move 27 + o; with ``reach`` >= 0, row o of ``masks`` against
     one occupancy mask of the cube around the node's cell): returns (indptr, indices,
     offset index, finished); unfinished (and no rows) when the clock passed ``deadline``
-    (looked at every 64 nodes and before the rows' arrays grow).  A node at least a window
+    (looked at every 64 nodes), or before the rows' arrays grow when that would end past it
+    (``grow_s_per_edge`` [s] for each edge so far).  A node at least a window
     from the region's faces reads its targets at fixed flat distances, without bounds
     checks.
     """
@@ -177,7 +178,8 @@ def _window_rows_voxels(coords, local3, phi, offs, as26, bits, occ, ptr, cells, 
             elif stencil_hits(i, j, k, 27 + o, ptr, cells, boxes, base, m, sat, occ):
                 continue
             if at == indices.shape[0]:
-                if deadline < np.inf and monotonic() > deadline:     # (a copy of every row so far)
+                # (a copy of every row so far, and as many new pages)
+                if deadline < np.inf and monotonic() + grow_s_per_edge * at > deadline:
                     return indptr, indices[:0].copy(), offidx[:0].copy(), False
                 indices = np.concatenate((indices, np.empty(at, dtype=np.int64)))
                 offidx = np.concatenate((offidx, np.empty(at, dtype=np.int64)))

@@ -55,6 +55,9 @@ QUICK_WEIGHT = 3.0
 # [s] per Allowed edge: the graph's arrays after its rows and the exact cost to go over it
 # (about 30 ns measured here on a graph of 19 M edges; with a margin for a slower machine)
 TAIL_S_PER_EDGE = 4e-8
+# [s] per Allowed edge so far: growing the rows' arrays (a copy and the new pages, about 40 ns
+# an edge measured here at 16 M edges), not begun when it would end past the limit
+GROW_S_PER_EDGE = 4e-8
 
 
 @dataclass
@@ -323,7 +326,7 @@ class GeodesicGraph:
             wreach, wmasks = window_masks_
             indptr, e_dst, e_off, done = _window_rows_voxels(
                 coords, cell_node.reshape(box.shape), phi, offs, as26, bits[nodes], occ, ptr,
-                cells, boxes, base + m * lo, m, sat, wreach, wmasks, deadline)
+                cells, boxes, base + m * lo, m, sat, wreach, wmasks, deadline, GROW_S_PER_EDGE)
             # what follows the rows (the graph's arrays, then the plan's exact cost to go) runs
             # without the clock, in time that grows with the edges: not begun if it would end
             # past the limit (the answer is then the grid route, in time)
