@@ -259,7 +259,6 @@ def test_a_graph_whose_tail_would_end_past_the_limit_answers_the_grid_route(monk
     assert full.status is PlanStatus.EXACT and full.path_source == 'aco'
 
 
-
 def test_rows_that_would_grow_past_the_limit_answer_the_grid_route(monkeypatch):
     # growing the rows' arrays copies every edge so far; with each edge costed at a second
     # the first growth would end past the limit, so the rows stop before it and the answer is
@@ -276,6 +275,7 @@ def test_rows_that_would_grow_past_the_limit_answer_the_grid_route(monkeypatch):
     full = pl.plan()
     graph = next(iter(pl._geodesic.values()))[0]
     assert full.status is PlanStatus.EXACT and full.allowed_edges > 8 * graph.node_count
+
 
 def test_adopt_keeps_the_graphs_a_change_cannot_touch():
     spec = parse_world({'bounds': {'min': [0, 0, 0], 'max': [30, 6, 6]}, 'resolution': 1,
