@@ -369,8 +369,11 @@ def run_aco_geodesic(graph, config: PlannerConfig, rng, *,
     n_iter = config.iterations
     # one walk seed per iteration from the plan's Generator, drawn at once (the same numbers
     # as one draw per iteration)
-    seeds = (walk_seeds(int(rng), n_iter) if isinstance(rng, (int, np.integer))
-             else rng.integers(0, 2 ** 31 - 1, size=n_iter))
+    if isinstance(rng, (int, np.integer)):
+        seeds = walk_seeds(int(rng), n_iter)
+    else:
+        seeds = rng.integers(0, 2 ** 31 - 1, size=n_iter)
+        seeds.flags.writeable = False       # (as walk_seeds': one compiled colony for both)
     best = np.empty(max_steps, dtype=np.int64)
     best_len = np.full(1, np.inf)
     counters = np.zeros(6, dtype=np.int64)
