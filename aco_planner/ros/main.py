@@ -14,6 +14,7 @@ own) could then end the process with SIGSEGV or leave it hanging.
 """
 
 import ctypes
+import os
 import signal
 import sys
 import threading
@@ -73,13 +74,10 @@ class StopRequest:
     SIGINT and SIGTERM as a request to stop, taken up by the main thread between its steps.
 
     ``requested`` is set by the first signal and stays set; later signals change nothing.
-    While ``abortable`` (the compile of the planner's loops, before any ROS entity exists)
-    a signal also ends that step at once by ``SystemExit``.
     """
 
     def __init__(self):
         self.requested = threading.Event()
-        self.abortable = False
 
     def install(self):
         for sig in (signal.SIGINT, signal.SIGTERM):
@@ -87,9 +85,33 @@ class StopRequest:
 
     def __call__(self, signum, frame):
         self.requested.set()
-        if self.abortable:
-            self.abortable = False
-            raise SystemExit(0)
+
+
+def compile_loops(stop):
+    """
+    Compile the planner's loops (:func:`warm_up`) in a thread; return its seconds, or None.
+
+    None when a stop request came first: the main thread waits on the request, so that a
+    signal is taken up at once even while the compile is inside one long call of LLVM (the
+    Python handler runs only between bytecodes of the main thread, and the optimisation of
+    the colony's loop alone takes tens of seconds here with an empty cache).
+    """
+    out = {}
+
+    def run():
+        try:
+            out['took'] = warm_up()
+        except BaseException as exc:  # noqa: B902 - handed to the main thread
+            out['error'] = exc
+
+    worker = threading.Thread(target=run, name='aco_planner-compile', daemon=True)
+    worker.start()
+    while worker.is_alive():
+        if stop.requested.wait(SPIN_STEP_S):
+            return None
+    if 'error' in out:
+        raise out['error']
+    return out['took']
 
 
 def spin(node, executor, stop):
@@ -107,7 +129,8 @@ def main(args=None) -> int:
     Run the node until SIGINT, SIGTERM, the shutdown transition or shutdown; return 0.
 
     Every way a signal can end the node exits with code 0 and no traceback: before rclpy is
-    up (``ros/entry.py`` abandons the imports), while the loops compile (abandoned at once),
+    up (``ros/entry.py`` abandons the imports), while the loops compile (abandoned at once:
+    the process ends without waiting for the compile's thread),
     while the node is being built (it is finished, then destroyed), while it spins or plans
     (the running plan is cancelled), and again during the cleanup (it runs to its end).  Any
     other failure raises (exit code 1, with its traceback).
@@ -117,14 +140,15 @@ def main(args=None) -> int:
     limit_malloc_arenas()
     argv = normalise_args(sys.argv if args is None else args)
     node = executor = None
+    abandoned = False
     try:
         rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-        stop.abortable = not stop.requested.is_set()
-        if stop.abortable:
-            took = warm_up()                  # the compile, before the node joins the graph
-            stop.abortable = False
-            (get_logger(NODE_NAME).info if took > 1.0 else get_logger(NODE_NAME).debug)(
-                f'planner loops compiled in {took:.2f} s')
+        if not stop.requested.is_set():
+            took = compile_loops(stop)        # the compile, before the node joins the graph
+            abandoned = took is None
+            if not abandoned:
+                (get_logger(NODE_NAME).info if took > 1.0 else get_logger(NODE_NAME).debug)(
+                    f'planner loops compiled in {took:.2f} s')
         if not stop.requested.is_set():
             node = AcoPlannerNode()
             # plans run on the node's planning thread, so a few executor threads serve the
@@ -135,7 +159,6 @@ def main(args=None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException, SystemExit):
         pass
     finally:
-        stop.abortable = False
         if node is not None:
             node.shutdown_plans()                   # cancel: a running plan ends at once
             if executor is not None:
@@ -143,6 +166,11 @@ def main(args=None) -> int:
             node.plans.wait_idle(3.0)               # the running ones end (rclpy does not
             node.destroy_node()                     # wait for them), then destroy
         rclpy.try_shutdown()
+    if abandoned:
+        # the compile's thread is still in numba: no interpreter finalisation under it
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(0)
     return 0
 
 
