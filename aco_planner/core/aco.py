@@ -24,8 +24,9 @@ best-so-far path, and a ``local_search`` that replaces each iteration's best ant
 shortest path within ``local_search_radius`` cells of it (:func:`corridor_improve`) before
 the deposit.
 
-Ants are simulated together, one vectorised step per plane; every random number comes from
-the one ``numpy.random.Generator`` passed in.
+On the planes the ants are simulated together, one vectorised step per plane; on the geodesic
+layering the whole colony runs compiled (:func:`~aco_planner.core.geodesic_walk.colony`).
+Every random number comes from the one ``numpy.random.Generator`` of the plan's seed.
 """
 
 from dataclasses import dataclass, field

@@ -201,28 +201,29 @@ def colony(indptr, indices, dist, eta, tau, start, goal, seeds, first, last, n_i
         for i in range(tau.shape[0]):
             tau[i] *= 1.0 - rho                          # Eq. 2: evaporation everywhere
         if live.shape[0] > 0:
-            j = live[0]
-            for a in live:
-                if lengths[a] < lengths[j]:
-                    j = a
-            nodes = visited[j, :counts[j]].copy()
-            cur = lengths[j]
-            for _ in range(ls_rounds):
-                if monotonic() > deadline:
-                    break
-                new_nodes, new_len = corridor_dp(nodes, ls_radius, coords, cell_node, rank,
-                                                 indptr, indices, dist, start, goal, work_a,
-                                                 work_c, work_ch)
-                if not new_len < cur - 1e-9:
-                    break
-                nodes, cur = new_nodes, new_len
-            if nodes.shape[0] > width:
-                grown = np.empty((ants, nodes.shape[0]), dtype=np.int64)
-                grown[:, :width] = visited
-                visited, width = grown, nodes.shape[0]
-            visited[j, :nodes.shape[0]] = nodes
-            counts[j] = nodes.shape[0]
-            lengths[j] = cur
+            if ls_rounds > 0:                          # the local search on the best ant
+                j = live[0]
+                for a in live:
+                    if lengths[a] < lengths[j]:
+                        j = a
+                nodes = visited[j, :counts[j]].copy()
+                cur = lengths[j]
+                for _ in range(ls_rounds):
+                    if monotonic() > deadline:
+                        break
+                    new_nodes, new_len = corridor_dp(nodes, ls_radius, coords, cell_node,
+                                                     rank, indptr, indices, dist, start, goal,
+                                                     work_a, work_c, work_ch)
+                    if not new_len < cur - 1e-9:
+                        break
+                    nodes, cur = new_nodes, new_len
+                if nodes.shape[0] > width:
+                    grown = np.empty((ants, nodes.shape[0]), dtype=np.int64)
+                    grown[:, :width] = visited
+                    visited, width = grown, nodes.shape[0]
+                visited[j, :nodes.shape[0]] = nodes
+                counts[j] = nodes.shape[0]
+                lengths[j] = cur
             lens = lengths[live]
             if improved:
                 q = q_values(np.full(live.shape[0], float(it)), lens, *fz)
