@@ -61,7 +61,7 @@ SHARED = ROOT.parent / 'shared' / 'data' / 'movingai'
                            'the shared folder beside the checkout, not with the repository')
 def test_movingai_command_on_a_whole_map(tmp_path):
     out = run('movingai', str(SHARED / 'Simple.3dmap'), '--n', '4', '--seed', '1', '--out',
-              str(tmp_path), '--json')
+              str(tmp_path), '--json', '--any-angle')
     assert out.returncode == 0, out.stderr
     summary = json.loads(out.stdout)
     assert summary['found'] == summary['scenarios'] == 4
@@ -71,6 +71,10 @@ def test_movingai_command_on_a_whole_map(tmp_path):
     assert summary['peer']['grid_equals_published'] == 4
     assert summary['peer']['length_ratio']['median'] is not None
     assert summary['peer']['time_ratio']['median'] > 0
+    # the any-angle reference (Theta* + the planner's shortcut) on the same queries
+    assert summary['any_angle']['collision_free_all']
+    assert summary['any_angle']['length_to_peer']['median'] is not None
+    assert summary['any_angle']['aco_to_it']['median'] is not None
     data = json.loads((tmp_path / 'Simple.json').read_text())
     assert len(data['rows']) == 4 and all(r['status'] == 'EXACT' for r in data['rows'])
     assert '| length / published optimum |' in (tmp_path / 'Simple.md').read_text()

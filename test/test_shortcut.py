@@ -67,3 +67,39 @@ def test_the_compiled_shortcut_stops_at_its_deadline_too():
     # vertices stay, and what was changed was checked
     assert len(late) > 150 and np.array_equal(late[[0, -1]], path[[0, -1]])
     assert vox.segments_free(late[:-1], late[1:], 0.0).all()
+
+
+@pytest.mark.parametrize('radius', [0.0, 0.3])
+@pytest.mark.parametrize('seed', range(3))
+def test_the_benchmarks_any_angle_reference_is_free_and_no_longer_than_the_grid_route(
+        radius, seed):
+    from aco_planner.core.collision import CollisionWorld
+    from aco_planner.evaluation.astar_peer import AStarShortcut, path_length
+    spec = random_voxels(seed, radius)
+    peer = AStarShortcut(spec, robot_radius=radius)
+    start, goal = (1.0, 1.0, 1.0), (12.0, 12.0, 12.0)
+    grid, short = peer.plan(start, goal)
+    theta, ref = peer.any_angle(start, goal)
+    world = CollisionWorld(spec, robot_radius=radius)
+    for path in (grid, short, theta, ref):
+        assert len(path) >= 2
+        np.testing.assert_allclose(path[[0, -1]], [start, goal])
+        assert world.segments_free_reference(path[:-1], path[1:]).all()
+    # Theta*'s parents only ever replace a grid route by a segment that is free
+    assert path_length(theta) <= path_length(grid) + 1e-9
+    assert path_length(ref) <= path_length(theta) + 1e-9
+    assert path_length(short) <= path_length(grid) + 1e-9
+
+
+def test_theta_star_goes_straight_where_nothing_is_in_the_way():
+    from aco_planner.evaluation.astar_peer import AStarShortcut, path_length
+    spec = WorldSpec(bounds_min=(0.0, 0.0, 0.0), bounds_max=(20.0, 20.0, 20.0),
+                     resolution=1.0, obstacles=(Voxels(np.array([[19.0, 19.0, 19.0]]), 1.0),))
+    peer = AStarShortcut(spec)
+    start, goal = (0.0, 0.0, 0.0), (17.0, 5.0, 11.0)
+    grid, _ = peer.plan(start, goal)
+    theta, _ = peer.any_angle(start, goal)
+    assert np.isclose(path_length(theta), np.sqrt(17 ** 2 + 5 ** 2 + 11 ** 2))
+    assert len(theta) == 2                                  # the start is every point's parent
+    # the grid route has the octile length: 5 moves of sqrt(3), 6 of sqrt(2), 6 straight
+    assert np.isclose(path_length(grid), 5 * np.sqrt(3) + 6 * np.sqrt(2) + 6)

@@ -54,10 +54,24 @@ def _octile(i, j, k, gi, gj, gk):
 
 
 @njit(cache=True)
-def _astar(free, g, parent, seen, closed, stamp, offs, cost, box_ptr, box_cells, s, t):
-    """Return the A* path from flat index s to t on ``free`` (3D uint8), or an empty one."""
+def _euclid(i, j, k, gi, gj, gk):
+    return math.sqrt((i - gi) ** 2 + (j - gj) ** 2 + (k - gk) ** 2)
+
+
+@njit(cache=True)
+def _astar(free, g, parent, seen, closed, stamp, offs, cost, box_ptr, box_cells, s, t,
+           any_angle, sight):
+    """
+    Return the A* path from flat index s to t on ``free`` (3D uint8), or an empty one.
+
+    With ``any_angle``, Theta* (Nash et al. 2007, basic): a point reached from v takes v's
+    parent as its own when that parent sees it (``sight`` = radius, voxel bitmap, its origin
+    and size, the grid's origin and resolution: the exact segment test), with the
+    Euclidean length and heuristic; ``cost`` is then in cells.
+    """
     nx, ny, nz = free.shape
     ti, tj, tk = t // (ny * nz), (t // nz) % ny, t % nz
+    r, occ, vorigin, vsize, gorigin, res = sight
     cap = 1024
     hf = np.empty(cap)
     hg = np.empty(cap)
@@ -96,6 +110,8 @@ def _astar(free, g, parent, seen, closed, stamp, offs, cost, box_ptr, box_cells,
             found = True
             break
         vi, vj, vk = v // (ny * nz), (v // nz) % ny, v % nz
+        pv = parent[v]
+        pi, pj, pk = pv // (ny * nz), (pv // nz) % ny, pv % nz
         for e in range(offs.shape[0]):
             a, b, c = vi + offs[e, 0], vj + offs[e, 1], vk + offs[e, 2]
             if a < 0 or a >= nx or b < 0 or b >= ny or c < 0 or c >= nz:
@@ -111,12 +127,20 @@ def _astar(free, g, parent, seen, closed, stamp, offs, cost, box_ptr, box_cells,
             if closed[w] == stamp:
                 continue
             nd = gv + cost[e]
+            via = v
+            if any_angle and pv >= 0 and not _capsule_hits(
+                    gorigin[0] + res * pi, gorigin[1] + res * pj, gorigin[2] + res * pk,
+                    gorigin[0] + res * a, gorigin[1] + res * b, gorigin[2] + res * c,
+                    r, occ, vorigin, vsize):
+                nd = g[pv] + _euclid(a, b, c, pi, pj, pk)
+                via = pv
             if seen[w] == stamp and not nd < g[w]:
                 continue
             seen[w] = stamp
             g[w] = nd
-            parent[w] = v
-            key = nd + _octile(a, b, c, ti, tj, tk)
+            parent[w] = via
+            key = nd + (_euclid(a, b, c, ti, tj, tk) if any_angle else
+                        _octile(a, b, c, ti, tj, tk))
             if size == hf.shape[0]:
                 hf = np.concatenate((hf, np.empty(size)))
                 hg = np.concatenate((hg, np.empty(size)))
@@ -217,19 +241,43 @@ class AStarShortcut:
         i = np.rint((np.asarray(p, float) - self.origin) / self.res).astype(np.int64)
         return int(np.ravel_multi_index(tuple(i), self.dims))
 
+    def _search(self, start, goal, any_angle):
+        """Return the grid points [m] of the A* (or Theta*) path, (N, 3); empty when none."""
+        self._stamp += 1
+        v = self._vox
+        sight = (float(self.collision.radius), v.occ, np.asarray(v.origin, float),
+                 float(v.size), self.origin, self.res)
+        flat = _astar(self.free, self._g, self._parent, self._seen, self._closed, self._stamp,
+                      _OFFS, _COST if any_angle else _COST * self.res, _BOX_PTR, _BOX_CELLS,
+                      self._flat(start), self._flat(goal), any_angle, sight)
+        if len(flat) == 0:
+            return np.zeros((0, 3))
+        return self.origin + self.res * np.stack(np.unravel_index(flat, self.dims), axis=1)
+
     def plan(self, start, goal):
         """Return ``(grid_path, shortcut_path)`` [m] as (N, 3) arrays; both empty when none."""
-        self._stamp += 1
-        flat = _astar(self.free, self._g, self._parent, self._seen, self._closed, self._stamp,
-                      _OFFS, _COST * self.res, _BOX_PTR, _BOX_CELLS, self._flat(start),
-                      self._flat(goal))
-        if len(flat) == 0:
-            return np.zeros((0, 3)), np.zeros((0, 3))
-        pts = self.origin + self.res * np.stack(np.unravel_index(flat, self.dims), axis=1)
+        pts = self._search(start, goal, False)
+        if len(pts) == 0:
+            return pts, pts
         v = self._vox
         short = _shortcut(np.ascontiguousarray(pts), float(self.collision.radius), v.occ,
                           v.origin, v.size)
         return pts, short
+
+    def any_angle(self, start, goal):
+        """
+        Return ``(theta_path, shortened)``: Theta*'s path and the planner's own shortcut of it.
+
+        The any-angle reference of the benchmark: Theta* (:func:`_astar` with ``any_angle``)
+        on the same grid and corner rule, then :func:`~aco_planner.core.shortcut.
+        shortcut_path_voxels` (greedy, corner cutting, greedy) with the robot radius, the
+        simplifier every default plan of the ACO runs.
+        """
+        from ..core.shortcut import shortcut_path_voxels
+        pts = self._search(start, goal, True)
+        if len(pts) == 0:
+            return pts, pts
+        return pts, shortcut_path_voxels(pts, self._vox, self.collision.radius)
 
 
 def path_length(path) -> float:

@@ -20,7 +20,14 @@ test, and prints, and writes to ``--out`` (``MAP.md``, ``MAP.json``, ``MAP.png``
   (checked), and the figures are per query: the ACO's time / the peer's, and the ACO's
   length / the peer's shortened length (median, 95th percentile, max), and the share of
   queries where the ACO's path is shorter.  Queries alternate between the two, in the same
-  process.
+  process;
+* with ``--any-angle``, the any-angle reference on the same queries: Theta* on the same grid
+  and corner rule (a point takes its predecessor's parent when that sees it), shortened by
+  the planner's own shortcut (:meth:`~aco_planner.evaluation.astar_peer.AStarShortcut.
+  any_angle`): its length / the peer's, the ACO's length / its, and the time ratio.  It is
+  not a planner to beat on time (it checks a line of sight for every neighbour it opens),
+  but a measure of how short paths on this grid get when the route is chosen by Euclidean
+  rather than grid length.
 
 The map files are not part of the repository: give their paths (the test suite reads the
 two maps of ``../shared/data/movingai`` when they are there).
@@ -125,7 +132,8 @@ def _progress(done, total, width=30):
         sys.stderr.write('\n')
 
 
-def run(map_path, scen_path=None, n=100, seed=0, peer=True, config=None, progress=True):
+def run(map_path, scen_path=None, n=100, seed=0, peer=True, config=None, progress=True,
+        any_angle=False):
     """Plan a sample of the map's scenarios; return the report as a dict."""
     map_path = Path(map_path)
     scen_path = Path(scen_path) if scen_path else map_path.with_name(map_path.name + '.3dscen')
@@ -137,7 +145,7 @@ def run(map_path, scen_path=None, n=100, seed=0, peer=True, config=None, progres
     load_s = time.perf_counter() - t0
     chosen = sample_scenarios(load_3dscen(scen_path), n, seed)
     peer_obj = None
-    if peer:
+    if peer or any_angle:
         t = time.perf_counter()
         peer_obj = AStarShortcut(spec)
         peer_obj.plan(chosen[0].start, chosen[0].goal)        # compiled before the timing
@@ -159,7 +167,7 @@ def run(map_path, scen_path=None, n=100, seed=0, peer=True, config=None, progres
                'error': r.error}
         row['ratio'] = (r.length / sc.optimal_length if r.ok and sc.optimal_length > 0
                         else None)
-        if peer_obj is not None:
+        if peer:
             t = time.perf_counter()
             grid_path, short = peer_obj.plan(sc.start, sc.goal)
             row['peer_s'] = time.perf_counter() - t
@@ -168,6 +176,13 @@ def run(map_path, scen_path=None, n=100, seed=0, peer=True, config=None, progres
             row['time_ratio'] = plan_s / row['peer_s']
             row['length_ratio'] = (r.length / row['peer_length']
                                    if r.ok and row['peer_length'] else None)
+        if any_angle:
+            t = time.perf_counter()
+            _, short = peer_obj.any_angle(sc.start, sc.goal)
+            row['any_angle_s'] = time.perf_counter() - t
+            row['any_angle_length'] = path_length(short) if len(short) else None
+            row['any_angle_free'] = bool(len(short) and peer_obj.collision.segments_free(
+                short[:-1], short[1:]).all())
         rows.append(row)
         if progress:
             _progress(i + 1, len(chosen))
@@ -189,7 +204,22 @@ def run(map_path, scen_path=None, n=100, seed=0, peer=True, config=None, progres
         'layerings': sorted({r['layering'] for r in found}),
         'rows': rows,
     }
-    if peer_obj is not None:
+    if any_angle:
+        both = [r for r in rows if r['any_angle_length'] and r.get('peer_length')]
+        mine = [r for r in rows if r['any_angle_length'] and r['length'] is not None]
+        report['any_angle'] = {
+            'name': "compiled Theta* + the planner's shortcut",
+            'plan_s': _stats(r['any_angle_s'] for r in rows),
+            'collision_free_all': all(r['any_angle_free'] for r in rows
+                                      if r['any_angle_length']),
+            'length_to_peer': _stats(r['any_angle_length'] / r['peer_length'] for r in both),
+            'aco_to_it': _stats(r['length'] / r['any_angle_length'] for r in mine),
+            'aco_shorter_share': (sum(r['length'] < r['any_angle_length'] - 1e-9 for r in mine)
+                                  / max(len(mine), 1)),
+            'time_ratio': _stats(r['plan_s'] / r['any_angle_s'] for r in rows
+                                 if r['any_angle_length']),
+        }
+    if peer:
         with_len = [r for r in rows if r['length_ratio'] is not None]
         report['peer'] = {
             'name': 'compiled grid A* + line-of-sight shortcut',
@@ -227,6 +257,12 @@ def render(report) -> str:
         lines += [row(f"peer ({pe['name']}) per query [s]", pe['plan_s']),
                   row('plan time, ACO / peer (per query)', pe['time_ratio'], '.1f'),
                   row('length, ACO / peer (per query)', pe['length_ratio'], '.4f')]
+    if 'any_angle' in report:
+        an = report['any_angle']
+        lines += [row(f"any-angle reference ({an['name']}) per query [s]", an['plan_s']),
+                  row('length, reference / peer (per query)', an['length_to_peer'], '.4f'),
+                  row('length, ACO / reference (per query)', an['aco_to_it'], '.4f'),
+                  row('plan time, ACO / reference (per query)', an['time_ratio'], '.2f')]
     lines += ['', f"- a path for {report['found']} of {report['scenarios']} scenarios "
                   f"({100 * report['found_share']:.1f} %), every one collision-free: "
                   f"{report['collision_free_all']}; layerings used: "
@@ -240,6 +276,11 @@ def render(report) -> str:
                      f"length on {pe['grid_equals_published']} of {report['scenarios']} "
                      f"queries; the ACO's path is shorter than the peer's on "
                      f"{100 * pe['shorter_share']:.1f} % of them")
+    if 'any_angle' in report:
+        an = report['any_angle']
+        lines.append('- any-angle reference: every path collision-free: '
+                     f"{an['collision_free_all']}; the ACO's path is shorter than it on "
+                     f"{100 * an['aco_shorter_share']:.1f} % of the queries")
     return '\n'.join(lines) + '\n'
 
 
@@ -255,6 +296,11 @@ def plot(report, path):
         a.scatter([r['published'] for r in report['rows'] if r['peer_length']],
                   [r['peer_length'] / r['published'] for r in report['rows']
                    if r['peer_length']], s=12, marker='x', label='A* + shortcut')
+    if 'any_angle' in report:
+        a.scatter([r['published'] for r in report['rows'] if r['any_angle_length']],
+                  [r['any_angle_length'] / r['published'] for r in report['rows']
+                   if r['any_angle_length']], s=10, marker='+', label='Theta* + shortcut')
+    if 'peer' in report or 'any_angle' in report:
         a.legend()
     a.axhline(1.0, color='k', lw=0.8)
     a.set_xlabel('published optimal length [m]')
@@ -294,6 +340,10 @@ def main(argv=None) -> int:
     parser.add_argument('--seed', type=int, default=0, help='seed of the sample (default 0)')
     parser.add_argument('--out', default='docs/movingai', help='output directory')
     parser.add_argument('--no-peer', action='store_true', help='skip the A* + shortcut peer')
+    parser.add_argument('--any-angle', action='store_true',
+                        help='also plan every query with the any-angle reference (a compiled '
+                             "Theta* + the planner's own shortcut): how short paths get when "
+                             'the route is chosen by Euclidean length')
     parser.add_argument('--json', action='store_true', help='print the report as JSON')
     parser.add_argument('--tile', nargs=3, type=int, metavar=('NX', 'NY', 'NZ'),
                         help='first write MAP tiled NX x NY x NZ times (with scenarios whose '
@@ -311,7 +361,7 @@ def main(argv=None) -> int:
     if args.tile:
         args.map, args.scen = tile_map(args.map, args.tile, args.out, args.pairs, args.seed)
     report = run(args.map, args.scen, n=args.n, seed=args.seed, peer=not args.no_peer,
-                 config=cfg)
+                 config=cfg, any_angle=args.any_angle)
     report['params'] = dict(_param(p) for p in args.param)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
