@@ -183,6 +183,25 @@ def test_a_signal_abandons_the_compile_of_the_loops(installed, tmp_path):
     text = log.read_text()
     assert code == 0, text
     assert 'Traceback' not in text and 'planner loops compiled' not in text, text
+    assert "compiling the planner's loops" in text, text         # not silent meanwhile
+
+
+def test_a_long_compile_is_announced_once_and_a_short_one_not(monkeypatch):
+    import threading
+    from aco_planner.ros import main
+    said, release = [], threading.Event()
+
+    def slow():
+        assert release.wait(30.0)             # compiles until the notice has been given
+        return 42.0
+    monkeypatch.setattr(main, 'COMPILE_NOTICE_S', 0.2)
+    monkeypatch.setattr(main, 'warm_up', slow)
+    stop = main.StopRequest()
+    assert main.compile_loops(stop, lambda: (said.append(1), release.set())) == 42.0
+    assert said == [1]
+    monkeypatch.setattr(main, 'warm_up', lambda: 0.5)
+    assert main.compile_loops(stop, lambda: said.append(2)) == 0.5
+    assert said == [1]
 
 
 def client_request(start, goal):

@@ -31,6 +31,12 @@ from ..core.warmup import warm_up
 FINAL_SPIN_S = 0.3
 # the longest a stop request waits for the executor's wait to return
 SPIN_STEP_S = 0.1
+# a compile still running after this long is a first start (numba's cache on disk is empty
+# or stale): the process says so, rather than be silent for a minute
+COMPILE_NOTICE_S = 2.0
+COMPILE_NOTICE = ("compiling the planner's loops (numba): a minute or more at the first "
+                  'start after an install or an update, a second or two afterwards, from '
+                  'the cache on disk')
 
 
 def normalise_args(argv):
@@ -87,14 +93,15 @@ class StopRequest:
         self.requested.set()
 
 
-def compile_loops(stop):
+def compile_loops(stop, notice=None):
     """
     Compile the planner's loops (:func:`warm_up`) in a thread; return its seconds, or None.
 
     None when a stop request came first: the main thread waits on the request, so that a
     signal is taken up at once even while the compile is inside one long call of LLVM (the
     Python handler runs only between bytecodes of the main thread, and the optimisation of
-    the colony's loop alone takes tens of seconds here with an empty cache).
+    the colony's loop alone takes tens of seconds here with an empty cache).  ``notice()``
+    is called once if the compile still runs after ``COMPILE_NOTICE_S``.
     """
     out = {}
 
@@ -106,9 +113,14 @@ def compile_loops(stop):
 
     worker = threading.Thread(target=run, name='aco_planner-compile', daemon=True)
     worker.start()
+    waited = 0.0
     while worker.is_alive():
         if stop.requested.wait(SPIN_STEP_S):
             return None
+        waited += SPIN_STEP_S
+        if notice is not None and waited >= COMPILE_NOTICE_S:
+            notice()
+            notice = None
     if 'error' in out:
         raise out['error']
     return out['took']
@@ -144,7 +156,8 @@ def main(args=None) -> int:
     try:
         rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
         if not stop.requested.is_set():
-            took = compile_loops(stop)        # the compile, before the node joins the graph
+            took = compile_loops(                   # before the node joins the graph
+                stop, lambda: get_logger(NODE_NAME).info(COMPILE_NOTICE))
             abandoned = took is None
             if not abandoned:
                 (get_logger(NODE_NAME).info if took > 1.0 else get_logger(NODE_NAME).debug)(
