@@ -1,6 +1,8 @@
 """The geodesic layering and the region of interest: routes that turn back, whole maps."""
 
 import math
+import threading
+import weakref
 
 from aco_planner.core.geodesic import window_offsets
 from aco_planner.core.params import PlannerConfig
@@ -571,9 +573,22 @@ def test_the_search_memory_is_zero_after_each_plan_and_changes_no_graph(monkeypa
     # the pages touched), unless they are all resident
     assert held.resident == resident
     held.settled = pl.config.max_grid_points + 1
+    where = []
+    gone = weakref.ref(held, lambda _: where.append(threading.current_thread().name))
+    del held, mem
+    mem = pl._graphs.take_memory(pl.config.max_grid_points)
+    dropped_before = gone() is None
+    for t in threading.enumerate():
+        if t.name == 'aco_planner-free':
+            t.join(10.0)
+    # renewed: the old arrays were dropped before the plan goes on to fill the new ones, by
+    # the thread that gives their pages back (not the plan's)
+    assert dropped_before != resident
+    assert where == ([] if resident else ['aco_planner-free'])
+    mem.release()
     pl._geodesic.clear()
     assert pl.plan(start=(1, 1, 1), goal=(9, 9, 9)).ok
-    assert (pl._memory is held) == resident
+    assert pl._memory is mem
 
 
 def test_the_race_s_other_search_goes_on_to_the_corridor_and_leaves_no_trace(monkeypatch):

@@ -9,6 +9,7 @@ world share (:class:`~aco_planner.core.searches.SearchMemory`).
 """
 
 import threading
+import weakref
 
 import numpy as np
 
@@ -26,6 +27,9 @@ KEPT_EDGES_PER_POINT = 2
 # a voxel world of at most this many grid points maps its searches' arrays whole (72
 # MB): its plans then take no page faults; a larger one maps the pages its searches touch
 RESIDENT_POINTS = 2_000_000
+# a renewal waits at most this long for the freeing thread to drop the old arrays (it takes
+# microseconds; the bound is for a reference to them that something else still holds)
+RELEASE_WAIT_S = 1.0
 
 
 class GeodesicGraphs:
@@ -172,8 +176,11 @@ class GeodesicGraphs:
         Return the world's :class:`SearchMemory`, taken for one build (None while it is held).
 
         It is made anew once its searches have settled more than ``budget`` points since it
-        was made, which gives its memory back (in a thread of its own: unmapping a gigabyte of
-        pages takes most of a second, which is not the plan's).  On a grid of at most
+        was made, which gives its memory back: in a thread of its own (unmapping a gigabyte
+        of pages takes a third of a second here, which is not the plan's), which has dropped
+        the old arrays before this plan goes on.  Their one ``munmap`` then runs without the
+        GIL, so this plan's compiled loops (which hold it) cannot put it off until the new
+        arrays are filled too, a peak of both.  On a grid of at most
         ``RESIDENT_POINTS`` points its arrays are mapped whole when made (36 bytes a
         point) and kept: the plans then take no page faults.
         """
@@ -182,9 +189,16 @@ class GeodesicGraphs:
             if ws is not None and (ws.resident or ws.settled <= budget):
                 return ws if ws.take() else None
             if ws is not None:
-                threading.Thread(target=_let_go, args=([ws],), daemon=True,
-                                 name='aco_planner-free').start()
+                # the thread's reference is the last; this plan goes on once the thread has
+                # dropped it (its arrays' munmap follows in that thread)
+                dropped = threading.Event()
+                ref = weakref.ref(ws, lambda _: dropped.set())
+                held, self.memory = [ws], None
                 del ws
+                threading.Thread(target=_let_go, args=(held,), daemon=True,
+                                 name='aco_planner-free').start()
+                dropped.wait(RELEASE_WAIT_S)  # (unless a reference outlives the plans)
+                del ref
             ws = self.memory = SearchMemory(self.grid.size,
                                             resident=self.grid.size <= RESIDENT_POINTS)
             ws.take()

@@ -30,20 +30,33 @@ def sparse_zeros(n, dtype=np.float64, resident=False) -> np.ndarray:
     ``resident``: every page mapped and zeroed now, in one call (``MAP_POPULATE``), so that
     no later write takes a page fault; a plain ``np.zeros`` where the flag is missing.
     """
-    dtype = np.dtype(dtype)
-    size = int(n) * dtype.itemsize
+    return sparse_arrays(n, (dtype,), resident)[0]
+
+
+def sparse_arrays(n, dtypes, resident=False) -> list:
+    """
+    Return one :func:`sparse_zeros` array of ``n`` elements per dtype, in one mapping.
+
+    Each array begins on a page of its own.  Their memory goes back to the system in one
+    ``munmap`` when the last of them is dropped, which CPython does without holding the GIL:
+    a thread that drops them does not wait for the main thread's compiled loops (which hold
+    it) between one array and the next.
+    """
+    dtypes = [np.dtype(d) for d in dtypes]
+    sizes = [int(n) * d.itemsize for d in dtypes]
+    offsets = np.concatenate(([0], np.cumsum([-(-z // mmap.PAGESIZE) * mmap.PAGESIZE
+                                              for z in sizes]))).astype(int)
+    flag = getattr(mmap, 'MAP_POPULATE' if resident else 'MADV_NOHUGEPAGE', None)
+    if offsets[-1] == 0 or flag is None:
+        return [np.zeros(n, dtype=d) for d in dtypes]
     if resident:
-        populate = getattr(mmap, 'MAP_POPULATE', None)
-        if size == 0 or populate is None:
-            return np.zeros(n, dtype=dtype)
-        buf = mmap.mmap(-1, size, flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS | populate)
-        return np.frombuffer(buf, dtype=dtype, count=int(n))
-    advice = getattr(mmap, 'MADV_NOHUGEPAGE', None)
-    if size == 0 or advice is None:
-        return np.zeros(n, dtype=dtype)
-    buf = mmap.mmap(-1, size)
-    buf.madvise(advice)
-    return np.frombuffer(buf, dtype=dtype, count=int(n))
+        buf = mmap.mmap(-1, int(offsets[-1]),
+                        flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS | flag)
+    else:
+        buf = mmap.mmap(-1, int(offsets[-1]))
+        buf.madvise(flag)
+    return [np.frombuffer(buf, dtype=d, count=int(n), offset=int(o))
+            for d, o in zip(dtypes, offsets)]
 
 
 class Search:
@@ -137,11 +150,11 @@ class SearchMemory:
     def __init__(self, n, resident=False):
         self.n = n
         self.resident = resident
-        self.free = sparse_zeros(n, np.int8, resident)
-        self.checked = sparse_zeros(n, EDGE_WORD, resident)
-        self.bits = sparse_zeros(n, EDGE_WORD, resident)
-        self._arrays = [(sparse_zeros(n, resident=resident),
-                         sparse_zeros(n, np.uint8, resident)) for _ in range(self.SEARCHES)]
+        # one mapping: dropped at once (see :func:`sparse_arrays`)
+        arrays = sparse_arrays(n, (np.int8, EDGE_WORD, EDGE_WORD)
+                               + (np.float64, np.uint8) * self.SEARCHES, resident)
+        self.free, self.checked, self.bits = arrays[:3]
+        self._arrays = [(arrays[3 + 2 * i], arrays[4 + 2 * i]) for i in range(self.SEARCHES)]
         self.setups = {}      # per Allowed window: the stencils and masks of the build
         self._lent = []
         self._lock = threading.Lock()
