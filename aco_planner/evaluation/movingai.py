@@ -144,12 +144,15 @@ def run(map_path, scen_path=None, n=100, seed=0, peer=True, config=None, progres
     planner = Planner(spec, cfg)
     load_s = time.perf_counter() - t0
     chosen = sample_scenarios(load_3dscen(scen_path), n, seed)
-    peer_obj = None
-    if peer or any_angle:
+    peer_obj = ref_obj = None
+    if peer:
         t = time.perf_counter()
         peer_obj = AStarShortcut(spec)
         peer_obj.plan(chosen[0].start, chosen[0].goal)        # compiled before the timing
         peer_load_s = time.perf_counter() - t
+    if any_angle:                           # arrays of its own: the peer's pages as without it
+        ref_obj = AStarShortcut(spec)
+        ref_obj.any_angle(chosen[0].start, chosen[0].goal)
     rows = []
     for i, sc in enumerate(chosen):
         t = time.perf_counter()
@@ -178,10 +181,10 @@ def run(map_path, scen_path=None, n=100, seed=0, peer=True, config=None, progres
                                    if r.ok and row['peer_length'] else None)
         if any_angle:
             t = time.perf_counter()
-            _, short = peer_obj.any_angle(sc.start, sc.goal)
+            _, short = ref_obj.any_angle(sc.start, sc.goal)
             row['any_angle_s'] = time.perf_counter() - t
             row['any_angle_length'] = path_length(short) if len(short) else None
-            row['any_angle_free'] = bool(len(short) and peer_obj.collision.segments_free(
+            row['any_angle_free'] = bool(len(short) and ref_obj.collision.segments_free(
                 short[:-1], short[1:]).all())
         rows.append(row)
         if progress:
