@@ -192,13 +192,12 @@ class GeodesicGraphs:
                 # the thread's reference is the last; this plan goes on once the thread has
                 # dropped it (its arrays' munmap follows in that thread)
                 dropped = threading.Event()
-                ref = weakref.ref(ws, lambda _: dropped.set())
+                weakref.finalize(ws, dropped.set)
                 held, self.memory = [ws], None
                 del ws
                 threading.Thread(target=_let_go, args=(held,), daemon=True,
                                  name='aco_planner-free').start()
                 dropped.wait(RELEASE_WAIT_S)  # (unless a reference outlives the plans)
-                del ref
             ws = self.memory = SearchMemory(self.grid.size,
                                             resident=self.grid.size <= RESIDENT_POINTS)
             ws.take()
