@@ -573,6 +573,11 @@ def test_the_search_memory_is_zero_after_each_plan_and_changes_no_graph(monkeypa
     # the pages touched), unless they are all resident
     assert held.resident == resident
     held.settled = pl.config.max_grid_points + 1
+    # ... not while another plan holds them (that one would keep them resident)
+    assert held.take()
+    assert pl._graphs.take_memory(pl.config.max_grid_points) is None
+    assert pl._memory is held
+    held.release()
     where = []
     gone = weakref.ref(held, lambda _: where.append(threading.current_thread().name))
     del held, mem

@@ -189,6 +189,9 @@ class GeodesicGraphs:
             if ws is not None and (ws.resident or ws.settled <= budget):
                 return ws if ws.take() else None
             if ws is not None:
+                if not ws.take():
+                    return None           # another plan holds them: renewed after it
+                ws.release()
                 # the thread's reference is the last; this plan goes on once the thread has
                 # dropped it (its arrays' munmap follows in that thread)
                 dropped = threading.Event()
