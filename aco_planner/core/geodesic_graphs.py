@@ -180,7 +180,9 @@ class GeodesicGraphs:
         of pages takes a third of a second here, which is not the plan's), which has dropped
         the old arrays before this plan goes on.  Their one ``munmap`` then runs without the
         GIL, so this plan's compiled loops (which hold it) cannot put it off until the new
-        arrays are filled too, a peak of both.  On a grid of at most
+        arrays are filled too, a peak of both.  The new arrays are mapped first: a mapping
+        made during the ``munmap`` waits for it (the kernel's lock of the address space;
+        50-65 ms here on the tiled map, against 3-6 ms this way).  On a grid of at most
         ``RESIDENT_POINTS`` points its arrays are mapped whole when made (36 bytes a
         point) and kept: the plans then take no page faults.
         """
@@ -188,9 +190,10 @@ class GeodesicGraphs:
             ws = self.memory
             if ws is not None and (ws.resident or ws.settled <= budget):
                 return ws if ws.take() else None
+            if ws is not None and not ws.take():
+                return None               # another plan holds them: renewed after it
+            new = SearchMemory(self.grid.size, resident=self.grid.size <= RESIDENT_POINTS)
             if ws is not None:
-                if not ws.take():
-                    return None           # another plan holds them: renewed after it
                 ws.release()
                 # the thread's reference is the last; this plan goes on once the thread has
                 # dropped it (its arrays' munmap follows in that thread)
@@ -201,10 +204,9 @@ class GeodesicGraphs:
                 threading.Thread(target=_let_go, args=(held,), daemon=True,
                                  name='aco_planner-free').start()
                 dropped.wait(RELEASE_WAIT_S)  # (unless a reference outlives the plans)
-            ws = self.memory = SearchMemory(self.grid.size,
-                                            resident=self.grid.size <= RESIDENT_POINTS)
-            ws.take()
-            return ws
+            self.memory = new
+            new.take()
+            return new
 
 
 def _octile_length(a, b) -> float:
