@@ -6,6 +6,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import time
 
 from aco_planner.ros.conversions import path_points
 from aco_planner.ros.ros_client import MSG_TYPES, NodeProcess, PlanClient, read_bag, ros_env, \
@@ -163,9 +164,9 @@ def test_a_signal_abandons_the_compile_of_the_loops(installed, tmp_path):
     """
     SIGINT during the compile of the planner's loops ends the process with exit code 0.
 
-    An empty numba cache makes the compile a minute and more here; the signal is sent 8 s
-    after the start, when the imports (2-3 s here) are done and the compile runs, and the
-    process must end at once, not after the compile.
+    An empty numba cache makes the compile a minute and more here; the signal is sent once
+    the log says that the compile runs (its notice, 2 s into it), and the process must end
+    at once, not after the compile.
     """
     exe = installed / 'lib' / 'aco_planner' / 'aco_planner_node'
     env = dict(installed_env(installed), NUMBA_CACHE_DIR=str(tmp_path / 'numba'))
@@ -173,17 +174,19 @@ def test_a_signal_abandons_the_compile_of_the_loops(installed, tmp_path):
     node = NodeProcess(['-p', 'world_file:=one_box'], command=[str(exe)], log_path=log,
                        env=env)
     with node:
-        try:
-            node.proc.wait(timeout=8.0)
-        except subprocess.TimeoutExpired:
-            pass
-        assert node.proc.poll() is None, log.read_text()
+        for _ in range(600):                  # the imports, then 2 s of the compile
+            if node.proc.poll() is not None or (
+                    log.exists() and "compiling the planner's loops" in log.read_text()):
+                break
+            time.sleep(0.1)
+        text = log.read_text() if log.exists() else ''
+        assert node.proc.poll() is None, text
+        assert "compiling the planner's loops" in text, text    # not silent meanwhile
         node.proc.send_signal(signal.SIGINT)
         code = node.proc.wait(timeout=30)
     text = log.read_text()
     assert code == 0, text
     assert 'Traceback' not in text and 'planner loops compiled' not in text, text
-    assert "compiling the planner's loops" in text, text         # not silent meanwhile
 
 
 def test_a_long_compile_is_announced_once_and_a_short_one_not(monkeypatch):
