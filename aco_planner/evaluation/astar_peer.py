@@ -19,6 +19,7 @@ import math
 import numpy as np
 
 from ..core.compiled import njit
+from ..core.shortcut import shortcut_path_voxels
 from ..core.voxelgrid import _capsule_hits
 
 _OFFS = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1)
@@ -273,7 +274,6 @@ class AStarShortcut:
         shortcut_path_voxels` (greedy, corner cutting, greedy) with the robot radius, the
         simplifier every default plan of the ACO runs.
         """
-        from ..core.shortcut import shortcut_path_voxels
         pts = self._search(start, goal, True)
         if len(pts) == 0:
             return pts, pts
