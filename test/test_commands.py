@@ -61,7 +61,7 @@ SHARED = ROOT.parent / 'shared' / 'data' / 'movingai'
                            'the shared folder beside the checkout, not with the repository')
 def test_movingai_command_on_a_whole_map(tmp_path):
     out = run('movingai', str(SHARED / 'Simple.3dmap'), '--n', '4', '--seed', '1', '--out',
-              str(tmp_path), '--json', '--any-angle')
+              str(tmp_path), '--json', '--any-angle', '--finer', '3')
     assert out.returncode == 0, out.stderr
     summary = json.loads(out.stdout)
     assert summary['found'] == summary['scenarios'] == 4
@@ -75,6 +75,11 @@ def test_movingai_command_on_a_whole_map(tmp_path):
     assert summary['any_angle']['collision_free_all']
     assert summary['any_angle']['length_to_peer']['median'] is not None
     assert summary['any_angle']['aco_to_it']['median'] is not None
+    # --finer: the same reference on a crop round each query, 3 times finer, after the timing
+    assert summary['finer']['factor'] == 3
+    assert summary['finer']['queries'] + summary['finer']['skipped'] == 4
+    assert summary['finer']['queries'] >= 1
+    assert summary['finer']['fine_to_coarse']['median'] is not None
     data = json.loads((tmp_path / 'Simple.json').read_text())
     assert len(data['rows']) == 4 and all(r['status'] == 'EXACT' for r in data['rows'])
     assert '| length / published optimum |' in (tmp_path / 'Simple.md').read_text()

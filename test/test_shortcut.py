@@ -103,3 +103,26 @@ def test_theta_star_goes_straight_where_nothing_is_in_the_way():
     assert len(theta) == 2                                  # the start is every point's parent
     # the grid route has the octile length: 5 moves of sqrt(3), 6 of sqrt(2), 6 straight
     assert np.isclose(path_length(grid), 5 * np.sqrt(3) + 6 * np.sqrt(2) + 6)
+
+
+def test_the_finer_reference_bends_between_grid_points_round_the_same_cubes():
+    from aco_planner.core.collision import CollisionWorld
+    from aco_planner.evaluation.astar_peer import path_length
+    from aco_planner.evaluation.finer import finer_reference
+    # a wall x = 4, y <= 5 (cells up to 5.5), full height: the way round bends at its end,
+    # x in 3.5 .. 4.5, y = 5.5, where the grid's points are half a cell off
+    cells = np.array([[4, y, z] for y in range(6) for z in range(9)], dtype=float)
+    spec = WorldSpec(bounds_min=(0.0, 0.0, 0.0), bounds_max=(8.0, 8.0, 8.0), resolution=1.0,
+                     obstacles=(Voxels(cells, 1.0),))
+    start, goal = np.array([2.0, 2.0, 1.0]), np.array([6.0, 2.0, 7.0])
+    coarse, fine = finer_reference(spec, start, goal, factor=3)
+    world = CollisionWorld(spec)
+    for path in (coarse, fine):           # free of the map's own cubes, from start to goal
+        np.testing.assert_allclose(path[[0, -1]], [start, goal])
+        assert world.segments_free_reference(path[:-1], path[1:]).all()
+    # the shortest path round the wall's end, unfolded: 2 * |(1.5, 3.5)| + 1 across, 6 up
+    best = np.hypot(2 * np.hypot(1.5, 3.5) + 1.0, 6.0)
+    assert best - 1e-6 <= path_length(fine) < path_length(coarse) - 1e-3
+    assert finer_reference(spec, start, goal, factor=3, max_points=1000) is None
+    with pytest.raises(ValueError, match='odd'):
+        finer_reference(spec, start, goal, factor=2)

@@ -27,7 +27,12 @@ test, and prints, and writes to ``--out`` (``MAP.md``, ``MAP.json``, ``MAP.png``
   any_angle`): its length / the peer's, the ACO's length / its, and the time ratio.  It is
   not a planner to beat on time (it checks a line of sight for every neighbour it opens),
   but a measure of how short paths on this grid get when the route is chosen by Euclidean
-  rather than grid length.
+  rather than grid length;
+* with ``--finer F``, after the timed queries, the any-angle reference on a crop of the map
+  around each query at the map's resolution and F times finer
+  (:func:`~aco_planner.evaluation.finer.finer_reference`): what paths gain by bending between
+  the grid's points (fine / coarse, and each against the peer), on the queries whose fine
+  crop fits in memory.
 
 The map files are not part of the repository: give their paths (the test suite reads the
 two maps of ``../shared/data/movingai`` when they are there).
@@ -43,6 +48,7 @@ import time
 import numpy as np
 
 from .astar_peer import AStarShortcut, path_length
+from .finer import finer_reference
 from ..core.mapfiles import load_3dmap, load_3dscen
 from ..core.params import PlannerConfig
 from ..core.planner import Planner
@@ -133,7 +139,7 @@ def _progress(done, total, width=30):
 
 
 def run(map_path, scen_path=None, n=100, seed=0, peer=True, config=None, progress=True,
-        any_angle=False):
+        any_angle=False, finer=0):
     """Plan a sample of the map's scenarios; return the report as a dict."""
     map_path = Path(map_path)
     scen_path = Path(scen_path) if scen_path else map_path.with_name(map_path.name + '.3dscen')
@@ -189,6 +195,12 @@ def run(map_path, scen_path=None, n=100, seed=0, peer=True, config=None, progres
         rows.append(row)
         if progress:
             _progress(i + 1, len(chosen))
+    for i, row in enumerate(rows if finer else ()):     # after the timing: its arrays are big
+        got = finer_reference(spec, row['start'], row['goal'], finer)
+        row['finer'] = None if got is None else {k: path_length(v) if len(v) else None
+                                                 for k, v in zip(('coarse', 'fine'), got)}
+        if progress:
+            _progress(i + 1, len(rows))
     found = [r for r in rows if r['length'] is not None and r['collision_free']]
     gaps = [r['graph_gap_percent'] for r in found if r['graph_gap_percent'] is not None]
     report = {
@@ -221,6 +233,16 @@ def run(map_path, scen_path=None, n=100, seed=0, peer=True, config=None, progres
                                   / max(len(mine), 1)),
             'time_ratio': _stats(r['plan_s'] / r['any_angle_s'] for r in rows
                                  if r['any_angle_length']),
+        }
+    if finer:
+        both = [r for r in rows if r['finer'] and r['finer']['fine'] and r['finer']['coarse']]
+        peers = [r for r in both if r.get('peer_length')]
+        report['finer'] = {
+            'factor': finer, 'queries': len(both),
+            'skipped': sum(r['finer'] is None for r in rows),
+            'fine_to_coarse': _stats(r['finer']['fine'] / r['finer']['coarse'] for r in both),
+            'coarse_to_peer': _stats(r['finer']['coarse'] / r['peer_length'] for r in peers),
+            'fine_to_peer': _stats(r['finer']['fine'] / r['peer_length'] for r in peers),
         }
     if peer:
         with_len = [r for r in rows if r['length_ratio'] is not None]
@@ -266,6 +288,14 @@ def render(report) -> str:
                   row('length, reference / peer (per query)', an['length_to_peer'], '.4f'),
                   row('length, ACO / reference (per query)', an['aco_to_it'], '.4f'),
                   row('plan time, ACO / reference (per query)', an['time_ratio'], '.2f')]
+    if 'finer' in report:
+        fi = report['finer']
+        lines += [row(f"reference on a crop, x{fi['factor']} finer / at the map's resolution "
+                      f"({fi['queries']} queries)", fi['fine_to_coarse'], '.4f'),
+                  row("reference on the crop at the map's resolution / peer",
+                      fi['coarse_to_peer'], '.4f'),
+                  row(f"reference on the crop x{fi['factor']} finer / peer", fi['fine_to_peer'],
+                      '.4f')]
     lines += ['', f"- a path for {report['found']} of {report['scenarios']} scenarios "
                   f"({100 * report['found_share']:.1f} %), every one collision-free: "
                   f"{report['collision_free_all']}; layerings used: "
@@ -347,6 +377,10 @@ def main(argv=None) -> int:
                         help='also plan every query with the any-angle reference (a compiled '
                              "Theta* + the planner's own shortcut): how short paths get when "
                              'the route is chosen by Euclidean length')
+    parser.add_argument('--finer', type=int, default=0, metavar='F',
+                        help='after the timed queries, the any-angle reference on a crop '
+                             "around each query at the map's resolution and F (odd) times "
+                             'finer: what bending between grid points gains (seconds a query)')
     parser.add_argument('--json', action='store_true', help='print the report as JSON')
     parser.add_argument('--tile', nargs=3, type=int, metavar=('NX', 'NY', 'NZ'),
                         help='first write MAP tiled NX x NY x NZ times (with scenarios whose '
@@ -364,7 +398,7 @@ def main(argv=None) -> int:
     if args.tile:
         args.map, args.scen = tile_map(args.map, args.tile, args.out, args.pairs, args.seed)
     report = run(args.map, args.scen, n=args.n, seed=args.seed, peer=not args.no_peer,
-                 config=cfg, any_angle=args.any_angle)
+                 config=cfg, any_angle=args.any_angle, finer=args.finer)
     report['params'] = dict(_param(p) for p in args.param)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
