@@ -354,7 +354,8 @@ def run_aco_geodesic(graph, config: PlannerConfig, rng, *,
     rho = config.rho
     fuzzy = fuzzy_q(config, straight)     # (unused by the conventional variant)
     if improved:
-        eta = distance_factor_rows(graph, pl, config.distance_factor) / graph.dist
+        eta = distance_factor_rows(graph, pl, config.distance_factor)
+        eta /= graph.dist                      # (in place: one array an edge, not two)
     else:
         eta = 1.0 / graph.dist
     tau = (np.array(initial_pheromone, dtype=float, copy=True) if initial_pheromone is not None

@@ -119,11 +119,11 @@ def _window_rows_voxels(coords, local3, phi, offs, as26, bits, occ, ptr, cells, 
     The same edges as :func:`_window_pairs` followed by the collision check, in one pass
     (window move o is stencil move 27 + o; with ``reach`` >= 0, row o of ``masks`` against
     one occupancy mask of the cube around the node's cell): returns (indptr, indices,
-    offset index, finished); unfinished (and no rows) when the clock passed ``deadline``
-    (looked at every 64 nodes), or before the rows' arrays grow when that would end past it
-    (``grow_s_per_edge`` [s] for each edge so far).  A node at least a window
-    from the region's faces reads its targets at fixed flat distances, without bounds
-    checks.
+    offset index, finished), indices and offsets as int32 (fewer than 2^31 nodes);
+    unfinished (and no rows) when the clock passed ``deadline`` (looked at every 64 nodes),
+    or before the rows' arrays grow when that would end past it (``grow_s_per_edge`` [s] for
+    each edge so far).  A node at least a window from the region's faces reads its targets
+    at fixed flat distances, without bounds checks.
     """
     nx, ny, nz = local3.shape
     local = local3.ravel()
@@ -136,8 +136,10 @@ def _window_rows_voxels(coords, local3, phi, offs, as26, bits, occ, ptr, cells, 
         span = max(span, abs(offs[o, 0]), abs(offs[o, 1]), abs(offs[o, 2]))
     indptr = np.zeros(n_nodes + 1, dtype=np.int64)
     cap = max(16, 8 * n_nodes)
-    indices = np.empty(cap, dtype=np.int64)
-    offidx = np.empty(cap, dtype=np.int64)
+    # 32-bit rows (nodes and offsets are far fewer than 2^31): half the memory of the rows
+    # while they grow, when a long plan's build holds the most
+    indices = np.empty(cap, dtype=np.int32)
+    offidx = np.empty(cap, dtype=np.int32)
     words = masks.shape[1]
     cube = np.zeros(max(words, 1), dtype=np.int64)
     at = 0
@@ -181,8 +183,8 @@ def _window_rows_voxels(coords, local3, phi, offs, as26, bits, occ, ptr, cells, 
                 # (a copy of every row so far, and as many new pages)
                 if deadline < np.inf and monotonic() + grow_s_per_edge * at > deadline:
                     return indptr, indices[:0].copy(), offidx[:0].copy(), False
-                indices = np.concatenate((indices, np.empty(at, dtype=np.int64)))
-                offidx = np.concatenate((offidx, np.empty(at, dtype=np.int64)))
+                indices = np.concatenate((indices, np.empty(at, dtype=np.int32)))
+                offidx = np.concatenate((offidx, np.empty(at, dtype=np.int32)))
             indices[at] = q
             offidx[at] = o
             at += 1

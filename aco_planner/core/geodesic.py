@@ -116,6 +116,9 @@ class GeodesicGraph:
     def __post_init__(self):
         if self.extent is None:
             self.extent = self.region
+        # 32-bit targets (a graph has fewer than 2^31 nodes): the compiled loops see one type,
+        # and a graph of tens of millions of edges holds 4 bytes an edge less
+        self.indices = np.asarray(self.indices, dtype=np.int32)
 
     @property
     def edge_count(self) -> int:
@@ -318,6 +321,8 @@ class GeodesicGraph:
         # the grid edges among them are known from the bits above
         as26 = _as26(window)
         dims = np.array(shape, dtype=np.int64)
+        if len(nodes) >= np.iinfo(np.int32).max:         # (the graph's 32-bit node indices)
+            return Build(None, total, hold, route(), too_large=True)
         if lazy:                                   # checked in the same compiled pass
             # on the box of the nodes (the graph's region), not the world the searches ran in
             coords, lo, box_dims, cell_node, start_node, goal_node = node_box(
@@ -364,7 +369,7 @@ class GeodesicGraph:
         grid_flat = nodes if whole else np.ravel_multi_index(tuple((coords + region.lo).T),
                                                              grid.shape)
         graph = cls(points=grid.point(coords + region.lo), grid_flat=grid_flat, coords=coords,
-                    phi=phi, indptr=indptr, indices=np.asarray(e_dst, dtype=np.int64),
+                    phi=phi, indptr=indptr, indices=e_dst,
                     dist=dist, start_node=start_node, goal_node=goal_node, region=region,
                     cell_node=cell_node.reshape(region.shape),
                     order=np.argsort(phi, kind='stable'), extent=extent,

@@ -94,8 +94,13 @@ class GeodesicGraphs:
         window = cfg.max_lateral_step if cfg.max_lateral_step >= 1 else 2
         key = (tuple(int(v) for v in s_idx), tuple(int(v) for v in g_idx), window,
                cfg.geodesic_slack, cfg.geodesic_extra, cfg.region_margin, cfg.max_grid_points)
+        budget = KEPT_EDGES_PER_POINT * cfg.max_grid_points
         with self._lock:
             got = self.kept.get(key)
+            if got is None:
+                # a new graph is built: the kept ones beyond the budget go first (the newest
+                # too, kept for its own query's replanning), not after it beside the new one
+                self._evict(budget, keep_newest=False)
         if got is not None:
             return got
         g = self.grid
@@ -155,14 +160,21 @@ class GeodesicGraphs:
             region = region.union(box_region(g, s_idx, g_idx, margin))
         with self._lock:
             self.kept[key] = out
-            # the last four, and of those, as many of the newest as hold at most
-            # KEPT_EDGES_PER_POINT x max_grid_points edges in all (the newest always)
-            budget = KEPT_EDGES_PER_POINT * cfg.max_grid_points
-            while len(self.kept) > 4 or (len(self.kept) > 1 and sum(
-                    0 if got[0] is None else got[0].edge_count
-                    for got in self.kept.values()) > budget):
-                self.kept.pop(next(iter(self.kept)))
+            self._evict(budget, keep_newest=True)
         return out
+
+    def _evict(self, budget, keep_newest):
+        """
+        Drop the oldest kept graphs (the caller holds the lock).
+
+        What stays: the last four, and of those as many of the newest as hold at most
+        ``budget`` Allowed edges in all; with ``keep_newest`` the newest whatever its size.
+        """
+        least = 1 if keep_newest else 0
+        while len(self.kept) > 4 or (len(self.kept) > least and sum(
+                0 if got[0] is None else got[0].edge_count
+                for got in self.kept.values()) > budget):
+            self.kept.pop(next(iter(self.kept)))
 
     def map_memory(self):
         """Make the resident :class:`SearchMemory` of a small voxel world now (at load)."""

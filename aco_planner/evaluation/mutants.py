@@ -74,8 +74,8 @@ MUTANTS = (
            ((ACO, 'eta = distance_factor(graph, pl, config.distance_factor)',
              'eta = np.where(graph.mask, 1.0, 0.0)'),)),
     Mutant('eq1-no-d-geodesic', 'Eq. 1 without the distance factor: eta = 1 / d (geodesic)',
-           ((ACO, 'eta = distance_factor_rows(graph, pl, config.distance_factor) / graph.dist',
-             'eta = 1.0 / graph.dist'),)),
+           ((ACO, 'eta = distance_factor_rows(graph, pl, config.distance_factor)\n',
+             'eta = np.ones(graph.edge_count)\n'),)),
     Mutant('fixed-q-planes', 'the improved ACO deposits the fixed Q, not fuzzy Q (planes)',
            ((ACO, '            q = fuzzy(it, lens) if improved else np.full(len(lens), '
                   'config.q_fixed)\n            dep',
