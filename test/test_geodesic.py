@@ -398,6 +398,26 @@ def test_a_voxel_world_past_the_grid_cap_is_planned_in_the_whole_world():
     assert cut.status is PlanStatus.NO_VALID_PATH
 
 
+def test_a_plan_past_the_cap_answers_the_grid_route_its_searches_found():
+    # open space: the searches from both ends meet after a few points, the corridor of the
+    # ACO's graph needs many more; a cap between the two answers the route they met on
+    spec = WorldSpec(bounds_min=(0.0, 0.0, 0.0), bounds_max=(59.0, 39.0, 5.0), resolution=1.0,
+                     obstacles=(Voxels(np.array([[59.0, 39.0, 5.0]]), 1.0),),
+                     start=(3.0, 3.0, 2.0), goal=(56.0, 14.0, 2.0))
+    pl = Planner(spec, graph_config(layering='geodesic'))
+    ref = pl.plan()
+    assert ref.status is PlanStatus.EXACT and ref.region_points > 500
+    capped = pl.plan(config=pl.config.replace(max_grid_points=ref.region_points // 5))
+    assert capped.status is PlanStatus.TOO_LARGE and capped.ok
+    assert capped.path_source == 'grid' and 'grid route the searches found' in capped.error
+    np.testing.assert_allclose(capped.path[[0, -1]], [spec.start, spec.goal])
+    assert_collision_free(pl, capped.path)
+    assert capped.length >= ref.optimum - 1e-9          # a grid route: none is shorter
+    # a cap the searches reach before they meet: refused, with no path (and not NO_VALID_PATH)
+    tiny = pl.plan(config=pl.config.replace(max_grid_points=20))
+    assert tiny.status is PlanStatus.TOO_LARGE and not tiny.ok and len(tiny.path) == 0
+
+
 def test_the_kept_graphs_hold_a_bounded_number_of_edges(monkeypatch):
     # up to four graphs are kept for the next plans, as many of the newest as hold at most
     # KEPT_EDGES_PER_POINT x max_grid_points edges in all; the newest always

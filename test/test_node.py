@@ -805,10 +805,18 @@ def test_the_full_queue_is_refused_for_max_queue_1(harness):
 
 
 def test_a_plan_too_large_is_not_no_valid_path(harness):
-    """max_grid_points refuses a plan with TOO_LARGE (Nav2's UNKNOWN value), not NO_VALID_PATH."""
+    """max_grid_points ends a plan with TOO_LARGE (Nav2's UNKNOWN value), not NO_VALID_PATH."""
     h = harness(world_file='', max_grid_points=50)
     h.publish_and_wait('occupied_cells', PointCloud2, points_to_cloud([[10, 10, 10]], 'map'))
+    # the searches from both ends meet within the cap: the answer is the route they met on
     path, diag = h.plan([0, 10, 10], [20, 10, 10])
-    assert not path.poses
+    assert [p.pose.position.x for p in path.poses][::len(path.poses) - 1] == [0.0, 20.0]
     assert diag['status'] == 'TOO_LARGE' and diag['error_code'] == 'TOO_LARGE'
     assert diag['error_code_value'] == '300' and 'max_grid_points = 50' in diag['reason']
+    assert diag['path_source'] == 'grid'
+    # round a wall the searches reach the cap before they meet: refused, no path
+    h.publish_and_wait('occupied_cells', PointCloud2, points_to_cloud(
+        [[10, y, z] for y in range(4, 17) for z in range(4, 17)], 'map'))
+    path, diag = h.plan([0, 10, 10], [20, 10, 10])
+    assert not path.poses
+    assert diag['status'] == 'TOO_LARGE' and 'max_grid_points = 50' in diag['reason']

@@ -144,9 +144,12 @@ class GeodesicGraphs:
                     f'while building the graph in the region {list(region.shape)}{known}',
                     route=route)
             if built.too_large:
+                known = ('' if route is None else
+                         '; the answer is the grid route the searches found')
                 out = (None, region, LayeringError(
                     PlanStatus.TOO_LARGE, f'the searches would settle more than '
-                    f'max_grid_points = {cfg.max_grid_points} grid points', route=route))
+                    f'max_grid_points = {cfg.max_grid_points} grid points{known}',
+                    route=route))
                 break
             if built.hold is not None and not region.contains(built.hold):
                 region = region.union(built.hold)  # a shorter route may leave the region

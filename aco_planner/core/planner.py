@@ -306,15 +306,18 @@ class Planner:
             else:
                 errors.append(why)
         phases['build'] = time.perf_counter() - t1
-        if lay is None and errors and errors[-1].status is PlanStatus.TIMEOUT:
-            # the time limit ran out building: the shortest grid route, shortened, if known
-            route = errors[-1].route
+        why = errors[-1] if lay is None and errors else None
+        if why is not None and (why.status is PlanStatus.TIMEOUT or (
+                why.status is PlanStatus.TOO_LARGE and why.route is not None)):
+            # the time limit ran out building, or the searches reached max_grid_points: the
+            # shortest grid route, shortened, if they found it
+            route = why.route
             if route is None or len(route) == 0:
-                return fail(PlanStatus.TIMEOUT, str(errors[-1]), layering='geodesic')
+                return fail(PlanStatus.TIMEOUT, str(why), layering='geodesic')
             path = _dedupe(np.vstack([start, route, goal]))
             if cfg.shortcut:
                 path = self.shortcut(path, _shortcut_deadline(t0, cfg))
-            return PlanResult(status=PlanStatus.TIMEOUT, variant=cfg.variant, path=path,
+            return PlanResult(status=why.status, variant=cfg.variant, path=path,
                               length=path_length(path), seed=cfg.seed, ants=cfg.ants,
                               planning_time_s=time.perf_counter() - t0, phase_times_s=phases,
                               layering='geodesic', path_source='grid', error=str(errors[-1]))

@@ -17,12 +17,13 @@ class PlanStatus(enum.Enum):
     START_OCCUPIED = 'START_OCCUPIED'
     GOAL_OCCUPIED = 'GOAL_OCCUPIED'
     NO_VALID_PATH = 'NO_VALID_PATH'  # a search proved that the graph has no path
-    TOO_LARGE = 'TOO_LARGE'          # the graph would exceed max_grid_points: not built
+    TOO_LARGE = 'TOO_LARGE'          # the graph would exceed max_grid_points: not built; the
+    #                                  path, if any, the shortest grid route the searches found
 
     @property
     def has_path(self) -> bool:
         """Return whether a result with this status may carry a path."""
-        return self in (PlanStatus.EXACT, PlanStatus.TIMEOUT)
+        return self in (PlanStatus.EXACT, PlanStatus.TIMEOUT, PlanStatus.TOO_LARGE)
 
 
 class Pheromone:

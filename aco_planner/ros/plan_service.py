@@ -316,6 +316,10 @@ class PlanService:
                 f'{result.length:.3f} m' if result.path_source == 'grid' else
                 f'TIMEOUT before any ant reached the goal: sent the exact optimum of the '
                 f'graph, {result.length:.3f} m')
+        if result.status is PlanStatus.TOO_LARGE and result.ok:
+            return DiagnosticStatus.WARN, (
+                f'TOO_LARGE: the graph would exceed max_grid_points; sent the grid route the '
+                f'searches found, {result.length:.3f} m')
         message = f'{code}: {result.error}'
         self.log.warning(f'plan failed: {message}')
         return DiagnosticStatus.ERROR, message
