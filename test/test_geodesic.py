@@ -438,9 +438,19 @@ def test_the_kept_graphs_hold_a_bounded_number_of_edges(monkeypatch):
     # a budget smaller than one graph keeps the newest
     monkeypatch.setattr(graphs_module, 'KEPT_EDGES_PER_POINT', min(edges) / 4 / cap)
     one = Planner(spec, roomy.config)
+    held = []                        # the graphs kept when each build begins
+    build = graphs_module.GeodesicGraph.build
+
+    def recording(*args, **kwargs):
+        held.append(len(one.cached_graphs()))
+        return build(*args, **kwargs)
+    monkeypatch.setattr(graphs_module.GeodesicGraph, 'build', recording)
     for s, g in ends:
         one.plan(s, g)
     assert [k[0] for k in one.cached_graphs()] == [(2, 8, 8)]
+    # ... until another plan builds: it is dropped first, not held beside the new build
+    assert held == [0, 0, 0]
+    assert one.plan(*ends[2]).ok and held == [0, 0, 0]          # its own query: no build
 
 
 @pytest.mark.parametrize('voxels', [False, True])
