@@ -195,6 +195,7 @@ def run(map_path, scen_path=None, n=100, seed=0, peer=True, config=None, progres
         rows.append(row)
         if progress:
             _progress(i + 1, len(chosen))
+    peak_rss_mib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     for i, row in enumerate(rows if finer else ()):     # after the timing: its arrays are big
         got = finer_reference(spec, row['start'], row['goal'], finer)
         row['finer'] = None if got is None else {k: path_length(v) if len(v) else None
@@ -215,7 +216,7 @@ def run(map_path, scen_path=None, n=100, seed=0, peer=True, config=None, progres
         'load_s': load_s, 'plan_s': _stats(r['plan_s'] for r in rows),
         'statuses': {k: sum(r['status'] == k for r in rows) for k in
                      sorted({r['status'] for r in rows})},
-        'peak_rss_mib': resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+        'peak_rss_mib': peak_rss_mib,              # (the finer reference's not included)
         'layerings': sorted({r['layering'] for r in found}),
         'rows': rows,
     }
