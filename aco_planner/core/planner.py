@@ -310,7 +310,7 @@ class Planner:
         if why is not None and (why.status is PlanStatus.TIMEOUT or (
                 why.status is PlanStatus.TOO_LARGE and why.route is not None)):
             # the time limit ran out building, or the searches reached max_grid_points: the
-            # shortest grid route, shortened, if they found it
+            # grid route they found, shortened, if they found one
             route = why.route
             if route is None or len(route) == 0:
                 return fail(PlanStatus.TIMEOUT, str(why), layering='geodesic')

@@ -18,7 +18,7 @@ class PlanStatus(enum.Enum):
     GOAL_OCCUPIED = 'GOAL_OCCUPIED'
     NO_VALID_PATH = 'NO_VALID_PATH'  # a search proved that the graph has no path
     TOO_LARGE = 'TOO_LARGE'          # the graph would exceed max_grid_points: not built; the
-    #                                  path, if any, the shortest grid route the searches found
+    #                                  path, if any, the grid route the searches found
 
     @property
     def has_path(self) -> bool:
