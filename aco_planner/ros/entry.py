@@ -6,8 +6,15 @@ A SIGINT or SIGTERM in that time (a Ctrl-C, ``docker stop``, launch's escalation
 the process with a traceback or by the signal itself; here it ends the start cleanly with
 exit code 0.  Once rclpy is initialised its own handlers take over, and
 :func:`aco_planner.ros.main.main` turns every later signal into a clean shutdown.
+
+Once that has run (the node destroyed, rclpy shut down), the process ends with
+``os._exit``, its output flushed: the interpreter's finalisation, which resets the signal
+handlers and then tears down what is left of the middleware's objects, is skipped.  A run
+of the suite saw a node that had shut down on a doubled SIGINT still alive 30 s later, and
+then ended by the next SIGINT (its handler already reset): a hang in that finalisation.
 """
 
+import os
 import signal
 import sys
 
@@ -27,7 +34,10 @@ def main(args=None) -> int:
         from .main import main as node_main
     except SystemExit:
         return 0
-    return node_main(args)
+    code = node_main(args)
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
 
 
 if __name__ == '__main__':
