@@ -126,3 +126,5 @@ def test_the_finer_reference_bends_between_grid_points_round_the_same_cubes():
     assert finer_reference(spec, start, goal, factor=3, max_points=1000) is None
     with pytest.raises(ValueError, match='odd'):
         finer_reference(spec, start, goal, factor=2)
+    with pytest.raises(ValueError, match='unit voxels'):
+        finer_reference(random_voxels(0, 0.0), start, goal)   # voxels off the grid's points
