@@ -320,7 +320,7 @@ class Planner:
             return PlanResult(status=why.status, variant=cfg.variant, path=path,
                               length=path_length(path), seed=cfg.seed, ants=cfg.ants,
                               planning_time_s=time.perf_counter() - t0, phase_times_s=phases,
-                              layering='geodesic', path_source='grid', error=str(errors[-1]))
+                              layering='geodesic', path_source='grid', error=str(why))
         if lay is None:
             # the last layering tried says whether it proved that no route exists
             # (NO_VALID_PATH) or could not be built (TOO_LARGE)
