@@ -112,10 +112,14 @@ def test_python_m_node_takes_a_bare_params_file(client, tmp_path):
 
 
 def test_demo_command(tmp_path):
-    out = subprocess.run([sys.executable, '-m', 'aco_planner', 'demo', '--out', str(tmp_path)],
+    out = subprocess.run([sys.executable, '-m', 'aco_planner', 'demo', '--out', str(tmp_path),
+                          '--paper-seeds', '2'],
                          cwd=ROOT, env=ros_env(), capture_output=True, text=True, timeout=180)
     assert out.returncode == 0, out.stdout + out.stderr
     assert 'status EXACT' in out.stdout and 'exit code 0' in out.stdout
+    # the picture's third panel: the paper preset's two variants, run in the demo's process
+    assert 'paper preset, improved: median best' in out.stdout
+    assert 'paper preset, conventional: median best' in out.stdout
     assert (tmp_path / 'plan.png').read_bytes()[:4] == b'\x89PNG'
     assert '/plan' in read_bag(tmp_path / 'plan_bag')
 

@@ -35,7 +35,7 @@ import numpy as np
 
 from .mapfiles import leaf_cells
 from .prescreens import Bins, BoxCountTable, BoxShape, SphereShape
-from .terrain_field import TerrainField
+from .terrain_field import spacing_for_radius, TerrainField
 from .voxelgrid import LATTICE_TOL, VoxelGrid
 from .world import Box, Cylinder, Sphere, Terrain, Voxels, WorldSpec
 
@@ -118,7 +118,12 @@ class CollisionWorld:
             obstacles = [o for o in obstacles if not isinstance(o, Voxels)]
         for obs in obstacles:
             if isinstance(obs, Terrain):
-                field = TerrainField(obs, bmin[:2] - margin, bmax[:2] + margin, spacing)
+                lo_xy, hi_xy = bmin[:2] - margin, bmax[:2] + margin
+                # a radius is checked against the raised mesh alone: a finer lattice keeps
+                # its raise small (with radius 0 the terrain's own test decides)
+                s = (spacing_for_radius(obs, lo_xy, hi_xy, spacing) if self.radius > 0.0
+                     else spacing)
+                field = TerrainField(obs, lo_xy, hi_xy, s)
                 self.terrains.append(field)
                 prisms = _terrain_prisms(field, z_low=min(bmin[2], 0.0) - margin,
                                          z_cut=bmin[2] - self.radius - 1e-9)
@@ -141,6 +146,7 @@ class CollisionWorld:
                     self._shapes.append((obj, lo, hi, shape))
         # every FCL object of the world (voxels on a lattice: see `objects`)
         self._objects = terrain_objects + prim_objects + voxel_objects
+        self._terrain_objects = terrain_objects
         self._terrain_manager = _manager(terrain_objects)
         self._voxel_manager = _manager(voxel_objects)
         lo_t, hi_t = bmin - margin, bmax + margin
@@ -223,6 +229,10 @@ class CollisionWorld:
             if len(cand) == 0:
                 continue
             below = field.segments_below(p0[cand], p1[cand])
+            if r == 0.0:
+                # below the raised mesh: the terrain's own function decides
+                sub = cand[below]
+                below[below] = field.segments_below_surface(p0[sub], p1[sub])
             free[cand[below]] = False
             if r > 0.0:
                 # the capsule contains its axis: an axis below the surface collides for sure;
@@ -287,18 +297,28 @@ class CollisionWorld:
         A contact that ``fcl.collide`` reports is kept only when ``fcl.distance`` puts the
         two within ``REFERENCE_CONTACT`` [m]: collide's test of a capsule of radius 0 against
         a box reports contact up to about a millimetre away (a segment 1.003 mm from a cube
-        was a collision to it, its distance exactly 1.003 mm).
+        was a collision to it, its distance exactly 1.003 mm).  With radius 0 a segment that
+        meets a terrain's prisms (its raised mesh) is decided by the terrain's own function
+        (:meth:`TerrainField.segments_below_surface`), with no pre-screen.
         """
         p0 = np.asarray(p0, dtype=float).reshape(-1, 3)
         p1 = np.asarray(p1, dtype=float).reshape(-1, 3)
         out = np.ones(len(p0), dtype=bool)
+        touches_terrain = np.zeros(len(p0), dtype=bool)
+        terrain = {id(o) for o in self._terrain_objects}
         for n, obj in enumerate(self._swept_objects(p0, p1, np.arange(len(p0)))):
             for o in self.objects:
                 if (fcl.collide(obj, o, self._request, fcl.CollisionResult())
                         and fcl.distance(obj, o, fcl.DistanceRequest(),
                                          fcl.DistanceResult()) <= REFERENCE_CONTACT):
+                    if self.radius == 0.0 and id(o) in terrain:
+                        touches_terrain[n] = True
+                        continue
                     out[n] = False
                     break
+        sub = np.flatnonzero(out & touches_terrain)
+        for field in self.terrains:
+            out[sub] &= ~field.segments_below_surface(p0[sub], p1[sub])
         return out
 
     # ------------------------------------------------------------------ internals

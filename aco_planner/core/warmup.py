@@ -2,9 +2,9 @@
 Compile the planner's loops before the first plan that a user waits for.
 
 :func:`warm_up` plans on small worlds (voxels and a box, radius 0 and 0.3, both variants)
-so that numba compiles, or loads from its cache on disk, every compiled loop a plan runs.
-The node calls it at startup, the benchmarks before they time anything, the tests once
-before they start.
+and tests a segment against a terrain's own function, so that numba compiles, or loads from
+its cache on disk, every compiled loop a plan runs.  The node calls it at startup, the
+benchmarks before they time anything, the tests once before they start.
 """
 
 import time
@@ -13,7 +13,8 @@ import numpy as np
 
 from .params import PlannerConfig
 from .planner import Planner
-from .world import Box, Voxels, WorldSpec
+from .terrain_field import TerrainField
+from .world import Box, Peak, Terrain, Voxels, WorldSpec
 
 _WARM = False                                       # warm_up() has run in this process
 
@@ -42,5 +43,8 @@ def warm_up() -> float:
                 planner.plan((0.0, 0.0, 1.0), (5.0, 0.0, 1.0),
                              planner.config.replace(variant=variant))
             planner.collision.segments_free([[0.0, 0.0, 1.0]], [[5.0, 5.0, 1.0]])
+    terrain = Terrain(peaks=(Peak(center=(2.0, 2.0), height=1.0, sigma=1.0),))
+    field = TerrainField(terrain, (0.0, 0.0), (5.0, 5.0), 1.0)   # its compiled segment test
+    field.segments_below_surface([[0.0, 2.0, 0.0]], [[5.0, 2.0, 1.0]])
     _WARM = True
     return time.perf_counter() - t0

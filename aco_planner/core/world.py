@@ -267,9 +267,16 @@ def _parse_obstacle(rd: _Reader, o, where: str) -> Obstacle:
         for i, p in enumerate(peaks_raw):
             pw = f'{where}.peaks[{i}]'
             rd.mapping(p, pw, {'center', 'height', 'sigma'}, set())
-            peaks.append(Peak(center=rd.vector(p['center'], f'{pw}.center', 2),
-                              height=rd.number(p['height'], f'{pw}.height', non_negative=True),
-                              sigma=rd.number(p['sigma'], f'{pw}.sigma', positive=True)))
+            peak = Peak(center=rd.vector(p['center'], f'{pw}.center', 2),
+                        height=rd.number(p['height'], f'{pw}.height', non_negative=True),
+                        sigma=rd.number(p['sigma'], f'{pw}.sigma', positive=True))
+            # the collision world bounds the terrain by its curvature height / sigma^2
+            if peak.sigma ** 2 == 0.0 or not math.isfinite(peak.height / peak.sigma ** 2):
+                rd.fail(f'{pw}.sigma', f'too small for height {peak.height}: the curvature '
+                        f'height / sigma^2 is not a finite number')
+            peaks.append(peak)
+        if not math.isfinite(sum(p.height for p in peaks)):
+            rd.fail(f'{where}.peaks', 'the sum of the peak heights is not a finite number')
         floor = rd.number(o.get('floor', 0.5), f'{where}.floor', non_negative=True)
         return Terrain(peaks=tuple(peaks), floor=floor)
     size = rd.number(o['size'], f'{where}.size', positive=True)

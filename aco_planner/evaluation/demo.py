@@ -2,9 +2,12 @@
 ``python -m aco_planner demo``: the node as a user runs it, end to end.
 
 Starts the node as its own process on the default world with ``config/aco_planner.yaml``,
-sends one GetPlan request through ROS, prints the answer's summary, writes a PNG of the path
-and the convergence curve, records ``/plan`` and ``/diagnostics`` into a rosbag2 (MCAP) with
-the ``rosbags`` library, and stops the node with SIGINT.
+sends one GetPlan request through ROS, prints the answer's summary, records ``/plan`` and
+``/diagnostics`` into a rosbag2 (MCAP) with the ``rosbags`` library, and stops the node with
+SIGINT.  Then runs the paper's protocol in this process (the core, no ROS: the paper preset,
+the improved and the conventional ACO, ``--paper-seeds`` seeds each) and writes one PNG: the
+node's path on the world, the node's convergence with its planning time, and the paper
+preset's convergence of both variants.
 """
 
 import argparse
@@ -25,7 +28,12 @@ def main(argv=None) -> int:
     parser.add_argument('--params-file', default=str(ROOT / 'config' / 'aco_planner.yaml'))
     parser.add_argument('--start', nargs=3, type=float, default=[0.0, 10.0, 0.0])
     parser.add_argument('--goal', nargs=3, type=float, default=[20.0, 8.0, 0.0])
+    parser.add_argument('--paper-seeds', type=int, default=10,
+                        help="seeds per variant of the paper preset's convergence panel "
+                             "(default 10, as the paper's Table 2; 0: no such panel)")
     args = parser.parse_args(argv)
+    if args.paper_seeds < 0:
+        parser.error(f'--paper-seeds must be >= 0, got {args.paper_seeds}')
 
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.serialization import deserialize_message
@@ -79,8 +87,9 @@ def main(argv=None) -> int:
     print(f"planning {diag.get('planning_time_ms')} ms in the node, round trip "
           f'{1e3 * seconds:.1f} ms; world {diag.get("world_source")} revision '
           f"{diag.get('world_revision')}")
+    paper = _paper_convergence(args.paper_seeds) if args.paper_seeds else None
     png = out / 'plan.png'
-    _plot(pts, history, diag, png)
+    _plot(pts, history, diag, paper, png)
     bag = out / 'plan_bag'
     if bag.exists():
         shutil.rmtree(bag)
@@ -91,21 +100,60 @@ def main(argv=None) -> int:
     return 0 if (len(pts) and code == 0) else 1
 
 
-def _plot(pts, history, diag, filename):
+def _paper_convergence(seeds):
+    """Run the paper preset's improved and conventional ACO (Table 2's protocol) in-process."""
+    import statistics
+    import time
+
+    from ..core.params import PlannerConfig
+    from ..core.planner import Planner
+    from ..core.world import bundled_world_path
+    from ..core.worldfiles import load_world
+    from .reproduce import run_variants
+    t0 = time.perf_counter()
+    cfg = PlannerConfig.preset('paper', ants=20, iterations=100, layering='planes')
+    data = run_variants(Planner(load_world(bundled_world_path()), cfg), cfg, seeds)
+    for variant in ('improved', 'conventional'):
+        lengths = [v for v in data[variant]['lengths'] if v is not None]
+        best_it = statistics.median(data[variant]['iterations'])
+        print(f'paper preset, {variant}: median best {statistics.median(lengths):.3f} m '
+              f'({len(lengths)}/{seeds} seeds), best found at iteration {best_it:g} (median)'
+              if lengths else f'paper preset, {variant}: no path in {seeds} seeds')
+    print(f'paper preset: {2 * seeds} plans in {time.perf_counter() - t0:.1f} s (in this '
+          'process, no ROS)')
+    return data
+
+
+def _plot(pts, history, diag, paper, filename):
     from ..core.planner import Planner
     from .plotting import _pyplot, draw_convergence, draw_path, draw_world
+    from .reproduce import draw_variant_convergence
     from ..core.world import bundled_world_path
     from ..core.worldfiles import load_world
     plt = _pyplot()
     planner = Planner(load_world(bundled_world_path()), precompute=False)
-    fig = plt.figure(figsize=(12, 5.2))
-    ax = fig.add_subplot(1, 2, 1, projection='3d')
+    panels = 3 if paper else 2
+    fig = plt.figure(figsize=(5.8 * panels, 5.2))
+    ax = fig.add_subplot(1, panels, 1, projection='3d')
     draw_world(ax, planner)
     draw_path(ax, pts, label=f"/plan: {diag.get('length')} m")
     ax.set_title(f"aco_planner node: {diag.get('status')}")
     ax.legend(loc='upper left')
-    draw_convergence(fig.add_subplot(1, 2, 2), history, optimum=diag.get('optimum') or None,
+    ms = diag.get('planning_time_ms')
+    draw_convergence(fig.add_subplot(1, panels, 2), history, optimum=diag.get('optimum') or None,
                      label='best so far (~/convergence)')
+    conv = fig.axes[-1]
+    if diag.get('length'):
+        conv.axhline(float(diag['length']), color='crimson', ls=':', lw=1.5,
+                     label=f"/plan after the shortcut: {float(diag['length']):.2f} m")
+        conv.legend()
+    conv.xaxis.get_major_locator().set_params(integer=True)
+    conv.set_title(f"the node's plan (default preset): {diag.get('iterations')} "
+                   f'iterations, {float(ms):.0f} ms' if ms else "the node's plan")
+    if paper:
+        draw_variant_convergence(fig.add_subplot(1, panels, 3), paper,
+                                 paper['improved']['optimum'],
+                                 'paper preset (Table 2): improved vs conventional')
     fig.tight_layout()
-    fig.savefig(filename, dpi=110)
+    fig.savefig(filename, dpi=100)
     plt.close(fig)

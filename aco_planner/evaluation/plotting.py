@@ -23,7 +23,7 @@ def draw_world(ax, planner, max_points=4000):
         pts = planner.grid.all_points()
         under = np.zeros(planner.grid.shape, dtype=bool)
         for field in planner.collision.terrains:
-            under |= pts[..., 2] < field.height_at(pts[..., 0], pts[..., 1])
+            under |= pts[..., 2] < field.surface_height(pts[..., 0], pts[..., 1])
         occupied &= ~under
     pts = planner.grid.all_points()[occupied]
     if len(pts) > max_points:
@@ -44,7 +44,7 @@ def _draw_terrain(ax, field: TerrainField, spec):
     keep_x = (xs >= spec.bounds_min[0] - 1e-9) & (xs <= spec.bounds_max[0] + 1e-9)
     keep_y = (ys >= spec.bounds_min[1] - 1e-9) & (ys <= spec.bounds_max[1] + 1e-9)
     gx, gy = np.meshgrid(xs[keep_x], ys[keep_y], indexing='ij')
-    h = np.maximum(field.heights[np.ix_(keep_x, keep_y)], spec.bounds_min[2])
+    h = np.maximum(field.surface[np.ix_(keep_x, keep_y)], spec.bounds_min[2])
     ax.plot_surface(gx, gy, h, cmap='terrain', alpha=0.55, linewidth=0, antialiased=True,
                     rstride=1, cstride=1)
 

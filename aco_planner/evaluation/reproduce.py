@@ -171,16 +171,17 @@ def plot_paths(planner, data, preset, filename):
     plt.close(fig)
 
 
-def plot_convergence(data, optimum, preset, filename, iterations=100):
-    """Best-so-far length against iteration: median and 10-90 % band over the seeds."""
-    from .plotting import _pyplot
-    plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(7.5, 4.6))
+def draw_variant_convergence(ax, data, optimum, title, iterations=100):
+    """
+    Draw each variant's best-so-far length per iteration: median and 10-90 % band over seeds.
+
+    ``data`` is :func:`run_variants`' answer; a run that stopped early keeps its best to the
+    last iteration.
+    """
     for variant, colour in (('improved', 'tab:red'), ('conventional', 'tab:blue')):
         rows = []
         for h in data[variant]['histories']:
             h = np.array(h, dtype=float)
-            # a run stopped early keeps its best: carry it to the last iteration
             rows.append(np.concatenate([h, np.full(iterations - len(h), h[-1] if len(h)
                                                    else np.nan)]))
         arr = np.array(rows)
@@ -193,9 +194,17 @@ def plot_convergence(data, optimum, preset, filename, iterations=100):
     ax.axhline(optimum, color='k', ls='--', lw=1, label=f'layered optimum {optimum:.2f} m')
     ax.set_xlabel('iteration (NC)')
     ax.set_ylabel('best-so-far path length [m]')
-    ax.set_title(f'Convergence, {preset} preset')
+    ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
+
+
+def plot_convergence(data, optimum, preset, filename, iterations=100):
+    """Best-so-far length against iteration: median and 10-90 % band over the seeds."""
+    from .plotting import _pyplot
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7.5, 4.6))
+    draw_variant_convergence(ax, data, optimum, f'Convergence, {preset} preset', iterations)
     fig.tight_layout()
     fig.savefig(filename, dpi=100)
     plt.close(fig)

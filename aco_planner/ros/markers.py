@@ -165,7 +165,7 @@ def _terrain_triangles(field, spec):
     ys = field.origin[1] + field.spacing * np.arange(field.shape[1])
     ix = np.flatnonzero((xs >= spec.bounds_min[0] - 1e-9) & (xs <= spec.bounds_max[0] + 1e-9))
     iy = np.flatnonzero((ys >= spec.bounds_min[1] - 1e-9) & (ys <= spec.bounds_max[1] + 1e-9))
-    h = field.heights
+    h = field.surface
     pts = []
     for i in ix[:-1]:
         for j in iy[:-1]:

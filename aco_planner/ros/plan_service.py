@@ -5,16 +5,15 @@ One plan runs at a time under a lock; up to ``max_queue`` more requests wait the
 further ones are refused.  An idle planner plans in the executor thread that took the request;
 a request that must wait goes to a planning thread, and its callback waits without holding an
 executor thread.  The answer goes out first (sent again when Fast DDS drops it); the
-convergence, diagnostics and markers that follow it go out from a publisher thread.  While
-the node is not active (a managed node before ``activate`` or after ``deactivate``) every
-request is refused with the code ``INACTIVE``.
+convergence, diagnostics and markers that follow it go out from the publisher thread
+(:class:`~aco_planner.ros.plan_report.Outbox`).  While the node is not active (a managed
+node before ``activate`` or after ``deactivate``) every request is refused with the code
+``INACTIVE``.
 """
 
 from concurrent.futures import ThreadPoolExecutor
 import math
-import queue
 import threading
-import time
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import Quaternion
@@ -23,29 +22,9 @@ import numpy as np
 from rclpy.task import Future
 
 from . import conversions as conv
+from .plan_report import (diagnostic_values, failure_values, Outbox, STATUS_CODE, summary,
+                          xyz)
 from .resend import retrying_send
-from ..core.result import PlanStatus
-
-# Nav2 ComputePathToPose error codes
-ERROR_CODES = {'NONE': 0, 'UNKNOWN': 300, 'TF_ERROR': 302, 'START_OUTSIDE_MAP': 303,
-               'GOAL_OUTSIDE_MAP': 304, 'START_OCCUPIED': 305, 'GOAL_OCCUPIED': 306,
-               'TIMEOUT': 307, 'NO_VALID_PATH': 308,
-               # aco_planner's own, with the value of Nav2's UNKNOWN, which is what a client
-               # that knows only Nav2's codes sees: the graph would exceed max_grid_points;
-               # the node is not active (lifecycle)
-               'TOO_LARGE': 300, 'INACTIVE': 300}
-STATUS_CODE = {PlanStatus.EXACT: 'NONE', PlanStatus.TIMEOUT: 'TIMEOUT',
-               PlanStatus.INVALID_START: 'START_OUTSIDE_MAP',
-               PlanStatus.INVALID_GOAL: 'GOAL_OUTSIDE_MAP',
-               PlanStatus.START_OCCUPIED: 'START_OCCUPIED',
-               PlanStatus.GOAL_OCCUPIED: 'GOAL_OCCUPIED',
-               PlanStatus.NO_VALID_PATH: 'NO_VALID_PATH',
-               PlanStatus.TOO_LARGE: 'TOO_LARGE'}
-
-
-def xyz(p) -> str:
-    """Return a point as 'x,y,z' (the diagnostics' format)."""
-    return ','.join(repr(float(v)) for v in p)
 
 
 class PlanService:
@@ -70,10 +49,7 @@ class PlanService:
         self._after_answer = {}
         self._last_pheromone = None                # (revision, array) for warm starts
         self._timer_state = None                   # (goal, start, revision) of the timer
-        self.outbox = queue.Queue()                # publications that follow an answer
-        self._publisher = threading.Thread(target=self._publish_loop, name='aco_publisher',
-                                           daemon=True)
-        self._publisher.start()
+        self.outbox = Outbox(self.log, self.cancel)    # publications that follow an answer
 
     def attach(self, service):
         """Send ``service``'s answers through :func:`retrying_send`."""
@@ -285,8 +261,10 @@ class PlanService:
                 if result.ok else self.empty_path())
         if result.ok and not self.cancel.is_set():
             node.plan_pub.publish(path)
-        level, message = self._summary(result, code)
-        values = _diagnostic_values(result, code, world, init is not None, start, goal)
+        level, message = summary(result, code)
+        if level == DiagnosticStatus.ERROR:
+            self.log.warning(f'plan failed: {message}')
+        values = diagnostic_values(result, code, world, init is not None, start, goal)
         markers = node.node_cfg.publish_markers
 
         def publish_rest():
@@ -302,28 +280,6 @@ class PlanService:
             self.outbox.put(publish_rest)
         return path, result
 
-    def _summary(self, result, code):
-        """Return the diagnostics level and message of a result."""
-        if result.status is PlanStatus.EXACT:
-            return DiagnosticStatus.OK, (
-                f'{result.variant} path of {result.length:.3f} m, '
-                f'{result.gap_percent:.2f} % above the exact optimum of its graph')
-        if result.status is PlanStatus.TIMEOUT and result.ok:
-            return DiagnosticStatus.WARN, (
-                f'TIMEOUT: best path so far {result.length:.3f} m after '
-                f'{result.iterations} iterations' if result.path_source == 'aco' else
-                f'TIMEOUT while building the graph: sent the shortest grid route, '
-                f'{result.length:.3f} m' if result.path_source == 'grid' else
-                f'TIMEOUT before any ant reached the goal: sent the exact optimum of the '
-                f'graph, {result.length:.3f} m')
-        if result.status is PlanStatus.TOO_LARGE and result.ok:
-            return DiagnosticStatus.WARN, (
-                f'TOO_LARGE: the graph would exceed max_grid_points; sent the grid route the '
-                f'searches found, {result.length:.3f} m')
-        message = f'{code}: {result.error}'
-        self.log.warning(f'plan failed: {message}')
-        return DiagnosticStatus.ERROR, message
-
     # ------------------------------------------------------------------ failures
     def fail(self, code, why, start=None, goal=None) -> Path:
         """Report a failure; return the empty path that answers it."""
@@ -334,12 +290,7 @@ class PlanService:
         """Log a failure and publish it on /diagnostics with its code."""
         node = self.node
         self.log.warning(f'plan failed: {code}: {why}')
-        values = {'status': code, 'error_code': code, 'error_code_value': ERROR_CODES[code],
-                  'reason': why, 'world_source': node.world_source,
-                  'world_revision': node.world_revision}
-        for key, p in (('start', start), ('goal', goal)):
-            if p is not None:
-                values[key] = xyz(p)
+        values = failure_values(code, why, node.world_source, node.world_revision, start, goal)
         node.diag_pub.publish(conv.diagnostics_msg(node.get_clock().now().to_msg(),
                                                    DiagnosticStatus.ERROR, f'{code}: {why}',
                                                    values))
@@ -351,49 +302,12 @@ class PlanService:
         p.header.stamp = self.node.get_clock().now().to_msg()
         return p
 
-    # ------------------------------------------------------------------ publications
-    def _publish_loop(self):
-        while True:
-            job = self.outbox.get()
-            if job is None:
-                return
-            if self.cancel.is_set() and getattr(job, '__name__', '') != 'set':
-                continue                     # shutting down: publications are dropped
-            try:
-                job()
-            except Exception as exc:  # noqa: BLE001 - a failed publication is only logged
-                if not self.cancel.is_set():
-                    self.log.warning(f'publication failed: {exc}')
-
     def flush(self, timeout=5.0) -> bool:
         """Wait until the publications queued by finished plans are out."""
-        done = threading.Event()
-        self.outbox.put(done.set)
-        return done.wait(timeout)
+        return self.outbox.flush(timeout)
 
     def shutdown(self):
         """Cancel the running plan, then join the planning and publisher threads."""
         self.cancel.set()
         self._planning.shutdown(wait=True, cancel_futures=True)
-        self.outbox.put(None)
-        self._publisher.join(timeout=2.0)
-
-
-def _diagnostic_values(result, code, world, warm, start, goal):
-    """Return the key-value pairs of a plan's diagnostics."""
-    return {
-        'status': result.status.value, 'error_code': code,
-        'error_code_value': ERROR_CODES[code], 'reason': result.error or '',
-        'variant': result.variant, 'length': result.length, 'optimum': result.optimum,
-        'gap_percent': result.gap_percent, 'iterations': result.iterations,
-        'best_iteration': result.best_iteration,
-        'planning_time_ms': 1e3 * result.planning_time_s, 'ants': result.ants,
-        'dead_ants': result.dead_ants, 'allowed_edges': result.allowed_edges,
-        'world_source': world.source, 'world_revision': world.revision,
-        'world_stamp': world.stamp, 'seed': result.seed, 'warm_start': warm,
-        'start': xyz(start), 'goal': xyz(goal), 'layering': result.layering,
-        'region': ('' if result.region is None else
-                   f'{xyz(result.region[0])}..{xyz(result.region[1])}'),
-        'region_points': result.region_points, 'path_source': result.path_source,
-        'build_ms': 1e3 * result.phase_times_s.get('build', 0.0),
-    }
+        self.outbox.close()

@@ -1,0 +1,132 @@
+"""
+What the node says about a plan: Nav2's codes, the diagnostics, and the thread that sends them.
+
+:data:`ERROR_CODES` are Nav2's ComputePathToPose codes (and two of aco_planner's own);
+:func:`summary` and :func:`diagnostic_values` turn a plan's result into the level, message
+and key-value pairs of its ``/diagnostics`` status, :func:`failure_values` a failure without
+a result.  :class:`Outbox` is the publisher thread: the publications that follow an answer
+(convergence, diagnostics, markers) go out from it, in order, after the answer.
+"""
+
+import queue
+import threading
+
+from diagnostic_msgs.msg import DiagnosticStatus
+
+from ..core.result import PlanStatus
+
+# Nav2 ComputePathToPose error codes
+ERROR_CODES = {'NONE': 0, 'UNKNOWN': 300, 'TF_ERROR': 302, 'START_OUTSIDE_MAP': 303,
+               'GOAL_OUTSIDE_MAP': 304, 'START_OCCUPIED': 305, 'GOAL_OCCUPIED': 306,
+               'TIMEOUT': 307, 'NO_VALID_PATH': 308,
+               # aco_planner's own, with the value of Nav2's UNKNOWN, which is what a client
+               # that knows only Nav2's codes sees: the graph would exceed max_grid_points;
+               # the node is not active (lifecycle)
+               'TOO_LARGE': 300, 'INACTIVE': 300}
+STATUS_CODE = {PlanStatus.EXACT: 'NONE', PlanStatus.TIMEOUT: 'TIMEOUT',
+               PlanStatus.INVALID_START: 'START_OUTSIDE_MAP',
+               PlanStatus.INVALID_GOAL: 'GOAL_OUTSIDE_MAP',
+               PlanStatus.START_OCCUPIED: 'START_OCCUPIED',
+               PlanStatus.GOAL_OCCUPIED: 'GOAL_OCCUPIED',
+               PlanStatus.NO_VALID_PATH: 'NO_VALID_PATH',
+               PlanStatus.TOO_LARGE: 'TOO_LARGE'}
+
+
+def xyz(p) -> str:
+    """Return a point as 'x,y,z' (the diagnostics' format)."""
+    return ','.join(repr(float(v)) for v in p)
+
+
+def summary(result, code):
+    """Return the diagnostics level and message of a plan's result with its code."""
+    if result.status is PlanStatus.EXACT:
+        return DiagnosticStatus.OK, (
+            f'{result.variant} path of {result.length:.3f} m, '
+            f'{result.gap_percent:.2f} % above the exact optimum of its graph')
+    if result.status is PlanStatus.TIMEOUT and result.ok:
+        return DiagnosticStatus.WARN, (
+            f'TIMEOUT: best path so far {result.length:.3f} m after '
+            f'{result.iterations} iterations' if result.path_source == 'aco' else
+            f'TIMEOUT while building the graph: sent the shortest grid route, '
+            f'{result.length:.3f} m' if result.path_source == 'grid' else
+            f'TIMEOUT before any ant reached the goal: sent the exact optimum of the '
+            f'graph, {result.length:.3f} m')
+    if result.status is PlanStatus.TOO_LARGE and result.ok:
+        return DiagnosticStatus.WARN, (
+            f'TOO_LARGE: the graph would exceed max_grid_points; sent the grid route the '
+            f'searches found, {result.length:.3f} m')
+    return DiagnosticStatus.ERROR, f'{code}: {result.error}'
+
+
+def diagnostic_values(result, code, world, warm, start, goal):
+    """Return the key-value pairs of a plan's diagnostics."""
+    return {
+        'status': result.status.value, 'error_code': code,
+        'error_code_value': ERROR_CODES[code], 'reason': result.error or '',
+        'variant': result.variant, 'length': result.length, 'optimum': result.optimum,
+        'gap_percent': result.gap_percent, 'iterations': result.iterations,
+        'best_iteration': result.best_iteration,
+        'planning_time_ms': 1e3 * result.planning_time_s, 'ants': result.ants,
+        'dead_ants': result.dead_ants, 'allowed_edges': result.allowed_edges,
+        'world_source': world.source, 'world_revision': world.revision,
+        'world_stamp': world.stamp, 'seed': result.seed, 'warm_start': warm,
+        'start': xyz(start), 'goal': xyz(goal), 'layering': result.layering,
+        'region': ('' if result.region is None else
+                   f'{xyz(result.region[0])}..{xyz(result.region[1])}'),
+        'region_points': result.region_points, 'path_source': result.path_source,
+        'build_ms': 1e3 * result.phase_times_s.get('build', 0.0),
+    }
+
+
+def failure_values(code, why, world_source, world_revision, start=None, goal=None):
+    """Return the key-value pairs of a failure's diagnostics (no plan result)."""
+    values = {'status': code, 'error_code': code, 'error_code_value': ERROR_CODES[code],
+              'reason': why, 'world_source': world_source, 'world_revision': world_revision}
+    for key, p in (('start', start), ('goal', goal)):
+        if p is not None:
+            values[key] = xyz(p)
+    return values
+
+
+class Outbox:
+    """
+    The publisher thread: runs the jobs put into it, in order, one at a time.
+
+    Once ``cancel`` is set (shutting down) queued publications are dropped; a job that
+    fails is logged, never raised.
+    """
+
+    def __init__(self, log, cancel: threading.Event):
+        self.log = log
+        self.cancel = cancel
+        self._jobs = queue.Queue()
+        self._thread = threading.Thread(target=self._loop, name='aco_publisher', daemon=True)
+        self._thread.start()
+
+    def put(self, job):
+        """Queue a publication (a callable of no argument)."""
+        self._jobs.put(job)
+
+    def flush(self, timeout=5.0) -> bool:
+        """Wait until the publications queued so far are out."""
+        done = threading.Event()
+        self._jobs.put(done.set)
+        return done.wait(timeout)
+
+    def close(self, timeout=2.0):
+        """End the thread after the jobs queued so far."""
+        self._jobs.put(None)
+        self._thread.join(timeout=timeout)
+
+    def _loop(self):
+        while True:
+            job = self._jobs.get()
+            if job is None:
+                return
+            if self.cancel.is_set() and getattr(job, '__name__', '') != 'set':
+                continue                     # shutting down: publications are dropped
+            try:
+                job()
+            except Exception as exc:  # noqa: BLE001 - a failed publication is only logged
+                if not self.cancel.is_set():
+                    self.log.warning(f'publication failed: {exc}')
