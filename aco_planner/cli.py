@@ -36,6 +36,8 @@ DELEGATED = {
                                          'optima and a grid-search peer'),
     'mutants': ('.evaluation.mutants', "change one rule of the paper's method at a time and "
                                        'check that the core tests fail'),
+    'terrain': ('.evaluation.terrain', 'paths on terrain worlds checked against the world '
+                                       "file's function, from the CLI and the node"),
 }
 
 

@@ -3,8 +3,8 @@
 
 Each mutant changes one rule of the method in a copy of the package (Eq. 2's deposit, Eq. 1's
 distance factor, the fuzzy Q, evaporation, the Allowed window, the exact optimum's dynamic
-programme, the corridor's slack, the voxel contact rule), then runs the core tests on the
-copy.  A mutant is *killed* when a test fails.  The unchanged copy runs first and must pass,
+programme, the corridor's slack, the voxel contact rule, the terrain's bound), then runs the
+core tests on the copy.  A mutant is *killed* when a test fails.  The unchanged copy runs first and must pass,
 so a kill is the mutant's doing.  Every mutant names the exact source text that it replaces;
 when the source moves on and the text is gone, the command says so instead of testing an
 unchanged copy.
@@ -27,7 +27,7 @@ from typing import Tuple
 ROOT = Path(__file__).resolve().parents[2]
 CORE_TESTS = ('test_method.py', 'test_voxelgrid.py', 'test_geodesic.py', 'test_planner.py',
               'test_fuzzy.py', 'test_collision.py', 'test_world.py', 'test_mapfiles.py',
-              'test_params.py', 'test_doctests.py')
+              'test_params.py', 'test_doctests.py', 'test_terrain.py')
 COPIED = ('aco_planner', 'test', 'config', 'msg_examples', 'setup.cfg')
 
 
@@ -47,6 +47,7 @@ WALK = 'aco_planner/core/geodesic_walk.py'
 LAY = 'aco_planner/core/layered.py'
 VOX = 'aco_planner/core/voxelgrid.py'
 WSP = 'aco_planner/core/workspace.py'
+TER = 'aco_planner/core/terrain_field.py'
 
 _DAG_BEST = """            if v < best:
                 best = v
@@ -122,6 +123,13 @@ MUTANTS = (
            ((VOX, 'if t0 > t1:\n                return False',
              'if t0 >= t1:\n                return False'),
             (VOX, 'if a[i] < lo[i] or a[i] > hi[i]:', 'if a[i] <= lo[i] or a[i] >= hi[i]:'))),
+    Mutant('terrain-mesh-unraised', "the terrain's mesh through its vertices, not raised by "
+           'the interpolation bound (segments above it pass unchecked)',
+           ((TER, 'return concavity_bound(terrain, dist2) * spacing ** 2 / 4.0',
+             'return 0.0 * concavity_bound(terrain, dist2)'),)),
+    Mutant('terrain-chord-only', "the terrain's segment test without its curvature term "
+           '(a piece above its chord counts as above the surface)',
+           ((TER, 'c, a, s) * d2\n', 'c, a, s) * 0.0\n'),)),
 )
 
 

@@ -14,6 +14,7 @@ node before ``activate`` or after ``deactivate``) every request is refused with 
 from concurrent.futures import ThreadPoolExecutor
 import math
 import threading
+import time
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import Quaternion
