@@ -54,7 +54,7 @@ aco_planner:
     elitist_weight: 0.0
     # improve each iteration's best ant to the shortest path within local_search_radius cells of it before the deposit (beyond the paper)
     local_search: true
-    # lateral half-width of the local search corridor [cells]
+    # half-width of the local search corridor [cells], every axis
     local_search_radius: 2
     # most corridor rounds per local search (each recentres on the improved path)
     local_search_rounds: 20

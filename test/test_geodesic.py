@@ -172,7 +172,7 @@ def test_aco_reaches_the_optimum_and_repeats_by_seed(seed):
 
 def test_distance_factor_is_the_papers_on_each_allowed_set():
     from aco_planner.core.aco import line_distance
-    from aco_planner.core.geodesic_walk import distance_factor_rows
+    from aco_planner.core.colony_loops import distance_factor_rows
     pl = Planner(u_world(), graph_config(layering='geodesic'))
     pl.plan()
     graph = next(iter(pl._geodesic.values()))[0]

@@ -13,13 +13,13 @@ so every number below follows from the paper's formulas alone:
   tells how many ants passed each candidate, and a chi-square test compares those counts
   with the probabilities computed here.
 
-The same checks run on both layerings: the paper's planes (:func:`run_aco`) and the geodesic
-layering (:func:`run_aco_geodesic`).
+The same checks run on the graphs of both layerings, the paper's planes and the geodesic
+layering, which the one colony (:func:`run_aco`) walks as compressed rows.
 """
 
 import math
 
-from aco_planner.core.aco import fuzzy_q, line_distance, run_aco, run_aco_geodesic
+from aco_planner.core.aco import fuzzy_q, line_distance, run_aco
 from aco_planner.core.fuzzy import FuzzyQ
 from aco_planner.core.geodesic import GeodesicGraph
 from aco_planner.core.layered import LayeredGraph
@@ -99,8 +99,8 @@ def run(layering, cfg, improved):
                       straight=STRAIGHT, initial_pheromone=tau)
         return out, tau, (lambda t: t[1]), (lambda nodes: int(nodes[1]))
     graph, tau, pl = geodesic_graph()
-    out = run_aco_geodesic(graph, cfg, np.random.default_rng(cfg.seed), improved=improved,
-                           pl=pl, straight=STRAIGHT, initial_pheromone=tau)
+    out = run_aco(graph, cfg, np.random.default_rng(cfg.seed), improved=improved,
+                  pl=pl, straight=STRAIGHT, initial_pheromone=tau)
     return out, tau, (lambda t: t[1:5]), (lambda nodes: int(nodes[1]) - 1)
 
 
@@ -179,8 +179,8 @@ def test_evaporation_alone_where_no_ant_passed(layering):
     else:
         graph, tau, pl = geodesic_graph()
         tau[4] = 0.0
-        out = run_aco_geodesic(graph, cfg, np.random.default_rng(3), improved=True, pl=pl,
-                               straight=STRAIGHT, initial_pheromone=tau)
+        out = run_aco(graph, cfg, np.random.default_rng(3), improved=True, pl=pl,
+                      straight=STRAIGHT, initial_pheromone=tau)
         untouched = out.pheromone[4]
         other, other_before = None, None
     assert untouched == 0.0
@@ -201,8 +201,8 @@ def test_stall_stop_counts_iterations(layering, stall):
     else:
         graph, tau, pl = geodesic_graph()
         tau[[1, 3, 4]] = 0.0                                    # only C_1 can be chosen
-        out = run_aco_geodesic(graph, cfg, np.random.default_rng(0), improved=True, pl=pl,
-                               straight=STRAIGHT, initial_pheromone=tau)
+        out = run_aco(graph, cfg, np.random.default_rng(0), improved=True, pl=pl,
+                      straight=STRAIGHT, initial_pheromone=tau)
     assert out.best_iteration == 1
     assert out.iterations == 1 + stall
     assert len(out.history_best) == 1 + stall
@@ -336,9 +336,9 @@ def test_should_stop_after_each_iteration_gives_the_run_of_that_many_iterations(
         return len(polls) >= 3
 
     kw = {'improved': False, 'pl': pl, 'straight': STRAIGHT, 'initial_pheromone': tau}
-    stopped = run_aco_geodesic(graph, cfg, np.random.default_rng(4), should_stop=after_three,
-                               **kw)
-    three = run_aco_geodesic(graph, cfg.replace(iterations=3), np.random.default_rng(4), **kw)
+    stopped = run_aco(graph, cfg, np.random.default_rng(4), should_stop=after_three,
+                      **kw)
+    three = run_aco(graph, cfg.replace(iterations=3), np.random.default_rng(4), **kw)
     assert stopped.iterations == three.iterations == 3 and len(polls) == 3
     assert stopped.timed_out and not three.timed_out
     np.testing.assert_array_equal(stopped.pheromone, three.pheromone)
@@ -359,13 +359,13 @@ def test_line_distance_of_rows_is_the_cross_product():
 
 
 def test_a_seed_gives_the_run_of_its_generator():
-    """run_aco_geodesic with the seed (the kept walk seeds) equals it with the Generator."""
+    """run_aco with the seed (the kept walk seeds) equals it with the Generator."""
     graph, tau, pl = geodesic_graph()
     cfg = config(ants=7, iterations=6, seed=9)
     kw = {'improved': True, 'pl': pl, 'straight': STRAIGHT, 'initial_pheromone': tau}
-    by_seed = run_aco_geodesic(graph, cfg, 9, **kw)
-    by_rng = run_aco_geodesic(graph, cfg, np.random.default_rng(9), **kw)
+    by_seed = run_aco(graph, cfg, 9, **kw)
+    by_rng = run_aco(graph, cfg, np.random.default_rng(9), **kw)
     np.testing.assert_array_equal(by_seed.pheromone, by_rng.pheromone)
     assert by_seed.history_mean == by_rng.history_mean and by_seed.iterations == 6
-    other = run_aco_geodesic(graph, cfg, 10, **kw)
+    other = run_aco(graph, cfg, 10, **kw)
     assert not np.array_equal(other.pheromone, by_seed.pheromone)

@@ -7,7 +7,8 @@ layering and ``auto``.
 
 import math
 
-from aco_planner.core.aco import distance_factor, line_distance
+from aco_planner.core.aco import line_distance
+from aco_planner.core.colony_loops import distance_factor_rows
 from aco_planner.core.layered import LayeredGraph
 from aco_planner.core.params import PlannerConfig
 from aco_planner.core.planner import Planner
@@ -194,25 +195,28 @@ def test_snap_keeps_a_free_grid_point_and_takes_the_nearest_for_others(voxels):
 
 
 def test_distance_factor_by_hand():
-    """D = 1 - PL / sum(PL); one candidate or all on L: D = 1."""
+    """D = 1 - PL / sum(PL); one candidate or all on L: D = 1 (on the planes' rows)."""
     spec = parse_world({'bounds': {'min': [0, 0, 0], 'max': [2, 2, 1]}, 'resolution': 1})
     pl = Planner(spec, PlannerConfig(max_lateral_step=1))
     graph = LayeredGraph.build(pl.grid, pl.allowed(0, 1), (0, 1, 0), (2, 1, 0))
-    pl_dist = line_distance(graph.points, [0, 1, 0], [2, 1, 0])
-    d = distance_factor(graph, pl_dist)
+    pl_dist = line_distance(graph.points, [0, 1, 0], [2, 1, 0]).reshape(-1)
+    rows = graph.colony_graph()
+    d = distance_factor_rows(rows, pl_dist)
     # from the start the candidates (y, z) = (0|1|2, 0|1) lie at PL = 1, 0, 1, r2, 1, r2 from
     # L (the x axis through y = 1, z = 0); their sum is 3 + 2 r2
     r2 = math.sqrt(2)
     total = 3 + 2 * r2
-    row = d[0, graph.start_node][graph.mask[0, graph.start_node]]
+    row = d[rows.indptr[rows.start]:rows.indptr[rows.start + 1]]
     np.testing.assert_allclose(sorted(row), sorted(1 - np.array([1, 0, 1, r2, 1, r2]) / total))
     # the last plane admits only the goal: a single candidate takes D = 1, not 0
-    last = graph.mask[1].sum(axis=1)
+    nl = graph.mask.shape[1]
+    last = np.diff(rows.indptr)[nl:2 * nl]
     assert set(last[last > 0]) == {1}
-    np.testing.assert_allclose(d[1][graph.mask[1]], 1.0)
+    np.testing.assert_allclose(d[rows.indptr[nl]:rows.indptr[2 * nl]], 1.0)
+    assert set(rows.indices[rows.indptr[nl]:rows.indptr[2 * nl]]) == {rows.goal}
     # all candidates on L (PL = 0): D = 1
-    on_line = distance_factor(graph, np.zeros_like(pl_dist))
-    np.testing.assert_allclose(on_line[graph.mask], 1.0)
+    on_line = distance_factor_rows(rows, np.zeros_like(pl_dist))
+    np.testing.assert_allclose(on_line, 1.0)
 
 
 def test_dead_ends_are_dropped_and_counted(world_path):

@@ -29,7 +29,7 @@ elsewhere the box around start and goal (:mod:`aco_planner.core.region`), grown 
 may cut a shorter route off.  The grid searches are in :mod:`aco_planner.core.gridsearch`,
 the Allowed rows' kernels in :mod:`aco_planner.core.allowed_rows`; the ants' walk, the
 deposit, the local search and the exact optimum, compiled loops (numba) over the graph's
-compressed rows, in :mod:`aco_planner.core.geodesic_walk`.
+compressed rows, in :mod:`aco_planner.core.colony_loops`.
 """
 
 from dataclasses import dataclass
@@ -37,9 +37,10 @@ import time
 
 import numpy as np
 
+from .aco import ColonyGraph
 from .allowed_rows import (_as26, _window_pairs, _window_rows_voxels, kept_window_masks,
                            node_box, offset_lengths, window_offsets)
-from .geodesic_walk import _dag_cost_to_go
+from .colony_loops import _dag_cost_to_go
 from .gridsearch import (_backtrack, _edge_bits, _grid_pairs, BLOCKED, EDGE_WORD, flat_box, FREE,
                          HALF_26, kept_search_masks, OFFSETS_26, SEARCH_DONE, SEARCH_FULL,
                          SEARCH_MET, SEARCH_PAUSED, SEARCH_SLICED, SEARCH_TIMED_OUT)
@@ -155,6 +156,15 @@ class GeodesicGraph:
     def path_points(self, nodes) -> np.ndarray:
         """Return the positions [m] of a node sequence."""
         return self.points[np.asarray(nodes)]
+
+    def colony_graph(self) -> ColonyGraph:
+        """Return the graph as the colony walks it: these rows, the region's cells, phi order."""
+        # a walk rarely takes more points than the shortest route's cells times a few
+        cap = int(4 * (self.phi[self.start_node] / max(float(self.dist.min()), 1e-9)) + 64)
+        return ColonyGraph(indptr=self.indptr, indices=self.indices, dist=self.dist,
+                           start=self.start_node, goal=self.goal_node, coords=self.coords,
+                           cell_node=self.cell_node, order=self.order, walk_cap=cap,
+                           shape=(self.node_count,))
 
     # ------------------------------------------------------------------ building
     @classmethod

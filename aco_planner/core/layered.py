@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .aco import ColonyGraph
 from .workspace import AxisAllowed, Grid, lateral_axes
 
 
@@ -146,3 +147,27 @@ class LayeredGraph:
     def path_points(self, nodes) -> np.ndarray:
         """Return the positions [m] of a node sequence, one node per layer."""
         return self.points[np.arange(len(nodes)), nodes]
+
+    def colony_graph(self) -> ColonyGraph:
+        """
+        Return the Allowed sets as the colony walks them: node t Nl + n is node n of layer t.
+
+        The rows hold the edges of ``mask`` as it is now (after the dead ends' pruning); the
+        lattice of the local search's corridor is (layer, lateral b, lateral c), and the
+        layers in reverse are a topological order.  Every walk has T + 1 points.
+        """
+        steps, nl, _ = self.mask.shape
+        t, n, k = np.nonzero(self.mask)                # sorted by (t, n): the rows in order
+        src = t * nl + n
+        count = (steps + 1) * nl
+        indptr = np.zeros(count + 1, dtype=np.int64)
+        np.cumsum(np.bincount(src, minlength=count), out=indptr[1:])
+        indices = ((t + 1) * nl + self.nbr[n, k]).astype(np.int32)
+        nb, nc = self.lateral_shape
+        nodes = np.arange(count)
+        coords = np.stack([nodes // nl, (nodes % nl) // nc, nodes % nc], axis=1)
+        return ColonyGraph(indptr=indptr, indices=indices, dist=self.dist[n, k],
+                           start=self.start_node, goal=steps * nl + self.goal_node,
+                           coords=coords, cell_node=(nodes + 1).reshape(steps + 1, nb, nc),
+                           order=nodes[::-1].copy(), walk_cap=steps + 1,
+                           shape=(steps + 1, nl), layer_width=nl)

@@ -8,7 +8,7 @@ the geodesic layering, :mod:`aco_planner.core.geodesic`) and wraps it in :class:
 
 import numpy as np
 
-from .aco import line_distance, run_aco, run_aco_geodesic
+from .aco import line_distance, run_aco
 from .geodesic import GeodesicGraph
 from .layered import LayeredGraph
 from .result import PlanStatus
@@ -30,7 +30,6 @@ class Layering:
 
     name = ''
     sweep_axis = ''
-    aco = None                      # the ACO of this kind of graph
 
     def __init__(self, graph, ctg, choice, optimum):
         self.graph, self.ctg, self.choice = graph, ctg, choice
@@ -48,23 +47,17 @@ class Layering:
         graph = self.graph
         self.prepare(cfg)
         pl = line_distance(graph.points, start, goal) if cfg.variant == 'improved' else None
-        return type(self).aco(graph, cfg, self.rng(cfg),
-                              improved=cfg.variant == 'improved', pl=pl,
-                              straight=float(np.linalg.norm(goal - start)), **kw)
+        return run_aco(graph, cfg, int(cfg.seed), improved=cfg.variant == 'improved', pl=pl,
+                       straight=float(np.linalg.norm(goal - start)), **kw)
 
     def prepare(self, cfg):
         """Adjust the graph for the run (nothing by default)."""
-
-    def rng(self, cfg):
-        """Return what the run draws its random numbers from: the seed's Generator."""
-        return np.random.default_rng(cfg.seed)
 
 
 class Planes(Layering):
     """The paper's planes."""
 
     name = 'planes'
-    aco = run_aco
 
     def __init__(self, graph: LayeredGraph, ctg, choice, axis):
         super().__init__(graph, ctg, choice, ctg[0, graph.start_node])
@@ -84,11 +77,6 @@ class Geodesic(Layering):
     """The geodesic layering (no dead ends to prune: every step nears the goal)."""
 
     name = 'geodesic'
-    aco = run_aco_geodesic
-
-    def rng(self, cfg):
-        """Return the seed: the run draws only its walks' seeds (kept per seed)."""
-        return int(cfg.seed)
 
     def __init__(self, graph: GeodesicGraph, ctg, choice):
         super().__init__(graph, ctg, choice, ctg[graph.start_node])

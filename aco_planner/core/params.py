@@ -101,7 +101,8 @@ class PlannerConfig:
     local_search: bool = _p(True, "improve each iteration's best ant to the shortest path within "
                             'local_search_radius cells of it before the deposit (beyond the '
                             'paper)')
-    local_search_radius: int = _p(2, 'lateral half-width of the local search corridor [cells]',
+    local_search_radius: int = _p(2, 'half-width of the local search corridor [cells], every '
+                                  'axis',
                                   lo=1, hi=5)
     local_search_rounds: int = _p(20, 'most corridor rounds per local search (each recentres '
                                   'on the improved path)', lo=1, hi=1000)

@@ -4,10 +4,10 @@
 Starts the node as its own process on the default world with ``config/aco_planner.yaml``,
 sends one GetPlan request through ROS, prints the answer's summary, records ``/plan`` and
 ``/diagnostics`` into a rosbag2 (MCAP) with the ``rosbags`` library, and stops the node with
-SIGINT.  Then runs the paper's protocol in this process (the core, no ROS: the paper preset,
-the improved and the conventional ACO, ``--paper-seeds`` seeds each) and writes one PNG: the
-node's path on the world, the node's convergence with its planning time, and the paper
-preset's convergence of both variants.
+SIGINT.  While the node starts, runs the paper's protocol in this process (the core, no ROS:
+the paper preset, the improved and the conventional ACO, ``--paper-seeds`` seeds each); then
+writes one PNG: the node's path on the world, the node's convergence with its planning time,
+and the paper preset's convergence of both variants.
 """
 
 import argparse
@@ -51,6 +51,9 @@ def main(argv=None) -> int:
     log = out / 'node.log'
     topics = ('/plan', '/diagnostics', '/aco_planner/convergence')
     with NodeProcess(['--params-file', args.params_file], log_path=log, env=env) as node:
+        # the paper preset's runs while the node starts (on a first start it compiles its
+        # loops for half a minute and more, in its own process)
+        paper = _paper_convergence(args.paper_seeds) if args.paper_seeds else None
         rclpy.init()
         client = PlanClient(record=topics)
         try:
@@ -87,7 +90,6 @@ def main(argv=None) -> int:
     print(f"planning {diag.get('planning_time_ms')} ms in the node, round trip "
           f'{1e3 * seconds:.1f} ms; world {diag.get("world_source")} revision '
           f"{diag.get('world_revision')}")
-    paper = _paper_convergence(args.paper_seeds) if args.paper_seeds else None
     png = out / 'plan.png'
     _plot(pts, history, diag, paper, png)
     bag = out / 'plan_bag'

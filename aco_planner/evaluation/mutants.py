@@ -4,10 +4,10 @@
 Each mutant changes one rule of the method in a copy of the package (Eq. 2's deposit, Eq. 1's
 distance factor, the fuzzy Q, evaporation, the Allowed window, the exact optimum's dynamic
 programme, the corridor's slack, the voxel contact rule, the terrain's bound), then runs the
-core tests on the copy.  A mutant is *killed* when a test fails.  The unchanged copy runs first and must pass,
-so a kill is the mutant's doing.  Every mutant names the exact source text that it replaces;
-when the source moves on and the text is gone, the command says so instead of testing an
-unchanged copy.
+core tests on the copy.  A mutant is *killed* when a test fails.  The unchanged copy runs
+first and must pass, so a kill is the mutant's doing.  Every mutant names the exact source
+text that it replaces; when the source moves on and the text is gone, the command says so
+instead of testing an unchanged copy.
 
 The core tests are the test files that need no ROS and start no process (``CORE_TESTS``).
 Each run compiles the numba loops of its copy afresh (about half a minute), so the whole list
@@ -43,7 +43,7 @@ class Mutant:
 ACO = 'aco_planner/core/aco.py'
 GEO = 'aco_planner/core/geodesic.py'
 SRCH = 'aco_planner/core/searches.py'
-WALK = 'aco_planner/core/geodesic_walk.py'
+WALK = 'aco_planner/core/colony_loops.py'
 LAY = 'aco_planner/core/layered.py'
 VOX = 'aco_planner/core/voxelgrid.py'
 WSP = 'aco_planner/core/workspace.py'
@@ -66,30 +66,17 @@ _DAG_SECOND = """            if v < best:
         choice[p] = pick"""
 
 MUTANTS = (
-    Mutant('eq2-no-deposit-planes', "Eq. 2's deposit Q / Nt times 0 (planes)",
-           ((ACO, 'dep = np.broadcast_to(q / nt,', 'dep = np.broadcast_to(0.0 * q / nt,'),)),
-    Mutant('eq2-no-deposit-geodesic', "Eq. 2's deposit Q / Nt times 0 (geodesic)",
+    Mutant('eq2-no-deposit', "Eq. 2's deposit Q / Nt times 0",
            ((WALK, 'amount = q[t] / (counts[a] + extra_nodes)',
              'amount = 0.0 * q[t] / (counts[a] + extra_nodes)'),)),
-    Mutant('eq1-no-d-planes', 'Eq. 1 without the distance factor: eta = 1 / d (planes)',
-           ((ACO, 'eta = distance_factor(graph, pl, config.distance_factor)',
-             'eta = np.where(graph.mask, 1.0, 0.0)'),)),
-    Mutant('eq1-no-d-geodesic', 'Eq. 1 without the distance factor: eta = 1 / d (geodesic)',
-           ((ACO, 'eta = distance_factor_rows(graph, pl, config.distance_factor)\n',
-             'eta = np.ones(graph.edge_count)\n'),)),
-    Mutant('fixed-q-planes', 'the improved ACO deposits the fixed Q, not fuzzy Q (planes)',
-           ((ACO, '            q = fuzzy(it, lens) if improved else np.full(len(lens), '
-                  'config.q_fixed)\n            dep',
-             '            q = np.full(len(lens), config.q_fixed)\n            dep'),)),
-    Mutant('fixed-q-geodesic', 'the improved ACO deposits the fixed Q, not fuzzy Q (geodesic)',
+    Mutant('eq1-no-d', 'Eq. 1 without the distance factor: eta = 1 / d',
+           ((ACO, 'eta = distance_factor_rows(rows, np.reshape(pl, -1), '
+                  'config.distance_factor)',
+             'eta = np.ones(rows.edge_count)'),)),
+    Mutant('fixed-q', 'the improved ACO deposits the fixed Q, not fuzzy Q',
            ((WALK, 'q = q_values(np.full(live.shape[0], float(it)), lens, *fz)',
              'q = np.full(live.shape[0], q_fixed)'),)),
-    Mutant('no-evaporation-planes', 'rho = 0: no evaporation (planes)',
-           ((ACO, 'tau *= (1.0 - rho)                                        # Eq. 2: '
-                  'evaporation everywhere\n        if alive.any():\n            lens = '
-                  'length[alive]',
-             'tau *= 1.0\n        if alive.any():\n            lens = length[alive]'),)),
-    Mutant('no-evaporation-geodesic', 'rho = 0: no evaporation (geodesic)',
+    Mutant('no-evaporation', 'rho = 0: no evaporation',
            ((WALK, 'tau[i] *= 1.0 - rho                          # Eq. 2: evaporation',
              'tau[i] *= 1.0                                # Eq. 2: evaporation'),)),
     Mutant('window-plus-one-planes', 'the Allowed window widened by one cell (planes)',

@@ -102,20 +102,23 @@ def factor_spread(planner, cfg):
     Returns the medians, over the Allowed sets with two or more candidates, of max(D)/min(D)
     (the paper's D and the 'max' variant) and of max(1/d)/min(1/d).
     """
-    from ..core.aco import distance_factor, line_distance
+    from ..core.aco import line_distance
+    from ..core.colony_loops import distance_factor_rows
     from ..core.layered import LayeredGraph
     spec = planner.spec
     s, g = planner.grid.nearest_index(spec.start), planner.grid.nearest_index(spec.goal)
     graph = LayeredGraph.build(planner.grid, planner.allowed(0, cfg.max_lateral_step), s, g)
-    pl = line_distance(graph.points, spec.start, spec.goal)
-    m = graph.mask
-    rows = m.sum(axis=2) > 1
+    rows = graph.colony_graph()
+    pl = line_distance(graph.points, spec.start, spec.goal).reshape(-1)
+    counts = np.diff(rows.indptr)
+    starts = rows.indptr[:-1][counts > 0]               # the non-empty rows tile the edges
+    several = counts[counts > 0] > 1                    # the Allowed sets of two or more
     out = {}
-    for name, vals in (('D_sum', distance_factor(graph, pl, 'sum')),
-                       ('D_max', distance_factor(graph, pl, 'max')),
-                       ('inverse_distance', np.broadcast_to(1.0 / graph.dist, m.shape))):
-        hi = np.where(m, vals, -np.inf).max(axis=2)[rows]
-        lo = np.where(m, vals, np.inf).min(axis=2)[rows]
+    for name, vals in (('D_sum', distance_factor_rows(rows, pl, 'sum')),
+                       ('D_max', distance_factor_rows(rows, pl, 'max')),
+                       ('inverse_distance', 1.0 / rows.dist)):
+        hi = np.maximum.reduceat(vals, starts)[several]
+        lo = np.minimum.reduceat(vals, starts)[several]
         ratio = hi / np.maximum(lo, 1e-12)
         out[name] = float(np.median(np.minimum(ratio, 1e12)))
     return out

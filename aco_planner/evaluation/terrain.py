@@ -1,5 +1,5 @@
 """
-``python -m aco_planner terrain``: are the planned paths above the terrain the world file writes?
+``python -m aco_planner terrain``: the planned paths against the terrain the world file writes.
 
 For the paper world and two made terrains (steep narrow peaks between lattice points, a ridge
 that the straight line grazes), every variant and layering, ``--seeds`` seeds: the plan the
@@ -57,8 +57,8 @@ def lowest_clearance(path, entries, step):
         n = max(2, int(math.ceil(np.linalg.norm(b - a) / step)) + 1)
         q = a + (b - a) * np.linspace(0.0, 1.0, n)[:, None]
         for entry in entries:
-            worst = min(worst, float(np.min(q[:, 2] - function_height(entry, q[:, 0],
-                                                                       q[:, 1]))))
+            low = q[:, 2] - function_height(entry, q[:, 0], q[:, 1])
+            worst = min(worst, float(np.min(low)))
     return worst
 
 

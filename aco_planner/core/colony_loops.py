@@ -1,10 +1,12 @@
 """
-The ACO's compiled loops on the geodesic layering's compressed rows.
+The colony's compiled loops, on any graph given as compressed rows of Allowed moves.
 
 Eq. 1's distance factor per Allowed set (:func:`distance_factor_rows`), the ants' roulette walk
-(:func:`walk_ants`), the exact cost to go over the DAG in phi order (:func:`_dag_cost_to_go`),
-the local search (:func:`corridor_dp`) and the colony's iterations with Eq. 2's evaporation and
-deposit (:func:`colony`).
+(:func:`walk_ants`), the exact cost to go over a DAG in a topological order
+(:func:`_dag_cost_to_go`), the local search (:func:`corridor_dp`) and the colony's iterations
+with Eq. 2's evaporation and deposit (:func:`colony`).  Both layerings (the paper's planes and
+the geodesic one) hand their graph to these loops as a
+:class:`~aco_planner.core.aco.ColonyGraph`.
 """
 
 import numpy as np
@@ -17,9 +19,9 @@ def distance_factor_rows(graph, pl: np.ndarray, mode: str = 'sum'):
     """
     Return D of Eq. 1 for every edge of ``graph``: D = 1 - PL / sum(PL) over Allowed(P).
 
-    ``pl`` (Nc,) is each node's distance to the line L.  As with the planes, D = 1 where the
-    formula breaks (a single candidate, or every candidate on L); ``mode`` 'max' is
-    1 - PL / max(PL) (beyond the paper).
+    ``pl`` (one value a node) is each node's distance to the line L.  D = 1 where the formula
+    breaks (a single candidate, or every candidate on L); ``mode`` 'max' is 1 - PL / max(PL)
+    (beyond the paper).
     """
     return _distance_factor_rows(graph.indptr, graph.indices, np.asarray(pl, dtype=float),
                                  mode == 'max')
@@ -46,7 +48,7 @@ def _distance_factor_rows(indptr, indices, pl, use_max):
 # ---------------------------------------------------------------------- compiled loops
 @njit(cache=True)
 def _dag_cost_to_go(order, indptr, indices, dist, goal, allowed, ctg, choice):
-    """Cost to go over the nodes ``allowed``, visited in ``order`` (increasing phi)."""
+    """Cost to go over the nodes ``allowed``, visited in ``order`` (successors first)."""
     ctg[goal] = 0.0
     for t in range(order.shape[0]):
         p = order[t]
@@ -118,8 +120,9 @@ def corridor_dp(path, radius, coords, cell_node, order_rank, indptr, indices, di
     Local search: the shortest path of the graph within ``radius`` cells of ``path``.
 
     Marks the nodes within ``radius`` cells (every axis) of a node of ``path`` (``cell_node``:
-    1 + the node of every region grid point, 0 outside the corridor) and runs the
-    cost-to-go programme over them in increasing phi.  Returns (nodes, length).
+    1 + the node at every cell of the graph's lattice, 0 where none) and runs the cost-to-go
+    programme over them in the graph's topological order (``order_rank``: the goal's end
+    first).  Returns (nodes, length).
     ``allowed`` (False), ``ctg`` (inf) and ``choice`` (-1), one entry per node, are work
     arrays that the call leaves as it found them, so that a call costs what it marks, not
     the size of the graph.
