@@ -3,11 +3,13 @@ aco_planner: 3D path planning with the fuzzy ant colony optimisation of the pape
 
 Three subpackages, imports one way only (evaluation -> ros -> core):
 
-* :mod:`aco_planner.core`: the ROS-free planner (world, collision, workspace, layered, fuzzy,
-  aco, planner, params, result); imports no rclpy and no message types;
+* :mod:`aco_planner.core`: the ROS-free planner (worlds and map files, the collision world,
+  the grid and its searches, the two layerings and their Allowed sets, the fuzzy Q and the
+  one colony, the shortcut, the parameter schema, the plan result: docs/layout.md draws
+  them); imports no rclpy and no message types;
 * :mod:`aco_planner.ros`: the node, the message <-> numpy conversions, client helpers;
-* :mod:`aco_planner.evaluation`: reproduce, bench, perf, reliability, fuzz, node_bench, demo
-  and the plots.
+* :mod:`aco_planner.evaluation`: the measuring commands (reproduce, bench, perf, movingai,
+  building, terrain, reliability, mutants, node_bench, demo) and the plots.
 
 The command line (:mod:`aco_planner.cli`) sits on top and may call any of them.
 

@@ -129,7 +129,7 @@ def test_changed_cells_are_none_unless_both_worlds_are_cells_of_one_size():
     # the node compares two topic worlds cell by cell only when both are voxel cells; a
     # world of boxes (an occupancy grid's runs) beside one of cells is no error
     from aco_planner.core.world import Box, Voxels
-    from aco_planner.ros.world_inputs import changed_cells
+    from aco_planner.core.mapfiles import changed_cells
     cells = Voxels(np.array([[0.5, 0.5, 0.5], [1.5, 0.5, 0.5]]), 1.0)
     moved = Voxels(np.array([[0.5, 0.5, 0.5], [2.5, 0.5, 0.5]]), 1.0)
     box = Box((1.0, 1.0, 1.0), (1.0, 1.0, 1.0))

@@ -22,7 +22,7 @@ class LayeringError(Exception):
     def __init__(self, status: PlanStatus, message: str, route=None):
         super().__init__(message)
         self.status = status
-        self.route = route              # TIMEOUT: the shortest grid route [m], when known
+        self.route = route              # TIMEOUT, TOO_LARGE: the searches' grid route [m]
 
 
 class Layering:

@@ -16,7 +16,7 @@ from typing import Callable, Optional, Tuple
 import numpy as np
 
 from . import conversions as conv
-from ..core.mapfiles import occupied_cells
+from ..core.mapfiles import changed_cells, occupied_cells
 from ..core.params import NodeConfig, PlannerConfig
 from ..core.planner import Planner
 from ..core.world import Voxels, world_file_path, WorldError, WorldSpec
@@ -61,49 +61,6 @@ class CachedPlanner:
 
     revision: int
     planner: Planner
-
-
-def changed_cells(before, after):
-    """Return the centres of the cells in one of two voxel worlds but not both, or None."""
-    if not before or not after or len(before) != 1 or len(after) != 1:
-        return None
-    a, b = before[0], after[0]
-    if not (isinstance(a, Voxels) and isinstance(b, Voxels)):
-        return None                                # boxes (a grid's runs): no cell lattice
-    if a.size != b.size or not len(a.centers) or not len(b.centers):
-        return None
-    size = a.size
-    # the lattice of the first world (centres at phase + k size: an OctoMap's are half-offset)
-    phase = a.centers[0] - size * np.round(a.centers[0] / size)
-    ka, kb = lattice_keys(a.centers, phase, size), lattice_keys(b.centers, phase, size)
-    if ka is None or kb is None:
-        return None
-    # each cell as one integer (its index in the box of both worlds): a sort, not a row compare
-    lo = np.minimum(ka.min(axis=0), kb.min(axis=0))
-    dims = np.maximum(ka.max(axis=0), kb.max(axis=0)) - lo + 1
-    if float(np.prod(dims.astype(float))) >= 2.0 ** 62:
-        return None
-    ia = np.ravel_multi_index(tuple((ka - lo).T), tuple(dims))
-    ib = np.ravel_multi_index(tuple((kb - lo).T), tuple(dims))
-    total = int(np.prod(dims))
-    if total <= 64 * (len(ia) + len(ib)) + 1_000_000:      # a bitmap of the box: no sort
-        marks = np.zeros(total, dtype=np.uint8)
-        marks[ia] = 1
-        marks[ib] |= 2
-        diff = np.flatnonzero((marks == 1) | (marks == 2))
-    else:
-        diff = np.setxor1d(ia, ib)
-    k = np.stack(np.unravel_index(diff, tuple(dims)), axis=1) + lo
-    return k * size + phase
-
-
-def lattice_keys(centers, phase, size):
-    """Return the lattice indices of cell centres at phase + k size, or None if off it."""
-    q = (np.asarray(centers, dtype=float) - phase) / size
-    k = np.rint(q)
-    if np.max(np.abs(q - k)) > 1e-3:
-        return None
-    return k.astype(np.int64)
 
 
 class WorldInputs:
