@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .aco import ColonyGraph
+from .colony_loops import _dag_cost_to_go
 from .workspace import AxisAllowed, Grid, lateral_axes
 
 
@@ -115,25 +116,27 @@ class LayeredGraph:
 
     def cost_to_go(self):
         """
-        Backward dynamic programming over the layers.
+        Return the shortest length [m] from every node to the goal, and the move that starts it.
+
+        The dynamic programme of both layerings (``colony_loops._dag_cost_to_go``) over the
+        rows of :meth:`colony_graph`, the layers from the goal's back to the start's.
 
         Returns
         -------
         ctg : ndarray (T + 1, Nl)
             Shortest length [m] from each node to the goal (inf when the goal is unreachable).
         choice : ndarray (T, Nl) of int
-            The candidate index k of the shortest continuation.
+            The candidate index k of the shortest continuation (0 where there is none).
 
         """
         steps, nl, _ = self.mask.shape
-        ctg = np.full((steps + 1, nl), np.inf)
-        ctg[steps, self.goal_node] = 0.0
-        choice = np.zeros((steps, nl), dtype=np.int64)
-        for t in range(steps - 1, -1, -1):
-            vals = np.where(self.mask[t], self.dist + ctg[t + 1][self.nbr], np.inf)
-            choice[t] = np.argmin(vals, axis=1)
-            ctg[t] = np.take_along_axis(vals, choice[t][:, None], axis=1)[:, 0]
-        return ctg, choice
+        rows, k = self._rows()
+        ctg = np.full(rows.node_count, np.inf)
+        edge = np.full(rows.node_count, -1, dtype=np.int64)
+        _dag_cost_to_go(rows.order, rows.indptr, rows.indices, rows.dist, rows.goal,
+                        np.ones(rows.node_count, dtype=np.bool_), ctg, edge)
+        choice = np.where(edge >= 0, k[np.maximum(edge, 0)], 0)[:steps * nl]
+        return ctg.reshape(steps + 1, nl), choice.reshape(steps, nl)
 
     def follow(self, choice) -> np.ndarray:
         """Return the node of each layer along the choices from the start, shape (T + 1,)."""
@@ -156,8 +159,12 @@ class LayeredGraph:
         lattice of the local search's corridor is (layer, lateral b, lateral c), and the
         layers in reverse are a topological order.  Every walk has T + 1 points.
         """
+        return self._rows()[0]
+
+    def _rows(self):
+        """Return (the ColonyGraph of ``mask``, the candidate index k of every edge)."""
         steps, nl, _ = self.mask.shape
-        t, n, k = np.nonzero(self.mask)                # sorted by (t, n): the rows in order
+        t, n, k = np.nonzero(self.mask)                # sorted by (t, n, k): the rows in order
         src = t * nl + n
         count = (steps + 1) * nl
         indptr = np.zeros(count + 1, dtype=np.int64)
@@ -166,8 +173,9 @@ class LayeredGraph:
         nb, nc = self.lateral_shape
         nodes = np.arange(count)
         coords = np.stack([nodes // nl, (nodes % nl) // nc, nodes % nc], axis=1)
-        return ColonyGraph(indptr=indptr, indices=indices, dist=self.dist[n, k],
+        rows = ColonyGraph(indptr=indptr, indices=indices, dist=self.dist[n, k],
                            start=self.start_node, goal=steps * nl + self.goal_node,
                            coords=coords, cell_node=(nodes + 1).reshape(steps + 1, nb, nc),
                            order=nodes[::-1].copy(), walk_cap=steps + 1,
                            shape=(steps + 1, nl), layer_width=nl)
+        return rows, k

@@ -44,7 +44,6 @@ ACO = 'aco_planner/core/aco.py'
 GEO = 'aco_planner/core/geodesic.py'
 SRCH = 'aco_planner/core/searches.py'
 WALK = 'aco_planner/core/colony_loops.py'
-LAY = 'aco_planner/core/layered.py'
 VOX = 'aco_planner/core/voxelgrid.py'
 WSP = 'aco_planner/core/workspace.py'
 TER = 'aco_planner/core/terrain_field.py'
@@ -86,13 +85,8 @@ MUTANTS = (
              '                         for v in range(-window - 1, window + 2)])'),)),
     Mutant('window-plus-one-geodesic', 'the Allowed window widened by one cell (geodesic)',
            ((GEO, 'offs = window_offsets(window)', 'offs = window_offsets(window + 1)'),)),
-    Mutant('dp-second-best-planes', "the exact optimum's programme takes the second best "
-           'continuation (planes)',
-           ((LAY, 'choice[t] = np.argmin(vals, axis=1)',
-             'choice[t] = np.where(np.isfinite(np.sort(vals, axis=1)[:, 1]), '
-             'np.argsort(vals, axis=1)[:, 1], np.argmin(vals, axis=1))'),)),
-    Mutant('dp-second-best-geodesic', "the exact optimum's programme takes the second best "
-           'continuation (geodesic)',
+    Mutant('dp-second-best', "the exact optimum's programme takes the second best "
+           'continuation (both layerings)',
            ((WALK, '        best = np.inf\n        pick = -1\n        for e in range(indptr[p]',
              '        best = np.inf\n        pick = -1\n        second = np.inf\n'
              '        pick2 = -1\n        for e in range(indptr[p]'),
