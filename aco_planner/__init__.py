@@ -21,8 +21,8 @@ import importlib
 
 _EXPORTS = {'Planner': '.core.planner', 'PlannerConfig': '.core.params',
             'PlanResult': '.core.result', 'PlanStatus': '.core.result',
-            'WorldError': '.core.world', 'WorldSpec': '.core.world',
-            'parse_world': '.core.world', 'load_world': '.core.worldfiles'}
+            'WorldError': '.core.world.spec', 'WorldSpec': '.core.world.spec',
+            'parse_world': '.core.world.spec', 'load_world': '.core.world.files'}
 __all__ = sorted(_EXPORTS)
 __version__ = '0.1.0'
 

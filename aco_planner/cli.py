@@ -13,8 +13,8 @@ import json
 import sys
 
 from .core.params import PlannerConfig, PRESETS, schema
-from .core.world import bundled_world_path, WorldError
-from .core.worldfiles import load_world
+from .core.world.files import load_world
+from .core.world.spec import bundled_world_path, WorldError
 
 EXIT_OK, EXIT_NO_PATH, EXIT_USAGE = 0, 1, 2
 
@@ -129,7 +129,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _load(world_arg, args=None):
     """Load a world file, or generate a benchmark world by name (forest, city41, ...)."""
-    from .core.world import with_overrides
+    from .core.world.spec import with_overrides
     from .evaluation.benchworlds import by_name
     overrides = world_overrides(args) if args is not None else {}
     if world_arg and by_name(world_arg) is not None:

@@ -21,8 +21,8 @@ MOVINGAI = ROOT.parent / 'shared' / 'data' / 'movingai'
 
 def cases():
     """Yield (name, WorldSpec factory, [(start, goal, PlannerConfig kwargs)])."""
-    from aco_planner.core.mapfiles import load_3dmap, load_3dscen
-    from aco_planner.core.worldfiles import load_world
+    from aco_planner.core.world.mapfiles import load_3dmap, load_3dscen
+    from aco_planner.core.world.files import load_world
     from aco_planner.evaluation.benchworlds import city
     from aco_planner.evaluation.movingai import sample_scenarios
 

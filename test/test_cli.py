@@ -27,7 +27,7 @@ def test_plan_json_on_the_default_world():
     assert d['path'][0] == [0.0, 10.0, 0.0] and d['path'][-1] == [20.0, 8.0, 0.0]
     # the optimum it reports is the exact planner's path, from a run of its own
     from aco_planner.core.planner import Planner
-    from aco_planner.core.worldfiles import load_world
+    from aco_planner.core.world.files import load_world
     planner = Planner(load_world(ROOT / 'config' / 'worlds' / 'paper_terrain.yaml'))
     exact = planner.plan(config=planner.config.replace(variant='exact', shortcut=False))
     assert d['optimum'] == pytest.approx(exact.length, abs=1e-9)

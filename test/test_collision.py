@@ -2,9 +2,9 @@
 
 from dataclasses import replace
 
-from aco_planner.core.collision import CollisionWorld
-from aco_planner.core.world import parse_world, Terrain
-from aco_planner.core.worldfiles import load_world
+from aco_planner.core.collision.checker import CollisionWorld
+from aco_planner.core.world.files import load_world
+from aco_planner.core.world.spec import parse_world, Terrain
 import numpy as np
 import pytest
 
@@ -138,7 +138,7 @@ def test_the_reference_takes_no_near_miss_for_a_contact():
     # fcl.collide reports a segment of radius 0 that passes 1.003 mm from a unit cube as a
     # contact (a path of the load scenario); the reference asks fcl.distance before it
     # agrees, and still finds the segments that touch or cross the cube
-    from aco_planner.core.world import Voxels, WorldSpec
+    from aco_planner.core.world.spec import Voxels, WorldSpec
     cube = np.array([[5.0, 3.0, 3.0]])
     world = CollisionWorld(WorldSpec(bounds_min=(0.0, 0.0, 0.0), bounds_max=(12.0, 12.0, 12.0),
                                      resolution=1.0, obstacles=(Voxels(cube, 1.0),)))

@@ -87,7 +87,7 @@ def test_movingai_command_on_a_whole_map(tmp_path):
 
 
 def test_scenario_sample_spreads_over_the_lengths():
-    from aco_planner.core.mapfiles import Scenario
+    from aco_planner.core.world.mapfiles import Scenario
     from aco_planner.evaluation.movingai import sample_scenarios
     scen = [Scenario(line=i, start=(0, 0, 0), goal=(1, 1, 1), optimal_length=float(i),
                      heuristic_ratio=1.0) for i in range(1000)]

@@ -2,7 +2,7 @@
 
 import warnings
 
-from aco_planner.core.fuzzy import FuzzyQ, tri_memberships
+from aco_planner.core.method.fuzzy import FuzzyQ, tri_memberships
 import numpy as np
 import pytest
 import skfuzzy as fuzz

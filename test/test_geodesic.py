@@ -4,12 +4,12 @@ import math
 import threading
 import weakref
 
-from aco_planner.core.geodesic import window_offsets
+from aco_planner.core.layering.geodesic import window_offsets
 from aco_planner.core.params import PlannerConfig
 from aco_planner.core.planner import Planner
 from aco_planner.core.result import PlanStatus
-from aco_planner.core.world import Box, parse_world, Voxels, WorldSpec
-from aco_planner.core.worldfiles import load_world
+from aco_planner.core.world.files import load_world
+from aco_planner.core.world.spec import Box, parse_world, Voxels, WorldSpec
 import networkx as nx
 import numpy as np
 import pytest
@@ -171,8 +171,8 @@ def test_aco_reaches_the_optimum_and_repeats_by_seed(seed):
 
 
 def test_distance_factor_is_the_papers_on_each_allowed_set():
-    from aco_planner.core.aco import line_distance
-    from aco_planner.core.colony_loops import distance_factor_rows
+    from aco_planner.core.method.colony import line_distance
+    from aco_planner.core.method.colony_loops import distance_factor_rows
     pl = Planner(u_world(), graph_config(layering='geodesic'))
     pl.plan()
     graph = next(iter(pl._geodesic.values()))[0]
@@ -227,7 +227,7 @@ def test_result_names_the_layering_and_region(world_path):
 def test_a_time_limit_spent_building_still_answers_the_exact_path(monkeypatch):
     # the build finishes after the limit, past its last look at the clock (here: it never
     # looks): the graph is there, the ants get no time, the answer is its exact path
-    from aco_planner.core.geodesic import GeodesicGraph
+    from aco_planner.core.layering.geodesic import GeodesicGraph
     real = GeodesicGraph.build.__func__
 
     def build(cls, grid, region, collision, s_idx, g_idx, window, slack, deadline, **kw):
@@ -248,7 +248,7 @@ def test_a_graph_whose_tail_would_end_past_the_limit_answers_the_grid_route(monk
     # arrays, the exact cost to go) grows with the edges and looks at no clock: with each
     # edge costed at a second it would end past the limit, so the build stops there and the
     # answer is the grid route the searches found, shortened, in time
-    from aco_planner.core import geodesic
+    from aco_planner.core.layering import geodesic
     monkeypatch.setattr(geodesic, 'TAIL_S_PER_EDGE', 1.0)
     pl = Planner(u_world(voxels=True), graph_config(layering='geodesic', max_planning_time=5.0))
     r = pl.plan()
@@ -265,7 +265,7 @@ def test_rows_that_would_grow_past_the_limit_answer_the_grid_route(monkeypatch):
     # growing the rows' arrays copies every edge so far; with each edge costed at a second
     # the first growth would end past the limit, so the rows stop before it and the answer is
     # the grid route the searches found, in time
-    from aco_planner.core import geodesic
+    from aco_planner.core.layering import geodesic
     monkeypatch.setattr(geodesic, 'GROW_S_PER_EDGE', 1.0)
     pl = Planner(u_world(voxels=True), graph_config(                # about 20 edges a node
         layering='geodesic', max_planning_time=5.0, geodesic_slack=0.1, geodesic_extra=0.0))
@@ -334,7 +334,7 @@ def test_a_race_that_has_not_met_by_its_share_of_the_time_answers_a_weighted_rou
     # the searches for the shortest grid route have RACE_SHARE of the time (0 here: the clock
     # stops them at their first look, after 1,024 points, before they meet); a weighted A*
     # then looks for a route in the time left: TIMEOUT with that route, through the hole
-    import aco_planner.core.geodesic as geodesic_module
+    import aco_planner.core.layering.geodesic as geodesic_module
     n = 40
     wall = [[20, y, z] for y in range(n) for z in range(n) if (y, z) != (38, 38)]
     spec = _voxel_box(n, wall)
@@ -421,7 +421,7 @@ def test_a_plan_past_the_cap_answers_the_grid_route_its_searches_found():
 def test_the_kept_graphs_hold_a_bounded_number_of_edges(monkeypatch):
     # up to four graphs are kept for the next plans, as many of the newest as hold at most
     # KEPT_EDGES_PER_POINT x max_grid_points edges in all; the newest always
-    import aco_planner.core.geodesic_graphs as graphs_module
+    import aco_planner.core.layering.graphs as graphs_module
     spec = _voxel_box(20, [[10, y, z] for y in range(20) for z in range(20) if y < 15])
     ends = [([2, 2, 2], [17, 2, 2]), ([2, 5, 5], [17, 5, 5]), ([2, 8, 8], [17, 8, 8])]
     roomy = Planner(spec, graph_config(layering='geodesic'))
@@ -473,7 +473,7 @@ def test_a_time_limit_in_a_grown_region_answers_the_route_of_the_smaller_one(mon
     # clock stops the search in the grown region before it reaches the start, the route of
     # the first box (collision-free, maybe not the shortest) is the answer, not nothing.
     # Boxes, not voxels: on a voxel world the region is the whole world from the start
-    from aco_planner.core.geodesic import Build, GeodesicGraph
+    from aco_planner.core.layering.geodesic import Build, GeodesicGraph
     # a wall across x = 30 with a hole at y = 24, inside the first box but 4 cells off the
     # start-goal line: the route through it is long enough for its ellipse to leave the box
     wall = (Box((30.0, 11.5, 2.5), (1.0, 24.0, 6.0)), Box((30.0, 32.0, 2.5), (1.0, 15.0, 6.0)),
@@ -505,8 +505,8 @@ def test_either_end_may_lead_the_race_and_the_graph_is_the_same(monkeypatch, lea
     # one from the goal (0) or the one from the start (1), or the two made to meet first
     # (turns of a few points), the corridor, phi and the Allowed sets are those of the race
     # as it runs
-    import aco_planner.core.geodesic as geodesic_module
-    from aco_planner.core.gridsearch import SEARCH_MET
+    import aco_planner.core.layering.geodesic as geodesic_module
+    from aco_planner.core.search.kernels import SEARCH_MET
     real = geodesic_module._race
     spec = u_world(voxels=True)
     ref = Planner(spec, graph_config(layering='geodesic', variant='exact'))
@@ -536,8 +536,8 @@ def test_either_end_may_lead_the_race_and_the_graph_is_the_same(monkeypatch, lea
 def test_a_time_limit_after_the_searches_met_answers_the_route_they_met_on(monkeypatch):
     # the two searches have met (a route through the meeting is known) when the clock stops
     # them: the answer is that route, collision-free, from start to goal, with TIMEOUT
-    import aco_planner.core.geodesic as geodesic_module
-    from aco_planner.core.gridsearch import SEARCH_TIMED_OUT
+    import aco_planner.core.layering.geodesic as geodesic_module
+    from aco_planner.core.search.kernels import SEARCH_TIMED_OUT
     real = geodesic_module._race
     met = []
 
@@ -569,7 +569,7 @@ def test_the_search_memory_is_zero_after_each_plan_and_changes_no_graph(monkeypa
     # a voxel world's searches run on the planner's arrays, kept from plan to plan with their
     # collision decisions: after every plan the search arrays are zero again, and each graph
     # is the one a new planner builds; a small world's arrays are mapped whole at load
-    from aco_planner.core import geodesic_graphs
+    from aco_planner.core.layering import graphs as geodesic_graphs
     if not resident:
         monkeypatch.setattr(geodesic_graphs, 'RESIDENT_POINTS', 0)
     spec = u_world(voxels=True)
@@ -631,8 +631,8 @@ def test_the_race_s_other_search_goes_on_to_the_corridor_and_leaves_no_trace(mon
     # from what it settled (Search.rekey): with turns of a few points both searches run far,
     # and the open points it drops (off the corridor) must still be zeroed after the plan;
     # the graph is the one of a planner whose race ran as usual
-    import aco_planner.core.geodesic as geodesic_module
-    from aco_planner.core.searches import Search
+    import aco_planner.core.layering.geodesic as geodesic_module
+    from aco_planner.core.search.state import Search
     real_race, real_rekey = geodesic_module._race, Search.rekey
     dropped = []
 

@@ -65,6 +65,42 @@ def test_imports_run_one_way(path):
                 f'{path.relative_to(PKG)}:{line}: the core imports {mod}'
 
 
+# the core's rooms, lowest first: a room imports only rooms of its rank or below
+CORE_RANKS = {'compiled': 0, 'params': 0, 'result': 0, 'world': 1, 'collision': 2, 'grid': 3,
+              'search': 4, 'method': 5, 'layering': 6, 'smoothing': 7, 'planner': 8,
+              'warmup': 8}
+
+
+def room_of(module: str):
+    """Return the core room of a module name (its subpackage, or a top-level module)."""
+    parts = module.split('.')
+    if parts[:2] != ['aco_planner', 'core'] or len(parts) < 3:
+        return None
+    return parts[2]
+
+
+def test_the_core_is_in_rooms():
+    """Every core module lives in a room that CORE_RANKS orders (no stray module)."""
+    core = PKG / 'core'
+    rooms = {p.stem for p in core.glob('*.py') if p.stem != '__init__'}
+    rooms |= {p.name for p in core.iterdir() if (p / '__init__.py').is_file()}
+    assert rooms == set(CORE_RANKS)
+
+
+@pytest.mark.parametrize('path', sorted((PKG / 'core').rglob('*.py')),
+                         ids=lambda p: str(p.relative_to(PKG)))
+def test_core_rooms_import_downwards(path):
+    """Keep the rooms in order: world, collision, grid, search, method, layering, smoothing."""
+    own = room_of('.'.join(path.relative_to(PKG.parent).with_suffix('').parts))
+    if own is None or own == '__init__':
+        return
+    for mod, line in imports_of(path):
+        target = room_of(mod)
+        if target is not None and target != '__init__':
+            assert CORE_RANKS[target] <= CORE_RANKS[own], \
+                f'{path.relative_to(PKG)}:{line}: {own} imports {mod} ({target})'
+
+
 def test_the_checker_sees_a_wrong_import(tmp_path):
     """A core module importing the node is caught (the test above can fail)."""
     fake = tmp_path / 'aco_planner' / 'core' / 'planner.py'

@@ -3,11 +3,11 @@
 from aco_planner.core.params import PlannerConfig
 from aco_planner.core.planner import Planner
 from aco_planner.core.result import PlanStatus
-from aco_planner.core.world import parse_world
-from aco_planner.evaluation.reliability import kill_scenario, load_scenario, sigint_scenario, \
-    timeout_scenario
-from aco_planner.ros.conversions import cloud_to_points, ConversionError, markers_to_operations, \
-    points_to_cloud
+from aco_planner.core.world.spec import parse_world
+from aco_planner.evaluation.reliability import (kill_scenario, load_scenario, sigint_scenario,
+                                                timeout_scenario)
+from aco_planner.ros.conversions import (cloud_to_points, ConversionError, markers_to_operations,
+                                         points_to_cloud)
 from aco_planner.ros.node import AcoPlannerNode
 from nav_msgs.srv import GetPlan
 import numpy as np
@@ -114,7 +114,7 @@ def test_node_refuses_over_the_caps():
 
 
 def test_big_voxel_worlds_are_drawn_in_coarser_cubes_that_cover_them():
-    from aco_planner.core.world import Voxels, WorldSpec
+    from aco_planner.core.world.spec import Voxels, WorldSpec
     from aco_planner.ros.markers import display_cubes, obstacle_markers
     rng = np.random.default_rng(2)
     cells = (np.unique(rng.integers(0, 60, (5000, 3)), axis=0) + 0.5) * 0.05

@@ -2,11 +2,11 @@
 
 from pathlib import Path
 
-from aco_planner.core.mapfiles import load_3dscen, occupied_cells, save_3dmap
 from aco_planner.core.params import PlannerConfig
 from aco_planner.core.planner import Planner
-from aco_planner.core.world import Voxels, world_file_path, WorldError, WorldSpec
-from aco_planner.core.worldfiles import load_world
+from aco_planner.core.world.files import load_world
+from aco_planner.core.world.mapfiles import load_3dscen, occupied_cells, save_3dmap
+from aco_planner.core.world.spec import Voxels, world_file_path, WorldError, WorldSpec
 import numpy as np
 import pytest
 
@@ -111,7 +111,7 @@ def test_movingai_simple_scenarios_never_longer_than_published():
 
 
 def octomap_file(tmp_path, centers, size=0.05, free=None, name='t.bt'):
-    from aco_planner.core.mapfiles import save_octomap
+    from aco_planner.core.world.mapfiles import save_octomap
     path = tmp_path / name
     save_octomap(np.asarray(centers, float), size, path, free=free)
     return path
@@ -227,7 +227,7 @@ def test_clouds_that_are_no_octree_stay_uniform():
 
 
 def test_the_longest_route_of_a_tiled_map_is_planned(tmp_path):
-    from aco_planner.core.collision import CollisionWorld
+    from aco_planner.core.collision.checker import CollisionWorld
     from aco_planner.evaluation.movingai import tile_map
     # a room with two walls, each with one hole at the far end from the other's: tiled 2 x 2,
     # the route from one corner to the opposite one winds through four rooms

@@ -19,14 +19,14 @@ layering, which the one colony (:func:`run_aco`) walks as compressed rows.
 
 import math
 
-from aco_planner.core.aco import fuzzy_q, line_distance, run_aco
-from aco_planner.core.fuzzy import FuzzyQ
-from aco_planner.core.geodesic import GeodesicGraph
-from aco_planner.core.layered import LayeredGraph
+from aco_planner.core.grid.region import Region
+from aco_planner.core.layering.geodesic import GeodesicGraph
+from aco_planner.core.layering.planes import LayeredGraph
+from aco_planner.core.method.colony import fuzzy_q, line_distance, run_aco
+from aco_planner.core.method.fuzzy import FuzzyQ
 from aco_planner.core.params import PlannerConfig
 from aco_planner.core.planner import Planner
-from aco_planner.core.region import Region
-from aco_planner.core.world import parse_world
+from aco_planner.core.world.spec import parse_world
 import numpy as np
 import pytest
 from scipy import stats

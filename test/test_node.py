@@ -7,9 +7,9 @@ import threading
 import time
 import warnings
 
-from aco_planner.core.collision import CollisionWorld
-from aco_planner.core.world import Box, Cylinder, Sphere, Voxels, WorldSpec
-from aco_planner.core.worldfiles import load_world
+from aco_planner.core.collision.checker import CollisionWorld
+from aco_planner.core.world.files import load_world
+from aco_planner.core.world.spec import Box, Cylinder, Sphere, Voxels, WorldSpec
 from aco_planner.ros.conversions import path_points, points_to_cloud
 from aco_planner.ros.msg_yaml import message_from_yaml
 from aco_planner.ros.node import AcoPlannerNode
@@ -533,7 +533,7 @@ def test_a_cloud_changed_far_from_a_route_keeps_its_graph(harness, phase):
 
 
 def test_plans_on_an_octomap_world_file_with_the_parameters(harness, tmp_path):
-    from aco_planner.core.mapfiles import save_octomap
+    from aco_planner.core.world.mapfiles import save_octomap
     g = np.indices((2, 40, 20)).reshape(3, -1).T
     wall = (g + [20, 0, 0] + 0.5) * 0.05
     hole = (np.abs(wall[:, 1] - 1.0) < 0.25) & (np.abs(wall[:, 2] - 0.5) < 0.25)
@@ -657,7 +657,7 @@ def test_pruned_octomap_leaves_in_a_cloud_fill_their_blocks(harness):
 
 
 def test_octomap_server_cloud_and_vis_array_give_the_scan_itself(harness, tmp_path):
-    from aco_planner.core.mapfiles import save_octomap
+    from aco_planner.core.world.mapfiles import save_octomap
     from aco_planner.evaluation.building import octomap_server_messages
     # a wall 0.4 m thick of 0.1 m cells with a hole: the tree prunes it into bigger leaves
     g = np.indices((4, 20, 10)).reshape(3, -1).T

@@ -2,8 +2,7 @@
 
 from pathlib import Path
 
-from aco_planner.core.params import (NodeConfig, params_markdown, params_yaml, PlannerConfig,
-                                     schema)
+from aco_planner.core.params import NodeConfig, params_markdown, params_yaml, PlannerConfig, schema
 import yaml
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -55,7 +55,7 @@ def test_the_core_imports_no_ros():
             'import aco_planner.cli, aco_planner.evaluation.perf\n'
             'import aco_planner.evaluation.reproduce, aco_planner.evaluation.bench\n'
             'from aco_planner import Planner, load_world\n'
-            'from aco_planner.core.world import bundled_world_path\n'
+            'from aco_planner.core.world.spec import bundled_world_path\n'
             'print(Planner(load_world(bundled_world_path())).plan().status.value)\n')
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                          timeout=120)

@@ -7,14 +7,14 @@ layering and ``auto``.
 
 import math
 
-from aco_planner.core.aco import line_distance
-from aco_planner.core.colony_loops import distance_factor_rows
-from aco_planner.core.layered import LayeredGraph
+from aco_planner.core.layering.planes import LayeredGraph
+from aco_planner.core.method.colony import line_distance
+from aco_planner.core.method.colony_loops import distance_factor_rows
 from aco_planner.core.params import PlannerConfig
 from aco_planner.core.planner import Planner
 from aco_planner.core.result import PlanStatus
-from aco_planner.core.world import parse_world
-from aco_planner.core.worldfiles import load_world
+from aco_planner.core.world.files import load_world
+from aco_planner.core.world.spec import parse_world
 import networkx as nx
 import numpy as np
 import pytest

@@ -2,7 +2,7 @@
 
 from aco_planner.core.params import PlannerConfig
 from aco_planner.core.planner import Planner
-from aco_planner.core.world import Voxels, WorldSpec
+from aco_planner.core.world.spec import Voxels, WorldSpec
 import numpy as np
 import pytest
 
@@ -38,7 +38,7 @@ def test_the_paper_preset_keeps_the_graphs_path():
 
 
 def test_the_shortcut_stops_where_it_is_at_its_deadline():
-    from aco_planner.core.shortcut import shortcut_path
+    from aco_planner.core.smoothing.shortcut import shortcut_path
     checked = []
 
     def free(p0, p1):                            # an empty world: every segment is free
@@ -53,8 +53,8 @@ def test_the_shortcut_stops_where_it_is_at_its_deadline():
 
 
 def test_the_compiled_shortcut_stops_at_its_deadline_too():
-    from aco_planner.core.shortcut import shortcut_path_voxels
-    from aco_planner.core.voxelgrid import VoxelGrid
+    from aco_planner.core.smoothing.shortcut import shortcut_path_voxels
+    from aco_planner.core.collision.voxelgrid import VoxelGrid
     # out along y = 0 and back along y = 2 round a wall at y = 1 (x up to 99), in unit steps:
     # from the start the greedy step tries about a hundred vertices before one it sees
     vox = VoxelGrid.from_centers(np.array([[x, 1.0, 0.0] for x in range(-1, 100)]), 1.0)
@@ -73,7 +73,7 @@ def test_the_compiled_shortcut_stops_at_its_deadline_too():
 @pytest.mark.parametrize('seed', range(3))
 def test_the_benchmarks_any_angle_reference_is_free_and_no_longer_than_the_grid_route(
         radius, seed):
-    from aco_planner.core.collision import CollisionWorld
+    from aco_planner.core.collision.checker import CollisionWorld
     from aco_planner.evaluation.astar_peer import AStarShortcut, path_length
     spec = random_voxels(seed, radius)
     peer = AStarShortcut(spec, robot_radius=radius)
@@ -106,7 +106,7 @@ def test_theta_star_goes_straight_where_nothing_is_in_the_way():
 
 
 def test_the_finer_reference_bends_between_grid_points_round_the_same_cubes():
-    from aco_planner.core.collision import CollisionWorld
+    from aco_planner.core.collision.checker import CollisionWorld
     from aco_planner.evaluation.astar_peer import path_length
     from aco_planner.evaluation.finer import finer_reference
     # a wall x = 4, y <= 5 (cells up to 5.5), full height: the way round bends at its end,

@@ -9,11 +9,11 @@ each segment.
 import math
 
 from aco_planner import Planner, PlannerConfig
-from aco_planner.core.collision import CollisionWorld
-from aco_planner.core.terrain_field import (TERRAIN_CONTACT_EPS, TERRAIN_RAISE_TARGET,
-                                            TerrainField)
-from aco_planner.core.world import parse_world
-from aco_planner.core.worldfiles import load_world
+from aco_planner.core.collision.checker import CollisionWorld
+from aco_planner.core.collision.terrain import (TERRAIN_CONTACT_EPS, TERRAIN_RAISE_TARGET,
+                                                TerrainField)
+from aco_planner.core.world.files import load_world
+from aco_planner.core.world.spec import parse_world
 import numpy as np
 import pytest
 

@@ -1,8 +1,8 @@
 """Voxel obstacles: the bitmap test answers as one-by-one fcl.collide does."""
 
-from aco_planner.core.collision import CollisionWorld
-from aco_planner.core.voxelgrid import VoxelGrid
-from aco_planner.core.world import parse_world, Voxels, WorldSpec
+from aco_planner.core.collision.checker import CollisionWorld
+from aco_planner.core.collision.voxelgrid import VoxelGrid
+from aco_planner.core.world.spec import parse_world, Voxels, WorldSpec
 import numpy as np
 import pytest
 
@@ -168,7 +168,7 @@ def test_contact_at_exactly_the_radius_on_the_bitmap(name):
 # r = 0 a grid offset by 1e-5 (the stencils take a grid's phase to 1e-6)
 @pytest.mark.parametrize('name', sorted(TOUCH))
 def test_contact_at_exactly_the_radius_on_the_stencils(name):
-    from aco_planner.core.cell_masks import stencil_hits
+    from aco_planner.core.collision.cell_masks import stencil_hits
     r, p0, p1, away = TOUCH[name]
     p0, p1 = np.asarray(p0, float), np.asarray(p1, float)
     move = np.round(p1 - p0).astype(np.int64)
@@ -192,9 +192,10 @@ def test_contact_at_exactly_the_radius_on_the_stencils(name):
 @pytest.mark.parametrize('radius, spacing', [(0.0, 1.0), (0.25, 1.0), (0.375, 1.0),
                                              (0.0, 2.0), (0.6, 1.0)])
 def test_move_masks_answer_as_the_stencil_cells(radius, spacing):
-    from aco_planner.core.geodesic import window_offsets
-    from aco_planner.core.gridsearch import OFFSETS_26, search_masks
-    from aco_planner.core.cell_masks import cube_mask, mask_hits, move_masks, stencil_hits
+    from aco_planner.core.layering.geodesic import window_offsets
+    from aco_planner.core.collision.cell_masks import (cube_mask, mask_hits, move_masks,
+                                                       stencil_hits)
+    from aco_planner.core.search.kernels import OFFSETS_26, search_masks
     rng = np.random.default_rng(7)
     centres = rng.integers(0, 9, size=(120, 3)).astype(float)
     g = VoxelGrid.from_centers(np.unique(centres, axis=0), 1.0)
@@ -251,7 +252,7 @@ def test_the_summed_table_counts_the_cells_of_every_box():
 # the capsule test that skips the pieces the summed table shows empty answers as the full one
 @pytest.mark.parametrize('radius', [0.0, 0.3, 0.6])
 def test_the_capsule_test_with_the_summed_table_answers_as_without(radius):
-    from aco_planner.core.voxelgrid import _capsule_hits, _capsule_hits_sat
+    from aco_planner.core.collision.voxelgrid import _capsule_hits, _capsule_hits_sat
     rng = np.random.default_rng(11)
     size = 0.25
     centres = np.unique(rng.integers(0, 20, (250, 3)), axis=0) * size
@@ -271,7 +272,7 @@ def test_the_capsule_test_with_the_summed_table_answers_as_without(radius):
 def test_stencils_are_shared_by_bitmaps_of_one_lattice():
     # two scans of the same lattice (different extents, so different origins) use the same
     # cells for every move, computed once; a grid of another phase gets its own
-    from aco_planner.core.gridsearch import OFFSETS_26
+    from aco_planner.core.search.kernels import OFFSETS_26
     a = VoxelGrid.from_centers(np.array([[0.5, 0.5, 0.5], [3.5, 2.5, 1.5]]), 1.0)
     b = VoxelGrid.from_centers(np.array([[-4.5, 0.5, 7.5], [9.5, 2.5, 1.5]]), 1.0)
     assert not np.allclose(a.origin, b.origin)
@@ -282,7 +283,7 @@ def test_stencils_are_shared_by_bitmaps_of_one_lattice():
     assert other[1] is not sa[1]
     # the shared cells are those of the capsule: each move from a grid point of b is hit
     # exactly when its capsule meets an occupied cell of b
-    from aco_planner.core.cell_masks import stencil_hits
+    from aco_planner.core.collision.cell_masks import stencil_hits
     ptr, cells, boxes, base, m, sat = sb
     for i in range(-1, 5):
         for j in range(-1, 6):

@@ -1,7 +1,7 @@
 """World files: the bundled worlds load; every malformed field is named in the error."""
 
-from aco_planner.core.world import Box, parse_world, Sphere, Terrain, Voxels, WorldError
-from aco_planner.core.worldfiles import load_world
+from aco_planner.core.world.files import load_world
+from aco_planner.core.world.spec import Box, parse_world, Sphere, Terrain, Voxels, WorldError
 import numpy as np
 import pytest
 import yaml
@@ -128,8 +128,8 @@ def test_missing_file_names_the_file(tmp_path):
 def test_changed_cells_are_none_unless_both_worlds_are_cells_of_one_size():
     # the node compares two topic worlds cell by cell only when both are voxel cells; a
     # world of boxes (an occupancy grid's runs) beside one of cells is no error
-    from aco_planner.core.world import Box, Voxels
-    from aco_planner.core.mapfiles import changed_cells
+    from aco_planner.core.world.spec import Box, Voxels
+    from aco_planner.core.world.mapfiles import changed_cells
     cells = Voxels(np.array([[0.5, 0.5, 0.5], [1.5, 0.5, 0.5]]), 1.0)
     moved = Voxels(np.array([[0.5, 0.5, 0.5], [2.5, 0.5, 0.5]]), 1.0)
     box = Box((1.0, 1.0, 1.0), (1.0, 1.0, 1.0))

@@ -10,7 +10,7 @@ computes the graph's exact optimum, and runs the chosen planner on it.
 
 Examples
 --------
->>> from aco_planner.core.world import parse_world
+>>> from aco_planner.core.world.spec import parse_world
 >>> spec = parse_world({'bounds': {'min': [0, 0, 0], 'max': [4, 2, 2]}, 'resolution': 1})
 >>> r = Planner(spec).plan([0, 1, 1], [4, 1, 1])
 >>> r.status.value, round(r.length, 6), round(r.optimum, 6)
@@ -25,17 +25,17 @@ from typing import Optional
 
 import numpy as np
 
-from .collision import CollisionWorld
-from .geodesic_graphs import GeodesicGraphs
-from .layered import LayeredGraph
-from .layerings import AXIS_NAMES, Geodesic, LayeringError, Planes
+from .collision.checker import CollisionWorld
+from .grid.region import Region
+from .grid.snapping import nearest_free_within, snap
+from .grid.workspace import AXES, build_axis_allowed, Grid
+from .layering.graphs import GeodesicGraphs
+from .layering.plan_graph import AXIS_NAMES, Geodesic, LayeringError, Planes
+from .layering.planes import LayeredGraph
 from .params import PlannerConfig
-from .region import Region
 from .result import Pheromone, PlanResult, PlanStatus
-from .shortcut import _dedupe, path_length, shortcut_path, shortcut_path_voxels
-from .snapping import nearest_free_within, snap
-from .workspace import AXES, build_axis_allowed, Grid
-from .world import WorldSpec
+from .smoothing.shortcut import _dedupe, path_length, shortcut_path, shortcut_path_voxels
+from .world.spec import WorldSpec
 
 # layering auto: the planes are tried when the world grid has at most this many times the
 # points of the geodesic layering's first region (or their Allowed sets are built already)
@@ -131,7 +131,7 @@ class Planner:
 
     def shortcut(self, path, deadline=np.inf):
         """
-        Return ``path`` shortened by line of sight (:mod:`aco_planner.core.shortcut`).
+        Return ``path`` shortened by line of sight (:mod:`aco_planner.core.smoothing.shortcut`).
 
         On a world of voxels on one lattice the whole simplifier is one compiled call, with
         the robot radius plus SHORTCUT_MARGIN; on others it calls the world's batched check
@@ -182,7 +182,7 @@ class Planner:
         Return the nearest free grid index whose join segment from ``point`` is free.
 
         Grid points within ``search_cells`` cells are tried in order of distance; None when
-        none qualifies (:func:`aco_planner.core.snapping.snap`; ``free``: whether ``point``
+        none qualifies (:func:`aco_planner.core.grid.snapping.snap`; ``free``: whether ``point``
         is free, when known).
         """
         return snap(self.grid, self.collision, point, search_cells, self._point_free, free)

@@ -11,10 +11,10 @@ import time
 
 import numpy as np
 
+from .collision.terrain import TerrainField
 from .params import PlannerConfig
 from .planner import Planner
-from .terrain_field import TerrainField
-from .world import Box, Peak, Terrain, Voxels, WorldSpec
+from .world.spec import Box, Peak, Terrain, Voxels, WorldSpec
 
 _WARM = False                                       # warm_up() has run in this process
 

@@ -8,7 +8,7 @@ The peer a user would pick instead: a compiled 3D grid A* followed by a line-of-
   allocated once, then reused by every query (a stamp per query marks what is current).
 * The greedy line-of-sight shortcut ("string pulling"): from the last kept vertex, the path
   goes straight on for as long as it sees the next vertex of the A* path, decided by the
-  exact segment-against-voxel test of :mod:`aco_planner.core.voxelgrid` (closed cubes:
+  exact segment-against-voxel test of :mod:`aco_planner.core.collision.voxelgrid` (closed cubes:
   touching counts as contact), with the robot radius.
 
 Both run in one compiled call per query, so a query costs what its search visits.
@@ -18,9 +18,9 @@ import math
 
 import numpy as np
 
+from ..core.collision.voxelgrid import _capsule_hits
 from ..core.compiled import njit
-from ..core.shortcut import shortcut_path_voxels
-from ..core.voxelgrid import _capsule_hits
+from ..core.smoothing.shortcut import shortcut_path_voxels
 
 _OFFS = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1)
                   if (i, j, k) != (0, 0, 0)], dtype=np.int64)
@@ -199,7 +199,7 @@ class AStarShortcut:
     """
 
     def __init__(self, spec, robot_radius=0.0):
-        from ..core.collision import CollisionWorld
+        from ..core.collision.checker import CollisionWorld
         self.collision = CollisionWorld(spec, robot_radius=robot_radius)
         vox = self.collision.sole_voxel_grid()
         if vox is None:
@@ -270,7 +270,7 @@ class AStarShortcut:
         Return ``(theta_path, shortened)``: Theta*'s path and the planner's own shortcut of it.
 
         The any-angle reference of the benchmark: Theta* (:func:`_astar` with ``any_angle``)
-        on the same grid and corner rule, then :func:`~aco_planner.core.shortcut.
+        on the same grid and corner rule, then :func:`~aco_planner.core.smoothing.shortcut.
         shortcut_path_voxels` (greedy, corner cutting, greedy) with the robot radius, the
         simplifier every default plan of the ACO runs.
         """

@@ -1,14 +1,14 @@
 """
 World families of the benchmark, generated from fixed seeds (no files needed).
 
-Each function returns a :class:`~aco_planner.core.world.WorldSpec` with a start and a goal;
+Each function returns a :class:`~aco_planner.core.world.spec.WorldSpec` with a start and a goal;
 obstacles are kept clear of both.  ``city`` also makes the scaling series.
 """
 
 import numpy as np
 
-from ..core.world import bundled_world_path, parse_world
-from ..core.worldfiles import load_world
+from ..core.world.files import load_world
+from ..core.world.spec import bundled_world_path, parse_world
 
 
 def _clear(c, r, ends, margin=2.0):

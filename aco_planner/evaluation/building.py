@@ -238,7 +238,7 @@ def _stream_times(cells, seconds, clients, period=1.0):
     import rclpy
     from rclpy.context import Context
     from nav_msgs.srv import GetPlan
-    from ..core.voxelgrid import VoxelGrid
+    from ..core.collision.voxelgrid import VoxelGrid
     from ..ros.conversions import points_to_cloud
     from ..ros.ros_client import use_ros_env
     use_ros_env()
@@ -343,7 +343,7 @@ def main(argv=None) -> int:
                   f"{p['median']:.3f} s, p95 {p['p95']:.3f}, max {p['max']:.3f}; cloud taken "
                   f"median {c['median']:.3f} s, max {c['max']:.3f}")
         return 0 if figures['stream_paths_clear'] == figures['stream_plans'] else 1
-    from ..core.mapfiles import save_octomap
+    from ..core.world.mapfiles import save_octomap
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     cells, free = building_cells(args.seed)

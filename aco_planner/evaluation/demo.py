@@ -109,8 +109,8 @@ def _paper_convergence(seeds):
 
     from ..core.params import PlannerConfig
     from ..core.planner import Planner
-    from ..core.world import bundled_world_path
-    from ..core.worldfiles import load_world
+    from ..core.world.spec import bundled_world_path
+    from ..core.world.files import load_world
     from .reproduce import run_variants
     t0 = time.perf_counter()
     cfg = PlannerConfig.preset('paper', ants=20, iterations=100, layering='planes')
@@ -130,8 +130,8 @@ def _plot(pts, history, diag, paper, filename):
     from ..core.planner import Planner
     from .plotting import _pyplot, draw_convergence, draw_path, draw_world
     from .reproduce import draw_variant_convergence
-    from ..core.world import bundled_world_path
-    from ..core.worldfiles import load_world
+    from ..core.world.spec import bundled_world_path
+    from ..core.world.files import load_world
     plt = _pyplot()
     planner = Planner(load_world(bundled_world_path()), precompute=False)
     panels = 3 if paper else 2

@@ -24,7 +24,7 @@ larger queries are skipped), a few seconds per query at F = 3.
 import numpy as np
 
 from .astar_peer import AStarShortcut
-from ..core.world import Voxels, WorldSpec
+from ..core.world.spec import Voxels, WorldSpec
 
 MAX_POINTS = 40_000_000       # grid points of one fine crop (about 1 GB of the peer's arrays)
 

@@ -16,9 +16,9 @@ import time
 from hypothesis import given, HealthCheck, settings, strategies as st
 import numpy as np
 
-from ..core.collision import CollisionWorld
+from ..core.collision.checker import CollisionWorld
 from ..core.params import NodeConfig, PlannerConfig, schema
-from ..core.world import parse_world, WorldError
+from ..core.world.spec import parse_world, WorldError
 
 KINDS = ('world_file', 'point_cloud', 'marker_array', 'occupancy_grid', 'get_plan',
          'parameter')

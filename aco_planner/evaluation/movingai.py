@@ -49,10 +49,10 @@ import numpy as np
 
 from .astar_peer import AStarShortcut, path_length
 from .finer import finer_reference
-from ..core.mapfiles import load_3dmap, load_3dscen
 from ..core.params import PlannerConfig
 from ..core.planner import Planner
 from ..core.warmup import warm_up
+from ..core.world.mapfiles import load_3dmap, load_3dscen
 
 
 def sample_scenarios(scenarios, n, seed):
@@ -72,8 +72,8 @@ def tile_map(map_path, reps, out_dir, pairs=300, seed=0):
     optimal lengths come from the A* peer (the benchmark's 26-connected rule), and pairs
     that no route joins are dropped.  Returns the paths of the ``.3dmap`` and ``.3dscen``.
     """
-    from ..core.mapfiles import save_3dmap
-    from ..core.world import Voxels, WorldSpec
+    from ..core.world.mapfiles import save_3dmap
+    from ..core.world.spec import Voxels, WorldSpec
     map_path, out_dir = Path(map_path), Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     spec = load_3dmap(map_path)

@@ -40,13 +40,13 @@ class Mutant:
     edits: Tuple[Tuple[str, str, str], ...]
 
 
-ACO = 'aco_planner/core/aco.py'
-GEO = 'aco_planner/core/geodesic.py'
-SRCH = 'aco_planner/core/searches.py'
-WALK = 'aco_planner/core/colony_loops.py'
-VOX = 'aco_planner/core/voxelgrid.py'
-WSP = 'aco_planner/core/workspace.py'
-TER = 'aco_planner/core/terrain_field.py'
+ACO = 'aco_planner/core/method/colony.py'
+GEO = 'aco_planner/core/layering/geodesic.py'
+SRCH = 'aco_planner/core/search/state.py'
+WALK = 'aco_planner/core/method/colony_loops.py'
+VOX = 'aco_planner/core/collision/voxelgrid.py'
+WSP = 'aco_planner/core/grid/workspace.py'
+TER = 'aco_planner/core/collision/terrain.py'
 
 _DAG_BEST = """            if v < best:
                 best = v
@@ -84,7 +84,8 @@ MUTANTS = (
              'offs = np.array([(u, v) for u in range(-window - 1, window + 2)\n'
              '                         for v in range(-window - 1, window + 2)])'),)),
     Mutant('window-plus-one-geodesic', 'the Allowed window widened by one cell (geodesic)',
-           ((GEO, 'offs = window_offsets(window)', 'offs = window_offsets(window + 1)'),)),
+           ((GEO, '        offs = window_offsets(window)\n',
+             '        window += 1\n        offs = window_offsets(window)\n'),)),
     Mutant('dp-second-best', "the exact optimum's programme takes the second best "
            'continuation (both layerings)',
            ((WALK, '        best = np.inf\n        pick = -1\n        for e in range(indptr[p]',

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from ..core.terrain_field import TerrainField
+from ..core.collision.terrain import TerrainField
 
 
 def _pyplot():

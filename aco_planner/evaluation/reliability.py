@@ -140,9 +140,9 @@ def _spawn(code, env, log):
 
 def load_scenario(clients=4, calls=125, rate=10.0, workdir=None):
     """Run the load scenario; return its figures (see the module docstring)."""
-    from ..core.collision import CollisionWorld
+    from ..core.collision.checker import CollisionWorld
     from ..ros.ros_client import NodeProcess, ros_env
-    from ..core.world import Voxels, WorldSpec
+    from ..core.world.spec import Voxels, WorldSpec
     work = Path(workdir or tempfile.mkdtemp(prefix='aco_load_'))
     work.mkdir(parents=True, exist_ok=True)
     env = ros_env(random.randint(100, 199))

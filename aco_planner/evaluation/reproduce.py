@@ -26,8 +26,8 @@ import numpy as np
 
 from ..core.params import PlannerConfig
 from ..core.planner import Planner
-from ..core.world import bundled_world_path
-from ..core.worldfiles import load_world
+from ..core.world.files import load_world
+from ..core.world.spec import bundled_world_path
 
 PAPER = {  # Table 2 of the paper: experiments 1-3 and the average
     'improved': {'length': [35.032, 34.871, 34.904], 'length_avg': 34.936,
@@ -102,9 +102,9 @@ def factor_spread(planner, cfg):
     Returns the medians, over the Allowed sets with two or more candidates, of max(D)/min(D)
     (the paper's D and the 'max' variant) and of max(1/d)/min(1/d).
     """
-    from ..core.aco import line_distance
-    from ..core.colony_loops import distance_factor_rows
-    from ..core.layered import LayeredGraph
+    from ..core.method.colony import line_distance
+    from ..core.method.colony_loops import distance_factor_rows
+    from ..core.layering.planes import LayeredGraph
     spec = planner.spec
     s, g = planner.grid.nearest_index(spec.start), planner.grid.nearest_index(spec.goal)
     graph = LayeredGraph.build(planner.grid, planner.allowed(0, cfg.max_lateral_step), s, g)

@@ -123,8 +123,8 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     if args.seeds < 1 or not args.step > 0:
         parser.error('--seeds must be >= 1 and --step > 0')
-    from ..core.world import parse_world
-    from ..core.worldfiles import load_world
+    from ..core.world.spec import parse_world
+    from ..core.world.files import load_world
     worlds = {'paper_terrain': yaml.safe_load(open(ROOT / 'config' / 'worlds' /
                                                    'paper_terrain.yaml'))}
     worlds.update(made_worlds())

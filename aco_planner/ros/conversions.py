@@ -17,8 +17,8 @@ from sensor_msgs.msg import PointCloud2, PointField
 from std_msgs.msg import Float64MultiArray
 from visualization_msgs.msg import Marker, MarkerArray
 
-from ..core.collision import rpy_to_matrix
-from ..core.world import Box, Cylinder, Sphere, Voxels
+from ..core.collision.checker import rpy_to_matrix
+from ..core.world.spec import Box, Cylinder, Sphere, Voxels
 
 
 class ConversionError(ValueError):

@@ -12,8 +12,8 @@ from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
 from .conversions import rpy_to_quaternion
-from ..core.terrain_field import TerrainField
-from ..core.world import Box, Cylinder, Sphere, Terrain, Voxels
+from ..core.collision.terrain import TerrainField
+from ..core.world.spec import Box, Cylinder, Sphere, Terrain, Voxels
 
 
 class MarkerPublisher:

@@ -44,7 +44,7 @@ from .plan_service import PlanService
 from .world_inputs import WorldInputs, WorldSnapshot
 from ..core.planner import Planner
 from ..core.warmup import warm_up
-from ..core.world import WorldError, WorldSpec
+from ..core.world.spec import WorldError, WorldSpec
 
 NODE_NAME = 'aco_planner'
 STARTUP_ONLY = ('preset', 'managed')      # parameters read at startup only

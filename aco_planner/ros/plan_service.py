@@ -23,8 +23,7 @@ import numpy as np
 from rclpy.task import Future
 
 from . import conversions as conv
-from .plan_report import (diagnostic_values, failure_values, Outbox, STATUS_CODE, summary,
-                          xyz)
+from .plan_report import diagnostic_values, failure_values, Outbox, STATUS_CODE, summary, xyz
 from .resend import retrying_send
 
 

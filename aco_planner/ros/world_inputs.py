@@ -16,11 +16,11 @@ from typing import Callable, Optional, Tuple
 import numpy as np
 
 from . import conversions as conv
-from ..core.mapfiles import changed_cells, occupied_cells
 from ..core.params import NodeConfig, PlannerConfig
 from ..core.planner import Planner
-from ..core.world import Voxels, world_file_path, WorldError, WorldSpec
-from ..core.worldfiles import load_world
+from ..core.world.files import load_world
+from ..core.world.mapfiles import changed_cells, occupied_cells
+from ..core.world.spec import Voxels, world_file_path, WorldError, WorldSpec
 
 # parameters whose change rebuilds the world from its source
 WORLD_PARAMS = frozenset({'frame_id', 'world_file', 'bounds_min', 'bounds_max', 'resolution',

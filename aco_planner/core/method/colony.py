@@ -24,11 +24,11 @@ best-so-far path, and a ``local_search`` that replaces each iteration's best ant
 shortest path of the graph within ``local_search_radius`` cells of it before the deposit.
 
 The layerings differ only in the graph they build: the paper's planes
-(:class:`~aco_planner.core.layered.LayeredGraph`) and the geodesic layering
-(:class:`~aco_planner.core.geodesic.GeodesicGraph`) each hand :func:`run_aco` a
+(:class:`~aco_planner.core.layering.planes.LayeredGraph`) and the geodesic layering
+(:class:`~aco_planner.core.layering.geodesic.GeodesicGraph`) each hand :func:`run_aco` a
 :class:`ColonyGraph` (compressed rows of the Allowed moves), and one compiled colony
-(:func:`~aco_planner.core.colony_loops.colony`) runs the iterations on it.  Its random numbers
-come from numba's generator, seeded once an iteration from the plan's seed.
+(:func:`~aco_planner.core.method.colony_loops.colony`) runs the iterations on it.  Its random
+numbers come from numba's generator, seeded once an iteration from the plan's seed.
 """
 
 from dataclasses import dataclass, field
@@ -37,11 +37,11 @@ from typing import List, Optional
 
 import numpy as np
 
-from .colony_loops import AT_OPTIMUM, BEST_COUNT, BEST_ITER, colony, DEAD, \
-    distance_factor_rows, ITERATIONS, TIMED_OUT
-from .compiled import njit
+from .colony_loops import (AT_OPTIMUM, BEST_COUNT, BEST_ITER, colony, DEAD, distance_factor_rows,
+                           ITERATIONS, TIMED_OUT)
 from .fuzzy import FuzzyQ
-from .params import PlannerConfig
+from ..compiled import njit
+from ..params import PlannerConfig
 
 
 @dataclass
@@ -178,7 +178,7 @@ def run_aco(graph, config: PlannerConfig, rng, *, improved: bool, pl: Optional[n
     walk has T + 1 of them), the pheromone floor, the elitist deposit and the local search
     (the shortest path within ``local_search_radius`` cells of the iteration's best ant,
     every axis of the graph's lattice) run compiled
-    (:func:`~aco_planner.core.colony_loops.colony`), all iterations in one call, or one a
+    (:func:`~aco_planner.core.method.colony_loops.colony`), all iterations in one call, or one a
     call when ``should_stop`` is given.  ``best_nodes`` is the best path in the layering's
     terms (a lateral node a layer on the planes); ``pheromone`` has the graph's node shape.
 

@@ -26,8 +26,8 @@ import time
 
 import numpy as np
 
-from .compiled import monotonic, njit
-from .voxelgrid import _capsule_hits_sat
+from ..collision.voxelgrid import _capsule_hits_sat
+from ..compiled import monotonic, njit
 
 PASSES, STEPS = 30, 8          # corner cutting: most passes, bisection halvings per corner
 # on worlds checked by FCL every corner costs two calls of the world's check (about a

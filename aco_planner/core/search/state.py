@@ -1,7 +1,7 @@
 """
 The grid searches' state between compiled calls, and the arrays that plans on a world share.
 
-:class:`Search` holds one search of :func:`~aco_planner.core.gridsearch._search_resume` (its
+:class:`Search` holds one search of :func:`~aco_planner.core.search.kernels._search_resume` (its
 per-point distances and states, its heap, the points it settled) so that it can pause and go
 on; :class:`SearchMemory` keeps a voxel world's per-point arrays (its collision decisions and
 the searches' arrays) from one plan to the next.  Every per-point array starts as zeros
@@ -13,9 +13,9 @@ import threading
 
 import numpy as np
 
-from .compiled import njit
-from .gridsearch import (_rekey, _search_resume, EDGE_WORD, NO_BOUND, NO_MEET, NO_STATE,
-                         OPEN, SETTLED, UNSEEN)
+from .kernels import (_rekey, _search_resume, EDGE_WORD, NO_BOUND, NO_MEET, NO_STATE, OPEN,
+                      SETTLED, UNSEEN)
+from ..compiled import njit
 
 
 def sparse_zeros(n, dtype=np.float64, resident=False) -> np.ndarray:

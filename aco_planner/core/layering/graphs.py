@@ -5,7 +5,7 @@ The geodesic layering's graphs of one world: built in regions, kept for the next
 plan's graph (:meth:`GeodesicGraphs.graph`: the region of interest, grown while it may cut a
 shorter route off, or on a voxel world the whole world), keeps the last few graphs for the
 next plans (within an edge budget), and holds the searches' arrays that the plans on a voxel
-world share (:class:`~aco_planner.core.searches.SearchMemory`).
+world share (:class:`~aco_planner.core.search.state.SearchMemory`).
 """
 
 import threading
@@ -14,11 +14,11 @@ import weakref
 import numpy as np
 
 from .geodesic import GeodesicGraph
-from .layerings import LayeringError
-from .params import PlannerConfig
-from .region import box_region, ellipse_region, Region
-from .result import PlanStatus
-from .searches import SearchMemory
+from .plan_graph import LayeringError
+from ..grid.region import box_region, ellipse_region, Region
+from ..params import PlannerConfig
+from ..result import PlanStatus
+from ..search.state import SearchMemory
 
 # the graphs kept for the next plans hold at most this many Allowed edges per
 # max_grid_points in all (about 16 bytes each): a few large graphs of long routes on a big

@@ -5,16 +5,16 @@ Allowed(P) holds the grid points Q of the corridor within the window of P (``win
 along every axis) with phi(Q) < phi(P) and a collision-free segment P-Q.
 :func:`_window_rows_voxels` builds every row in one compiled pass, deciding each move from
 the voxel cells it touches; :func:`_window_pairs` lists the candidate pairs for a world
-whose segments are checked in batches (:mod:`aco_planner.core.geodesic` builds the graph).
+whose segments are checked in batches (:mod:`aco_planner.core.layering.geodesic` builds the graph).
 """
 
 import functools
 
 import numpy as np
 
-from .cell_masks import cube_mask, move_masks, stencil_hits
-from .compiled import monotonic, njit
-from .gridsearch import flat_box, HALF_26, kept_masks
+from ..collision.cell_masks import cube_mask, move_masks, stencil_hits
+from ..compiled import monotonic, njit
+from ..search.kernels import flat_box, HALF_26, kept_masks
 
 
 @functools.lru_cache(maxsize=8)

@@ -1,8 +1,8 @@
 """
 A grid move's voxel cells, tested against the occupancy bitmap.
 
-:meth:`~aco_planner.core.voxelgrid.VoxelGrid.stencils` lists the cells each grid move touches
-relative to its start's cell; :func:`stencil_hits` tests one move from one grid point
+:meth:`~aco_planner.core.collision.voxelgrid.VoxelGrid.stencils` lists the cells each grid
+move touches relative to its start's cell; :func:`stencil_hits` tests one move from one grid point
 against the bitmap, and :func:`move_masks`, :func:`cube_mask` and :func:`mask_hits` test many
 moves of one point at once: each move's cells as bits of the cube of cells around the point,
 the cube's occupied cells read once.
@@ -10,8 +10,8 @@ the cube's occupied cells read once.
 
 import numpy as np
 
-from .compiled import njit
 from .voxelgrid import SAT_FROM_CELLS
+from ..compiled import njit
 
 MASK_REACH = 2       # move_masks: the widest neighbourhood (cells each way) read as one mask
 

@@ -33,7 +33,7 @@ import functools
 
 import numpy as np
 
-from .compiled import njit
+from ..compiled import njit
 
 # Table 1: RULES[nc_set][d_set] -> Q set, with sets indexed S=0, M=1, B=2
 RULES = ((1, 0, 0),

@@ -6,13 +6,13 @@ Eq. 1's distance factor per Allowed set (:func:`distance_factor_rows`), the ants
 (:func:`_dag_cost_to_go`), the local search (:func:`corridor_dp`) and the colony's iterations
 with Eq. 2's evaporation and deposit (:func:`colony`).  Both layerings (the paper's planes and
 the geodesic one) hand their graph to these loops as a
-:class:`~aco_planner.core.aco.ColonyGraph`.
+:class:`~aco_planner.core.method.colony.ColonyGraph`.
 """
 
 import numpy as np
 
-from .compiled import monotonic, njit
 from .fuzzy import q_values
+from ..compiled import monotonic, njit
 
 
 def distance_factor_rows(graph, pl: np.ndarray, mode: str = 'sum'):
@@ -180,7 +180,7 @@ def colony(indptr, indices, dist, eta, tau, start, goal, seeds, first, last, n_i
     One iteration: the time limit looked at, the walks (``seeds[it - 1]``, ``cap`` points at
     most), Eq. 2's evaporation, the local search on the iteration's best ant (at most
     ``ls_rounds`` rounds of :func:`corridor_dp`, while one shortens it), Eq. 2's deposit
-    Q / Nt (Q of the fuzzy controller ``fz``, :func:`~aco_planner.core.fuzzy.q_values`'s
+    Q / Nt (Q of the fuzzy controller ``fz``, :func:`~aco_planner.core.method.fuzzy.q_values`'s
     arguments, or ``q_fixed``), the best so far, the elitist deposit, the pheromone floor,
     then the stops: ``stall`` iterations without a better path, the best as short as
     ``optimum`` (NaN: no such stop), the clock past ``deadline``.  The run's state lives in

@@ -6,7 +6,7 @@ Grid points and edges are decided on first use: a point is free when the voxel c
 worlds every edge is decided before the search (``checked`` full).  :func:`_search_resume`
 is an A* with the octile heuristic or a bounded Dijkstra on a binary heap over flat arrays,
 that looks at the clock every 1,024 points and can pause at a point and go on from there
-(:class:`~aco_planner.core.searches.Search` holds its state, on per-point arrays that start
+(:class:`~aco_planner.core.search.state.Search` holds its state, on per-point arrays that start
 as zeros); :func:`_backtrack` reads a route off its distances.
 """
 
@@ -14,8 +14,8 @@ import math
 
 import numpy as np
 
-from .cell_masks import cube_mask, mask_hits, move_masks, stencil_hits
-from .compiled import monotonic, njit
+from ..collision.cell_masks import cube_mask, mask_hits, move_masks, stencil_hits
+from ..compiled import monotonic, njit
 
 # the 13 offsets of one half of the 26-neighbourhood (the other half is their negation)
 HALF_26 = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1)
@@ -194,7 +194,7 @@ def _search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, r
 
     The state (``dist`` and ``state`` per point, the heap of keys, distances and points, its
     ``size``, the settled points ``order[:count]``) comes from
-    :class:`~aco_planner.core.searches.Search`.
+    :class:`~aco_planner.core.search.state.Search`.
     ``towards`` >= 0: an A* toward that flat point (key d + octile), pruned to the points of
     key <= ``bound``; with a consistent heuristic every settled point has its exact
     distance, so an A* that goes on past ``towards`` with a finite bound settles exactly
@@ -313,7 +313,7 @@ def _rekey(heap_k, heap_d, heap_v, size, dist, state, h_dist, h_state, bound):
     Key the heap of ``Search.rekey``: the open points kept by distance.
 
     The others stay in the heap with key infinity (past any bound: the search ends before
-    it pops them), so that ``Search.reset`` (:mod:`aco_planner.core.searches`) still finds
+    it pops them), so that ``Search.reset`` (:mod:`aco_planner.core.search.state`) still finds
     every point the search wrote.
     """
     for t in range(size):

@@ -288,7 +288,7 @@ def _parse_obstacle(rd: _Reader, o, where: str) -> Obstacle:
     return Voxels(centers=pts, size=size)
 
 
-MAP_SUFFIXES = ('.3dmap', '.bt', '.ot')        # voxel map files read by core.mapfiles
+MAP_SUFFIXES = ('.3dmap', '.bt', '.ot')        # voxel map files read by core.world.mapfiles
 WORLD_SUFFIXES = ('.yaml', '.yml') + MAP_SUFFIXES
 
 
@@ -335,7 +335,7 @@ def with_overrides(spec: WorldSpec, *, resolution=None, robot_radius=None, bound
 def bundled_world_path(name: str = 'paper_terrain') -> Path:
     """Return the path of a world shipped in ``config/worlds`` (source tree or install)."""
     here = Path(__file__).resolve().parent
-    candidates = [here.parents[1] / 'config' / 'worlds' / f'{name}.yaml']
+    candidates = [here.parents[2] / 'config' / 'worlds' / f'{name}.yaml']  # the source tree
     try:
         from ament_index_python.packages import get_package_share_directory
         candidates.append(Path(get_package_share_directory('aco_planner'))

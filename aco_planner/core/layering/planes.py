@@ -11,9 +11,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .aco import ColonyGraph
-from .colony_loops import _dag_cost_to_go
-from .workspace import AxisAllowed, Grid, lateral_axes
+from ..grid.workspace import AxisAllowed, Grid, lateral_axes
+from ..method.colony import ColonyGraph
+from ..method.colony_loops import _dag_cost_to_go
 
 
 @dataclass

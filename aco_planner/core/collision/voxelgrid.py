@@ -25,7 +25,7 @@ import threading
 
 import numpy as np
 
-from .compiled import njit
+from ..compiled import njit
 
 LATTICE_TOL = 1e-4   # centres within this fraction of a cell of the lattice lie on it
 #                      (float32 clouds are a few 1e-7 of a cell off)

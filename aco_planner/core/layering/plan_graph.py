@@ -1,17 +1,17 @@
 """
 One plan's graph on a layering, behind one interface: its exact optimum, its path, an ACO run.
 
-:class:`Planner` builds the graph (the paper's planes, :mod:`aco_planner.core.layered`, or
-the geodesic layering, :mod:`aco_planner.core.geodesic`) and wraps it in :class:`Planes` or
-:class:`Geodesic`; a :class:`LayeringError` says why a layering has no graph.
+:class:`Planner` builds the graph (the paper's planes, :mod:`aco_planner.core.layering.planes`,
+or the geodesic layering, :mod:`aco_planner.core.layering.geodesic`) and wraps it in
+:class:`Planes` or :class:`Geodesic`; a :class:`LayeringError` says why a layering has no graph.
 """
 
 import numpy as np
 
-from .aco import line_distance, run_aco
 from .geodesic import GeodesicGraph
-from .layered import LayeredGraph
-from .result import PlanStatus
+from .planes import LayeredGraph
+from ..method.colony import line_distance, run_aco
+from ..result import PlanStatus
 
 AXIS_NAMES = 'xyz'
 

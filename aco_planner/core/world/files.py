@@ -2,8 +2,8 @@
 Reading world files of every kind: world YAML, MovingAI ``.3dmap``, OctoMap ``.bt``/``.ot``.
 
 :func:`load_world` chooses the reader by the file's suffix.  It sits above both
-:mod:`aco_planner.core.world` (the YAML schema and the world types) and
-:mod:`aco_planner.core.mapfiles` (the map formats), so neither imports the other back.
+:mod:`aco_planner.core.world.spec` (the YAML schema and the world types) and
+:mod:`aco_planner.core.world.mapfiles` (the map formats), so neither imports the other back.
 """
 
 from pathlib import Path
@@ -11,7 +11,7 @@ from pathlib import Path
 import yaml
 
 from .mapfiles import load_3dmap, load_octomap
-from .world import MAP_SUFFIXES, parse_world, with_overrides, WorldError, WorldSpec
+from .spec import MAP_SUFFIXES, parse_world, with_overrides, WorldError, WorldSpec
 
 
 def load_world(path, *, unknown_is_occupied: bool = False, **overrides) -> WorldSpec:

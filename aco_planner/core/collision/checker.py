@@ -9,9 +9,9 @@ below the surface are solid (an FCL triangle mesh alone only reports surface cro
 The robot is a sphere of ``robot_radius`` at a point and a capsule of that radius swept along
 a segment.  Batch queries (:meth:`CollisionWorld.segments_free`) give the same answers as
 one-by-one ``fcl.collide`` calls (:meth:`CollisionWorld.segments_free_reference`) but first
-apply pre-screens that are exact (:mod:`aco_planner.core.prescreens`).  Voxels on a lattice
-are decided without FCL, by the occupancy bitmap of :mod:`aco_planner.core.voxelgrid`; FCL
-stays their reference.  For the other obstacles:
+apply pre-screens that are exact (:mod:`aco_planner.core.collision.prescreens`).  Voxels on
+a lattice are decided without FCL, by the occupancy bitmap of
+:mod:`aco_planner.core.collision.voxelgrid`; FCL stays their reference.  For the other obstacles:
 
 * an occupancy count of the obstacles' axis-aligned boxes (a summed-volume table): a capsule
   whose bounding box meets no obstacle's bounding box is free;
@@ -23,7 +23,7 @@ stays their reference.  For the other obstacles:
   collide and only those above it go to FCL.
 
 The terrain surface is lowered by ``TERRAIN_CONTACT_EPS``
-(:mod:`aco_planner.core.terrain_field`) so that a point lying on the ground (z = h) is free,
+(:mod:`aco_planner.core.collision.terrain`) so that a point lying on the ground (z = h) is free,
 as the world format requires, while FCL counts touching as contact.
 """
 
@@ -33,11 +33,11 @@ import threading
 import fcl
 import numpy as np
 
-from .mapfiles import leaf_cells
 from .prescreens import Bins, BoxCountTable, BoxShape, SphereShape
-from .terrain_field import spacing_for_radius, TerrainField
+from .terrain import spacing_for_radius, TerrainField
 from .voxelgrid import LATTICE_TOL, VoxelGrid
-from .world import Box, Cylinder, Sphere, Terrain, Voxels, WorldSpec
+from ..world.mapfiles import leaf_cells
+from ..world.spec import Box, Cylinder, Sphere, Terrain, Voxels, WorldSpec
 
 REFERENCE_CONTACT = 1e-5    # [m] segments_free_reference: fcl.distance of a real contact
 
@@ -66,7 +66,7 @@ def _segment_rotations(d):
 
 class CollisionWorld:
     """
-    FCL collision world of a :class:`~aco_planner.core.world.WorldSpec` with a robot radius.
+    FCL collision world of a :class:`~aco_planner.core.world.spec.WorldSpec` with a robot radius.
 
     Parameters
     ----------
@@ -79,7 +79,7 @@ class CollisionWorld:
 
     Examples
     --------
-    >>> from aco_planner.core.world import parse_world
+    >>> from aco_planner.core.world.spec import parse_world
     >>> w = CollisionWorld(parse_world({'bounds': {'min': [0, 0, 0], 'max': [4, 4, 4]},
     ...     'resolution': 1, 'obstacles': [{'type': 'box', 'center': [2, 2, 2],
     ...     'size': [1, 1, 1]}]}))

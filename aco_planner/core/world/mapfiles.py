@@ -9,7 +9,7 @@ resolution is 1, so grid points lie on the voxel centres.
 
 The parser is strict, as the movingai crate's ``parse_map`` is: a bad header, a short or
 long line, a coordinate that is not an integer or lies outside the dimensions is a
-:class:`~aco_planner.core.world.WorldError` naming the file and the line.
+:class:`~aco_planner.core.world.spec.WorldError` naming the file and the line.
 
 ``MAP.3dmap.3dscen``: ``version 1``, the map's file name, then one scenario per line,
 ``sx sy sz gx gy gz optimal_length heuristic_ratio`` (:func:`load_3dscen`).
@@ -29,7 +29,7 @@ from typing import List
 
 import numpy as np
 
-from .world import Voxels, WorldError, WorldSpec
+from .spec import Voxels, WorldError, WorldSpec
 
 
 def _read_lines(path: Path, what: str) -> List[str]:
@@ -159,7 +159,7 @@ def load_octomap(path, *, unknown_is_occupied: bool = False, frame_id: str = 'ma
     Read an OctoMap ``.bt`` or ``.ot`` file into a world of voxels of the tree's resolution.
 
     The bounds are the tree's metric bounding box and the resolution the tree's; the caller
-    overrides them (:func:`~aco_planner.core.world.with_overrides`), as the command line's
+    overrides them (:func:`~aco_planner.core.world.spec.with_overrides`), as the command line's
     ``--resolution`` / ``--robot-radius`` / ``--bounds-*`` and the node's parameters do.  A
     truncated or foreign file is a WorldError naming the file.
     """

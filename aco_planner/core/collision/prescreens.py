@@ -2,7 +2,7 @@
 The exact pre-screens of the collision world's batch queries (no FCL call here).
 
 Each answers for many segments at once what an FCL call would, where it can be sure, and
-leaves the rest to FCL (:mod:`aco_planner.core.collision`): :class:`BoxCountTable` (a
+leaves the rest to FCL (:mod:`aco_planner.core.collision.checker`): :class:`BoxCountTable` (a
 summed-volume table of the obstacles' bounding boxes: a capsule whose box meets none is
 free), :class:`Bins` (the boxes a query box may meet), :class:`BoxShape` and
 :class:`SphereShape` (a capsule surely inside or surely outside a primitive), and
@@ -11,7 +11,7 @@ free), :class:`Bins` (the boxes a query box may meet), :class:`BoxShape` and
 
 import numpy as np
 
-from .compiled import njit
+from ..compiled import njit
 
 
 class Bins:

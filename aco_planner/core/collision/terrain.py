@@ -2,7 +2,7 @@
 A terrain in the collision world: a raised height mesh that bounds it, and its exact test.
 
 The world file describes a terrain by a function, h(x, y) = g(x, y) where the sum of Gaussian
-peaks g reaches ``floor`` and 0 elsewhere (:class:`~aco_planner.core.world.Terrain`).  A path
+peaks g reaches ``floor`` and 0 elsewhere (:class:`~aco_planner.core.world.spec.Terrain`).  A path
 is free of it when it never goes below that function, between lattice points too.
 
 :class:`TerrainField` holds two things on the collision world's (x, y) lattice:
@@ -13,7 +13,8 @@ is free of it when it never goes below that function, between lattice points too
   cells on which g stays under ``floor`` are flat at 0.  Whatever is above this mesh is
   above the terrain: it gives the exact pre-screens (the highest vertex over a box, a
   segment above the mesh) and, for a robot radius, the FCL prisms of
-  :mod:`aco_planner.core.collision`, so that a capsule clear of them is clear of the terrain.
+  :mod:`aco_planner.core.collision.checker`, so that a capsule clear of them is clear of the
+  terrain.
 * :meth:`TerrainField.segments_below_surface`, the test of a segment (radius 0) against h
   itself: a branch and bound on the segment parameter with the same curvature bound, which
   proves a segment above the surface or finds a point of it below.
@@ -32,9 +33,9 @@ import math
 
 import numpy as np
 
-from .compiled import njit
 from .prescreens import RangeMax2D
-from .world import Terrain
+from ..compiled import njit
+from ..world.spec import Terrain
 
 TERRAIN_CONTACT_EPS = 1e-6   # [m] the ground is walkable: points on it (z = h) are free
 TERRAIN_RAISE_TARGET = 0.05  # [m] largest raise of the mesh a robot radius is planned with

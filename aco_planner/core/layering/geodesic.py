@@ -24,12 +24,12 @@ hold inside it.  L comes from two A* searches, one from each end, that take turn
 (:func:`_race`).
 
 Everything is built inside a *region* of the world grid: on a voxel world the whole world,
-on the arrays of a :class:`~aco_planner.core.searches.SearchMemory` that the planner keeps;
-elsewhere the box around start and goal (:mod:`aco_planner.core.region`), grown while it
-may cut a shorter route off.  The grid searches are in :mod:`aco_planner.core.gridsearch`,
-the Allowed rows' kernels in :mod:`aco_planner.core.allowed_rows`; the ants' walk, the
+on the arrays of a :class:`~aco_planner.core.search.state.SearchMemory` that the planner keeps;
+elsewhere the box around start and goal (:mod:`aco_planner.core.grid.region`), grown while it
+may cut a shorter route off.  The grid searches are in :mod:`aco_planner.core.search.kernels`,
+the Allowed rows' kernels in :mod:`aco_planner.core.layering.allowed_rows`; the ants' walk, the
 deposit, the local search and the exact optimum, compiled loops (numba) over the graph's
-compressed rows, in :mod:`aco_planner.core.colony_loops`.
+compressed rows, in :mod:`aco_planner.core.method.colony_loops`.
 """
 
 from dataclasses import dataclass
@@ -37,16 +37,17 @@ import time
 
 import numpy as np
 
-from .aco import ColonyGraph
-from .allowed_rows import (_as26, _window_pairs, _window_rows_voxels, kept_window_masks,
-                           node_box, offset_lengths, window_offsets)
-from .colony_loops import _dag_cost_to_go
-from .gridsearch import (_backtrack, _edge_bits, _grid_pairs, BLOCKED, EDGE_WORD, flat_box, FREE,
-                         HALF_26, kept_search_masks, OFFSETS_26, SEARCH_DONE, SEARCH_FULL,
-                         SEARCH_MET, SEARCH_PAUSED, SEARCH_SLICED, SEARCH_TIMED_OUT)
-from .region import ellipse_region, Region
-from .searches import _corridor, corridor_bound, Search, SearchMemory, sparse_zeros
-from .workspace import Grid
+from .allowed_rows import (_as26, _window_pairs, _window_rows_voxels, kept_window_masks, node_box,
+                           offset_lengths, window_offsets)
+from ..grid.region import ellipse_region, Region
+from ..grid.workspace import Grid
+from ..method.colony import ColonyGraph
+from ..method.colony_loops import _dag_cost_to_go
+from ..search.kernels import (_backtrack, _edge_bits, _grid_pairs, BLOCKED, EDGE_WORD, flat_box,
+                              FREE, HALF_26, kept_search_masks, OFFSETS_26, SEARCH_DONE,
+                              SEARCH_FULL, SEARCH_MET, SEARCH_PAUSED, SEARCH_SLICED,
+                              SEARCH_TIMED_OUT)
+from ..search.state import _corridor, corridor_bound, Search, SearchMemory, sparse_zeros
 
 # the share of a build's time that the search for the shortest grid route may take before,
 # with no route known yet, a weighted A* looks for one (the answer of the time limit), and
@@ -183,7 +184,7 @@ class GeodesicGraph:
         points [m] if the first search had found it.  On a voxel world the region may be the
         whole world: every per-point array is zero-filled and only what the searches reach
         is written, so the memory follows the points touched.  ``memory`` (a
-        :class:`~aco_planner.core.searches.SearchMemory` of the region's size, held by the
+        :class:`~aco_planner.core.search.state.SearchMemory` of the region's size, held by the
         caller, who releases it) lends its arrays instead: the collision decisions of the
         plans before, and no new memory.  The two searches that look for the shortest grid
         route have until ``soft`` (default: ``RACE_SHARE`` of the time to ``deadline``); if

@@ -1,0 +1,7 @@
+"""
+The graphs the colony walks.
+
+``planes`` (the paper's planes and their exact optimum), ``geodesic`` (the geodesic layering's
+graph and its build), ``allowed_rows`` (its compiled Allowed rows), ``graphs`` (a world's kept
+geodesic graphs) and ``plan_graph`` (one plan's graph behind one interface).
+"""
