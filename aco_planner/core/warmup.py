@@ -42,6 +42,8 @@ def warm_up() -> float:
             for variant in ('improved', 'conventional'):
                 planner.plan((0.0, 0.0, 1.0), (5.0, 0.0, 1.0),
                              planner.config.replace(variant=variant))
+            planner.plan((0.0, 0.0, 1.0), (5.0, 0.0, 1.0),      # the planes' rows too
+                         planner.config.replace(layering='planes'))
             planner.collision.segments_free([[0.0, 0.0, 1.0]], [[5.0, 5.0, 1.0]])
     terrain = Terrain(peaks=(Peak(center=(2.0, 2.0), height=1.0, sigma=1.0),))
     field = TerrainField(terrain, (0.0, 0.0), (5.0, 5.0), 1.0)   # its compiled segment test

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..compiled import njit
 from ..grid.workspace import AxisAllowed, Grid, lateral_axes
 from ..method.colony import ColonyGraph
 from ..method.colony_loops import _dag_cost_to_go
@@ -164,18 +165,39 @@ class LayeredGraph:
     def _rows(self):
         """Return (the ColonyGraph of ``mask``, the candidate index k of every edge)."""
         steps, nl, _ = self.mask.shape
-        t, n, k = np.nonzero(self.mask)                # sorted by (t, n, k): the rows in order
-        src = t * nl + n
         count = (steps + 1) * nl
         indptr = np.zeros(count + 1, dtype=np.int64)
-        np.cumsum(np.bincount(src, minlength=count), out=indptr[1:])
-        indices = ((t + 1) * nl + self.nbr[n, k]).astype(np.int32)
+        np.cumsum(self.mask.sum(axis=2, dtype=np.int64).reshape(-1), out=indptr[1:steps * nl + 1])
+        indptr[steps * nl + 1:] = indptr[steps * nl]            # the goal's layer: no moves
+        indices, dist, k = _mask_rows(self.mask, self.nbr, self.dist, indptr)
         nb, nc = self.lateral_shape
         nodes = np.arange(count)
-        coords = np.stack([nodes // nl, (nodes % nl) // nc, nodes % nc], axis=1)
-        rows = ColonyGraph(indptr=indptr, indices=indices, dist=self.dist[n, k],
+        coords = np.empty((count, 3), dtype=np.int64)
+        coords[:, 0], lateral = np.divmod(nodes, nl)
+        coords[:, 1], coords[:, 2] = np.divmod(lateral, nc)
+        rows = ColonyGraph(indptr=indptr, indices=indices, dist=dist,
                            start=self.start_node, goal=steps * nl + self.goal_node,
                            coords=coords, cell_node=(nodes + 1).reshape(steps + 1, nb, nc),
                            order=nodes[::-1].copy(), walk_cap=steps + 1,
                            shape=(steps + 1, nl), layer_width=nl)
         return rows, k
+
+
+@njit(cache=True)
+def _mask_rows(mask, nbr, dist, indptr):
+    """The rows' targets (32-bit), lengths and candidate indices of ``mask``, row by row."""
+    steps, nl, kk = mask.shape
+    n_edges = indptr[steps * nl]
+    indices = np.empty(n_edges, dtype=np.int32)
+    lengths = np.empty(n_edges)
+    cand = np.empty(n_edges, dtype=np.int64)
+    e = 0
+    for t in range(steps):
+        for n in range(nl):
+            for k in range(kk):
+                if mask[t, n, k]:
+                    indices[e] = (t + 1) * nl + nbr[n, k]
+                    lengths[e] = dist[n, k]
+                    cand[e] = k
+                    e += 1
+    return indices, lengths, cand
