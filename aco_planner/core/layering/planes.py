@@ -185,7 +185,7 @@ class LayeredGraph:
 
 @njit(cache=True)
 def _mask_rows(mask, nbr, dist, indptr):
-    """The rows' targets (32-bit), lengths and candidate indices of ``mask``, row by row."""
+    """Return the rows' targets (32-bit), lengths and candidate indices of ``mask``."""
     steps, nl, kk = mask.shape
     n_edges = indptr[steps * nl]
     indices = np.empty(n_edges, dtype=np.int32)
