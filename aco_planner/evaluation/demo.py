@@ -150,8 +150,11 @@ def _plot(pts, history, diag, paper, filename):
                      label=f"/plan after the shortcut: {float(diag['length']):.2f} m")
         conv.legend()
     conv.xaxis.get_major_locator().set_params(integer=True)
-    conv.set_title(f"the node's plan (default preset): {diag.get('iterations')} "
-                   f'iterations, {float(ms):.0f} ms' if ms else "the node's plan")
+    n_it = diag.get('iterations')
+    conv.set_title(f"the node's plan (default preset): {n_it} iteration"
+                   f"{'' if str(n_it) == '1' else 's'}, {float(ms):.0f} ms" if ms
+                   else "the node's plan")
+    conv.set_xlim(0.5, max(len(history), 4) + 0.5)
     if paper:
         draw_variant_convergence(fig.add_subplot(1, panels, 3), paper,
                                  paper['improved']['optimum'],

@@ -80,7 +80,9 @@ def draw_convergence(ax, best, mean=None, optimum=None, label='best so far'):
     best = np.array(best, dtype=float)
     it = np.arange(1, len(best) + 1)
     if len(it):
-        ax.plot(it, np.where(np.isfinite(best), best, np.nan), label=label)
+        # a few iterations (a colony that met its optimum at once): points, not only a line
+        ax.plot(it, np.where(np.isfinite(best), best, np.nan), label=label,
+                marker='o' if len(it) <= 30 else None)
         if mean is not None:
             ax.plot(it, np.array(mean, dtype=float), alpha=0.6, label='iteration mean')
     if optimum is not None:
