@@ -385,7 +385,7 @@ def test_requests_beyond_the_queue_are_refused(harness):
 
 
 def test_a_world_update_never_changes_a_plan_in_progress(harness):
-    h = harness(stall_iterations=0, iterations=100000, max_planning_time=1.0,
+    h = harness(stall_iterations=0, iterations=100000, max_planning_time=3.0,
                 stop_at_optimum=False)
     req = message_from_yaml(EXAMPLES / 'get_plan_request.yaml', GetPlan.Request)
     running = h.client.client.call_async(req)
@@ -393,6 +393,8 @@ def test_a_world_update_never_changes_a_plan_in_progress(harness):
     cloud = points_to_cloud([[x, y, z] for x in range(21) for y in range(21) for z in (0, 1, 2)],
                             'map')
     h.wait_world(h.publish('occupied_cells', PointCloud2, cloud))
+    # the update landed while the plan ran (it has 3 s to run; the world takes milliseconds)
+    assert h.node.world_revision == 2 and h.node.busy and not running.done()
     assert h.client.wait_until(running.done, 10.0)
     pts = path_points(running.result().plan)
     diag = h.wait_diagnostics(1)[-1]
