@@ -165,18 +165,26 @@ class WorldInputs:
             self._planner = None
 
     def planner_for(self, snapshot: WorldSnapshot) -> Planner:
-        """Return the planner of ``snapshot``, built on first use (keeping unaffected graphs)."""
-        cached = self._planner
+        """
+        Return the planner of ``snapshot``, built on first use (keeping unaffected graphs).
+
+        The cache is read and written under the world's lock; the planner is built outside it
+        (a world message is taken meanwhile) and kept only when no newer world's planner was
+        kept in the meantime.
+        """
+        with self.lock:
+            cached, delta = self._planner, self._delta
         if cached is not None and cached.revision == snapshot.revision:
             return cached.planner
         pcfg, _ = self.configs()
         planner = Planner(snapshot.spec, pcfg, precompute=False)
-        delta = self._delta
         if delta is not None and delta.revision == snapshot.revision:
             kept = planner.adopt(delta.previous, delta.changed, cell=delta.cell)
             self.log.debug(f'world revision {snapshot.revision}: {len(delta.changed)} cells '
                            f'changed, {kept} cached graph(s) kept')
-        self._planner = CachedPlanner(snapshot.revision, planner)
+        with self.lock:
+            if self._planner is None or self._planner.revision < snapshot.revision:
+                self._planner = CachedPlanner(snapshot.revision, planner)
         return planner
 
     # ------------------------------------------------------------------ topics
