@@ -42,6 +42,7 @@ class Mutant:
 
 ACO = 'aco_planner/core/method/colony.py'
 GEO = 'aco_planner/core/layering/geodesic.py'
+LAY = 'aco_planner/core/layering/planes.py'
 SRCH = 'aco_planner/core/search/state.py'
 WALK = 'aco_planner/core/method/colony_loops.py'
 VOX = 'aco_planner/core/collision/voxelgrid.py'
@@ -86,8 +87,13 @@ MUTANTS = (
     Mutant('window-plus-one-geodesic', 'the Allowed window widened by one cell (geodesic)',
            ((GEO, '        offs = window_offsets(window)\n',
              '        window += 1\n        offs = window_offsets(window)\n'),)),
-    Mutant('dp-second-best', "the exact optimum's programme takes the second best "
-           'continuation (both layerings)',
+    Mutant('dp-second-best-planes', "the exact optimum's programme takes the second best "
+           'continuation (planes)',
+           ((LAY, 'choice[t] = np.argmin(vals, axis=1)',
+             'choice[t] = np.where(np.isfinite(np.sort(vals, axis=1)[:, 1]), '
+             'np.argsort(vals, axis=1)[:, 1], np.argmin(vals, axis=1))'),)),
+    Mutant('dp-second-best-geodesic', "the exact optimum's programme takes the second best "
+           'continuation (geodesic)',
            ((WALK, '        best = np.inf\n        pick = -1\n        for e in range(indptr[p]',
              '        best = np.inf\n        pick = -1\n        second = np.inf\n'
              '        pick2 = -1\n        for e in range(indptr[p]'),
