@@ -113,7 +113,9 @@ def _paper_convergence(seeds):
     from ..core.world.files import load_world
     from .reproduce import run_variants
     t0 = time.perf_counter()
-    cfg = PlannerConfig.preset('paper', ants=20, iterations=100, layering='planes')
+    # a first start compiles the loops inside the first plan: a limit that leaves it room
+    cfg = PlannerConfig.preset('paper', ants=20, iterations=100, layering='planes',
+                               max_planning_time=120.0)
     data = run_variants(Planner(load_world(bundled_world_path()), cfg), cfg, seeds)
     for variant in ('improved', 'conventional'):
         lengths = [v for v in data[variant]['lengths'] if v is not None]
