@@ -11,12 +11,12 @@ from aco_planner.core.collision.checker import CollisionWorld
 from aco_planner.core.world.files import load_world
 from aco_planner.core.world.spec import Box, Cylinder, Sphere, Voxels, WorldSpec
 from aco_planner.ros.conversions import path_points, points_to_cloud
-from aco_planner.ros.msg_yaml import message_from_yaml
 from aco_planner.ros.node import AcoPlannerNode
 from aco_planner.ros.resend import retrying_send
 from aco_planner.ros.ros_client import diag_values, PlanClient
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
+from msg_yaml import message_from_yaml
 from nav_msgs.msg import OccupancyGrid, Path as PathMsg
 from nav_msgs.srv import GetPlan
 import numpy as np

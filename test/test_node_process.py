@@ -9,8 +9,8 @@ import sys
 import time
 
 from aco_planner.ros.conversions import path_points
-from aco_planner.ros.ros_client import (MSG_TYPES, NodeProcess, PlanClient, read_bag, ros_env,
-                                        write_bag)
+from aco_planner.ros.ros_client import MSG_TYPES, NodeProcess, PlanClient, ros_env, write_bag
+from bag_reader import read_bag
 import numpy as np
 import pytest
 import rclpy

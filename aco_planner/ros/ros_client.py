@@ -221,16 +221,3 @@ def write_bag(path, received, types):
             conn = writer.add_connection(topic, types[topic], typestore=store)
             for stamp, raw in items:
                 writer.write(conn, stamp, bytes(raw))
-
-
-def read_bag(path):
-    """Return {topic: [deserialised message, ...]} of a rosbag2 directory (rosbags types)."""
-    from rosbags.rosbag2 import Reader
-    from rosbags.typesys import get_typestore, Stores
-    store = get_typestore(Stores.ROS2_JAZZY)
-    out = {}
-    with Reader(path) as reader:
-        for conn, _, raw in reader.messages():
-            out.setdefault(conn.topic, []).append(
-                store.deserialize_cdr(raw, conn.msgtype))
-    return out

@@ -1,8 +1,7 @@
-"""Messages from the YAML that ``ros2 topic pub`` takes (msg_examples/), and back to dicts."""
+"""Test helper: messages from the YAML that ``ros2 topic pub`` takes (msg_examples/), and back."""
 
+from aco_planner.ros.conversions import ConversionError
 import yaml
-
-from .conversions import ConversionError
 
 
 def fill_message(msg, values: dict):
