@@ -113,8 +113,7 @@ MUTANTS = (
             (VOX, 'if a[i] < lo[i] or a[i] > hi[i]:', 'if a[i] <= lo[i] or a[i] >= hi[i]:'))),
     Mutant('terrain-mesh-unraised', "the terrain's mesh through its vertices, not raised by "
            'the interpolation bound (segments above it pass unchecked)',
-           ((TER, 'return concavity_bound(terrain, dist2) * spacing ** 2 / 4.0',
-             'return 0.0 * concavity_bound(terrain, dist2)'),)),
+           ((TER, 'return k * spacing ** 2 / 4.0', 'return 0.0 * k'),)),
     Mutant('terrain-chord-only', "the terrain's segment test without its curvature term "
            '(a piece above its chord counts as above the surface)',
            ((TER, 'c, a, s) * d2\n', 'c, a, s) * 0.0\n'),)),

@@ -61,30 +61,21 @@ def peak_sum(terrain: Terrain, x, y):
     return g
 
 
-def concavity_bound(terrain: Terrain, dist2):
-    """
-    Return k >= 0 with every curvature of g >= -k on a set at squared distances ``dist2``.
-
-    ``dist2`` (K, ...) holds, per peak, the squared (x, y) distance from its centre to the
-    set (a cell, a piece of a segment): k = sum_k (a_k / σ_k²) exp(-dist2_k / (2 σ_k²)).
-    """
-    _, a, s = _peaks(terrain)
-    shape = (-1,) + (1,) * (np.ndim(dist2) - 1)
-    w = (a / s ** 2).reshape(shape)
-    return np.sum(w * np.exp(-np.asarray(dist2) / (2.0 * s.reshape(shape) ** 2)), axis=0)
-
-
 def interpolation_raise(terrain: Terrain, spacing: float, xs, ys):
     """
     Return the bound on g - I g over each lattice cell (len(xs)-1, len(ys)-1) [m].
 
-    k·R²/2 with k the concavity bound over the cell and R² = s²/2 for its triangles.
+    k·R²/2 with k the concavity bound over the cell and R² = s²/2 for its triangles; the
+    peaks are summed one at a time, so that the memory follows the cells, not cells × peaks.
     """
-    c, _, _ = _peaks(terrain)
-    dx = np.maximum(np.maximum(xs[None, :-1] - c[:, 0:1], c[:, 0:1] - xs[None, 1:]), 0.0)
-    dy = np.maximum(np.maximum(ys[None, :-1] - c[:, 1:2], c[:, 1:2] - ys[None, 1:]), 0.0)
-    dist2 = dx[:, :, None] ** 2 + dy[:, None, :] ** 2
-    return concavity_bound(terrain, dist2) * spacing ** 2 / 4.0
+    c, a, s = _peaks(terrain)
+    k = np.zeros((len(xs) - 1, len(ys) - 1))
+    for n in range(len(a)):
+        dx = np.maximum(np.maximum(xs[:-1] - c[n, 0], c[n, 0] - xs[1:]), 0.0)
+        dy = np.maximum(np.maximum(ys[:-1] - c[n, 1], c[n, 1] - ys[1:]), 0.0)
+        dist2 = dx[:, None] ** 2 + dy[None, :] ** 2
+        k += a[n] / s[n] ** 2 * np.exp(-dist2 / (2.0 * s[n] ** 2))
+    return k * spacing ** 2 / 4.0
 
 
 def spacing_for_radius(terrain: Terrain, xy_min, xy_max, spacing: float,
@@ -253,7 +244,7 @@ def _psi(x0, y0, z0, dx, dy, dz, t, c, a, s, floor):
 
 @njit(cache=True)
 def _concavity(ax, ay, bx, by, c, a, s):
-    """Return the concavity bound of g over the (x, y) segment a-b (see concavity_bound)."""
+    """Return k: every curvature of g >= -k on the (x, y) segment a-b (the module's bound)."""
     ex, ey = bx - ax, by - ay
     len2 = ex * ex + ey * ey
     k_sum = 0.0
