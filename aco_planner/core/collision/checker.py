@@ -274,21 +274,39 @@ class CollisionWorld:
             return self.voxel_grids[0]
         return None
 
-    def pairs_free(self, points, src, dst) -> np.ndarray:
+    def pairs_free(self, points, src, dst, clear=None, chunk=4_000_000) -> np.ndarray:
         """
         Return whether each segment points[src[i]]-points[dst[i]] [m] is free.
 
-        The same answers as :meth:`segments_free` on the gathered endpoints; a world of
-        voxels on lattices only is decided without gathering them.
+        The same answers as :meth:`segments_free` on the gathered endpoints, gathered
+        ``chunk`` segments at a time; a world of voxels on lattices only is decided without
+        gathering them.  ``clear`` (one flag a point, e.g. :meth:`points_clear` at
+        :meth:`step_clearance`): a segment from or to a clear point is free without a test.
         """
         src = np.asarray(src, dtype=np.int64)
         dst = np.asarray(dst, dtype=np.int64)
-        if self.terrains or self._prim_table is not None or self._voxel_table is not None:
-            return self.segments_free(points[src], points[dst])
         out = np.ones(len(src), dtype=bool)
+        todo = (np.arange(len(src)) if clear is None
+                else np.flatnonzero(~(clear[src] | clear[dst])))
+        if self.terrains or self._prim_table is not None or self._voxel_table is not None:
+            for s in range(0, len(todo), chunk):
+                part = todo[s:s + chunk]
+                out[part] = self.segments_free(points[src[part]], points[dst[part]])
+            return out
+        if clear is None:                      # (no gather, no copy: the rows as they are)
+            for grid in self.voxel_grids:
+                grid.pairs_free(points, src, dst, self.radius, out=out)
+            return out
+        sub = np.ones(len(todo), dtype=bool)
         for grid in self.voxel_grids:
-            grid.pairs_free(points, src, dst, self.radius, out=out)
+            grid.pairs_free(points, src[todo], dst[todo], self.radius, out=sub)
+        out[todo] = sub
         return out
+
+    def step_clearance(self, cells: float, resolution: float) -> float:
+        """Return the clearance [m] of a point whose moves of ``cells`` grid steps are free."""
+        reach = self.radius + cells * resolution
+        return reach * (1.0 + 1e-9) + 1e-12
 
     def segments_free_reference(self, p0, p1) -> np.ndarray:
         """

@@ -240,8 +240,9 @@ class GeodesicGraph:
             # a point whose ball of radius r + (longest grid edge) is free has all its grid
             # edges free: the batch test checks only the edges of the other points
             src, dst, direction = _grid_pairs(free3, HALF_26)
-            clear = collision.points_clear(pts, _reach(collision, grid, np.sqrt(3.0)))
-            ok = _checked(collision, pts, src, dst, clear)
+            clear = collision.points_clear(pts, collision.step_clearance(np.sqrt(3.0),
+                                                                         grid.resolution))
+            ok = collision.pairs_free(pts, src, dst, clear)
             bits = _edge_bits(src, dst, direction, ok, n)
             checked[:] = (np.int64(1) << 26) - 1
         world = (free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, reach, masks)
@@ -366,8 +367,9 @@ class GeodesicGraph:
                 coords, cell_node.reshape(shape), phi, offs, as26, bits, strides)
             longest = float(np.max(np.linalg.norm(offs, axis=1)))
             clear = np.zeros(n, dtype=bool)
-            clear[nodes] = collision.points_clear(pts[nodes], _reach(collision, grid, longest))
-            ok = _checked(collision, pts, nodes[todo_src], nodes[todo_dst], clear)
+            clear[nodes] = collision.points_clear(
+                pts[nodes], collision.step_clearance(longest, grid.resolution))
+            ok = collision.pairs_free(pts, nodes[todo_src], nodes[todo_dst], clear)
             e_src = np.concatenate([known_src, todo_src[ok]])
             e_dst = np.concatenate([known_dst, todo_dst[ok]])
             e_off = np.concatenate([known_off, todo_off[ok]])
@@ -433,24 +435,3 @@ class Build:
     timed_out: bool = False
     too_large: bool = False
     weighted: bool = False
-
-
-def _reach(collision, grid, cells):
-    """Return the clearance [m] that makes every segment of ``cells`` grid steps free."""
-    reach = collision.radius + cells * grid.resolution
-    return reach * (1.0 + 1e-9) + 1e-12
-
-
-def _checked(collision, pts, src, dst, clear=None, chunk=4_000_000):
-    """
-    Return whether each segment pts[src[i]]-pts[dst[i]] is free, in bounded batches.
-
-    ``clear`` (per point): segments from or to a clear point are free without a test.
-    """
-    ok = np.ones(len(src), dtype=bool)
-    todo = (np.arange(len(src)) if clear is None
-            else np.flatnonzero(~(clear[src] | clear[dst])))
-    for s in range(0, len(todo), chunk):
-        part = todo[s:s + chunk]
-        ok[part] = collision.pairs_free(pts, src[part], dst[part])
-    return ok
