@@ -37,8 +37,8 @@ from typing import List, Optional
 
 import numpy as np
 
-from .colony_loops import (AT_OPTIMUM, BEST_COUNT, BEST_ITER, colony, DEAD, distance_factor_rows,
-                           ITERATIONS, TIMED_OUT)
+from .colony_loops import (AT_OPTIMUM, BEST_COUNT, BEST_ITER, colony, ColonyRows, ColonyRules,
+                           ColonyState, DEAD, distance_factor_rows, ITERATIONS, TIMED_OUT)
 from .fuzzy import FuzzyQ
 from ..compiled import njit
 from ..params import PlannerConfig
@@ -242,18 +242,21 @@ def run_aco(graph, config: PlannerConfig, rng, *, improved: bool, pl: Optional[n
     hist_best, hist_mean = np.empty(n_iter), np.empty(n_iter)
     stop_opt = (float(optimum) if config.stop_at_optimum and optimum is not None
                 else float('nan'))
-    head = (rows.indptr, rows.indices, rows.dist, eta, tau, rows.start, rows.goal, seeds)
-    rest = (n_iter, ants, cap, float(rho), bool(improved), float(config.q_fixed),
-            fuzzy.kernel_args, int(config.local_search_rounds) if config.local_search else 0,
-            int(config.local_search_radius), rows.coords, rows.cell_node, rank, *work,
-            int(extra_nodes), float(config.elitist_weight), float(config.tau_min_ratio),
-            int(config.stall_iterations), stop_opt, float(deadline), best, best_len, counters,
-            hist_best, hist_mean)
+    g = ColonyRows(rows.indptr, rows.indices, rows.dist, eta, int(rows.start), int(rows.goal),
+                   rows.coords, rows.cell_node, rank)
+    rules = ColonyRules(
+        n_iter=n_iter, ants=int(ants), cap=cap, rho=float(rho), improved=bool(improved),
+        q_fixed=float(config.q_fixed), fz=fuzzy.kernel_args,
+        ls_rounds=int(config.local_search_rounds) if config.local_search else 0,
+        ls_radius=int(config.local_search_radius), extra_nodes=int(extra_nodes),
+        elitist=float(config.elitist_weight), floor_ratio=float(config.tau_min_ratio),
+        stall=int(config.stall_iterations), optimum=stop_opt, deadline=float(deadline))
+    state = ColonyState(tau, seeds, *work, best, best_len, counters, hist_best, hist_mean)
     # every iteration in one call; one a call when should_stop() is asked after each
     step = n_iter if should_stop is None else 1
     first = 1
     while first <= n_iter:
-        if colony(*head, first, min(first + step - 1, n_iter), *rest):
+        if colony(g, rules, state, first, min(first + step - 1, n_iter)):
             break
         first = int(counters[ITERATIONS]) + 1
         if should_stop is not None and should_stop():

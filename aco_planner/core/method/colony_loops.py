@@ -9,6 +9,8 @@ the geodesic one) hand their graph to these loops as a
 :class:`~aco_planner.core.method.colony.ColonyGraph`.
 """
 
+from typing import NamedTuple
+
 import numpy as np
 
 from .fuzzy import q_values
@@ -169,13 +171,59 @@ def corridor_dp(path, radius, coords, cell_node, order_rank, indptr, indices, di
 BEST_COUNT, BEST_ITER, ITERATIONS, DEAD, TIMED_OUT, AT_OPTIMUM = range(6)
 
 
+class ColonyRows(NamedTuple):
+    """The graph as :func:`colony` walks it: Allowed rows, eta, the local search's lattice."""
+
+    indptr: np.ndarray          # Allowed(P) = indices[indptr[P]:indptr[P + 1]]
+    indices: np.ndarray
+    dist: np.ndarray            # d of every edge [m]
+    eta: np.ndarray             # D / d (improved) or 1 / d (conventional), every edge
+    start: int
+    goal: int
+    coords: np.ndarray          # every node's lattice cell
+    cell_node: np.ndarray       # 1 + the node of every cell, 0 where none
+    rank: np.ndarray            # every node's place in the topological order (goal first)
+
+
+class ColonyRules(NamedTuple):
+    """The settings of one run (section 4 and the options beyond the paper)."""
+
+    n_iter: int
+    ants: int
+    cap: int                    # most points of a walk
+    rho: float                  # Eq. 2's evaporation
+    improved: bool              # fuzzy Q (True) or q_fixed
+    q_fixed: float
+    fz: tuple                   # the fuzzy controller's kernel arguments (q_values)
+    ls_rounds: int              # local search rounds (0: off)
+    ls_radius: int
+    extra_nodes: int            # path points outside the graph, counted in Nt
+    elitist: float
+    floor_ratio: float
+    stall: int
+    optimum: float              # NaN: no stop at the optimum
+    deadline: float             # monotonic() value
+
+
+class ColonyState(NamedTuple):
+    """What a run carries from one call of :func:`colony` to the next (arrays, in place)."""
+
+    tau: np.ndarray             # pheromone, one value a node
+    seeds: np.ndarray           # one walk seed an iteration
+    work_a: np.ndarray          # corridor_dp's work arrays: allowed (False), ctg (inf),
+    work_c: np.ndarray          # choice (-1)
+    work_ch: np.ndarray
+    best: np.ndarray            # the best path's nodes, best[:counters[BEST_COUNT]]
+    best_len: np.ndarray        # its length, best_len[0]
+    counters: np.ndarray        # BEST_COUNT, BEST_ITER, ITERATIONS, DEAD, TIMED_OUT, AT_OPTIMUM
+    hist_best: np.ndarray
+    hist_mean: np.ndarray
+
+
 @njit(cache=True)
-def colony(indptr, indices, dist, eta, tau, start, goal, seeds, first, last, n_iter, ants, cap,
-           rho, improved, q_fixed, fz, ls_rounds, ls_radius, coords, cell_node, rank, work_a,
-           work_c, work_ch, extra_nodes, elitist, floor_ratio, stall, optimum, deadline,
-           best, best_len, counters, hist_best, hist_mean):
+def colony(g, rules, state, first, last):
     """
-    Run the colony's iterations ``first``..``last`` (of ``n_iter``); return whether it stopped.
+    Run the colony's iterations ``first``..``last``; return whether it stopped.
 
     One iteration: the time limit looked at, the walks (``seeds[it - 1]``, ``cap`` points at
     most), Eq. 2's evaporation, the local search on the iteration's best ant (at most
@@ -184,10 +232,18 @@ def colony(indptr, indices, dist, eta, tau, start, goal, seeds, first, last, n_i
     arguments, or ``q_fixed``), the best so far, the elitist deposit, the pheromone floor,
     then the stops: ``stall`` iterations without a better path, the best as short as
     ``optimum`` (NaN: no such stop), the clock past ``deadline``.  The run's state lives in
-    the arrays passed: ``tau``, ``best[:counters[BEST_COUNT]]``, ``best_len[0]``,
-    ``counters`` and the histories, so that the caller can ask between two calls whether to
-    go on.
+    ``state``'s arrays (:class:`ColonyState`), so that the caller can ask between two calls
+    whether to go on.
     """
+    indptr, indices, dist, eta = g.indptr, g.indices, g.dist, g.eta
+    start, goal = g.start, g.goal
+    n_iter, ants, cap, rho = rules.n_iter, rules.ants, rules.cap, rules.rho
+    improved, q_fixed, fz = rules.improved, rules.q_fixed, rules.fz
+    ls_rounds, extra_nodes, deadline = rules.ls_rounds, rules.extra_nodes, rules.deadline
+    elitist, floor_ratio, stall = rules.elitist, rules.floor_ratio, rules.stall
+    optimum = rules.optimum
+    tau, seeds, best, best_len = state.tau, state.seeds, state.best, state.best_len
+    counters, hist_best, hist_mean = state.counters, state.hist_best, state.hist_mean
     width = cap
     visited = np.empty((ants, width), dtype=np.int64)
     counts = np.zeros(ants, dtype=np.int64)
@@ -214,9 +270,10 @@ def colony(indptr, indices, dist, eta, tau, start, goal, seeds, first, last, n_i
                 for _ in range(ls_rounds):
                     if monotonic() > deadline:
                         break
-                    new_nodes, new_len = corridor_dp(nodes, ls_radius, coords, cell_node,
-                                                     rank, indptr, indices, dist, start, goal,
-                                                     work_a, work_c, work_ch)
+                    new_nodes, new_len = corridor_dp(nodes, rules.ls_radius, g.coords,
+                                                     g.cell_node, g.rank, indptr, indices, dist,
+                                                     start, goal, state.work_a, state.work_c,
+                                                     state.work_ch)
                     if not new_len < cur - 1e-9:
                         break
                     nodes, cur = new_nodes, new_len
