@@ -107,6 +107,9 @@ def build_parser() -> argparse.ArgumentParser:
                       help="start [m] (default: the world file's)")
     plan.add_argument('--goal', nargs=3, type=float, metavar=('X', 'Y', 'Z'),
                       help="goal [m] (default: the world file's)")
+    plan.add_argument('--goal-tolerance', type=float, default=0.0, metavar='M',
+                      help='if the goal is occupied, plan to the nearest free grid point within '
+                           'this distance [m] (3D; default 0: an occupied goal is refused)')
     plan.add_argument('--json', action='store_true', help='print one JSON object')
     plan.add_argument('--plot', metavar='FILE.png', help='write the world, path and convergence')
     add_world_options(plan)
@@ -142,6 +145,7 @@ def _load(world_arg, args=None):
 def cmd_plan(args) -> int:
     """Run ``plan``: load the world, plan, print, optionally plot."""
     from .core.planner import Planner
+    from .core.problem import Problem
     from .core.warmup import warm_up
     cfg = config_from_args(args)
     spec = _load(args.world, args)
@@ -149,7 +153,12 @@ def cmd_plan(args) -> int:
     # the compiled loops are loaded once per process, as the node does at startup, so that
     # planning_time_s and max_planning_time count the plan, not numba's loading
     warm_up()
-    result = planner.plan(args.start, args.goal)
+    try:
+        problem = Problem(args.start, args.goal, args.goal_tolerance)
+    except ValueError as exc:
+        print(f'aco_planner plan: {exc}', file=sys.stderr)
+        return EXIT_USAGE
+    result = planner.solve(problem)
     if args.plot:
         from .evaluation.plotting import plot_result
         plot_result(planner, result, args.plot)
@@ -162,7 +171,7 @@ def cmd_plan(args) -> int:
 
 def cmd_params(argv) -> int:
     """Run ``params``: print the parameters file (default) or docs/parameters.md."""
-    from .core.params import params_markdown, params_yaml
+    from .ros.node_config import params_markdown, params_yaml
     parser = argparse.ArgumentParser(prog='aco_planner params',
                                      description='print every parameter at its default')
     parser.add_argument('--markdown', action='store_true',

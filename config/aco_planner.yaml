@@ -1,5 +1,6 @@
 # Every parameter of the aco_planner node at its default (generated from
-# aco_planner/core/params.py; test/test_node_params.py checks that they agree).
+# the schema (aco_planner/core/params.py, aco_planner/ros/node_config.py);
+# test/test_node_params.py checks that they agree).
 aco_planner:
   ros__parameters:
     # planner: improved (fuzzy ACO, Eq. 1 with the distance factor and Eq. 2 with fuzzy Q), conventional (no distance factor, fixed Q) or exact (shortest path of the layered graph by dynamic programming)
@@ -60,8 +61,6 @@ aco_planner:
     local_search_rounds: 20
     # shorten the final path by exact line-of-sight shortcuts with the robot radius (the result then leaves the layered graph; the paper preset turns it off)
     shortcut: true
-    # if the goal is occupied, use the nearest free grid point within this distance [m] (3D)
-    goal_tolerance: 0.0
     # most grid points of the region one plan builds; on a voxel world, most grid points its searches settle (the planes need the whole world grid within it)
     max_grid_points: 4000000
     # planner preset applied at startup under the parameters given explicitly: default (the best measured settings) or paper (the paper-faithful ones)

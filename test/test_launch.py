@@ -9,7 +9,8 @@ from pathlib import Path
 import re
 import xml.etree.ElementTree as ET
 
-from aco_planner.core.params import NodeConfig, PlannerConfig, schema
+from aco_planner.core.params import PlannerConfig, schema
+from aco_planner.ros.node_config import NodeConfig
 import pytest
 import yaml
 

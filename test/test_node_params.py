@@ -2,7 +2,8 @@
 
 from pathlib import Path
 
-from aco_planner.core.params import NodeConfig, params_markdown, params_yaml, PlannerConfig, schema
+from aco_planner.core.params import PlannerConfig, schema
+from aco_planner.ros.node_config import NodeConfig, params_markdown, params_yaml
 import yaml
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -12,6 +12,7 @@ from aco_planner.core.method.colony import line_distance
 from aco_planner.core.method.colony_loops import distance_factor_rows
 from aco_planner.core.params import PlannerConfig
 from aco_planner.core.planner import Planner
+from aco_planner.core.problem import Problem
 from aco_planner.core.result import PlanStatus
 from aco_planner.core.world.files import load_world
 from aco_planner.core.world.spec import parse_world
@@ -119,11 +120,11 @@ def test_bad_start_and_goal_are_reported(world_path, start, goal, status, words)
 def test_goal_tolerance_moves_an_occupied_goal(world_path):
     # inside the box (x, y, z in [3, 5] x [2, 4] x [2, 4], its faces solid); the nearest free
     # grid points, e.g. (4, 3, 5), lie sqrt(0.25 + 2.25) = 1.58 m away
-    pl = planner_for(world_path, 'one_box', goal_tolerance=1.6)
-    r = pl.plan([0, 3, 3], [4.5, 3, 3.5])
+    pl = planner_for(world_path, 'one_box')
+    r = pl.solve(Problem([0, 3, 3], [4.5, 3, 3.5], goal_tolerance=1.6))
     assert r.ok and pl.collision.point_free(r.path[-1])
     assert np.linalg.norm(r.path[-1] - [4.5, 3, 3.5]) == pytest.approx(math.sqrt(2.5))
-    tight = pl.plan([0, 3, 3], [4.5, 3, 3.5], pl.config.replace(goal_tolerance=1.5))
+    tight = pl.plan([0, 3, 3], [4.5, 3, 3.5], goal_tolerance=1.5)
     assert tight.status is PlanStatus.GOAL_OCCUPIED and 'tolerance' in tight.error
 
 

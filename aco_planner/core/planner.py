@@ -33,8 +33,10 @@ from .layering.graphs import GeodesicGraphs
 from .layering.plan_graph import AXIS_NAMES, Geodesic, LayeringError, Planes
 from .layering.planes import LayeredGraph
 from .params import PlannerConfig
+from .problem import Problem
 from .result import Pheromone, PlanResult, PlanStatus
 from .smoothing.shortcut import _dedupe, path_length, shortcut_path, shortcut_path_voxels
+from .solvers import solver_for, SolveTask
 from .world.spec import WorldSpec
 
 # layering auto: the planes are tried when the world grid has at most this many times the
@@ -212,61 +214,45 @@ class Planner:
 
     # ------------------------------------------------------------------ planning
     def plan(self, start=None, goal=None, config: Optional[PlannerConfig] = None, *,
-             initial_pheromone=None, should_stop=None) -> PlanResult:
+             goal_tolerance: float = 0.0, initial_pheromone=None,
+             should_stop=None) -> PlanResult:
         """
-        Plan from ``start`` to ``goal`` [m] (default: the world's own).
+        Plan from ``start`` to ``goal`` [m] (default: the world's own): :meth:`solve`.
 
-        ``initial_pheromone`` (a previous result's ``pheromone``, a :class:`Pheromone`, or
-        an array of the grid's shape) warm-starts the ACO.  ``should_stop()``, polled after
-        every iteration, ends the run early like the time limit (status TIMEOUT).  Never
-        raises on bad start or goal: the result's status and ``error`` say what is wrong.
+        ``goal_tolerance`` [m]: see :class:`~aco_planner.core.problem.Problem`.
+        """
+        return self.solve(Problem(start, goal, goal_tolerance), config,
+                          initial_pheromone=initial_pheromone, should_stop=should_stop)
+
+    def solve(self, problem: Problem, config: Optional[PlannerConfig] = None, *,
+              initial_pheromone=None, should_stop=None) -> PlanResult:
+        """
+        Answer ``problem`` with the settings ``config`` (default: the planner's).
+
+        The phases: the ends checked and snapped to free grid points; the graph of the
+        layering built with its exact optimum (:meth:`_layering`); the solver that
+        ``config.variant`` names run on it (:mod:`aco_planner.core.solvers`); the path
+        shortened.  ``initial_pheromone`` (a previous result's ``pheromone``, a
+        :class:`Pheromone`, or an array of the grid's shape) warm-starts the colony;
+        ``should_stop()``, polled after every iteration, ends the run early like the time limit
+        (status TIMEOUT).  Never raises on a bad start or goal: the result's status and
+        ``error`` say what is wrong.
         """
         cfg = config or self.config
+        solver = solver_for(cfg.variant)
         t0 = time.perf_counter()
         deadline = t0 + cfg.max_planning_time
         phases = {}
-        start = self.spec.start if start is None else start
-        goal = self.spec.goal if goal is None else goal
 
         def fail(status, why, **extra):
             fields = {'variant': cfg.variant, 'seed': cfg.seed, 'ants': cfg.ants, **extra}
             return PlanResult(status=status, error=why, phase_times_s=phases,
                               planning_time_s=time.perf_counter() - t0, **fields)
 
-        checked = {}
-        for name, p, bad in (('start', start, PlanStatus.INVALID_START),
-                             ('goal', goal, PlanStatus.INVALID_GOAL)):
-            if p is None:
-                return fail(bad, f'no {name} given and the world names none')
-            arr = np.asarray(p, dtype=float).reshape(-1)
-            if arr.shape != (3,) or not np.all(np.isfinite(arr)):
-                return fail(bad, f'{name} must be 3 finite numbers, got {p!r}')
-            if not self.spec.contains(arr):
-                return fail(bad, f'{name} {arr.tolist()} lies outside the bounds '
-                                 f'{list(self.spec.bounds_min)}..{list(self.spec.bounds_max)}')
-            checked[name] = arr
-        start, goal = checked['start'], checked['goal']
-        r = self.collision.radius
-        if not self.collision.point_free(start):
-            return fail(PlanStatus.START_OCCUPIED,
-                        f'start {start.tolist()} is in an obstacle (robot radius {r} m)')
-        if not self.collision.point_free(goal):
-            alt = (nearest_free_within(self.grid, self.collision, goal, cfg.goal_tolerance,
-                                       self.config.max_grid_points, self._point_free)
-                   if cfg.goal_tolerance > 0 else None)
-            if alt is None:
-                return fail(PlanStatus.GOAL_OCCUPIED,
-                            f'goal {goal.tolist()} is in an obstacle (robot radius {r} m)'
-                            + (f' and no free grid point lies within the tolerance '
-                               f'{cfg.goal_tolerance} m' if cfg.goal_tolerance > 0 else ''))
-            goal = alt
-        s_idx, g_idx = self.snap(start, free=True), self.snap(goal, free=True)
-        if s_idx is None:
-            return fail(PlanStatus.NO_VALID_PATH,
-                        f'no free grid point near the start {start.tolist()} can be joined')
-        if g_idx is None:
-            return fail(PlanStatus.NO_VALID_PATH,
-                        f'no free grid point near the goal {goal.tolist()} can be joined')
+        try:
+            start, goal, s_idx, g_idx = self._ends(problem, cfg)
+        except _Refused as exc:
+            return fail(exc.status, str(exc))
         s_pt, g_pt = self.grid.point(s_idx), self.grid.point(g_idx)
         if np.array_equal(s_idx, g_idx):
             path = _dedupe(np.array([start, s_pt, goal]))
@@ -277,34 +263,9 @@ class Planner:
                               layering=cfg.layering)
         join_s, join_g = math.dist(s_pt, start), math.dist(goal, g_pt)
         joins = join_s + join_g
-        extra = int(join_s > 0) + int(join_g > 0)
 
-        # the graph of the layering, with its exact optimum: auto takes the paper's planes
-        # where they are cheap (their Allowed sets built already, or the world grid not much
-        # bigger than the geodesic region would be and its obstacles not all voxels, which the
-        # geodesic layering checks only where its searches go) and hold a path; the geodesic
-        # layering otherwise
         t1 = time.perf_counter()
-        lay, errors, sweep = None, [], ''
-
-        fits = self.grid.size <= cfg.max_grid_points
-        use_planes = cfg.layering == 'planes' or (
-            cfg.layering == 'auto' and fits and (
-                self._planes_cached(s_idx, g_idx, cfg)
-                or (self.collision.sole_voxel_grid() is None
-                    and self.grid.size <= AUTO_PLANES_RATIO
-                    * self.first_region(s_idx, g_idx, cfg).size)))
-        if use_planes:
-            lay, why, sweep = self._planes_candidate(s_idx, g_idx, cfg, fits)
-            if lay is None:
-                errors.append(why)
-        if cfg.layering == 'geodesic' or (cfg.layering == 'auto' and lay is None):
-            graph, region, why = self.geodesic_graph(s_idx, g_idx, cfg, deadline)
-            if graph is not None:
-                ctg, choice = graph.cost_to_go()
-                lay = Geodesic(graph, ctg, choice)
-            else:
-                errors.append(why)
+        lay, errors, sweep = self._layering(s_idx, g_idx, cfg, deadline)
         phases['build'] = time.perf_counter() - t1
         why = errors[-1] if lay is None and errors else None
         if why is not None and (why.status is PlanStatus.TIMEOUT or (
@@ -331,50 +292,32 @@ class Planner:
                 'sweep_axis': lay.sweep_axis, 'allowed_edges': lay.edge_count,
                 'layering': lay.name, 'region': lay.region_bounds(self.grid),
                 'region_points': lay.region_points}
-        status = PlanStatus.EXACT
-        init = None
-        source = 'exact' if cfg.variant == 'exact' else 'aco'
-        if cfg.variant == 'exact':
-            nodes = lay.exact_nodes()
-            run = None
-        elif time.perf_counter() > deadline:
-            # the build used the whole time limit: the exact path of the graph is known
-            nodes, run, status, source = lay.exact_nodes(), None, PlanStatus.TIMEOUT, 'exact'
-        else:
-            t1 = time.perf_counter()
-            if isinstance(initial_pheromone, Pheromone):
-                if initial_pheromone.shape == self.grid.shape:
-                    init = initial_pheromone.at(lay.grid_flat)
-            elif (initial_pheromone is not None
-                  and np.shape(initial_pheromone) == self.grid.shape):
-                init = np.asarray(initial_pheromone, float).reshape(-1)[lay.grid_flat]
-            run = lay.run(cfg, start, goal, deadline=deadline, extra_nodes=extra,
-                          initial_pheromone=init, should_stop=should_stop,
-                          optimum=lay.optimum)
+
+        init = _pheromone_on(initial_pheromone, self.grid.shape, lay.grid_flat)
+        t1 = time.perf_counter()
+        sol = solver.solve(lay, SolveTask(
+            cfg, start, goal, deadline, extra_nodes=int(join_s > 0) + int(join_g > 0),
+            initial_pheromone=init, should_stop=should_stop))
+        if sol.run is not None:
             phases['aco'] = time.perf_counter() - t1
-            nodes = run.best_nodes
-            if run.timed_out:
-                status = PlanStatus.TIMEOUT
-            if nodes is None and run.timed_out:
-                # the limit ended before any ant reached the goal: answer the exact path
-                nodes, source = lay.exact_nodes(), 'exact'
-            elif nodes is None:
-                res = fail(PlanStatus.NO_VALID_PATH,
-                           f'no ant reached the goal in {run.iterations} iterations '
-                           f'({run.dead_ants} dead ends; the exact optimum of the graph is '
-                           f'{optimum:.3f} m)', **base)
-                _fill_run(res, run, joins)
-                res.optimum = optimum
-                return res
-        path = _dedupe(np.vstack([start, lay.path_points(nodes), goal]))
+        run = sol.run
+        if sol.nodes is None:
+            res = fail(sol.status, f'no ant reached the goal in {run.iterations} iterations '
+                       f'({run.dead_ants} dead ends; the exact optimum of the graph is '
+                       f'{optimum:.3f} m)', **base)
+            _fill_run(res, run, joins)
+            res.optimum = optimum
+            return res
+        path = _dedupe(np.vstack([start, lay.path_points(sol.nodes), goal]))
         graph_length = path_length(path)
         if cfg.shortcut:
             t1 = time.perf_counter()
             path = self.shortcut(path, _shortcut_deadline(t0, cfg))
             phases['shortcut'] = time.perf_counter() - t1
-        res = PlanResult(status=status, path=path, length=path_length(path), optimum=optimum,
-                         planning_time_s=time.perf_counter() - t0, phase_times_s=phases,
-                         path_source=source, graph_length=graph_length, **base)
+        res = PlanResult(status=sol.status, path=path, length=path_length(path),
+                         optimum=optimum, planning_time_s=time.perf_counter() - t0,
+                         phase_times_s=phases, path_source=sol.source,
+                         graph_length=graph_length, **base)
         if run is not None:
             _fill_run(res, run, joins)
             if run.pheromone is not None:
@@ -382,6 +325,85 @@ class Planner:
                                           initial_pheromone if init is not None else cfg.tau0,
                                           lay.grid_flat, run.pheromone)
         return res
+
+    def _ends(self, problem: Problem, cfg: PlannerConfig):
+        """
+        Return ``(start, goal, start index, goal index)``; raise :class:`_Refused` otherwise.
+
+        The start and goal [m] checked (3 finite numbers within the bounds, free; an occupied
+        goal replaced by the nearest free grid point within the tolerance) and snapped to
+        free grid points that a free segment joins.
+        """
+        start = self.spec.start if problem.start is None else problem.start
+        goal = self.spec.goal if problem.goal is None else problem.goal
+        checked = {}
+        for name, p, bad in (('start', start, PlanStatus.INVALID_START),
+                             ('goal', goal, PlanStatus.INVALID_GOAL)):
+            if p is None:
+                raise _Refused(bad, f'no {name} given and the world names none')
+            try:
+                arr = np.asarray(p, dtype=float).reshape(-1)
+            except (TypeError, ValueError):
+                arr = None
+            if arr is None or arr.shape != (3,) or not np.all(np.isfinite(arr)):
+                raise _Refused(bad, f'{name} must be 3 finite numbers, got {p!r}')
+            if not self.spec.contains(arr):
+                raise _Refused(bad, f'{name} {arr.tolist()} lies outside the bounds '
+                               f'{list(self.spec.bounds_min)}..{list(self.spec.bounds_max)}')
+            checked[name] = arr
+        start, goal = checked['start'], checked['goal']
+        r = self.collision.radius
+        tol = problem.goal_tolerance
+        if not self.collision.point_free(start):
+            raise _Refused(PlanStatus.START_OCCUPIED,
+                           f'start {start.tolist()} is in an obstacle (robot radius {r} m)')
+        if not self.collision.point_free(goal):
+            alt = (nearest_free_within(self.grid, self.collision, goal, tol,
+                                       cfg.max_grid_points, self._point_free)
+                   if tol > 0 else None)
+            if alt is None:
+                raise _Refused(PlanStatus.GOAL_OCCUPIED,
+                               f'goal {goal.tolist()} is in an obstacle (robot radius {r} m)'
+                               + (f' and no free grid point lies within the tolerance {tol} m'
+                                  if tol > 0 else ''))
+            goal = alt
+        s_idx, g_idx = self.snap(start, free=True), self.snap(goal, free=True)
+        for name, idx, p in (('start', s_idx, start), ('goal', g_idx, goal)):
+            if idx is None:
+                raise _Refused(PlanStatus.NO_VALID_PATH,
+                               f'no free grid point near the {name} {p.tolist()} can be joined')
+        return start, goal, s_idx, g_idx
+
+    def _layering(self, s_idx, g_idx, cfg: PlannerConfig, deadline: float):
+        """
+        Return ``(layering, errors, sweep axis)``: the plan's graph with its exact optimum.
+
+        ``layering`` auto takes the paper's planes where they are cheap (their Allowed sets
+        built already, or the world grid not much bigger than the geodesic region would be
+        and its obstacles not all voxels, which the geodesic layering checks only where its
+        searches go) and hold a path; the geodesic layering otherwise.  ``layering`` is None
+        when none could be built; ``errors`` (:class:`LayeringError`) say why.
+        """
+        lay, errors, sweep = None, [], ''
+        fits = self.grid.size <= cfg.max_grid_points
+        use_planes = cfg.layering == 'planes' or (
+            cfg.layering == 'auto' and fits and (
+                self._planes_cached(s_idx, g_idx, cfg)
+                or (self.collision.sole_voxel_grid() is None
+                    and self.grid.size <= AUTO_PLANES_RATIO
+                    * self.first_region(s_idx, g_idx, cfg).size)))
+        if use_planes:
+            lay, why, sweep = self._planes_candidate(s_idx, g_idx, cfg, fits)
+            if lay is None:
+                errors.append(why)
+        if cfg.layering == 'geodesic' or (cfg.layering == 'auto' and lay is None):
+            graph, region, why = self.geodesic_graph(s_idx, g_idx, cfg, deadline)
+            if graph is not None:
+                ctg, choice = graph.cost_to_go()
+                lay = Geodesic(graph, ctg, choice)
+            else:
+                errors.append(why)
+        return lay, errors, sweep
 
     def _planes_cached(self, s_idx, g_idx, cfg) -> bool:
         if not self._allowed:
@@ -418,6 +440,14 @@ class Planner:
         return lay, None, AXIS_NAMES[axis]
 
 
+class _Refused(Exception):
+    """A start or goal that cannot be planned from or to: ``status`` and the reason."""
+
+    def __init__(self, status: PlanStatus, why: str):
+        super().__init__(why)
+        self.status = status
+
+
 def _shortcut_deadline(t0, cfg) -> float:
     """
     Return when the shortcut must stop: inside the overrun the time limit allows.
@@ -428,6 +458,15 @@ def _shortcut_deadline(t0, cfg) -> float:
     """
     limit = cfg.max_planning_time
     return t0 + limit + SHORTCUT_GRACE[0] * limit + SHORTCUT_GRACE[1]
+
+
+def _pheromone_on(initial, shape, grid_flat):
+    """Return a warm start's pheromone at the graph's grid points (None: no warm start)."""
+    if isinstance(initial, Pheromone):
+        return initial.at(grid_flat) if initial.shape == shape else None
+    if initial is not None and np.shape(initial) == shape:
+        return np.asarray(initial, float).reshape(-1)[grid_flat]
+    return None
 
 
 def _fill_run(res, run, joins):

@@ -17,8 +17,9 @@ from hypothesis import given, HealthCheck, settings, strategies as st
 import numpy as np
 
 from ..core.collision.checker import CollisionWorld
-from ..core.params import NodeConfig, PlannerConfig, schema
+from ..core.params import PlannerConfig, schema
 from ..core.world.spec import parse_world, WorldError
+from ..ros.node_config import NodeConfig
 
 KINDS = ('world_file', 'point_cloud', 'marker_array', 'occupancy_grid', 'get_plan',
          'parameter')

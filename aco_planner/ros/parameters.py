@@ -14,7 +14,8 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 import rclpy
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 
-from ..core.params import NodeConfig, PlannerConfig, PRESETS, schema
+from .node_config import NodeConfig
+from ..core.params import PlannerConfig, PRESETS, schema
 
 
 def descriptor(name, default, description, meta) -> ParameterDescriptor:

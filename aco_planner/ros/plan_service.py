@@ -25,6 +25,7 @@ from rclpy.task import Future
 from . import conversions as conv
 from .plan_report import diagnostic_values, failure_values, Outbox, STATUS_CODE, summary, xyz
 from .resend import retrying_send
+from ..core.problem import Problem
 
 
 class PlanService:
@@ -239,7 +240,6 @@ class PlanService:
                              'obstacles or map', start, goal), None
         self.log.debug(f'planning {xyz(start)} -> {xyz(goal)} on world revision '
                        f'{world.revision}')
-        cfg = node.planner_cfg.replace(goal_tolerance=float(tolerance))
         try:
             planner = node.world_inputs.planner_for(world)
         except ValueError as exc:
@@ -249,8 +249,8 @@ class PlanService:
         last = self._last_pheromone
         if warm and last is not None and last[0] == world.revision:
             init = last[1]
-        result = planner.plan(start, goal, cfg, initial_pheromone=init,
-                              should_stop=self.cancel.is_set)
+        result = planner.solve(Problem(start, goal, float(tolerance)), node.planner_cfg,
+                               initial_pheromone=init, should_stop=self.cancel.is_set)
         node.count('plans')
         if result.pheromone is not None:
             self._last_pheromone = (world.revision, result.pheromone)

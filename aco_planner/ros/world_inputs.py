@@ -16,7 +16,8 @@ from typing import Callable, Optional, Tuple
 import numpy as np
 
 from . import conversions as conv
-from ..core.params import NodeConfig, PlannerConfig
+from .node_config import NodeConfig
+from ..core.params import PlannerConfig
 from ..core.planner import Planner
 from ..core.world.files import load_world
 from ..core.world.mapfiles import changed_cells, occupied_cells

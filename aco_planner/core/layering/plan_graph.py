@@ -1,5 +1,5 @@
 """
-One plan's graph on a layering, behind one interface: its exact optimum, its path, an ACO run.
+One plan's graph on a layering, behind one interface: its exact optimum, its path.
 
 :class:`Planner` builds the graph (the paper's planes, :mod:`aco_planner.core.layering.planes`,
 or the geodesic layering, :mod:`aco_planner.core.layering.geodesic`) and wraps it in
@@ -10,7 +10,6 @@ import numpy as np
 
 from .geodesic import GeodesicGraph
 from .planes import LayeredGraph
-from ..method.colony import line_distance, run_aco
 from ..result import PlanStatus
 
 AXIS_NAMES = 'xyz'
@@ -26,7 +25,7 @@ class LayeringError(Exception):
 
 
 class Layering:
-    """One plan's graph on a layering: its exact optimum, its path, an ACO run on it."""
+    """One plan's graph on a layering: its exact optimum and its path; a solver runs on it."""
 
     name = ''
     sweep_axis = ''
@@ -43,15 +42,8 @@ class Layering:
     def path_points(self, nodes):
         return self.graph.path_points(nodes)
 
-    def run(self, cfg, start, goal, **kw):
-        graph = self.graph
-        self.prepare(cfg)
-        pl = line_distance(graph.points, start, goal) if cfg.variant == 'improved' else None
-        return run_aco(graph, cfg, int(cfg.seed), improved=cfg.variant == 'improved', pl=pl,
-                       straight=float(np.linalg.norm(goal - start)), **kw)
-
     def prepare(self, cfg):
-        """Adjust the graph for the run (nothing by default)."""
+        """Adjust the graph for a colony's run (nothing by default)."""
 
 
 class Planes(Layering):

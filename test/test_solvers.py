@@ -1,0 +1,85 @@
+"""The solver seam (core/solvers.py) and the problem type (core/problem.py)."""
+
+from aco_planner.core import solvers
+from aco_planner.core.params import PlannerConfig
+from aco_planner.core.planner import Planner
+from aco_planner.core.problem import Problem
+from aco_planner.core.result import PlanStatus
+from aco_planner.core.world.spec import parse_world
+import numpy as np
+import pytest
+
+BOX = {'bounds': {'min': [0, 0, 0], 'max': [8, 4, 4]}, 'resolution': 1,
+       'obstacles': [{'type': 'box', 'center': [4, 1.5, 2], 'size': [2, 3, 4]}]}
+
+
+@pytest.fixture(scope='module')
+def planner():
+    return Planner(parse_world(BOX), PlannerConfig(layering='geodesic', shortcut=False))
+
+
+def test_every_variant_has_a_solver():
+    """The schema's variant choices and the solvers agree, and an unknown name is refused."""
+    field = PlannerConfig.__dataclass_fields__['variant']
+    assert set(field.metadata['choices']) == set(solvers.SOLVERS)
+    with pytest.raises(ValueError, match="no solver 'rrt'.*conventional"):
+        solvers.solver_for('rrt')
+
+
+def test_the_planner_runs_the_solver_its_variant_names(planner, monkeypatch):
+    """A solver put under a name is what Planner.solve runs; its answer becomes the result."""
+    seen = []
+
+    class Reverse(solvers.Solver):
+        name = 'exact'
+
+        def solve(self, layering, task):
+            seen.append((layering.name, task.config.variant, task.deadline > 0))
+            return solvers.Solution(layering.exact_nodes(), PlanStatus.TIMEOUT, 'exact')
+
+    monkeypatch.setitem(solvers.SOLVERS, 'exact', Reverse())
+    r = planner.plan([0.5, 3.5, 2], [7.5, 3.5, 2], planner.config.replace(variant='exact'))
+    assert seen == [('geodesic', 'exact', True)]
+    assert r.status is PlanStatus.TIMEOUT and r.path_source == 'exact'
+    assert r.length == pytest.approx(r.optimum)
+
+
+def test_colony_with_no_time_left_answers_the_exact_path(planner):
+    """Past the deadline before the colony starts: the graph's exact path, TIMEOUT."""
+    a, b = np.array([0.5, 3.5, 2.0]), np.array([7.5, 3.5, 2.0])
+    graph, _, _ = planner.geodesic_graph(planner.snap(a), planner.snap(b), planner.config)
+    from aco_planner.core.layering.plan_graph import Geodesic
+    lay = Geodesic(graph, *graph.cost_to_go())
+    task = solvers.SolveTask(planner.config, a, b, deadline=0.0)
+    sol = solvers.SOLVERS['improved'].solve(lay, task)
+    assert sol.status is PlanStatus.TIMEOUT and sol.source == 'exact' and sol.run is None
+    assert np.array_equal(sol.nodes, lay.exact_nodes())
+    ran = solvers.SOLVERS['conventional'].solve(lay, solvers.SolveTask(
+        planner.config, a, b, deadline=float('inf')))
+    assert ran.status is PlanStatus.EXACT and ran.source == 'aco' and ran.run.iterations > 0
+
+
+def test_a_problem_keeps_the_settings_as_they_are(planner):
+    """The tolerance rides in the problem: the planner's settings object is not rebuilt."""
+    cfg = planner.config
+    goal_in_box = [4.0, 1.5, 2.0]
+    refused = planner.solve(Problem([0.5, 3.5, 2], goal_in_box), cfg)
+    assert refused.status is PlanStatus.GOAL_OCCUPIED and 'tolerance' not in refused.error
+    moved = planner.solve(Problem([0.5, 3.5, 2], goal_in_box, goal_tolerance=2.6), cfg)
+    assert moved.ok and planner.collision.point_free(moved.path[-1])
+    assert planner.config is cfg
+
+
+@pytest.mark.parametrize('tol', [-0.1, float('nan'), float('inf'), True, '1'])
+def test_a_bad_tolerance_is_refused_by_name(tol):
+    with pytest.raises(ValueError, match='goal_tolerance'):
+        Problem([0, 0, 0], [1, 1, 1], tol)
+
+
+@pytest.mark.parametrize('start, words', [([1, 2], '3 finite numbers'),
+                                          ('abc', '3 finite numbers'),
+                                          ([1, float('nan'), 1], '3 finite numbers'),
+                                          ([-1, 1, 1], 'outside the bounds')])
+def test_a_bad_start_is_a_status_not_an_exception(planner, start, words):
+    r = planner.solve(Problem(start, [7.5, 3.5, 2]))
+    assert r.status is PlanStatus.INVALID_START and words in r.error
