@@ -27,16 +27,17 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-numba</exec_depend>
   <exec_depend>python-fcl-pip</exec_depend>
-  <!-- the evaluation commands: plots, bags, bad-input cases -->
+  <!-- the evaluation commands: plots, bags -->
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
-  <exec_depend>python3-hypothesis</exec_depend>
   <!-- the launch file, and RViz for its rviz:=true -->
   <exec_depend>launch_ros</exec_depend>
   <exec_depend>ros2launch</exec_depend>
   <exec_depend>rviz2</exec_depend>
 
   <test_depend>ament_flake8</test_depend>
+  <!-- the bad-input cases (test/test_fuzz.py; reliability's bad-input figures) -->
+  <test_depend>python3-hypothesis</test_depend>
   <test_depend>ament_pep257</test_depend>
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-scipy</test_depend>

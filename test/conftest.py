@@ -1,11 +1,9 @@
-"""Shared fixtures: the bundled world files."""
+"""Shared fixtures (the bundled world files), the ROS environment, the order of the tests."""
 
 import os
-from pathlib import Path
 
+from paths import WORLDS
 import pytest
-
-WORLDS = Path(__file__).resolve().parent.parent / 'config' / 'worlds'
 
 
 @pytest.fixture
@@ -32,3 +30,13 @@ def pytest_sessionstart(session):
     """Compile the planner's loops once, before any test's time limit starts counting."""
     from aco_planner.core.warmup import warm_up
     warm_up()
+
+
+def pytest_collection_modifyitems(session, config, items):
+    """
+    Run the linters first.
+
+    flake8 checks files in a pool of forked processes, and a fork of a process whose DDS
+    threads are running (any test that started a node in-process) can deadlock.
+    """
+    items.sort(key=lambda item: item.get_closest_marker('linter') is None)

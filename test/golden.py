@@ -13,10 +13,9 @@ from pathlib import Path
 import sys
 
 import numpy as np
+from paths import MOVINGAI, ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 GOLDEN = ROOT / 'test' / 'data' / 'golden.json'
-MOVINGAI = ROOT.parent / 'shared' / 'data' / 'movingai'
 
 
 def cases():

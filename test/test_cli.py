@@ -1,14 +1,12 @@
 """The command line, run as a user would: ``python -m aco_planner ...`` in a subprocess."""
 
 import json
-from pathlib import Path
 import subprocess
 import sys
 
 import numpy as np
+from paths import ROOT
 import pytest
-
-ROOT = Path(__file__).resolve().parent.parent
 
 
 def run(*args):

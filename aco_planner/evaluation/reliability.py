@@ -2,8 +2,9 @@
 Load and fault scenarios, as deployed (processes), and ``python -m aco_planner reliability``.
 
 * ``load``: GetPlan calls from several client processes while another process publishes
-  world updates (``occupied_cells``) at 10 Hz; the publisher is killed half-way and a new one
-  takes over.  Every answer must arrive and be collision-free in the world it was planned in
+  world updates (``occupied_cells``) at 10 Hz; once every client has made a third of its
+  calls the publisher is killed and a new one takes over.  Every answer must arrive and be
+  collision-free in the world it was planned in
   (the node reports the world message's stamp in ``/diagnostics``); the node's resident
   memory is sampled after warm-up and at the end.
 * ``kill``: the node is killed in the middle of a plan and restarted; it serves again.
@@ -107,6 +108,8 @@ def _client_main(client, calls, out_path):
                 break
             c.spin_for(0.2)
         for j in range(calls):
+            if j == calls // 3:
+                Path(out_path).with_suffix('.third').touch()    # the restart's cue
             start = client_start(client, j)
             seen = len(c.received['/diagnostics'])      # this call's report comes after
             path, seconds = c.call(start, GOAL, timeout=30.0)
@@ -160,10 +163,11 @@ def load_scenario(clients=4, calls=125, rate=10.0, workdir=None):
         t0 = time.monotonic()
         rss = []
         restarted = False
+        cues = [work / f'client{i}.third' for i in range(clients)]
         while any(w.poll() is None for w in workers):
             time.sleep(0.5)
             rss.append((time.monotonic() - t0, _rss_mib(node.proc.pid)))
-            if not restarted and time.monotonic() - t0 > 8.0:
+            if not restarted and all(c.exists() for c in cues):
                 publisher.kill()                 # the world publisher dies ...
                 publisher.wait()
                 time.sleep(1.0)
@@ -341,7 +345,12 @@ def fuzz_figures(scale=1.0):
     from rclpy.context import Context
     from rclpy.parameter import Parameter
 
-    from .fuzz import run_kind
+    try:
+        from .fuzz import run_kind
+    except ImportError as exc:       # hypothesis is a test dependency, not a run-time one
+        return {'skipped': {'cases': 0, 'crashes': 0, 'failures': 0,
+                            'error': f'bad-input cases need hypothesis ({exc}): '
+                                     f'pip install hypothesis'}}
     from ..ros.node import AcoPlannerNode
     cases = {'world_file': 600, 'point_cloud': 400, 'marker_array': 400, 'occupancy_grid': 300,
              'get_plan': 200, 'parameter': 300}
@@ -388,7 +397,8 @@ def main(argv=None) -> int:
               f"failures {f['failures']}  {f.get('outcomes', f.get('error'))}")
     ld = figures['load']
     print(f"load: {ld['calls']} GetPlan calls from {ld['clients']} client processes, world "
-          f'updates at 10 Hz, publisher killed and restarted after 8 s:')
+          f'updates at 10 Hz, publisher killed and restarted once every client made a third '
+          'of its calls:')
     print(f"  answers {ld['answers']}, unanswered {ld['unanswered']}, wrong answers "
           f"{ld['wrong_answers']} (each checked in the world it was planned in), "
           f"{ld['worlds_planned_in']} distinct worlds, "

@@ -198,10 +198,6 @@ class CollisionWorld:
             return vox.point_free(point[0], point[1], point[2], self.radius)
         return bool(self.points_free([point])[0])
 
-    def segment_free(self, p0, p1) -> bool:
-        """Return whether a capsule of the robot radius along p0-p1 [m] is free."""
-        return bool(self.segments_free([p0], [p1])[0])
-
     def segments_free(self, p0, p1) -> np.ndarray:
         """
         Return, for each segment p0[i]-p1[i] (N, 3) [m], whether its capsule is free.

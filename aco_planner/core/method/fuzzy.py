@@ -41,18 +41,6 @@ RULES = ((1, 0, 0),
          (2, 1, 0))
 
 
-def tri_memberships(x, lo, hi, fractions):
-    """Return the S, M, B memberships of x (any shape) as an array of shape x.shape + (3,)."""
-    p0, p1, p2 = (lo + f * (hi - lo) for f in fractions)
-    x = np.clip(np.asarray(x, dtype=float), lo, hi)
-    s = np.where(x <= p0, 1.0, np.clip((p1 - x) / max(p1 - p0, 1e-300), 0.0, 1.0))
-    m_up = np.where(p1 > p0, (x - p0) / max(p1 - p0, 1e-300), 1.0)
-    m_dn = np.where(p2 > p1, (p2 - x) / max(p2 - p1, 1e-300), 1.0)
-    m = np.clip(np.where(x <= p1, m_up, m_dn), 0.0, 1.0)
-    b = np.where(x >= p2, 1.0, np.clip((x - p1) / max(p2 - p1, 1e-300), 0.0, 1.0))
-    return np.stack([s, m, b], axis=-1)
-
-
 def _check_fractions(name, f):
     f = tuple(float(v) for v in f)
     if len(f) != 3 or not (0.0 <= f[0] <= f[1] <= f[2] <= 1.0) or f[0] == f[2]:
@@ -143,7 +131,7 @@ def _tables(q_max, nc_points, d_points, q_points):
 
 @njit(cache=True)
 def _tri(x, lo, hi, f, out):
-    """Write the S, M, B memberships of one value x into ``out`` (:func:`tri_memberships`)."""
+    """Write the S, M, B memberships of one value x into ``out``."""
     p0, p1, p2 = lo + f[0] * (hi - lo), lo + f[1] * (hi - lo), lo + f[2] * (hi - lo)
     x = min(max(x, lo), hi)
     out[0] = 1.0 if x <= p0 else min(max((p1 - x) / max(p1 - p0, 1e-300), 0.0), 1.0)

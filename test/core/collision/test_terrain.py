@@ -137,7 +137,8 @@ def test_ground_points_and_segments_up_the_slope_are_free(world_path):
     # a segment from the ground point straight up is free; one into the hill is not
     up = pts + [0.0, 0.0, 1.0]
     assert collision.segments_free(pts, up).all()
-    assert not collision.segment_free(pts[2] + [0.0, 0.0, 0.5], pts[2] + [3.0, 0.0, -5.0])
+    assert not collision.segments_free([pts[2] + [0.0, 0.0, 0.5]],
+                                       [pts[2] + [3.0, 0.0, -5.0]])[0]
 
 
 def test_a_chord_over_a_hilltop_between_lattice_points_is_blocked():
@@ -148,8 +149,8 @@ def test_a_chord_over_a_hilltop_between_lattice_points_is_blocked():
     crest = terrain_height(peaks, 0.5, np.array([5.5]), np.array([5.5]))[0]
     # a level segment 5 cm under the crest, whose ends lie above the lattice's vertices
     z = crest - 0.05
-    assert not collision.segment_free([4.0, 5.5, z], [7.0, 5.5, z])
-    assert collision.segment_free([4.0, 5.5, crest + 0.01], [7.0, 5.5, crest + 0.01])
+    assert not collision.segments_free([[4.0, 5.5, z]], [[7.0, 5.5, z]])[0]
+    assert collision.segments_free([[4.0, 5.5, crest + 0.01]], [[7.0, 5.5, crest + 0.01]])[0]
 
 
 def test_a_radius_keeps_the_raise_small(world_path):

@@ -54,15 +54,15 @@ def test_primitives_by_hand():
 def test_terrain_solid_below_and_ground_walkable(world_path):
     world = CollisionWorld(load_world(world_path('paper_terrain')))
     # on the flat ground (h = 0) a point and a segment along the ground are free
-    assert world.point_free([0, 10, 0]) and world.segment_free([0, 0, 0], [1, 0, 0])
+    assert world.point_free([0, 10, 0]) and world.segments_free([[0, 0, 0]], [[1, 0, 0]])[0]
     # at (1, 10) the hill already rises to 0.81 m: the ground point there is solid
     assert not world.point_free([1, 10, 0]) and world.point_free([1, 10, 0.9])
     # deep inside the hill at (10, 7) (h > 7): solid even far from the surface
     assert not world.point_free([10, 7, 1.0])
     # a segment entirely inside the solid collides (a surface mesh alone would miss it)
-    assert not world.segment_free([9.8, 7, 1.0], [10.2, 7, 1.5])
+    assert not world.segments_free([[9.8, 7, 1.0]], [[10.2, 7, 1.5]])[0]
     # above the summit it is free
-    assert world.segment_free([10, 7, 8.5], [11, 7, 8.5])
+    assert world.segments_free([[10, 7, 8.5]], [[11, 7, 8.5]])[0]
 
 
 def test_voxels_are_cubes():

@@ -3,9 +3,10 @@
 import ast
 from pathlib import Path
 
+from paths import ROOT
 import pytest
 
-PKG = Path(__file__).resolve().parent.parent / 'aco_planner'
+PKG = ROOT / 'aco_planner'
 LAYERS = {'core': 0, 'ros': 1, 'evaluation': 2}
 ROS_MODULES = ('rclpy', 'rcl_interfaces', 'nav_msgs', 'geometry_msgs', 'sensor_msgs',
                'visualization_msgs', 'diagnostic_msgs', 'std_msgs')

@@ -12,11 +12,11 @@ from aco_planner.ros.conversions import path_points
 from aco_planner.ros.ros_client import MSG_TYPES, NodeProcess, PlanClient, ros_env, write_bag
 from bag_reader import read_bag
 import numpy as np
+from paths import ROOT
 import pytest
 import rclpy
 from rclpy.context import Context
 
-ROOT = Path(__file__).resolve().parent.parent
 VENV_BIN = Path(sys.executable).parent
 
 

@@ -5,7 +5,8 @@ from pathlib import Path
 import sys
 import xml.etree.ElementTree as ET
 
-ROOT = Path(__file__).resolve().parent.parent
+from paths import ROOT
+
 # the rosdep key of each top-level module the package imports (keys from rosdep's own rules:
 # rosdistro's rosdep/base.yaml and rosdep/python.yaml, ROS packages by their names)
 ROSDEP_KEY = {
@@ -19,6 +20,9 @@ ROSDEP_KEY = {
 }
 # imports with no rosdep key: installed by requirements-system.txt (or optional peers)
 PIP_ONLY = {'octomap': 'octomap-python', 'ompl': None, 'pathfinding3d': None}
+# test dependencies that one evaluation module imports, and the package only under an
+# ImportError guard (reliability's bad-input figures): a test_depend, not an exec_depend
+TEST_ONLY = {'hypothesis': Path('aco_planner/evaluation/fuzz.py')}
 
 
 def package_imports():
@@ -50,6 +54,10 @@ def test_every_import_is_declared():
         if module in stdlib or module == 'aco_planner':
             continue
         if module in PIP_ONLY:
+            continue
+        if module in TEST_ONLY:
+            assert path == TEST_ONLY[module], f'{path} imports the test dependency {module}'
+            assert ('test_depend', ROSDEP_KEY[module]) in deps
             continue
         key = ROSDEP_KEY.get(module)
         if key is None or key not in exec_keys:

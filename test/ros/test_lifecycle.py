@@ -1,39 +1,28 @@
 """The managed (lifecycle) node: every transition as a manager calls it, a plan in each state."""
 
-import threading
 import time
 
 from aco_planner.ros.conversions import path_points
 from aco_planner.ros.node import AcoPlannerNode
-from aco_planner.ros.ros_client import diag_values, PlanClient
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
+from node_harness import harness_fixture, NodeHarness
 import pytest
 import rclpy
 from rclpy.context import Context
-from rclpy.executors import MultiThreadedExecutor
 from rclpy.parameter import Parameter
 
 START, GOAL = (0.0, 10.0, 0.0), (20.0, 10.0, 0.0)
 
 
-class Managed:
+class Managed(NodeHarness):
     """A managed node spinning in a thread, driven through its lifecycle services."""
 
     def __init__(self, **params):
-        self.ctx = Context()
-        rclpy.init(context=self.ctx)
-        params = {'managed': True, 'replan_period': 0.0, **params}
-        self.node = AcoPlannerNode(context=self.ctx, parameter_overrides=[
-            Parameter(k, value=v) for k, v in params.items()])
-        self.executor = MultiThreadedExecutor(num_threads=4, context=self.ctx)
-        self.executor.add_node(self.node)
-        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
-        self.thread.start()
-        self.client = PlanClient(record=('/plan', '/diagnostics'), context=self.ctx)
+        super().__init__({'managed': True, 'replan_period': 0.0, **params},
+                         record=('/plan', '/diagnostics'), threads=4)
         self.change = self.client.node.create_client(ChangeState, '/aco_planner/change_state')
         self.get = self.client.node.create_client(GetState, '/aco_planner/get_state')
-        assert self.client.wait_for_service(20.0)
 
     def _call(self, client, request, timeout=60.0):
         deadline = time.monotonic() + timeout
@@ -54,33 +43,14 @@ class Managed:
     def state(self) -> str:
         return self._call(self.get, GetState.Request()).current_state.label
 
-    def plan(self):
-        """Call GetPlan; return (path, the diagnostics that followed it)."""
-        n = len(self.client.received['/diagnostics'])
-        path, _ = self.client.call(START, GOAL)
-        assert path is not None, 'no answer'
-        self.node.flush()
-        assert self.client.wait_for('/diagnostics', n + 1, 10.0)
-        return path, diag_values(self.client.diagnostics()[-1])
-
-    def close(self):
-        self.client.close()
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.shutdown(context=self.ctx)
+    def plan(self, start=START, goal=GOAL, tolerance=0.0, frame='map'):
+        """Call GetPlan (START to GOAL by default); return (path, its diagnostics)."""
+        return super().plan(start, goal, tolerance, frame)
 
 
 @pytest.fixture
 def managed():
-    made = []
-
-    def make(**params):
-        m = Managed(**params)
-        made.append(m)
-        return m
-    yield make
-    for m in made:
-        m.close()
+    yield from harness_fixture(Managed)
 
 
 def assert_refused(m, state):

@@ -8,9 +8,10 @@ from aco_planner.core.world.files import load_world
 from aco_planner.core.world.mapfiles import load_3dscen, occupied_cells, save_3dmap
 from aco_planner.core.world.spec import Voxels, world_file_path, WorldError, WorldSpec
 import numpy as np
+from paths import MOVINGAI
 import pytest
 
-SHARED = Path(__file__).resolve().parents[2] / 'shared' / 'data' / 'movingai'
+SHARED = MOVINGAI
 
 
 def write(tmp_path, text, name='m.3dmap'):

@@ -2,11 +2,24 @@
 
 import warnings
 
-from aco_planner.core.method.fuzzy import FuzzyQ, tri_memberships
+from aco_planner.core.method.fuzzy import FuzzyQ
 import numpy as np
 import pytest
 import skfuzzy as fuzz
 from skfuzzy import control as ctrl
+
+
+def tri_memberships(x, lo, hi, fractions):
+    """Return the S, M, B memberships of x (any shape), shape x.shape + (3,): a reference."""
+    p0, p1, p2 = (lo + f * (hi - lo) for f in fractions)
+    x = np.clip(np.asarray(x, dtype=float), lo, hi)
+    s = np.where(x <= p0, 1.0, np.clip((p1 - x) / max(p1 - p0, 1e-300), 0.0, 1.0))
+    m_up = np.where(p1 > p0, (x - p0) / max(p1 - p0, 1e-300), 1.0)
+    m_dn = np.where(p2 > p1, (p2 - x) / max(p2 - p1, 1e-300), 1.0)
+    m = np.clip(np.where(x <= p1, m_up, m_dn), 0.0, 1.0)
+    b = np.where(x >= p2, 1.0, np.clip((x - p1) / max(p2 - p1, 1e-300), 0.0, 1.0))
+    return np.stack([s, m, b], axis=-1)
+
 
 # Table 1 of the paper, one rule per cell: (NC set, d set, Q set)
 TABLE_1 = [('S', 'S', 'M'), ('M', 'S', 'M'), ('B', 'S', 'B'),

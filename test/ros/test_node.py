@@ -1,9 +1,7 @@
 """The node in process, with real publishers, subscribers and service clients."""
 
 import math
-from pathlib import Path
 import struct
-import threading
 import time
 import warnings
 
@@ -11,31 +9,28 @@ from aco_planner.core.collision.checker import CollisionWorld
 from aco_planner.core.world.files import load_world
 from aco_planner.core.world.spec import Box, Cylinder, Sphere, Voxels, WorldSpec
 from aco_planner.ros.conversions import path_points, points_to_cloud
-from aco_planner.ros.node import AcoPlannerNode
 from aco_planner.ros.resend import retrying_send
-from aco_planner.ros.ros_client import diag_values, PlanClient
+from aco_planner.ros.ros_client import diag_values
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from msg_yaml import message_from_yaml
 from nav_msgs.msg import OccupancyGrid, Path as PathMsg
 from nav_msgs.srv import GetPlan
+from node_harness import harness_fixture, NodeHarness
 import numpy as np
+from paths import EXAMPLES, WORLDS
 import pytest
 from rcl_interfaces.srv import SetParameters
 import rclpy
 from rclpy.context import Context
-from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import PointCloud2, PointField
 from std_msgs.msg import Float64MultiArray
 from visualization_msgs.msg import Marker, MarkerArray
 
-EXAMPLES = Path(__file__).resolve().parent.parent / 'msg_examples'
-LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
-TOPICS = ('/plan', '/diagnostics', '/aco_planner/convergence', '/aco_planner/markers')
-CALLBACKS = {'occupied_cells': 'on_cloud', 'obstacles': 'on_markers', 'map': 'on_map'}
+EXAMPLES = EXAMPLES
 
 # the worlds of msg_examples, written out here (not converted by the node's code)
 EXAMPLE_CELLS = WorldSpec(
@@ -53,75 +48,10 @@ EXAMPLE_MARKERS = WorldSpec(
                Sphere(center=(17.5, 10.0, 7.0), radius=0.5)))
 
 
-class Harness:
-    """A node spinning in a thread and a client node driven by the test."""
-
-    def __init__(self, **params):
-        self.ctx = Context()
-        rclpy.init(context=self.ctx)
-        overrides = [Parameter(k, value=v) for k, v in params.items()]
-        self.node = AcoPlannerNode(context=self.ctx, parameter_overrides=overrides)
-        self.executor = MultiThreadedExecutor(num_threads=8, context=self.ctx)
-        self.executor.add_node(self.node)
-        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
-        self.thread.start()
-        self.client = PlanClient(record=TOPICS, context=self.ctx)
-        self.pubs = {}
-        assert self.client.wait_for_service(20.0)
-
-    def publish(self, topic, msg_type, msg):
-        if topic not in self.pubs:
-            qos = LATCHED if topic in ('occupied_cells', 'obstacles', 'map') else 10
-            self.pubs[topic] = self.client.node.create_publisher(msg_type, '/' + topic, qos)
-        before = self.node.world_revision
-        self.pubs[topic].publish(msg)
-        return before
-
-    def wait_world(self, before, timeout=10.0):
-        assert self.client.wait_until(lambda: self.node.world_revision != before, timeout), \
-            'world not updated'
-
-    def publish_and_wait(self, topic, msg_type, msg, timeout=10.0):
-        """Publish a world message and wait until the node has dealt with it (taken or not)."""
-        callback = CALLBACKS[topic]
-        seen = self.node.handled_count(callback)
-        self.publish(topic, msg_type, msg)
-        assert self.client.wait_until(lambda: self.node.handled_count(callback) > seen,
-                                      timeout), f'{topic}: message not handled'
-
-    def wait_diagnostics(self, count, timeout=10.0):
-        """Wait for ``count`` diagnostics in all; return them."""
-        self.node.flush()
-        assert self.client.wait_for('/diagnostics', count, timeout)
-        return [diag_values(d) for d in self.client.diagnostics()]
-
-    def plan(self, start, goal, tolerance=0.0, frame='map'):
-        n = len(self.client.received['/diagnostics'])
-        path, _ = self.client.call(start, goal, tolerance, frame)
-        assert path is not None, 'no answer'
-        self.node.flush()
-        assert self.client.wait_for('/diagnostics', n + 1, 10.0)
-        return path, diag_values(self.client.diagnostics()[-1])
-
-    def close(self):
-        self.client.close()
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.shutdown(context=self.ctx)
-
-
 @pytest.fixture
 def harness():
-    made = []
-
-    def make(**params):
-        params.setdefault('replan_period', 0.0)
-        h = Harness(**params)
-        made.append(h)
-        return h
-    yield make
-    for h in made:
-        h.close()
+    yield from harness_fixture(
+        lambda **params: NodeHarness({'replan_period': 0.0, **params}))
 
 
 def assert_free(spec_or_world, pts):
@@ -135,7 +65,7 @@ def test_make_plan_on_the_default_world(harness):
     path, diag = h.plan([0, 10, 0], [20, 8, 0])
     pts = path_points(path)
     assert path.header.frame_id == 'map' and len(pts) >= 2
-    paper = load_world(Path(__file__).resolve().parent.parent / 'config' / 'worlds'
+    paper = load_world(WORLDS
                        / 'paper_terrain.yaml')
     assert_free(paper, pts)                      # the world file, read by the test
     np.testing.assert_allclose(pts[0], [0, 10, 0])

@@ -2,11 +2,11 @@
 
 import doctest
 import importlib
-from pathlib import Path
 
+from paths import ROOT
 import pytest
 
-CORE = sorted(p.stem for p in (Path(__file__).resolve().parent.parent / 'aco_planner' / 'core')
+CORE = sorted(p.stem for p in (ROOT / 'aco_planner' / 'core')
               .glob('*.py') if p.stem != '__init__')
 
 

@@ -1,12 +1,9 @@
 """config/aco_planner.yaml lists every parameter of the schema at its default."""
 
-from pathlib import Path
-
 from aco_planner.core.params import PlannerConfig, schema
 from aco_planner.ros.node_config import NodeConfig, params_markdown, params_yaml
+from paths import ROOT
 import yaml
-
-ROOT = Path(__file__).resolve().parent.parent
 
 
 def test_config_file_and_schema_agree():

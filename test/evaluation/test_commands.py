@@ -1,13 +1,11 @@
 """The reproduction and benchmark commands run and write well-formed files (small runs)."""
 
 import json
-from pathlib import Path
 import subprocess
 import sys
 
+from paths import ROOT
 import pytest
-
-ROOT = Path(__file__).resolve().parent.parent
 
 
 def run(*args, timeout=300):

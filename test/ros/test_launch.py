@@ -5,16 +5,15 @@ The launch file and the RViz config name what the package really installs and se
 parsed and every name in them is checked against the package.
 """
 
-from pathlib import Path
 import re
 import xml.etree.ElementTree as ET
 
 from aco_planner.core.params import PlannerConfig, schema
 from aco_planner.ros.node_config import NodeConfig
+from paths import ROOT
 import pytest
 import yaml
 
-ROOT = Path(__file__).resolve().parent.parent
 SHARE = re.compile(r'\$\(find-pkg-share aco_planner\)/(\S+)')
 
 

@@ -1,4 +1,4 @@
-# Copyright 2017 Open Source Robotics Foundation, Inc.
+# Copyright 2015 Open Source Robotics Foundation, Inc.
 #
 # Licensed under the Apache License, Version 2.0 (the "License");
 # you may not use this file except in compliance with the License.
@@ -12,19 +12,14 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-from pathlib import Path
 
-from ament_flake8.main import main_with_errors
+from ament_pep257.main import main
+from paths import ROOT
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
 
-
-@pytest.mark.flake8
 @pytest.mark.linter
-def test_flake8():
-    rc, errors = main_with_errors(argv=[str(ROOT / 'aco_planner'), str(ROOT / 'test'),
-                                        str(ROOT / 'setup.py')])
-    assert rc == 0, \
-        'Found %d code style errors / warnings:\n' % len(errors) + \
-        '\n'.join(errors)
+@pytest.mark.pep257
+def test_pep257():
+    rc = main(argv=[str(ROOT / 'aco_planner'), str(ROOT / 'test')])
+    assert rc == 0, 'Found code style errors / warnings'
