@@ -35,7 +35,7 @@ from .layering.planes import LayeredGraph
 from .params import PlannerConfig
 from .problem import Problem
 from .result import Pheromone, PlanResult, PlanStatus
-from .smoothing.shortcut import _dedupe, path_length, shortcut_path, shortcut_path_voxels
+from .smoothing.shortcut import dedupe, path_length, shortcut_path, shortcut_path_voxels
 from .solvers import solver_for, SolveTask
 from .world.spec import WorldSpec
 
@@ -255,7 +255,7 @@ class Planner:
             return fail(exc.status, str(exc))
         s_pt, g_pt = self.grid.point(s_idx), self.grid.point(g_idx)
         if np.array_equal(s_idx, g_idx):
-            path = _dedupe(np.array([start, s_pt, goal]))
+            path = dedupe(np.array([start, s_pt, goal]))
             length = path_length(path)
             return PlanResult(status=PlanStatus.EXACT, variant=cfg.variant, path=path,
                               length=length, optimum=length, seed=cfg.seed, ants=cfg.ants,
@@ -275,7 +275,7 @@ class Planner:
             route = why.route
             if route is None or len(route) == 0:
                 return fail(PlanStatus.TIMEOUT, str(why), layering='geodesic')
-            path = _dedupe(np.vstack([start, route, goal]))
+            path = dedupe(np.vstack([start, route, goal]))
             if cfg.shortcut:
                 path = self.shortcut(path, _shortcut_deadline(t0, cfg))
             return PlanResult(status=why.status, variant=cfg.variant, path=path,
@@ -308,7 +308,7 @@ class Planner:
             _fill_run(res, run, joins)
             res.optimum = optimum
             return res
-        path = _dedupe(np.vstack([start, lay.path_points(sol.nodes), goal]))
+        path = dedupe(np.vstack([start, lay.path_points(sol.nodes), goal]))
         graph_length = path_length(path)
         if cfg.shortcut:
             t1 = time.perf_counter()

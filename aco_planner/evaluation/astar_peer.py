@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from ..core.collision.voxelgrid import _capsule_hits
+from ..core.collision.voxelgrid import capsule_hits
 from ..core.compiled import njit
 from ..core.smoothing.shortcut import shortcut_path_voxels
 
@@ -129,7 +129,7 @@ def _astar(free, g, parent, seen, closed, stamp, offs, cost, box_ptr, box_cells,
                 continue
             nd = gv + cost[e]
             via = v
-            if any_angle and pv >= 0 and not _capsule_hits(
+            if any_angle and pv >= 0 and not capsule_hits(
                     gorigin[0] + res * pi, gorigin[1] + res * pj, gorigin[2] + res * pk,
                     gorigin[0] + res * a, gorigin[1] + res * b, gorigin[2] + res * c,
                     r, occ, vorigin, vsize):
@@ -181,8 +181,8 @@ def _shortcut(pts, r, occ, origin, e):
     a = 0
     k = 1
     while k < n - 1:
-        if _capsule_hits(pts[a, 0], pts[a, 1], pts[a, 2], pts[k + 1, 0], pts[k + 1, 1],
-                         pts[k + 1, 2], r, occ, origin, e):
+        if capsule_hits(pts[a, 0], pts[a, 1], pts[a, 2], pts[k + 1, 0], pts[k + 1, 1],
+                        pts[k + 1, 2], r, occ, origin, e):
             keep[k] = True
             a = k
         k += 1

@@ -300,8 +300,8 @@ def markdown(summary, rows, scaling, seeds, ompl_seeds):
 
 def plot(summary, rows, records, out):
     """Write scaling.png (log-log time against grid points) and length_time.png."""
-    from .plotting import _pyplot
-    plt = _pyplot()
+    from .plotting import pyplot
+    plt = pyplot()
     scal = {w['world'] for w in rows if w['scaling']}
     fig, ax = plt.subplots(figsize=(7, 4.6))
     names = sorted({s['planner'] for s in summary})

@@ -130,11 +130,11 @@ def _paper_convergence(seeds):
 
 def _plot(pts, history, diag, paper, filename):
     from ..core.planner import Planner
-    from .plotting import _pyplot, draw_convergence, draw_path, draw_world
+    from .plotting import pyplot, draw_convergence, draw_path, draw_world
     from .reproduce import draw_variant_convergence
     from ..core.world.spec import bundled_world_path
     from ..core.world.files import load_world
-    plt = _pyplot()
+    plt = pyplot()
     planner = Planner(load_world(bundled_world_path()), precompute=False)
     panels = 3 if paper else 2
     fig = plt.figure(figsize=(5.8 * panels, 5.2))

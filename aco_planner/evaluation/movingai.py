@@ -320,8 +320,8 @@ def render(report) -> str:
 
 def plot(report, path):
     """Draw length / published optimum and plan time against the published length."""
-    from .plotting import _pyplot
-    plt = _pyplot()
+    from .plotting import pyplot
+    plt = pyplot()
     rows = [r for r in report['rows'] if r['ratio'] is not None]
     fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4))
     a.scatter([r['published'] for r in rows], [r['ratio'] for r in rows], s=12,

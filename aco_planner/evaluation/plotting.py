@@ -5,7 +5,7 @@ import numpy as np
 from ..core.collision.terrain import TerrainField
 
 
-def _pyplot():
+def pyplot():
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
@@ -60,7 +60,7 @@ def draw_path(ax, path, color='crimson', label=None):
 
 def plot_result(planner, result, filename):
     """Write a PNG with the world and path (left) and the convergence curve (right)."""
-    plt = _pyplot()
+    plt = pyplot()
     fig = plt.figure(figsize=(12, 5.2))
     ax = fig.add_subplot(1, 2, 1, projection='3d')
     draw_world(ax, planner)

@@ -63,7 +63,7 @@ def _rss_mib(pid):
     return None
 
 
-def _publisher_main(first, rate):
+def publisher_main(first, rate):
     """Publish world updates first, first + 1, ... at ``rate`` Hz (a separate process)."""
     import rclpy
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -88,7 +88,7 @@ def _publisher_main(first, rate):
     return 0
 
 
-def _client_main(client, calls, out_path):
+def client_main(client, calls, out_path):
     """Make ``calls`` GetPlan calls; write answers and their diagnostics as JSON."""
     import rclpy
 
@@ -152,12 +152,12 @@ def load_scenario(clients=4, calls=125, rate=10.0, workdir=None):
     params = work / 'params.yaml'
     _write_params(params, LOAD_PARAMS)
     log = open(work / 'processes.log', 'w', encoding='utf-8')
-    pub_code = 'from aco_planner.evaluation.reliability import _publisher_main as m; m({}, {})'
+    pub_code = 'from aco_planner.evaluation.reliability import publisher_main as m; m({}, {})'
     figures = {'clients': clients, 'calls': clients * calls}
     with NodeProcess(['--params-file', str(params)], log_path=work / 'node.log',
                      env=env) as node:
         publisher = _spawn(pub_code.format(0, rate), env, log)
-        workers = [_spawn('from aco_planner.evaluation.reliability import _client_main as m; '
+        workers = [_spawn('from aco_planner.evaluation.reliability import client_main as m; '
                           f'm({i}, {calls}, {str(work / f"client{i}.json")!r})', env, log)
                    for i in range(clients)]
         t0 = time.monotonic()

@@ -157,8 +157,8 @@ def table_markdown(preset, data, optimum, seeds, spread=None):
 
 def plot_paths(planner, data, preset, filename):
     """Terrain with each variant's best path: the paper's Figures 9 and 10."""
-    from .plotting import _pyplot, draw_path, draw_world
-    plt = _pyplot()
+    from .plotting import pyplot, draw_path, draw_world
+    plt = pyplot()
     fig = plt.figure(figsize=(12, 5.2))
     for k, (variant, fig_no) in enumerate((('conventional', 9), ('improved', 10))):
         ax = fig.add_subplot(1, 2, k + 1, projection='3d')
@@ -204,8 +204,8 @@ def draw_variant_convergence(ax, data, optimum, title, iterations=100):
 
 def plot_convergence(data, optimum, preset, filename, iterations=100):
     """Best-so-far length against iteration: median and 10-90 % band over the seeds."""
-    from .plotting import _pyplot
-    plt = _pyplot()
+    from .plotting import pyplot
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7.5, 4.6))
     draw_variant_convergence(ax, data, optimum, f'Convergence, {preset} preset', iterations)
     fig.tight_layout()

@@ -30,7 +30,7 @@ from ..compiled import njit
 LATTICE_TOL = 1e-4   # centres within this fraction of a cell of the lattice lie on it
 #                      (float32 clouds are a few 1e-7 of a cell off)
 MAX_CELLS = 400_000_000
-NO_SAT = np.zeros((0, 0, 0), dtype=np.int32)  # _capsule_hits_sat: no table
+NO_SAT = np.zeros((0, 0, 0), dtype=np.int32)  # capsule_hits_sat: no table
 SAT_FROM_CELLS = 32  # the summed-volume table is read first for moves of more cells
 
 
@@ -226,15 +226,15 @@ def _segment_meets_box(ax, ay, az, dx, dy, dz, lx, ly, lz, hx, hy, hz):
 
 
 @njit(cache=True)
-def _capsule_hits(ax, ay, az, fx, fy, fz, r, occ, origin, e):
+def capsule_hits(ax, ay, az, fx, fy, fz, r, occ, origin, e):
     """Whether the capsule of radius r along a-f meets an occupied cell of ``occ``."""
-    return _capsule_hits_sat(ax, ay, az, fx, fy, fz, r, occ, origin, e, NO_SAT)
+    return capsule_hits_sat(ax, ay, az, fx, fy, fz, r, occ, origin, e, NO_SAT)
 
 
 @njit(cache=True)
-def _capsule_hits_sat(ax, ay, az, fx, fy, fz, r, occ, origin, e, sat):
+def capsule_hits_sat(ax, ay, az, fx, fy, fz, r, occ, origin, e, sat):
     """
-    :func:`_capsule_hits`, skipping the pieces whose box of cells ``sat`` shows empty.
+    :func:`capsule_hits`, skipping the pieces whose box of cells ``sat`` shows empty.
 
     ``sat`` is the bitmap's summed-volume table (:meth:`VoxelGrid.summed`), or ``NO_SAT``;
     it is read for pieces whose box holds more than ``SAT_FROM_CELLS`` cells (a robot radius
@@ -290,13 +290,13 @@ def _capsule_hits_sat(ax, ay, az, fx, fy, fz, r, occ, origin, e, sat):
 def _segments_free(p0, p1, r, occ, origin, e, out):
     for s in range(p0.shape[0]):
         if out[s]:
-            out[s] = not _capsule_hits(p0[s, 0], p0[s, 1], p0[s, 2], p1[s, 0], p1[s, 1],
-                                       p1[s, 2], r, occ, origin, e)
+            out[s] = not capsule_hits(p0[s, 0], p0[s, 1], p0[s, 2], p1[s, 0], p1[s, 1],
+                                      p1[s, 2], r, occ, origin, e)
 
 
 @njit(cache=True)
 def _point_free(x, y, z, r, occ, origin, e):
-    return not _capsule_hits(x, y, z, x, y, z, r, occ, origin, e)
+    return not capsule_hits(x, y, z, x, y, z, r, occ, origin, e)
 
 
 @njit(cache=True)
@@ -304,8 +304,8 @@ def _pairs_free(points, src, dst, r, occ, origin, e, out):
     for s in range(src.shape[0]):
         if out[s]:
             a, b = src[s], dst[s]
-            out[s] = not _capsule_hits(points[a, 0], points[a, 1], points[a, 2], points[b, 0],
-                                       points[b, 1], points[b, 2], r, occ, origin, e)
+            out[s] = not capsule_hits(points[a, 0], points[a, 1], points[a, 2], points[b, 0],
+                                      points[b, 1], points[b, 2], r, occ, origin, e)
 
 
 _STENCILS = {}

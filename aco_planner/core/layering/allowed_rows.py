@@ -3,8 +3,8 @@ The Allowed rows of the geodesic layering: which window moves of a corridor poin
 
 Allowed(P) holds the grid points Q of the corridor within the window of P (``window`` cells
 along every axis) with phi(Q) < phi(P) and a collision-free segment P-Q.
-:func:`_window_rows_voxels` builds every row in one compiled pass, deciding each move from
-the voxel cells it touches; :func:`_window_pairs` lists the candidate pairs for a world
+:func:`window_rows_voxels` builds every row in one compiled pass, deciding each move from
+the voxel cells it touches; :func:`window_pairs` lists the candidate pairs for a world
 whose segments are checked in batches (:mod:`aco_planner.core.layering.geodesic` builds the graph).
 """
 
@@ -36,7 +36,7 @@ def offset_lengths(window: int) -> np.ndarray:
 
 
 @functools.lru_cache(maxsize=8)
-def _as26(window: int) -> np.ndarray:
+def as26_index(window: int) -> np.ndarray:
     """Return the grid-edge bit of every window offset (-1: not a grid edge), once a window."""
     return np.array([_index26(o) for o in window_offsets(window)], dtype=np.int64)
 
@@ -108,15 +108,15 @@ def _window_target(p, i, j, k, o, offs, local3, phi):
 
 
 @njit(cache=True)
-def _window_rows_voxels(coords, local3, phi, offs, as26, bits, occ, ptr, cells, boxes, base, m,
-                        sat, reach, masks, deadline=np.inf, grow_s_per_edge=0.0):
+def window_rows_voxels(coords, local3, phi, offs, as26, bits, occ, ptr, cells, boxes, base, m,
+                       sat, reach, masks, deadline=np.inf, grow_s_per_edge=0.0):
     """
     Allowed(P) of every node as compressed rows, each move checked by its voxel cells.
 
     ``coords`` index ``local3`` (1 + the node of every point of a box, 0 elsewhere), ``base``
     is the cell of the box's first point and ``bits[p]`` node p's grid edge bits.
 
-    The same edges as :func:`_window_pairs` followed by the collision check, in one pass
+    The same edges as :func:`window_pairs` followed by the collision check, in one pass
     (window move o is stencil move 27 + o; with ``reach`` >= 0, row o of ``masks`` against
     one occupancy mask of the cube around the node's cell): returns (indptr, indices,
     offset index, finished), indices and offsets as int32 (fewer than 2^31 nodes);
@@ -193,7 +193,7 @@ def _window_rows_voxels(coords, local3, phi, offs, as26, bits, occ, ptr, cells, 
 
 
 @njit(cache=True)
-def _window_pairs(coords, local3, phi, offs, as26, bits, strides):
+def window_pairs(coords, local3, phi, offs, as26, bits, strides):
     """
     Return the candidate edges P -> P + off of the window with phi strictly decreasing.
 

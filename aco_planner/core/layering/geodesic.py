@@ -34,20 +34,22 @@ compressed rows, in :mod:`aco_planner.core.method.colony_loops`.
 
 from dataclasses import dataclass
 import time
+from typing import NamedTuple, Optional
 
 import numpy as np
 
-from .allowed_rows import (_as26, _window_pairs, _window_rows_voxels, kept_window_masks, node_box,
-                           offset_lengths, window_offsets)
+from .allowed_rows import (as26_index, kept_window_masks, node_box, offset_lengths,
+                           window_offsets, window_pairs, window_rows_voxels)
 from ..grid.region import ellipse_region, Region
 from ..grid.workspace import Grid
 from ..method.colony import ColonyGraph
-from ..method.colony_loops import _dag_cost_to_go
-from ..search.kernels import (_backtrack, _edge_bits, _grid_pairs, BLOCKED, EDGE_WORD, flat_box,
-                              FREE, HALF_26, kept_search_masks, OFFSETS_26, SEARCH_DONE,
+from ..method.colony_loops import dag_cost_to_go
+from ..search.kernels import (backtrack, BLOCKED, edge_bits, EDGE_WORD, flat_box, FREE,
+                              grid_pairs, HALF_26, kept_search_masks, OFFSETS_26, SEARCH_DONE,
                               SEARCH_FULL, SEARCH_MET, SEARCH_PAUSED, SEARCH_SLICED,
                               SEARCH_TIMED_OUT)
-from ..search.state import _corridor, corridor_bound, Search, SearchMemory, sparse_zeros
+from ..search.state import (corridor_bound, corridor_nodes, Search, SearchMemory, SearchWorld,
+                            sparse_zeros)
 
 # the share of a build's time that the search for the shortest grid route may take before,
 # with no route known yet, a weighted A* looks for one (the answer of the time limit), and
@@ -141,8 +143,8 @@ class GeodesicGraph:
         """
         ctg = np.full(self.node_count, np.inf)
         choice = np.full(self.node_count, -1, dtype=np.int64)
-        _dag_cost_to_go(self.order, self.indptr, self.indices, self.dist, self.goal_node,
-                        np.ones(self.node_count, dtype=np.bool_), ctg, choice)
+        dag_cost_to_go(self.order, self.indptr, self.indices, self.dist, self.goal_node,
+                       np.ones(self.node_count, dtype=np.bool_), ctg, choice)
         return ctg, choice
 
     def follow(self, choice) -> np.ndarray:
@@ -190,204 +192,303 @@ class GeodesicGraph:
         route have until ``soft`` (default: ``RACE_SHARE`` of the time to ``deadline``); if
         they have not met by then, a weighted A* (``QUICK_WEIGHT``) looks for a route in the
         time that is left: ``timed_out``, with that ``route``.
+
+        The steps: the collision decisions (:func:`_decisions`), the shortest grid route
+        (:class:`_Route`), the corridor, the Allowed rows (:func:`_rows_voxels` where the
+        searches decided the collisions, :func:`_rows_batch` otherwise).
         """
-        shape = region.shape
-        n = region.size
-        sub_origin = grid.point(region.lo)           # the region's grid point (0, 0, 0) [m]
-        s_loc = np.asarray(start_idx) - region.lo
-        g_loc = np.asarray(goal_idx) - region.lo
-        s_flat, g_flat = _flat(s_loc, shape), _flat(g_loc, shape)
-        offs = window_offsets(window)
-        # free points and grid edges: decided as the searches reach them from the cells each
-        # move touches (a world of one voxel bitmap aligned with the grid), or all at once
-        vox = collision.sole_voxel_grid()
-        # the stencils and their masks depend on the world and the window alone: kept with
-        # the world's search arrays
-        setups = memory.setups if memory is not None and memory.n == n else {}
-        if window not in setups:
-            moves = np.concatenate([np.zeros((1, 3), np.int64), OFFSETS_26, offs])
-            sten = None if vox is None else vox.stencils(sub_origin, grid.resolution, moves,
-                                                         collision.radius)
-            setups[window] = (sten, None, None) if sten is None else (
-                sten, kept_search_masks(sten[0], sten[1], sten[4]),
-                kept_window_masks(sten[0], sten[1], len(offs)))
-        sten, search_masks_, window_masks_ = setups[window]
-        lazy = sten is not None
-        kept = lazy and memory is not None and memory.n == n
-        if kept:
-            checked, bits, free = memory.checked, memory.bits, memory.free
-        else:
-            checked = sparse_zeros(n, EDGE_WORD)
-            bits = sparse_zeros(n, EDGE_WORD)          # bit d: the edge along OFFSETS_26[d]
-        reach, masks = -1, np.zeros((0, 1), np.int64)
-        if lazy:
-            if not kept:
-                free = sparse_zeros(n, np.int8)        # UNDECIDED
-            occ, (ptr, cells, boxes, base, m, sat) = vox.occ, sten
-            reach, masks = search_masks_
-            pts = None
-        else:
-            idx3 = np.indices(shape).reshape(3, -1).T
-            pts = sub_origin + grid.resolution * idx3
-            free = np.where(collision.points_free(pts), FREE, BLOCKED).astype(np.int8)
-            occ = np.zeros((1, 1, 1), np.uint8)
-            ptr, cells, boxes, base, m = (np.zeros(1, np.int64), np.zeros((0, 3), np.int64),
-                                          np.zeros((0, 6), np.int64), np.zeros(3, np.int64), 1)
-            sat = np.zeros((1, 1, 1), np.int32)
-        free[s_flat] = free[g_flat] = FREE             # the snapped points are known free
-        free3 = free.reshape(shape)
-        if not lazy:
-            # a point whose ball of radius r + (longest grid edge) is free has all its grid
-            # edges free: the batch test checks only the edges of the other points
-            src, dst, direction = _grid_pairs(free3, HALF_26)
-            clear = collision.points_clear(pts, collision.step_clearance(np.sqrt(3.0),
-                                                                         grid.resolution))
-            ok = collision.pairs_free(pts, src, dst, clear)
-            bits = _edge_bits(src, dst, direction, ok, n)
-            checked[:] = (np.int64(1) << 26) - 1
-        world = (free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, reach, masks)
-        # the shortest grid route by two A* searches that take turns, one from each end
-        # (which one settles fewer points depends on the map, by orders of magnitude): a
-        # route is known once they meet, the shortest once the smallest key of one reaches
-        # its length (or one settles its target); that one, resumed with the corridor's
-        # bound, settles exactly the points of d + octile <= bound with their exact distance
-        # d; the other search of the race, gone on as a Dijkstra over what a corridor route
-        # may reach (what it settled in the race is exact), then gives the other distance.
-        # phi is the one from the goal.
-        res = grid.resolution
-        new_search = memory.search if kept else (lambda source: Search(n, source))
-        ends = (new_search(g_flat), new_search(s_flat))      # toward the start, the goal
-        targets = (s_flat, g_flat)
-        meet = np.full(3, -1.0)
-        # the race has RACE_SHARE of the time left; if the searches have not met by then, a
-        # weighted A* takes the rest for a route (the answer of the time limit)
-        now = time.perf_counter()
-        soft = now + RACE_SHARE * (deadline - now) if soft is None else min(soft, deadline)
-        first, outcome = _race(ends, targets, world, res, soft, limit, meet)
-        if outcome == SEARCH_TIMED_OUT and meet[0] >= 0.0 and soft < deadline:
-            first, outcome = _race(ends, targets, world, res, deadline, limit, meet)
-
-        def points(flat):
-            return sub_origin + res * np.stack(np.unravel_index(flat, shape), axis=1)
-
-        if outcome == SEARCH_TIMED_OUT and meet[0] < 0.0:
-            # no route known: a weighted A* from the start, on the third search's arrays
-            quick = new_search(s_flat)
-            got = quick.resume(world, res, g_flat, g_flat, np.inf, deadline, limit,
-                               weight=QUICK_WEIGHT)
-            if got == SEARCH_PAUSED:
-                route = points(_backtrack(quick.dist, quick.state, bits, s_flat, g_flat,
-                                          np.array(shape, np.int64), res))
-                return Build(None, np.inf, None, route, timed_out=True, weighted=True)
-            if got == SEARCH_DONE:       # it ran out of points: no route exists
-                return Build(None, np.inf, None)
-        dims = np.array(shape, np.int64)
-
-        def route():
-            # the points [m] of the grid route known, start -> goal (None before the searches
-            # have met or one has settled its target): built only for an answer without graph
-            if outcome_race == SEARCH_PAUSED:        # the lead settled its target: its own
-                flat = _backtrack(lead.dist, lead.state, bits, targets[1 - first], target,
-                                  dims, res)               # source -> target
-                return points(flat[::-1] if first == 0 else flat)
-            if meet[0] >= 0.0:           # the two searches met: the route through the meeting
-                half_g = _backtrack(ends[0].dist, ends[0].state, bits, g_flat, int(meet[1]),
-                                    dims, res)
-                half_s = _backtrack(ends[1].dist, ends[1].state, bits, s_flat, int(meet[2]),
-                                    dims, res)
-                return points(np.concatenate([half_s, half_g[::-1][int(meet[1] == meet[2]):]]))
-            return None
-
-        outcome_race = outcome
-        lead, target = ends[first], targets[first]
-        if outcome == SEARCH_TIMED_OUT:
-            return Build(None, np.inf, None, route(), timed_out=True)
-        if outcome == SEARCH_FULL:
-            return Build(None, np.inf, None, route(), too_large=True)
-        if outcome not in (SEARCH_PAUSED, SEARCH_MET):
-            return Build(None, np.inf, None)
-        total = float(lead.dist[target]) if outcome == SEARCH_PAUSED else float(meet[0])
+        b = _Route(grid, region, collision, start_idx, goal_idx,
+                   _decisions(grid, region, collision, window, memory, start_idx, goal_idx),
+                   memory)
+        early = b.search(deadline, soft, limit)
+        if early is not None:
+            return early
+        total = b.total
         # no route leaves a region that is the whole grid: its box is needed elsewhere only
         whole = region.size == grid.size
         hold = (None if whole else
                 ellipse_region(grid, grid.point(start_idx), grid.point(goal_idx), total))
         if hold is not None and not region.contains(hold):
-            return Build(None, total, hold, route())
-        bound = corridor_bound(total, slack, extra * res)
-        outcome = lead.resume(world, res, -1, target, bound, deadline, limit)
-        other = ends[1 - first]
+            return Build(None, total, hold, b.route())
+        bound = corridor_bound(total, slack, extra * grid.resolution)
+        outcome = b.lead.resume(b.world, b.res, -1, b.target, bound, deadline, limit)
+        other = b.ends[1 - b.first]
         if outcome == SEARCH_DONE:
             # the other end's distances only where d + d_lead can stay within the bound: the
             # other search of the race goes on as that Dijkstra (what it settled is exact)
-            other.rekey(lead, bound)
-            outcome = other.resume(world, res, -1, -1, bound, deadline, limit, h=lead)
+            other.rekey(b.lead, bound)
+            outcome = other.resume(b.world, b.res, -1, -1, bound, deadline, limit, h=b.lead)
         if outcome == SEARCH_FULL:
-            return Build(None, total, hold, route(), too_large=True)
+            return Build(None, total, hold, b.route(), too_large=True)
         if outcome != SEARCH_DONE:
-            return Build(None, total, hold, route(), timed_out=True)
-        phi_search, start_search = (lead, other) if first == 0 else (other, lead)
-        nodes = _corridor(other.settled(), phi_search.dist, start_search.dist, lead.state,
-                          bound)
+            return Build(None, total, hold, b.route(), timed_out=True)
+        phi_search, start_search = (b.lead, other) if b.first == 0 else (other, b.lead)
+        nodes = corridor_nodes(other.settled(), phi_search.dist, start_search.dist,
+                               b.lead.state, bound)
+        if len(nodes) >= np.iinfo(np.int32).max:         # (the graph's 32-bit node indices)
+            return Build(None, total, hold, b.route(), too_large=True)
         phi = phi_search.dist[nodes]
         # Allowed(P): window offsets to corridor points of smaller phi with a free segment;
-        # the grid edges among them are known from the bits above
-        as26 = _as26(window)
-        dims = np.array(shape, dtype=np.int64)
-        if len(nodes) >= np.iinfo(np.int32).max:         # (the graph's 32-bit node indices)
-            return Build(None, total, hold, route(), too_large=True)
-        if lazy:                                   # checked in the same compiled pass
-            # on the box of the nodes (the graph's region), not the world the searches ran in
-            coords, lo, box_dims, cell_node, start_node, goal_node = node_box(
-                nodes, dims, s_loc, g_loc)
-            box = Region(region.lo + lo, region.lo + lo + box_dims - 1)
-            wreach, wmasks = window_masks_
-            indptr, e_dst, e_off, done = _window_rows_voxels(
-                coords, cell_node.reshape(box.shape), phi, offs, as26, bits[nodes], occ, ptr,
-                cells, boxes, base + m * lo, m, sat, wreach, wmasks, deadline, GROW_S_PER_EDGE)
-            # what follows the rows (the graph's arrays, then the plan's exact cost to go) runs
-            # without the clock, in time that grows with the edges: not begun if it would end
-            # past the limit (the answer is then the grid route, in time)
-            if not done or time.perf_counter() + TAIL_S_PER_EDGE * len(e_dst) > deadline:
-                return Build(None, total, hold, route(), timed_out=True)
-            start_node, goal_node = int(start_node), int(goal_node)
-            if start_node < 0 or goal_node < 0:    # (the corridor holds both ends' routes)
-                raise RuntimeError('the corridor misses the start or the goal')
-            lo, hi = dims.copy(), np.zeros(3, dtype=np.int64)
-            for e in ends:
-                flat_box(e.settled(), dims, lo, hi)
-            extent = Region(region.lo + lo, region.lo + hi)
-            region = box
-        else:
-            coords = np.stack(np.unravel_index(nodes, shape), axis=1).astype(np.int64)
-            cell_node = np.zeros(n, dtype=np.int64)
-            cell_node[nodes] = np.arange(1, len(nodes) + 1)
-            start_node, goal_node = int(cell_node[s_flat] - 1), int(cell_node[g_flat] - 1)
-            strides = np.array([shape[1] * shape[2], shape[2], 1], dtype=np.int64)
-            known_src, known_dst, known_off, todo_src, todo_dst, todo_off = _window_pairs(
-                coords, cell_node.reshape(shape), phi, offs, as26, bits, strides)
-            longest = float(np.max(np.linalg.norm(offs, axis=1)))
-            clear = np.zeros(n, dtype=bool)
-            clear[nodes] = collision.points_clear(
-                pts[nodes], collision.step_clearance(longest, grid.resolution))
-            ok = collision.pairs_free(pts, nodes[todo_src], nodes[todo_dst], clear)
-            e_src = np.concatenate([known_src, todo_src[ok]])
-            e_dst = np.concatenate([known_dst, todo_dst[ok]])
-            e_off = np.concatenate([known_off, todo_off[ok]])
-            order = np.argsort(e_src, kind='stable')
-            e_dst, e_off = e_dst[order], e_off[order]
-            indptr = np.concatenate([[0], np.cumsum(np.bincount(e_src, minlength=len(nodes)))])
-            extent = region
-        dist = (grid.resolution * offset_lengths(window))[e_off]     # (one pass over edges)
+        # the grid edges among them are known from the searches' bits
+        rows = (_rows_voxels if b.dec.lazy else _rows_batch)(b, nodes, phi, window, deadline)
+        if rows is None:
+            return Build(None, total, hold, b.route(), timed_out=True)
+        dist = (grid.resolution * offset_lengths(window))[rows.e_off]   # (one pass over edges)
         # (the nodes' flat indices are the world grid's when the searches ran on all of it)
-        grid_flat = nodes if whole else np.ravel_multi_index(tuple((coords + region.lo).T),
-                                                             grid.shape)
-        graph = cls(points=grid.point(coords + region.lo), grid_flat=grid_flat, coords=coords,
-                    phi=phi, indptr=indptr, indices=e_dst,
-                    dist=dist, start_node=start_node, goal_node=goal_node, region=region,
-                    cell_node=cell_node.reshape(region.shape),
-                    order=np.argsort(phi, kind='stable'), extent=extent,
-                    searched=int(ends[0].count + ends[1].count))
+        region = rows.region
+        grid_flat = nodes if whole else np.ravel_multi_index(
+            tuple((rows.coords + region.lo).T), grid.shape)
+        graph = cls(points=grid.point(rows.coords + region.lo), grid_flat=grid_flat,
+                    coords=rows.coords, phi=phi, indptr=rows.indptr, indices=rows.e_dst,
+                    dist=dist, start_node=rows.start_node, goal_node=rows.goal_node,
+                    region=region, cell_node=rows.cell_node.reshape(region.shape),
+                    order=np.argsort(phi, kind='stable'), extent=rows.extent,
+                    searched=int(b.ends[0].count + b.ends[1].count))
         return Build(graph, total, hold)
+
+
+class _Decisions(NamedTuple):
+    """The collision decisions a build starts from (:func:`_decisions`)."""
+
+    world: SearchWorld
+    lazy: bool                  # decided as the searches reach them (one voxel bitmap)
+    kept: bool                  # on the arrays of the planner's SearchMemory
+    pts: np.ndarray             # (batch: every region point [m]; lazy: None)
+    offs: np.ndarray            # the window's offsets
+    window_masks: tuple         # (lazy) the Allowed rows' kept masks
+
+
+def _decisions(grid, region, collision, window, memory, start_idx, goal_idx) -> _Decisions:
+    """
+    Return the free points and grid edges of ``region``, or the means to decide them lazily.
+
+    On a world of one voxel bitmap aligned with the grid they are decided as the searches
+    reach them, from the cells each move touches (and kept in ``memory`` for the next
+    plans); otherwise all at once here, by the world's batched checks.
+    """
+    shape, n = region.shape, region.size
+    sub_origin = grid.point(region.lo)           # the region's grid point (0, 0, 0) [m]
+    offs = window_offsets(window)
+    vox = collision.sole_voxel_grid()
+    # the stencils and their masks depend on the world and the window alone: kept with the
+    # world's search arrays
+    setups = memory.setups if memory is not None and memory.n == n else {}
+    if window not in setups:
+        moves = np.concatenate([np.zeros((1, 3), np.int64), OFFSETS_26, offs])
+        sten = None if vox is None else vox.stencils(sub_origin, grid.resolution, moves,
+                                                     collision.radius)
+        setups[window] = (sten, None, None) if sten is None else (
+            sten, kept_search_masks(sten[0], sten[1], sten[4]),
+            kept_window_masks(sten[0], sten[1], len(offs)))
+    sten, search_masks, window_masks = setups[window]
+    lazy = sten is not None
+    kept = lazy and memory is not None and memory.n == n
+    if kept:
+        checked, bits, free = memory.checked, memory.bits, memory.free
+    else:
+        checked = sparse_zeros(n, EDGE_WORD)
+        bits = sparse_zeros(n, EDGE_WORD)          # bit d: the edge along OFFSETS_26[d]
+    if lazy:
+        if not kept:
+            free = sparse_zeros(n, np.int8)        # UNDECIDED
+        ptr, cells, boxes, base, m, sat = sten
+        occ, (reach, masks), pts = vox.occ, search_masks, None
+    else:
+        idx3 = np.indices(shape).reshape(3, -1).T
+        pts = sub_origin + grid.resolution * idx3
+        free = np.where(collision.points_free(pts), FREE, BLOCKED).astype(np.int8)
+        occ = np.zeros((1, 1, 1), np.uint8)
+        ptr, cells, boxes, base, m = (np.zeros(1, np.int64), np.zeros((0, 3), np.int64),
+                                      np.zeros((0, 6), np.int64), np.zeros(3, np.int64), 1)
+        sat = np.zeros((1, 1, 1), np.int32)
+        reach, masks = -1, np.zeros((0, 1), np.int64)
+    s_flat = _flat(np.asarray(start_idx) - region.lo, shape)
+    g_flat = _flat(np.asarray(goal_idx) - region.lo, shape)
+    free[s_flat] = free[g_flat] = FREE             # the snapped points are known free
+    free3 = free.reshape(shape)
+    if not lazy:
+        # a point whose ball of radius r + (longest grid edge) is free has all its grid edges
+        # free: the batch test checks only the edges of the other points
+        src, dst, direction = grid_pairs(free3, HALF_26)
+        clear = collision.points_clear(pts, collision.step_clearance(np.sqrt(3.0),
+                                                                     grid.resolution))
+        ok = collision.pairs_free(pts, src, dst, clear)
+        bits = edge_bits(src, dst, direction, ok, n)
+        checked[:] = (np.int64(1) << 26) - 1
+    world = SearchWorld(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, reach,
+                        masks)
+    return _Decisions(world, lazy, kept, pts, offs, window_masks)
+
+
+class _Route:
+    """
+    The shortest grid route of a build: two A* searches that take turns, one from each end.
+
+    Which one settles fewer points depends on the map, by orders of magnitude: a route is
+    known once they meet, the shortest once the smallest key of one reaches its length (or
+    one settles its target); that one (``lead``), resumed with the corridor's bound, settles
+    exactly the points of d + octile <= bound with their exact distance d; the other search
+    of the race, gone on as a Dijkstra over what a corridor route may reach (what it settled
+    in the race is exact), then gives the other distance.  phi is the one from the goal.
+    """
+
+    def __init__(self, grid, region, collision, start_idx, goal_idx, dec: _Decisions, memory):
+        self.grid, self.region, self.collision = grid, region, collision
+        self.dec, self.world = dec, dec.world
+        self.shape = region.shape
+        self.dims = np.array(self.shape, np.int64)
+        self.res = grid.resolution
+        self.s_loc = np.asarray(start_idx) - region.lo
+        self.g_loc = np.asarray(goal_idx) - region.lo
+        self.s_flat, self.g_flat = _flat(self.s_loc, self.shape), _flat(self.g_loc, self.shape)
+        n = region.size
+        self.new_search = memory.search if dec.kept else (lambda source: Search(n, source))
+        self.ends = (self.new_search(self.g_flat), self.new_search(self.s_flat))
+        self.targets = (self.s_flat, self.g_flat)       # toward the start, the goal
+        self.meet = np.full(3, -1.0)
+        self.first = 0
+        self.outcome = None
+        self.total = np.inf
+
+    @property
+    def lead(self):
+        """Return the search that ended the race."""
+        return self.ends[self.first]
+
+    @property
+    def target(self) -> int:
+        """Return the lead search's target."""
+        return self.targets[self.first]
+
+    def points(self, flat):
+        """Return the positions [m] of region points by flat index."""
+        return (self.grid.point(self.region.lo)
+                + self.res * np.stack(np.unravel_index(flat, self.shape), axis=1))
+
+    def search(self, deadline, soft, limit):
+        """
+        Run the race; return a :class:`Build` when it ends the build, None when a route is known.
+
+        The race has ``RACE_SHARE`` of the time left (or until ``soft``); if the searches have
+        not met by then, a weighted A* takes the rest for a route (the time limit's answer).
+        """
+        now = time.perf_counter()
+        soft = now + RACE_SHARE * (deadline - now) if soft is None else min(soft, deadline)
+        w, res, meet = self.world, self.res, self.meet
+        first, outcome = _race(self.ends, self.targets, w, res, soft, limit, meet)
+        if outcome == SEARCH_TIMED_OUT and meet[0] >= 0.0 and soft < deadline:
+            first, outcome = _race(self.ends, self.targets, w, res, deadline, limit, meet)
+        self.first, self.outcome = first, outcome
+        if outcome == SEARCH_TIMED_OUT and meet[0] < 0.0:
+            # no route known: a weighted A* from the start, on the third search's arrays
+            quick = self.new_search(self.s_flat)
+            got = quick.resume(w, res, self.g_flat, self.g_flat, np.inf, deadline, limit,
+                               weight=QUICK_WEIGHT)
+            if got == SEARCH_PAUSED:
+                route = self.points(backtrack(quick.dist, quick.state, w.bits, self.s_flat,
+                                              self.g_flat, self.dims, res))
+                return Build(None, np.inf, None, route, timed_out=True, weighted=True)
+            if got == SEARCH_DONE:       # it ran out of points: no route exists
+                return Build(None, np.inf, None)
+        if outcome == SEARCH_TIMED_OUT:
+            return Build(None, np.inf, None, self.route(), timed_out=True)
+        if outcome == SEARCH_FULL:
+            return Build(None, np.inf, None, self.route(), too_large=True)
+        if outcome not in (SEARCH_PAUSED, SEARCH_MET):
+            return Build(None, np.inf, None)
+        self.total = (float(self.lead.dist[self.target]) if outcome == SEARCH_PAUSED
+                      else float(meet[0]))
+        return None
+
+    def route(self):
+        """
+        Return the points [m] of the grid route known, start -> goal.
+
+        None before the searches have met or one has settled its target: built only for an
+        answer without a graph.
+        """
+        bits, dims, res, meet = self.world.bits, self.dims, self.res, self.meet
+        if self.outcome == SEARCH_PAUSED:        # the lead settled its target: its own route
+            lead = self.ends[self.first]
+            flat = backtrack(lead.dist, lead.state, bits, self.targets[1 - self.first],
+                             self.targets[self.first], dims, res)      # source -> target
+            return self.points(flat[::-1] if self.first == 0 else flat)
+        if meet[0] >= 0.0:           # the two searches met: the route through the meeting
+            half_g = backtrack(self.ends[0].dist, self.ends[0].state, bits, self.g_flat,
+                               int(meet[1]), dims, res)
+            half_s = backtrack(self.ends[1].dist, self.ends[1].state, bits, self.s_flat,
+                               int(meet[2]), dims, res)
+            return self.points(np.concatenate([half_s, half_g[::-1][int(meet[1] == meet[2]):]]))
+        return None
+
+
+class _Rows(NamedTuple):
+    """A graph's Allowed rows and where its nodes lie."""
+
+    coords: np.ndarray          # every node's index in ``region``
+    cell_node: np.ndarray       # 1 + the node of every region point, 0 elsewhere
+    start_node: int
+    goal_node: int
+    indptr: np.ndarray
+    e_dst: np.ndarray
+    e_off: np.ndarray           # the window offset of every edge
+    region: Region              # the box of the graph's nodes' coordinates
+    extent: Region              # the box of the points whose collisions the build decided
+
+
+def _rows_voxels(b: _Route, nodes, phi, window, deadline) -> Optional[_Rows]:
+    """
+    Return the Allowed rows on a voxel world, checked in the rows' own compiled pass.
+
+    The rows are built on the box of the nodes (the graph's region), not the world the
+    searches ran in.  None when the clock stops them, or when what follows them (the graph's
+    arrays, then the plan's exact cost to go, run without the clock in time that grows with
+    the edges) would end past ``deadline``: the answer is then the grid route, in time.
+    """
+    w, region = b.world, b.region
+    coords, lo, box_dims, cell_node, start_node, goal_node = node_box(
+        nodes, b.dims, b.s_loc, b.g_loc)
+    box = Region(region.lo + lo, region.lo + lo + box_dims - 1)
+    wreach, wmasks = b.dec.window_masks
+    indptr, e_dst, e_off, done = window_rows_voxels(
+        coords, cell_node.reshape(box.shape), phi, b.dec.offs, as26_index(window),
+        w.bits[nodes], w.occ, w.ptr, w.cells, w.boxes, w.base + w.m * lo, w.m, w.sat, wreach,
+        wmasks, deadline, GROW_S_PER_EDGE)
+    if not done or time.perf_counter() + TAIL_S_PER_EDGE * len(e_dst) > deadline:
+        return None
+    start_node, goal_node = int(start_node), int(goal_node)
+    if start_node < 0 or goal_node < 0:    # (the corridor holds both ends' routes)
+        raise RuntimeError('the corridor misses the start or the goal')
+    lo, hi = b.dims.copy(), np.zeros(3, dtype=np.int64)
+    for e in b.ends:
+        flat_box(e.settled(), b.dims, lo, hi)
+    return _Rows(coords, cell_node, start_node, goal_node, indptr, e_dst, e_off, box,
+                 Region(region.lo + lo, region.lo + hi))
+
+
+def _rows_batch(b: _Route, nodes, phi, window, deadline) -> _Rows:
+    """Return the Allowed rows where every point was decided before: one batched check."""
+    shape, n, w = b.shape, b.region.size, b.world
+    offs, pts, collision = b.dec.offs, b.dec.pts, b.collision
+    coords = np.stack(np.unravel_index(nodes, shape), axis=1).astype(np.int64)
+    cell_node = np.zeros(n, dtype=np.int64)
+    cell_node[nodes] = np.arange(1, len(nodes) + 1)
+    start_node, goal_node = int(cell_node[b.s_flat] - 1), int(cell_node[b.g_flat] - 1)
+    strides = np.array([shape[1] * shape[2], shape[2], 1], dtype=np.int64)
+    known_src, known_dst, known_off, todo_src, todo_dst, todo_off = window_pairs(
+        coords, cell_node.reshape(shape), phi, offs, as26_index(window), w.bits, strides)
+    longest = float(np.max(np.linalg.norm(offs, axis=1)))
+    clear = np.zeros(n, dtype=bool)
+    clear[nodes] = collision.points_clear(
+        pts[nodes], collision.step_clearance(longest, b.grid.resolution))
+    ok = collision.pairs_free(pts, nodes[todo_src], nodes[todo_dst], clear)
+    e_src = np.concatenate([known_src, todo_src[ok]])
+    e_dst = np.concatenate([known_dst, todo_dst[ok]])
+    e_off = np.concatenate([known_off, todo_off[ok]])
+    order = np.argsort(e_src, kind='stable')
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(e_src, minlength=len(nodes)))])
+    return _Rows(coords, cell_node, start_node, goal_node, indptr, e_dst[order],
+                 e_off[order], b.region, b.region)
 
 
 def _flat(idx, shape) -> int:

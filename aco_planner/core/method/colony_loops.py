@@ -3,7 +3,7 @@ The colony's compiled loops, on any graph given as compressed rows of Allowed mo
 
 Eq. 1's distance factor per Allowed set (:func:`distance_factor_rows`), the ants' roulette walk
 (:func:`walk_ants`), the exact cost to go over a DAG in a topological order
-(:func:`_dag_cost_to_go`), the local search (:func:`corridor_dp`) and the colony's iterations
+(:func:`dag_cost_to_go`), the local search (:func:`corridor_dp`) and the colony's iterations
 with Eq. 2's evaporation and deposit (:func:`colony`).  Both layerings (the paper's planes and
 the geodesic one) hand their graph to these loops as a
 :class:`~aco_planner.core.method.colony.ColonyGraph`.
@@ -49,7 +49,7 @@ def _distance_factor_rows(indptr, indices, pl, use_max):
 
 # ---------------------------------------------------------------------- compiled loops
 @njit(cache=True)
-def _dag_cost_to_go(order, indptr, indices, dist, goal, allowed, ctg, choice):
+def dag_cost_to_go(order, indptr, indices, dist, goal, allowed, ctg, choice):
     """Cost to go over the nodes ``allowed``, visited in ``order`` (successors first)."""
     ctg[goal] = 0.0
     for t in range(order.shape[0]):
@@ -147,7 +147,7 @@ def corridor_dp(path, radius, coords, cell_node, order_rank, indptr, indices, di
                         at += 1
     sel = sel[:at]
     local_order = sel[np.argsort(ranks[:at])]
-    _dag_cost_to_go(local_order, indptr, indices, dist, goal, allowed, ctg, choice)
+    dag_cost_to_go(local_order, indptr, indices, dist, goal, allowed, ctg, choice)
     best = ctg[start]
     if np.isfinite(best):
         out = [start]

@@ -3,11 +3,11 @@ Compiled searches on the 26-connected grid of a region, deciding collisions as t
 
 Grid points and edges are decided on first use: a point is free when the voxel cells of move
 0 are, an edge when the cells its capsule touches are (``VoxelGrid.stencils``); for other
-worlds every edge is decided before the search (``checked`` full).  :func:`_search_resume`
+worlds every edge is decided before the search (``checked`` full).  :func:`search_resume`
 is an A* with the octile heuristic or a bounded Dijkstra on a binary heap over flat arrays,
 that looks at the clock every 1,024 points and can pause at a point and go on from there
 (:class:`~aco_planner.core.search.state.Search` holds its state, on per-point arrays that start
-as zeros); :func:`_backtrack` reads a route off its distances.
+as zeros); :func:`backtrack` reads a route off its distances.
 """
 
 import math
@@ -26,7 +26,7 @@ STEPS_26 = np.linalg.norm(OFFSETS_26, axis=1)
 SQRT2, SQRT3 = math.sqrt(2.0), math.sqrt(3.0)
 ALL_26 = (1 << 26) - 1
 EDGE_WORD = np.int32                                    # per point: 26 edge bits fit in 32
-NO_BOUND = np.zeros(0)                                  # _search_resume: no h_other
+NO_BOUND = np.zeros(0)                                  # search_resume: no h_other
 NO_STATE = np.zeros(0, dtype=np.uint8)
 # a point's free3 entry; zero is "not decided yet", so that a zero-filled array serves and
 # its memory follows the points the searches touch
@@ -36,7 +36,7 @@ UNSEEN, OPEN, SETTLED = 0, 1, 2
 
 
 @njit(cache=True)
-def _grid_pairs(free3, half):
+def grid_pairs(free3, half):
     """Return (src, dst, d) of every pair of free grid points P, P + half[d] (flat indices)."""
     nx, ny, nz = free3.shape
     total = 0
@@ -67,7 +67,7 @@ def _grid_pairs(free3, half):
 
 
 @njit(cache=True)
-def _edge_bits(src, dst, dirs, ok, n):
+def edge_bits(src, dst, dirs, ok, n):
     """Per grid point, bit d set when the edge along OFFSETS_26[d] passed the check."""
     bits = np.zeros(n, dtype=EDGE_WORD)
     for e in range(src.shape[0]):
@@ -181,14 +181,14 @@ def kept_search_masks(ptr, cells, m):
 
 
 SEARCH_DONE, SEARCH_PAUSED, SEARCH_TIMED_OUT, SEARCH_FULL, SEARCH_SLICED, SEARCH_MET = range(6)
-NO_MEET = np.full(3, -1.0)                              # _search_resume: no other end
+NO_MEET = np.full(3, -1.0)                              # search_resume: no other end
 
 
 @njit(cache=True)
-def _search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, reach, masks,
-                   res, dist, state, heap_k, heap_d, heap_v, size, order, count, pause_at,
-                   towards, bound, deadline, limit, h_dist, h_state, budget, o_dist, o_state,
-                   meet, side, weight):
+def search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, reach, masks,
+                  res, dist, state, heap_k, heap_d, heap_v, size, order, count, pause_at,
+                  towards, bound, deadline, limit, h_dist, h_state, budget, o_dist, o_state,
+                  meet, side, weight):
     """
     Go on with a shortest-distance search (binary heap) over the grid edges.
 
@@ -308,7 +308,7 @@ def _search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, r
 
 
 @njit(cache=True)
-def _rekey(heap_k, heap_d, heap_v, size, dist, state, h_dist, h_state, bound):
+def rekey_heap(heap_k, heap_d, heap_v, size, dist, state, h_dist, h_state, bound):
     """
     Key the heap of ``Search.rekey``: the open points kept by distance.
 
@@ -370,7 +370,7 @@ def _meet(meet, length, mine, theirs, side):
 
 
 @njit(cache=True)
-def _backtrack(dist, state, bits, source, target, shape, res):
+def backtrack(dist, state, bits, source, target, shape, res):
     """Return the grid route source -> target of a search's settled distances (flat)."""
     nx, ny, nz = shape
     out = [target]

@@ -10,12 +10,39 @@ the searches' arrays) from one plan to the next.  Every per-point array starts a
 
 import mmap
 import threading
+from typing import NamedTuple
 
 import numpy as np
 
-from .kernels import (_rekey, _search_resume, EDGE_WORD, NO_BOUND, NO_MEET, NO_STATE, OPEN,
+from .kernels import (EDGE_WORD, NO_BOUND, NO_MEET, NO_STATE, OPEN, rekey_heap, search_resume,
                       SETTLED, UNSEEN)
 from ..compiled import njit
+
+
+class SearchWorld(NamedTuple):
+    """
+    A region's collision arrays as the grid searches read them (:func:`search_resume`).
+
+    ``free3`` the points' state (UNDECIDED, FREE, BLOCKED) in the region's shape; ``checked``
+    and ``bits`` the grid edges decided and those free (bit d: along ``OFFSETS_26[d]``); on a
+    world of one voxel bitmap, ``occ`` the bitmap and ``ptr``, ``cells``, ``boxes``, ``base``,
+    ``m``, ``sat`` the moves' stencils (:meth:`VoxelGrid.stencils`), ``reach`` and ``masks``
+    the search's kept masks, so that the searches decide what they reach; elsewhere
+    placeholders (every point and edge decided before).
+    """
+
+    free3: np.ndarray
+    checked: np.ndarray
+    bits: np.ndarray
+    occ: np.ndarray
+    ptr: np.ndarray
+    cells: np.ndarray
+    boxes: np.ndarray
+    base: np.ndarray
+    m: int
+    sat: np.ndarray
+    reach: int
+    masks: np.ndarray
 
 
 def sparse_zeros(n, dtype=np.float64, resident=False) -> np.ndarray:
@@ -104,29 +131,29 @@ class Search:
         routes of at most ``bound`` that it had not settled yet (any consistent key order
         from a settled set and its front gives exact distances).
         """
-        self.heap_k, self.heap_d, self.heap_v, self.size = _rekey(
+        self.heap_k, self.heap_d, self.heap_v, self.size = rekey_heap(
             self.heap_k, self.heap_d, self.heap_v, self.size, self.dist, self.state, h.dist,
             h.state, bound)
 
     def resume(self, world, res, pause_at, towards, bound, deadline, limit, h=None,
                budget=-1, other=None, meet=NO_MEET, side=0, weight=1.0) -> int:
         """
-        Run :func:`_search_resume` on ``world`` (the region's collision arrays) from here.
+        Run :func:`search_resume` on ``world`` (the region's collision arrays) from here.
 
         ``h``: another :class:`Search` whose settled distances prune this one; ``budget`` >= 0:
         return ``SEARCH_SLICED`` after settling that many more points; ``other``: the search
-        from the other end, ``meet`` and ``side`` as :func:`_search_resume` has them;
+        from the other end, ``meet`` and ``side`` as :func:`search_resume` has them;
         ``weight`` > 1: a weighted A* (a route soon, not the shortest).
         Returns the outcome (``SEARCH_*``).
         """
         h_dist, h_state = (NO_BOUND, NO_STATE) if h is None else (h.dist, h.state)
         o_dist, o_state = (NO_BOUND, NO_STATE) if other is None else (other.dist, other.state)
         (self.heap_k, self.heap_d, self.heap_v, self.size, self.order, self.count,
-         outcome) = _search_resume(*world, res, self.dist, self.state, self.heap_k,
-                                   self.heap_d, self.heap_v, self.size, self.order,
-                                   self.count, pause_at, towards, bound, deadline, limit,
-                                   h_dist, h_state, budget, o_dist, o_state, meet, side,
-                                   float(weight))
+         outcome) = search_resume(*world, res, self.dist, self.state, self.heap_k,
+                                  self.heap_d, self.heap_v, self.size, self.order,
+                                  self.count, pause_at, towards, bound, deadline, limit,
+                                  h_dist, h_state, budget, o_dist, o_state, meet, side,
+                                  float(weight))
         return int(outcome)
 
 
@@ -196,7 +223,7 @@ def corridor_bound(total, slack, extra):
 
 
 @njit(cache=True)
-def _corridor(settled, phi, phi_s, lead_state, bound):
+def corridor_nodes(settled, phi, phi_s, lead_state, bound):
     """
     Return the points of phi + phi_start <= ``bound`` among ``settled``, sorted.
 

@@ -26,7 +26,7 @@ import time
 
 import numpy as np
 
-from ..collision.voxelgrid import _capsule_hits_sat
+from ..collision.voxelgrid import capsule_hits_sat
 from ..compiled import monotonic, njit
 
 PASSES, STEPS = 30, 8          # corner cutting: most passes, bisection halvings per corner
@@ -43,7 +43,7 @@ def _steps(path) -> np.ndarray:
     return np.sqrt(np.einsum('ij,ij->i', d, d))
 
 
-def _dedupe(path):
+def dedupe(path):
     keep = np.ones(len(path), dtype=bool)
     keep[1:] = _steps(path) > 1e-12
     return path[keep]
@@ -73,7 +73,7 @@ def shortcut_path(path, segments_free, min_gain=1e-3, passes=FCL_PASSES, steps=S
         path, gained = _cut_pass(path, segments_free, min_gain, steps, max_points, deadline)
         if gained <= min_gain:
             break
-    return _greedy_shortcut(_dedupe(path), segments_free, deadline)
+    return _greedy_shortcut(dedupe(path), segments_free, deadline)
 
 
 def _cut_pass(path, segments_free, min_gain, steps, max_points, deadline):
@@ -120,7 +120,7 @@ def _cut_pass(path, segments_free, min_gain, steps, max_points, deadline):
         else:
             out.append(p)
     out.append(path[-1])
-    return _dedupe(np.array(out)), gained
+    return dedupe(np.array(out)), gained
 
 
 def _corner(a, p, b, t):
@@ -172,7 +172,7 @@ def shortcut_path_voxels(path, vox, radius, min_gain=1e-3, passes=PASSES, steps=
 
 @njit(cache=True)
 def _sees(a, b, r, occ, origin, e, sat):
-    return not _capsule_hits_sat(a[0], a[1], a[2], b[0], b[1], b[2], r, occ, origin, e, sat)
+    return not capsule_hits_sat(a[0], a[1], a[2], b[0], b[1], b[2], r, occ, origin, e, sat)
 
 
 @njit(cache=True)

@@ -252,7 +252,7 @@ def test_the_summed_table_counts_the_cells_of_every_box():
 # the capsule test that skips the pieces the summed table shows empty answers as the full one
 @pytest.mark.parametrize('radius', [0.0, 0.3, 0.6])
 def test_the_capsule_test_with_the_summed_table_answers_as_without(radius):
-    from aco_planner.core.collision.voxelgrid import _capsule_hits, _capsule_hits_sat
+    from aco_planner.core.collision.voxelgrid import capsule_hits, capsule_hits_sat
     rng = np.random.default_rng(11)
     size = 0.25
     centres = np.unique(rng.integers(0, 20, (250, 3)), axis=0) * size
@@ -263,8 +263,8 @@ def test_the_capsule_test_with_the_summed_table_answers_as_without(radius):
     g0, g1 = grazing_segments(rng, 200, size, 1e-9)     # touching faces, edges, corners
     hits = 0
     for a, b in zip(np.vstack([a0, g0]), np.vstack([a1, g1])):
-        want = _capsule_hits(*a, *b, radius, g.occ, g.origin, g.size)
-        assert _capsule_hits_sat(*a, *b, radius, g.occ, g.origin, g.size, sat) == want
+        want = capsule_hits(*a, *b, radius, g.occ, g.origin, g.size)
+        assert capsule_hits_sat(*a, *b, radius, g.occ, g.origin, g.size, sat) == want
         hits += want
     assert 40 < hits < 760                                 # both answers, often
 
