@@ -108,20 +108,10 @@ class Planner:
                 or previous.collision.radius != self.collision.radius):
             return 0
         pts = np.asarray(changed_points, dtype=float).reshape(-1, 3)
-        kept = 0
-        with previous._lock:
-            entries = list(previous._geodesic.items())
-            allowed = dict(previous._allowed)
-        for key, (graph, region, why) in entries:
-            if graph is None:
-                continue
-            lo, hi = graph.extent.bounds(self.grid)
-            pad = self.collision.radius + self.grid.resolution * (key[2] + 1) + 0.5 * cell
-            if not np.any(np.all((pts >= lo - pad) & (pts <= hi + pad), axis=1)):
-                with self._lock:
-                    self._geodesic[key] = (graph, region, why)
-                kept += 1
+        kept = self._graphs.adopt(previous._graphs, pts, cell)
         if len(pts) == 0:
+            with previous._lock:
+                allowed = dict(previous._allowed)
             with self._lock:
                 self._allowed.update(allowed)
         return kept
@@ -250,7 +240,7 @@ class Planner:
                               planning_time_s=time.perf_counter() - t0, **fields)
 
         try:
-            start, goal, s_idx, g_idx = self._ends(problem, cfg)
+            start, goal, s_idx, g_idx = _ends(self, problem, cfg)
         except _Refused as exc:
             return fail(exc.status, str(exc))
         s_pt, g_pt = self.grid.point(s_idx), self.grid.point(g_idx)
@@ -272,10 +262,9 @@ class Planner:
                 why.status is PlanStatus.TOO_LARGE and why.route is not None)):
             # the time limit ran out building, or the searches reached max_grid_points: the
             # grid route they found, shortened, if they found one
-            route = why.route
-            if route is None or len(route) == 0:
+            if why.route is None or len(why.route) == 0:
                 return fail(PlanStatus.TIMEOUT, str(why), layering='geodesic')
-            path = dedupe(np.vstack([start, route, goal]))
+            path = dedupe(np.vstack([start, why.route, goal]))
             if cfg.shortcut:
                 path = self.shortcut(path, _shortcut_deadline(t0, cfg))
             return PlanResult(status=why.status, variant=cfg.variant, path=path,
@@ -326,54 +315,6 @@ class Planner:
                                           lay.grid_flat, run.pheromone)
         return res
 
-    def _ends(self, problem: Problem, cfg: PlannerConfig):
-        """
-        Return ``(start, goal, start index, goal index)``; raise :class:`_Refused` otherwise.
-
-        The start and goal [m] checked (3 finite numbers within the bounds, free; an occupied
-        goal replaced by the nearest free grid point within the tolerance) and snapped to
-        free grid points that a free segment joins.
-        """
-        start = self.spec.start if problem.start is None else problem.start
-        goal = self.spec.goal if problem.goal is None else problem.goal
-        checked = {}
-        for name, p, bad in (('start', start, PlanStatus.INVALID_START),
-                             ('goal', goal, PlanStatus.INVALID_GOAL)):
-            if p is None:
-                raise _Refused(bad, f'no {name} given and the world names none')
-            try:
-                arr = np.asarray(p, dtype=float).reshape(-1)
-            except (TypeError, ValueError):
-                arr = None
-            if arr is None or arr.shape != (3,) or not np.all(np.isfinite(arr)):
-                raise _Refused(bad, f'{name} must be 3 finite numbers, got {p!r}')
-            if not self.spec.contains(arr):
-                raise _Refused(bad, f'{name} {arr.tolist()} lies outside the bounds '
-                               f'{list(self.spec.bounds_min)}..{list(self.spec.bounds_max)}')
-            checked[name] = arr
-        start, goal = checked['start'], checked['goal']
-        r = self.collision.radius
-        tol = problem.goal_tolerance
-        if not self.collision.point_free(start):
-            raise _Refused(PlanStatus.START_OCCUPIED,
-                           f'start {start.tolist()} is in an obstacle (robot radius {r} m)')
-        if not self.collision.point_free(goal):
-            alt = (nearest_free_within(self.grid, self.collision, goal, tol,
-                                       cfg.max_grid_points, self._point_free)
-                   if tol > 0 else None)
-            if alt is None:
-                raise _Refused(PlanStatus.GOAL_OCCUPIED,
-                               f'goal {goal.tolist()} is in an obstacle (robot radius {r} m)'
-                               + (f' and no free grid point lies within the tolerance {tol} m'
-                                  if tol > 0 else ''))
-            goal = alt
-        s_idx, g_idx = self.snap(start, free=True), self.snap(goal, free=True)
-        for name, idx, p in (('start', s_idx, start), ('goal', g_idx, goal)):
-            if idx is None:
-                raise _Refused(PlanStatus.NO_VALID_PATH,
-                               f'no free grid point near the {name} {p.tolist()} can be joined')
-        return start, goal, s_idx, g_idx
-
     def _layering(self, s_idx, g_idx, cfg: PlannerConfig, deadline: float):
         """
         Return ``(layering, errors, sweep axis)``: the plan's graph with its exact optimum.
@@ -393,7 +334,7 @@ class Planner:
                     and self.grid.size <= AUTO_PLANES_RATIO
                     * self.first_region(s_idx, g_idx, cfg).size)))
         if use_planes:
-            lay, why, sweep = self._planes_candidate(s_idx, g_idx, cfg, fits)
+            lay, why, sweep = _planes_candidate(self, s_idx, g_idx, cfg, fits)
             if lay is None:
                 errors.append(why)
         if cfg.layering == 'geodesic' or (cfg.layering == 'auto' and lay is None):
@@ -413,31 +354,81 @@ class Planner:
         with self._lock:
             return bool(axes) and (axes[0], int(cfg.max_lateral_step)) in self._allowed
 
-    def _planes_candidate(self, s_idx, g_idx, cfg, fits):
-        """Return ``(layering, None, axis)`` for the paper's planes, or ``(None, why, axis)``."""
-        if not fits:
-            return None, LayeringError(
-                PlanStatus.TOO_LARGE, f'the planes need the whole world grid: {self.grid.size} '
-                f'points {self.grid.shape}, more than max_grid_points = {cfg.max_grid_points}; '
-                f'use layering geodesic or raise the resolution'), ''
 
-        axes = [a for a in self._axis_order(s_idx, g_idx, cfg.sweep_axis)
-                if s_idx[a] != g_idx[a]]
-        if not axes:
-            return None, LayeringError(
-                PlanStatus.NO_VALID_PATH, f'start and goal lie on the same plane '
-                f'perpendicular to {cfg.sweep_axis}; use sweep_axis auto'), ''
-        axis = axes[0]
-        graph = LayeredGraph.build(self.grid, self.allowed(axis, cfg.max_lateral_step),
-                                   s_idx, g_idx)
-        ctg, choice = graph.cost_to_go()
-        lay = Planes(graph, ctg, choice, axis)
-        if not np.isfinite(lay.optimum):
-            return None, LayeringError(
-                PlanStatus.NO_VALID_PATH, f'no collision-free path through the planes along '
-                f'{AXIS_NAMES[axis]} (max_lateral_step {cfg.max_lateral_step})'), \
-                AXIS_NAMES[axis]
-        return lay, None, AXIS_NAMES[axis]
+def _planes_candidate(planner: Planner, s_idx, g_idx, cfg, fits):
+    """Return ``(layering, None, axis)`` for the paper's planes, or ``(None, why, axis)``."""
+    if not fits:
+        return None, LayeringError(
+            PlanStatus.TOO_LARGE, f'the planes need the whole world grid: {planner.grid.size} '
+            f'points {planner.grid.shape}, more than max_grid_points = {cfg.max_grid_points}; '
+            f'use layering geodesic or raise the resolution'), ''
+
+    axes = [a for a in planner._axis_order(s_idx, g_idx, cfg.sweep_axis)
+            if s_idx[a] != g_idx[a]]
+    if not axes:
+        return None, LayeringError(
+            PlanStatus.NO_VALID_PATH, f'start and goal lie on the same plane '
+            f'perpendicular to {cfg.sweep_axis}; use sweep_axis auto'), ''
+    axis = axes[0]
+    graph = LayeredGraph.build(planner.grid, planner.allowed(axis, cfg.max_lateral_step),
+                               s_idx, g_idx)
+    ctg, choice = graph.cost_to_go()
+    lay = Planes(graph, ctg, choice, axis)
+    if not np.isfinite(lay.optimum):
+        return None, LayeringError(
+            PlanStatus.NO_VALID_PATH, f'no collision-free path through the planes along '
+            f'{AXIS_NAMES[axis]} (max_lateral_step {cfg.max_lateral_step})'), \
+            AXIS_NAMES[axis]
+    return lay, None, AXIS_NAMES[axis]
+
+
+def _ends(planner: Planner, problem: Problem, cfg: PlannerConfig):
+    """
+    Return ``(start, goal, start index, goal index)`` of a plan; raise :class:`_Refused` else.
+
+    The start and goal [m] checked (3 finite numbers within the bounds, free; an occupied
+    goal replaced by the nearest free grid point within the tolerance) and snapped to
+    free grid points that a free segment joins.
+    """
+    start = planner.spec.start if problem.start is None else problem.start
+    goal = planner.spec.goal if problem.goal is None else problem.goal
+    checked = {}
+    for name, p, bad in (('start', start, PlanStatus.INVALID_START),
+                         ('goal', goal, PlanStatus.INVALID_GOAL)):
+        if p is None:
+            raise _Refused(bad, f'no {name} given and the world names none')
+        try:
+            arr = np.asarray(p, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            arr = None
+        if arr is None or arr.shape != (3,) or not np.all(np.isfinite(arr)):
+            raise _Refused(bad, f'{name} must be 3 finite numbers, got {p!r}')
+        if not planner.spec.contains(arr):
+            raise _Refused(bad, f'{name} {arr.tolist()} lies outside the bounds '
+                           f'{list(planner.spec.bounds_min)}..{list(planner.spec.bounds_max)}')
+        checked[name] = arr
+    start, goal = checked['start'], checked['goal']
+    r = planner.collision.radius
+    tol = problem.goal_tolerance
+    if not planner.collision.point_free(start):
+        raise _Refused(PlanStatus.START_OCCUPIED,
+                       f'start {start.tolist()} is in an obstacle (robot radius {r} m)')
+    if not planner.collision.point_free(goal):
+        alt = (nearest_free_within(planner.grid, planner.collision, goal, tol,
+                                   cfg.max_grid_points, planner._point_free)
+               if tol > 0 else None)
+        if alt is None:
+            raise _Refused(PlanStatus.GOAL_OCCUPIED,
+                           f'goal {goal.tolist()} is in an obstacle (robot radius {r} m)'
+                           + (f' and no free grid point lies within the tolerance {tol} m'
+                              if tol > 0 else ''))
+        goal = alt
+    s_idx, g_idx = planner.snap(start, free=True), planner.snap(goal, free=True)
+    for name, idx, p in (('start', s_idx, start), ('goal', g_idx, goal)):
+        if idx is None:
+            raise _Refused(PlanStatus.NO_VALID_PATH,
+                           f'no free grid point near the {name} {p.tolist()} can be joined')
+    return start, goal, s_idx, g_idx
 
 
 class _Refused(Exception):

@@ -166,6 +166,29 @@ class GeodesicGraphs:
             self._evict(budget, keep_newest=True)
         return out
 
+    def adopt(self, previous: 'GeodesicGraphs', changed_points, cell: float) -> int:
+        """
+        Keep the graphs of ``previous`` (the same grid, before a world change) it cannot touch.
+
+        A graph is kept when no changed cell (centres ``changed_points``, cubes of edge
+        ``cell``) comes within its extent grown by the robot radius, one window of moves and
+        a grid step: building it again would give the same graph.  Returns how many.
+        """
+        with previous._lock:
+            entries = list(previous.kept.items())
+        kept = 0
+        for key, (graph, region, why) in entries:
+            if graph is None:
+                continue
+            lo, hi = graph.extent.bounds(self.grid)
+            pad = self.collision.radius + self.grid.resolution * (key[2] + 1) + 0.5 * cell
+            if not np.any(np.all((changed_points >= lo - pad) & (changed_points <= hi + pad),
+                                 axis=1)):
+                with self._lock:
+                    self.kept[key] = (graph, region, why)
+                kept += 1
+        return kept
+
     def _evict(self, budget, keep_newest):
         """
         Drop the oldest kept graphs (the caller holds the lock).
