@@ -5,8 +5,8 @@ Three subpackages, imports one way only (evaluation -> ros -> core):
 
 * :mod:`aco_planner.core`: the ROS-free planner (worlds and map files, the collision world,
   the grid and its searches, the two layerings and their Allowed sets, the fuzzy Q and the
-  one colony, the shortcut, the parameter schema, the plan result: docs/layout.md draws
-  them); imports no rclpy and no message types;
+  one colony, the shortcut, the solvers, the problem, the parameter schema, the plan
+  result: docs/layout.md draws them); imports no rclpy and no message types;
 * :mod:`aco_planner.ros`: the node, the message <-> numpy conversions, client helpers;
 * :mod:`aco_planner.evaluation`: the measuring commands (reproduce, bench, perf, movingai,
   building, terrain, reliability, mutants, node_bench, demo) and the plots.
@@ -21,6 +21,7 @@ import importlib
 
 _EXPORTS = {'Planner': '.core.planner', 'PlannerConfig': '.core.params',
             'PlanResult': '.core.result', 'PlanStatus': '.core.result',
+            'Problem': '.core.problem',
             'WorldError': '.core.world.spec', 'WorldSpec': '.core.world.spec',
             'parse_world': '.core.world.spec', 'load_world': '.core.world.files'}
 __all__ = sorted(_EXPORTS)

@@ -1,6 +1,6 @@
 # Every parameter of the aco_planner node at its default (generated from
 # the schema (aco_planner/core/params.py, aco_planner/ros/node_config.py);
-# test/test_node_params.py checks that they agree).
+# test/ros/test_node_params.py checks that they agree).
 aco_planner:
   ros__parameters:
     # planner: improved (fuzzy ACO, Eq. 1 with the distance factor and Eq. 2 with fuzzy Q), conventional (no distance factor, fixed Q) or exact (shortest path of the layered graph by dynamic programming)

@@ -2,7 +2,7 @@
 The golden set: fixed plans whose paths, lengths, iterations and statuses a change must keep.
 
 ``python test/golden.py --write`` records them into ``test/data/golden.json``;
-``test/test_golden.py`` plans them again and compares.  The cases: the paper world with the
+``test/core/test_golden.py`` plans them again and compares.  The cases: the paper world with the
 improved, conventional and exact variants (3 seeds) and the paper preset (2 seeds), a city
 world, and 20 scenarios each of the shared MovingAI maps Simple and Complex (spread over their
 published lengths), on both layerings where the planner picks (``auto``).

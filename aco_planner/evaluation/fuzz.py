@@ -6,7 +6,7 @@ to the node's callback (or the world parser) and asserts the properties of the h
 issue: no exception escapes, a rejected message leaves the previous world in place, an
 accepted one is exactly what the converter accepts, every request gets an answer in time
 (a collision-free path or an empty one with a code), a rejected parameter leaves the previous
-value.  Used by ``test/test_fuzz.py`` and by ``python -m aco_planner reliability``.
+value.  Used by ``test/evaluation/test_fuzz.py`` and by ``python -m aco_planner reliability``.
 """
 
 import math

@@ -25,9 +25,11 @@ import time
 from typing import Tuple
 
 ROOT = Path(__file__).resolve().parents[2]
-CORE_TESTS = ('test_method.py', 'test_voxelgrid.py', 'test_geodesic.py', 'test_planner.py',
-              'test_fuzzy.py', 'test_collision.py', 'test_world.py', 'test_mapfiles.py',
-              'test_params.py', 'test_doctests.py', 'test_terrain.py')
+CORE_TESTS = ('core/method/test_method.py', 'core/collision/test_voxelgrid.py',
+              'core/layering/test_geodesic.py', 'core/test_planner.py',
+              'core/method/test_fuzzy.py', 'core/collision/test_collision.py',
+              'core/world/test_world.py', 'core/world/test_mapfiles.py', 'core/test_params.py',
+              'lint/test_doctests.py', 'core/collision/test_terrain.py')
 COPIED = ('aco_planner', 'test', 'config', 'msg_examples', 'setup.cfg')
 
 

@@ -11,8 +11,9 @@ Load and fault scenarios, as deployed (processes), and ``python -m aco_planner r
 * ``sigint``: SIGINT during a plan ends the node with exit code 0.
 * ``timeout``: ``max_planning_time`` against the measured planning time on a large world.
 
-The functions return plain dicts of figures; ``test/test_load.py`` asserts on them and the
-command prints them, together with the bad-input cases of :mod:`aco_planner.evaluation.fuzz`.
+The functions return plain dicts of figures; ``test/evaluation/test_load.py`` asserts on them
+and the command prints them, together with the bad-input cases of
+:mod:`aco_planner.evaluation.fuzz`.
 """
 
 import argparse

@@ -93,7 +93,7 @@ def params_yaml(node_name='aco_planner') -> str:
     import json
     lines = [f'# Every parameter of the {node_name} node at its default (generated from',
              '# the schema (aco_planner/core/params.py, aco_planner/ros/node_config.py);',
-             '# test/test_node_params.py checks that they agree).',
+             '# test/ros/test_node_params.py checks that they agree).',
              f'{node_name}:', '  ros__parameters:']
     for cls in (PlannerConfig, NodeConfig):
         for name, default, description, _ in schema(cls):
@@ -123,9 +123,10 @@ def params_markdown() -> str:
            'Generated from the schema (`aco_planner/core/params.py`,',
            '`aco_planner/ros/node_config.py`) by',
            '`python -m aco_planner params --markdown > docs/parameters.md`;',
-           '`test/test_node_params.py` checks that this page, `config/aco_planner.yaml` and the',
-           'schema agree. The node declares each as a ROS parameter with this description and',
-           'range; the CLI has one option per planner parameter (`--max-lateral-step`, ...).', '']
+           '`test/ros/test_node_params.py` checks that this page, `config/aco_planner.yaml`',
+           'and the schema agree. The node declares each as a ROS parameter with this',
+           'description and range; the CLI has one option per planner parameter',
+           '(`--max-lateral-step`, ...).', '']
     for cls, title in ((PlannerConfig, 'Planner (`PlannerConfig`: the node, the CLI, Python)'),
                        (NodeConfig, 'Node (`NodeConfig`: the ROS 2 node only)')):
         out += [f'## {title}', '', '| name | default | range | description |',

@@ -1,8 +1,8 @@
 """
 The paper's planes on tiny worlds whose answers are worked out by hand.
 
-Every planner here runs with ``layering='planes'``; test_geodesic.py covers the geodesic
-layering and ``auto``.
+Every planner here runs with ``layering='planes'``; layering/test_geodesic.py covers the
+geodesic layering and ``auto``.
 """
 
 import math

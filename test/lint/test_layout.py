@@ -137,3 +137,31 @@ def test_no_import_cycles():
     for name in sorted(graph):
         if name not in state:
             visit(name, [])
+
+
+def private_imports(path: Path, root: Path = ROOT):
+    """Yield (module, name, line) of every private name ``path`` imports from the package."""
+    rel = path.relative_to(root).with_suffix('')
+    package = list(rel.parts[:-1])
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.ImportFrom):
+            base = package[:len(package) - node.level + 1] if node.level else []
+            mod = '.'.join(base + ([node.module] if node.module else []))
+            for alias in node.names:
+                if (mod.startswith('aco_planner') and alias.name.startswith('_')
+                        and not alias.name.startswith('__')):
+                    yield mod, alias.name, node.lineno
+
+
+@pytest.mark.parametrize('path', modules(), ids=lambda p: str(p.relative_to(PKG)))
+def test_no_private_name_crosses_a_module(path):
+    """A name with a leading underscore stays in its module: what others use is public."""
+    found = list(private_imports(path))
+    assert not found, f'{path.relative_to(PKG)} imports private names: {found}'
+
+
+def test_the_private_import_check_can_fail(tmp_path):
+    fake = tmp_path / 'aco_planner' / 'core' / 'planner.py'
+    fake.parent.mkdir(parents=True)
+    fake.write_text('from .shortcut import _dedupe, path_length\nfrom os import _exit\n')
+    assert list(private_imports(fake, tmp_path)) == [('aco_planner.core.shortcut', '_dedupe', 1)]

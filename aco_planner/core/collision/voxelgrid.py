@@ -16,8 +16,9 @@ touch, as OctoMap's ``computeRayKeys`` does, in one compiled loop over all segme
 
 Touching counts as a collision, as FCL reports it.  The answers equal one-by-one
 ``fcl.collide`` of a capsule and the cubes up to contacts of zero measure
-(``test/test_voxelgrid.py``).  The loops are compiled by numba when it is installed (it is
-in ``requirements.txt``); without it the same functions run as Python, slowly but correctly.
+(``test/core/collision/test_voxelgrid.py``).  The loops are compiled by numba when it is
+installed (it is in ``requirements.txt``); without it the same functions run as Python,
+slowly but correctly.
 """
 
 import math

@@ -16,7 +16,7 @@ import pytest
 
 
 def graph_config(**changes):
-    """Return settings whose paths are the graph's own: no shortcut (test_shortcut.py)."""
+    """Return settings whose paths are the graph's own, not shortened (test_shortcut.py)."""
     changes.setdefault('shortcut', False)
     return PlannerConfig(**changes)
 
