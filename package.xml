@@ -26,6 +26,8 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-numba</exec_depend>
+  <!-- a path's clearance: the k-d tree of the obstacles' cells -->
+  <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python-fcl-pip</exec_depend>
   <!-- the evaluation commands: plots, bags -->
   <exec_depend>python3-matplotlib</exec_depend>
@@ -40,7 +42,6 @@
   <test_depend>python3-hypothesis</test_depend>
   <test_depend>ament_pep257</test_depend>
   <test_depend>python3-pytest</test_depend>
-  <test_depend>python3-scipy</test_depend>
   <test_depend>python3-networkx</test_depend>
 
   <export>

@@ -38,6 +38,8 @@ DELEGATED = {
                                        'check that the core tests fail'),
     'terrain': ('.evaluation.terrain', 'paths on terrain worlds checked against the world '
                                        "file's function, from the CLI and the node"),
+    'clearance': ('.evaluation.clearance', 'a preferred clearance against clearance 0 and a '
+                                           'same-cost peer, on a voxel map or the building'),
 }
 
 

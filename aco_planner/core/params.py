@@ -116,6 +116,15 @@ class PlannerConfig:
     shortcut: bool = _p(True, 'shorten the final path by exact line-of-sight shortcuts with '
                         'the robot radius (the result then leaves the layered graph; the '
                         'paper preset turns it off)')
+    clearance: float = _p(0.0, 'preferred distance from every obstacle beyond robot_radius [m]: '
+                          'paths keep it where the map has room and go closer, down to '
+                          'robot_radius, only where it has not (0: paths as short as the '
+                          'graph allows; beyond the paper)', lo=0.0)
+    clearance_weight: float = _p(1.0, 'how much length a path trades for clearance: a stretch '
+                                 'at robot_radius from an obstacle costs 1 + this times its '
+                                 'length, falling to 1 at robot_radius + clearance (1: a '
+                                 "detour of up to the stretch's own length to keep "
+                                 'clearance)', lo=0.0)
     max_grid_points: int = _p(4_000_000, 'most grid points of the region one plan builds; on '
                               'a voxel world, most grid points its searches settle (the '
                               'planes need the whole world grid within it)', lo=1)
@@ -203,5 +212,5 @@ PRESETS = {
     'paper': {'rho': 0.7, 'max_lateral_step': -1, 'prune_dead_ends': False,
               'tau_min_ratio': 0.0, 'elitist_weight': 0.0, 'shortcut': False,
               'local_search': False, 'stop_at_optimum': False,
-              'stall_iterations': 0, 'layering': 'planes'},
+              'stall_iterations': 0, 'layering': 'planes', 'clearance': 0.0},
 }

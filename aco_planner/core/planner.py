@@ -26,6 +26,7 @@ from typing import Optional
 import numpy as np
 
 from .collision.checker import CollisionWorld
+from .collision.clearance import WorldClearance
 from .grid.region import Region
 from .grid.snapping import nearest_free_within, snap
 from .grid.workspace import AXES, build_axis_allowed, Grid
@@ -74,6 +75,7 @@ class Planner:
         self.config = config or PlannerConfig()
         self.grid = Grid(spec.bounds_min, spec.bounds_max, spec.resolution)
         self.collision = CollisionWorld(spec, robot_radius=robot_radius)
+        self.clearance = WorldClearance(self.collision, self.grid)
         self._point_free = None
         self._allowed = {}
         self._lock = threading.Lock()
@@ -121,7 +123,7 @@ class Planner:
         with self._lock:
             return frozenset(self._geodesic)
 
-    def shortcut(self, path, deadline=np.inf):
+    def shortcut(self, path, deadline=np.inf, cost=None):
         """
         Return ``path`` shortened by line of sight (:mod:`aco_planner.core.smoothing.shortcut`).
 
@@ -131,10 +133,16 @@ class Planner:
         are cut while a cut saves more than a thousandth of the grid spacing.  Past
         ``deadline`` (a ``time.perf_counter()`` value) the simplifier stops where it is
         (the compiled one reads the clock every 64 tests of its greedy step, every 8
-        corners).
+        corners).  Under a ``cost`` (a preferred clearance) no step raises the path's cost:
+        the batched simplifier with that cost, on every world.
         """
         min_gain = 1e-3 * self.grid.resolution
         vox = self.collision.sole_voxel_grid()
+        if cost is not None:
+            free = (self.collision.segments_free if vox is None else
+                    (lambda a, b: vox.segments_free(a, b, self.collision.radius
+                                                    + SHORTCUT_MARGIN)))
+            return shortcut_path(path, free, min_gain, deadline=deadline, cost=cost)
         if vox is not None:
             return shortcut_path_voxels(path, vox, self.collision.radius + SHORTCUT_MARGIN,
                                         min_gain, deadline=deadline)
@@ -183,14 +191,15 @@ class Planner:
         """Return the geodesic layering's first region (:class:`GeodesicGraphs`)."""
         return self._graphs.first_region(s_idx, g_idx, cfg)
 
-    def geodesic_graph(self, s_idx, g_idx, cfg: PlannerConfig, deadline: float = np.inf):
+    def geodesic_graph(self, s_idx, g_idx, cfg: PlannerConfig, deadline: float = np.inf,
+                       pen=None):
         """
         Return ``(graph, region, error)`` of the geodesic layering between two grid indices.
 
         :meth:`GeodesicGraphs.graph`: built in a region (the whole world on a voxel world),
         kept for the next plans; ``error`` a :class:`LayeringError` when there is no graph.
         """
-        return self._graphs.graph(s_idx, g_idx, cfg, deadline)
+        return self._graphs.graph(s_idx, g_idx, cfg, deadline, pen)
 
     @property
     def _geodesic(self) -> dict:
@@ -247,15 +256,25 @@ class Planner:
         if np.array_equal(s_idx, g_idx):
             path = dedupe(np.array([start, s_pt, goal]))
             length = path_length(path)
-            return PlanResult(status=PlanStatus.EXACT, variant=cfg.variant, path=path,
-                              length=length, optimum=length, seed=cfg.seed, ants=cfg.ants,
-                              planning_time_s=time.perf_counter() - t0, phase_times_s=phases,
-                              layering=cfg.layering)
+            return self._report(PlanResult(
+                status=PlanStatus.EXACT, variant=cfg.variant, path=path, length=length,
+                optimum=length, seed=cfg.seed, ants=cfg.ants,
+                planning_time_s=time.perf_counter() - t0, phase_times_s=phases,
+                layering=cfg.layering), cfg, None)
         join_s, join_g = math.dist(s_pt, start), math.dist(goal, g_pt)
         joins = join_s + join_g
+        pen = cost = None
+        if cfg.clearance > 0 and cfg.clearance_weight > 0:
+            # the preferred clearance: every edge's length becomes a cost (the joins too)
+            t1 = time.perf_counter()
+            pen = self.clearance.penalty(cfg.clearance)
+            cost = self.clearance.cost(cfg.clearance, cfg.clearance_weight)
+            joins = float(cost(np.array([start, g_pt]),
+                               np.array([s_pt, goal])).sum())
+            phases['clearance'] = time.perf_counter() - t1
 
         t1 = time.perf_counter()
-        lay, errors, sweep = self._layering(s_idx, g_idx, cfg, deadline)
+        lay, errors, sweep = self._layering(s_idx, g_idx, cfg, deadline, pen)
         phases['build'] = time.perf_counter() - t1
         why = errors[-1] if lay is None and errors else None
         if why is not None and (why.status is PlanStatus.TIMEOUT or (
@@ -266,11 +285,12 @@ class Planner:
                 return fail(PlanStatus.TIMEOUT, str(why), layering='geodesic')
             path = dedupe(np.vstack([start, why.route, goal]))
             if cfg.shortcut:
-                path = self.shortcut(path, _shortcut_deadline(t0, cfg))
-            return PlanResult(status=why.status, variant=cfg.variant, path=path,
-                              length=path_length(path), seed=cfg.seed, ants=cfg.ants,
-                              planning_time_s=time.perf_counter() - t0, phase_times_s=phases,
-                              layering='geodesic', path_source='grid', error=str(why))
+                path = self.shortcut(path, _shortcut_deadline(t0, cfg), cost)
+            return self._report(PlanResult(
+                status=why.status, variant=cfg.variant, path=path, length=path_length(path),
+                seed=cfg.seed, ants=cfg.ants, planning_time_s=time.perf_counter() - t0,
+                phase_times_s=phases, layering='geodesic', path_source='grid',
+                error=str(why)), cfg, cost)
         if lay is None:
             # the last layering tried says whether it proved that no route exists
             # (NO_VALID_PATH) or could not be built (TOO_LARGE)
@@ -301,21 +321,44 @@ class Planner:
         graph_length = path_length(path)
         if cfg.shortcut:
             t1 = time.perf_counter()
-            path = self.shortcut(path, _shortcut_deadline(t0, cfg))
+            path = self.shortcut(path, _shortcut_deadline(t0, cfg), cost)
             phases['shortcut'] = time.perf_counter() - t1
         res = PlanResult(status=sol.status, path=path, length=path_length(path),
                          optimum=optimum, planning_time_s=time.perf_counter() - t0,
                          phase_times_s=phases, path_source=sol.source,
                          graph_length=graph_length, **base)
+        if cost is not None:
+            # the path in the graph, in the graph's costs: the run's best or the optimum
+            in_graph = (run.best_length if sol.source == 'aco' and run is not None
+                        else lay.optimum)
+            res.graph_cost = float(in_graph) + joins
         if run is not None:
             _fill_run(res, run, joins)
             if run.pheromone is not None:
                 res.pheromone = Pheromone(self.grid.shape,
                                           initial_pheromone if init is not None else cfg.tau0,
                                           lay.grid_flat, run.pheromone)
+        return self._report(res, cfg, cost)
+
+    def _report(self, res: PlanResult, cfg: PlannerConfig, cost) -> PlanResult:
+        """
+        Fill a result's clearance figures (after its planning time: they measure, not plan).
+
+        ``min_clearance`` [m] from the obstacles' surfaces and ``share_within_clearance`` of
+        the path's length closer than robot_radius + clearance; with a clearance, ``cost``,
+        the path's cost along it.
+        """
+        if not res.ok:
+            return res
+        t1 = time.perf_counter()
+        res.min_clearance, res.share_within_clearance = self.clearance.report.path(
+            res.path, self.collision.radius, cfg.clearance)
+        if cost is not None:
+            res.cost = float(cost(res.path[:-1], res.path[1:]).sum())
+        res.phase_times_s['report'] = time.perf_counter() - t1
         return res
 
-    def _layering(self, s_idx, g_idx, cfg: PlannerConfig, deadline: float):
+    def _layering(self, s_idx, g_idx, cfg: PlannerConfig, deadline: float, pen=None):
         """
         Return ``(layering, errors, sweep axis)``: the plan's graph with its exact optimum.
 
@@ -323,7 +366,8 @@ class Planner:
         built already, or the world grid not much bigger than the geodesic region would be
         and its obstacles not all voxels, which the geodesic layering checks only where its
         searches go) and hold a path; the geodesic layering otherwise.  ``layering`` is None
-        when none could be built; ``errors`` (:class:`LayeringError`) say why.
+        when none could be built; ``errors`` (:class:`LayeringError`) say why.  ``pen``: the
+        clearance penalty that makes the edges' lengths costs.
         """
         lay, errors, sweep = None, [], ''
         fits = self.grid.size <= cfg.max_grid_points
@@ -334,11 +378,11 @@ class Planner:
                     and self.grid.size <= AUTO_PLANES_RATIO
                     * self.first_region(s_idx, g_idx, cfg).size)))
         if use_planes:
-            lay, why, sweep = _planes_candidate(self, s_idx, g_idx, cfg, fits)
+            lay, why, sweep = _planes_candidate(self, s_idx, g_idx, cfg, fits, pen)
             if lay is None:
                 errors.append(why)
         if cfg.layering == 'geodesic' or (cfg.layering == 'auto' and lay is None):
-            graph, region, why = self.geodesic_graph(s_idx, g_idx, cfg, deadline)
+            graph, region, why = self.geodesic_graph(s_idx, g_idx, cfg, deadline, pen)
             if graph is not None:
                 ctg, choice = graph.cost_to_go()
                 lay = Geodesic(graph, ctg, choice)
@@ -355,7 +399,7 @@ class Planner:
             return bool(axes) and (axes[0], int(cfg.max_lateral_step)) in self._allowed
 
 
-def _planes_candidate(planner: Planner, s_idx, g_idx, cfg, fits):
+def _planes_candidate(planner: Planner, s_idx, g_idx, cfg, fits, pen=None):
     """Return ``(layering, None, axis)`` for the paper's planes, or ``(None, why, axis)``."""
     if not fits:
         return None, LayeringError(
@@ -371,7 +415,7 @@ def _planes_candidate(planner: Planner, s_idx, g_idx, cfg, fits):
             f'perpendicular to {cfg.sweep_axis}; use sweep_axis auto'), ''
     axis = axes[0]
     graph = LayeredGraph.build(planner.grid, planner.allowed(axis, cfg.max_lateral_step),
-                               s_idx, g_idx)
+                               s_idx, g_idx, pen, cfg.clearance_weight)
     ctg, choice = graph.cost_to_go()
     lay = Planes(graph, ctg, choice, axis)
     if not np.isfinite(lay.optimum):

@@ -112,7 +112,12 @@ class PlanResult:
     ``history_best[i]`` is the best-so-far length after iteration i + 1 and
     ``history_mean[i]`` the mean length of that iteration's ants that reached the goal.
     ``optimum`` is the shortest path of the same layered graph (start and goal joins included)
-    and ``gap_percent`` is ``100 (length - optimum) / optimum``.
+    and ``gap_percent`` is ``100 (length - optimum) / optimum``.  With a preferred clearance
+    the graph's edges cost more near obstacles: ``optimum`` is then the graph's least cost,
+    ``cost`` and ``graph_cost`` the path's (after and before the shortcut), and the gaps
+    compare costs.  ``min_clearance`` [m] is the path's least distance from the obstacles'
+    surfaces, ``share_within_clearance`` the share of its length closer than robot_radius +
+    clearance.
     """
 
     status: PlanStatus
@@ -138,6 +143,10 @@ class PlanResult:
     path_source: str = ''           # 'aco' (the best ant), 'exact' (the graph's optimum),
     #                                 'grid' (a grid search's route: a time limit) or ''
     graph_length: float = float('nan')  # the path in the graph, before the shortcut [m]
+    cost: float = float('nan')          # with a clearance: the path's cost (else: its length)
+    graph_cost: float = float('nan')    # with a clearance: the graph's path's cost
+    min_clearance: float = float('nan')           # [m] from the obstacles' surfaces
+    share_within_clearance: float = float('nan')  # of the length, 0-1
     pheromone: Optional['Pheromone'] = field(default=None, repr=False)   # for warm starts
 
     @property
@@ -148,12 +157,12 @@ class PlanResult:
     @property
     def gap_percent(self) -> Optional[float]:
         """Return the gap to the layered optimum in percent (None without both)."""
-        return self._gap(self.length)
+        return self._gap(self.cost if np.isfinite(self.cost) else self.length)
 
     @property
     def graph_gap_percent(self) -> Optional[float]:
         """Return the gap of the path in the graph (before the shortcut) to the optimum [%]."""
-        return self._gap(self.graph_length)
+        return self._gap(self.graph_cost if np.isfinite(self.graph_cost) else self.graph_length)
 
     def _gap(self, length) -> Optional[float]:
         if self.optimum is None or not self.ok or not np.isfinite(length):
@@ -179,6 +188,9 @@ class PlanResult:
             'gap_percent': num(self.gap_percent),
             'graph_length': num(self.graph_length),
             'graph_gap_percent': num(self.graph_gap_percent),
+            'cost': num(self.cost if np.isfinite(self.cost) else self.length),
+            'min_clearance': num(self.min_clearance),
+            'share_within_clearance': num(self.share_within_clearance),
             'dead_ants': int(self.dead_ants),
             'ants': int(self.ants),
             'allowed_edges': int(self.allowed_edges),

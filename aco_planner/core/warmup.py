@@ -11,6 +11,8 @@ import time
 
 import numpy as np
 
+from .collision.checker import CollisionWorld
+from .collision.clearance import penalty_field
 from .collision.terrain import TerrainField
 from .params import PlannerConfig
 from .planner import Planner
@@ -44,9 +46,15 @@ def warm_up() -> float:
                              planner.config.replace(variant=variant))
             planner.plan((0.0, 0.0, 1.0), (5.0, 0.0, 1.0),      # the planes' rows too
                          planner.config.replace(layering='planes'))
+            for layering in ('planes', 'geodesic'):             # a preferred clearance's
+                planner.plan((0.0, 0.0, 1.0), (5.0, 0.0, 1.0),
+                             planner.config.replace(layering=layering, clearance=0.5))
             planner.collision.segments_free([[0.0, 0.0, 1.0]], [[5.0, 5.0, 1.0]])
     terrain = Terrain(peaks=(Peak(center=(2.0, 2.0), height=1.0, sigma=1.0),))
     field = TerrainField(terrain, (0.0, 0.0), (5.0, 5.0), 1.0)   # its compiled segment test
     field.segments_below_surface([[0.0, 2.0, 0.0]], [[5.0, 2.0, 1.0]])
+    spec = WorldSpec(bounds_min=(0.0, 0.0, 0.0), bounds_max=(5.0, 5.0, 2.0), resolution=1.0,
+                     obstacles=(terrain,))
+    penalty_field(CollisionWorld(spec), Planner(spec, precompute=False).grid, 0.5)
     _WARM = True
     return time.perf_counter() - t0

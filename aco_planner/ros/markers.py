@@ -31,8 +31,8 @@ class MarkerPublisher:
         self.quiet = quiet                       # True: failures are not logged (shutdown)
         self._cached = None                      # (WorldSpec, frame, cap, [Marker])
 
-    def publish(self, spec, path=None, start=None, goal=None):
-        """Publish the world's obstacles, and a path, start and goal if given."""
+    def publish(self, spec, path=None, start=None, goal=None, shade=None):
+        """Publish the world's obstacles, and a path, start and goal if given (``shade``)."""
         try:
             frame, cap = self.settings()
             cached = self._cached
@@ -44,7 +44,8 @@ class MarkerPublisher:
                                                              cap))
                 self._cached = cached
             self.publisher.publish(world_markers(spec, (), frame, self.now(), path=path,
-                                                 start=start, goal=goal, obstacles=cached[3]))
+                                                 start=start, goal=goal, obstacles=cached[3],
+                                                 shade=shade))
         except Exception as exc:  # noqa: BLE001 - markers are best effort
             if not self.quiet():
                 self.log.warning(f'markers not published: {exc}')
@@ -68,13 +69,16 @@ def _set_pose(m, centre, rpy=(0.0, 0.0, 0.0)):
 
 
 def world_markers(spec, terrains, frame_id, stamp, path=None, start=None, goal=None,
-                  obstacles=None):
+                  obstacles=None, shade=None):
     """
     Return a MarkerArray of what the planner saw: obstacles, path, start and goal.
 
     ``terrains`` are the collision world's TerrainField meshes (drawn as triangle lists);
     ``obstacles`` may pass the result of :func:`obstacle_markers` built earlier.  The array
-    starts with DELETEALL so that stale markers vanish.
+    starts with DELETEALL so that stale markers vanish.  ``shade`` = (the distance of every
+    path vertex from the obstacles, the robot radius, robot radius + clearance) colours the
+    path by its clearance: red at the robot radius, through yellow, green from the radius
+    plus the preferred clearance on (plus one grid step when the clearance is 0).
     """
     out = MarkerArray()
     clear = Marker()
@@ -87,6 +91,8 @@ def world_markers(spec, terrains, frame_id, stamp, path=None, start=None, goal=N
         m = _marker('path', 0, Marker.LINE_STRIP, frame_id, stamp, (0.9, 0.1, 0.2, 1.0))
         m.scale.x = 0.1 * spec.resolution + 0.02
         m.points = [Point(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in path]
+        if shade is not None:
+            m.colors = clearance_colors(*shade, spec.resolution)
         out.markers.append(m)
     for ns, p, rgba in (('start', start, (0.1, 0.8, 0.2, 1.0)), ('goal', goal,
                                                                  (0.1, 0.3, 0.9, 1.0))):
@@ -96,6 +102,14 @@ def world_markers(spec, terrains, frame_id, stamp, path=None, start=None, goal=N
             m.scale.x = m.scale.y = m.scale.z = 0.5 * spec.resolution + 0.1
             out.markers.append(m)
     return out
+
+
+def clearance_colors(distances, radius: float, preferred: float, step: float):
+    """Return a colour a distance: red at ``radius``, yellow half-way, green at ``preferred``."""
+    top = preferred if preferred > radius else radius + step
+    t = np.clip((np.asarray(distances, float) - radius) / (top - radius), 0.0, 1.0)
+    return [ColorRGBA(r=float(min(1.0, 2.0 - 2.0 * v)), g=float(min(1.0, 2.0 * v)), b=0.1,
+                      a=1.0) for v in t]
 
 
 def display_cubes(centers, size: float, max_cubes: int):

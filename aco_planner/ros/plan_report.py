@@ -8,6 +8,7 @@ a result.  :class:`Outbox` is the publisher thread: the publications that follow
 (convergence, diagnostics, markers) go out from it, in order, after the answer.
 """
 
+import math
 import queue
 import threading
 
@@ -75,6 +76,9 @@ def diagnostic_values(result, code, world, warm, start, goal):
                    f'{xyz(result.region[0])}..{xyz(result.region[1])}'),
         'region_points': result.region_points, 'path_source': result.path_source,
         'build_ms': 1e3 * result.phase_times_s.get('build', 0.0),
+        'min_clearance': result.min_clearance,
+        'share_within_clearance': result.share_within_clearance,
+        'cost': result.cost if math.isfinite(result.cost) else result.length,
     }
 
 

@@ -271,8 +271,13 @@ class PlanService:
             node.conv_pub.publish(conv.convergence_msg(result.history_best))
             node.diag_pub.publish(conv.diagnostics_msg(stamp, level, message, values))
             if markers:
+                shade = None
+                if result.ok:       # the path coloured by its clearance
+                    shade = (planner.clearance.report.distances(result.path),
+                             planner.collision.radius,
+                             planner.collision.radius + node.planner_cfg.clearance)
                 node.markers.publish(world.spec, result.path if result.ok else None, start,
-                                     goal)
+                                     goal, shade)
         # the answer goes out first; convergence, diagnostics and markers follow it
         if after is not None:
             after.append(publish_rest)

@@ -17,6 +17,7 @@ ROSDEP_KEY = {
     'std_msgs': 'std_msgs', 'numpy': 'python3-numpy', 'yaml': 'python3-yaml',
     'numba': 'python3-numba', 'fcl': 'python-fcl-pip', 'matplotlib': 'python3-matplotlib',
     'rosbags': 'python3-rosbags-pip', 'hypothesis': 'python3-hypothesis',
+    'scipy': 'python3-scipy',
 }
 # imports with no rosdep key: installed by requirements-system.txt (or optional peers)
 PIP_ONLY = {'octomap': 'octomap-python', 'ompl': None, 'pathfinding3d': None}

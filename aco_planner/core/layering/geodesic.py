@@ -173,7 +173,8 @@ class GeodesicGraph:
     @classmethod
     def build(cls, grid: Grid, region: Region, collision, start_idx, goal_idx, window: int,
               slack: float, deadline: float = np.inf, limit: int = 2 ** 62,
-              memory: SearchMemory = None, extra: float = 0.0, soft=None) -> 'Build':
+              memory: SearchMemory = None, extra: float = 0.0, soft=None, pen=None,
+              pen_w: float = 0.0) -> 'Build':
         """
         Build the graph between grid indices ``start_idx`` and ``goal_idx`` in ``region``.
 
@@ -191,14 +192,18 @@ class GeodesicGraph:
         plans before, and no new memory.  The two searches that look for the shortest grid
         route have until ``soft`` (default: ``RACE_SHARE`` of the time to ``deadline``); if
         they have not met by then, a weighted A* (``QUICK_WEIGHT``) looks for a route in the
-        time that is left: ``timed_out``, with that ``route``.
+        time that is left: ``timed_out``, with that ``route``.  ``pen`` (the world grid's
+        clearance penalty, :func:`~aco_planner.core.collision.clearance.penalty_field`) and
+        ``pen_w`` make every edge's length a cost: the searches, phi, the corridor and the
+        Allowed rows' ``dist`` are then costs.
 
         The steps: the collision decisions (:func:`_decisions`), the shortest grid route
         (:class:`_Route`), the corridor, the Allowed rows (:func:`_rows_voxels` where the
         searches decided the collisions, :func:`_rows_batch` otherwise).
         """
         b = _Route(grid, region, collision, start_idx, goal_idx,
-                   _decisions(grid, region, collision, window, memory, start_idx, goal_idx),
+                   _decisions(grid, region, collision, window, memory, start_idx, goal_idx,
+                              pen, pen_w),
                    memory)
         early = b.search(deadline, soft, limit)
         if early is not None:
@@ -234,6 +239,11 @@ class GeodesicGraph:
         if rows is None:
             return Build(None, total, hold, b.route(), timed_out=True)
         dist = (grid.resolution * offset_lengths(window))[rows.e_off]   # (one pass over edges)
+        if b.world.pen.shape[0]:
+            # the edges' costs: the length times 1 + w (pen(P) + pen(Q)) / 2
+            pen_nodes = b.world.pen[nodes]
+            src = np.repeat(pen_nodes, np.diff(rows.indptr))
+            dist *= 1.0 + (0.5 * b.world.pen_w) * (src + pen_nodes[rows.e_dst])
         # (the nodes' flat indices are the world grid's when the searches ran on all of it)
         region = rows.region
         grid_flat = nodes if whole else np.ravel_multi_index(
@@ -258,7 +268,8 @@ class _Decisions(NamedTuple):
     window_masks: tuple         # (lazy) the Allowed rows' kept masks
 
 
-def _decisions(grid, region, collision, window, memory, start_idx, goal_idx) -> _Decisions:
+def _decisions(grid, region, collision, window, memory, start_idx, goal_idx, pen=None,
+               pen_w=0.0) -> _Decisions:
     """
     Return the free points and grid edges of ``region``, or the means to decide them lazily.
 
@@ -315,8 +326,15 @@ def _decisions(grid, region, collision, window, memory, start_idx, goal_idx) -> 
         ok = collision.pairs_free(pts, src, dst, clear)
         bits = edge_bits(src, dst, direction, ok, n)
         checked[:] = (np.int64(1) << 26) - 1
+    if pen is None:
+        pen_local = np.zeros(0, dtype=np.float32)
+    elif region.size == grid.size:
+        pen_local = pen.reshape(-1)
+    else:
+        pen_local = np.ascontiguousarray(pen[tuple(slice(int(a), int(b) + 1) for a, b in
+                                                   zip(region.lo, region.hi))]).reshape(-1)
     world = SearchWorld(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, reach,
-                        masks)
+                        masks, pen_local, float(pen_w))
     return _Decisions(world, lazy, kept, pts, offs, window_masks)
 
 
@@ -386,7 +404,7 @@ class _Route:
                                weight=QUICK_WEIGHT)
             if got == SEARCH_PAUSED:
                 route = self.points(backtrack(quick.dist, quick.state, w.bits, self.s_flat,
-                                              self.g_flat, self.dims, res))
+                                              self.g_flat, self.dims, res, w.pen, w.pen_w))
                 return Build(None, np.inf, None, route, timed_out=True, weighted=True)
             if got == SEARCH_DONE:       # it ran out of points: no route exists
                 return Build(None, np.inf, None)
@@ -411,13 +429,15 @@ class _Route:
         if self.outcome == SEARCH_PAUSED:        # the lead settled its target: its own route
             lead = self.ends[self.first]
             flat = backtrack(lead.dist, lead.state, bits, self.targets[1 - self.first],
-                             self.targets[self.first], dims, res)      # source -> target
+                             self.targets[self.first], dims, res, self.world.pen,
+                             self.world.pen_w)      # source -> target
             return self.points(flat[::-1] if self.first == 0 else flat)
         if meet[0] >= 0.0:           # the two searches met: the route through the meeting
+            pen, pen_w = self.world.pen, self.world.pen_w
             half_g = backtrack(self.ends[0].dist, self.ends[0].state, bits, self.g_flat,
-                               int(meet[1]), dims, res)
+                               int(meet[1]), dims, res, pen, pen_w)
             half_s = backtrack(self.ends[1].dist, self.ends[1].state, bits, self.s_flat,
-                               int(meet[2]), dims, res)
+                               int(meet[2]), dims, res, pen, pen_w)
             return self.points(np.concatenate([half_s, half_g[::-1][int(meet[1] == meet[2]):]]))
         return None
 

@@ -72,7 +72,7 @@ class GeodesicGraphs:
             ellipse_region(g, g.point(s_idx), g.point(g_idx),
                            (1.0 + cfg.geodesic_slack) * free_space))
 
-    def graph(self, s_idx, g_idx, cfg: PlannerConfig, deadline: float = np.inf):
+    def graph(self, s_idx, g_idx, cfg: PlannerConfig, deadline: float = np.inf, pen=None):
         """
         Return ``(graph, region, error)`` of the geodesic layering between two grid indices.
 
@@ -89,11 +89,14 @@ class GeodesicGraphs:
         or TIMEOUT when the clock passed ``deadline`` (a ``time.perf_counter()`` value)
         during the build; its ``route`` is then the points [m] of the last grid route the
         searches found (where they met, or in a smaller region before the one that timed
-        out).  Results that timed out are not kept.
+        out).  Results that timed out are not kept.  ``pen``: the world grid's clearance
+        penalty (``cfg.clearance`` > 0), which makes the edges' lengths costs.
         """
         window = cfg.max_lateral_step if cfg.max_lateral_step >= 1 else 2
+        pen_w = float(cfg.clearance_weight) if pen is not None else 0.0
         key = (tuple(int(v) for v in s_idx), tuple(int(v) for v in g_idx), window,
-               cfg.geodesic_slack, cfg.geodesic_extra, cfg.region_margin, cfg.max_grid_points)
+               cfg.geodesic_slack, cfg.geodesic_extra, cfg.region_margin, cfg.max_grid_points,
+               float(cfg.clearance) if pen is not None else 0.0, pen_w)
         budget = KEPT_EDGES_PER_POINT * cfg.max_grid_points
         with self._lock:
             got = self.kept.get(key)
@@ -125,7 +128,8 @@ class GeodesicGraphs:
                 built = GeodesicGraph.build(g, region, self.collision, s_idx, g_idx, window,
                                             cfg.geodesic_slack, deadline,
                                             limit=cfg.max_grid_points if lazy else 2 ** 62,
-                                            memory=memory, extra=cfg.geodesic_extra)
+                                            memory=memory, extra=cfg.geodesic_extra,
+                                            pen=pen, pen_w=pen_w)
             finally:
                 if memory is not None:
                     memory.release()
@@ -171,8 +175,9 @@ class GeodesicGraphs:
         Keep the graphs of ``previous`` (the same grid, before a world change) it cannot touch.
 
         A graph is kept when no changed cell (centres ``changed_points``, cubes of edge
-        ``cell``) comes within its extent grown by the robot radius, one window of moves and
-        a grid step: building it again would give the same graph.  Returns how many.
+        ``cell``) comes within its extent grown by the robot radius, one window of moves, a
+        grid step and its clearance: building it again would give the same graph.  Returns
+        how many.
         """
         with previous._lock:
             entries = list(previous.kept.items())
@@ -181,7 +186,9 @@ class GeodesicGraphs:
             if graph is None:
                 continue
             lo, hi = graph.extent.bounds(self.grid)
-            pad = self.collision.radius + self.grid.resolution * (key[2] + 1) + 0.5 * cell
+            # (a graph of costs reads the obstacles within the clearance too)
+            pad = (self.collision.radius + self.grid.resolution * (key[2] + 1) + 0.5 * cell
+                   + key[7])
             if not np.any(np.all((changed_points >= lo - pad) & (changed_points <= hi + pad),
                                  axis=1)):
                 with self._lock:

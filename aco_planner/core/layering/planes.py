@@ -39,6 +39,9 @@ class LayeredGraph:
         Grid points of a plane along its two axes (nb, nc).
     window : int
         ``max_lateral_step`` of the Allowed sets (-1: whole plane, candidate k is node k).
+    scale : ndarray (T, Nl, K) or None
+        With a clearance penalty: 1 + w (pen(P) + pen(Q)) / 2 of every edge, so that its
+        cost is ``dist`` times it (:mod:`aco_planner.core.collision.clearance`).
 
     """
 
@@ -51,6 +54,7 @@ class LayeredGraph:
     goal_node: int
     lateral_shape: tuple = (0, 0)
     window: int = -1
+    scale: np.ndarray = None      # (T, Nl, K): each edge's cost over its length (None: 1)
 
     @property
     def steps(self) -> int:
@@ -63,11 +67,14 @@ class LayeredGraph:
         return int(self.mask.sum())
 
     @classmethod
-    def build(cls, grid: Grid, allowed: AxisAllowed, start_idx, goal_idx) -> 'LayeredGraph':
+    def build(cls, grid: Grid, allowed: AxisAllowed, start_idx, goal_idx, pen=None,
+              pen_w: float = 0.0) -> 'LayeredGraph':
         """
         Build the graph from the start's plane to the goal's along ``allowed.axis``.
 
-        ``start_idx`` and ``goal_idx`` are grid indices (i, j, k) on different planes.
+        ``start_idx`` and ``goal_idx`` are grid indices (i, j, k) on different planes;
+        ``pen`` (the world grid's clearance penalty) and ``pen_w`` make the edges' lengths
+        costs.
         """
         a = allowed.axis
         b, c = lateral_axes(a)
@@ -97,9 +104,13 @@ class LayeredGraph:
         idx[..., c] = ic[None, :]
         points = grid.point(idx)
         grid_flat = np.ravel_multi_index(tuple(np.moveaxis(idx, -1, 0)), grid.shape)
+        scale = None
+        if pen is not None:
+            p = pen.reshape(-1)[grid_flat]                      # (T + 1, Nl)
+            scale = 1.0 + (0.5 * pen_w) * (p[:-1, :, None] + p[1:][:, nbr])
         return cls(mask=mask, nbr=nbr, dist=allowed.dist, points=points,
                    grid_flat=grid_flat, start_node=start_node, goal_node=goal_node,
-                   lateral_shape=(grid.shape[b], nc), window=allowed.window)
+                   lateral_shape=(grid.shape[b], nc), window=allowed.window, scale=scale)
 
     def candidate_index(self, frm, to):
         """Return k such that ``nbr[frm, k] == to`` (arrays), or -1 when not a candidate."""
@@ -135,7 +146,8 @@ class LayeredGraph:
         ctg[steps, self.goal_node] = 0.0
         choice = np.zeros((steps, nl), dtype=np.int64)
         for t in range(steps - 1, -1, -1):
-            vals = np.where(self.mask[t], self.dist + ctg[t + 1][self.nbr], np.inf)
+            d = self.dist if self.scale is None else self.dist * self.scale[t]
+            vals = np.where(self.mask[t], d + ctg[t + 1][self.nbr], np.inf)
             choice[t] = np.argmin(vals, axis=1)
             ctg[t] = np.take_along_axis(vals, choice[t][:, None], axis=1)[:, 0]
         return ctg, choice
@@ -164,6 +176,8 @@ class LayeredGraph:
         steps, nl, _ = self.mask.shape
         count = (steps + 1) * nl
         indptr, indices, dist = _mask_rows(self.mask, self.nbr, self.dist)
+        if self.scale is not None:
+            dist = dist * self.scale[self.mask]      # (the rows hold mask's edges in C order)
         nb, nc = self.lateral_shape
         nodes = np.arange(count)
         coords = np.empty((count, 3), dtype=np.int64)

@@ -186,9 +186,9 @@ NO_MEET = np.full(3, -1.0)                              # search_resume: no othe
 
 @njit(cache=True)
 def search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, reach, masks,
-                  res, dist, state, heap_k, heap_d, heap_v, size, order, count, pause_at,
-                  towards, bound, deadline, limit, h_dist, h_state, budget, o_dist, o_state,
-                  meet, side, weight):
+                  pen, pen_w, res, dist, state, heap_k, heap_d, heap_v, size, order, count,
+                  pause_at, towards, bound, deadline, limit, h_dist, h_state, budget, o_dist,
+                  o_state, meet, side, weight):
     """
     Go on with a shortest-distance search (binary heap) over the grid edges.
 
@@ -221,10 +221,14 @@ def search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, re
     those of the routes it found, not the shortest, and its route to ``towards`` is at most
     ``weight`` times the shortest; 1 is the exact search.  Edges not in
     ``checked`` yet are decided on first use from the voxel cells of each move (``reach``
-    and ``masks`` from :func:`search_masks`, or ``reach`` -1: ``stencil_hits``).
+    and ``masks`` from :func:`search_masks`, or ``reach`` -1: ``stencil_hits``).  With a
+    clearance penalty ``pen`` (one value a point; an empty array: none) an edge of length L
+    between v and w costs L (1 + ``pen_w`` (pen[v] + pen[w]) / 2): the distances are costs,
+    and the octile heuristic, a lower bound of the length, stays consistent.
     """
     nx, ny, nz = free3.shape
     n = nx * ny * nz
+    with_pen = pen.shape[0] == n
     with_h = h_state.shape[0] == n
     with_other = o_state.shape[0] == n
     cube = np.zeros(max(masks.shape[1], 1), dtype=np.int64)
@@ -270,7 +274,10 @@ def search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, re
                 continue
             a, b, c = i + OFFSETS_26_NB[e, 0], j + OFFSETS_26_NB[e, 1], k + OFFSETS_26_NB[e, 2]
             w = (a * ny + b) * nz + c
-            nd = d + res * STEPS_26[e]
+            if with_pen:
+                nd = d + res * STEPS_26[e] * (1.0 + pen_w * 0.5 * (pen[v] + pen[w]))
+            else:
+                nd = d + res * STEPS_26[e]
             if with_other and o_state[w] == SETTLED:
                 _meet(meet, nd + o_dist[w], v, w, side)
             if state[w] == SETTLED or (state[w] == OPEN and not nd < dist[w]):
@@ -370,9 +377,10 @@ def _meet(meet, length, mine, theirs, side):
 
 
 @njit(cache=True)
-def backtrack(dist, state, bits, source, target, shape, res):
+def backtrack(dist, state, bits, source, target, shape, res, pen, pen_w):
     """Return the grid route source -> target of a search's settled distances (flat)."""
     nx, ny, nz = shape
+    with_pen = pen.shape[0] == nx * ny * nz
     out = [target]
     v = target
     while v != source:
@@ -385,7 +393,10 @@ def backtrack(dist, state, bits, source, target, shape, res):
                 continue
             a, b, c = i + OFFSETS_26_NB[e, 0], j + OFFSETS_26_NB[e, 1], k + OFFSETS_26_NB[e, 2]
             w = (a * ny + b) * nz + c
-            if state[w] == SETTLED and (abs(dist[w] + res * STEPS_26[e] - dist[v])
+            step = res * STEPS_26[e]
+            if with_pen:
+                step *= 1.0 + pen_w * 0.5 * (pen[v] + pen[w])
+            if state[w] == SETTLED and (abs(dist[w] + step - dist[v])
                                         <= 1e-9 * max(dist[v], 1.0)):
                 pick = w
                 break

@@ -28,7 +28,9 @@ class SearchWorld(NamedTuple):
     world of one voxel bitmap, ``occ`` the bitmap and ``ptr``, ``cells``, ``boxes``, ``base``,
     ``m``, ``sat`` the moves' stencils (:meth:`VoxelGrid.stencils`), ``reach`` and ``masks``
     the search's kept masks, so that the searches decide what they reach; elsewhere
-    placeholders (every point and edge decided before).
+    placeholders (every point and edge decided before).  ``pen`` and ``pen_w``: the
+    clearance penalty of every point and its weight, the edges' costs
+    (:mod:`aco_planner.core.collision.clearance`; an empty ``pen``: lengths).
     """
 
     free3: np.ndarray
@@ -43,6 +45,8 @@ class SearchWorld(NamedTuple):
     sat: np.ndarray
     reach: int
     masks: np.ndarray
+    pen: np.ndarray             # the clearance penalty of every point (empty: none)
+    pen_w: float                # its weight (clearance_weight)
 
 
 def sparse_zeros(n, dtype=np.float64, resident=False) -> np.ndarray:

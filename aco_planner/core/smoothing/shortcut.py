@@ -20,6 +20,12 @@ ends lies, which a vertex-to-vertex shortcut cannot do (it keeps the grid's corn
 whenever the input is.  :func:`shortcut_path_voxels` is the same simplifier as one compiled
 call on a voxel bitmap (no Python work per segment), with ``PASSES`` passes where
 :func:`shortcut_path`, which calls the world's check for every step, makes ``FCL_PASSES``.
+
+Under a cost (a preferred clearance, :mod:`aco_planner.core.collision.clearance`),
+:func:`shortcut_path` takes ``cost(p0, p1)``, the cost of segments: a straight segment
+replaces a stretch of the path only if it costs no more than the stretch (the greedy step),
+and a corner is cut only where the cut costs no more than the two pieces it replaces, so
+that the shortcut does not pull the path back onto the wall it keeps away from.
 """
 
 import time
@@ -56,7 +62,7 @@ def path_length(path) -> float:
 
 
 def shortcut_path(path, segments_free, min_gain=1e-3, passes=FCL_PASSES, steps=STEPS,
-                  deadline=np.inf):
+                  deadline=np.inf, cost=None):
     """
     Shorten a path by line-of-sight shortcuts, checked with ``segments_free``.
 
@@ -64,19 +70,22 @@ def shortcut_path(path, segments_free, min_gain=1e-3, passes=FCL_PASSES, steps=S
     ``segments_free(p0, p1)`` is the world's exact check with the robot radius, so the result
     is collision-free whenever the input is.  Once the clock (``time.perf_counter()``) passes
     ``deadline`` the path is returned as it stands, every step so far being checked.
+    ``cost(p0, p1)``: the cost of segments (default their length); no step raises the
+    path's cost, and ``min_gain`` is then in its units.
     """
-    path = _greedy_shortcut(np.asarray(path, dtype=float), segments_free, deadline)
+    path = _greedy_shortcut(np.asarray(path, dtype=float), segments_free, deadline, cost=cost)
     max_points = 4 * len(path) + 16
     for _ in range(passes):
         if len(path) < 3 or time.perf_counter() > deadline:
             break
-        path, gained = _cut_pass(path, segments_free, min_gain, steps, max_points, deadline)
+        path, gained = _cut_pass(path, segments_free, min_gain, steps, max_points, deadline,
+                                 cost)
         if gained <= min_gain:
             break
-    return _greedy_shortcut(dedupe(path), segments_free, deadline)
+    return _greedy_shortcut(dedupe(path), segments_free, deadline, cost=cost)
 
 
-def _cut_pass(path, segments_free, min_gain, steps, max_points, deadline):
+def _cut_pass(path, segments_free, min_gain, steps, max_points, deadline, cost=None):
     """
     One pass of corner cutting (module docstring); returns the path and what it saved.
 
@@ -98,22 +107,21 @@ def _cut_pass(path, segments_free, min_gain, steps, max_points, deadline):
             out.extend(path[i:-1])                 # the rest as it was
             break
         room = len(out) + (n - i) + 1 < max_points
-        ts = coarse if room else coarse[:0]
-        ok = segments_free(np.vstack([a[None], p + ts[:, None] * (a - p)]),
-                           np.vstack([b[None], p + ts[:, None] * (b - p)]))
+        ts = np.concatenate([[1.0], coarse if room else coarse[:0]])
+        ok = _cuts_ok(a, p, b, ts, segments_free, cost)
         if ok[0]:
-            gained += _corner(a, p, b, 1.0)
+            gained += _corner(a, p, b, 1.0, cost)
             continue                               # P is needless
         t = 0.0
         if room:
             free = np.flatnonzero(ok[1:])
-            t = float(ts[free[-1]]) if len(free) else 0.0
+            t = float(ts[1:][free[-1]]) if len(free) else 0.0
             if len(fine):
                 tf = t + fine
-                okf = segments_free(p + tf[:, None] * (a - p), p + tf[:, None] * (b - p))
+                okf = _cuts_ok(a, p, b, tf, segments_free, cost)
                 if okf.any():
                     t = float(tf[np.flatnonzero(okf)[-1]])
-        gain = _corner(a, p, b, t)
+        gain = _corner(a, p, b, t, cost)
         if t > 0.0 and gain > min_gain:
             out.extend([p + t * (a - p), p + t * (b - p)])
             gained += gain
@@ -123,21 +131,42 @@ def _cut_pass(path, segments_free, min_gain, steps, max_points, deadline):
     return dedupe(np.array(out)), gained
 
 
-def _corner(a, p, b, t):
-    """Return what cutting the corner a-p-b at t saves [m]."""
+def _cuts_ok(a, p, b, ts, segments_free, cost):
+    """Return, for each t, whether the cut P + t (A - P) -> P + t (B - P) is free, and cheap."""
+    q0, q1 = p + ts[:, None] * (a - p), p + ts[:, None] * (b - p)
+    whole = ts == 1.0
+    q0[whole], q1[whole] = a, b                    # A-B itself, exactly
+    ok = segments_free(q0, q1)
+    if cost is not None and ok.any():
+        # the cut replaces q0-P-q1: it must not cost more than those two pieces
+        pp = np.broadcast_to(p, q0.shape)
+        ok &= cost(q0, q1) <= cost(q0, pp) + cost(pp, q1) + 1e-12
+    return ok
+
+
+def _corner(a, p, b, t, cost=None):
+    """Return what cutting the corner a-p-b at t saves [m, or the cost's units]."""
     q0, q1 = p + t * (a - p), p + t * (b - p)
-    return t * (np.linalg.norm(a - p) + np.linalg.norm(b - p)) - np.linalg.norm(q1 - q0)
+    if cost is None:
+        return t * (np.linalg.norm(a - p) + np.linalg.norm(b - p)) - np.linalg.norm(q1 - q0)
+    q0, q1, pp = q0[None], q1[None], p[None]
+    return float(cost(q0, pp)[0] + cost(pp, q1)[0] - cost(q0, q1)[0])
 
 
-def _greedy_shortcut(path, segments_free, deadline=np.inf, chunk=16):
+def _greedy_shortcut(path, segments_free, deadline=np.inf, chunk=16, cost=None):
     """
     Keep, from each kept vertex, the farthest vertex that it sees (until ``deadline``).
 
     The candidates are checked farthest first in batches of ``chunk``, the clock read
-    between batches; the first batch with a visible vertex gives the farthest one.
+    between batches; the first batch with a visible vertex gives the farthest one.  With a
+    ``cost``, a vertex counts as seen only when the straight segment to it costs no more
+    than the path between them.
     """
     out = [path[0]]
     i, n = 0, len(path)
+    cum = None
+    if cost is not None and n > 1:
+        cum = np.concatenate([[0.0], np.cumsum(cost(path[:-1], path[1:]))])
     while i < n - 1:
         j = i + 1
         for hi in range(n - 1, i + 1, -chunk):
@@ -145,7 +174,13 @@ def _greedy_shortcut(path, segments_free, deadline=np.inf, chunk=16):
                 out.extend(path[i + 1:])           # the rest as it was
                 return np.array(out)
             cand = np.arange(hi, max(hi - chunk, i + 1), -1)
-            ok = segments_free(np.broadcast_to(path[i], (len(cand), 3)), path[cand])
+            src = np.broadcast_to(path[i], (len(cand), 3))
+            if cum is not None:
+                ok = cost(src, path[cand]) <= cum[cand] - cum[i] + 1e-12
+                if ok.any():
+                    ok[ok] = segments_free(src[ok], path[cand][ok])
+            else:
+                ok = segments_free(src, path[cand])
             if ok.any():
                 j = int(cand[np.argmax(ok)])
                 break

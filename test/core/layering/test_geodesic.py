@@ -680,3 +680,65 @@ def test_an_extra_length_bounds_the_corridor_where_the_slack_would_widen_it():
         lateral = np.abs(graph.coords + graph.region.lo - [0, 10, 10])[:, 1:]
         spread[extra] = int(lateral.max())
     assert spread == {0.0: 6, 2.0: 2}
+
+
+@pytest.mark.parametrize('voxels', [False, True])
+def test_the_geodesic_graph_of_costs_equals_networkx(voxels):
+    """Check phi and the exact optimum on the edges' costs, rebuilt edge by edge with FCL."""
+    from aco_planner.core.collision.clearance import penalty
+    import fcl
+
+    def fcl_distance(obj, point):
+        ball = fcl.CollisionObject(fcl.Sphere(1e-9), fcl.Transform(np.asarray(point, float)))
+        return max(fcl.distance(obj, ball, fcl.DistanceRequest(), fcl.DistanceResult()), 0.0)
+
+    spec = u_world(0.0, voxels)
+    cfg = graph_config(layering='geodesic', variant='exact', clearance=1.5,
+                       clearance_weight=3.0)
+    pl = Planner(spec, cfg)
+    res = pl.plan()
+    assert res.ok
+    graph = next(g for g, _, _ in pl._geodesic.values() if g is not None)
+    g = pl.grid
+    objs = pl.collision.objects
+    lo, hi = graph.region.lo, graph.region.hi
+
+    def pen_at(p):
+        d = min(fcl_distance(o, g.point(p)) for o in objs)
+        return float(penalty(d, 0.0, 1.5))
+
+    def free(a, b):
+        return bool(pl.collision.segments_free_reference([g.point(a)], [g.point(b)])[0])
+
+    pens = {}
+    grid26 = nx.Graph()
+    for idx in np.ndindex(*graph.region.shape):
+        p = tuple(int(v) for v in np.add(idx, lo))
+        if not free(p, p):
+            continue
+        pens[p] = pen_at(p)
+        for off in window_offsets(1):
+            q = tuple(int(v) for v in np.add(p, off))
+            if all(lo[d] <= q[d] <= hi[d] for d in range(3)) and q > p and free(q, q) \
+                    and free(p, q):
+                pens.setdefault(q, pen_at(q))
+                grid26.add_edge(p, q, weight=float(np.linalg.norm(off))
+                                * (1 + 1.5 * (pens[p] + pens[q])))
+    t = tuple(int(v) for v in graph.coords[graph.goal_node] + lo)
+    s = tuple(int(v) for v in graph.coords[graph.start_node] + lo)
+    phi = nx.single_source_dijkstra_path_length(grid26, t)
+    for node in range(graph.node_count):
+        p = tuple(int(v) for v in graph.coords[node] + lo)
+        assert graph.phi[node] == pytest.approx(phi[p], rel=1e-5)
+    index = {tuple(int(v) for v in c + lo): n for n, c in enumerate(graph.coords)}
+    dag = nx.DiGraph()
+    for p, n in index.items():
+        for off in window_offsets(2):
+            q = tuple(int(v) for v in np.add(p, off))
+            m = index.get(q)
+            if m is not None and graph.phi[m] < graph.phi[n] - 1e-12 and free(p, q):
+                dag.add_edge(p, q, weight=float(np.linalg.norm(off))
+                             * (1 + 1.5 * (pens[p] + pens[q])))
+    ctg, _ = graph.cost_to_go()
+    assert ctg[graph.start_node] == pytest.approx(nx.dijkstra_path_length(dag, s, t), rel=1e-5)
+    assert res.optimum == pytest.approx(ctg[graph.start_node], rel=1e-9)

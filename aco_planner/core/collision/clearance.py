@@ -1,0 +1,360 @@
+"""
+Distance from the obstacles: the preferred clearance's penalty on the grid, and a path's clearance.
+
+With a preferred ``clearance`` c beyond the robot radius r, a point at distance d from the
+nearest obstacle surface carries the penalty
+
+    pen(d) = min(1, (r + c - d) / c) ** 2   for d < r + c,   0 beyond,
+
+1 at the robot radius (and closer), falling to 0 at r + c.  A move of length L between
+grid points a and b costs L (1 + w (pen(a) + pen(b)) / 2), w the ``clearance_weight``: a
+stretch that runs at the robot radius costs (1 + w) times its length, so the planner takes a
+detour of up to w times such a stretch to keep c from the obstacles, and goes closer only
+where the map leaves no room.  :func:`penalty_field` is pen on every point of the world grid,
+exact where it is not 0: each obstacle writes the grid points within r + c of it (voxels and
+terrain samples by a compiled pass, primitives by their own distance functions), so its cost
+follows the obstacles' surface, not the map's volume.  :func:`segment_costs` integrates the
+same cost along any segment (the shortcut's test), :class:`ClearanceReport` measures a
+path's exact distance from the obstacles (``min_clearance``, ``share_within_clearance``).
+"""
+
+import math
+import threading
+
+import numpy as np
+
+from .checker import rpy_to_matrix
+from ..compiled import njit
+from ..world.spec import Box, Cylinder, Sphere, Terrain, Voxels
+
+# the terrain is sampled at this share of the grid spacing (and at most TERRAIN_SAMPLE_MAX)
+# for its distance: within that spacing of the exact distance to its surface
+TERRAIN_SAMPLE_SHARE = 0.25
+TERRAIN_SAMPLE_MAX = 0.1
+SEGMENT_STEP_SHARE = 0.25         # segment_costs: a sample every quarter of a grid step
+
+
+def penalty(d, radius: float, clearance: float):
+    """Return pen(d) of distances ``d`` [m] from the obstacles' surfaces (module docstring)."""
+    d = np.asarray(d, dtype=float)
+    if clearance <= 0:
+        return (d < radius).astype(float)
+    v = np.clip((radius + clearance - d) / clearance, 0.0, 1.0)
+    return v * v
+
+
+def penalty_field(collision, grid, clearance: float) -> np.ndarray:
+    """
+    Return pen on every point of ``grid`` (float32, the grid's shape; 0 beyond r + c).
+
+    Voxel obstacles on a lattice and the terrain's surface samples are written by a compiled
+    pass over the grid points within r + c of each; boxes, spheres and cylinders by their
+    exact distance over the grid points of their bounding box grown by r + c.
+    """
+    r, c = float(collision.radius), float(clearance)
+    pen = np.zeros(grid.shape, dtype=np.float32)
+    if c <= 0:
+        return pen
+    band = r + c
+    origin = np.asarray(grid.origin, dtype=float)
+    shape = np.asarray(grid.shape, dtype=np.int64)
+    res = float(grid.resolution)
+    for vox in collision.voxel_grids:
+        idx = np.argwhere(vox.occ)
+        centres = vox.origin + vox.size * idx
+        _raster_boxes(centres, 0.5 * vox.size, origin, res, shape, r, c, pen)
+    for obs in collision.spec.obstacles:
+        if isinstance(obs, Terrain):
+            _terrain_penalty(obs, grid, r, c, pen)
+        elif isinstance(obs, Voxels) and not collision.voxel_grids:
+            _raster_boxes(np.asarray(obs.centers, float).reshape(-1, 3), 0.5 * obs.size,
+                          origin, res, shape, r, c, pen)
+        elif isinstance(obs, (Box, Sphere, Cylinder)):
+            lo, hi = _aabb(obs)
+            sub = _sub_grid(grid, lo - band, hi + band)
+            if sub is None:
+                continue
+            sl, pts = sub
+            d = primitive_distance(obs, pts.reshape(-1, 3)).reshape(pts.shape[:3])
+            np.maximum(pen[sl], penalty(d, r, c).astype(np.float32), out=pen[sl])
+    return pen
+
+
+def primitive_distance(obs, pts) -> np.ndarray:
+    """Return the exact distance [m] from points (N, 3) to a box, sphere or cylinder (0 inside)."""
+    pts = np.asarray(pts, dtype=float).reshape(-1, 3)
+    c = np.asarray(obs.center, dtype=float)
+    if isinstance(obs, Sphere):
+        return np.maximum(np.linalg.norm(pts - c, axis=1) - obs.radius, 0.0)
+    local = np.abs((pts - c) @ rpy_to_matrix(obs.rpy))
+    if isinstance(obs, Box):
+        gap = np.maximum(local - 0.5 * np.asarray(obs.size, float), 0.0)
+        return np.linalg.norm(gap, axis=1)
+    radial = np.maximum(np.hypot(local[:, 0], local[:, 1]) - obs.radius, 0.0)
+    axial = np.maximum(local[:, 2] - 0.5 * obs.height, 0.0)
+    return np.hypot(radial, axial)
+
+
+def _aabb(obs):
+    c = np.asarray(obs.center, dtype=float)
+    if isinstance(obs, Sphere):
+        return c - obs.radius, c + obs.radius
+    half = (0.5 * np.asarray(obs.size, float) if isinstance(obs, Box)
+            else np.array([obs.radius, obs.radius, 0.5 * obs.height]))
+    ext = np.abs(rpy_to_matrix(obs.rpy)) @ half
+    return c - ext, c + ext
+
+
+def _sub_grid(grid, lo, hi):
+    """Return (slices, points) of the grid points in the box lo..hi, or None when none."""
+    a = np.maximum(np.ceil((lo - grid.origin) / grid.resolution - 1e-9), 0).astype(int)
+    b = np.minimum(np.floor((hi - grid.origin) / grid.resolution + 1e-9),
+                   np.asarray(grid.shape) - 1).astype(int)
+    if np.any(b < a):
+        return None
+    sl = tuple(slice(int(a[i]), int(b[i]) + 1) for i in range(3))
+    axes = [grid.origin[i] + grid.resolution * np.arange(a[i], b[i] + 1) for i in range(3)]
+    pts = np.stack(np.meshgrid(*axes, indexing='ij'), axis=-1)
+    return sl, pts
+
+
+def terrain_samples(terrain: Terrain, lo_xy, hi_xy, spacing: float) -> np.ndarray:
+    """Return points (N, 3) of the terrain's surface on a lattice of ``spacing`` [m]."""
+    nx = int(math.ceil((hi_xy[0] - lo_xy[0]) / spacing - 1e-9)) + 1
+    ny = int(math.ceil((hi_xy[1] - lo_xy[1]) / spacing - 1e-9)) + 1
+    xs = lo_xy[0] + spacing * np.arange(nx)
+    ys = lo_xy[1] + spacing * np.arange(ny)
+    x, y = np.meshgrid(xs, ys, indexing='ij')
+    return np.stack([x.ravel(), y.ravel(), terrain.height(x, y).ravel()], axis=1)
+
+
+def _terrain_spacing(grid) -> float:
+    return min(TERRAIN_SAMPLE_SHARE * grid.resolution, TERRAIN_SAMPLE_MAX)
+
+
+def _terrain_penalty(terrain, grid, r, c, pen):
+    """Write the penalty of a terrain: its surface samples, and 1 under the surface."""
+    band = r + c
+    lo = np.asarray(grid.origin, float)[:2] - band
+    hi = np.asarray(grid.point(np.asarray(grid.shape) - 1), float)[:2] + band
+    samples = terrain_samples(terrain, lo, hi, _terrain_spacing(grid))
+    _raster_boxes(samples, 0.0, np.asarray(grid.origin, float),
+                  float(grid.resolution), np.asarray(grid.shape, np.int64), r, c, pen)
+    pts = grid.all_points()
+    under = pts[..., 2] <= terrain.height(pts[..., 0], pts[..., 1])
+    pen[under] = 1.0
+
+
+@njit(cache=True)
+def _raster_boxes(centres, half, origin, res, shape, r, c, pen):
+    """Write max(pen, pen(d)) at every grid point within r + c of an axis-aligned cube."""
+    band = r + c
+    for n in range(centres.shape[0]):
+        lo = np.empty(3, dtype=np.int64)
+        hi = np.empty(3, dtype=np.int64)
+        for a in range(3):
+            lo[a] = max(int(math.ceil((centres[n, a] - half - band - origin[a]) / res)), 0)
+            hi[a] = min(int(math.floor((centres[n, a] + half + band - origin[a]) / res)),
+                        shape[a] - 1)
+        for i in range(lo[0], hi[0] + 1):
+            dx = max(abs(origin[0] + res * i - centres[n, 0]) - half, 0.0)
+            for j in range(lo[1], hi[1] + 1):
+                dy = max(abs(origin[1] + res * j - centres[n, 1]) - half, 0.0)
+                for k in range(lo[2], hi[2] + 1):
+                    dz = max(abs(origin[2] + res * k - centres[n, 2]) - half, 0.0)
+                    d = math.sqrt(dx * dx + dy * dy + dz * dz)
+                    if d < band:
+                        v = min((band - d) / c, 1.0)
+                        v = v * v
+                        if v > pen[i, j, k]:
+                            pen[i, j, k] = v
+
+
+def segment_costs(p0, p1, pen, grid, weight: float) -> np.ndarray:
+    """
+    Return the cost of each segment p0[i]-p1[i] [m]: its length times 1 + w mean(pen).
+
+    pen is read by trilinear interpolation of the grid's field at a sample every quarter of
+    a grid step (the midpoints of equal pieces); on a lattice edge the mean is the same
+    cost the graph gives it to within the interpolation.
+    """
+    p0 = np.ascontiguousarray(p0, dtype=float).reshape(-1, 3)
+    p1 = np.ascontiguousarray(p1, dtype=float).reshape(-1, 3)
+    return _segment_costs(p0, p1, pen, np.asarray(grid.origin, float), float(grid.resolution),
+                          float(weight), SEGMENT_STEP_SHARE * float(grid.resolution))
+
+
+@njit(cache=True)
+def _segment_costs(p0, p1, pen, origin, res, weight, step):
+    nx, ny, nz = pen.shape
+    out = np.empty(p0.shape[0])
+    for s in range(p0.shape[0]):
+        dx, dy, dz = p1[s, 0] - p0[s, 0], p1[s, 1] - p0[s, 1], p1[s, 2] - p0[s, 2]
+        length = math.sqrt(dx * dx + dy * dy + dz * dz)
+        pieces = max(int(math.ceil(length / step)), 1)
+        total = 0.0
+        for q in range(pieces):
+            t = (q + 0.5) / pieces
+            total += _trilinear(pen, nx, ny, nz, (p0[s, 0] + t * dx - origin[0]) / res,
+                                (p0[s, 1] + t * dy - origin[1]) / res,
+                                (p0[s, 2] + t * dz - origin[2]) / res)
+        out[s] = length * (1.0 + weight * total / pieces)
+    return out
+
+
+@njit(cache=True, inline='always')
+def _trilinear(f, nx, ny, nz, x, y, z):
+    x = min(max(x, 0.0), nx - 1.0)
+    y = min(max(y, 0.0), ny - 1.0)
+    z = min(max(z, 0.0), nz - 1.0)
+    i = min(int(x), max(nx - 2, 0))
+    j = min(int(y), max(ny - 2, 0))
+    k = min(int(z), max(nz - 2, 0))
+    fx, fy, fz = x - i, y - j, z - k
+    i1, j1, k1 = min(i + 1, nx - 1), min(j + 1, ny - 1), min(k + 1, nz - 1)
+    c00 = f[i, j, k] * (1 - fx) + f[i1, j, k] * fx
+    c10 = f[i, j1, k] * (1 - fx) + f[i1, j1, k] * fx
+    c01 = f[i, j, k1] * (1 - fx) + f[i1, j, k1] * fx
+    c11 = f[i, j1, k1] * (1 - fx) + f[i1, j1, k1] * fx
+    return (c00 * (1 - fy) + c10 * fy) * (1 - fz) + (c01 * (1 - fy) + c11 * fy) * fz
+
+
+class ClearanceReport:
+    """
+    A world's exact distance from its obstacles' surfaces, for the clearance of paths.
+
+    Voxels by the nearest cubes of a k-d tree of their centres (the exact distance to each
+    cube among the candidates that can be nearest), primitives by their own distance
+    functions, a terrain by the nearest of its surface samples (within the samples'
+    spacing of the exact distance; 0 under the surface).  Built on first use, kept with the
+    planner's world.
+    """
+
+    def __init__(self, collision, grid):
+        self.collision, self.grid = collision, grid
+        self._lock = threading.Lock()
+        self._parts = None
+
+    def _build(self):
+        from scipy.spatial import cKDTree
+        parts = []
+        for vox in self.collision.voxel_grids:
+            centres = vox.origin + vox.size * np.argwhere(vox.occ)
+            if len(centres):
+                parts.append(('cubes', cKDTree(centres), centres, 0.5 * vox.size))
+        for obs in self.collision.spec.obstacles:
+            if isinstance(obs, Terrain):
+                band = 4.0 * self.grid.resolution
+                lo = np.asarray(self.grid.origin, float)[:2] - band
+                hi = np.asarray(self.grid.point(np.asarray(self.grid.shape) - 1))[:2] + band
+                samples = terrain_samples(obs, lo, hi, _terrain_spacing(self.grid))
+                parts.append(('terrain', cKDTree(samples), obs))
+            elif isinstance(obs, Voxels) and not self.collision.voxel_grids:
+                centres = np.asarray(obs.centers, float).reshape(-1, 3)
+                if len(centres):
+                    parts.append(('cubes', cKDTree(centres), centres, 0.5 * obs.size))
+            elif isinstance(obs, (Box, Sphere, Cylinder)):
+                parts.append(('primitive', obs))
+        return parts
+
+    def distances(self, points) -> np.ndarray:
+        """Return the distance [m] of each point (N, 3) from the nearest obstacle (inf: none)."""
+        pts = np.asarray(points, dtype=float).reshape(-1, 3)
+        with self._lock:
+            if self._parts is None:
+                self._parts = self._build()
+        out = np.full(len(pts), np.inf)
+        for part in self._parts:
+            if part[0] == 'primitive':
+                d = primitive_distance(part[1], pts)
+            elif part[0] == 'terrain':
+                d, _ = part[1].query(pts)
+                h = part[2].height(pts[:, 0], pts[:, 1])
+                d = np.where(pts[:, 2] <= h, 0.0, d)
+            else:
+                d = _cube_distances(part[1], part[2], part[3], pts)
+            np.minimum(out, d, out=out)
+        return out
+
+    def path(self, path, radius: float, clearance: float):
+        """
+        Return ``(min_clearance, share_within)`` of a path [m, 0-1].
+
+        The distance from the obstacles' surfaces at a sample every quarter of a grid step
+        (and the vertices); ``share_within`` is the share of the path's length whose samples
+        are closer than ``radius + clearance``.
+        """
+        path = np.asarray(path, dtype=float).reshape(-1, 3)
+        if len(path) == 0:
+            return float('nan'), float('nan')
+        if len(path) == 1:
+            d = self.distances(path)
+            return float(d[0]), 0.0
+        seg = np.diff(path, axis=0)
+        lengths = np.linalg.norm(seg, axis=1)
+        step = SEGMENT_STEP_SHARE * self.grid.resolution
+        pieces = np.maximum(np.ceil(lengths / step).astype(np.int64), 1)
+        owner = np.repeat(np.arange(len(seg)), pieces)
+        first = np.repeat(np.cumsum(pieces) - pieces, pieces)
+        t = (np.arange(len(owner)) - first + 0.5) / pieces[owner]
+        mids = path[owner] + t[:, None] * seg[owner]
+        d_mid = self.distances(mids)
+        d_min = min(float(d_mid.min()), float(self.distances(path).min()))
+        total = float(lengths.sum())
+        if total <= 0:
+            return d_min, 0.0
+        close = (lengths[owner] / pieces[owner])[d_mid < radius + clearance].sum()
+        return d_min, float(close / total)
+
+
+def _cube_distances(tree, centres, half, pts, k=27):
+    """Exact distance from points to the nearest of axis-aligned cubes (half edge ``half``)."""
+    k = min(k, len(centres))
+    dc, idx = tree.query(pts, k=k)
+    dc, idx = dc.reshape(len(pts), k), idx.reshape(len(pts), k)
+    gap = np.maximum(np.abs(pts[:, None, :] - centres[idx]) - half, 0.0)
+    d = np.sqrt((gap * gap).sum(axis=2)).min(axis=1)
+    # the nearest cube's centre lies within d + half sqrt(3) of a point, and d <= dc - half:
+    # the k nearest centres hold it unless the k-th is still within dc_min + half (sqrt3 - 1)
+    short = (k < len(centres)) & (dc[:, -1] <= dc[:, 0] + half * (math.sqrt(3.0) - 1.0))
+    for p in np.flatnonzero(short):
+        cand = tree.query_ball_point(pts[p], dc[p, 0] + half * (math.sqrt(3.0) - 1.0))
+        g = np.maximum(np.abs(pts[p] - centres[cand]) - half, 0.0)
+        d[p] = min(d[p], float(np.sqrt((g * g).sum(axis=1)).min()))
+    return d
+
+
+class WorldClearance:
+    """
+    A loaded world's clearance: its penalty field per preferred clearance, its report.
+
+    ``penalty(c)`` computes the field once per clearance (the last few kept) and
+    ``report`` measures paths; ``cost(c, w)`` is the segments' cost function of the
+    shortcut.
+    """
+
+    KEPT = 2
+
+    def __init__(self, collision, grid):
+        self.collision, self.grid = collision, grid
+        self.report = ClearanceReport(collision, grid)
+        self._fields = {}
+        self._lock = threading.Lock()
+
+    def penalty(self, clearance: float) -> np.ndarray:
+        """Return the penalty field of ``clearance`` [m] (computed on first use)."""
+        key = round(float(clearance), 12)
+        with self._lock:
+            got = self._fields.get(key)
+        if got is None:
+            got = penalty_field(self.collision, self.grid, key)
+            with self._lock:
+                self._fields[key] = got
+                while len(self._fields) > self.KEPT:
+                    self._fields.pop(next(iter(self._fields)))
+        return got
+
+    def cost(self, clearance: float, weight: float):
+        """Return the segments' cost function of this clearance and weight: (p0, p1) -> costs."""
+        pen = self.penalty(clearance)
+        return lambda p0, p1: segment_costs(p0, p1, pen, self.grid, weight)
