@@ -224,7 +224,7 @@ class Planner:
                           initial_pheromone=initial_pheromone, should_stop=should_stop)
 
     def solve(self, problem: Problem, config: Optional[PlannerConfig] = None, *,
-              initial_pheromone=None, should_stop=None) -> PlanResult:
+              initial_pheromone=None, should_stop=None, report: bool = True) -> PlanResult:
         """
         Answer ``problem`` with the settings ``config`` (default: the planner's).
 
@@ -235,9 +235,14 @@ class Planner:
         :class:`Pheromone`, or an array of the grid's shape) warm-starts the colony;
         ``should_stop()``, polled after every iteration, ends the run early like the time limit
         (status TIMEOUT).  Never raises on a bad start or goal: the result's status and
-        ``error`` say what is wrong.
+        ``error`` say what is wrong.  ``report`` False leaves the clearance figures to a
+        later :meth:`report` (the node answers first).
         """
         cfg = config or self.config
+        res = self._solve(problem, cfg, initial_pheromone, should_stop)
+        return self.report(res, cfg) if report else res
+
+    def _solve(self, problem, cfg, initial_pheromone, should_stop) -> PlanResult:
         solver = solver_for(cfg.variant)
         t0 = time.perf_counter()
         deadline = t0 + cfg.max_planning_time
@@ -256,11 +261,11 @@ class Planner:
         if np.array_equal(s_idx, g_idx):
             path = dedupe(np.array([start, s_pt, goal]))
             length = path_length(path)
-            return self._report(PlanResult(
+            return PlanResult(
                 status=PlanStatus.EXACT, variant=cfg.variant, path=path, length=length,
                 optimum=length, seed=cfg.seed, ants=cfg.ants,
                 planning_time_s=time.perf_counter() - t0, phase_times_s=phases,
-                layering=cfg.layering), cfg, None)
+                layering=cfg.layering)
         join_s, join_g = math.dist(s_pt, start), math.dist(goal, g_pt)
         joins = join_s + join_g
         pen = cost = None
@@ -286,11 +291,11 @@ class Planner:
             path = dedupe(np.vstack([start, why.route, goal]))
             if cfg.shortcut:
                 path = self.shortcut(path, _shortcut_deadline(t0, cfg), cost)
-            return self._report(PlanResult(
+            return PlanResult(
                 status=why.status, variant=cfg.variant, path=path, length=path_length(path),
                 seed=cfg.seed, ants=cfg.ants, planning_time_s=time.perf_counter() - t0,
                 phase_times_s=phases, layering='geodesic', path_source='grid',
-                error=str(why)), cfg, cost)
+                error=str(why))
         if lay is None:
             # the last layering tried says whether it proved that no route exists
             # (NO_VALID_PATH) or could not be built (TOO_LARGE)
@@ -338,9 +343,9 @@ class Planner:
                 res.pheromone = Pheromone(self.grid.shape,
                                           initial_pheromone if init is not None else cfg.tau0,
                                           lay.grid_flat, run.pheromone)
-        return self._report(res, cfg, cost)
+        return res
 
-    def _report(self, res: PlanResult, cfg: PlannerConfig, cost) -> PlanResult:
+    def report(self, res: PlanResult, cfg: Optional[PlannerConfig] = None) -> PlanResult:
         """
         Fill a result's clearance figures (after its planning time: they measure, not plan).
 
@@ -348,8 +353,11 @@ class Planner:
         the path's length closer than robot_radius + clearance; with a clearance, ``cost``,
         the path's cost along it.
         """
-        if not res.ok:
+        cfg = cfg or self.config
+        if not res.ok or np.isfinite(res.min_clearance):
             return res
+        cost = (self.clearance.cost(cfg.clearance, cfg.clearance_weight)
+                if cfg.clearance > 0 and cfg.clearance_weight > 0 else None)
         t1 = time.perf_counter()
         res.min_clearance, res.share_within_clearance = self.clearance.report.path(
             res.path, self.collision.radius, cfg.clearance)

@@ -31,6 +31,8 @@ import time
 
 import numpy as np
 
+from ..core.params import PlannerConfig
+
 CELL = 0.05                                        # [m] OctoMap resolution
 SIZE = (12.8, 14.0, 3.4)                           # [m]
 START = (2.0, 2.0, 1.0)
@@ -90,10 +92,12 @@ def moved_furniture(cells, seed: int = 1, share: float = 0.01):
     return np.vstack([cells[keep], new[:k]])
 
 
-def _fresh_plan(bt: Path):
+def _fresh_plan(bt: Path, params=()):
     cmd = [sys.executable, '-m', 'aco_planner', 'plan', '--world', str(bt), '--resolution',
            str(RESOLUTION), '--robot-radius', str(RADIUS), '--start', *map(str, START),
            '--goal', *map(str, GOAL), '--json']
+    for name, value in params:
+        cmd += [f"--{name.replace('_', '-')}", str(value)]
     t0 = time.perf_counter()
     out = subprocess.run(cmd, capture_output=True, text=True, timeout=600,
                          cwd=str(Path(__file__).resolve().parents[2]))
@@ -133,7 +137,7 @@ def octomap_server_messages(bt: Path):
     return centres, {size: len(v) for size, v in sorted(by_size.items())}, markers
 
 
-def _topic_node(ctx):
+def _topic_node(ctx, params=()):
     """Return a node waiting for a topic world of the scan's volume, resolution and radius."""
     from rclpy.parameter import Parameter
     from ..ros.node import AcoPlannerNode
@@ -141,10 +145,10 @@ def _topic_node(ctx):
         Parameter('world_file', value=''), Parameter('replan_period', value=0.0),
         Parameter('bounds_min', value=[0.0, 0.0, 0.0]), Parameter('bounds_max', value=list(SIZE)),
         Parameter('resolution', value=RESOLUTION), Parameter('robot_radius', value=RADIUS),
-        Parameter('cell_size', value=CELL)])
+        Parameter('cell_size', value=CELL)] + [Parameter(k, value=v) for k, v in params])
 
 
-def _node_times(cells, bt=None):
+def _node_times(cells, bt=None, params=()):
     """Feed the node the cells as a cloud, plan, then a changed cloud; return the times."""
     import rclpy
     from rclpy.context import Context
@@ -155,7 +159,7 @@ def _node_times(cells, bt=None):
     ctx = Context()
     rclpy.init(context=ctx)
     try:
-        node = _topic_node(ctx)
+        node = _topic_node(ctx, params)
         first = points_to_cloud(cells, 'map')
         second = points_to_cloud(moved_furniture(cells), 'map')
         req = GetPlan.Request()
@@ -194,13 +198,13 @@ def _node_times(cells, bt=None):
                'third_cloud_taken_s': third_taken, 'third_answer_s': third_answered,
                'third_poses': len(res3.plan.poses), 'third_graphs_kept': kept}
         if bt is not None:
-            out.update(_octomap_server_times(ctx, bt, req))
+            out.update(_octomap_server_times(ctx, bt, req, params))
         return out
     finally:
         rclpy.try_shutdown(context=ctx)
 
 
-def _octomap_server_times(ctx, bt, req):
+def _octomap_server_times(ctx, bt, req, params=()):
     """Feed fresh nodes the .bt as octomap_server's cloud and its markers; time the answers."""
     from nav_msgs.srv import GetPlan
     from ..ros.conversions import path_points, points_to_cloud
@@ -208,7 +212,7 @@ def _octomap_server_times(ctx, bt, req):
     out = {'octomap_leaves': {f'{size:g}': n for size, n in per_size.items()}}
     for name, feed in (('cloud', lambda node: node.on_cloud(points_to_cloud(centres, 'map'))),
                        ('markers', lambda node: node.on_markers(markers))):
-        node = _topic_node(ctx)
+        node = _topic_node(ctx, params)
         t0 = time.perf_counter()
         feed(node)
         taken = time.perf_counter() - t0
@@ -224,7 +228,7 @@ def _octomap_server_times(ctx, bt, req):
     return out
 
 
-def _stream_times(cells, seconds, clients, period=1.0):
+def _stream_times(cells, seconds, clients, period=1.0, params=()):
     """
     Measure the node on a changing scan: a cloud every ``period`` s, GetPlan from ``clients``.
 
@@ -249,7 +253,7 @@ def _stream_times(cells, seconds, clients, period=1.0):
     ctx = Context()
     rclpy.init(context=ctx)
     try:
-        node = _topic_node(ctx)
+        node = _topic_node(ctx, params)
         node.on_cloud(msgs[0])
         scan_of = {node.world_revision: 0}
         stop = threading.Event()
@@ -328,10 +332,19 @@ def main(argv=None) -> int:
                              'its cells changed, GetPlan continuously, for SECONDS')
     parser.add_argument('--clients', type=int, default=1,
                         help='--stream: client threads calling GetPlan (default 1)')
+    parser.add_argument('--param', action='append', default=[], metavar='NAME=VALUE',
+                        help='a planner parameter other than its default, for the plans of '
+                             'the command and of the node (repeatable), e.g. clearance=0.2')
     args = parser.parse_args(argv)
+    from .movingai import param_option
+    try:
+        params = [param_option(p) for p in args.param]
+        PlannerConfig(**dict(params))
+    except (TypeError, ValueError) as exc:
+        parser.error(str(exc))
     if args.stream > 0:
         cells, _ = building_cells(args.seed)
-        figures = _stream_times(cells, args.stream, max(args.clients, 1))
+        figures = _stream_times(cells, args.stream, max(args.clients, 1), params=params)
         if args.json:
             print(json.dumps(figures))
         else:
@@ -349,14 +362,14 @@ def main(argv=None) -> int:
     cells, free = building_cells(args.seed)
     bt = out / 'building.bt'
     save_octomap(cells, CELL, bt, free=free)
-    wall, res = _fresh_plan(bt)
+    wall, res = _fresh_plan(bt, params)
     figures = {'occupied_cells': len(cells), 'bt_bytes': bt.stat().st_size,
                'fresh_process_wall_s': wall, 'status': res['status'],
                'length': res['length'], 'optimum': res['optimum'],
                'layering': res['layering'], 'planning_time_s': res['planning_time_s'],
                'phase_times_s': res['phase_times_s'], 'region_points': res['region_points']}
     if not args.no_node:
-        figures.update(_node_times(cells, bt))
+        figures.update(_node_times(cells, bt, params))
     (out / 'building.json').write_text(json.dumps(figures, indent=1))
     if args.json:
         print(json.dumps(figures))

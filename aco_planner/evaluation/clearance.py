@@ -196,10 +196,20 @@ def plot(planner, row, weight_key, clearance, path):
             sel = sel[np.random.default_rng(0).choice(len(sel), 6000, replace=False)]
         ax.scatter(sel[:, 0], sel[:, 1], sel[:, 2], s=2, c='0.6', alpha=0.25,
                    depthshade=False)
-        d = planner.clearance.report.distances(p)
-        ax.plot(p[:, 0], p[:, 1], p[:, 2], c='k', lw=1)
-        sc = ax.scatter(p[:, 0], p[:, 1], p[:, 2], c=d, cmap='viridis', s=14,
-                        vmin=0, vmax=planner.collision.radius + clearance)
+        seg = np.diff(p, axis=0)
+        n = np.maximum(np.ceil(np.linalg.norm(seg, axis=1) / (0.25 * planner.grid.resolution)),
+                       1).astype(int)
+        dense = np.vstack([p[i] + np.linspace(0, 1, k, endpoint=False)[:, None] * seg[i]
+                           for i, k in enumerate(n)] + [p[-1:]])
+        d = planner.clearance.report.distances(dense)
+        sc = ax.scatter(dense[:, 0], dense[:, 1], dense[:, 2], c=d, cmap='RdYlGn', s=6,
+                        vmin=planner.collision.radius,
+                        vmax=planner.collision.radius + clearance, depthshade=False)
+        span = np.ptp(np.vstack([sel, dense]) if len(sel) else dense, axis=0).max() / 2
+        mid = dense.mean(axis=0)
+        ax.set_xlim(mid[0] - span, mid[0] + span)
+        ax.set_ylim(mid[1] - span, mid[1] + span)
+        ax.set_zlim(mid[2] - span, mid[2] + span)
         _, share = planner.clearance.report.path(p, planner.collision.radius, clearance)
         ax.set_title(f'{key}: {path_length(p):.1f} m, {100 * share:.0f} % within '
                      f'{planner.collision.radius + clearance:g} m')

@@ -173,6 +173,8 @@ def run(map_path, scen_path=None, n=100, seed=0, peer=True, config=None, progres
                'plan_s': plan_s, 'layering': r.layering,
                'region_points': r.region_points, 'allowed_edges': r.allowed_edges,
                'build_s': r.phase_times_s.get('build'),
+               'min_clearance': r.min_clearance if r.ok else None,
+               'share_within_clearance': r.share_within_clearance if r.ok else None,
                'error': r.error}
         row['ratio'] = (r.length / sc.optimal_length if r.ok and sc.optimal_length > 0
                         else None)
@@ -212,6 +214,8 @@ def run(map_path, scen_path=None, n=100, seed=0, peer=True, config=None, progres
         'collision_free_all': all(r['collision_free'] for r in rows if r['length'] is not None),
         'ratio': _stats(r['ratio'] for r in found),
         'gap_percent': _stats(gaps),
+        'min_clearance': _stats(r['min_clearance'] for r in found),
+        'share_within_clearance': _stats(r['share_within_clearance'] for r in found),
         'within_2_percent_share': (sum(g <= 2.0 for g in gaps) / len(gaps)) if gaps else 0.0,
         'load_s': load_s, 'plan_s': _stats(r['plan_s'] for r in rows),
         'statuses': {k: sum(r['status'] == k for r in rows) for k in
@@ -277,7 +281,10 @@ def render(report) -> str:
              row('length / published optimum', report['ratio']),
              row("ACO gap to its graph's exact optimum (before the shortcut) [%]",
                  report['gap_percent'], '.2f'),
-             row('plan time per query [s]', report['plan_s'])]
+             row('plan time per query [s]', report['plan_s']),
+             row("least clearance from the obstacles' surfaces [m]", report['min_clearance']),
+             row('share of the length within robot_radius + clearance',
+                 report['share_within_clearance'])]
     if 'peer' in report:
         pe = report['peer']
         lines += [row(f"peer ({pe['name']}) per query [s]", pe['plan_s']),
@@ -355,7 +362,7 @@ def plot(report, path):
     plt.close(fig)
 
 
-def _param(text):
+def param_option(text):
     """Return (name, value) of a ``NAME=VALUE`` option; the value is read as YAML."""
     import yaml
     name, sep, value = text.partition('=')
@@ -393,14 +400,14 @@ def main(argv=None) -> int:
                              '--param geodesic_slack=0.1')
     args = parser.parse_args(argv)
     try:
-        cfg = PlannerConfig(**dict(_param(p) for p in args.param))
+        cfg = PlannerConfig(**dict(param_option(p) for p in args.param))
     except (TypeError, ValueError) as exc:
         parser.error(str(exc))
     if args.tile:
         args.map, args.scen = tile_map(args.map, args.tile, args.out, args.pairs, args.seed)
     report = run(args.map, args.scen, n=args.n, seed=args.seed, peer=not args.no_peer,
                  config=cfg, any_angle=args.any_angle, finer=args.finer)
-    report['params'] = dict(_param(p) for p in args.param)
+    report['params'] = dict(param_option(p) for p in args.param)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     stem = Path(args.map).stem

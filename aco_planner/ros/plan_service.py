@@ -249,8 +249,10 @@ class PlanService:
         last = self._last_pheromone
         if warm and last is not None and last[0] == world.revision:
             init = last[1]
-        result = planner.solve(Problem(start, goal, float(tolerance)), node.planner_cfg,
-                               initial_pheromone=init, should_stop=self.cancel.is_set)
+        cfg = node.planner_cfg
+        result = planner.solve(Problem(start, goal, float(tolerance)), cfg,
+                               initial_pheromone=init, should_stop=self.cancel.is_set,
+                               report=False)
         node.count('plans')
         if result.pheromone is not None:
             self._last_pheromone = (world.revision, result.pheromone)
@@ -264,10 +266,12 @@ class PlanService:
         level, message = summary(result, code)
         if level == DiagnosticStatus.ERROR:
             self.log.warning(f'plan failed: {message}')
-        values = diagnostic_values(result, code, world, init is not None, start, goal)
         markers = node.node_cfg.publish_markers
+        warm_start = init is not None
 
         def publish_rest():
+            planner.report(result, cfg)            # the path's clearance, after the answer
+            values = diagnostic_values(result, code, world, warm_start, start, goal)
             node.conv_pub.publish(conv.convergence_msg(result.history_best))
             node.diag_pub.publish(conv.diagnostics_msg(stamp, level, message, values))
             if markers:
@@ -275,7 +279,7 @@ class PlanService:
                 if result.ok:       # the path coloured by its clearance
                     shade = (planner.clearance.report.distances(result.path),
                              planner.collision.radius,
-                             planner.collision.radius + node.planner_cfg.clearance)
+                             planner.collision.radius + cfg.clearance)
                 node.markers.publish(world.spec, result.path if result.ok else None, start,
                                      goal, shade)
         # the answer goes out first; convergence, diagnostics and markers follow it

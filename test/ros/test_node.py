@@ -245,6 +245,28 @@ def test_goal_tolerance_through_the_service(harness):
     assert np.linalg.norm(end - [10, 7, 1]) <= 7.0
 
 
+def test_a_preferred_clearance_through_the_node(harness):
+    """The clearance parameter reaches the plan; diagnostics and the marker report it."""
+    h = harness(clearance=1.0, clearance_weight=2.0, world_file='one_box')
+    path, diag = h.plan([0, 3, 3], [8, 3, 3])
+    assert path.poses and diag['status'] == 'EXACT'
+    assert float(diag['min_clearance']) > 0.5               # round the box, not along it
+    assert 0.0 <= float(diag['share_within_clearance']) < 0.5
+    assert float(diag['cost']) >= float(diag['length']) > 8.0
+    assert h.node.set_parameters([Parameter('clearance', value=0.0)])[0].successful
+    _, hugging = h.plan([0, 3, 3], [8, 3, 3])
+    assert float(hugging['min_clearance']) < 0.1 < float(diag['min_clearance'])
+    assert float(hugging['length']) < float(diag['length'])
+
+    def path_marker():
+        received = h.client.messages('/aco_planner/markers', MarkerArray)
+        got = [m for m in received[-1].markers if m.ns == 'path'] if received else []
+        return got[0] if got else None
+    assert h.client.wait_until(lambda: path_marker() is not None, 5)
+    m = path_marker()
+    assert len(m.colors) == len(m.points) and len(m.points) >= 2
+
+
 def test_timer_replanning_and_warm_start(harness):
     h = harness(replan_period=0.2, start_source='parameter', start=[0.0, 10.0, 0.0])
     goal = message_from_yaml(EXAMPLES / 'goal_pose.yaml', PoseStamped)
