@@ -63,8 +63,8 @@ aco_planner:
     shortcut: true
     # preferred distance from every obstacle beyond robot_radius [m]: paths keep it where the map has room and go closer, down to robot_radius, only where it has not (0: paths as short as the graph allows; beyond the paper)
     clearance: 0.0
-    # how much length a path trades for clearance: a stretch at robot_radius from an obstacle costs 1 + this times its length, falling to 1 at robot_radius + clearance (1: a detour of up to the stretch's own length to keep clearance)
-    clearance_weight: 1.0
+    # how much length a path trades for clearance: a stretch at robot_radius from an obstacle costs 1 + this times its length, falling to 1 at robot_radius + clearance (2: a detour of up to twice the stretch to keep clearance)
+    clearance_weight: 2.0
     # most grid points of the region one plan builds; on a voxel world, most grid points its searches settle (the planes need the whole world grid within it)
     max_grid_points: 4000000
     # planner preset applied at startup under the parameters given explicitly: default (the best measured settings) or paper (the paper-faithful ones)

@@ -120,11 +120,11 @@ class PlannerConfig:
                           'paths keep it where the map has room and go closer, down to '
                           'robot_radius, only where it has not (0: paths as short as the '
                           'graph allows; beyond the paper)', lo=0.0)
-    clearance_weight: float = _p(1.0, 'how much length a path trades for clearance: a stretch '
+    clearance_weight: float = _p(2.0, 'how much length a path trades for clearance: a stretch '
                                  'at robot_radius from an obstacle costs 1 + this times its '
-                                 'length, falling to 1 at robot_radius + clearance (1: a '
-                                 "detour of up to the stretch's own length to keep "
-                                 'clearance)', lo=0.0)
+                                 'length, falling to 1 at robot_radius + clearance (2: a '
+                                 'detour of up to twice the stretch to keep clearance)',
+                                 lo=0.0)
     max_grid_points: int = _p(4_000_000, 'most grid points of the region one plan builds; on '
                               'a voxel world, most grid points its searches settle (the '
                               'planes need the whole world grid within it)', lo=1)

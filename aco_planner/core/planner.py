@@ -96,13 +96,10 @@ class Planner:
         """
         Take over the cached graphs of ``previous`` that a world change cannot touch.
 
-        ``changed_points`` (N, 3) [m] are the centres of the cells (cubes of edge ``cell``)
-        that differ between the previous world and this one (both on the same grid).  A
-        geodesic graph is kept when no changed cell comes within its extent (the box of the
-        points whose collisions its build decided) grown by the robot radius, one window of
-        moves and a grid step: building it again would give the same graph.  The planes'
-        Allowed sets, which span the whole world, are kept only when nothing changed.
-        Returns the number of graphs kept.
+        ``changed_points`` (N, 3) [m]: the centres of the cells (cubes of edge ``cell``) that
+        differ between the two worlds (on the same grid).  The geodesic graphs no change
+        reaches are kept (:meth:`GeodesicGraphs.adopt`), the planes' Allowed sets, which span
+        the whole world, only when nothing changed.  Returns the number of graphs kept.
         """
         if (previous is None or previous.grid.shape != self.grid.shape
                 or not np.allclose(previous.grid.origin, self.grid.origin)
@@ -349,22 +346,9 @@ class Planner:
         """
         Fill a result's clearance figures (after its planning time: they measure, not plan).
 
-        ``min_clearance`` [m] from the obstacles' surfaces and ``share_within_clearance`` of
-        the path's length closer than robot_radius + clearance; with a clearance, ``cost``,
-        the path's cost along it.
+        :meth:`WorldClearance.fill <aco_planner.core.collision.clearance.WorldClearance.fill>`.
         """
-        cfg = cfg or self.config
-        if not res.ok or np.isfinite(res.min_clearance):
-            return res
-        cost = (self.clearance.cost(cfg.clearance, cfg.clearance_weight)
-                if cfg.clearance > 0 and cfg.clearance_weight > 0 else None)
-        t1 = time.perf_counter()
-        res.min_clearance, res.share_within_clearance = self.clearance.report.path(
-            res.path, self.collision.radius, cfg.clearance)
-        if cost is not None:
-            res.cost = float(cost(res.path[:-1], res.path[1:]).sum())
-        res.phase_times_s['report'] = time.perf_counter() - t1
-        return res
+        return self.clearance.fill(res, cfg or self.config)
 
     def _layering(self, s_idx, g_idx, cfg: PlannerConfig, deadline: float, pen=None):
         """
@@ -381,7 +365,7 @@ class Planner:
         fits = self.grid.size <= cfg.max_grid_points
         use_planes = cfg.layering == 'planes' or (
             cfg.layering == 'auto' and fits and (
-                self._planes_cached(s_idx, g_idx, cfg)
+                _planes_cached(self, s_idx, g_idx, cfg)
                 or (self.collision.sole_voxel_grid() is None
                     and self.grid.size <= AUTO_PLANES_RATIO
                     * self.first_region(s_idx, g_idx, cfg).size)))
@@ -398,13 +382,15 @@ class Planner:
                 errors.append(why)
         return lay, errors, sweep
 
-    def _planes_cached(self, s_idx, g_idx, cfg) -> bool:
-        if not self._allowed:
-            return False
-        axes = [a for a in self._axis_order(s_idx, g_idx, cfg.sweep_axis)
-                if s_idx[a] != g_idx[a]]
-        with self._lock:
-            return bool(axes) and (axes[0], int(cfg.max_lateral_step)) in self._allowed
+
+def _planes_cached(planner: Planner, s_idx, g_idx, cfg) -> bool:
+    """Return whether the planes' Allowed sets of this plan's sweep axis are built."""
+    if not planner._allowed:
+        return False
+    axes = [a for a in planner._axis_order(s_idx, g_idx, cfg.sweep_axis)
+            if s_idx[a] != g_idx[a]]
+    with planner._lock:
+        return bool(axes) and (axes[0], int(cfg.max_lateral_step)) in planner._allowed
 
 
 def _planes_candidate(planner: Planner, s_idx, g_idx, cfg, fits, pen=None):

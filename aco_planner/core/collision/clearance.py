@@ -20,6 +20,7 @@ path's exact distance from the obstacles (``min_clearance``, ``share_within_clea
 
 import math
 import threading
+import time
 
 import numpy as np
 
@@ -358,3 +359,22 @@ class WorldClearance:
         """Return the segments' cost function of this clearance and weight: (p0, p1) -> costs."""
         pen = self.penalty(clearance)
         return lambda p0, p1: segment_costs(p0, p1, pen, self.grid, weight)
+
+    def fill(self, res, cfg):
+        """
+        Fill a plan result's clearance figures (a path's); return it.
+
+        ``min_clearance`` [m] from the obstacles' surfaces and ``share_within_clearance`` of
+        the path's length closer than robot_radius + ``cfg.clearance``; with a clearance,
+        ``cost``, the path's cost along it.  A result that has them already is left alone.
+        """
+        if not res.ok or np.isfinite(res.min_clearance):
+            return res
+        t1 = time.perf_counter()
+        res.min_clearance, res.share_within_clearance = self.report.path(
+            res.path, self.collision.radius, cfg.clearance)
+        if cfg.clearance > 0 and cfg.clearance_weight > 0:
+            cost = self.cost(cfg.clearance, cfg.clearance_weight)
+            res.cost = float(cost(res.path[:-1], res.path[1:]).sum())
+        res.phase_times_s['report'] = time.perf_counter() - t1
+        return res
