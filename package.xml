@@ -2,7 +2,7 @@
 <?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
 <package format="3">
   <name>aco_planner</name>
-  <version>0.1.0</version>
+  <version>0.2.0</version>
   <description>
     Collision-free 3D path planning with the fuzzy ant colony optimisation of
     "Robot Three Dimensional Space Path-planning Applying the Improved Ant Colony

@@ -25,7 +25,7 @@ _EXPORTS = {'Planner': '.core.planner', 'PlannerConfig': '.core.params',
             'WorldError': '.core.world.spec', 'WorldSpec': '.core.world.spec',
             'parse_world': '.core.world.spec', 'load_world': '.core.world.files'}
 __all__ = sorted(_EXPORTS)
-__version__ = '0.1.0'
+__version__ = '0.2.0'
 
 
 def __getattr__(name):

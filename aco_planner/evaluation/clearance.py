@@ -25,6 +25,7 @@ from .astar_peer import AStarShortcut, path_length
 from .movingai import sample_scenarios
 from ..core.params import PlannerConfig
 from ..core.planner import Planner
+from ..core.problem import Problem
 from ..core.warmup import warm_up
 from ..core.world.mapfiles import load_3dmap, load_3dscen
 from ..core.world.spec import Voxels, WorldSpec
@@ -80,10 +81,12 @@ def run(spec, queries, clearance, weights, weight, config=None, progress=True):
         for name, c, w in [('plain', 0.0, weight)] + [(f'w{w:g}', clearance, w)
                                                       for w in weights]:
             t = time.perf_counter()
-            r = planner.plan(a, b, cfg.replace(clearance=c, clearance_weight=w))
+            r = planner.solve(Problem(a, b), cfg.replace(clearance=c, clearance_weight=w),
+                              report=False)
+            plan_s = time.perf_counter() - t
             row[name] = _figures(planner, r.path, clearance, cost) if r.ok else None
             if row[name] is not None:
-                row[name].update(plan_s=time.perf_counter() - t, status=r.status.value)
+                row[name].update(plan_s=plan_s, status=r.status.value)
         t = time.perf_counter()
         _, short = peer.plan(a, b)
         row['peer'] = _figures(planner, short, clearance, cost)

@@ -51,6 +51,7 @@ from .astar_peer import AStarShortcut, path_length
 from .finer import finer_reference
 from ..core.params import PlannerConfig
 from ..core.planner import Planner
+from ..core.problem import Problem
 from ..core.warmup import warm_up
 from ..core.world.mapfiles import load_3dmap, load_3dscen
 
@@ -138,6 +139,45 @@ def _progress(done, total, width=30):
         sys.stderr.write('\n')
 
 
+def _query_row(planner, cfg, sc, peer_obj=None, ref_obj=None) -> dict:
+    """Plan one scenario (and the peer's, the reference's when given); return its row."""
+    t = time.perf_counter()
+    r = planner.solve(Problem(sc.start, sc.goal), cfg, report=False)
+    plan_s = time.perf_counter() - t
+    planner.report(r, cfg)                  # the path's clearance: measured after the timing
+    free = bool(r.ok and planner.collision.segments_free(r.path[:-1], r.path[1:]).all())
+    row = {'line': sc.line, 'start': list(sc.start), 'goal': list(sc.goal),
+           'published': sc.optimal_length, 'heuristic_ratio': sc.heuristic_ratio,
+           'status': r.status.value, 'collision_free': free,
+           'length': r.length if r.ok else None, 'optimum': r.optimum,
+           'gap_percent': r.gap_percent, 'graph_gap_percent': r.graph_gap_percent,
+           'plan_s': plan_s, 'layering': r.layering,
+           'region_points': r.region_points, 'allowed_edges': r.allowed_edges,
+           'build_s': r.phase_times_s.get('build'),
+           'min_clearance': r.min_clearance if r.ok else None,
+           'share_within_clearance': r.share_within_clearance if r.ok else None,
+           'error': r.error}
+    row['ratio'] = (r.length / sc.optimal_length if r.ok and sc.optimal_length > 0
+                    else None)
+    if peer_obj is not None:
+        t = time.perf_counter()
+        grid_path, short = peer_obj.plan(sc.start, sc.goal)
+        row['peer_s'] = time.perf_counter() - t
+        row['peer_grid_length'] = path_length(grid_path) if len(grid_path) else None
+        row['peer_length'] = path_length(short) if len(short) else None
+        row['time_ratio'] = plan_s / row['peer_s']
+        row['length_ratio'] = (r.length / row['peer_length']
+                               if r.ok and row['peer_length'] else None)
+    if ref_obj is not None:
+        t = time.perf_counter()
+        _, short = ref_obj.any_angle(sc.start, sc.goal)
+        row['any_angle_s'] = time.perf_counter() - t
+        row['any_angle_length'] = path_length(short) if len(short) else None
+        row['any_angle_free'] = bool(len(short) and ref_obj.collision.segments_free(
+            short[:-1], short[1:]).all())
+    return row
+
+
 def run(map_path, scen_path=None, n=100, seed=0, peer=True, config=None, progress=True,
         any_angle=False, finer=0):
     """Plan a sample of the map's scenarios; return the report as a dict."""
@@ -161,39 +201,7 @@ def run(map_path, scen_path=None, n=100, seed=0, peer=True, config=None, progres
         ref_obj.any_angle(chosen[0].start, chosen[0].goal)
     rows = []
     for i, sc in enumerate(chosen):
-        t = time.perf_counter()
-        r = planner.plan(sc.start, sc.goal, cfg)
-        plan_s = time.perf_counter() - t
-        free = bool(r.ok and planner.collision.segments_free(r.path[:-1], r.path[1:]).all())
-        row = {'line': sc.line, 'start': list(sc.start), 'goal': list(sc.goal),
-               'published': sc.optimal_length, 'heuristic_ratio': sc.heuristic_ratio,
-               'status': r.status.value, 'collision_free': free,
-               'length': r.length if r.ok else None, 'optimum': r.optimum,
-               'gap_percent': r.gap_percent, 'graph_gap_percent': r.graph_gap_percent,
-               'plan_s': plan_s, 'layering': r.layering,
-               'region_points': r.region_points, 'allowed_edges': r.allowed_edges,
-               'build_s': r.phase_times_s.get('build'),
-               'min_clearance': r.min_clearance if r.ok else None,
-               'share_within_clearance': r.share_within_clearance if r.ok else None,
-               'error': r.error}
-        row['ratio'] = (r.length / sc.optimal_length if r.ok and sc.optimal_length > 0
-                        else None)
-        if peer:
-            t = time.perf_counter()
-            grid_path, short = peer_obj.plan(sc.start, sc.goal)
-            row['peer_s'] = time.perf_counter() - t
-            row['peer_grid_length'] = path_length(grid_path) if len(grid_path) else None
-            row['peer_length'] = path_length(short) if len(short) else None
-            row['time_ratio'] = plan_s / row['peer_s']
-            row['length_ratio'] = (r.length / row['peer_length']
-                                   if r.ok and row['peer_length'] else None)
-        if any_angle:
-            t = time.perf_counter()
-            _, short = ref_obj.any_angle(sc.start, sc.goal)
-            row['any_angle_s'] = time.perf_counter() - t
-            row['any_angle_length'] = path_length(short) if len(short) else None
-            row['any_angle_free'] = bool(len(short) and ref_obj.collision.segments_free(
-                short[:-1], short[1:]).all())
+        row = _query_row(planner, cfg, sc, peer_obj, ref_obj)
         rows.append(row)
         if progress:
             _progress(i + 1, len(chosen))
