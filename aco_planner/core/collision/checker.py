@@ -157,6 +157,11 @@ class CollisionWorld:
         self._capsules = {}
 
     @property
+    def lattice_voxels(self) -> tuple:
+        """Return the world's Voxels entries that ``voxel_grids`` hold as bitmaps."""
+        return tuple(self._lazy_voxels)
+
+    @property
     def objects(self):
         """Return every FCL object of the world (voxel boxes built on first use)."""
         if self._lazy_voxels:

@@ -67,7 +67,7 @@ def penalty_field(collision, grid, clearance: float) -> np.ndarray:
     for obs in collision.spec.obstacles:
         if isinstance(obs, Terrain):
             _terrain_penalty(obs, grid, r, c, pen)
-        elif isinstance(obs, Voxels) and not collision.voxel_grids:
+        elif isinstance(obs, Voxels) and not any(obs is v for v in collision.lattice_voxels):
             _raster_boxes(np.asarray(obs.centers, float).reshape(-1, 3), 0.5 * obs.size,
                           origin, res, shape, r, c, pen)
         elif isinstance(obs, (Box, Sphere, Cylinder)):
@@ -250,7 +250,8 @@ class ClearanceReport:
                 hi = np.asarray(self.grid.point(np.asarray(self.grid.shape) - 1))[:2] + band
                 samples = terrain_samples(obs, lo, hi, _terrain_spacing(self.grid))
                 parts.append(('terrain', cKDTree(samples), obs))
-            elif isinstance(obs, Voxels) and not self.collision.voxel_grids:
+            elif isinstance(obs, Voxels) and not any(
+                    obs is v for v in self.collision.lattice_voxels):
                 centres = np.asarray(obs.centers, float).reshape(-1, 3)
                 if len(centres):
                     parts.append(('cubes', cKDTree(centres), centres, 0.5 * obs.size))
