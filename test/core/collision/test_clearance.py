@@ -44,9 +44,12 @@ def test_the_penalty_field_is_the_penalty_of_the_exact_distance():
     """At every grid point: pen of the distance to the nearest obstacle (FCL's), r and c."""
     rng = np.random.default_rng(4)
     cells = rng.integers(1, 9, (25, 3)) * 0.5 + 0.25
+    off_lattice = Voxels(np.array([[3.3, 1.2, 2.7], [4.0, 1.0, 2.0]]), 0.7)
     for spec in (primitives_world(),
                  WorldSpec(bounds_min=(0, 0, 0), bounds_max=(5, 5, 5), resolution=0.5,
-                           robot_radius=0.1, obstacles=(Voxels(cells, 0.5),))):
+                           robot_radius=0.1, obstacles=(Voxels(cells, 0.5),)),
+                 WorldSpec(bounds_min=(0, 0, 0), bounds_max=(5, 5, 5), resolution=0.5,
+                           robot_radius=0.1, obstacles=(Voxels(cells, 0.5), off_lattice))):
         world = CollisionWorld(spec)
         grid = Grid(spec.bounds_min, spec.bounds_max, spec.resolution)
         pen = penalty_field(world, grid, 0.7)
