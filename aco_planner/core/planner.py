@@ -36,17 +36,13 @@ from .layering.planes import LayeredGraph
 from .params import PlannerConfig
 from .problem import Problem
 from .result import Pheromone, PlanResult, PlanStatus
-from .smoothing.shortcut import dedupe, path_length, shortcut_path, shortcut_path_voxels
+from .smoothing.shortcut import dedupe, path_length, shorten
 from .solvers import solver_for, SolveTask
 from .world.spec import WorldSpec
 
 # layering auto: the planes are tried when the world grid has at most this many times the
 # points of the geodesic layering's first region (or their Allowed sets are built already)
 AUTO_PLANES_RATIO = 8.0
-# [m] clearance a shortcut on a voxel world keeps beyond the robot radius: its segments join
-# points anywhere along the path, and FCL's answer (the tests' one-by-one reference) is
-# unreliable within about 1e-4 m of a cube (a segment 6e-5 m from one was a collision to it)
-SHORTCUT_MARGIN = 1e-3
 SHORTCUT_GRACE = (0.08, 0.02)         # the shortcut's time beyond the limit: 8 % + 20 ms
 
 
@@ -121,29 +117,8 @@ class Planner:
             return frozenset(self._geodesic)
 
     def shortcut(self, path, deadline=np.inf, cost=None):
-        """
-        Return ``path`` shortened by line of sight (:mod:`aco_planner.core.smoothing.shortcut`).
-
-        On a world of voxels on one lattice the whole simplifier is one compiled call, with
-        the robot radius plus SHORTCUT_MARGIN; on others it calls the world's batched check
-        (FCL's, which the one-by-one reference agrees with) with the robot radius.  Corners
-        are cut while a cut saves more than a thousandth of the grid spacing.  Past
-        ``deadline`` (a ``time.perf_counter()`` value) the simplifier stops where it is
-        (the compiled one reads the clock every 64 tests of its greedy step, every 8
-        corners).  Under a ``cost`` (a preferred clearance) no step raises the path's cost:
-        the batched simplifier with that cost, on every world.
-        """
-        min_gain = 1e-3 * self.grid.resolution
-        vox = self.collision.sole_voxel_grid()
-        if cost is not None:
-            free = (self.collision.segments_free if vox is None else
-                    (lambda a, b: vox.segments_free(a, b, self.collision.radius
-                                                    + SHORTCUT_MARGIN)))
-            return shortcut_path(path, free, min_gain, deadline=deadline, cost=cost)
-        if vox is not None:
-            return shortcut_path_voxels(path, vox, self.collision.radius + SHORTCUT_MARGIN,
-                                        min_gain, deadline=deadline)
-        return shortcut_path(path, self.collision.segments_free, min_gain, deadline=deadline)
+        """Return ``path`` shortened by line of sight on this world (:func:`shorten`)."""
+        return shorten(path, self.collision, self.grid.resolution, deadline, cost)
 
     # ------------------------------------------------------------------ building blocks
     @property

@@ -41,6 +41,10 @@ PASSES, STEPS = 30, 8          # corner cutting: most passes, bisection halvings
 # the thirty's gain (paper 26.320 against 26.306 m, spheres_wall 44.436 against 44.401,
 # measured with the bisection, for a third of its calls)
 FCL_PASSES = 3
+# [m] clearance a shortcut on a voxel world keeps beyond the robot radius: its segments join
+# points anywhere along the path, and FCL's answer (the tests' one-by-one reference) is
+# unreliable within about 1e-4 m of a cube (a segment 6e-5 m from one was a collision to it)
+SHORTCUT_MARGIN = 1e-3
 
 
 def _steps(path) -> np.ndarray:
@@ -59,6 +63,32 @@ def path_length(path) -> float:
     """Return the length [m] of a polyline (N, 3)."""
     path = np.asarray(path, dtype=float)
     return float(_steps(path).sum()) if len(path) > 1 else 0.0
+
+
+def shorten(path, collision, resolution: float, deadline=np.inf, cost=None):
+    """
+    Return ``path`` shortened by line of sight on the world ``collision`` checks.
+
+    On a world of voxels on one lattice the whole simplifier is one compiled call
+    (:func:`shortcut_path_voxels`), with the robot radius plus ``SHORTCUT_MARGIN``; on others
+    :func:`shortcut_path` calls the world's batched check (FCL's, which the one-by-one
+    reference agrees with) with the robot radius.  Corners are cut while a cut saves more
+    than a thousandth of the grid ``resolution``.  Past ``deadline`` (a
+    ``time.perf_counter()`` value) the simplifier stops where it is (the compiled one reads
+    the clock every 64 tests of its greedy step, every 8 corners).  Under a ``cost`` (a
+    preferred clearance) no step raises the path's cost: the batched simplifier with that
+    cost, on every world.
+    """
+    min_gain = 1e-3 * resolution
+    vox = collision.sole_voxel_grid()
+    if cost is not None:
+        free = (collision.segments_free if vox is None else
+                (lambda a, b: vox.segments_free(a, b, collision.radius + SHORTCUT_MARGIN)))
+        return shortcut_path(path, free, min_gain, deadline=deadline, cost=cost)
+    if vox is not None:
+        return shortcut_path_voxels(path, vox, collision.radius + SHORTCUT_MARGIN, min_gain,
+                                    deadline=deadline)
+    return shortcut_path(path, collision.segments_free, min_gain, deadline=deadline)
 
 
 def shortcut_path(path, segments_free, min_gain=1e-3, passes=FCL_PASSES, steps=STEPS,
