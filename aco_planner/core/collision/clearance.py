@@ -33,6 +33,10 @@ from ..world.spec import Box, Cylinder, Sphere, Terrain, Voxels
 TERRAIN_SAMPLE_SHARE = 0.25
 TERRAIN_SAMPLE_MAX = 0.1
 SEGMENT_STEP_SHARE = 0.25         # segment_costs: a sample every quarter of a grid step
+# penalty_field writes each cell's or sample's window of grid points (a few ns a point) unless
+# that costs more than the exact distance of every grid point by the k-d trees (about this
+# many window points' time a grid point): a wide clearance on a fine map stays bounded
+DISTANCE_QUERY_COST = 10000.0
 
 
 def penalty(d, radius: float, clearance: float):
@@ -50,7 +54,10 @@ def penalty_field(collision, grid, clearance: float) -> np.ndarray:
 
     Voxel obstacles on a lattice and the terrain's surface samples are written by a compiled
     pass over the grid points within r + c of each; boxes, spheres and cylinders by their
-    exact distance over the grid points of their bounding box grown by r + c.
+    exact distance over the grid points of their bounding box grown by r + c.  When those
+    windows would hold more points than ``DISTANCE_QUERY_COST`` times the grid (a clearance
+    wide for the map's cells), every grid point's exact distance is taken from the k-d trees
+    of :class:`ClearanceReport` instead: the same field, in time that follows the grid.
     """
     r, c = float(collision.radius), float(clearance)
     pen = np.zeros(grid.shape, dtype=np.float32)
@@ -60,6 +67,8 @@ def penalty_field(collision, grid, clearance: float) -> np.ndarray:
     origin = np.asarray(grid.origin, dtype=float)
     shape = np.asarray(grid.shape, dtype=np.int64)
     res = float(grid.resolution)
+    if _window_work(collision, grid, band) > DISTANCE_QUERY_COST * grid.size:
+        return _penalty_by_distances(collision, grid, r, c)
     for vox in collision.voxel_grids:
         idx = np.argwhere(vox.occ)
         centres = vox.origin + vox.size * idx
@@ -79,6 +88,30 @@ def penalty_field(collision, grid, clearance: float) -> np.ndarray:
             d = primitive_distance(obs, pts.reshape(-1, 3)).reshape(pts.shape[:3])
             np.maximum(pen[sl], penalty(d, r, c).astype(np.float32), out=pen[sl])
     return pen
+
+
+def _window_work(collision, grid, band) -> float:
+    """Return how many grid points the raster passes would visit (cells and samples)."""
+    window = float(np.prod(np.minimum(2.0 * band / grid.resolution + 2.0, grid.shape)))
+    boxes = sum(vox.count for vox in collision.voxel_grids)
+    spacing = _terrain_spacing(grid)
+    extent = np.asarray(grid.shape[:2], float) * grid.resolution + 2.0 * band
+    for obs in collision.spec.obstacles:
+        if isinstance(obs, Terrain):
+            boxes += float(np.prod(extent / spacing + 1.0))
+        elif isinstance(obs, Voxels) and not any(obs is v for v in collision.lattice_voxels):
+            boxes += len(obs.centers)
+    return boxes * window
+
+
+def _penalty_by_distances(collision, grid, r, c, chunk=200_000) -> np.ndarray:
+    """Return the field from every grid point's exact distance (:class:`ClearanceReport`)."""
+    report = ClearanceReport(collision, grid)
+    pts = grid.all_points().reshape(-1, 3)
+    pen = np.empty(len(pts), dtype=np.float32)
+    for a in range(0, len(pts), chunk):
+        pen[a:a + chunk] = penalty(report.distances(pts[a:a + chunk]), r, c)
+    return pen.reshape(grid.shape)
 
 
 def primitive_distance(obs, pts) -> np.ndarray:

@@ -173,3 +173,24 @@ def test_the_shortcut_under_a_cost_never_raises_it():
 def test_a_bad_clearance_is_refused_by_name(field, value):
     with pytest.raises(ValueError, match=field):
         PlannerConfig(**{field: value})
+
+
+def test_a_wide_clearance_takes_the_distances_and_gives_the_same_field(monkeypatch):
+    """Past the raster's budget the field comes from every point's distance: the same one."""
+    from aco_planner.core.collision import clearance
+    rng = np.random.default_rng(8)
+    cells = rng.integers(1, 9, (40, 3)) * 0.5 + 0.25
+    spec = WorldSpec(bounds_min=(0, 0, 0), bounds_max=(5, 5, 5), resolution=0.5,
+                     robot_radius=0.1, obstacles=(Voxels(cells, 0.5), primitives_world(
+                         ).obstacles[1]))
+    world = CollisionWorld(spec)
+    grid = Grid(spec.bounds_min, spec.bounds_max, spec.resolution)
+    raster = penalty_field(world, grid, 1.5)
+    calls = []
+    real = clearance._penalty_by_distances
+    monkeypatch.setattr(clearance, 'DISTANCE_QUERY_COST', 0.0)
+    monkeypatch.setattr(clearance, '_penalty_by_distances',
+                        lambda *a: calls.append(1) or real(*a))
+    by_distance = clearance.penalty_field(world, grid, 1.5)
+    assert calls == [1]
+    np.testing.assert_allclose(by_distance, raster, atol=1e-6)
