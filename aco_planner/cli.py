@@ -146,12 +146,17 @@ def _load(world_arg, args=None):
 
 def cmd_plan(args) -> int:
     """Run ``plan``: load the world, plan, print, optionally plot."""
+    from .core.budget import WorldTooLarge
     from .core.planner import Planner
     from .core.problem import Problem
     from .core.warmup import warm_up
     cfg = config_from_args(args)
     spec = _load(args.world, args)
-    planner = Planner(spec, cfg)
+    try:
+        planner = Planner(spec, cfg)
+    except WorldTooLarge as exc:           # a map too big for the machine: one line, exit 2
+        print(f'aco_planner plan: {exc}', file=sys.stderr)
+        return EXIT_USAGE
     # the compiled loops are loaded once per process, as the node does at startup, so that
     # planning_time_s and max_planning_time count the plan, not numba's loading
     warm_up()

@@ -25,6 +25,7 @@ from typing import Optional
 
 import numpy as np
 
+from . import budget
 from .collision.checker import CollisionWorld
 from .collision.clearance import WorldClearance
 from .grid.region import Region
@@ -69,6 +70,7 @@ class Planner:
         t0 = time.perf_counter()
         self.spec = spec
         self.config = config or PlannerConfig()
+        budget.check(spec, self.config, robot_radius)      # before anything is allocated
         self.grid = Grid(spec.bounds_min, spec.bounds_max, spec.resolution)
         self.collision = CollisionWorld(spec, robot_radius=robot_radius)
         self.clearance = WorldClearance(self.collision, self.grid)

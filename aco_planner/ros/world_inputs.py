@@ -17,6 +17,7 @@ import numpy as np
 
 from . import conversions as conv
 from .node_config import NodeConfig
+from ..core import budget
 from ..core.params import PlannerConfig
 from ..core.planner import Planner
 from ..core.world.files import load_world
@@ -97,7 +98,12 @@ class WorldInputs:
 
     # ------------------------------------------------------------------ worlds
     def load_world_file(self, ncfg: NodeConfig) -> WorldSpec:
-        """Read ``ncfg.world_file`` (WorldError names the file and field when it is bad)."""
+        """
+        Read ``ncfg.world_file`` (WorldError names the file and field when it is bad).
+
+        A world that would need more memory than ``max_memory_mb`` is a WorldError too, so
+        that a parameter change to it is refused and the world in use stays.
+        """
         path = world_file_path(ncfg.world_file)
         if path.suffix.lower() in ('.bt', '.ot'):
             # an OctoMap holds cells, not a plan's settings: those come from the parameters
@@ -108,11 +114,26 @@ class WorldInputs:
         if spec.frame_id != ncfg.frame_id:
             raise WorldError(f"{path}: field 'frame_id': {spec.frame_id!r} is not the "
                              f"node's frame_id {ncfg.frame_id!r}")
+        try:
+            budget.check(spec, self.configs()[0])
+        except budget.WorldTooLarge as exc:
+            raise WorldError(str(exc)) from None
         return spec
 
     def set_world(self, spec: WorldSpec, source: str, stamp: str = '', changed=None):
-        """Use ``spec`` from ``source``; a file world's planner is built at once."""
+        """
+        Use ``spec`` from ``source``; a file world's planner is built at once.
+
+        A world that would need more memory than ``max_memory_mb`` is refused before anything
+        is built (:func:`~aco_planner.core.budget.check`): the old world stays, the reason is
+        logged and returned as the ``WorldTooLarge``.
+        """
         pcfg, _ = self.configs()
+        try:
+            budget.check(spec, pcfg)
+        except budget.WorldTooLarge as exc:
+            self.log.error(f'world from {source} refused, the previous one kept: {exc}')
+            return exc
         planner = None
         if source == 'file':
             # loaded once: build the collision world and Allowed sets now, not on the first

@@ -305,6 +305,18 @@ def test_parameters_are_validated_at_run_time(harness):
     assert h.node.world_source == 'file'
 
 
+def test_a_map_too_big_for_max_memory_mb_is_refused_and_the_world_stays(harness, tmp_path):
+    huge = tmp_path / 'huge.3dmap'
+    huge.write_text('voxel 4000 4000 300\n10 10 0\n10 11 0\n')
+    h = harness(max_memory_mb=1024)
+    revision = h.node.world_revision
+    res = h.node.set_parameters([Parameter('world_file', value=str(huge))])[0]
+    assert not res.successful and 'max_memory_mb' in res.reason and 'huge.3dmap' in res.reason
+    assert h.node.world_revision == revision and h.node.world_source == 'file'
+    path, diag = h.plan([0, 10, 0], [20, 8, 0])          # the paper world still plans
+    assert path.poses and diag['status'] == 'EXACT'
+
+
 def test_startup_with_an_invalid_parameter_uses_the_default(harness):
     h = harness(rho=3.0, ants=5)
     assert h.node.planner_cfg.rho == pytest.approx(0.7) and h.node.planner_cfg.ants == 5

@@ -1,0 +1,104 @@
+"""
+What a world will take in memory, estimated before anything is allocated.
+
+:func:`estimate` adds up the structures a loaded world builds over its box, from the world's
+numbers alone (no array is made): the world grid's free-point mask, the voxel bitmaps and
+their summed-volume tables (or, for voxels off a lattice or a bitmap past its cap, one FCL box
+each and the box-count table over the bounds), the primitives' box-count table, the geodesic
+searches' arrays (on a voxel world they span the whole grid: about ``SEARCH_BYTES_PER_POINT``
+a point of address space), and the clearance field.  :func:`check` refuses a world that
+needs more than ``max_memory_mb`` with a :class:`WorldTooLarge` that names the map's size,
+what it would take and the limit, so that a map too big for the machine is an error, never
+a ``MemoryError`` traceback or a swapping machine.
+"""
+
+import math
+import os
+
+import numpy as np
+
+from .collision.voxelgrid import MAX_CELLS
+from .world.spec import Box, Cylinder, Sphere, Voxels
+
+# the geodesic searches' arrays per grid point: the points' and edges' decisions (9 bytes),
+# three searches' distances and states (27), the corridor's node of every point (8 of
+# address space, written where the corridor lies)
+SEARCH_BYTES_PER_POINT = 44
+FCL_BYTES_PER_BOX = 700                 # an FCL box object with its transform (measured)
+MEMORY_SHARE = 0.75                     # max_memory_mb 0: this share of the machine's memory
+
+
+class WorldTooLarge(ValueError):
+    """A world whose structures would need more memory than the limit allows."""
+
+
+def machine_memory_mb() -> float:
+    """Return the machine's physical memory [MiB] (inf when it cannot be read)."""
+    try:
+        return os.sysconf('SC_PHYS_PAGES') * os.sysconf('SC_PAGE_SIZE') / 2 ** 20
+    except (ValueError, OSError, AttributeError):
+        return math.inf
+
+
+def limit_mb(max_memory_mb: float) -> float:
+    """Return the limit [MiB] of a ``max_memory_mb`` setting (0: a share of the machine's)."""
+    return float(max_memory_mb) if max_memory_mb > 0 else MEMORY_SHARE * machine_memory_mb()
+
+
+def grid_shape(spec):
+    """Return the world grid's shape, as :class:`~aco_planner.core.grid.workspace.Grid` has it."""
+    span = np.asarray(spec.bounds_max, float) - np.asarray(spec.bounds_min, float)
+    return tuple(int(s) for s in np.floor(span / spec.resolution + 1e-9).astype(int) + 1)
+
+
+def estimate(spec, config, robot_radius=None) -> dict:
+    """Return the bytes [B] each structure of the loaded world would take, by name."""
+    points = math.prod(grid_shape(spec))
+    radius = float(spec.robot_radius if robot_radius is None else robot_radius)
+    out = {'grid': points}                                   # the free-point mask (bool)
+    margin = radius + 2.0 * spec.resolution
+    span = np.asarray(spec.bounds_max, float) - np.asarray(spec.bounds_min, float)
+    table_cells = math.prod(int(math.ceil((s + 2 * margin) / spec.resolution)) for s in span)
+    boxes, lattice, voxel_only = 0, 0, True
+    for obs in spec.obstacles:
+        if isinstance(obs, Voxels):
+            c = np.asarray(obs.centers, float).reshape(-1, 3)
+            if len(c) == 0:
+                continue
+            cells = math.prod(int(v) for v in np.ptp(c, axis=0) / obs.size + 3)
+            if cells <= MAX_CELLS:
+                lattice += cells
+            else:
+                boxes += len(c)
+        elif isinstance(obs, (Box, Sphere, Cylinder)):
+            boxes += 1
+            voxel_only = False
+        else:
+            voxel_only = False
+    if lattice:
+        out['voxel bitmaps and their summed tables'] = 5 * lattice      # uint8 + int32
+    if boxes:
+        out['FCL boxes and the box-count table'] = (FCL_BYTES_PER_BOX * boxes
+                                                    + 16 * table_cells)   # int64 + its sums
+    searched = points if voxel_only and spec.obstacles else min(points,
+                                                                config.max_grid_points)
+    out['geodesic searches'] = SEARCH_BYTES_PER_POINT * searched
+    if config.clearance > 0:
+        out['clearance field'] = 4 * points
+    return out
+
+
+def check(spec, config, robot_radius=None) -> dict:
+    """Return :func:`estimate`, or raise :class:`WorldTooLarge` past ``max_memory_mb``."""
+    need = estimate(spec, config, robot_radius)
+    total = sum(need.values()) / 2 ** 20
+    limit = limit_mb(config.max_memory_mb)
+    if total > limit:
+        shape = ' x '.join(map(str, grid_shape(spec)))
+        parts = ', '.join(f'{k} {v / 2 ** 20:,.0f} MiB' for k, v in need.items())
+        raise WorldTooLarge(
+            f'{spec.source}: a world of {shape} grid points at resolution {spec.resolution} m '
+            f'would need about {total:,.0f} MiB ({parts}), more than max_memory_mb = '
+            f'{limit:,.0f} MiB; raise the resolution, shrink the bounds, or raise '
+            f'max_memory_mb')
+    return need

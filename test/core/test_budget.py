@@ -1,0 +1,65 @@
+"""A world's memory is estimated before it is built; one too big is refused, never a traceback."""
+
+import subprocess
+import sys
+
+from aco_planner.core import budget
+from aco_planner.core.params import PlannerConfig
+from aco_planner.core.planner import Planner
+from aco_planner.core.world.spec import Box, Voxels, WorldSpec
+import numpy as np
+from paths import ROOT
+import pytest
+
+
+def pillar_world(dims, resolution=1.0):
+    """Return a mostly empty map: one pillar of 2 x 2 unit cells, floor to ceiling."""
+    z = np.arange(0.5, dims[2] - 0.5, 1.0)
+    cells = np.array([[x, y, h] for x in (10.5, 11.5) for y in (10.5, 11.5) for h in z])
+    return WorldSpec(bounds_min=(0.0, 0.0, 0.0), bounds_max=tuple(float(d - 1) for d in dims),
+                     resolution=resolution, obstacles=(Voxels(cells, 1.0),), source='pillars')
+
+
+def test_an_estimate_counts_what_the_world_builds():
+    spec = pillar_world((40, 30, 20))
+    need = budget.estimate(spec, PlannerConfig())
+    points = 40 * 30 * 20
+    assert need['grid'] == points
+    assert need['geodesic searches'] == budget.SEARCH_BYTES_PER_POINT * points  # voxels only
+    assert 0 < need['voxel bitmaps and their summed tables'] < points
+    boxes = WorldSpec(bounds_min=(0, 0, 0), bounds_max=(39, 29, 19), resolution=1.0,
+                      obstacles=(Box(center=(5, 5, 5), size=(1, 1, 1)),))
+    need = budget.estimate(boxes, PlannerConfig(max_grid_points=1000, clearance=1.0))
+    assert need['geodesic searches'] == budget.SEARCH_BYTES_PER_POINT * 1000   # a region
+    assert need['clearance field'] == 4 * points
+    assert need['FCL boxes and the box-count table'] > 16 * points
+
+
+def test_a_world_too_big_is_refused_by_a_typed_error_that_says_why():
+    spec = pillar_world((4000, 4000, 300))
+    with pytest.raises(budget.WorldTooLarge) as err:
+        Planner(spec, PlannerConfig(max_memory_mb=2048))
+    text = str(err.value)
+    assert isinstance(err.value, ValueError)
+    assert 'pillars' in text and '4000 x 4000 x 300' in text and '2,048 MiB' in text
+    assert 'geodesic searches' in text
+    Planner(pillar_world((60, 50, 20)), PlannerConfig(max_memory_mb=2048))   # a small one
+
+
+def test_the_default_limit_follows_the_machine():
+    assert budget.limit_mb(0) == pytest.approx(budget.MEMORY_SHARE * budget.machine_memory_mb())
+    assert budget.limit_mb(512) == 512
+    with pytest.raises(ValueError, match='max_memory_mb'):
+        PlannerConfig(max_memory_mb=-1)
+
+
+def test_the_cli_refuses_a_huge_map_in_one_line(tmp_path):
+    path = tmp_path / 'huge.3dmap'
+    path.write_text('voxel 40000 40000 2000\n10 10 0\n10 11 0\n')
+    out = subprocess.run([sys.executable, '-m', 'aco_planner', 'plan', '--world', str(path),
+                          '--start', '2', '2', '1', '--goal', '30', '30', '1'],
+                         capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert out.returncode == 2, out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and 'Traceback' not in out.stderr
+    assert 'huge.3dmap' in lines[0] and 'max_memory_mb' in lines[0]
