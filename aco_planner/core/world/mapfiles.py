@@ -26,6 +26,7 @@ the cells in one of two voxel worlds and not the other (what a world update chan
 from dataclasses import dataclass
 from pathlib import Path
 from typing import List
+import warnings
 
 import numpy as np
 
@@ -39,6 +40,41 @@ def _read_lines(path: Path, what: str) -> List[str]:
         raise WorldError(f'{path}: not a {what} file (not ASCII text)') from exc
     except OSError as exc:
         raise WorldError(f'{path}: cannot read the {what} file: {exc.strerror or exc}') from exc
+
+
+_INT_TEXT = str.maketrans('', '', ' \t\r\n0123456789+-')     # deletes what integers hold
+
+
+def _voxel_rows(lines, dims):
+    """
+    Return the voxel rows (N, 3) of a .3dmap's lines, or None when any line is not 3 integers.
+
+    One vectorised parse of the whole body (numpy's text reader, C speed: a few million
+    lines in seconds), accepted only when it read exactly three integers for every line that
+    is not blank and every voxel lies inside the dimensions.
+    """
+    text = '\n'.join(lines[1:])
+    b = np.frombuffer(text.encode('ascii'), dtype=np.uint8)
+    blank = (b == 32) | (b == 9) | (b == 13) | (b == 10)
+    starts = np.flatnonzero(~blank & np.concatenate(([True], blank[:-1])))   # tokens
+    per_line = np.bincount(np.cumsum(b == 10)[starts], minlength=len(lines) - 1)
+    filled = int(np.count_nonzero(per_line))
+    if np.any((per_line != 0) & (per_line != 3)):
+        return None                     # a line of another count: the slow path names it
+    if filled == 0:
+        return np.zeros((0, 3), dtype=np.int64)
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore')     # (a partial parse warns: the counts decide)
+        try:
+            values = np.fromstring(text, dtype=np.int64, sep=' ')
+        except ValueError:
+            return None
+    if values.size != 3 * filled or text.translate(_INT_TEXT):
+        return None         # (anything but digits, signs and whitespace: not plain integers)
+    rows = values.reshape(-1, 3)
+    if np.any((rows < 0) | (rows >= dims)):
+        return None
+    return rows
 
 
 def _ints(path, number, words, count, what):
@@ -76,15 +112,11 @@ def load_3dmap(path, *, robot_radius: float = 0.0, frame_id: str = 'map') -> Wor
     dims = np.array(_ints(path, 1, head[1:], 3, 'the dimensions X Y Z'))
     if np.any(dims < 1):
         raise WorldError(f'{path}:1: the dimensions must be >= 1, got {dims.tolist()}')
-    body = [(n, line.split()) for n, line in enumerate(lines[1:], start=2)]
-    body = [(n, w) for n, w in body if w]
-    rows = np.empty((len(body), 3), dtype=np.int64)
-    try:   # fast path; on any failure the slow path below names the line
-        rows[:] = np.array([w for _, w in body], dtype=np.int64).reshape(-1, 3)
-        bad = np.flatnonzero(np.any((rows < 0) | (rows >= dims), axis=1))
-        if len(bad):
-            raise ValueError
-    except ValueError:
+    rows = _voxel_rows(lines, dims)
+    if rows is None:   # the slow path names the line of what the fast one could not read
+        body = [(n, line.split()) for n, line in enumerate(lines[1:], start=2)]
+        body = [(n, w) for n, w in body if w]
+        rows = np.empty((len(body), 3), dtype=np.int64)
         for i, (n, w) in enumerate(body):
             rows[i] = _ints(path, n, w, 3, 'a voxel x y z')
             if np.any((rows[i] < 0) | (rows[i] >= dims)):

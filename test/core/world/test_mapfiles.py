@@ -1,11 +1,12 @@
 """MovingAI .3dmap maps as a world source: strict parsing, errors that name the line."""
 
 from pathlib import Path
+import re
 
 from aco_planner.core.params import PlannerConfig
 from aco_planner.core.planner import Planner
 from aco_planner.core.world.files import load_world
-from aco_planner.core.world.mapfiles import load_3dscen, occupied_cells, save_3dmap
+from aco_planner.core.world.mapfiles import load_3dmap, load_3dscen, occupied_cells, save_3dmap
 from aco_planner.core.world.spec import Voxels, world_file_path, WorldError, WorldSpec
 import numpy as np
 from paths import MOVINGAI
@@ -247,3 +248,23 @@ def test_the_longest_route_of_a_tiled_map_is_planned(tmp_path):
     assert np.allclose(r.path[0], longest.start) and np.allclose(r.path[-1], longest.goal)
     assert CollisionWorld(spec).segments_free_reference(r.path[:-1], r.path[1:]).all()
     assert r.length <= longest.optimal_length + 1e-9           # any-angle, shortened
+
+
+def test_the_vectorised_reader_equals_the_line_by_line_one(tmp_path):
+    """A big map read at once gives the rows a line-by-line parse gives; bad lines are named."""
+    rng = np.random.default_rng(3)
+    rows = rng.integers(0, [40, 30, 20], (5000, 3))
+    lines = [' '.join(map(str, r)) for r in rows]
+    lines[10] = '  ' + lines[10] + '\t'                        # spacing is free
+    lines.insert(20, '')                                       # so are blank lines
+    path = tmp_path / 'big.3dmap'
+    path.write_text('voxel 40 30 20\n' + '\n'.join(lines) + '\n')
+    got = load_3dmap(path).obstacles[0].centers
+    assert np.array_equal(got, rows.astype(float))
+    for body, words in (('1 0 0 1\n1 1\n', ':2: expected 3 integers'),
+                        ('1 0 0\n1 1 1e1\n', ':3: expected 3 integers'),
+                        ('1 0 0\n1 1 +1\n0 0 40\n', ':4: voxel [0, 0, 40] lies outside')):
+        bad = tmp_path / 'bad.3dmap'
+        bad.write_text('voxel 40 30 20\n' + body)
+        with pytest.raises(WorldError, match=re.escape(words)):
+            load_3dmap(bad)
