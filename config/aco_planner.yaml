@@ -65,7 +65,7 @@ aco_planner:
     clearance: 0.0
     # how much length a path trades for clearance: a stretch at robot_radius from an obstacle costs 1 + this times its length, falling to 1 at robot_radius + clearance (2: a detour of up to twice the stretch to keep clearance)
     clearance_weight: 2.0
-    # most memory a world may need [MiB], estimated before it is loaded (a bigger one is refused with what it would take); 0: three quarters of the machine's memory
+    # most memory a world may need [MiB], estimated before it is loaded (a bigger one is refused with what it would take); 0: three quarters of the machine's memory (or of the process's address-space limit)
     max_memory_mb: 0
     # most grid points of the region one plan builds; on a voxel world, most grid points its searches settle (the planes need the whole world grid within it)
     max_grid_points: 4000000

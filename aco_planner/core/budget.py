@@ -40,9 +40,26 @@ def machine_memory_mb() -> float:
         return math.inf
 
 
+def address_space_mb() -> float:
+    """Return the process's address-space limit [MiB] (``ulimit -v``; inf when none)."""
+    try:
+        import resource
+        soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+    except (ImportError, ValueError, OSError):
+        return math.inf
+    return math.inf if soft == resource.RLIM_INFINITY else soft / 2 ** 20
+
+
 def limit_mb(max_memory_mb: float) -> float:
-    """Return the limit [MiB] of a ``max_memory_mb`` setting (0: a share of the machine's)."""
-    return float(max_memory_mb) if max_memory_mb > 0 else MEMORY_SHARE * machine_memory_mb()
+    """
+    Return the limit [MiB] of a ``max_memory_mb`` setting.
+
+    0: ``MEMORY_SHARE`` of the machine's memory, and at most that share of the process's
+    address-space limit (the searches' arrays reserve address space before they are used).
+    """
+    if max_memory_mb > 0:
+        return float(max_memory_mb)
+    return MEMORY_SHARE * min(machine_memory_mb(), address_space_mb())
 
 
 def grid_shape(spec):

@@ -127,7 +127,8 @@ class PlannerConfig:
                                  lo=0.0)
     max_memory_mb: int = _p(0, 'most memory a world may need [MiB], estimated before it is '
                             'loaded (a bigger one is refused with what it would take); 0: '
-                            "three quarters of the machine's memory", lo=0)
+                            "three quarters of the machine's memory (or of the process's "
+                            'address-space limit)', lo=0)
     max_grid_points: int = _p(4_000_000, 'most grid points of the region one plan builds; on '
                               'a voxel world, most grid points its searches settle (the '
                               'planes need the whole world grid within it)', lo=1)

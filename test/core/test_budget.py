@@ -47,10 +47,22 @@ def test_a_world_too_big_is_refused_by_a_typed_error_that_says_why():
 
 
 def test_the_default_limit_follows_the_machine():
-    assert budget.limit_mb(0) == pytest.approx(budget.MEMORY_SHARE * budget.machine_memory_mb())
+    assert budget.limit_mb(0) == pytest.approx(budget.MEMORY_SHARE * min(
+        budget.machine_memory_mb(), budget.address_space_mb()))
     assert budget.limit_mb(512) == 512
     with pytest.raises(ValueError, match='max_memory_mb'):
         PlannerConfig(max_memory_mb=-1)
+
+
+def test_an_address_space_limit_lowers_the_default(tmp_path):
+    # a process under `ulimit -v` (8 GiB) refuses what its searches could not reserve
+    code = ('import resource; resource.setrlimit(resource.RLIMIT_AS, (8 << 30, 8 << 30)); '
+            'from aco_planner.core import budget; print(budget.limit_mb(0))')
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         cwd=ROOT, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert float(out.stdout) == pytest.approx(budget.MEMORY_SHARE * min(
+        8192.0, budget.machine_memory_mb()))
 
 
 def test_the_cli_refuses_a_huge_map_in_one_line(tmp_path):
