@@ -342,13 +342,14 @@ def _fmt(v):
     return str(v)
 
 
-def diagnostics_msg(stamp, level, message, values: dict, hardware_id='aco_planner'):
-    """Return a DiagnosticArray with one status named ``aco_planner: plan``."""
+def diagnostics_msg(stamp, level, message, values: dict, hardware_id='aco_planner',
+                    name='aco_planner: plan'):
+    """Return a DiagnosticArray with one status named ``name`` (a plan's by default)."""
     arr = DiagnosticArray()
     arr.header.stamp = stamp
     st = DiagnosticStatus()
     st.level = level
-    st.name = 'aco_planner: plan'
+    st.name = name
     st.message = message
     st.hardware_id = hardware_id
     st.values = [KeyValue(key=k, value=_fmt(v)) for k, v in values.items()]

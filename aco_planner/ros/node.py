@@ -25,7 +25,7 @@ snapshot; the plan in progress keeps the one it started with.
 import threading
 from typing import Optional
 
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import OccupancyGrid, Path
 from nav_msgs.srv import GetPlan
@@ -40,6 +40,7 @@ from visualization_msgs.msg import MarkerArray
 from . import conversions as conv
 from .markers import MarkerPublisher
 from .parameters import ParameterHandler, ParameterRefused
+from .plan_report import failure_values
 from .plan_service import PlanService
 from .world_inputs import WorldInputs, WorldSnapshot
 from ..core.planner import Planner
@@ -103,7 +104,7 @@ class AcoPlannerNode(LifecycleNode):
         self._subscriptions_made = []
         self.world_inputs = WorldInputs(self.get_logger(),
                                         lambda: (self.planner_cfg, self.node_cfg),
-                                        self._on_new_world)
+                                        self._on_new_world, self._on_world_refused)
 
         self._io_group = MutuallyExclusiveCallbackGroup()
         self._plan_group = ReentrantCallbackGroup()
@@ -291,6 +292,14 @@ class AcoPlannerNode(LifecycleNode):
         """Return the planner of the world in use (built on first use), or None."""
         w = self.world_inputs.snapshot
         return None if w is None else self.world_inputs.planner_for(w)
+
+    def _on_world_refused(self, why: str):
+        """Say on /diagnostics that a world was refused for its size (the old one stays)."""
+        values = failure_values('UNKNOWN', why, self.world_source, self.world_revision)
+        self.diag_pub.publish(conv.diagnostics_msg(self.get_clock().now().to_msg(),
+                                                   DiagnosticStatus.ERROR,
+                                                   f'world refused: {why}', values,
+                                                   name='aco_planner: world'))
 
     def _on_new_world(self, snapshot):
         if self.node_cfg.publish_markers and self._active:

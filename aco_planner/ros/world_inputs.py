@@ -76,10 +76,12 @@ class WorldInputs:
     """
 
     def __init__(self, logger, configs: Callable[[], Tuple[PlannerConfig, NodeConfig]],
-                 on_world: Optional[Callable[[WorldSnapshot], None]] = None):
+                 on_world: Optional[Callable[[WorldSnapshot], None]] = None,
+                 on_refused: Optional[Callable[[str], None]] = None):
         self.log = logger
         self.configs = configs
         self.on_world = on_world
+        self.on_refused = on_refused              # a world refused for its size: why
         self.lock = threading.Lock()
         self.snapshot: Optional[WorldSnapshot] = None
         self.revision = 0
@@ -117,8 +119,13 @@ class WorldInputs:
         try:
             budget.check(spec, self.configs()[0])
         except budget.WorldTooLarge as exc:
+            self._refused(exc)
             raise WorldError(str(exc)) from None
         return spec
+
+    def _refused(self, exc):
+        if self.on_refused is not None:
+            self.on_refused(str(exc))
 
     def set_world(self, spec: WorldSpec, source: str, stamp: str = '', changed=None):
         """
@@ -133,6 +140,7 @@ class WorldInputs:
             budget.check(spec, pcfg)
         except budget.WorldTooLarge as exc:
             self.log.error(f'world from {source} refused, the previous one kept: {exc}')
+            self._refused(exc)
             return exc
         planner = None
         if source == 'file':

@@ -313,6 +313,9 @@ def test_a_map_too_big_for_max_memory_mb_is_refused_and_the_world_stays(harness,
     res = h.node.set_parameters([Parameter('world_file', value=str(huge))])[0]
     assert not res.successful and 'max_memory_mb' in res.reason and 'huge.3dmap' in res.reason
     assert h.node.world_revision == revision and h.node.world_source == 'file'
+    assert h.client.wait_until(lambda: any(
+        s.name == 'aco_planner: world' and 'huge.3dmap' in s.message
+        for d in h.client.diagnostics() for s in d.status), 5.0)
     path, diag = h.plan([0, 10, 0], [20, 8, 0])          # the paper world still plans
     assert path.poses and diag['status'] == 'EXACT'
 
