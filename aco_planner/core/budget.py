@@ -18,6 +18,7 @@ import os
 import numpy as np
 
 from .collision.voxelgrid import MAX_CELLS
+from .grid.workspace import Grid
 from .world.spec import Box, Cylinder, Sphere, Voxels
 
 # the geodesic searches' arrays per grid point: the points' and edges' decisions (9 bytes),
@@ -62,15 +63,9 @@ def limit_mb(max_memory_mb: float) -> float:
     return MEMORY_SHARE * min(machine_memory_mb(), address_space_mb())
 
 
-def grid_shape(spec):
-    """Return the world grid's shape, as :class:`~aco_planner.core.grid.workspace.Grid` has it."""
-    span = np.asarray(spec.bounds_max, float) - np.asarray(spec.bounds_min, float)
-    return tuple(int(s) for s in np.floor(span / spec.resolution + 1e-9).astype(int) + 1)
-
-
 def estimate(spec, config, robot_radius=None) -> dict:
     """Return the bytes [B] each structure of the loaded world would take, by name."""
-    points = math.prod(grid_shape(spec))
+    points = Grid(spec.bounds_min, spec.bounds_max, spec.resolution).size   # (no arrays)
     radius = float(spec.robot_radius if robot_radius is None else robot_radius)
     out = {'grid': points}                                   # the free-point mask (bool)
     margin = radius + 2.0 * spec.resolution
@@ -111,7 +106,8 @@ def check(spec, config, robot_radius=None) -> dict:
     total = sum(need.values()) / 2 ** 20
     limit = limit_mb(config.max_memory_mb)
     if total > limit:
-        shape = ' x '.join(map(str, grid_shape(spec)))
+        grid = Grid(spec.bounds_min, spec.bounds_max, spec.resolution)
+        shape = ' x '.join(map(str, grid.shape))
         parts = ', '.join(f'{k} {v / 2 ** 20:,.0f} MiB' for k, v in need.items())
         raise WorldTooLarge(
             f'{spec.source}: a world of {shape} grid points at resolution {spec.resolution} m '

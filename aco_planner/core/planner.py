@@ -29,7 +29,7 @@ from . import budget
 from .collision.checker import CollisionWorld
 from .collision.clearance import WorldClearance
 from .grid.region import Region
-from .grid.snapping import nearest_free_within, snap
+from .grid.snapping import EndsRefused, plan_ends, snap
 from .grid.workspace import AXES, build_axis_allowed, Grid
 from .layering.graphs import GeodesicGraphs
 from .layering.plan_graph import AXIS_NAMES, Geodesic, LayeringError, Planes
@@ -228,8 +228,10 @@ class Planner:
                               planning_time_s=time.perf_counter() - t0, **fields)
 
         try:
-            start, goal, s_idx, g_idx = _ends(self, problem, cfg)
-        except _Refused as exc:
+            start, goal, s_idx, g_idx = plan_ends(
+                self.spec, self.grid, self.collision, problem, cfg.max_grid_points,
+                self._point_free)
+        except EndsRefused as exc:
             return fail(exc.status, str(exc))
         s_pt, g_pt = self.grid.point(s_idx), self.grid.point(g_idx)
         if np.array_equal(s_idx, g_idx):
@@ -395,63 +397,6 @@ def _planes_candidate(planner: Planner, s_idx, g_idx, cfg, fits, pen=None):
             f'{AXIS_NAMES[axis]} (max_lateral_step {cfg.max_lateral_step})'), \
             AXIS_NAMES[axis]
     return lay, None, AXIS_NAMES[axis]
-
-
-def _ends(planner: Planner, problem: Problem, cfg: PlannerConfig):
-    """
-    Return ``(start, goal, start index, goal index)`` of a plan; raise :class:`_Refused` else.
-
-    The start and goal [m] checked (3 finite numbers within the bounds, free; an occupied
-    goal replaced by the nearest free grid point within the tolerance) and snapped to
-    free grid points that a free segment joins.
-    """
-    start = planner.spec.start if problem.start is None else problem.start
-    goal = planner.spec.goal if problem.goal is None else problem.goal
-    checked = {}
-    for name, p, bad in (('start', start, PlanStatus.INVALID_START),
-                         ('goal', goal, PlanStatus.INVALID_GOAL)):
-        if p is None:
-            raise _Refused(bad, f'no {name} given and the world names none')
-        try:
-            arr = np.asarray(p, dtype=float).reshape(-1)
-        except (TypeError, ValueError):
-            arr = None
-        if arr is None or arr.shape != (3,) or not np.all(np.isfinite(arr)):
-            raise _Refused(bad, f'{name} must be 3 finite numbers, got {p!r}')
-        if not planner.spec.contains(arr):
-            raise _Refused(bad, f'{name} {arr.tolist()} lies outside the bounds '
-                           f'{list(planner.spec.bounds_min)}..{list(planner.spec.bounds_max)}')
-        checked[name] = arr
-    start, goal = checked['start'], checked['goal']
-    r = planner.collision.radius
-    tol = problem.goal_tolerance
-    if not planner.collision.point_free(start):
-        raise _Refused(PlanStatus.START_OCCUPIED,
-                       f'start {start.tolist()} is in an obstacle (robot radius {r} m)')
-    if not planner.collision.point_free(goal):
-        alt = (nearest_free_within(planner.grid, planner.collision, goal, tol,
-                                   cfg.max_grid_points, planner._point_free)
-               if tol > 0 else None)
-        if alt is None:
-            raise _Refused(PlanStatus.GOAL_OCCUPIED,
-                           f'goal {goal.tolist()} is in an obstacle (robot radius {r} m)'
-                           + (f' and no free grid point lies within the tolerance {tol} m'
-                              if tol > 0 else ''))
-        goal = alt
-    s_idx, g_idx = planner.snap(start, free=True), planner.snap(goal, free=True)
-    for name, idx, p in (('start', s_idx, start), ('goal', g_idx, goal)):
-        if idx is None:
-            raise _Refused(PlanStatus.NO_VALID_PATH,
-                           f'no free grid point near the {name} {p.tolist()} can be joined')
-    return start, goal, s_idx, g_idx
-
-
-class _Refused(Exception):
-    """A start or goal that cannot be planned from or to: ``status`` and the reason."""
-
-    def __init__(self, status: PlanStatus, why: str):
-        super().__init__(why)
-        self.status = status
 
 
 def _shortcut_deadline(t0, cfg) -> float:

@@ -87,9 +87,11 @@ MUTANTS = (
              'offs = np.array([(u, v) for u in range(-window - 1, window + 2)\n'
              '                         for v in range(-window - 1, window + 2)])'),)),
     Mutant('window-plus-one-geodesic', 'the Allowed window widened by one cell (geodesic)',
-           ((GEO, '        b = _Route(grid, region, collision, start_idx, goal_idx,\n',
+           ((GEO, '        decided = decide_collisions(grid, region, collision, window, memory, '
+                  'start_idx,\n',
              '        window += 1\n'
-             '        b = _Route(grid, region, collision, start_idx, goal_idx,\n'),)),
+             '        decided = decide_collisions(grid, region, collision, window, memory, '
+             'start_idx,\n'),)),
     Mutant('dp-second-best-planes', "the exact optimum's programme takes the second best "
            'continuation (planes)',
            ((LAY, 'choice[t] = np.argmin(vals, axis=1)',

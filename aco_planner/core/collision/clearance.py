@@ -48,7 +48,7 @@ def penalty(d, radius: float, clearance: float):
     return v * v
 
 
-def penalty_field(collision, grid, clearance: float) -> np.ndarray:
+def penalty_field(collision, grid, clearance: float, report=None) -> np.ndarray:
     """
     Return pen on every point of ``grid`` (float32, the grid's shape; 0 beyond r + c).
 
@@ -57,7 +57,8 @@ def penalty_field(collision, grid, clearance: float) -> np.ndarray:
     exact distance over the grid points of their bounding box grown by r + c.  When those
     windows would hold more points than ``DISTANCE_QUERY_COST`` times the grid (a clearance
     wide for the map's cells), every grid point's exact distance is taken from the k-d trees
-    of :class:`ClearanceReport` instead: the same field, in time that follows the grid.
+    of :class:`ClearanceReport` instead (``report``, the world's, when given): the same field,
+    in time that follows the grid.
     """
     r, c = float(collision.radius), float(clearance)
     pen = np.zeros(grid.shape, dtype=np.float32)
@@ -68,7 +69,7 @@ def penalty_field(collision, grid, clearance: float) -> np.ndarray:
     shape = np.asarray(grid.shape, dtype=np.int64)
     res = float(grid.resolution)
     if _window_work(collision, grid, band) > DISTANCE_QUERY_COST * grid.size:
-        return _penalty_by_distances(collision, grid, r, c)
+        return _penalty_by_distances(report or ClearanceReport(collision, grid), r, c)
     for vox in collision.voxel_grids:
         idx = np.argwhere(vox.occ)
         centres = vox.origin + vox.size * idx
@@ -104,9 +105,9 @@ def _window_work(collision, grid, band) -> float:
     return boxes * window
 
 
-def _penalty_by_distances(collision, grid, r, c, chunk=200_000) -> np.ndarray:
-    """Return the field from every grid point's exact distance (:class:`ClearanceReport`)."""
-    report = ClearanceReport(collision, grid)
+def _penalty_by_distances(report, r, c, chunk=200_000) -> np.ndarray:
+    """Return the field from every grid point's exact distance (a :class:`ClearanceReport`)."""
+    grid = report.grid
     pts = grid.all_points().reshape(-1, 3)
     pen = np.empty(len(pts), dtype=np.float32)
     for a in range(0, len(pts), chunk):
@@ -382,7 +383,7 @@ class WorldClearance:
         with self._lock:
             got = self._fields.get(key)
         if got is None:
-            got = penalty_field(self.collision, self.grid, key)
+            got = penalty_field(self.collision, self.grid, key, self.report)
             with self._lock:
                 self._fields[key] = got
                 while len(self._fields) > self.KEPT:

@@ -5,9 +5,13 @@ A plan's start and goal are any points of the world; its graph is one of grid po
 :func:`snap` picks the grid point a plan starts or ends at, :func:`nearest_free_within` the
 free grid point that stands in for a goal in an obstacle (``goal_tolerance``).  Both look at
 a small box of grid points around the point (:func:`local_free`), never the whole grid.
+:func:`plan_ends` checks a problem's start and goal and snaps them, or says why not
+(:class:`EndsRefused`, with the plan's status).
 """
 
 import numpy as np
+
+from ..result import PlanStatus
 
 
 def local_free(grid, collision, lo, hi, point_free=None):
@@ -71,3 +75,63 @@ def nearest_free_within(grid, collision, point, tolerance, max_points, point_fre
     d = np.linalg.norm(grid.point(sub) - p, axis=1)
     j = int(np.argmin(d))
     return None if d[j] > tolerance else grid.point(sub[j])
+
+
+def plan_ends(spec, grid, collision, problem, max_points: int, point_free=None):
+    """
+    Return ``(start, goal, start index, goal index)`` of a plan; raise :class:`EndsRefused` else.
+
+    The start and goal [m] checked (3 finite numbers within the bounds, free; an occupied
+    goal replaced by the nearest free grid point within the tolerance) and snapped to
+    free grid points that a free segment joins.  ``problem``: a
+    :class:`~aco_planner.core.problem.Problem`; ``max_points`` bounds the box the goal's
+    tolerance looks at; ``point_free`` is the world grid's free-point mask when known.
+    """
+    start = spec.start if problem.start is None else problem.start
+    goal = spec.goal if problem.goal is None else problem.goal
+    checked = {}
+    for name, p, bad in (('start', start, PlanStatus.INVALID_START),
+                         ('goal', goal, PlanStatus.INVALID_GOAL)):
+        if p is None:
+            raise EndsRefused(bad, f'no {name} given and the world names none')
+        try:
+            arr = np.asarray(p, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            arr = None
+        if arr is None or arr.shape != (3,) or not np.all(np.isfinite(arr)):
+            raise EndsRefused(bad, f'{name} must be 3 finite numbers, got {p!r}')
+        if not spec.contains(arr):
+            raise EndsRefused(bad, f'{name} {arr.tolist()} lies outside the bounds '
+                              f'{list(spec.bounds_min)}..{list(spec.bounds_max)}')
+        checked[name] = arr
+    start, goal = checked['start'], checked['goal']
+    r = collision.radius
+    tol = problem.goal_tolerance
+    if not collision.point_free(start):
+        raise EndsRefused(PlanStatus.START_OCCUPIED,
+                          f'start {start.tolist()} is in an obstacle (robot radius {r} m)')
+    if not collision.point_free(goal):
+        alt = (nearest_free_within(grid, collision, goal, tol,
+                                   max_points, point_free)
+               if tol > 0 else None)
+        if alt is None:
+            raise EndsRefused(PlanStatus.GOAL_OCCUPIED,
+                              f'goal {goal.tolist()} is in an obstacle (robot radius {r} m)'
+                              + (f' and no free grid point lies within the tolerance {tol} m'
+                                 if tol > 0 else ''))
+        goal = alt
+    s_idx, g_idx = (snap(grid, collision, start, point_free=point_free, free=True),
+                    snap(grid, collision, goal, point_free=point_free, free=True))
+    for name, idx, p in (('start', s_idx, start), ('goal', g_idx, goal)):
+        if idx is None:
+            raise EndsRefused(PlanStatus.NO_VALID_PATH,
+                              f'no free grid point near the {name} {p.tolist()} can be joined')
+    return start, goal, s_idx, g_idx
+
+
+class EndsRefused(Exception):
+    """A start or goal that cannot be planned from or to: ``status`` and the reason."""
+
+    def __init__(self, status: PlanStatus, why: str):
+        super().__init__(why)
+        self.status = status

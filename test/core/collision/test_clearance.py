@@ -111,7 +111,7 @@ def test_a_preferred_clearance_keeps_the_path_away_and_costs_some_length(layerin
     assert kept.share_within_clearance == pytest.approx(share_kept)
     assert share_kept < 0.5 * share_plain
     assert plain.length < kept.length < 1.2 * plain.length
-    assert kept.cost <= plain.cost or math.isnan(plain.cost)
+    assert math.isnan(plain.cost) and kept.cost > kept.length     # a cost only with clearance
     # the same cost measured on the plain path is higher: the planner traded length for it
     cost = pl.clearance.cost(0.75, 4.0)
     assert cost(plain.path[:-1], plain.path[1:]).sum() > kept.cost

@@ -192,7 +192,7 @@ def test_contact_at_exactly_the_radius_on_the_stencils(name):
 @pytest.mark.parametrize('radius, spacing', [(0.0, 1.0), (0.25, 1.0), (0.375, 1.0),
                                              (0.0, 2.0), (0.6, 1.0)])
 def test_move_masks_answer_as_the_stencil_cells(radius, spacing):
-    from aco_planner.core.layering.geodesic import window_offsets
+    from aco_planner.core.layering.allowed_rows import window_offsets
     from aco_planner.core.collision.cell_masks import (cube_mask, mask_hits, move_masks,
                                                        stencil_hits)
     from aco_planner.core.search.kernels import OFFSETS_26, search_masks

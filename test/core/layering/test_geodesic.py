@@ -4,7 +4,7 @@ import math
 import threading
 import weakref
 
-from aco_planner.core.layering.geodesic import window_offsets
+from aco_planner.core.layering.allowed_rows import window_offsets
 from aco_planner.core.params import PlannerConfig
 from aco_planner.core.planner import Planner
 from aco_planner.core.result import PlanStatus
@@ -98,6 +98,57 @@ def test_one_box_any_angle_optimum_by_hand(world_path):
     assert auto.layering == 'planes' and auto.optimum == pytest.approx(4 + 4 * math.sqrt(2))
 
 
+class ReferenceGraphs:
+    """
+    A geodesic graph rebuilt edge by edge with one-by-one FCL checks, for networkx.
+
+    ``grid26``: the free 26-connected grid of the graph's region, ``dag``: the window moves
+    between corridor points to a point of smaller phi; each edge weighs
+    ``step(p, q, off)`` [m] (its length by default, a cost when given).
+    """
+
+    def __init__(self, pl, graph, step=None):
+        g = pl.grid
+        self.step = step or (lambda p, q, off: g.resolution * float(np.linalg.norm(off)))
+        self._free = {}
+        self.pl, self.graph, self.lo, self.hi = pl, graph, graph.region.lo, graph.region.hi
+        self.start = self.cell(graph.start_node)
+        self.goal = self.cell(graph.goal_node)
+        self.index = {self.cell(n): n for n in range(graph.node_count)}
+        self.grid26 = nx.Graph()
+        lo, hi = self.lo, self.hi
+        for idx in np.ndindex(*graph.region.shape):
+            p = tuple(int(v) for v in np.add(idx, lo))
+            if not self.free_point(p):
+                continue
+            for off in window_offsets(1):
+                q = tuple(int(v) for v in np.add(p, off))
+                if all(lo[d] <= q[d] <= hi[d] for d in range(3)) and q > p \
+                        and self.free_point(q) and self.free_segment(p, q):
+                    self.grid26.add_edge(p, q, weight=self.step(p, q, off))
+        self.dag = nx.DiGraph()
+        for p, n in self.index.items():
+            for off in window_offsets(2):
+                q = tuple(int(v) for v in np.add(p, off))
+                m = self.index.get(q)
+                if m is not None and graph.phi[m] < graph.phi[n] - 1e-12 \
+                        and self.free_segment(p, q):
+                    self.dag.add_edge(p, q, weight=self.step(p, q, off))
+
+    def cell(self, node):
+        """Return a node's world grid index as a tuple."""
+        return tuple(int(v) for v in self.graph.coords[node] + self.lo)
+
+    def free_point(self, idx):
+        if idx not in self._free:
+            self._free[idx] = self.free_segment(idx, idx)
+        return self._free[idx]
+
+    def free_segment(self, a, b):
+        g = self.pl.grid
+        return bool(self.pl.collision.segments_free_reference([g.point(a)], [g.point(b)])[0])
+
+
 @pytest.mark.parametrize('radius, voxels', [(0.0, False), (0.3, False), (0.0, True),
                                             (0.37, True)])
 def test_exact_optimum_equals_networkx_on_the_same_edges(radius, voxels):
@@ -110,53 +161,21 @@ def test_exact_optimum_equals_networkx_on_the_same_edges(radius, voxels):
     assert res.ok
     key = next(iter(pl._geodesic))
     graph = pl._geodesic[key][0]
-    g = pl.grid
-    free_ref = {}
-
-    def free_point(idx):
-        if idx not in free_ref:
-            free_ref[idx] = bool(pl.collision.segments_free_reference(
-                [g.point(idx)], [g.point(idx)])[0])
-        return free_ref[idx]
-
-    def free_segment(a, b):
-        return bool(pl.collision.segments_free_reference([g.point(a)], [g.point(b)])[0])
-
-    lo, hi = graph.region.lo, graph.region.hi
-    grid26 = nx.Graph()
-    for idx in np.ndindex(*graph.region.shape):
-        p = tuple(int(v) for v in np.add(idx, lo))
-        if not free_point(p):
-            continue
-        for off in window_offsets(1):
-            q = tuple(int(v) for v in np.add(p, off))
-            if all(lo[d] <= q[d] <= hi[d] for d in range(3)) and q > p and free_point(q) \
-                    and free_segment(p, q):
-                grid26.add_edge(p, q, weight=g.resolution * float(np.linalg.norm(off)))
-    s = tuple(int(v) for v in graph.coords[graph.start_node] + lo)
-    t = tuple(int(v) for v in graph.coords[graph.goal_node] + lo)
-    phi = nx.single_source_dijkstra_path_length(grid26, t)
+    ref = ReferenceGraphs(pl, graph)
+    s, t = ref.start, ref.goal
+    phi = nx.single_source_dijkstra_path_length(ref.grid26, t)
     for node in range(graph.node_count):
-        p = tuple(int(v) for v in graph.coords[node] + lo)
-        assert graph.phi[node] == pytest.approx(phi[p], abs=1e-9)
-    # the DAG: window moves to corridor points of smaller phi, each segment checked by FCL
-    dag = nx.DiGraph()
-    index = {tuple(int(v) for v in c + lo): n for n, c in enumerate(graph.coords)}
-    assert len(index) == graph.node_count                  # every node its own grid point
+        assert graph.phi[node] == pytest.approx(phi[ref.cell(node)], abs=1e-9)
+    assert len(ref.index) == graph.node_count              # every node its own grid point
     # the corridor: exactly the points of phi + phi_start within the bound (the A* from the
     # goal, resumed past the start, settles them all)
-    phi_s = nx.single_source_dijkstra_path_length(grid26, s)
+    phi_s = nx.single_source_dijkstra_path_length(ref.grid26, s)
     bound = (1.0 + pl.config.geodesic_slack) * phi[s] + 1e-9 * max(phi[s], 1.0)
-    assert set(index) == {p for p in phi if p in phi_s and phi[p] + phi_s[p] <= bound}
-    for p, n in index.items():
-        for off in window_offsets(2):
-            q = tuple(int(v) for v in np.add(p, off))
-            m = index.get(q)
-            if m is not None and graph.phi[m] < graph.phi[n] - 1e-12 and free_segment(p, q):
-                dag.add_edge(p, q, weight=g.resolution * float(np.linalg.norm(off)))
-    assert dag.number_of_edges() == graph.edge_count
+    assert set(ref.index) == {p for p in phi if p in phi_s and phi[p] + phi_s[p] <= bound}
+    # the DAG: window moves to corridor points of smaller phi, each segment checked by FCL
+    assert ref.dag.number_of_edges() == graph.edge_count
     ctg, _ = graph.cost_to_go()
-    assert ctg[graph.start_node] == pytest.approx(nx.dijkstra_path_length(dag, s, t))
+    assert ctg[graph.start_node] == pytest.approx(nx.dijkstra_path_length(ref.dag, s, t))
     assert res.length == pytest.approx(ctg[graph.start_node])
 
 
@@ -248,7 +267,7 @@ def test_a_graph_whose_tail_would_end_past_the_limit_answers_the_grid_route(monk
     # arrays, the exact cost to go) grows with the edges and looks at no clock: with each
     # edge costed at a second it would end past the limit, so the build stops there and the
     # answer is the grid route the searches found, shortened, in time
-    from aco_planner.core.layering import geodesic
+    from aco_planner.core.layering import geodesic_build as geodesic
     monkeypatch.setattr(geodesic, 'TAIL_S_PER_EDGE', 1.0)
     pl = Planner(u_world(voxels=True), graph_config(layering='geodesic', max_planning_time=5.0))
     r = pl.plan()
@@ -265,7 +284,7 @@ def test_rows_that_would_grow_past_the_limit_answer_the_grid_route(monkeypatch):
     # growing the rows' arrays copies every edge so far; with each edge costed at a second
     # the first growth would end past the limit, so the rows stop before it and the answer is
     # the grid route the searches found, in time
-    from aco_planner.core.layering import geodesic
+    from aco_planner.core.layering import geodesic_build as geodesic
     monkeypatch.setattr(geodesic, 'GROW_S_PER_EDGE', 1.0)
     pl = Planner(u_world(voxels=True), graph_config(                # about 20 edges a node
         layering='geodesic', max_planning_time=5.0, geodesic_slack=0.1, geodesic_extra=0.0))
@@ -334,7 +353,7 @@ def test_a_race_that_has_not_met_by_its_share_of_the_time_answers_a_weighted_rou
     # the searches for the shortest grid route have RACE_SHARE of the time (0 here: the clock
     # stops them at their first look, after 1,024 points, before they meet); a weighted A*
     # then looks for a route in the time left: TIMEOUT with that route, through the hole
-    import aco_planner.core.layering.geodesic as geodesic_module
+    import aco_planner.core.layering.geodesic_build as geodesic_module
     n = 40
     wall = [[20, y, z] for y in range(n) for z in range(n) if (y, z) != (38, 38)]
     spec = _voxel_box(n, wall)
@@ -473,7 +492,8 @@ def test_a_time_limit_in_a_grown_region_answers_the_route_of_the_smaller_one(mon
     # clock stops the search in the grown region before it reaches the start, the route of
     # the first box (collision-free, maybe not the shortest) is the answer, not nothing.
     # Boxes, not voxels: on a voxel world the region is the whole world from the start
-    from aco_planner.core.layering.geodesic import Build, GeodesicGraph
+    from aco_planner.core.layering.geodesic import GeodesicGraph
+    from aco_planner.core.layering.geodesic_build import Build
     # a wall across x = 30 with a hole at y = 24, inside the first box but 4 cells off the
     # start-goal line: the route through it is long enough for its ellipse to leave the box
     wall = (Box((30.0, 11.5, 2.5), (1.0, 24.0, 6.0)), Box((30.0, 32.0, 2.5), (1.0, 15.0, 6.0)),
@@ -505,9 +525,9 @@ def test_either_end_may_lead_the_race_and_the_graph_is_the_same(monkeypatch, lea
     # one from the goal (0) or the one from the start (1), or the two made to meet first
     # (turns of a few points), the corridor, phi and the Allowed sets are those of the race
     # as it runs
-    import aco_planner.core.layering.geodesic as geodesic_module
+    import aco_planner.core.layering.geodesic_build as geodesic_module
     from aco_planner.core.search.kernels import SEARCH_MET
-    real = geodesic_module._race
+    real = geodesic_module.race
     spec = u_world(voxels=True)
     ref = Planner(spec, graph_config(layering='geodesic', variant='exact'))
     assert ref.plan().ok
@@ -521,7 +541,7 @@ def test_either_end_may_lead_the_race_and_the_graph_is_the_same(monkeypatch, lea
         return lead, ends[lead].resume(world, res, targets[lead], targets[lead], np.inf,
                                        deadline, limit)
 
-    monkeypatch.setattr(geodesic_module, '_race', race)
+    monkeypatch.setattr(geodesic_module, 'race', race)
     pl = Planner(spec, graph_config(layering='geodesic', variant='exact'))
     r = pl.plan()
     assert r.ok
@@ -536,9 +556,9 @@ def test_either_end_may_lead_the_race_and_the_graph_is_the_same(monkeypatch, lea
 def test_a_time_limit_after_the_searches_met_answers_the_route_they_met_on(monkeypatch):
     # the two searches have met (a route through the meeting is known) when the clock stops
     # them: the answer is that route, collision-free, from start to goal, with TIMEOUT
-    import aco_planner.core.layering.geodesic as geodesic_module
+    import aco_planner.core.layering.geodesic_build as geodesic_module
     from aco_planner.core.search.kernels import SEARCH_TIMED_OUT
-    real = geodesic_module._race
+    real = geodesic_module.race
     met = []
 
     def race(ends, targets, world, res, deadline, limit, meet, turn=4096):
@@ -549,7 +569,7 @@ def test_a_time_limit_after_the_searches_met_answers_the_route_they_met_on(monke
 
     spec = u_world(voxels=True)
     exact = Planner(spec, graph_config(layering='geodesic', variant='exact')).plan()
-    monkeypatch.setattr(geodesic_module, '_race', race)
+    monkeypatch.setattr(geodesic_module, 'race', race)
     pl = Planner(spec, graph_config(layering='geodesic'))
     r = pl.plan()
     assert met and met[0] > 0.0
@@ -631,9 +651,9 @@ def test_the_race_s_other_search_goes_on_to_the_corridor_and_leaves_no_trace(mon
     # from what it settled (Search.rekey): with turns of a few points both searches run far,
     # and the open points it drops (off the corridor) must still be zeroed after the plan;
     # the graph is the one of a planner whose race ran as usual
-    import aco_planner.core.layering.geodesic as geodesic_module
+    import aco_planner.core.layering.geodesic_build as geodesic_module
     from aco_planner.core.search.state import Search
-    real_race, real_rekey = geodesic_module._race, Search.rekey
+    real_race, real_rekey = geodesic_module.race, Search.rekey
     dropped = []
 
     def race(ends, targets, world, res, deadline, limit, meet, turn=4096):
@@ -645,7 +665,7 @@ def test_the_race_s_other_search_goes_on_to_the_corridor_and_leaves_no_trace(mon
 
     spec = u_world(voxels=True)
     ref = Planner(spec, graph_config(layering='geodesic'))
-    monkeypatch.setattr(geodesic_module, '_race', race)
+    monkeypatch.setattr(geodesic_module, 'race', race)
     monkeypatch.setattr(Search, 'rekey', rekey)
     pl = Planner(spec, graph_config(layering='geodesic'))
     for s, g in [((1, 1, 1), (9, 9, 9)), ((9, 1, 5), (1, 9, 5)), ((5, 5, 5), (9, 5, 5))]:
@@ -699,46 +719,22 @@ def test_the_geodesic_graph_of_costs_equals_networkx(voxels):
     res = pl.plan()
     assert res.ok
     graph = next(g for g, _, _ in pl._geodesic.values() if g is not None)
-    g = pl.grid
     objs = pl.collision.objects
-    lo, hi = graph.region.lo, graph.region.hi
+    pens = {}
 
     def pen_at(p):
-        d = min(fcl_distance(o, g.point(p)) for o in objs)
-        return float(penalty(d, 0.0, 1.5))
+        if p not in pens:
+            d = min(fcl_distance(o, pl.grid.point(p)) for o in objs)
+            pens[p] = float(penalty(d, 0.0, 1.5))
+        return pens[p]
 
-    def free(a, b):
-        return bool(pl.collision.segments_free_reference([g.point(a)], [g.point(b)])[0])
-
-    pens = {}
-    grid26 = nx.Graph()
-    for idx in np.ndindex(*graph.region.shape):
-        p = tuple(int(v) for v in np.add(idx, lo))
-        if not free(p, p):
-            continue
-        pens[p] = pen_at(p)
-        for off in window_offsets(1):
-            q = tuple(int(v) for v in np.add(p, off))
-            if all(lo[d] <= q[d] <= hi[d] for d in range(3)) and q > p and free(q, q) \
-                    and free(p, q):
-                pens.setdefault(q, pen_at(q))
-                grid26.add_edge(p, q, weight=float(np.linalg.norm(off))
-                                * (1 + 1.5 * (pens[p] + pens[q])))
-    t = tuple(int(v) for v in graph.coords[graph.goal_node] + lo)
-    s = tuple(int(v) for v in graph.coords[graph.start_node] + lo)
-    phi = nx.single_source_dijkstra_path_length(grid26, t)
+    ref = ReferenceGraphs(pl, graph, lambda p, q, off: float(np.linalg.norm(off))
+                          * (1 + 1.5 * (pen_at(p) + pen_at(q))))
+    phi = nx.single_source_dijkstra_path_length(ref.grid26, ref.goal)
     for node in range(graph.node_count):
-        p = tuple(int(v) for v in graph.coords[node] + lo)
-        assert graph.phi[node] == pytest.approx(phi[p], rel=1e-5)
-    index = {tuple(int(v) for v in c + lo): n for n, c in enumerate(graph.coords)}
-    dag = nx.DiGraph()
-    for p, n in index.items():
-        for off in window_offsets(2):
-            q = tuple(int(v) for v in np.add(p, off))
-            m = index.get(q)
-            if m is not None and graph.phi[m] < graph.phi[n] - 1e-12 and free(p, q):
-                dag.add_edge(p, q, weight=float(np.linalg.norm(off))
-                             * (1 + 1.5 * (pens[p] + pens[q])))
+        assert graph.phi[node] == pytest.approx(phi[ref.cell(node)], rel=1e-5)
+    assert ref.dag.number_of_edges() == graph.edge_count
     ctg, _ = graph.cost_to_go()
-    assert ctg[graph.start_node] == pytest.approx(nx.dijkstra_path_length(dag, s, t), rel=1e-5)
+    assert ctg[graph.start_node] == pytest.approx(
+        nx.dijkstra_path_length(ref.dag, ref.start, ref.goal), rel=1e-5)
     assert res.optimum == pytest.approx(ctg[graph.start_node], rel=1e-9)
