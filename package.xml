@@ -23,6 +23,12 @@
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <!-- the Nav2 actions (ComputePathToPose, ComputePathThroughPoses); on the PyPI wheels,
+       scripts/build_interfaces.sh builds their definitions, interfaces/nav2_msgs -->
+  <exec_depend>nav2_msgs</exec_depend>
+  <!-- a Nav2 goal's current pose from TF (optional: without it, the pose topics) -->
+  <exec_depend>tf2_ros</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-numba</exec_depend>

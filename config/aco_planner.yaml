@@ -105,6 +105,16 @@ aco_planner:
     start: [0.0, 10.0, 0.0]
     # timer replanning period [s] (0: no timer)
     replan_period: 1.0
+    # the planner id the Nav2 actions answer to (a goal's empty planner_id too; another id: INVALID_PLANNER); GridBased is the id of Nav2's default planner, which a stock behaviour tree asks for
+    planner_id: 'GridBased'
+    # name of the nav2_msgs ComputePathToPose action server (compute_path_to_pose: the name Nav2's behaviour trees call); read at startup
+    compute_path_to_pose_action: '~/compute_path_to_pose'
+    # name of the nav2_msgs ComputePathThroughPoses action server (compute_path_through_poses: the name Nav2 uses); read at startup
+    compute_path_through_poses_action: '~/compute_path_through_poses'
+    # the robot's frame: a Nav2 goal with use_start false starts at its pose in frame_id, from TF where tf2_ros is installed, else from the newest start_pose or odom_topic message
+    robot_base_frame: 'base_link'
+    # nav_msgs/Odometry topic whose last pose (in frame_id) is the robot's current pose for use_start false when TF has none (empty: none); read at startup
+    odom_topic: 'odom'
     # GetPlan requests that may wait while a plan runs; more are refused (waiting requests hold no executor thread)
     max_queue: 4
     # refuse occupied_cells clouds with more points (or more cells once pruned leaves are expanded), and obstacle MarkerArrays whose voxel cube lists (one edge, not rotated) hold more cubes

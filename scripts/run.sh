@@ -6,6 +6,7 @@
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 source "$ROOT/scripts/bootstrap.sh"
+source "$ROOT/scripts/ros_env.sh"      # the Nav2 action definitions, built once
 cd "$ROOT"
 export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( (RANDOM % 100) + 100 ))}"
 exec "$PY" -m aco_planner demo --out out "$@"

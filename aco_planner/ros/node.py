@@ -27,7 +27,7 @@ from typing import Optional
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
-from nav_msgs.msg import OccupancyGrid, Path
+from nav_msgs.msg import OccupancyGrid, Odometry, Path
 from nav_msgs.srv import GetPlan
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
@@ -38,6 +38,7 @@ from std_msgs.msg import Float64MultiArray
 from visualization_msgs.msg import MarkerArray
 
 from . import conversions as conv
+from . import plan_actions
 from .markers import MarkerPublisher
 from .parameters import ParameterHandler, ParameterRefused
 from .plan_report import failure_values
@@ -48,7 +49,8 @@ from ..core.warmup import warm_up
 from ..core.world.spec import WorldError, WorldSpec
 
 NODE_NAME = 'aco_planner'
-STARTUP_ONLY = ('preset', 'managed')      # parameters read at startup only
+STARTUP_ONLY = ('preset', 'managed', 'compute_path_to_pose_action',    # read at startup only
+                'compute_path_through_poses_action', 'odom_topic')
 
 
 def _guarded(callback):
@@ -102,6 +104,7 @@ class AcoPlannerNode(LifecycleNode):
         self._goal = self._start_pose = None      # PoseStamped of goal_pose, start_pose
         self._timer = None
         self._subscriptions_made = []
+        self.actions = None                       # the Nav2 actions (nav2_msgs installed)
         self.world_inputs = WorldInputs(self.get_logger(),
                                         lambda: (self.planner_cfg, self.node_cfg),
                                         self._on_new_world, self._on_world_refused)
@@ -135,9 +138,19 @@ class AcoPlannerNode(LifecycleNode):
         service = self.create_service(GetPlan, '~/make_plan', self.plans.serve,
                                       callback_group=self._plan_group)
         self.plans.attach(service)
+        if plan_actions.available():
+            self.actions = plan_actions.PlanActions(self, self.plans, self._plan_group,
+                                                    self._io_group)
+            served = ', actions ' + ', '.join(self.actions.names())
+        else:
+            served = ''
+            self.get_logger().warning(
+                'nav2_msgs not found: the Nav2 actions ComputePathToPose and '
+                'ComputePathThroughPoses are off (ROS 2 from apt: rosdep install nav2_msgs; '
+                'PyPI wheels: source scripts/ros_env.sh); GetPlan serves')
         self.get_logger().info(
             f'{"waiting for configure (managed)" if self.managed else "ready"}: service '
-            f'{self.resolve_service_name("~/make_plan")}, world {self.world_source}')
+            f'{self.resolve_service_name("~/make_plan")}{served}, world {self.world_source}')
 
     # ------------------------------------------------------------------ lifecycle
     def on_configure(self, state) -> TransitionCallbackReturn:
@@ -208,6 +221,8 @@ class AcoPlannerNode(LifecycleNode):
         self._configured = False
         with self.world_inputs.lock:
             self._goal = self._start_pose = None
+        if self.actions is not None:
+            self.actions.current_pose.forget()
         self.plans.forget_timer()
         self.world_inputs.clear()
 
@@ -335,6 +350,16 @@ class AcoPlannerNode(LifecycleNode):
         """Take a start_pose for timer replanning."""
         self._on_pose('start_pose', msg)
 
+    @_guarded
+    def on_odom(self, msg: Odometry):
+        """Take an odometry message: the robot's current pose for the Nav2 actions."""
+        try:
+            conv.point_of(msg.pose.pose.position)
+        except conv.ConversionError as exc:
+            self.get_logger().warning(f'{self.node_cfg.odom_topic}: pose ignored: {exc}')
+            return
+        self.actions.current_pose.take('odometry', msg.header, msg.pose.pose)
+
     def _on_pose(self, topic, msg):
         try:
             conv.pose_position(msg, self.node_cfg.frame_id, orientation=topic == 'goal_pose')
@@ -346,6 +371,8 @@ class AcoPlannerNode(LifecycleNode):
                 self._goal = msg
             else:
                 self._start_pose = msg
+        if topic == 'start_pose' and self.actions is not None:
+            self.actions.current_pose.take('start_pose', msg.header, msg.pose)
 
     # ------------------------------------------------------------------ planning
     def make_plan(self, request, response):
@@ -399,6 +426,8 @@ class AcoPlannerNode(LifecycleNode):
     def destroy_node(self):
         """Cancel the running plan, join the planning and publisher threads, then destroy."""
         self.plans.shutdown()
+        if self.actions is not None:
+            self.actions.destroy()
         return super().destroy_node()
 
 

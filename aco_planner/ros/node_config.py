@@ -60,6 +60,23 @@ class NodeConfig:
     start: Tuple[float, float, float] = _p((0.0, 10.0, 0.0), 'start [m] when start_source is '
                                            'parameter')
     replan_period: float = _p(1.0, 'timer replanning period [s] (0: no timer)', lo=0.0)
+    planner_id: str = _p('GridBased', "the planner id the Nav2 actions answer to (a goal's "
+                         'empty planner_id too; another id: INVALID_PLANNER); GridBased is '
+                         "the id of Nav2's default planner, which a stock behaviour tree asks "
+                         'for')
+    compute_path_to_pose_action: str = _p(
+        '~/compute_path_to_pose', 'name of the nav2_msgs ComputePathToPose action server '
+        "(compute_path_to_pose: the name Nav2's behaviour trees call); read at startup")
+    compute_path_through_poses_action: str = _p(
+        '~/compute_path_through_poses', 'name of the nav2_msgs ComputePathThroughPoses action '
+        'server (compute_path_through_poses: the name Nav2 uses); read at startup')
+    robot_base_frame: str = _p('base_link', "the robot's frame: a Nav2 goal with use_start "
+                               'false starts at its pose in frame_id, from TF where tf2_ros is '
+                               'installed, else from the newest start_pose or odom_topic '
+                               'message')
+    odom_topic: str = _p('odom', 'nav_msgs/Odometry topic whose last pose (in frame_id) is the '
+                         "robot's current pose for use_start false when TF has none (empty: "
+                         'none); read at startup')
     max_queue: int = _p(4, 'GetPlan requests that may wait while a plan runs; more are refused '
                         '(waiting requests hold no executor thread)', lo=0, hi=64)
     max_points_per_cloud: int = _p(1_000_000, 'refuse occupied_cells clouds with more points '

@@ -16,14 +16,15 @@ from diagnostic_msgs.msg import DiagnosticStatus
 
 from ..core.result import PlanStatus
 
-# Nav2 ComputePathToPose error codes
-ERROR_CODES = {'NONE': 0, 'UNKNOWN': 300, 'TF_ERROR': 302, 'START_OUTSIDE_MAP': 303,
-               'GOAL_OUTSIDE_MAP': 304, 'START_OCCUPIED': 305, 'GOAL_OCCUPIED': 306,
-               'TIMEOUT': 307, 'NO_VALID_PATH': 308,
+# Nav2's ComputePathToPose error codes (nav2_msgs jazzy; ComputePathThroughPoses has the same
+# names 100 higher, the action servers take them by name from the messages)
+ERROR_CODES = {'NONE': 0, 'UNKNOWN': 200, 'INVALID_PLANNER': 201, 'TF_ERROR': 202,
+               'START_OUTSIDE_MAP': 203, 'GOAL_OUTSIDE_MAP': 204, 'START_OCCUPIED': 205,
+               'GOAL_OCCUPIED': 206, 'TIMEOUT': 207, 'NO_VALID_PATH': 208,
                # aco_planner's own, with the value of Nav2's UNKNOWN, which is what a client
                # that knows only Nav2's codes sees: the graph would exceed max_grid_points;
-               # the node is not active (lifecycle)
-               'TOO_LARGE': 300, 'INACTIVE': 300}
+               # the node is not active (lifecycle); a goal cancelled or preempted
+               'TOO_LARGE': 200, 'INACTIVE': 200, 'CANCELED': 200, 'PREEMPTED': 200}
 STATUS_CODE = {PlanStatus.EXACT: 'NONE', PlanStatus.TIMEOUT: 'TIMEOUT',
                PlanStatus.INVALID_START: 'START_OUTSIDE_MAP',
                PlanStatus.INVALID_GOAL: 'GOAL_OUTSIDE_MAP',
@@ -82,9 +83,15 @@ def diagnostic_values(result, code, world, warm, start, goal):
     }
 
 
-def failure_values(code, why, world_source, world_revision, start=None, goal=None):
-    """Return the key-value pairs of a failure's diagnostics (no plan result)."""
-    values = {'status': code, 'error_code': code, 'error_code_value': ERROR_CODES[code],
+def failure_values(code, why, world_source, world_revision, start=None, goal=None,
+                   value=None):
+    """
+    Return the key-value pairs of a failure's diagnostics (no plan result).
+
+    ``value``: the code's value when not ComputePathToPose's (ComputePathThroughPoses').
+    """
+    values = {'status': code, 'error_code': code,
+              'error_code_value': ERROR_CODES[code] if value is None else value,
               'reason': why, 'world_source': world_source, 'world_revision': world_revision}
     for key, p in (('start', start), ('goal', goal)):
         if p is not None:

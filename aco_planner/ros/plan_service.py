@@ -137,6 +137,31 @@ class PlanService:
         self._after_answer[id(response)] = after
         return response
 
+    async def in_plan_thread(self, job):
+        """
+        Return ``job()`` run on the planning thread under the plan lock.
+
+        No executor thread is held while it waits or runs (the action servers' goals).
+
+        An exception of ``job`` is raised here; a shutdown before its turn raises
+        :class:`RuntimeError`.
+        """
+        done = Future()
+
+        def run():
+            try:
+                with self.lock:
+                    done.set_result((job(), None))
+            except BaseException as exc:  # noqa: BLE001 - handed to the waiting coroutine
+                done.set_result((None, exc))
+            finally:
+                self._wake.trigger()
+        self._planning.submit(run)        # RuntimeError once shutting down
+        value, exc = await done
+        if exc is not None:
+            raise exc
+        return value
+
     def _answer_sent(self, response):
         """Hand the publications that follow an answer to the publisher thread."""
         for job in self._after_answer.pop(id(response), ()):
@@ -231,8 +256,16 @@ class PlanService:
 
     # ------------------------------------------------------------------ one plan
     def plan(self, start, goal, goal_orientation: Quaternion, tolerance, warm=False,
-             after=None):
-        """Plan on the current world snapshot; publish; return (Path, PlanResult or None)."""
+             after=None, stop=None, cfg=None, publish=True):
+        """
+        Plan on the current world snapshot; publish; return (Path, PlanResult or None).
+
+        ``stop()``, polled between colony iterations, returns why the plan must end ('' to
+        go on: an action goal cancelled or preempted); a plan so stopped answers an empty
+        path, publishes none, and says why on /diagnostics.  ``cfg`` replaces the node's
+        planner settings; ``publish`` false keeps the path off ``plan`` (the legs of a path
+        through poses, published whole by their caller).
+        """
         node = self.node
         world = node.world_inputs.snapshot
         if world is None:
@@ -249,11 +282,20 @@ class PlanService:
         last = self._last_pheromone
         if warm and last is not None and last[0] == world.revision:
             init = last[1]
-        cfg = node.planner_cfg
+        cfg = node.planner_cfg if cfg is None else cfg
+        should_stop = (self.cancel.is_set if stop is None else
+                       (lambda: self.cancel.is_set() or bool(stop())))
         result = planner.solve(Problem(start, goal, float(tolerance)), cfg,
-                               initial_pheromone=init, should_stop=self.cancel.is_set,
+                               initial_pheromone=init, should_stop=should_stop,
                                report=False)
         node.count('plans')
+        why = stop() if stop is not None else ''
+        if why:
+            self.report_failure('CANCELED' if why == 'canceled' else 'PREEMPTED',
+                                f'the goal was {why} after {result.iterations} iterations, '
+                                f'{1e3 * result.planning_time_s:.0f} ms', start, goal,
+                                level=DiagnosticStatus.WARN)
+            return self.empty_path(), result
         if result.pheromone is not None:
             self._last_pheromone = (world.revision, result.pheromone)
         code = STATUS_CODE[result.status]
@@ -261,7 +303,7 @@ class PlanService:
         frame = node.node_cfg.frame_id
         path = (conv.path_to_msg(result.path, frame, stamp, goal_orientation)
                 if result.ok else self.empty_path())
-        if result.ok and not self.cancel.is_set():
+        if result.ok and publish and not self.cancel.is_set():
             node.plan_pub.publish(path)
         level, message = summary(result, code)
         if level == DiagnosticStatus.ERROR:
@@ -295,14 +337,22 @@ class PlanService:
         self.report_failure(code, why, start, goal)
         return self.empty_path()
 
-    def report_failure(self, code, why, start=None, goal=None):
-        """Log a failure and publish it on /diagnostics with its code."""
+    def report_failure(self, code, why, start=None, goal=None, level=DiagnosticStatus.ERROR,
+                       value=None):
+        """
+        Log a failure (or a stop: ``level`` WARN) and publish it on /diagnostics.
+
+        ``value``: the code's value where it is not ComputePathToPose's.
+        """
         node = self.node
-        self.log.warning(f'plan failed: {code}: {why}')
-        values = failure_values(code, why, node.world_source, node.world_revision, start, goal)
-        node.diag_pub.publish(conv.diagnostics_msg(node.get_clock().now().to_msg(),
-                                                   DiagnosticStatus.ERROR, f'{code}: {why}',
-                                                   values))
+        if level == DiagnosticStatus.ERROR:
+            self.log.warning(f'plan failed: {code}: {why}')
+        else:
+            self.log.info(f'plan ended: {code}: {why}')
+        values = failure_values(code, why, node.world_source, node.world_revision, start, goal,
+                                value)
+        node.diag_pub.publish(conv.diagnostics_msg(node.get_clock().now().to_msg(), level,
+                                                   f'{code}: {why}', values))
 
     def empty_path(self) -> Path:
         """Return an empty path in the node's frame, stamped now."""

@@ -1,5 +1,7 @@
 """
-Using the node from another process: start it, call GetPlan, record topics to a rosbag2.
+Using the node from another process: start it, call it, record topics to a rosbag2.
+
+Calls: GetPlan, and the Nav2 actions (ComputePathToPose, ComputePathThroughPoses).
 
 Used by ``python -m aco_planner demo``, ``python -m aco_planner node-bench`` and the tests.
 Round trips use ``client.call_async`` and ``executor.spin_once`` (flat in time, unlike
@@ -107,6 +109,7 @@ class PlanClient:
         self.client = self.node.create_client(GetPlan, service)
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
+        self._action_clients = {}
         self.received = {t: [] for t in record}
         types = {'/plan': Path, plan_topic: Path, '/diagnostics': DiagnosticArray,
                  '/aco_planner/convergence': Float64MultiArray,
@@ -191,6 +194,42 @@ class PlanClient:
             self.executor.spin_once(timeout_sec=0.02)
         return True
 
+    # ------------------------------------------------------------------ Nav2 actions
+    def action_client(self, action, name):
+        """Return (made once) an ActionClient of ``action`` (a nav2_msgs action) at ``name``."""
+        from rclpy.action import ActionClient
+        key = (action, name)
+        if key not in self._action_clients:
+            self._action_clients[key] = ActionClient(self.node, action, name)
+        return self._action_clients[key]
+
+    def wait_for_action(self, action, name, timeout=30.0) -> bool:
+        """Spin until the action server at ``name`` is ready; return whether it is."""
+        client = self.action_client(action, name)
+        return self.wait_until(client.server_is_ready, timeout)
+
+    def send_goal(self, action, name, goal, timeout=30.0):
+        """Send ``goal``; return its ClientGoalHandle (``accepted`` says whether), or None."""
+        future = self.action_client(action, name).send_goal_async(goal)
+        if not self.wait_until(future.done, timeout):
+            return None
+        return future.result()
+
+    def goal_result(self, handle, timeout=60.0):
+        """Spin until the goal of ``handle`` ends; return (GoalStatus value, Result) or None."""
+        future = handle.get_result_async()
+        if not self.wait_until(future.done, timeout):
+            return None
+        response = future.result()
+        return response.status, response.result
+
+    def cancel_goal(self, handle, timeout=10.0):
+        """Ask to cancel the goal of ``handle``; return the CancelGoal response, or None."""
+        future = handle.cancel_goal_async()
+        if not self.wait_until(future.done, timeout):
+            return None
+        return future.result()
+
     def diagnostics(self):
         """Return the received DiagnosticArray messages, deserialised."""
         return [deserialize_message(raw, DiagnosticArray)
@@ -198,6 +237,8 @@ class PlanClient:
 
     def close(self):
         """Destroy the client node."""
+        for client in self._action_clients.values():
+            client.destroy()
         self.executor.remove_node(self.node)
         self.node.destroy_node()
 

@@ -17,7 +17,8 @@ ROSDEP_KEY = {
     'std_msgs': 'std_msgs', 'numpy': 'python3-numpy', 'yaml': 'python3-yaml',
     'numba': 'python3-numba', 'fcl': 'python-fcl-pip', 'matplotlib': 'python3-matplotlib',
     'rosbags': 'python3-rosbags-pip', 'hypothesis': 'python3-hypothesis',
-    'scipy': 'python3-scipy',
+    'scipy': 'python3-scipy', 'nav2_msgs': 'nav2_msgs', 'tf2_ros': 'tf2_ros',
+    'builtin_interfaces': 'builtin_interfaces',
 }
 # imports with no rosdep key: installed by requirements-system.txt (or optional peers)
 PIP_ONLY = {'octomap': 'octomap-python', 'ompl': None, 'pathfinding3d': None}

@@ -57,7 +57,7 @@ def assert_refused(m, state):
     plans = m.node.handled_count('plans')
     path, diag = m.plan()
     assert not path.poses
-    assert diag['error_code'] == 'INACTIVE' and diag['error_code_value'] == '300'
+    assert diag['error_code'] == 'INACTIVE' and diag['error_code_value'] == '200'
     assert f'the node is {state}' in diag['reason']
     assert m.node.handled_count('plans') == plans          # refused before any planning
 

@@ -781,7 +781,7 @@ def test_a_plan_too_large_is_not_no_valid_path(harness):
     path, diag = h.plan([0, 10, 10], [20, 10, 10])
     assert [p.pose.position.x for p in path.poses][::len(path.poses) - 1] == [0.0, 20.0]
     assert diag['status'] == 'TOO_LARGE' and diag['error_code'] == 'TOO_LARGE'
-    assert diag['error_code_value'] == '300' and 'max_grid_points = 50' in diag['reason']
+    assert diag['error_code_value'] == '200' and 'max_grid_points = 50' in diag['reason']
     assert diag['path_source'] == 'grid'
     # round a wall the searches reach the cap before they meet: refused, no path
     h.publish_and_wait('occupied_cells', PointCloud2, points_to_cloud(

@@ -1,0 +1,269 @@
+"""
+Nav2's planner actions: ``ComputePathToPose`` and ``ComputePathThroughPoses`` (nav2_msgs).
+
+The node serves them beside GetPlan, as Nav2's planner server does, so that a Nav2 behaviour
+tree's ComputePathToPose node can call it:
+
+- ``planner_id`` empty or the node's ``planner_id`` parameter; another id: INVALID_PLANNER.
+- ``use_start`` false: the robot's current pose (:mod:`aco_planner.ros.current_pose`).
+- Each failure answers Nav2's code for it (the action's own constants, by name);
+  ``planning_time`` is the time from the goal's turn to its answer.
+- Through poses: one path through every goal in order, each leg planned by the colony from
+  the end of the last, all legs within one ``max_planning_time``; published whole on
+  ``plan``; an empty list of goals: NO_VIAPOINTS_GIVEN.
+- Cancel: the colony stops after its current iteration and the goal ends CANCELED.
+- Preempt, as Nav2's simple action server: a new goal of an action ends the goal of that
+  action that runs or waits (ABORTED, error_msg "preempted by a newer goal") and runs next.
+  Every goal ends exactly once; /diagnostics says what happened (CANCELED, PREEMPTED).
+
+Goals are planned one at a time with GetPlan's requests and the timer (the plan service's
+lock, on its planning thread); a waiting goal holds no executor thread.
+"""
+
+import math
+import threading
+import time
+
+from builtin_interfaces.msg import Duration
+from nav_msgs.msg import Odometry
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
+
+from . import conversions as conv
+from .current_pose import CurrentPose, NoCurrentPose
+from .plan_report import STATUS_CODE
+
+try:            # rosdep's nav2_msgs, or scripts/build_interfaces.sh's on the PyPI wheels
+    from nav2_msgs.action import ComputePathThroughPoses, ComputePathToPose
+except ImportError:                     # pragma: no cover - depends on the install
+    ComputePathThroughPoses = ComputePathToPose = None
+
+PREEMPTED = 'preempted'
+CANCELED = 'canceled'
+SHUTDOWN = 'shut down'
+
+
+def available() -> bool:
+    """Return whether nav2_msgs' planner actions can be imported here."""
+    return ComputePathToPose is not None
+
+
+class _Goal:
+    """One accepted goal: its handle, its action, and why it must stop."""
+
+    def __init__(self, handle, action):
+        self.handle = handle
+        self.action = action
+        self.preempted = False
+
+    def stop_reason(self) -> str:
+        """Return why the goal must stop now: canceled, preempted, or '' (go on)."""
+        if self.handle.is_cancel_requested:      # the client's own word comes first
+            return CANCELED
+        if self.preempted:
+            return PREEMPTED
+        return ''
+
+
+class _Failure(Exception):
+    """A goal's answer before any plan: Nav2's code name and why."""
+
+    def __init__(self, code, why):
+        super().__init__(why)
+        self.code = code
+
+
+class PlanActions:
+    """
+    The two action servers of ``node``, planning through its plan service ``plans``.
+
+    ``group`` is the callback group of the goals (reentrant), ``io_group`` that of the
+    odometry subscription (``odom_topic``) that feeds :attr:`current_pose`.
+    """
+
+    def __init__(self, node, plans, group, io_group):
+        self.node = node
+        self.plans = plans
+        self.log = node.get_logger()
+        self.current_pose = CurrentPose(node)
+        self._lock = threading.Lock()
+        self._latest = {}                 # action -> the _Goal that runs or waits
+        self._goals = {}                  # goal id -> _Goal
+        cfg = node.node_cfg
+        self.servers = [
+            ActionServer(node, action, name,
+                         execute_callback=self._execute,
+                         goal_callback=self._on_goal,
+                         handle_accepted_callback=lambda h, a=action: self._accepted(h, a),
+                         cancel_callback=self._on_cancel,
+                         callback_group=group)
+            for action, name in ((ComputePathToPose, cfg.compute_path_to_pose_action),
+                                 (ComputePathThroughPoses,
+                                  cfg.compute_path_through_poses_action))]
+        self._odom = (node.create_subscription(Odometry, cfg.odom_topic, node.on_odom, 10,
+                                               callback_group=io_group)
+                      if cfg.odom_topic else None)
+
+    def names(self):
+        """Return the resolved names of the action servers."""
+        return [self.node.resolve_service_name(name) for name in
+                (self.node.node_cfg.compute_path_to_pose_action,
+                 self.node.node_cfg.compute_path_through_poses_action)]
+
+    def destroy(self):
+        """Destroy the action servers."""
+        for server in self.servers:
+            server.destroy()
+        self.servers = []
+        if self._odom is not None:
+            self.node.destroy_subscription(self._odom)
+            self._odom = None
+
+    # ------------------------------------------------------------------ goal states
+    def _on_goal(self, request):
+        if not self.node.is_active() or self.plans.cancel.is_set():
+            self.log.warning(f'goal rejected: the node is {self.node.state_label()}, not '
+                             'active')
+            return GoalResponse.REJECT
+        return GoalResponse.ACCEPT
+
+    def _on_cancel(self, handle):
+        return CancelResponse.ACCEPT
+
+    def _accepted(self, handle, action):
+        goal = _Goal(handle, action)
+        with self._lock:
+            old = self._latest.get(action)
+            self._latest[action] = goal
+            self._goals[bytes(handle.goal_id.uuid)] = goal
+        if old is not None:
+            old.preempted = True          # ends after its current iteration, or at its turn
+        handle.execute()
+
+    async def _execute(self, handle):
+        with self._lock:
+            goal = self._goals.pop(bytes(handle.goal_id.uuid))
+        Result = goal.action.Result
+        try:
+            result = await self.plans.in_plan_thread(lambda: self._answer(goal))
+        except Exception as exc:  # noqa: BLE001 - a goal never takes the node down
+            result = Result(error_code=Result.UNKNOWN, error_msg=(
+                'the node is shutting down' if isinstance(exc, RuntimeError)
+                else f'{type(exc).__name__}: {exc}'))
+        with self._lock:
+            if self._latest.get(goal.action) is goal:
+                del self._latest[goal.action]
+        why = goal.stop_reason() or (SHUTDOWN if self.plans.cancel.is_set() else '')
+        if why == CANCELED:
+            result.error_code, result.error_msg = Result.NONE, 'canceled'
+            result.path = self.plans.empty_path()
+            handle.canceled()
+        elif why:
+            result.error_code = Result.UNKNOWN
+            result.error_msg = ('preempted by a newer goal' if why == PREEMPTED
+                                else 'the node is shutting down')
+            result.path = self.plans.empty_path()
+            handle.abort()
+        elif result.error_code == Result.NONE:
+            handle.succeed()
+        else:
+            handle.abort()
+        self.node.count('goals')
+        return result
+
+    # ------------------------------------------------------------------ planning
+    def _answer(self, goal):
+        """Plan ``goal`` (on the planning thread, under the plan lock); return its Result."""
+        t0 = time.monotonic()
+        Result = goal.action.Result
+        try:
+            path, status = self._plan_goal(goal, t0)
+            result = Result(path=path, error_code=getattr(Result, status[0]),
+                            error_msg=status[1])
+        except _Failure as exc:
+            value = getattr(Result, exc.code, Result.UNKNOWN)
+            if exc.code not in ('CANCELED', 'PREEMPTED'):
+                self.plans.report_failure(exc.code, str(exc), value=value)
+            result = Result(path=self.plans.empty_path(), error_code=value,
+                            error_msg=str(exc))
+        result.planning_time = _duration(time.monotonic() - t0)
+        return result
+
+    def _plan_goal(self, goal, t0):
+        """Return (Path, (code name, message)) for a goal; :class:`_Failure` before a plan."""
+        request = goal.handle.request
+        node_cfg = self.node.node_cfg
+        if goal.stop_reason():
+            raise _Failure(goal.stop_reason().upper(), f'{goal.stop_reason()} before its turn')
+        if request.planner_id not in ('', node_cfg.planner_id):
+            raise _Failure('INVALID_PLANNER', f'planner_id {request.planner_id!r} is not '
+                           f'{node_cfg.planner_id!r} (or empty)')
+        start = self._start(request, node_cfg)
+        if goal.action is ComputePathToPose:
+            targets = [request.goal]
+        else:
+            targets = list(request.goals)
+            if not targets:
+                raise _Failure('NO_VIAPOINTS_GIVEN', 'goals is empty')
+        points = []
+        for i, target in enumerate(targets):
+            where = 'goal' if goal.action is ComputePathToPose else f'goals[{i}]'
+            try:
+                points.append(conv.pose_position(target, node_cfg.frame_id, orientation=True))
+            except conv.ConversionError as exc:
+                raise _Failure(_code_of(exc, 'GOAL_OUTSIDE_MAP'), f'{where}: {exc}') from None
+        poses, messages = [], []
+        limit = self.node.planner_cfg.max_planning_time
+        for i, (target, p) in enumerate(zip(targets, points)):
+            left = limit - (time.monotonic() - t0)
+            cfg = self.node.planner_cfg
+            if len(points) > 1:
+                # the legs share the time limit: each gets the time left over the legs left
+                cfg = cfg.replace(max_planning_time=max(left / (len(points) - i), 1e-3))
+            path, result = self.plans.plan(start, p, target.pose.orientation, 0.0,
+                                           stop=goal.stop_reason, cfg=cfg,
+                                           publish=len(points) == 1)
+            if goal.stop_reason():
+                raise _Failure(goal.stop_reason().upper(), goal.stop_reason())
+            if result is None or not result.ok:
+                code = 'UNKNOWN' if result is None else STATUS_CODE[result.status]
+                code = code if code in _NAV2_CODES else 'UNKNOWN'
+                leg = '' if len(points) == 1 else f'leg {i} (to goals[{i}]): '
+                raise _Failure(code, leg + (result.error or code if result is not None
+                                            else 'no world to plan on'))
+            if result.status.value == 'TIMEOUT':
+                messages.append(f'leg {i}: time limit reached, best path so far'
+                                if len(points) > 1 else 'time limit reached, best path so far')
+            poses.extend(path.poses if not poses else path.poses[1:])
+            start = p
+        path.poses = poses
+        if len(points) > 1 and not self.plans.cancel.is_set():
+            self.node.plan_pub.publish(path)
+        return path, ('NONE', '; '.join(messages))
+
+    def _start(self, request, node_cfg):
+        if request.use_start:
+            try:
+                return conv.pose_position(request.start, node_cfg.frame_id, orientation=False)
+            except conv.ConversionError as exc:
+                raise _Failure(_code_of(exc, 'START_OUTSIDE_MAP'), f'start: {exc}') from None
+        try:
+            return self.current_pose.get(node_cfg.frame_id, node_cfg.robot_base_frame)
+        except NoCurrentPose as exc:
+            raise _Failure('TF_ERROR', str(exc)) from None
+
+
+# the codes a plan's status maps to that both actions define
+_NAV2_CODES = ('NONE', 'UNKNOWN', 'INVALID_PLANNER', 'TF_ERROR', 'START_OUTSIDE_MAP',
+               'GOAL_OUTSIDE_MAP', 'START_OCCUPIED', 'GOAL_OCCUPIED', 'TIMEOUT',
+               'NO_VALID_PATH')
+
+
+def _code_of(exc, position_code):
+    """Return Nav2's code for a pose that does not convert: its frame, position, rotation."""
+    return ('TF_ERROR' if isinstance(exc, conv.FrameError) else
+            position_code if isinstance(exc, conv.PositionError) else 'UNKNOWN')
+
+
+def _duration(seconds) -> Duration:
+    sec = int(math.floor(seconds))
+    return Duration(sec=sec, nanosec=int((seconds - sec) * 1e9))
