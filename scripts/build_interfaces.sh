@@ -24,6 +24,17 @@ want="$( (cd "$ROOT" && find interfaces -type f | LC_ALL=C sort | xargs sha256su
 stamp="$BASE/.stamp"
 if [ "$(cat "$stamp" 2>/dev/null || true)" != "$want" ]; then
   echo "building the Nav2 action definitions into $BASE (once)" >&2
+  # the build's tools: cmake, a C/C++ compiler, the Python headers (Debian's packages)
+  py_h="$("$PY" -c 'import sysconfig; print(sysconfig.get_paths()["include"])')/Python.h"
+  if ! command -v cmake >/dev/null || ! command -v g++ >/dev/null || [ ! -f "$py_h" ]; then
+    if command -v apt-get >/dev/null 2>&1 && [ "$(id -u)" = 0 ]; then
+      apt-get update -qq && apt-get install -y -qq cmake g++ python3-dev >/dev/null
+    else
+      echo "error: building interfaces/nav2_msgs needs cmake, g++ and $py_h" \
+           "(Debian: apt-get install cmake g++ python3-dev)" >&2
+      exit 1
+    fi
+  fi
   t0=$(date +%s%N)
   rm -rf "$BASE"
   mkdir -p "$BASE/src"

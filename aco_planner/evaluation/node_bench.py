@@ -2,9 +2,13 @@
 ``python -m aco_planner node-bench``: what the node adds to the core's planning time.
 
 Starts the node as its own process (``config/aco_planner.yaml``, the paper world), makes
-``--calls`` GetPlan calls through ROS after a warm-up, and pairs each round trip with the
-core's planning time that the node reports in ``/diagnostics``.  Prints the medians and the
-overhead (round trip minus planning time).  A measurement, not a test.
+``--calls`` GetPlan calls and as many Nav2 ComputePathToPose goals through ROS, in turn,
+after a warm-up, and pairs each round trip with the core's planning time that the node
+reports in ``/diagnostics``.  Prints the medians and the overhead (round trip minus planning
+time) of each.  Then, on plans that run to a 5 s limit, ``--cancels`` goals cancelled after
+1 s: the time from the cancel request to the CANCELED result beside one colony iteration's
+time; and ``--mixed`` goals sent in the order success, cancel, preempt (plans of 0.3 s):
+how each ended.  A measurement, not a test.
 """
 
 import argparse
@@ -14,6 +18,7 @@ from pathlib import Path as FsPath
 import random
 import statistics
 import sys
+import time
 
 ROOT = FsPath(__file__).resolve().parents[2]
 
@@ -25,47 +30,185 @@ def main(argv=None) -> int:
     parser.add_argument('--calls', type=int, default=50)
     parser.add_argument('--warmup', type=int, default=3)
     parser.add_argument('--params-file', default=str(ROOT / 'config' / 'aco_planner.yaml'))
+    parser.add_argument('--cancels', type=int, default=10)
+    parser.add_argument('--mixed', type=int, default=100)
     parser.add_argument('--json', action='store_true')
     args = parser.parse_args(argv)
 
     import rclpy
 
-    from ..ros.ros_client import diag_values, NodeProcess, PlanClient, use_ros_env
+    from ..ros.ros_client import NodeProcess, PlanClient, use_ros_env
 
     env = use_ros_env(int(os.environ.get('ROS_DOMAIN_ID', random.randint(100, 199))))
-    trips, plans = [], []
     with NodeProcess(['--params-file', args.params_file,
                       '-p', 'replan_period:=0.0'], env=env):
         rclpy.init()
         client = PlanClient(record=('/diagnostics',))
         try:
-            if not client.wait_for_service(60.0):
-                print('error: no service', file=sys.stderr)
-                return 1
-            for i in range(args.warmup + args.calls):
-                before = len(client.received['/diagnostics'])
-                path, seconds = client.call([0, 10, 0], [20, 8, 0])
-                if path is None or not client.wait_for('/diagnostics', before + 1, 5.0):
-                    print(f'error: call {i} unanswered', file=sys.stderr)
-                    return 1
-                if i >= args.warmup:
-                    diag = diag_values(client.diagnostics()[-1])
-                    trips.append(1e3 * seconds)
-                    plans.append(float(diag['planning_time_ms']))
+            out = _overheads(client, args)
+            if out is not None and nav2 is not None:
+                out.update(_cancels(client, args))
+                out.update(_mixed(client, args))
         finally:
             client.close()
             rclpy.try_shutdown()
-    over = [t - p for t, p in zip(trips, plans)]
-    out = {'calls': len(trips), 'round_trip_ms_median': statistics.median(trips),
-           'planning_ms_median': statistics.median(plans),
-           'overhead_ms_median': statistics.median(over),
-           'overhead_ms_p90': sorted(over)[int(0.9 * (len(over) - 1))]}
+    if out is None:
+        return 1
     if args.json:
         print(json.dumps(out, indent=2))
-    else:
-        print(f"{out['calls']} GetPlan calls on the paper world, node in its own process:")
-        print(f"round trip median {out['round_trip_ms_median']:.2f} ms, core planning median "
-              f"{out['planning_ms_median']:.2f} ms")
-        print(f"overhead (round trip - planning) median {out['overhead_ms_median']:.2f} ms, "
-              f"90th percentile {out['overhead_ms_p90']:.2f} ms")
+        return 0
+    print(f"{out['calls']} calls of each on the paper world, node in its own process:")
+    for kind, label in (('getplan', 'GetPlan'), ('action', 'ComputePathToPose')):
+        if f'{kind}_round_trip_ms_median' not in out:
+            continue
+        print(f"{label}: round trip median {out[f'{kind}_round_trip_ms_median']:.2f} ms, "
+              f"core planning median {out[f'{kind}_planning_ms_median']:.2f} ms; overhead "
+              f"(round trip - planning) median {out[f'{kind}_overhead_ms_median']:.2f} ms, "
+              f"90th percentile {out[f'{kind}_overhead_ms_p90']:.2f} ms")
+    if 'cancel_to_end_ms_median' in out:
+        print(f"{out['cancels']} goals cancelled 1 s into a 5 s plan: cancel request to "
+              f"CANCELED result median {out['cancel_to_end_ms_median']:.1f} ms, max "
+              f"{out['cancel_to_end_ms_max']:.1f} ms; one colony iteration "
+              f"{out['iteration_ms_median']:.1f} ms (median), "
+              f"{out['iteration_ms_max']:.1f} ms (max)")
+        print(f"{out['mixed']} goals in turn success / cancel / preempt: "
+              + ', '.join(f'{k} {v}' for k, v in out['mixed_ends'].items())
+              + f"; /diagnostics statuses {out['mixed_diagnostics']}; each ended exactly "
+              f"once: {out['mixed_each_once']}")
     return 0
+
+
+try:
+    from nav2_msgs.action import ComputePathToPose as _ToPose
+    nav2 = True
+except ImportError:                       # GetPlan only: source scripts/ros_env.sh
+    nav2 = _ToPose = None
+
+
+def _goal(start, goal):
+    from geometry_msgs.msg import PoseStamped
+    msg = _ToPose.Goal(use_start=True)
+    for pose, p in ((msg.start, start), (msg.goal, goal)):
+        pose.header.frame_id = 'map'
+        pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = map(float, p)
+        pose.pose.orientation.w = 1.0
+    return msg
+
+
+def _median_p90(values):
+    return statistics.median(values), sorted(values)[int(0.9 * (len(values) - 1))]
+
+
+def _overheads(client, args):
+    """GetPlan calls and ComputePathToPose goals in turn: round trips and planning times."""
+    from ..ros.ros_client import diag_values
+    if not client.wait_for_service(60.0) or (
+            nav2 and not client.wait_for_action(_ToPose, ACTION, 30.0)):
+        print('error: no service or action server', file=sys.stderr)
+        return None
+    kinds = ('getplan', 'action') if nav2 else ('getplan',)
+    trips = {k: [] for k in kinds}
+    plans = {k: [] for k in kinds}
+    for i in range(args.warmup + args.calls):
+        for kind in kinds:
+            before = len(client.received['/diagnostics'])
+            t0 = time.perf_counter()
+            if kind == 'getplan':
+                path, _ = client.call(START, GOAL)
+                ok = path is not None
+            else:
+                handle = client.send_goal(_ToPose, ACTION, _goal(START, GOAL))
+                ended = handle is not None and client.goal_result(handle, 30.0)
+                ok = bool(ended) and ended[1].error_code == 0
+            seconds = time.perf_counter() - t0
+            if not ok or not client.wait_for('/diagnostics', before + 1, 5.0):
+                print(f'error: {kind} call {i} unanswered', file=sys.stderr)
+                return None
+            if i >= args.warmup:
+                trips[kind].append(1e3 * seconds)
+                plans[kind].append(float(diag_values(client.diagnostics()[-1])
+                                         ['planning_time_ms']))
+    out = {'calls': args.calls}
+    for kind in kinds:
+        over = [t - p for t, p in zip(trips[kind], plans[kind])]
+        out[f'{kind}_round_trip_ms_median'] = statistics.median(trips[kind])
+        out[f'{kind}_planning_ms_median'] = statistics.median(plans[kind])
+        (out[f'{kind}_overhead_ms_median'],
+         out[f'{kind}_overhead_ms_p90']) = _median_p90(over)
+    return out
+
+
+def _set(client, **params):
+    """Set the node's parameters through its set_parameters service."""
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.parameter import Parameter
+    srv = client.node.create_client(SetParameters, '/aco_planner/set_parameters')
+    assert client.wait_until(srv.service_is_ready, 10.0)
+    future = srv.call_async(SetParameters.Request(parameters=[
+        Parameter(k, value=v).to_parameter_msg() for k, v in params.items()]))
+    assert client.wait_until(future.done, 10.0)
+    assert all(r.successful for r in future.result().results), future.result()
+    client.node.destroy_client(srv)
+
+
+def _cancels(client, args):
+    """Goals cancelled 1 s into plans of a 5 s limit: cancel to result, iteration time."""
+    import re
+    _set(client, iterations=1000000, stall_iterations=0, stop_at_optimum=False,
+         max_planning_time=5.0)
+    latency, iteration = [], []
+    for _ in range(args.cancels):
+        before = len(client.received['/diagnostics'])
+        handle = client.send_goal(_ToPose, ACTION, _goal(START, GOAL))
+        client.spin_for(1.0)
+        t0 = time.perf_counter()
+        result = client.cancel_goal(handle)
+        ended = client.goal_result(handle, 10.0)
+        latency.append(1e3 * (time.perf_counter() - t0))
+        assert result is not None and ended is not None and ended[0] == CANCELED, ended
+        assert client.wait_for('/diagnostics', before + 1, 5.0)
+        message = client.diagnostics()[-1].status[0].message
+        n, ms = map(float, re.search(r'after (\d+) iterations, (\d+) ms', message).groups())
+        iteration.append(ms / n)
+    return {'cancels': args.cancels, 'cancel_to_end_ms_median': statistics.median(latency),
+            'cancel_to_end_ms_max': max(latency),
+            'iteration_ms_median': statistics.median(iteration),
+            'iteration_ms_max': max(iteration)}
+
+
+def _mixed(client, args):
+    """Goals in turn success, cancel, preempt (plans of 0.3 s): how each one ended."""
+    _set(client, max_planning_time=0.3)
+    before = len(client.received['/diagnostics'])
+    handles = []
+    for i in range(args.mixed):
+        kind = ('success', 'cancel', 'preempt')[i % 3]
+        handle = client.send_goal(_ToPose, ACTION, _goal(START, GOAL))
+        handles.append(handle)
+        if kind == 'success':
+            ended = client.goal_result(handle, 10.0)
+            handle.ended = ended
+        elif kind == 'cancel':
+            client.spin_for(0.05)
+            client.cancel_goal(handle)
+        else:
+            client.spin_for(0.05)             # the next goal preempts this one
+    names = {SUCCEEDED: 'succeeded', CANCELED: 'canceled', ABORTED: 'aborted'}
+    ends = {}
+    once = True
+    for handle in handles:
+        ended = getattr(handle, 'ended', None) or client.goal_result(handle, 10.0)
+        once = once and ended is not None
+        label = 'unanswered' if ended is None else names.get(ended[0], str(ended[0]))
+        ends[label] = ends.get(label, 0) + 1
+    # the node's side: one /diagnostics status a goal (its plan, its stop), none twice
+    client.wait_for('/diagnostics', before + args.mixed, 10.0)
+    client.spin_for(0.5)
+    statuses = len(client.received['/diagnostics']) - before
+    return {'mixed': args.mixed, 'mixed_ends': ends, 'mixed_diagnostics': statuses,
+            'mixed_each_once': once and statuses == args.mixed}
+
+
+START, GOAL = (0, 10, 0), (20, 8, 0)
+ACTION = '/aco_planner/compute_path_to_pose'
+SUCCEEDED, CANCELED, ABORTED = 4, 5, 6            # action_msgs/GoalStatus

@@ -25,6 +25,7 @@ import threading
 import time
 
 from builtin_interfaces.msg import Duration
+from diagnostic_msgs.msg import DiagnosticStatus
 from nav_msgs.msg import Odometry
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 
@@ -65,11 +66,12 @@ class _Goal:
 
 
 class _Failure(Exception):
-    """A goal's answer before any plan: Nav2's code name and why."""
+    """A goal's answer without a path: Nav2's code name, why, and whether /diagnostics has it."""
 
-    def __init__(self, code, why):
+    def __init__(self, code, why, reported=False):
         super().__init__(why)
         self.code = code
+        self.reported = reported
 
 
 class PlanActions:
@@ -181,8 +183,10 @@ class PlanActions:
                             error_msg=status[1])
         except _Failure as exc:
             value = getattr(Result, exc.code, Result.UNKNOWN)
-            if exc.code not in ('CANCELED', 'PREEMPTED'):
-                self.plans.report_failure(exc.code, str(exc), value=value)
+            if not exc.reported:          # one status a goal on /diagnostics
+                stop = exc.code in ('CANCELED', 'PREEMPTED')
+                self.plans.report_failure(exc.code, str(exc), value=value, level=(
+                    DiagnosticStatus.WARN if stop else DiagnosticStatus.ERROR))
             result = Result(path=self.plans.empty_path(), error_code=value,
                             error_msg=str(exc))
         result.planning_time = _duration(time.monotonic() - t0)
@@ -222,14 +226,14 @@ class PlanActions:
             path, result = self.plans.plan(start, p, target.pose.orientation, 0.0,
                                            stop=goal.stop_reason, cfg=cfg,
                                            publish=len(points) == 1)
-            if goal.stop_reason():
-                raise _Failure(goal.stop_reason().upper(), goal.stop_reason())
+            if goal.stop_reason():           # the plan service has said so
+                raise _Failure(goal.stop_reason().upper(), goal.stop_reason(), reported=True)
             if result is None or not result.ok:
                 code = 'UNKNOWN' if result is None else STATUS_CODE[result.status]
                 code = code if code in _NAV2_CODES else 'UNKNOWN'
                 leg = '' if len(points) == 1 else f'leg {i} (to goals[{i}]): '
                 raise _Failure(code, leg + (result.error or code if result is not None
-                                            else 'no world to plan on'))
+                                            else 'no world to plan on'), reported=True)
             if result.status.value == 'TIMEOUT':
                 messages.append(f'leg {i}: time limit reached, best path so far'
                                 if len(points) > 1 else 'time limit reached, best path so far')

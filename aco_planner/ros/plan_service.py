@@ -139,13 +139,20 @@ class PlanService:
 
     async def in_plan_thread(self, job):
         """
-        Return ``job()`` run on the planning thread under the plan lock.
+        Return ``job()`` run under the plan lock (the action servers' goals).
 
-        No executor thread is held while it waits or runs (the action servers' goals).
-
-        An exception of ``job`` is raised here; a shutdown before its turn raises
+        As for GetPlan: an idle planner runs it right here, in the executor thread; a job
+        that must wait goes to the planning thread and holds no executor thread.  An
+        exception of ``job`` is raised here; a shutdown before its turn raises
         :class:`RuntimeError`.
         """
+        if self.cancel.is_set():
+            raise RuntimeError('shutting down')
+        if self.lock.acquire(blocking=False):
+            try:
+                return job()
+            finally:
+                self.lock.release()
         done = Future()
 
         def run():
