@@ -86,7 +86,6 @@ except ImportError:                       # GetPlan only: source scripts/ros_env
 
 
 def _goal(start, goal):
-    from geometry_msgs.msg import PoseStamped
     msg = _ToPose.Goal(use_start=True)
     for pose, p in ((msg.start, start), (msg.goal, goal)):
         pose.header.frame_id = 'map'
@@ -100,7 +99,7 @@ def _median_p90(values):
 
 
 def _overheads(client, args):
-    """GetPlan calls and ComputePathToPose goals in turn: round trips and planning times."""
+    """Make GetPlan calls and ComputePathToPose goals in turn: round trips, planning times."""
     from ..ros.ros_client import diag_values
     if not client.wait_for_service(60.0) or (
             nav2 and not client.wait_for_action(_ToPose, ACTION, 30.0)):
