@@ -91,7 +91,7 @@ def estimate(spec, config, robot_radius=None) -> dict:
         out['voxel bitmaps and their summed tables'] = 5 * lattice      # uint8 + int32
     if boxes:
         out['FCL boxes and the box-count table'] = (FCL_BYTES_PER_BOX * boxes
-                                                    + 16 * table_cells)   # int64 + its sums
+                                                    + 4 * table_cells)    # uint32, in place
     searched = points if voxel_only and spec.obstacles else min(points,
                                                                 config.max_grid_points)
     out['geodesic searches'] = SEARCH_BYTES_PER_POINT * searched

@@ -32,7 +32,7 @@ def test_an_estimate_counts_what_the_world_builds():
     need = budget.estimate(boxes, PlannerConfig(max_grid_points=1000, clearance=1.0))
     assert need['geodesic searches'] == budget.SEARCH_BYTES_PER_POINT * 1000   # a region
     assert need['clearance field'] == 4 * points
-    assert need['FCL boxes and the box-count table'] > 16 * points
+    assert need['FCL boxes and the box-count table'] > 4 * points     # uint32 a cell
 
 
 def test_a_world_too_big_is_refused_by_a_typed_error_that_says_why():

@@ -166,42 +166,54 @@ class BoxCountTable:
 
     ``any_overlap`` is conservative in the safe direction: a query box that meets no
     obstacle box always counts zero, so "no overlap" proves the capsule free.
+
+    The table is uint32, summed in place (4 bytes a cell, no copy while it is built): its
+    sums wrap modulo 2^32, and inclusion-exclusion still gives a query box's count exactly
+    whenever that count is below 2^32; a query box whose cells times the most boxes on one
+    cell could reach 2^32 answers "overlap" without reading the table.
     """
 
     def __init__(self, boxes, lo, hi, cell):
         self.lo = np.asarray(lo, float)
         self.cell = float(cell)
         n = np.maximum(np.ceil((np.asarray(hi, float) - self.lo) / cell).astype(int), 1)
-        occ = np.zeros(n, dtype=np.int64)
+        sat = np.zeros(n + 1, dtype=np.uint32)
+        occ = sat[1:, 1:, 1:]                       # the counts, summed below in place
         for blo, bhi in boxes:
             a = np.clip(np.floor((np.asarray(blo) - self.lo) / cell).astype(int), 0, n - 1)
             b = np.clip(np.floor((np.asarray(bhi) - self.lo) / cell).astype(int), 0, n - 1)
             occ[a[0]:b[0] + 1, a[1]:b[1] + 1, a[2]:b[2] + 1] += 1
-        sat = np.zeros(n + 1, dtype=np.int64)
-        sat[1:, 1:, 1:] = occ.cumsum(0).cumsum(1).cumsum(2)
+        self.max_count = int(occ.max()) if occ.size else 0
+        for axis in range(3):
+            np.add.accumulate(sat, axis=axis, out=sat)
         self.sat = sat
         self.n = n
 
     def any_overlap(self, qlo, qhi):
         return _sat_any(self.sat, self.lo, self.cell, self.n.astype(np.int64),
                         np.ascontiguousarray(qlo, dtype=float),
-                        np.ascontiguousarray(qhi, dtype=float))
+                        np.ascontiguousarray(qhi, dtype=float), max(self.max_count, 1))
 
 
 @njit(cache=True)
-def _sat_any(s, lo, cell, n, qlo, qhi):
+def _sat_any(s, lo, cell, n, qlo, qhi, max_count):
     """Whether the summed-volume table ``s`` counts a box in each query box [qlo, qhi]."""
     out = np.empty(qlo.shape[0], dtype=np.bool_)
     a = np.empty(3, dtype=np.int64)
     b = np.empty(3, dtype=np.int64)
+    wrap = np.int64(1) << 32
     for i in range(qlo.shape[0]):
         for k in range(3):
             ak = np.int64(np.floor((qlo[i, k] - lo[k]) / cell))
             bk = np.int64(np.floor((qhi[i, k] - lo[k]) / cell))
             a[k] = min(max(ak, 0), n[k] - 1)
             b[k] = min(max(bk, 0), n[k] - 1) + 1
-        total = (s[b[0], b[1], b[2]] - s[a[0], b[1], b[2]] - s[b[0], a[1], b[2]]
-                 - s[b[0], b[1], a[2]] + s[a[0], a[1], b[2]] + s[a[0], b[1], a[2]]
-                 + s[b[0], a[1], a[2]] - s[a[0], a[1], a[2]])
-        out[i] = total > 0
+        if (b[0] - a[0]) * (b[1] - a[1]) * (b[2] - a[2]) * max_count >= wrap:
+            out[i] = True                   # the count could wrap: not proven free
+            continue
+        total = (np.int64(s[b[0], b[1], b[2]]) - np.int64(s[a[0], b[1], b[2]])
+                 - np.int64(s[b[0], a[1], b[2]]) - np.int64(s[b[0], b[1], a[2]])
+                 + np.int64(s[a[0], a[1], b[2]]) + np.int64(s[a[0], b[1], a[2]])
+                 + np.int64(s[b[0], a[1], a[2]]) - np.int64(s[a[0], a[1], a[2]]))
+        out[i] = (total % wrap) > 0
     return out

@@ -47,6 +47,50 @@ def test_box_count_table_never_misses_a_box(rng):
     assert np.any(~got)                          # and it does prove some queries free
 
 
+def _int64_table(boxes, n, lo, cell):
+    """Return the summed-volume table in int64, with no wrap: the reference."""
+    occ = np.zeros(n, dtype=np.int64)
+    for blo, bhi in boxes:
+        a = np.clip(np.floor((np.asarray(blo) - lo) / cell).astype(int), 0, n - 1)
+        b = np.clip(np.floor((np.asarray(bhi) - lo) / cell).astype(int), 0, n - 1)
+        occ[a[0]:b[0] + 1, a[1]:b[1] + 1, a[2]:b[2] + 1] += 1
+    sat = np.zeros(n + 1, dtype=np.int64)
+    sat[1:, 1:, 1:] = occ.cumsum(0).cumsum(1).cumsum(2)
+    return sat
+
+
+def test_box_count_table_in_uint32_answers_as_int64_even_when_its_sums_wrap(rng):
+    """The table's uint32 sums wrap modulo 2^32 on large maps; the answers do not change."""
+    from aco_planner.core.collision.prescreens import _sat_any
+    boxes = [(b, b + rng.uniform(0.2, 4, 3)) for b in rng.uniform(0, 20, (60, 3))]
+    table = BoxCountTable(boxes, [0, 0, 0], [22, 22, 22], cell=0.5)
+    ref = _int64_table(boxes, table.n, table.lo, table.cell)
+    assert np.array_equal(table.sat, ref.astype(np.uint32))
+    qlo = rng.uniform(-1, 22, (3000, 3))
+    qhi = qlo + rng.uniform(0, 6, (3000, 3))
+    n = table.n.astype(np.int64)
+    want = ref_any = _sat_any(ref, table.lo, table.cell, n, qlo, qhi, table.max_count)
+    assert np.array_equal(table.any_overlap(qlo, qhi), want)
+    # a table whose every entry wraps: a term a(i) + b(j) + c(k) cancels in the inclusion-
+    # exclusion of a box's count, so the wrapped table must answer as the reference
+    i, j, k = np.indices(ref.shape)
+    wrapped = ((ref + (2 ** 31 - 7) * (i + 3 * j + 5 * k)) % 2 ** 32).astype(np.uint32)
+    assert wrapped.max() > 2 ** 31 and np.any(wrapped < ref % 2 ** 32)
+    assert np.array_equal(_sat_any(wrapped, table.lo, table.cell, n, qlo, qhi,
+                                   table.max_count), ref_any)
+    assert np.any(ref_any) and np.any(~ref_any)
+
+
+def test_box_count_table_refuses_to_prove_free_a_box_whose_count_could_wrap():
+    from aco_planner.core.collision.prescreens import _sat_any
+    table = BoxCountTable([([5, 5, 5], [6, 6, 6])], [0, 0, 0], [22, 22, 22], cell=1.0)
+    q = np.array([[12.0, 12.0, 12.0]]), np.array([[20.0, 20.0, 20.0]])
+    n = table.n.astype(np.int64)
+    assert not _sat_any(table.sat, table.lo, 1.0, n, *q, 1)[0]
+    # 9^3 cells with up to 2^32 / 9^3 boxes a cell: the count could reach 2^32
+    assert _sat_any(table.sat, table.lo, 1.0, n, *q, 2 ** 32 // 9 ** 3 + 1)[0]
+
+
 def _segment_box_distance(p0, p1, half, samples=4001):
     t = np.linspace(0, 1, samples)[:, None]
     q = np.abs(p0 + t * (p1 - p0))
