@@ -39,6 +39,7 @@ from visualization_msgs.msg import MarkerArray
 
 from . import conversions as conv
 from . import plan_actions
+from .lifecycle_guard import guard_change_state
 from .markers import MarkerPublisher
 from .parameters import ParameterHandler, ParameterRefused
 from .plan_report import failure_values
@@ -129,7 +130,7 @@ class AcoPlannerNode(LifecycleNode):
         wake = self.create_guard_condition(lambda: None, callback_group=self._plan_group)
         self.plans = PlanService(self, wake)
         self.add_on_set_parameters_callback(self._on_set_parameters)
-        _guard_change_state(self)
+        guard_change_state(self)
         if not self.managed:
             self.trigger_configure()
             self.trigger_activate()
@@ -429,25 +430,3 @@ class AcoPlannerNode(LifecycleNode):
         if self.actions is not None:
             self.actions.destroy()
         return super().destroy_node()
-
-
-def _guard_change_state(node):
-    """
-    Answer a transition that the current state does not have with success false.
-
-    rclpy's change_state raises instead (RCLError: no transition matching it), which would
-    leave the caller without an answer and end the executor's spin.
-    """
-    service = node._service_change_state
-    inner = service.callback
-
-    def change_state(request, response):
-        try:
-            return inner(request, response)
-        except Exception as exc:  # noqa: BLE001 - a bad request never takes the node down
-            node.get_logger().warning(
-                f'change_state: transition {request.transition.id} '
-                f'{request.transition.label!r} refused in state {node.state_label()}: {exc}')
-            response.success = False
-            return response
-    service.callback = change_state

@@ -103,36 +103,14 @@ class PlanService:
         if not self._admit():
             response.plan = self.empty_path()
             return response
-        if self.lock.acquire(blocking=False):
-            # the planner is idle: plan right here (one executor thread at most, as the
-            # plan lock lets one plan run); only requests that must wait go to the thread
-            try:
-                response.plan = self._guarded_plan(request)
-            finally:
-                self.lock.release()
-                self._done()
-            return response
-        done = Future()
         after = []
-
-        def job():
-            try:
-                with self.lock:
-                    done.set_result(self._guarded_plan(request, after))
-            except BaseException as exc:  # noqa: BLE001 - handed to the waiting callback
-                done.set_result(Path())
-                if not self.cancel.is_set():
-                    self.log.error(f'make_plan failed: {exc}')
-            finally:
-                self._done()
-                self._wake.trigger()        # the executor resumes the waiting callback
         try:
-            self._planning.submit(job)
+            response.plan = await self.in_plan_thread(
+                lambda: self._guarded_plan(request, after))
         except RuntimeError:                          # shutting down
-            self._done()
             response.plan = Path()
-            return response
-        response.plan = await done
+        finally:
+            self._done()
         # the publications that follow this answer wait until it is sent
         self._after_answer[id(response)] = after
         return response
