@@ -17,7 +17,9 @@ import os
 
 import numpy as np
 
-from .collision.voxelgrid import MAX_CELLS
+from . import blocks
+from .blocks import BRICK, brick_bytes, paged_pages
+from .collision.voxelgrid import MAX_BRICKS
 from .grid.workspace import Grid
 from .world.spec import Box, Cylinder, Sphere, Voxels
 
@@ -25,6 +27,11 @@ from .world.spec import Box, Cylinder, Sphere, Voxels
 # three searches' distances and states (27), the corridor's node of every point (8 of
 # address space, written where the corridor lies)
 SEARCH_BYTES_PER_POINT = 44
+# paged search arrays (a grid of more than blocks.DENSE_MAX_POINTS points): a page table of 4 bytes
+# a page, and pools of at least this many points per max_grid_points (the pages a plan
+# touches: a settled point's neighbours lie on other pages)
+PAGED_POOL_PER_GRID_POINT = 4
+PAGED_BYTES_PER_POINT = 36      # SearchMemory.BYTES_PER_POINT: the decisions and three searches
 FCL_BYTES_PER_BOX = 700                 # an FCL box object with its transform (measured)
 MEMORY_SHARE = 0.75                     # max_memory_mb 0: this share of the machine's memory
 
@@ -67,7 +74,9 @@ def estimate(spec, config, robot_radius=None) -> dict:
     """Return the bytes [B] each structure of the loaded world would take, by name."""
     points = Grid(spec.bounds_min, spec.bounds_max, spec.resolution).size   # (no arrays)
     radius = float(spec.robot_radius if robot_radius is None else robot_radius)
-    out = {'grid': points}                                   # the free-point mask (bool)
+    out = {}
+    if points <= config.max_grid_points:
+        out['grid'] = points                    # the free-point mask of the planes (bool)
     margin = radius + 2.0 * spec.resolution
     span = np.asarray(spec.bounds_max, float) - np.asarray(spec.bounds_min, float)
     table_cells = math.prod(int(math.ceil((s + 2 * margin) / spec.resolution)) for s in span)
@@ -77,9 +86,12 @@ def estimate(spec, config, robot_radius=None) -> dict:
             c = np.asarray(obs.centers, float).reshape(-1, 3)
             if len(c) == 0:
                 continue
-            cells = math.prod(int(v) for v in np.ptp(c, axis=0) / obs.size + 3)
-            if cells <= MAX_CELLS:
-                lattice += cells
+            span_cells = np.ptp(c, axis=0) / obs.size + 3
+            cells = math.prod(int(v) for v in span_cells)
+            if cells <= blocks.DENSE_MAX_CELLS:
+                lattice += 5 * cells                           # uint8 + int32 summed table
+            elif math.prod(-(-int(v) // BRICK) for v in span_cells) <= MAX_BRICKS:
+                lattice += brick_bytes(span_cells.astype(np.int64), _bricks_used(c, obs.size))
             else:
                 boxes += len(c)
         elif isinstance(obs, (Box, Sphere, Cylinder)):
@@ -88,16 +100,47 @@ def estimate(spec, config, robot_radius=None) -> dict:
         else:
             voxel_only = False
     if lattice:
-        out['voxel bitmaps and their summed tables'] = 5 * lattice      # uint8 + int32
+        out['voxel bitmaps and their summed tables'] = lattice
     if boxes:
         out['FCL boxes and the box-count table'] = (FCL_BYTES_PER_BOX * boxes
                                                     + 4 * table_cells)    # uint32, in place
     searched = points if voxel_only and spec.obstacles else min(points,
                                                                 config.max_grid_points)
-    out['geodesic searches'] = SEARCH_BYTES_PER_POINT * searched
+    if searched > blocks.DENSE_MAX_POINTS:
+        out['geodesic searches'] = 4 * paged_pages(searched) + min_pool_bytes(config)
+    else:
+        out['geodesic searches'] = SEARCH_BYTES_PER_POINT * searched
     if config.clearance > 0:
         out['clearance field'] = 4 * points
     return out
+
+
+def min_pool_bytes(config) -> int:
+    """Return the least memory [B] the paged search arrays' pools are given."""
+    return (PAGED_POOL_PER_GRID_POINT * int(config.max_grid_points)
+            * PAGED_BYTES_PER_POINT)
+
+
+def search_capacity(need: dict, config) -> int:
+    """
+    Return the points the paged search arrays' pools may hold (their address space).
+
+    What the limit leaves beside the world's other structures (:func:`estimate`'s
+    ``need``), and at least :func:`min_pool_bytes`; the pages are memory only once written.
+    """
+    others = sum(v for k, v in need.items() if k != 'geodesic searches')
+    left = limit_mb(config.max_memory_mb) * 2 ** 20 - others
+    if not math.isfinite(left):
+        left = 2 ** 40
+    return int(max(left, min_pool_bytes(config)) // PAGED_BYTES_PER_POINT)
+
+
+def _bricks_used(centers, size) -> int:
+    """Return the bricks of the lattice box that the voxel centres occupy."""
+    phase = centers[0] - size * np.round(centers[0] / size)     # as VoxelGrid.from_centers
+    k = np.round((centers - phase) / size).astype(np.int64)
+    b = (k - k.min(axis=0) + 1) // BRICK
+    return len(np.unique(b, axis=0))
 
 
 def check(spec, config, robot_radius=None) -> dict:

@@ -70,14 +70,15 @@ class Planner:
         t0 = time.perf_counter()
         self.spec = spec
         self.config = config or PlannerConfig()
-        budget.check(spec, self.config, robot_radius)      # before anything is allocated
+        need = budget.check(spec, self.config, robot_radius)   # before anything is allocated
         self.grid = Grid(spec.bounds_min, spec.bounds_max, spec.resolution)
         self.collision = CollisionWorld(spec, robot_radius=robot_radius)
         self.clearance = WorldClearance(self.collision, self.grid)
         self._point_free = None
         self._allowed = {}
         self._lock = threading.Lock()
-        self._graphs = GeodesicGraphs(self.grid, self.collision, self._lock)
+        self._graphs = GeodesicGraphs(self.grid, self.collision, self._lock,
+                                      capacity=budget.search_capacity(need, self.config))
         if self.config.layering != 'planes':
             self._graphs.map_memory()          # a small voxel world's: mapped at load
         if (precompute and spec.start is not None and spec.goal is not None

@@ -231,8 +231,8 @@ class AStarShortcut:
             free = np.ones(self.dims, dtype=np.uint8)
             lo = np.round(shift).astype(np.int64)
             a = np.maximum(lo, 0)
-            b = np.minimum(lo + np.asarray(self.dims), np.asarray(vox.occ.shape))
-            src = vox.occ[a[0]:b[0], a[1]:b[1], a[2]:b[2]]
+            b = np.minimum(lo + np.asarray(self.dims), np.asarray(vox.shape))
+            src = vox.crop(a, b)
             o = a - lo
             free[o[0]:o[0] + src.shape[0], o[1]:o[1] + src.shape[1],
                  o[2]:o[2] + src.shape[2]] = 1 - src

@@ -187,7 +187,7 @@ def plot(planner, row, weight_key, clearance, path):
         paths[key] = r.path
     near = []
     for vox in planner.collision.voxel_grids:
-        centres = vox.origin + vox.size * np.argwhere(vox.occ)
+        centres = vox.origin + vox.size * vox.cells()
         allp = np.vstack(list(paths.values()))
         lo, hi = allp.min(axis=0) - 2.0, allp.max(axis=0) + 2.0
         near.append(centres[np.all((centres >= lo) & (centres <= hi), axis=1)])

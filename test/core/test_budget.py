@@ -1,5 +1,6 @@
 """A world's memory is estimated before it is built; one too big is refused, never a traceback."""
 
+import dataclasses
 import subprocess
 import sys
 
@@ -36,14 +37,35 @@ def test_an_estimate_counts_what_the_world_builds():
 
 
 def test_a_world_too_big_is_refused_by_a_typed_error_that_says_why():
-    spec = pillar_world((4000, 4000, 300))
+    spec = pillar_world((40000, 40000, 2000))
     with pytest.raises(budget.WorldTooLarge) as err:
         Planner(spec, PlannerConfig(max_memory_mb=2048))
     text = str(err.value)
     assert isinstance(err.value, ValueError)
-    assert 'pillars' in text and '4000 x 4000 x 300' in text and '2,048 MiB' in text
+    assert 'pillars' in text and '40000 x 40000 x 2000' in text and '2,048 MiB' in text
     assert 'geodesic searches' in text
     Planner(pillar_world((60, 50, 20)), PlannerConfig(max_memory_mb=2048))   # a small one
+
+
+def test_a_large_mostly_empty_map_needs_what_its_occupied_bricks_and_page_tables_take():
+    # 4.8 G grid points, two pillars in opposite corners: bricks and paged search arrays, not
+    # 5-44 bytes a point of the box
+    one = pillar_world((4000, 4000, 300))
+    far = one.obstacles[0].centers + np.array([3977.0, 3977.0, 0.0])
+    spec = dataclasses.replace(one, obstacles=(Voxels(np.vstack([one.obstacles[0].centers, far]),
+                                                      1.0),))
+    cfg = PlannerConfig(max_memory_mb=2048)
+    need = budget.estimate(spec, cfg)
+    assert 'grid' not in need                      # (the planes' mask: not on such a grid)
+    assert need['geodesic searches'] == (4 * -(-4000 * 4000 * 300 // 512)
+                                         + budget.min_pool_bytes(cfg))
+    box = [-(-(3978 + 3) // 8), -(-(3978 + 3) // 8), -(-301 // 8)]   # the lattice's, in 8^3
+    used = 2 * 38                                  # each pillar's column of bricks
+    assert need['voxel bitmaps and their summed tables'] == 8 * np.prod(box) + 512 * used
+    assert sum(need.values()) < 1024 * 2 ** 20
+    assert budget.search_capacity(need, cfg) * budget.PAGED_BYTES_PER_POINT == pytest.approx(
+        2048 * 2 ** 20 - sum(v for k, v in need.items() if k != 'geodesic searches'), abs=64)
+    assert budget.estimate(one, cfg)['voxel bitmaps and their summed tables'] == 5 * 4 * 4 * 301
 
 
 def test_the_default_limit_follows_the_machine():

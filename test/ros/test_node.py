@@ -307,7 +307,7 @@ def test_parameters_are_validated_at_run_time(harness):
 
 def test_a_map_too_big_for_max_memory_mb_is_refused_and_the_world_stays(harness, tmp_path):
     huge = tmp_path / 'huge.3dmap'
-    huge.write_text('voxel 4000 4000 300\n10 10 0\n10 11 0\n')
+    huge.write_text('voxel 40000 40000 2000\n10 10 0\n10 11 0\n')
     h = harness(max_memory_mb=1024)
     revision = h.node.world_revision
     res = h.node.set_parameters([Parameter('world_file', value=str(huge))])[0]

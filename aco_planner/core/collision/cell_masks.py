@@ -11,6 +11,7 @@ the cube's occupied cells read once.
 import numpy as np
 
 from .voxelgrid import SAT_FROM_CELLS
+from ..blocks import box_empty, occ_at, occ_dims
 from ..compiled import njit
 
 MASK_REACH = 2       # move_masks: the widest neighbourhood (cells each way) read as one mask
@@ -19,11 +20,12 @@ MASK_REACH = 2       # move_masks: the widest neighbourhood (cells each way) rea
 @njit(cache=True)
 def stencil_hits(i, j, k, move, ptr, cells, boxes, base, m, sat, occ):
     """Whether grid move ``move`` from grid index (i, j, k) touches an occupied cell."""
-    nx, ny, nz = occ.shape
+    nx, ny, nz = occ_dims(occ)
     ci, cj, ck = base[0] + m * i, base[1] + m * j, base[2] + m * k
     if ptr[move + 1] - ptr[move] > SAT_FROM_CELLS:
-        # no occupied cell in the move's box (summed-volume table): free, without the cells;
-        # worth its eight scattered reads only for a move of many cells
+        # no occupied cell in the move's box (summed-volume table, or the bricks' on a
+        # brick occupancy): free, without the cells; worth its eight scattered reads only
+        # for a move of many cells
         a0 = min(max(ci + boxes[move, 0], 0), nx)
         a1 = min(max(cj + boxes[move, 1], 0), ny)
         a2 = min(max(ck + boxes[move, 2], 0), nz)
@@ -32,13 +34,11 @@ def stencil_hits(i, j, k, move, ptr, cells, boxes, base, m, sat, occ):
         b2 = min(max(ck + boxes[move, 5] + 1, 0), nz)
         if b0 <= a0 or b1 <= a1 or b2 <= a2:
             return False
-        total = (sat[b0, b1, b2] - sat[a0, b1, b2] - sat[b0, a1, b2] - sat[b0, b1, a2]
-                 + sat[a0, a1, b2] + sat[a0, b1, a2] + sat[b0, a1, a2] - sat[a0, a1, a2])
-        if total == 0:
+        if box_empty(occ, sat, a0, a1, a2, b0, b1, b2):
             return False
     for t in range(ptr[move], ptr[move + 1]):
         a, b, c = ci + cells[t, 0], cj + cells[t, 1], ck + cells[t, 2]
-        if 0 <= a < nx and 0 <= b < ny and 0 <= c < nz and occ[a, b, c]:
+        if 0 <= a < nx and 0 <= b < ny and 0 <= c < nz and occ_at(occ, a, b, c):
             return True
     return False
 
@@ -73,13 +73,13 @@ def move_masks(ptr, cells, rows):
 @njit(cache=True)
 def cube_mask(ci, cj, ck, reach, occ, out):
     """Write the occupied cells of the cube [-reach, reach]^3 around (ci, cj, ck) as bits."""
-    nx, ny, nz = occ.shape
+    nx, ny, nz = occ_dims(occ)
     out[:] = 0
     bit = 0
     for a in range(ci - reach, ci + reach + 1):
         for b in range(cj - reach, cj + reach + 1):
             for c in range(ck - reach, ck + reach + 1):
-                if 0 <= a < nx and 0 <= b < ny and 0 <= c < nz and occ[a, b, c]:
+                if 0 <= a < nx and 0 <= b < ny and 0 <= c < nz and occ_at(occ, a, b, c):
                     out[bit >> 6] |= np.int64(1) << (bit & 63)
                 bit += 1
 

@@ -71,7 +71,7 @@ def penalty_field(collision, grid, clearance: float, report=None) -> np.ndarray:
     if _window_work(collision, grid, band) > DISTANCE_QUERY_COST * grid.size:
         return _penalty_by_distances(report or ClearanceReport(collision, grid), r, c)
     for vox in collision.voxel_grids:
-        idx = np.argwhere(vox.occ)
+        idx = vox.cells()
         centres = vox.origin + vox.size * idx
         _raster_boxes(centres, 0.5 * vox.size, origin, res, shape, r, c, pen)
     for obs in collision.spec.obstacles:
@@ -274,7 +274,7 @@ class ClearanceReport:
         from scipy.spatial import cKDTree
         parts = []
         for vox in self.collision.voxel_grids:
-            centres = vox.origin + vox.size * np.argwhere(vox.occ)
+            centres = vox.origin + vox.size * vox.cells()
             if len(centres):
                 parts.append(('cubes', cKDTree(centres), centres, 0.5 * vox.size))
         for obs in self.collision.spec.obstacles:

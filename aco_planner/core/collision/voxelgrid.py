@@ -26,11 +26,14 @@ import threading
 
 import numpy as np
 
+from .. import blocks
+from ..blocks import (box_empty, BRICK, brick_occupancy, dense_crop, is_bricks, occ_at,
+                      occ_dims, occupied_cells)
 from ..compiled import njit
 
 LATTICE_TOL = 1e-4   # centres within this fraction of a cell of the lattice lie on it
 #                      (float32 clouds are a few 1e-7 of a cell off)
-MAX_CELLS = 400_000_000
+MAX_BRICKS = 1 << 31                 # (the brick table's int32 rows)
 NO_SAT = np.zeros((0, 0, 0), dtype=np.int32)  # capsule_hits_sat: no table
 SAT_FROM_CELLS = 32  # the summed-volume table is read first for moves of more cells
 
@@ -38,6 +41,10 @@ SAT_FROM_CELLS = 32  # the summed-volume table is read first for moves of more c
 class VoxelGrid:
     """
     Occupancy bitmap of cubic voxels of edge ``size`` on the lattice ``origin + k * size``.
+
+    ``occ`` is a dense uint8 array over the lattice box, or for a box of more than
+    ``blocks.DENSE_MAX_CELLS`` cells a brick occupancy (:func:`~aco_planner.core.grid.blocks.
+    brick_occupancy`): the same answers, with memory that follows the occupied bricks.
 
     Parameters
     ----------
@@ -55,8 +62,8 @@ class VoxelGrid:
 
     """
 
-    def __init__(self, occ: np.ndarray, origin, size: float):
-        self.occ = np.ascontiguousarray(occ, dtype=np.uint8)
+    def __init__(self, occ, origin, size: float):
+        self.occ = occ if is_bricks(occ) else np.ascontiguousarray(occ, dtype=np.uint8)
         self.origin = np.asarray(origin, dtype=float)
         self.size = float(size)
         self._sat = None
@@ -76,17 +83,47 @@ class VoxelGrid:
         ki = ki.astype(np.int64)
         lo = ki.min(axis=0) - 1
         shape = ki.max(axis=0) - lo + 2
-        if int(np.prod(shape)) > MAX_CELLS:
-            raise ValueError(f'voxel bitmap of {tuple(shape)} cells is too large')
-        occ = np.zeros(tuple(int(s) for s in shape), dtype=np.uint8)
         idx = ki - lo
+        cells = math.prod(int(s) for s in shape)
+        if cells > blocks.DENSE_MAX_CELLS:
+            if math.prod(-(-int(s) // BRICK) for s in shape) > MAX_BRICKS:
+                raise ValueError(f'voxel bitmap of {tuple(shape)} cells is too large')
+            return cls(brick_occupancy(idx, shape), phase + size * lo, size)
+        occ = np.zeros(tuple(int(s) for s in shape), dtype=np.uint8)
         occ[idx[:, 0], idx[:, 1], idx[:, 2]] = 1
         return cls(occ, phase + size * lo, size)
 
     @property
+    def shape(self) -> tuple:
+        """Return the lattice box's cells along each axis."""
+        return tuple(int(v) for v in occ_dims(self.occ))
+
+    @property
+    def bricked(self) -> bool:
+        """Return whether the occupancy is kept as bricks (a large box)."""
+        return is_bricks(self.occ)
+
+    @property
     def count(self) -> int:
         """Return the number of occupied cells."""
+        if self.bricked:
+            return int(self.occ[2][-1, -1, -1])
         return int(self.occ.sum())
+
+    def cells(self) -> np.ndarray:
+        """Return the lattice indices (N, 3) of the occupied cells."""
+        return occupied_cells(self.occ)
+
+    def crop(self, lo, hi) -> np.ndarray:
+        """Return the cells [lo, hi) (lattice indices, clipped) as a dense uint8 array."""
+        return dense_crop(self.occ, lo, hi)
+
+    @property
+    def nbytes(self) -> int:
+        """Return the bytes [B] of the occupancy and its summed table."""
+        if self.bricked:
+            return sum(a.nbytes for a in self.occ)
+        return self.occ.nbytes + (0 if self._sat is None else self._sat.nbytes)
 
     def pairs_free(self, points, src, dst, radius: float, out=None) -> np.ndarray:
         """Return whether each segment points[src[i]]-points[dst[i]] is free (and ``out``)."""
@@ -128,9 +165,13 @@ class VoxelGrid:
         return got[0], got[1], got[2], base, m, self.summed()
 
     def summed(self) -> np.ndarray:
-        """Return the summed-volume table of the bitmap, shape (nx + 1, ny + 1, nz + 1)."""
+        """
+        Return the summed-volume table of the bitmap, shape (nx + 1, ny + 1, nz + 1).
+
+        A brick occupancy has its bricks' table instead: this returns ``NO_SAT``.
+        """
         if self._sat is None:
-            self._sat = _summed(self.occ)
+            self._sat = NO_SAT if self.bricked else _summed(self.occ)
         return self._sat
 
     def segments_free(self, p0, p1, radius: float) -> np.ndarray:
@@ -241,8 +282,8 @@ def capsule_hits_sat(ax, ay, az, fx, fy, fz, r, occ, origin, e, sat):
     it is read for pieces whose box holds more than ``SAT_FROM_CELLS`` cells (a robot radius
     of several cells), where eight reads replace hundreds.
     """
-    nx, ny, nz = occ.shape
-    use_sat = sat.shape[0] == nx + 1
+    nx, ny, nz = occ_dims(occ)
+    use_sat = sat.shape[0] == nx + 1 or is_bricks(occ)
     h = 0.5 * e
     r2 = r * r
     dx, dy, dz = fx - ax, fy - ay, fz - az
@@ -263,17 +304,14 @@ def capsule_hits_sat(ax, ay, az, fx, fy, fz, r, occ, origin, e, sat):
         if i1 < i0 or j1 < j0 or k1 < k0:
             continue
         if use_sat and (i1 - i0 + 1) * (j1 - j0 + 1) * (k1 - k0 + 1) > SAT_FROM_CELLS:
-            a0, a1, a2, b0, b1, b2 = i0, j0, k0, i1 + 1, j1 + 1, k1 + 1
-            if (sat[b0, b1, b2] - sat[a0, b1, b2] - sat[b0, a1, b2] - sat[b0, b1, a2]
-                    + sat[a0, a1, b2] + sat[a0, b1, a2] + sat[b0, a1, a2]
-                    - sat[a0, a1, a2]) == 0:
+            if box_empty(occ, sat, i0, j0, k0, i1 + 1, j1 + 1, k1 + 1):
                 continue
         for i in range(i0, i1 + 1):
             cx = origin[0] + i * e
             for j in range(j0, j1 + 1):
                 cy = origin[1] + j * e
                 for k in range(k0, k1 + 1):
-                    if occ[i, j, k] == 0:
+                    if occ_at(occ, i, j, k) == 0:
                         continue
                     cz = origin[2] + k * e
                     # the whole segment against the cell: the pieces only enumerate the

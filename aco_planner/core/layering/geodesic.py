@@ -214,7 +214,7 @@ class GeodesicGraph:
                                b.lead.state, bound)
         if len(nodes) >= np.iinfo(np.int32).max:         # (the graph's 32-bit node indices)
             return Build(None, total, hold, b.route(), too_large=True)
-        phi = phi_search.dist[nodes]
+        phi = phi_search.dists(nodes)
         # Allowed(P): window offsets to corridor points of smaller phi with a free segment;
         # the grid edges among them are known from the searches' bits
         rows = (rows_on_voxels if b.dec.lazy else rows_in_batch)(b, nodes, phi, window, deadline)

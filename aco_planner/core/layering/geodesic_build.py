@@ -16,12 +16,13 @@ import numpy as np
 
 from .allowed_rows import (as26_index, kept_window_masks, node_box, window_offsets, window_pairs,
                            window_rows_voxels)
+from ..blocks import gather, is_paged, scatter
 from ..grid.region import Region
 from ..search.kernels import (backtrack, BLOCKED, edge_bits, EDGE_WORD, flat_box, FREE,
                               grid_pairs, HALF_26, kept_search_masks, OFFSETS_26, SEARCH_DONE,
                               SEARCH_FULL, SEARCH_MET, SEARCH_PAUSED, SEARCH_SLICED,
                               SEARCH_TIMED_OUT)
-from ..search.state import Search, SearchWorld, sparse_zeros
+from ..search.state import Search, SearchMemory, SearchWorld, sparse_zeros
 
 # the share of a build's time that the search for the shortest grid route may take before,
 # with no route known yet, a weighted A* looks for one (the answer of the time limit), and
@@ -42,6 +43,7 @@ class Decisions(NamedTuple):
     world: SearchWorld
     lazy: bool                  # decided as the searches reach them (one voxel bitmap)
     kept: bool                  # on the arrays of the planner's SearchMemory
+    memory: object              # the SearchMemory whose arrays the searches use (or None)
     pts: np.ndarray             # (batch: every region point [m]; lazy: None)
     offs: np.ndarray            # the window's offsets
     window_masks: tuple         # (lazy) the Allowed rows' kept masks
@@ -73,14 +75,16 @@ def decide_collisions(grid, region, collision, window, memory, start_idx, goal_i
     sten, search_masks, window_masks = setups[window]
     lazy = sten is not None
     kept = lazy and memory is not None and memory.n == n
-    if kept:
+    if lazy and not kept:
+        # arrays of this build alone (paged on a large grid, as the planner's are)
+        memory = SearchMemory(n, shape=shape)
+    if lazy:
         checked, bits, free = memory.checked, memory.bits, memory.free
     else:
+        memory = None
         checked = sparse_zeros(n, EDGE_WORD)
         bits = sparse_zeros(n, EDGE_WORD)          # bit d: the edge along OFFSETS_26[d]
     if lazy:
-        if not kept:
-            free = sparse_zeros(n, np.int8)        # UNDECIDED
         ptr, cells, boxes, base, m, sat = sten
         occ, (reach, masks), pts = vox.occ, search_masks, None
     else:
@@ -94,8 +98,9 @@ def decide_collisions(grid, region, collision, window, memory, start_idx, goal_i
         reach, masks = -1, np.zeros((0, 1), np.int64)
     s_flat = flat_index(np.asarray(start_idx) - region.lo, shape)
     g_flat = flat_index(np.asarray(goal_idx) - region.lo, shape)
-    free[s_flat] = free[g_flat] = FREE             # the snapped points are known free
-    free3 = free.reshape(shape)
+    # the snapped points are known free
+    scatter(free if is_paged(free) else free.reshape(-1), np.array([s_flat, g_flat]), FREE)
+    free3 = free if is_paged(free) else free.reshape(shape)
     if not lazy:
         # a point whose ball of radius r + (longest grid edge) is free has all its grid edges
         # free: the batch test checks only the edges of the other points
@@ -114,7 +119,7 @@ def decide_collisions(grid, region, collision, window, memory, start_idx, goal_i
                                                    zip(region.lo, region.hi))]).reshape(-1)
     world = SearchWorld(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, reach,
                         masks, pen_local, float(pen_w))
-    return Decisions(world, lazy, kept, pts, offs, window_masks)
+    return Decisions(world, lazy, kept, memory, pts, offs, window_masks)
 
 
 class GridRoute:
@@ -140,7 +145,8 @@ class GridRoute:
         self.s_flat = flat_index(self.s_loc, self.shape)
         self.g_flat = flat_index(self.g_loc, self.shape)
         n = region.size
-        self.new_search = memory.search if dec.kept else (lambda source: Search(n, source))
+        self.new_search = (dec.memory.search if dec.memory is not None else
+                           (lambda source: Search(n, source)))
         self.ends = (self.new_search(self.g_flat), self.new_search(self.s_flat))
         self.targets = (self.s_flat, self.g_flat)       # toward the start, the goal
         self.meet = np.full(3, -1.0)
@@ -194,7 +200,7 @@ class GridRoute:
             return Build(None, np.inf, None, self.route(), too_large=True)
         if outcome not in (SEARCH_PAUSED, SEARCH_MET):
             return Build(None, np.inf, None)
-        self.total = (float(self.lead.dist[self.target]) if outcome == SEARCH_PAUSED
+        self.total = (self.lead.at(self.target) if outcome == SEARCH_PAUSED
                       else float(meet[0]))
         return None
 
@@ -252,8 +258,8 @@ def rows_on_voxels(b: GridRoute, nodes, phi, window, deadline) -> Optional[Allow
     wreach, wmasks = b.dec.window_masks
     indptr, e_dst, e_off, done = window_rows_voxels(
         coords, cell_node.reshape(box.shape), phi, b.dec.offs, as26_index(window),
-        w.bits[nodes], w.occ, w.ptr, w.cells, w.boxes, w.base + w.m * lo, w.m, w.sat, wreach,
-        wmasks, deadline, GROW_S_PER_EDGE)
+        gather(w.bits, nodes), w.occ, w.ptr, w.cells, w.boxes, w.base + w.m * lo, w.m, w.sat,
+        wreach, wmasks, deadline, GROW_S_PER_EDGE)
     if not done or time.perf_counter() + TAIL_S_PER_EDGE * len(e_dst) > deadline:
         return None
     start_node, goal_node = int(start_node), int(goal_node)

@@ -42,9 +42,10 @@ class GeodesicGraphs:
     planner's, shared with its other caches.
     """
 
-    def __init__(self, grid, collision, lock):
+    def __init__(self, grid, collision, lock, capacity=None):
         self.grid = grid
         self.collision = collision
+        self.capacity = capacity             # the points paged search arrays may hold
         self.kept = {}                       # a few recent geodesic graphs, by their inputs
         self.memory = None                   # the voxel searches' arrays
         self._lazy = None                    # whether they decide collisions from voxel cells
@@ -124,12 +125,16 @@ class GeodesicGraphs:
                     f'grid points, more than max_grid_points = {cfg.max_grid_points}'))
                 break
             memory = self.take_memory(cfg.max_grid_points) if lazy else None
+            if lazy and memory is None:   # another plan holds the world's: arrays of its own
+                memory = SearchMemory(g.size, shape=g.shape, capacity=self.capacity)
+                memory.take()
             try:
                 built = GeodesicGraph.build(g, region, self.collision, s_idx, g_idx, window,
                                             cfg.geodesic_slack, deadline,
                                             limit=cfg.max_grid_points if lazy else 2 ** 62,
                                             memory=memory, extra=cfg.geodesic_extra,
                                             pen=pen, pen_w=pen_w)
+                full = memory is not None and memory.overflowed
             finally:
                 if memory is not None:
                     memory.release()
@@ -150,10 +155,12 @@ class GeodesicGraphs:
             if built.too_large:
                 known = ('' if route is None else
                          '; the answer is the grid route the searches found')
-                out = (None, region, LayeringError(
-                    PlanStatus.TOO_LARGE, f'the searches would settle more than '
-                    f'max_grid_points = {cfg.max_grid_points} grid points{known}',
-                    route=route))
+                what = (f'the searches filled the {memory.capacity:,} grid points that '
+                        f'max_memory_mb leaves their paged arrays' if full else
+                        f'the searches would settle more than max_grid_points = '
+                        f'{cfg.max_grid_points} grid points')
+                out = (None, region, LayeringError(PlanStatus.TOO_LARGE, what + known,
+                                                   route=route))
                 break
             if built.hold is not None and not region.contains(built.hold):
                 region = region.union(built.hold)  # a shorter route may leave the region
@@ -214,7 +221,8 @@ class GeodesicGraphs:
         with self._lock:
             if (self.memory is None and self.grid.size <= RESIDENT_POINTS
                     and self.voxel_searches()):
-                self.memory = SearchMemory(self.grid.size, resident=True)
+                self.memory = SearchMemory(self.grid.size, resident=True,
+                                           shape=self.grid.shape)
 
     def take_memory(self, budget: int):
         """
@@ -233,11 +241,12 @@ class GeodesicGraphs:
         """
         with self._lock:
             ws = self.memory
-            if ws is not None and (ws.resident or ws.settled <= budget):
+            if ws is not None and (ws.resident or ws.settled <= budget) and not ws.worn:
                 return ws if ws.take() else None
             if ws is not None and not ws.take():
                 return None               # another plan holds them: renewed after it
-            new = SearchMemory(self.grid.size, resident=self.grid.size <= RESIDENT_POINTS)
+            new = SearchMemory(self.grid.size, resident=self.grid.size <= RESIDENT_POINTS,
+                               shape=self.grid.shape, capacity=self.capacity)
             if ws is not None:
                 ws.release()
                 # the thread's reference is the last; this plan goes on once the thread has

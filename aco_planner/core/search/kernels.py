@@ -14,6 +14,7 @@ import math
 
 import numpy as np
 
+from ..blocks import dims3, ld, ld3, overflow_of, points_of, st, st3
 from ..collision.cell_masks import cube_mask, mask_hits, move_masks, stencil_hits
 from ..compiled import monotonic, njit
 
@@ -93,14 +94,16 @@ def _octile(i, j, k, ti, tj, tk, res):
 @njit(cache=True)
 def _point_free(v, free3, occ, ptr, cells, boxes, base, m, sat):
     """Whether grid point v is free; decided from its cells (move 0) on first use."""
-    nx, ny, nz = free3.shape
+    nx, ny, nz = dims3(free3)
     k = v % nz
     j = (v // nz) % ny
     i = v // (ny * nz)
-    if free3[i, j, k] == UNDECIDED:
-        free3[i, j, k] = BLOCKED if stencil_hits(i, j, k, 0, ptr, cells, boxes, base, m, sat,
-                                                 occ) else FREE
-    return free3[i, j, k] == FREE
+    here = ld3(free3, i, j, k)
+    if here == UNDECIDED:
+        here = BLOCKED if stencil_hits(i, j, k, 0, ptr, cells, boxes, base, m, sat,
+                                       occ) else FREE
+        st3(free3, i, j, k, here)
+    return here == FREE
 
 
 @njit(cache=True)
@@ -113,20 +116,24 @@ def _expand_bits(v, free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, 
     (``masks``: :func:`search_masks`; ``cube`` its work words), otherwise from each move's
     cells.
     """
-    nx, ny, nz = free3.shape
+    nx, ny, nz = dims3(free3)
     k = v % nz
     j = (v // nz) % ny
     i = v // (ny * nz)
     use_mask = reach >= 0
     if use_mask:
         cube_mask(base[0] + m * i, base[1] + m * j, base[2] + m * k, reach, occ, cube)
-        if free3[i, j, k] == UNDECIDED:
-            free3[i, j, k] = BLOCKED if mask_hits(cube, masks, 0) else FREE
-        here = free3[i, j, k] == FREE
+        f = ld3(free3, i, j, k)
+        if f == UNDECIDED:
+            f = BLOCKED if mask_hits(cube, masks, 0) else FREE
+            st3(free3, i, j, k, f)
+        here = f == FREE
     else:
         here = _point_free(v, free3, occ, ptr, cells, boxes, base, m, sat)
+    cv = ld(checked, v)
+    bv = ld(bits, v)
     for e in range(26):
-        if (checked[v] >> e) & 1:
+        if (cv >> e) & 1:
             continue
         a, b, c = i + OFFSETS_26_NB[e, 0], j + OFFSETS_26_NB[e, 1], k + OFFSETS_26_NB[e, 2]
         back = e + 13 if e < 13 else e - 13
@@ -135,18 +142,22 @@ def _expand_bits(v, free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, 
         if 0 <= a < nx and 0 <= b < ny and 0 <= c < nz:
             w = (a * ny + b) * nz + c
             if use_mask:
-                if free3[a, b, c] == UNDECIDED:
-                    free3[a, b, c] = BLOCKED if mask_hits(cube, masks, 27 + e) else FREE
-                ok = here and free3[a, b, c] == FREE and not mask_hits(cube, masks, 1 + e)
+                f = ld3(free3, a, b, c)
+                if f == UNDECIDED:
+                    f = BLOCKED if mask_hits(cube, masks, 27 + e) else FREE
+                    st3(free3, a, b, c, f)
+                ok = here and f == FREE and not mask_hits(cube, masks, 1 + e)
             elif here and _point_free(w, free3, occ, ptr, cells, boxes, base, m, sat):
                 ok = not stencil_hits(i, j, k, 1 + e, ptr, cells, boxes, base, m, sat, occ)
-        checked[v] |= np.int64(1) << e
+        cv |= np.int64(1) << e
         if ok:
-            bits[v] |= np.int64(1) << e
+            bv |= np.int64(1) << e
         if w >= 0:
-            checked[w] |= np.int64(1) << back
+            st(checked, w, ld(checked, w) | (np.int64(1) << back))
             if ok:
-                bits[w] |= np.int64(1) << back
+                st(bits, w, ld(bits, w) | (np.int64(1) << back))
+    st(checked, v, cv)
+    st(bits, v, bv)
 
 
 def search_masks(ptr, cells, m):
@@ -226,11 +237,11 @@ def search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, re
     between v and w costs L (1 + ``pen_w`` (pen[v] + pen[w]) / 2): the distances are costs,
     and the octile heuristic, a lower bound of the length, stays consistent.
     """
-    nx, ny, nz = free3.shape
+    nx, ny, nz = dims3(free3)
     n = nx * ny * nz
     with_pen = pen.shape[0] == n
-    with_h = h_state.shape[0] == n
-    with_other = o_state.shape[0] == n
+    with_h = _points(h_state) == n
+    with_other = _points(o_state) == n
     cube = np.zeros(max(masks.shape[1], 1), dtype=np.int64)
     ti, tj, tk = towards // (ny * nz), (towards // nz) % ny, towards % nz
     popped = 0
@@ -241,6 +252,8 @@ def search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, re
             return heap_k, heap_d, heap_v, size, order, count, SEARCH_TIMED_OUT
         if heap_k[0] > bound:
             return heap_k, heap_d, heap_v, size, order, count, SEARCH_DONE
+        if _full(state):                  # (a write was dropped: nothing after it holds)
+            return heap_k, heap_d, heap_v, size, order, count, SEARCH_FULL
         if count == stop_at:
             return heap_k, heap_d, heap_v, size, order, count, SEARCH_SLICED
         if with_other and meet[0] >= 0.0 and heap_k[0] >= meet[0]:
@@ -251,24 +264,24 @@ def search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, re
         if size > 0:                                  # pop: sift the last element down
             _sift_down(heap_k, heap_d, heap_v, 0, size, heap_k[size], heap_d[size],
                        heap_v[size])
-        if state[v] == SETTLED or d > dist[v]:
+        if ld(state, v) == SETTLED or d > ld(dist, v):
             continue
         if count == limit:
             return heap_k, heap_d, heap_v, size, order, count, SEARCH_FULL
-        state[v] = SETTLED
+        st(state, v, SETTLED)
         if count == order.shape[0]:
             order = np.concatenate((order, np.empty(count, dtype=np.int64)))
         order[count] = v
         count += 1
-        if checked[v] != ALL_26:
+        if ld(checked, v) != ALL_26:
             _expand_bits(v, free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, reach,
                          masks, cube)
-        bv = bits[v]
+        bv = ld(bits, v)
         k = v % nz
         j = (v // nz) % ny
         i = v // (ny * nz)
-        if with_other and o_state[v] == SETTLED:
-            _meet(meet, d + o_dist[v], v, v, side)
+        if with_other and ld(o_state, v) == SETTLED:
+            _meet(meet, d + ld(o_dist, v), v, v, side)
         for e in range(26):
             if not (bv >> e) & 1:
                 continue
@@ -278,9 +291,10 @@ def search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, re
                 nd = d + res * STEPS_26[e] * (1.0 + pen_w * 0.5 * (pen[v] + pen[w]))
             else:
                 nd = d + res * STEPS_26[e]
-            if with_other and o_state[w] == SETTLED:
-                _meet(meet, nd + o_dist[w], v, w, side)
-            if state[w] == SETTLED or (state[w] == OPEN and not nd < dist[w]):
+            if with_other and ld(o_state, w) == SETTLED:
+                _meet(meet, nd + ld(o_dist, w), v, w, side)
+            sw = ld(state, w)
+            if sw == SETTLED or (sw == OPEN and not nd < ld(dist, w)):
                 continue                      # (settled: final, even 1 ulp off the new sum)
             if towards >= 0:
                 key = nd + weight * _octile(a, b, c, ti, tj, tk, res)
@@ -289,12 +303,12 @@ def search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, re
             else:
                 key = nd
                 if with_h:
-                    if h_state[w] != SETTLED or not nd + h_dist[w] <= bound:
+                    if ld(h_state, w) != SETTLED or not nd + ld(h_dist, w) <= bound:
                         continue
                 elif nd > bound:
                     continue
-            dist[w] = nd
-            state[w] = OPEN
+            st(dist, w, nd)
+            st(state, w, OPEN)
             if size == heap_k.shape[0]:
                 heap_k = np.concatenate((heap_k, np.empty(size, dtype=np.float64)))
                 heap_d = np.concatenate((heap_d, np.empty(size, dtype=np.float64)))
@@ -315,6 +329,18 @@ def search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, re
 
 
 @njit(cache=True)
+def _points(a):
+    """Return the points of a search's per-point array (0: the stand-in for none)."""
+    return points_of(a)
+
+
+@njit(cache=True)
+def _full(a):
+    """Whether a paged search array found its pages used up (never for a numpy array)."""
+    return overflow_of(a)
+
+
+@njit(cache=True)
 def rekey_heap(heap_k, heap_d, heap_v, size, dist, state, h_dist, h_state, bound):
     """
     Key the heap of ``Search.rekey``: the open points kept by distance.
@@ -326,8 +352,8 @@ def rekey_heap(heap_k, heap_d, heap_v, size, dist, state, h_dist, h_state, bound
     for t in range(size):
         v = heap_v[t]
         d = heap_d[t]
-        keep = (state[v] == OPEN and d <= dist[v] and h_state[v] == SETTLED
-                and d + h_dist[v] <= bound)
+        keep = (ld(state, v) == OPEN and d <= ld(dist, v) and ld(h_state, v) == SETTLED
+                and d + ld(h_dist, v) <= bound)
         heap_k[t] = d if keep else np.inf
     for top in range((size - 2) // 2, -1, -1):       # heapify
         _sift_down(heap_k, heap_d, heap_v, top, size, heap_k[top], heap_d[top], heap_v[top])
@@ -388,16 +414,17 @@ def backtrack(dist, state, bits, source, target, shape, res, pen, pen_w):
         j = (v // nz) % ny
         i = v // (ny * nz)
         pick = -1
+        bv = ld(bits, v)
         for e in range(26):
-            if not (bits[v] >> e) & 1:
+            if not (bv >> e) & 1:
                 continue
             a, b, c = i + OFFSETS_26_NB[e, 0], j + OFFSETS_26_NB[e, 1], k + OFFSETS_26_NB[e, 2]
             w = (a * ny + b) * nz + c
             step = res * STEPS_26[e]
             if with_pen:
                 step *= 1.0 + pen_w * 0.5 * (pen[v] + pen[w])
-            if state[w] == SETTLED and (abs(dist[w] + step - dist[v])
-                                        <= 1e-9 * max(dist[v], 1.0)):
+            if ld(state, w) == SETTLED and (abs(ld(dist, w) + step - ld(dist, v))
+                                            <= 1e-9 * max(ld(dist, v), 1.0)):
                 pick = w
                 break
         if pick < 0:

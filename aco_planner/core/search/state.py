@@ -16,6 +16,8 @@ import numpy as np
 
 from .kernels import (EDGE_WORD, NO_BOUND, NO_MEET, NO_STATE, OPEN, rekey_heap, search_resume,
                       SETTLED, UNSEEN)
+from .. import blocks
+from ..blocks import gather, ld, PAGE, paged_array, paged_pages, scatter
 from ..compiled import njit
 
 
@@ -99,12 +101,14 @@ class Search:
     ``size``.  Memory follows the points reached: the arrays are zeros until written.
     """
 
-    def __init__(self, n, source, arrays=None):
-        # ``arrays``: (dist, state) of n points, zero, to use (a SearchMemory's); reset() clears
-        # what the search wrote
+    def __init__(self, n, source, arrays=None, none=(NO_BOUND, NO_STATE)):
+        # ``arrays``: (dist, state) of n points, zero, to use (a SearchMemory's, dense or
+        # paged); reset() clears what the search wrote; ``none``: the (dist, state) that
+        # stand for no other search, of the same kind
         self.dist, self.state = arrays if arrays is not None else (
             sparse_zeros(n), sparse_zeros(n, np.uint8))
-        self.state[source] = OPEN
+        self.none = none
+        scatter(self.state, source, OPEN)
         self.heap_k = np.zeros(64)
         self.heap_d = np.zeros(64)
         self.heap_v = np.zeros(64, dtype=np.int64)
@@ -120,8 +124,16 @@ class Search:
     def reset(self):
         """Zero what the search wrote in ``dist`` and ``state`` (its settled and open points)."""
         for touched in (self.order[:self.count], self.heap_v[:self.size]):
-            self.state[touched] = UNSEEN
-            self.dist[touched] = 0.0
+            scatter(self.state, touched, UNSEEN)
+            scatter(self.dist, touched, 0.0)
+
+    def at(self, v) -> float:
+        """Return the distance written for point ``v``."""
+        return float(gather(self.dist, np.array([v]))[0])
+
+    def dists(self, idx) -> np.ndarray:
+        """Return the distances written for the points ``idx``."""
+        return gather(self.dist, idx)
 
     def rekey(self, h, bound):
         """
@@ -150,8 +162,8 @@ class Search:
         ``weight`` > 1: a weighted A* (a route soon, not the shortest).
         Returns the outcome (``SEARCH_*``).
         """
-        h_dist, h_state = (NO_BOUND, NO_STATE) if h is None else (h.dist, h.state)
-        o_dist, o_state = (NO_BOUND, NO_STATE) if other is None else (other.dist, other.state)
+        h_dist, h_state = self.none if h is None else (h.dist, h.state)
+        o_dist, o_state = self.none if other is None else (other.dist, other.state)
         (self.heap_k, self.heap_d, self.heap_v, self.size, self.order, self.count,
          outcome) = search_resume(*world, res, self.dist, self.state, self.heap_k,
                                   self.heap_d, self.heap_v, self.size, self.order,
@@ -177,19 +189,65 @@ class SearchMemory:
     """
 
     SEARCHES = 3
+    KINDS = (np.int8, EDGE_WORD, EDGE_WORD) + (np.float64, np.uint8) * SEARCHES
+    BYTES_PER_POINT = sum(np.dtype(d).itemsize for d in KINDS)
 
-    def __init__(self, n, resident=False):
+    def __init__(self, n, resident=False, shape=None, capacity=None):
         self.n = n
-        self.resident = resident
-        # one mapping: dropped at once (see :func:`sparse_arrays`)
-        arrays = sparse_arrays(n, (np.int8, EDGE_WORD, EDGE_WORD)
-                               + (np.float64, np.uint8) * self.SEARCHES, resident)
+        self.paged = n > blocks.DENSE_MAX_POINTS
+        self.resident = resident and not self.paged
+        resident = self.resident
+        if self.paged:
+            arrays, self.capacity = self._paged(n, shape, capacity)
+        else:
+            # one mapping: dropped at once (see :func:`sparse_arrays`)
+            arrays = sparse_arrays(n, self.KINDS, resident)
+            if shape is not None:
+                arrays[0] = arrays[0].reshape(shape)
+            self.capacity = n
         self.free, self.checked, self.bits = arrays[:3]
         self._arrays = [(arrays[3 + 2 * i], arrays[4 + 2 * i]) for i in range(self.SEARCHES)]
+        self.none = ((NO_BOUND, NO_STATE) if not self.paged else
+                     tuple(paged_array(0, d, np.zeros((1, PAGE), d)) for d in
+                           (np.float64, np.uint8)))
         self.setups = {}      # per Allowed window: the stencils and masks of the build
         self._lent = []
         self._lock = threading.Lock()
         self.settled = 0
+
+    def _paged(self, n, shape, capacity):
+        """
+        Return the paged arrays of ``n`` points, with one page table, and their pages.
+
+        ``capacity``: the points their pools may hold (default: all); the pools are one
+        lazily mapped mapping, so that only the pages written are memory.
+        """
+        pages = min(paged_pages(n), paged_pages(n if capacity is None else capacity)) + 1
+        pools = sparse_arrays(pages * PAGE, self.KINDS)
+        table = np.zeros(paged_pages(n), dtype=np.int32)  # one table: a page for every kind
+        shape = (n, 1, 1) if shape is None else shape
+        out = []
+        meta = None
+        for pool in pools:
+            a = paged_array(n, pool.dtype, pool.reshape(pages, PAGE), shape)
+            if meta is None:
+                meta = a[2]
+            out.append((table, a[1], meta))
+        return out, (pages - 1) * PAGE
+
+    @property
+    def overflowed(self) -> bool:
+        """Return whether the searches found the paged arrays' pages used up."""
+        return self.paged and bool(self.free[2][2])
+
+    @property
+    def worn(self) -> bool:
+        """Whether paged arrays hold half their pages: made anew before the next plan."""
+        return self.paged and (self.overflowed or 2 * self.pages_used() * PAGE > self.capacity)
+
+    def pages_used(self) -> int:
+        """Return the pages the paged arrays hold (0 when dense)."""
+        return int(self.free[2][0]) - 1 if self.paged else 0
 
     def take(self) -> bool:
         """Hold the arrays for one plan; False when another plan holds it."""
@@ -197,7 +255,7 @@ class SearchMemory:
 
     def search(self, source) -> Search:
         """Return a new :class:`Search` from ``source`` on the next free arrays."""
-        s = Search(self.n, source, self._arrays[len(self._lent)])
+        s = Search(self.n, source, self._arrays[len(self._lent)], self.none)
         self._lent.append(s)
         return s
 
@@ -237,7 +295,7 @@ def corridor_nodes(settled, phi, phi_s, lead_state, bound):
     out = np.empty(settled.shape[0], dtype=np.int64)
     at = 0
     for p in settled:
-        if lead_state[p] == SETTLED and phi[p] + phi_s[p] <= bound:
+        if ld(lead_state, p) == SETTLED and ld(phi, p) + ld(phi_s, p) <= bound:
             out[at] = p
             at += 1
     return np.sort(out[:at])
