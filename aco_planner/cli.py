@@ -40,6 +40,8 @@ DELEGATED = {
                                        "file's function, from the CLI and the node"),
     'clearance': ('.evaluation.clearance', 'a preferred clearance against clearance 0 and a '
                                            'same-cost peer, on a voxel map or the building'),
+    'scale': ('.evaluation.scale', 'large mostly empty maps planned corner to corner under an '
+                                   'address-space limit: memory, time, refusals'),
 }
 
 

@@ -27,8 +27,8 @@ from .world.spec import Box, Cylinder, Sphere, Voxels
 # three searches' distances and states (27), the corridor's node of every point (8 of
 # address space, written where the corridor lies)
 SEARCH_BYTES_PER_POINT = 44
-# paged search arrays (a grid of more than blocks.DENSE_MAX_POINTS points): a page table of 4 bytes
-# a page, and pools of at least this many points per max_grid_points (the pages a plan
+# paged search arrays (a grid of more than blocks.DENSE_MAX_POINTS points): a page table of 4
+# bytes a page, and pools of at least this many points per max_grid_points (the pages a plan
 # touches: a settled point's neighbours lie on other pages)
 PAGED_POOL_PER_GRID_POINT = 4
 PAGED_BYTES_PER_POINT = 36      # SearchMemory.BYTES_PER_POINT: the decisions and three searches
@@ -88,7 +88,7 @@ def estimate(spec, config, robot_radius=None) -> dict:
                 continue
             span_cells = np.ptp(c, axis=0) / obs.size + 3
             cells = math.prod(int(v) for v in span_cells)
-            if cells <= blocks.DENSE_MAX_CELLS:
+            if cells <= blocks.dense_max_cells():
                 lattice += 5 * cells                           # uint8 + int32 summed table
             elif math.prod(-(-int(v) // BRICK) for v in span_cells) <= MAX_BRICKS:
                 lattice += brick_bytes(span_cells.astype(np.int64), _bricks_used(c, obs.size))
@@ -106,7 +106,7 @@ def estimate(spec, config, robot_radius=None) -> dict:
                                                     + 4 * table_cells)    # uint32, in place
     searched = points if voxel_only and spec.obstacles else min(points,
                                                                 config.max_grid_points)
-    if searched > blocks.DENSE_MAX_POINTS:
+    if searched > blocks.dense_max_points():
         out['geodesic searches'] = 4 * paged_pages(searched) + min_pool_bytes(config)
     else:
         out['geodesic searches'] = SEARCH_BYTES_PER_POINT * searched

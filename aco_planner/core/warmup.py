@@ -1,19 +1,18 @@
 """
 Compile the planner's loops before the first plan that a user waits for.
 
-:func:`warm_up` plans on small worlds (voxels and a box, radius 0 and 0.3, both variants;
-the voxels again as a large map keeps them, in bricks and paged arrays:
-:func:`~aco_planner.core.blocks.forced`) and tests a segment against a terrain's own
-function, so that numba compiles, or loads from its cache on disk, every compiled loop a plan
-runs.  The node calls it at startup, the
-benchmarks before they time anything, the tests once before they start.
+:func:`warm_up` plans on small worlds (voxels and a box, radius 0 and 0.3, both variants)
+and tests a segment against a terrain's own function, so that numba compiles, or loads from
+its cache on disk, every compiled loop a plan runs.  (The loops' versions for a large map's
+bricks and paged arrays are compiled when the first such map is loaded, by the planner.)
+The node calls it at startup, the benchmarks before they time anything, the tests once
+before they start.
 """
 
 import time
 
 import numpy as np
 
-from . import blocks
 from .collision.checker import CollisionWorld
 from .collision.clearance import penalty_field
 from .collision.terrain import TerrainField
@@ -52,17 +51,6 @@ def warm_up() -> float:
             for layering in ('planes', 'geodesic'):             # a preferred clearance's
                 planner.plan((0.0, 0.0, 1.0), (5.0, 0.0, 1.0),
                              planner.config.replace(layering=layering, clearance=0.5))
-            planner.collision.segments_free([[0.0, 0.0, 1.0]], [[5.0, 5.0, 1.0]])
-    with blocks.forced():          # the loops' versions for a large map's bricks and pages
-        for radius in (0.0, 0.3):
-            spec = WorldSpec(bounds_min=(0.0, 0.0, 0.0), bounds_max=(5.0, 5.0, 2.0),
-                             resolution=1.0, robot_radius=radius,
-                             obstacles=(Voxels(cells, 1.0),))
-            planner = Planner(spec, PlannerConfig(layering='geodesic', iterations=3,
-                                                  max_planning_time=600.0))
-            for variant in ('improved', 'conventional'):
-                planner.plan((0.0, 0.0, 1.0), (5.0, 0.0, 1.0),
-                             planner.config.replace(variant=variant))
             planner.collision.segments_free([[0.0, 0.0, 1.0]], [[5.0, 5.0, 1.0]])
     terrain = Terrain(peaks=(Peak(center=(2.0, 2.0), height=1.0, sigma=1.0),))
     field = TerrainField(terrain, (0.0, 0.0), (5.0, 5.0), 1.0)   # its compiled segment test

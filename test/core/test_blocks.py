@@ -151,6 +151,7 @@ def test_searches_that_fill_their_pages_end_too_large_and_say_why():
     with blocks.forced():
         planner = Planner(spec, PlannerConfig())
         planner._graphs.capacity = 4 * blocks.PAGE          # a pool of four pages
+        planner._graphs.memory = None                       # (made anew with it)
         res = planner.plan((1.0, 1.0, 1.0), (58.0, 48.0, 1.0))
     assert res.status == PlanStatus.TOO_LARGE
     assert 'max_memory_mb' in res.error and 'paged arrays' in res.error

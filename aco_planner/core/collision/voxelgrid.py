@@ -43,7 +43,7 @@ class VoxelGrid:
     Occupancy bitmap of cubic voxels of edge ``size`` on the lattice ``origin + k * size``.
 
     ``occ`` is a dense uint8 array over the lattice box, or for a box of more than
-    ``blocks.DENSE_MAX_CELLS`` cells a brick occupancy (:func:`~aco_planner.core.grid.blocks.
+    ``blocks.DENSE_MAX_CELLS`` cells a brick occupancy (:func:`~aco_planner.core.blocks.
     brick_occupancy`): the same answers, with memory that follows the occupied bricks.
 
     Parameters
@@ -85,7 +85,7 @@ class VoxelGrid:
         shape = ki.max(axis=0) - lo + 2
         idx = ki - lo
         cells = math.prod(int(s) for s in shape)
-        if cells > blocks.DENSE_MAX_CELLS:
+        if cells > blocks.dense_max_cells():
             if math.prod(-(-int(s) // BRICK) for s in shape) > MAX_BRICKS:
                 raise ValueError(f'voxel bitmap of {tuple(shape)} cells is too large')
             return cls(brick_occupancy(idx, shape), phase + size * lo, size)

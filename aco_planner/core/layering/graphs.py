@@ -222,7 +222,7 @@ class GeodesicGraphs:
             if (self.memory is None and self.grid.size <= RESIDENT_POINTS
                     and self.voxel_searches()):
                 self.memory = SearchMemory(self.grid.size, resident=True,
-                                           shape=self.grid.shape)
+                                           shape=self.grid.shape, capacity=self.capacity)
 
     def take_memory(self, budget: int):
         """

@@ -194,7 +194,7 @@ class SearchMemory:
 
     def __init__(self, n, resident=False, shape=None, capacity=None):
         self.n = n
-        self.paged = n > blocks.DENSE_MAX_POINTS
+        self.paged = n > blocks.dense_max_points()
         self.resident = resident and not self.paged
         resident = self.resident
         if self.paged:

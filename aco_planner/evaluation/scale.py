@@ -1,0 +1,239 @@
+"""
+``python -m aco_planner scale``: large, mostly empty outdoor maps, planned corner to corner.
+
+Writes ``.3dmap`` files of an open area with pillars of 2 x 2 cells (1 m cells, random
+heights up to 0.9 of the map's, a fixed seed; ``ground1500`` on a ground plane), then plans
+each from corner to corner with ``python -m aco_planner plan`` in a process of its own
+under an address-space limit
+(``ulimit -v``, ``--limit-gb``), and reports per map: the exit code and the plan's status,
+the wall time of the whole command (load, build, plan), its planning time, the peak resident
+memory (the process's ``ru_maxrss``), the length against the straight line, and whether the
+path is collision-free by the exact voxel test (in this process, on the map's bricks).  A map
+the planner refuses must be refused by the world budget's one line (exit 2), never a
+traceback.
+
+``--package DIR`` runs another checkout's planner in the child (its ``PYTHONPATH``), so that
+the same command measures before and after a change.  ``--dense-against-blocks MAP.3dmap``
+instead plans scenarios of a MovingAI map both ways in one process (the same paths, the time
+ratio): what the sizes below which a world stays dense are chosen by.
+"""
+
+import argparse
+import json
+import os
+from pathlib import Path
+import resource
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+# name -> (X, Y, Z, pillars, a ground plane at z = 0)
+MAPS = {
+    'open1500': (1500, 1500, 150, 800, False),
+    'ground1500': (1500, 1500, 150, 800, True),
+    'open4000': (4000, 4000, 300, 800, False),
+    'open40000': (40000, 40000, 2000, 8, False),
+}
+
+
+def pillar_cells(dims, pillars, seed=0, ground=False) -> np.ndarray:
+    """Return the occupied cells (N, 3) of pillars of 2 x 2 cells standing on z = 0."""
+    x_n, y_n, z_n = dims
+    rng = np.random.default_rng(seed)
+    xs = rng.integers(4, x_n - 6, pillars)
+    ys = rng.integers(4, y_n - 6, pillars)
+    hs = rng.integers(1, max(int(0.91 * z_n), 2), pillars)
+    parts = [np.stack([np.full(h, x + dx), np.full(h, y + dy), np.arange(h)], axis=1)
+             for x, y, h in zip(xs, ys, hs) for dx in (0, 1) for dy in (0, 1)]
+    if ground:
+        xy = np.indices((x_n, y_n)).reshape(2, -1).T
+        parts.append(np.concatenate([xy, np.zeros((len(xy), 1), xy.dtype)], axis=1))
+    return np.unique(np.concatenate(parts), axis=0)
+
+
+def write_map(path: Path, dims, cells):
+    """Write a ``.3dmap`` of the dimensions and cells."""
+    with open(path, 'w', encoding='ascii') as f:
+        f.write('voxel {} {} {}\n'.format(*dims))
+        np.savetxt(f, cells, fmt='%d')
+
+
+def write_octomap(path: Path, cells):
+    """Write the cells (unit cubes centred at cell + 1/2) as an OctoMap ``.bt``."""
+    import octomap
+    tree = octomap.OcTree(1.0)
+    for c in np.asarray(cells, dtype=float) + 0.5:
+        tree.updateNode(c, True, lazy_eval=True)
+    tree.updateInnerOccupancy()
+    tree.writeBinary(str(path).encode())
+
+
+def run_plan(world: Path, start, goal, limit_gb: float, package=None, timeout=1800.0,
+             extra=()) -> dict:
+    """Plan in a child process under ``limit_gb`` of address space; return its figures."""
+    cmd = [sys.executable, '-m', 'aco_planner', 'plan', '--world', str(Path(world).resolve()),
+           '--json', '--start', *map(str, start), '--goal', *map(str, goal), *extra]
+    env = dict(os.environ)
+    if package:
+        env['PYTHONPATH'] = str(package)
+    limit = int(limit_gb * 2 ** 30)
+
+    def cap():
+        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+
+    t0 = time.perf_counter()
+    # (in the package's folder: ``-m`` imports from the working directory first)
+    child = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env,
+                             preexec_fn=cap, text=True, cwd=package or None)
+    try:
+        out, err = child.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        child.kill()
+        out, err = child.communicate()
+    wall = time.perf_counter() - t0
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)   # (the largest child so far)
+    figures = {'exit': child.returncode, 'wall_s': wall, 'peak_rss_mib': usage.ru_maxrss / 1024,
+               'stderr_tail': err.strip().splitlines()[-1] if err.strip() else ''}
+    try:
+        figures['plan'] = json.loads(out)
+    except ValueError:
+        figures['plan'] = None
+    return figures
+
+
+def _peak_of_one(world, start, goal, limit_gb, package, extra=()):
+    """Run :func:`run_plan` in a fresh grandchild so that ``ru_maxrss`` is this plan's own."""
+    code = ('import json, sys; from aco_planner.evaluation.scale import run_plan; '
+            'print(json.dumps(run_plan(*json.loads(sys.argv[1]))))')
+    arg = json.dumps([str(world), list(start), list(goal), limit_gb, package, 1800.0,
+                      list(extra)])
+    env = dict(os.environ)
+    env['PYTHONPATH'] = str(Path(__file__).resolve().parents[2])
+    got = subprocess.run([sys.executable, '-c', code, arg], capture_output=True, text=True,
+                         env=env, check=True)
+    return json.loads(got.stdout)
+
+
+def collision_free(world: Path, path) -> bool:
+    """Return whether every segment of ``path`` is free in the map (exact voxel test)."""
+    from ..core.collision.checker import CollisionWorld
+    from ..core.world.files import load_world
+    spec = load_world(world)
+    pts = np.asarray(path, dtype=float)
+    return bool(len(pts) >= 2 and CollisionWorld(spec).segments_free(pts[:-1], pts[1:]).all())
+
+
+def dense_against_blocks(map_path, n=40, seed=0) -> dict:
+    """
+    Plan ``n`` scenarios of a MovingAI map on dense arrays and on bricks and pages, in turn.
+
+    The same plans (checked: equal paths) and the time ratio per query, blocks / dense: what
+    the thresholds below which a world stays dense are chosen by.
+    """
+    from .movingai import sample_scenarios
+    from ..core import blocks
+    from ..core.params import PlannerConfig
+    from ..core.planner import Planner
+    from ..core.warmup import warm_up
+    from ..core.world.mapfiles import load_3dmap, load_3dscen
+    warm_up()
+    spec = load_3dmap(map_path)
+    queries = sample_scenarios(load_3dscen(str(map_path) + '.3dscen'), n, seed)
+    dense = Planner(spec, PlannerConfig())
+    with blocks.forced():
+        paged = Planner(spec, PlannerConfig())
+    ratios, same = [], 0
+    for q in queries:
+        t0 = time.perf_counter()
+        a = dense.plan(q.start, q.goal)
+        t1 = time.perf_counter()
+        with blocks.forced():
+            b = paged.plan(q.start, q.goal)
+        t2 = time.perf_counter()
+        ratios.append((t2 - t1) / max(t1 - t0, 1e-9))
+        same += int(a.status == b.status and np.array_equal(a.path, b.path))
+    r = np.asarray(ratios)
+    return {'map': str(map_path), 'queries': len(queries), 'same_paths': same,
+            'ratio_median': float(np.median(r)), 'ratio_p95': float(np.percentile(r, 95)),
+            'ratio_max': float(r.max())}
+
+
+def main(argv=None) -> int:
+    """Entry point of ``python -m aco_planner scale``."""
+    parser = argparse.ArgumentParser(prog='aco_planner scale',
+                                     description=__doc__.split('\n\n')[0].strip())
+    parser.add_argument('--maps', nargs='+', choices=sorted(MAPS), default=sorted(MAPS),
+                        help='the maps to plan on (default: all)')
+    parser.add_argument('--out', default='out/scale', help='where the maps are written')
+    parser.add_argument('--limit-gb', type=float, default=16.0,
+                        help='address-space limit of the planning process (ulimit -v) [GiB]')
+    parser.add_argument('--package', default=None, metavar='DIR',
+                        help="another checkout's root: its planner runs in the child")
+    parser.add_argument('--octomap', action='store_true',
+                        help='also write each map as an OctoMap .bt and plan on that')
+    parser.add_argument('--json', action='store_true', help='print the figures as JSON')
+    parser.add_argument('--dense-against-blocks', metavar='MAP.3dmap', default=None,
+                        help='instead: plan scenarios of a MovingAI map on dense arrays and on '
+                             'bricks and pages, and print the time ratio')
+    parser.add_argument('--n', type=int, default=40, help='--dense-against-blocks: scenarios')
+    args = parser.parse_args(argv)
+    if args.dense_against_blocks:
+        got = dense_against_blocks(args.dense_against_blocks, args.n)
+        print(json.dumps(got) if args.json else
+              f"{got['map']}: {got['queries']} scenarios, the same path on "
+              f"{got['same_paths']}; plan time on bricks and pages / on dense arrays: median "
+              f"{got['ratio_median']:.2f}, 95th percentile {got['ratio_p95']:.2f}, max "
+              f"{got['ratio_max']:.2f}")
+        return 0
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    rows = {}
+    for name in args.maps:
+        x_n, y_n, z_n, pillars, ground = MAPS[name]
+        world = out / f'{name}.3dmap'
+        cells = pillar_cells((x_n, y_n, z_n), pillars, ground=ground)
+        if not world.is_file():
+            write_map(world, (x_n, y_n, z_n), cells)
+        start, goal = (2, 2, 1), (x_n - 3, y_n - 3, 1)
+        runs = [(name, world, ())]
+        if args.octomap:
+            bt = out / f'{name}.bt'
+            if not bt.is_file():
+                write_octomap(bt, cells)
+            # (the tree's bounds are its leaves' box: the map's are given)
+            runs.append((name + '.bt', bt, ('--bounds-min', '0', '0', '0', '--bounds-max',
+                                            str(x_n - 1), str(y_n - 1), str(z_n - 1))))
+        for label, path, extra in runs:
+            got = _peak_of_one(path, start, goal, args.limit_gb, args.package, extra)
+            plan = got.pop('plan')
+            row = dict(got, cells=int(x_n) * y_n * z_n, occupied=len(cells))
+            if plan is not None:
+                row.update(status=plan['status'], planning_s=plan['planning_time_s'],
+                           length=plan['length'],
+                           straight=float(np.linalg.norm(np.subtract(goal, start))))
+                row['collision_free'] = (collision_free(path, plan['path'])
+                                         if plan['path'] else None)
+            rows[label] = row
+            if not args.json:
+                print(_line(label, MAPS[name], row, args.limit_gb), flush=True)
+    if args.json:
+        print(json.dumps(rows, indent=1))
+    return 0
+
+
+def _line(name, size, row, limit_gb) -> str:
+    dims = ' x '.join(map(str, size[:3]))
+    head = (f'{name}: {dims} cells ({row["occupied"]:,} occupied), ulimit -v {limit_gb:g} GiB: '
+            f'exit {row["exit"]}, {row["wall_s"]:.1f} s in all, peak resident '
+            f'{row["peak_rss_mib"]:,.0f} MiB')
+    if 'status' in row:
+        return (head + f'; {row["status"]}, planning {1000 * row["planning_s"]:.0f} ms, '
+                f'length {row["length"]:.1f} m (straight line {row["straight"]:.1f} m), '
+                f'collision-free: {row["collision_free"]}')
+    return head + f'; {row["stderr_tail"][:400]}'
+
+
+if __name__ == '__main__':
+    sys.exit(main())
