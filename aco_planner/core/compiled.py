@@ -8,11 +8,66 @@ compiled on a loop's first look at the clock (an object-mode block is compiled o
 run in each process, 0.1 s and more).  Without numba the functions run as they are.
 """
 
+import functools
+import hashlib
+from pathlib import Path
 import time
+
+PACKAGE = Path(__file__).resolve().parents[1]      # aco_planner/
+
+
+@functools.lru_cache(maxsize=None)
+def package_stamp() -> bytes:
+    """
+    Return a hash of every Python source of the package: the stamp of its compiled loops.
+
+    numba keys a cached loop by its own file's contents only, while a loop holds the code of
+    the loops it calls in other files (inlined, with their constants): a loop whose file did
+    not change would load a stale copy of a callee that did.  The package's loops are
+    therefore cached under this stamp (:func:`_package_locators`), so that a change to any of
+    its files compiles them all again.
+    """
+    digest = hashlib.sha256()
+    for path in sorted(PACKAGE.rglob('*.py')):
+        digest.update(str(path.relative_to(PACKAGE)).encode())
+        digest.update(path.read_bytes())
+    return digest.digest()
+
+
+def _package_locators(caching):
+    """Put numba cache locators that stamp the package's loops with :func:`package_stamp` first."""
+    def stamped(base):
+        class Locator(base):
+            def get_source_stamp(self):
+                return package_stamp()
+
+            @classmethod
+            def from_function(cls, py_func, py_file):
+                if not Path(py_file).resolve().is_relative_to(PACKAGE):
+                    return None
+                return super().from_function(py_func, py_file)
+
+        Locator.__name__ = Locator.__qualname__ = 'Package' + base.__name__
+        return Locator
+
+    def named(name):                         # (numba before 0.61 kept them private)
+        return getattr(caching, name, None) or getattr(caching, '_' + name)
+
+    impl = named('CacheImpl')
+    bases = [named('UserProvidedCacheLocator'), named('InTreeCacheLocator'),
+             named('UserWideCacheLocator')]
+    impl._locator_classes = [stamped(b) for b in bases] + list(impl._locator_classes)
+
 
 try:  # pragma: no cover - numba is a pinned requirement; the fallback keeps the core usable
     import numpy as np
     from numba import njit as _numba_njit, types
+    from numba.core import caching as _caching
+
+    try:
+        _package_locators(_caching)
+    except AttributeError:     # another numba's internals: each loop stamped by its own file
+        pass
 
     def njit(*args, **kwargs):
         """

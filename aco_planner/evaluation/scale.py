@@ -38,6 +38,11 @@ MAPS = {
 }
 
 
+# an OcTree's keys are 16 bits: at 1 m cells it holds coordinates below 32,768 m (a leaf
+# beyond is dropped), so a wider map has no OctoMap of its own
+OCTOMAP_MAX_CELLS = 32_767
+
+
 def pillar_cells(dims, pillars, seed=0, ground=False) -> np.ndarray:
     """Return the occupied cells (N, 3) of pillars of 2 x 2 cells standing on z = 0."""
     x_n, y_n, z_n = dims
@@ -172,7 +177,8 @@ def main(argv=None) -> int:
     parser.add_argument('--package', default=None, metavar='DIR',
                         help="another checkout's root: its planner runs in the child")
     parser.add_argument('--octomap', action='store_true',
-                        help='also write each map as an OctoMap .bt and plan on that')
+                        help='also write each map as an OctoMap .bt and plan on that (maps '
+                             'of at most 32,767 cells a side: an OcTree holds no more)')
     parser.add_argument('--json', action='store_true', help='print the figures as JSON')
     parser.add_argument('--dense-against-blocks', metavar='MAP.3dmap', default=None,
                         help='instead: plan scenarios of a MovingAI map on dense arrays and on '
@@ -197,15 +203,18 @@ def main(argv=None) -> int:
         if not world.is_file():
             write_map(world, (x_n, y_n, z_n), cells)
         start, goal = (2, 2, 1), (x_n - 3, y_n - 3, 1)
-        runs = [(name, world, ())]
-        if args.octomap:
+        runs = [(name, world, start, goal, ())]
+        if args.octomap and max(x_n, y_n, z_n) <= OCTOMAP_MAX_CELLS:
             bt = out / f'{name}.bt'
             if not bt.is_file():
                 write_octomap(bt, cells)
-            # (the tree's bounds are its leaves' box: the map's are given)
-            runs.append((name + '.bt', bt, ('--bounds-min', '0', '0', '0', '--bounds-max',
-                                            str(x_n - 1), str(y_n - 1), str(z_n - 1))))
-        for label, path, extra in runs:
+            # an OctoMap's cells are centred at k + 1/2: the same map, shifted by half a
+            # cell, and the tree's bounds are its leaves' box, so the map's are given
+            half = tuple(v + 0.5 for v in start), tuple(v + 0.5 for v in goal)
+            runs.append((name + '.bt', bt, *half, (
+                '--bounds-min', '0.5', '0.5', '0.5', '--bounds-max', str(x_n - 0.5),
+                str(y_n - 0.5), str(z_n - 0.5))))
+        for label, path, start, goal, extra in runs:
             got = _peak_of_one(path, start, goal, args.limit_gb, args.package, extra)
             plan = got.pop('plan')
             row = dict(got, cells=int(x_n) * y_n * z_n, occupied=len(cells))
@@ -228,10 +237,12 @@ def _line(name, size, row, limit_gb) -> str:
     head = (f'{name}: {dims} cells ({row["occupied"]:,} occupied), ulimit -v {limit_gb:g} GiB: '
             f'exit {row["exit"]}, {row["wall_s"]:.1f} s in all, peak resident '
             f'{row["peak_rss_mib"]:,.0f} MiB')
-    if 'status' in row:
+    if row.get('collision_free') is not None:
         return (head + f'; {row["status"]}, planning {1000 * row["planning_s"]:.0f} ms, '
                 f'length {row["length"]:.1f} m (straight line {row["straight"]:.1f} m), '
                 f'collision-free: {row["collision_free"]}')
+    if 'status' in row:
+        return head + f'; {row["status"]}, no path'
     return head + f'; {row["stderr_tail"][:400]}'
 
 

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 
-@njit(cache=True)
+@njit(cache=False)        # (a test's loop: numba's per-file cache would keep stale callees)
 def _walk(a, idx, values):
     """Add values[t] at idx[t] through the compiled accessors; return what each read saw."""
     seen = np.empty(idx.shape[0])
