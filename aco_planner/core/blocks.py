@@ -46,14 +46,14 @@ except ImportError:  # pragma: no cover
 
 PAGE_SHIFT = 9
 PAGE = 1 << PAGE_SHIFT                # points a page of a paged array
-BRICK_SHIFT = 3
+BRICK_SHIFT = 4
 BRICK = 1 << BRICK_SHIFT              # cells along a brick's edge
 BRICK_CELLS = BRICK ** 3
 # meta of a paged array: the next free page, the pool's pages, the overflow flag, the shape
 NEXT, CAPACITY, OVERFLOW, DIMS = 0, 1, 2, 3
-# a lattice box of more cells than this keeps its occupancy as bricks: 8 bytes a brick of 512
-# cells and 512 bytes a brick that holds an occupied cell, where a dense bitmap and its summed
-# table take 5 bytes a cell; a grid of more points than this keeps its searches' arrays
+# a lattice box of more cells than this keeps its occupancy as bricks: 8 bytes a brick of 4,096
+# cells and 4,096 bytes a brick that holds an occupied cell, where a dense bitmap and its
+# summed table take 5 bytes a cell; a grid of more points than this keeps its searches' arrays
 # paged: below, one lazily mapped array a kind (36 bytes a point of address space) is the
 # faster (scale.md)
 DENSE_MAX_CELLS = 1 << 27

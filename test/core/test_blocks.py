@@ -64,7 +64,7 @@ def _random_cells(rng, shape, count):
 
 def test_a_brick_occupancy_holds_the_cells_and_proves_only_empty_boxes_empty():
     rng = np.random.default_rng(2)
-    shape = (37, 21, 50)
+    shape = (100, 61, 83)
     cells = _random_cells(rng, shape, 40)
     occ = blocks.brick_occupancy(cells, shape)
     dense = np.zeros(shape, np.uint8)
@@ -73,19 +73,20 @@ def test_a_brick_occupancy_holds_the_cells_and_proves_only_empty_boxes_empty():
     assert sorted(map(tuple, got.tolist())) == sorted(map(tuple, cells.tolist()))
     assert np.array_equal(blocks.dense_crop(occ, (0, 0, 0), shape), dense)
     assert np.array_equal(blocks.dense_crop(occ, (3, -2, 9), (30, 10, 70)),
-                          dense[3:30, 0:10, 9:50])
+                          dense[3:30, 0:10, 9:70])
     assert occ[1].shape[0] == 1 + len(np.unique(cells >> blocks.BRICK_SHIFT, axis=0))
     proven = 0
     for _ in range(400):
         a = np.array([rng.integers(0, s) for s in shape])
-        b = np.minimum(a + rng.integers(1, 12, 3), shape)
+        b = np.minimum(a + rng.integers(1, 20, 3), shape)
         empty = blocks.box_empty(occ, None, *a, *b)
         if empty:
             proven += 1
             assert not dense[a[0]:b[0], a[1]:b[1], a[2]:b[2]].any()
     assert proven > 0                                        # (some boxes meet no brick)
     far = blocks.brick_occupancy(np.array([[0, 0, 0]]), shape)
-    assert blocks.box_empty(far, None, 8, 8, 8, 37, 21, 50)
+    b = blocks.BRICK
+    assert blocks.box_empty(far, None, b, b, b, 100, 61, 83)
     assert not blocks.box_empty(far, None, 0, 0, 0, 1, 1, 1)
 
 

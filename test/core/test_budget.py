@@ -4,7 +4,7 @@ import dataclasses
 import subprocess
 import sys
 
-from aco_planner.core import budget
+from aco_planner.core import blocks, budget
 from aco_planner.core.params import PlannerConfig
 from aco_planner.core.planner import Planner
 from aco_planner.core.world.spec import Box, Voxels, WorldSpec
@@ -59,9 +59,11 @@ def test_a_large_mostly_empty_map_needs_what_its_occupied_bricks_and_page_tables
     assert 'grid' not in need                      # (the planes' mask: not on such a grid)
     assert need['geodesic searches'] == (4 * -(-4000 * 4000 * 300 // 512)
                                          + budget.min_pool_bytes(cfg))
-    box = [-(-(3978 + 3) // 8), -(-(3978 + 3) // 8), -(-301 // 8)]   # the lattice's, in 8^3
-    used = 2 * 38                                  # each pillar's column of bricks
-    assert need['voxel bitmaps and their summed tables'] == 8 * np.prod(box) + 512 * used
+    b = blocks.BRICK
+    box = [-(-(3978 + 3) // b), -(-(3978 + 3) // b), -(-301 // b)]   # the lattice's, in bricks
+    used = 2 * -(-(298 + 2) // b)                  # each pillar's column of bricks
+    assert need['voxel bitmaps and their summed tables'] == (8 * np.prod(box)
+                                                             + blocks.BRICK_CELLS * used)
     assert sum(need.values()) < 1024 * 2 ** 20
     assert budget.search_capacity(need, cfg) * budget.PAGED_BYTES_PER_POINT == pytest.approx(
         2048 * 2 ** 20 - sum(v for k, v in need.items() if k != 'geodesic searches'), abs=64)

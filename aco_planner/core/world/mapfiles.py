@@ -42,35 +42,51 @@ def _read_lines(path: Path, what: str) -> List[str]:
         raise WorldError(f'{path}: cannot read the {what} file: {exc.strerror or exc}') from exc
 
 
-_INT_TEXT = str.maketrans('', '', ' \t\r\n0123456789+-')     # deletes what integers hold
+_INT_BYTES = b' \t\r\n0123456789+-'                 # what lines of integers hold
 
 
-def _voxel_rows(lines, dims):
+def _read_ascii(path: Path, what: str) -> bytes:
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise WorldError(f'{path}: cannot read the {what} file: {exc.strerror or exc}') from exc
+    if data and np.frombuffer(data, dtype=np.uint8).max() > 127:
+        raise WorldError(f'{path}: not a {what} file (not ASCII text)')
+    return data
+
+
+def _voxel_rows(body: bytes, dims):
     """
-    Return the voxel rows (N, 3) of a .3dmap's lines, or None when any line is not 3 integers.
+    Return the voxel rows (N, 3) of a .3dmap's body, or None when any line is not 3 integers.
 
     One vectorised parse of the whole body (numpy's text reader, C speed: a few million
-    lines in seconds), accepted only when it read exactly three integers for every line that
-    is not blank and every voxel lies inside the dimensions.
+    lines in seconds, in about 60 bytes a line at most), accepted only when it read exactly
+    three integers for every line that is not blank and every voxel lies inside the
+    dimensions.
     """
-    text = '\n'.join(lines[1:])
-    b = np.frombuffer(text.encode('ascii'), dtype=np.uint8)
+    b = np.frombuffer(body, dtype=np.uint8)
     blank = (b == 32) | (b == 9) | (b == 13) | (b == 10)
     starts = np.flatnonzero(~blank & np.concatenate(([True], blank[:-1])))   # tokens
-    per_line = np.bincount(np.cumsum(b == 10)[starts], minlength=len(lines) - 1)
+    del blank
+    line_of = np.searchsorted(np.flatnonzero(b == 10), starts)     # each token's line
+    del starts
+    per_line = np.bincount(line_of)
+    del line_of
     filled = int(np.count_nonzero(per_line))
     if np.any((per_line != 0) & (per_line != 3)):
         return None                     # a line of another count: the slow path names it
     if filled == 0:
         return np.zeros((0, 3), dtype=np.int64)
+    if body.translate(None, _INT_BYTES):
+        return None         # (anything but digits, signs and whitespace: not plain integers)
     with warnings.catch_warnings():
         warnings.simplefilter('ignore')     # (a partial parse warns: the counts decide)
         try:
-            values = np.fromstring(text, dtype=np.int64, sep=' ')
+            values = np.fromstring(body, dtype=np.int64, sep=' ')
         except ValueError:
             return None
-    if values.size != 3 * filled or text.translate(_INT_TEXT):
-        return None         # (anything but digits, signs and whitespace: not plain integers)
+    if values.size != 3 * filled:
+        return None
     rows = values.reshape(-1, 3)
     if np.any((rows < 0) | (rows >= dims)):
         return None
@@ -103,18 +119,21 @@ def load_3dmap(path, *, robot_radius: float = 0.0, frame_id: str = 'map') -> Wor
 
     """
     path = Path(path)
-    lines = _read_lines(path, '.3dmap')
-    if not lines:
+    data = _read_ascii(path, '.3dmap')
+    first, _, body_bytes = data.partition(b'\n')
+    first = first.decode('ascii')
+    if not data.strip():
         raise WorldError(f'{path}:1: empty file, expected the header "voxel X Y Z"')
-    head = lines[0].split()
+    head = first.split()
     if not head or head[0] != 'voxel':
-        raise WorldError(f'{path}:1: expected the header "voxel X Y Z", got {lines[0][:60]!r}')
+        raise WorldError(f'{path}:1: expected the header "voxel X Y Z", got {first[:60]!r}')
     dims = np.array(_ints(path, 1, head[1:], 3, 'the dimensions X Y Z'))
     if np.any(dims < 1):
         raise WorldError(f'{path}:1: the dimensions must be >= 1, got {dims.tolist()}')
-    rows = _voxel_rows(lines, dims)
+    rows = _voxel_rows(body_bytes, dims)
     if rows is None:   # the slow path names the line of what the fast one could not read
-        body = [(n, line.split()) for n, line in enumerate(lines[1:], start=2)]
+        lines = body_bytes.decode('ascii').splitlines()
+        body = [(n, line.split()) for n, line in enumerate(lines, start=2)]
         body = [(n, w) for n, w in body if w]
         rows = np.empty((len(body), 3), dtype=np.int64)
         for i, (n, w) in enumerate(body):
