@@ -1,15 +1,19 @@
 """
 What a world will take in memory, estimated before anything is allocated.
 
-:func:`estimate` adds up the structures a loaded world builds over its box, from the world's
-numbers alone (no array is made): the world grid's free-point mask, the voxel bitmaps and
-their summed-volume tables (or, for voxels off a lattice or a bitmap past its cap, one FCL box
-each and the box-count table over the bounds), the primitives' box-count table, the geodesic
-searches' arrays (on a voxel world they span the whole grid: about ``SEARCH_BYTES_PER_POINT``
-a point of address space), and the clearance field.  :func:`check` refuses a world that
+:func:`estimate` adds up the structures a loaded world builds, from the world's numbers alone
+(no array is made): the planes' free-point mask (on a grid the planes can take), the voxel
+occupancy (a dense bitmap and its summed-volume table on a lattice box of up to
+``blocks.DENSE_MAX_CELLS`` cells, bricks beyond: their tables and the bricks that hold a
+cell; or, for voxels off a lattice or past the brick table's cap, one FCL box each and the
+box-count table over the bounds), the primitives' box-count table, the geodesic searches'
+arrays (on a voxel world they span the whole grid: about ``SEARCH_BYTES_PER_POINT`` a point
+of address space, or beyond ``blocks.DENSE_MAX_POINTS`` points a page table and the least
+pool :func:`min_pool_bytes`), and the clearance field.  :func:`check` refuses a world that
 needs more than ``max_memory_mb`` with a :class:`WorldTooLarge` that names the map's size,
 what it would take and the limit, so that a map too big for the machine is an error, never
-a ``MemoryError`` traceback or a swapping machine.
+a ``MemoryError`` traceback or a swapping machine; :func:`search_capacity` gives the paged
+arrays' pools what the limit leaves.
 """
 
 import math

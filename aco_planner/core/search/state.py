@@ -185,7 +185,11 @@ class SearchMemory:
     it.  ``settled`` counts the points settled since the arrays were made; their memory
     follows the points touched (zero-filled until written), or, ``resident``, is all mapped
     at once (a small world's: no page faults in its plans).  ``setups`` keeps the build's
-    stencils and masks per Allowed window (they too depend on the world alone).
+    stencils and masks per Allowed window (they too depend on the world alone).  On a grid
+    of more than ``blocks.DENSE_MAX_POINTS`` points the arrays are ``paged``
+    (:mod:`aco_planner.core.blocks`: one page table for all nine, pools of ``capacity``
+    points, default all); ``worn`` says when they should be made anew, ``overflowed`` when
+    a search found the pools used up.
     """
 
     SEARCHES = 3
