@@ -237,14 +237,23 @@ def load_octomap(path, *, unknown_is_occupied: bool = False, frame_id: str = 'ma
         raise WorldError(f'{path}: the OctoMap tree is empty')
     lo = np.asarray(tree.getMetricMin(), dtype=float)
     hi = np.asarray(tree.getMetricMax(), dtype=float)
-    occ_c, occ_s, free_c, free_s = [], [], [], []
+    # the leaves into arrays (32 bytes a leaf: a tree of millions of leaves, no list of them)
+    n = int(tree.getNumLeafNodes())
+    coords, sizes = np.empty((n, 3)), np.empty(n)
+    occupied_leaf = np.zeros(n, dtype=bool)
+    at = 0
     for leaf in tree.begin_leafs():
-        if tree.isNodeOccupied(leaf):
-            occ_c.append(leaf.getCoordinate())
-            occ_s.append(leaf.getSize())
-        elif unknown_is_occupied:
-            free_c.append(leaf.getCoordinate())
-            free_s.append(leaf.getSize())
+        if at == n:                                       # (the count was stale)
+            coords, sizes = np.resize(coords, (2 * n, 3)), np.resize(sizes, 2 * n)
+            occupied_leaf = np.resize(occupied_leaf, 2 * n)
+            n *= 2
+        coords[at] = leaf.getCoordinate()
+        sizes[at] = leaf.getSize()
+        occupied_leaf[at] = tree.isNodeOccupied(leaf)
+        at += 1
+    coords, sizes, occupied_leaf = coords[:at], sizes[:at], occupied_leaf[:at]
+    occ_c, occ_s = coords[occupied_leaf], sizes[occupied_leaf]
+    free_c, free_s = coords[~occupied_leaf], sizes[~occupied_leaf]
     occupied = leaf_cells(occ_c, occ_s, lo, e)            # grid indices of the cells
     if unknown_is_occupied:
         # every cell of the bounding box that the tree does not know as free is occupied
