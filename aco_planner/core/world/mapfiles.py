@@ -23,6 +23,7 @@ Clouds of occupied points become cells (:func:`occupied_cells`); :func:`changed_
 the cells in one of two voxel worlds and not the other (what a world update changed).
 """
 
+from array import array
 from dataclasses import dataclass
 from pathlib import Path
 from typing import List
@@ -237,21 +238,18 @@ def load_octomap(path, *, unknown_is_occupied: bool = False, frame_id: str = 'ma
         raise WorldError(f'{path}: the OctoMap tree is empty')
     lo = np.asarray(tree.getMetricMin(), dtype=float)
     hi = np.asarray(tree.getMetricMax(), dtype=float)
-    # the leaves into arrays (32 bytes a leaf: a tree of millions of leaves, no list of them)
-    n = int(tree.getNumLeafNodes())
-    coords, sizes = np.empty((n, 3)), np.empty(n)
-    occupied_leaf = np.zeros(n, dtype=bool)
-    at = 0
+    # the leaves into flat arrays (33 bytes a leaf: a tree of millions of leaves, no list of
+    # objects)
+    coords, sizes, occupied_leaf = array('d'), array('d'), array('b')
     for leaf in tree.begin_leafs():
-        if at == n:                                       # (the count was stale)
-            coords, sizes = np.resize(coords, (2 * n, 3)), np.resize(sizes, 2 * n)
-            occupied_leaf = np.resize(occupied_leaf, 2 * n)
-            n *= 2
-        coords[at] = leaf.getCoordinate()
-        sizes[at] = leaf.getSize()
-        occupied_leaf[at] = tree.isNodeOccupied(leaf)
-        at += 1
-    coords, sizes, occupied_leaf = coords[:at], sizes[:at], occupied_leaf[:at]
+        occupied = tree.isNodeOccupied(leaf)
+        if occupied or unknown_is_occupied:           # (free leaves: only to mark unknown)
+            coords.extend(leaf.getCoordinate().tolist())
+            sizes.append(leaf.getSize())
+            occupied_leaf.append(occupied)
+    coords = np.frombuffer(coords, dtype=float).reshape(-1, 3)
+    sizes = np.frombuffer(sizes, dtype=float)
+    occupied_leaf = np.frombuffer(occupied_leaf, dtype=np.int8).astype(bool)
     occ_c, occ_s = coords[occupied_leaf], sizes[occupied_leaf]
     free_c, free_s = coords[~occupied_leaf], sizes[~occupied_leaf]
     occupied = leaf_cells(occ_c, occ_s, lo, e)            # grid indices of the cells
