@@ -15,7 +15,8 @@ traceback.
 ``--package DIR`` runs another checkout's planner in the child (its ``PYTHONPATH``), so that
 the same command measures before and after a change.  ``--dense-against-blocks MAP.3dmap``
 instead plans scenarios of a MovingAI map both ways in one process (the same paths, the time
-ratio): what the sizes below which a world stays dense are chosen by.
+ratio): what the sizes below which a world stays dense are chosen by; ``--stages MAP`` the
+resident memory after each step of one plan in this process.
 """
 
 import argparse
@@ -165,6 +166,39 @@ def dense_against_blocks(map_path, n=40, seed=0) -> dict:
             'ratio_max': float(r.max())}
 
 
+def _resident_mib() -> float:
+    """Return this process's resident memory now [MiB] (``VmRSS``)."""
+    with open('/proc/self/status', encoding='ascii') as f:
+        for line in f:
+            if line.startswith('VmRSS:'):
+                return int(line.split()[1]) / 1024
+    return float('nan')
+
+
+def stages(world) -> list:
+    """
+    Return the resident memory [MiB] after each step of one corner-to-corner plan, in order.
+
+    The imports (and the compiled loops' cache), reading the map, the planner (the collision
+    world, the page table), the plan; and the pages the plan's searches hold.
+    """
+    from ..core.params import PlannerConfig
+    from ..core.planner import Planner
+    from ..core.world.files import load_world
+    out = [('imports', _resident_mib())]
+    spec = load_world(world)
+    out.append(('map read', _resident_mib()))
+    planner = Planner(spec, PlannerConfig())
+    out.append(('planner made', _resident_mib()))
+    hi = [int(round(v)) for v in spec.bounds_max]
+    planner.plan((2, 2, 1), (hi[0] - 2, hi[1] - 2, 1))
+    out.append(('planned', _resident_mib()))
+    memory = planner._graphs.memory
+    if memory is not None and memory.paged:
+        out.append(('pages written', memory.pages_used()))
+    return out
+
+
 def main(argv=None) -> int:
     """Entry point of ``python -m aco_planner scale``."""
     parser = argparse.ArgumentParser(prog='aco_planner scale',
@@ -184,7 +218,14 @@ def main(argv=None) -> int:
                         help='instead: plan scenarios of a MovingAI map on dense arrays and on '
                              'bricks and pages, and print the time ratio')
     parser.add_argument('--n', type=int, default=40, help='--dense-against-blocks: scenarios')
+    parser.add_argument('--stages', metavar='MAP', default=None,
+                        help='instead: the resident memory after each step of one plan on a '
+                             'map, in this process')
     args = parser.parse_args(argv)
+    if args.stages:
+        print('; '.join(f'{k} {v:,.0f}' + ('' if k == 'pages written' else ' MiB')
+                        for k, v in stages(args.stages)))
+        return 0
     if args.dense_against_blocks:
         got = dense_against_blocks(args.dense_against_blocks, args.n)
         print(json.dumps(got) if args.json else
