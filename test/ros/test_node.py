@@ -789,3 +789,22 @@ def test_a_plan_too_large_is_not_no_valid_path(harness):
     path, diag = h.plan([0, 10, 10], [20, 10, 10])
     assert not path.poses
     assert diag['status'] == 'TOO_LARGE' and 'max_grid_points = 50' in diag['reason']
+
+
+def test_a_large_mostly_empty_map_loads_in_bricks_and_plans(harness, tmp_path):
+    # 2000 x 2000 x 200 cells (8 x 10^8): bricks and paged search arrays, where the dense
+    # structures would need tens of GiB; the node serves it as any other map
+    big = tmp_path / 'open.3dmap'
+    pillars = [(x, y, z) for x0, y0 in ((100, 90), (1900, 1850)) for x in (x0, x0 + 1)
+               for y in (y0, y0 + 1) for z in range(150)]
+    big.write_text('voxel 2000 2000 200\n' + ''.join(f'{x} {y} {z}\n' for x, y, z in pillars))
+    h = harness(max_planning_time=60.0)
+    res = h.node.set_parameters([Parameter('world_file', value=str(big))])[0]
+    assert res.successful, res.reason
+    planner = h.node.planner()
+    assert planner.collision.voxel_grids[0].bricked
+    path, diag = h.plan([2, 2, 1], [1997, 1997, 1])
+    assert diag['status'] == 'EXACT' and path.poses
+    assert planner._graphs.memory.paged
+    pts = path_points(path)
+    assert planner.collision.segments_free(pts[:-1], pts[1:]).all()
