@@ -129,13 +129,16 @@ def search_capacity(need: dict, config) -> int:
     """
     Return the points the paged search arrays' pools may hold (their address space).
 
-    What the limit leaves beside the world's other structures (:func:`estimate`'s
-    ``need``), and at least :func:`min_pool_bytes`; the pages are memory only once written.
+    What the limit (at most the default one, from the machine) leaves beside the world's
+    other structures (:func:`estimate`'s ``need``), and at least :func:`min_pool_bytes`; the
+    pages are memory only once written.
     """
     others = sum(v for k, v in need.items() if k != 'geodesic searches')
-    left = limit_mb(config.max_memory_mb) * 2 ** 20 - others
+    # (never more than the machine could hold: a mapping past memory and swap is refused)
+    limit = min(limit_mb(config.max_memory_mb), limit_mb(0))
+    left = limit * 2 ** 20 - others
     if not math.isfinite(left):
-        left = 2 ** 40
+        left = 2 ** 36
     return int(max(left, min_pool_bytes(config)) // PAGED_BYTES_PER_POINT)
 
 

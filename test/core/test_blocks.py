@@ -3,6 +3,7 @@
 from aco_planner.core import blocks
 from aco_planner.core.collision.voxelgrid import VoxelGrid
 from aco_planner.core.compiled import njit
+from aco_planner.core.layering import graphs
 from aco_planner.core.params import PlannerConfig
 from aco_planner.core.planner import Planner
 from aco_planner.core.result import PlanStatus
@@ -168,3 +169,16 @@ def test_search_memory_paged_arrays_share_one_page_table():
     tables = {id(a[0]) for a in (memory.free, memory.checked, memory.bits)}
     assert len(tables) == 1 and blocks.dims3(memory.free) == (10, 20, 25)
     assert SearchMemory.BYTES_PER_POINT == 36
+
+
+def test_arrays_the_system_will_not_map_end_the_plan_too_large(monkeypatch):
+    spec = _pillars((60, 50, 16), 40, seed=4)
+    planner = Planner(spec, PlannerConfig())
+    planner._graphs.memory = None
+
+    def refused(*args, **kwargs):
+        raise OSError(12, 'Cannot allocate memory')
+
+    monkeypatch.setattr(graphs, 'SearchMemory', refused)
+    res = planner.plan((1.0, 1.0, 1.0), (58.0, 48.0, 1.0))
+    assert res.status == PlanStatus.TOO_LARGE and 'Cannot allocate memory' in res.error

@@ -124,10 +124,15 @@ class GeodesicGraphs:
                     PlanStatus.TOO_LARGE, f'the region {list(region.shape)} has {region.size} '
                     f'grid points, more than max_grid_points = {cfg.max_grid_points}'))
                 break
-            memory = self.take_memory(cfg.max_grid_points) if lazy else None
-            if lazy and memory is None:   # another plan holds the world's: arrays of its own
-                memory = SearchMemory(g.size, shape=g.shape, capacity=self.capacity)
-                memory.take()
+            try:
+                memory = self.take_memory(cfg.max_grid_points) if lazy else None
+                if lazy and memory is None:   # another plan holds the world's: its own
+                    memory = SearchMemory(g.size, shape=g.shape, capacity=self.capacity)
+                    memory.take()
+            except OSError as exc:            # (the system refused the arrays' mapping)
+                return None, region, LayeringError(
+                    PlanStatus.TOO_LARGE, f"the searches' arrays could not be mapped "
+                    f'({exc.strerror or exc}); lower max_memory_mb or raise the resolution')
             try:
                 built = GeodesicGraph.build(g, region, self.collision, s_idx, g_idx, window,
                                             cfg.geodesic_slack, deadline,
