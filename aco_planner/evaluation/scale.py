@@ -179,22 +179,28 @@ def stages(world) -> list:
     """
     Return the resident memory [MiB] after each step of one corner-to-corner plan, in order.
 
-    The imports (and the compiled loops' cache), reading the map, the planner (the collision
-    world, the page table), the plan; and the pages the plan's searches hold.
+    The imports (and the compiled loops' cache), the loops' versions for bricks and pages,
+    reading the map, the planner (the collision world, the page table), the plan; then the
+    bytes of the occupancy and of the page table, and the pages the plan's searches hold.
     """
+    from ..core import planner as planner_module
     from ..core.params import PlannerConfig
-    from ..core.planner import Planner
     from ..core.world.files import load_world
     out = [('imports', _resident_mib())]
+    planner_module._warm_blocks()          # (what the first large map's planner loads)
+    out.append(("the loops' versions for bricks and pages", _resident_mib()))
     spec = load_world(world)
     out.append(('map read', _resident_mib()))
-    planner = Planner(spec, PlannerConfig())
+    planner = planner_module.Planner(spec, PlannerConfig())
     out.append(('planner made', _resident_mib()))
     hi = [int(round(v)) for v in spec.bounds_max]
     planner.plan((2, 2, 1), (hi[0] - 2, hi[1] - 2, 1))
     out.append(('planned', _resident_mib()))
+    grids = planner.collision.voxel_grids
+    out.append(('(the occupancy', sum(g.nbytes for g in grids) / 2 ** 20))
     memory = planner._graphs.memory
     if memory is not None and memory.paged:
+        out.append(('the page table', memory.free[0].nbytes / 2 ** 20))
         out.append(('pages written', memory.pages_used()))
     return out
 
@@ -223,7 +229,7 @@ def main(argv=None) -> int:
                              'map, in this process')
     args = parser.parse_args(argv)
     if args.stages:
-        print('; '.join(f'{k} {v:,.0f}' + ('' if k == 'pages written' else ' MiB')
+        print('; '.join(f'{k} {v:,.1f} MiB' if k != 'pages written' else f'{k} {v:,})'
                         for k, v in stages(args.stages)))
         return 0
     if args.dense_against_blocks:
