@@ -92,18 +92,24 @@ def paged_pages(n) -> int:
     return -(-int(n) // PAGE)
 
 
-def paged_array(n, dtype, pool, shape=None):
+def paged_array(n, dtype, pool, shape=None, like=None):
     """
     Return a paged array of ``n`` points (zero) on ``pool``, a zero (pages, ``PAGE``) array.
 
     ``pool[0]`` is the zero page and is never written; ``shape`` (3 ints, product ``n``) is
     what :func:`dims3` returns.  The tuple ``(table, pool, meta)`` is what compiled loops take.
+    ``like``: a paged array whose page table and meta this one shares (its pool has as many
+    pages): a page taken is taken for both.
     """
     shape = (int(n), 1, 1) if shape is None else tuple(int(s) for s in shape)
     if pool.ndim != 2 or pool.shape[1] != PAGE or pool.shape[0] < 1:
         raise ValueError('a paged array needs a pool of (pages >= 1, PAGE) values')
     if pool.dtype != np.dtype(dtype):
         raise ValueError('the pool has another dtype')
+    if like is not None:
+        if like[1].shape[0] != pool.shape[0] or like[0].shape[0] != paged_pages(n):
+            raise ValueError('a shared page table needs pools of as many pages')
+        return like[0], pool, like[2]
     table = np.zeros(paged_pages(n), dtype=np.int32)
     meta = np.array([1, pool.shape[0], 0, *shape], dtype=np.int64)
     return table, pool, meta

@@ -166,8 +166,15 @@ def test_search_memory_paged_arrays_share_one_page_table():
     with blocks.forced():
         memory = SearchMemory(5000, shape=(10, 20, 25), capacity=3 * blocks.PAGE)
     assert memory.paged and memory.capacity == 3 * blocks.PAGE
-    tables = {id(a[0]) for a in (memory.free, memory.checked, memory.bits)}
-    assert len(tables) == 1 and blocks.dims3(memory.free) == (10, 20, 25)
+    arrays = [memory.free, memory.checked, memory.bits] + [a for pair in memory._arrays
+                                                          for a in pair]
+    assert len({id(a[0]) for a in arrays}) == len({id(a[2]) for a in arrays}) == 1
+    assert blocks.dims3(memory.free) == (10, 20, 25)
+    blocks.scatter(memory.bits, [7], 5)                     # a page taken for every kind
+    assert memory.pages_used() == 1 and blocks.get1(memory.free, 7) == 0
+    with pytest.raises(ValueError, match='as many pages'):
+        blocks.paged_array(5000, np.uint8, np.zeros((2, blocks.PAGE), np.uint8),
+                           like=memory.free)
     assert SearchMemory.BYTES_PER_POINT == 36
 
 

@@ -227,22 +227,16 @@ class SearchMemory:
         lazily mapped mapping, so that only the pages written are memory.
         """
         pages = min(paged_pages(n), paged_pages(n if capacity is None else capacity)) + 1
-        pools = sparse_arrays(pages * PAGE, self.KINDS)
-        table = np.zeros(paged_pages(n), dtype=np.int32)  # one table: a page for every kind
-        shape = (n, 1, 1) if shape is None else shape
-        out = []
-        meta = None
-        for pool in pools:
-            a = paged_array(n, pool.dtype, pool.reshape(pages, PAGE), shape)
-            if meta is None:
-                meta = a[2]
-            out.append((table, a[1], meta))
+        pools = [p.reshape(pages, PAGE) for p in sparse_arrays(pages * PAGE, self.KINDS)]
+        first = paged_array(n, pools[0].dtype, pools[0], shape)
+        # one page table and meta: a page taken for one kind is taken for all
+        out = [first] + [paged_array(n, p.dtype, p, shape, like=first) for p in pools[1:]]
         return out, (pages - 1) * PAGE
 
     @property
     def overflowed(self) -> bool:
         """Return whether the searches found the paged arrays' pages used up."""
-        return self.paged and bool(self.free[2][2])
+        return self.paged and blocks.overflowed(self.free)
 
     @property
     def worn(self) -> bool:
@@ -251,7 +245,7 @@ class SearchMemory:
 
     def pages_used(self) -> int:
         """Return the pages the paged arrays hold (0 when dense)."""
-        return int(self.free[2][0]) - 1 if self.paged else 0
+        return blocks.pages_used(self.free) if self.paged else 0
 
     def take(self) -> bool:
         """Hold the arrays for one plan; False when another plan holds it."""
