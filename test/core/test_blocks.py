@@ -166,8 +166,8 @@ def test_search_memory_paged_arrays_share_one_page_table():
     with blocks.forced():
         memory = SearchMemory(5000, shape=(10, 20, 25), capacity=3 * blocks.PAGE)
     assert memory.paged and memory.capacity == 3 * blocks.PAGE
-    arrays = [memory.free, memory.checked, memory.bits] + [a for pair in memory._arrays
-                                                          for a in pair]
+    searches = [a for pair in memory._arrays for a in pair]
+    arrays = [memory.free, memory.checked, memory.bits] + searches
     assert len({id(a[0]) for a in arrays}) == len({id(a[2]) for a in arrays}) == 1
     assert blocks.dims3(memory.free) == (10, 20, 25)
     blocks.scatter(memory.bits, [7], 5)                     # a page taken for every kind
