@@ -177,31 +177,36 @@ def _resident_mib() -> float:
 
 def stages(world) -> list:
     """
-    Return the resident memory [MiB] after each step of one corner-to-corner plan, in order.
+    Return ``(step, resident MiB, seconds)`` of each step of one corner-to-corner plan.
 
     The imports (and the compiled loops' cache), the loops' versions for bricks and pages,
     reading the map, the planner (the collision world, the page table), the plan; then the
-    bytes of the occupancy and of the page table, and the pages the plan's searches hold.
+    bytes of the occupancy and of the page table [MiB], and the pages the plan's searches
+    hold (seconds None).
     """
     from ..core import planner as planner_module
     from ..core.params import PlannerConfig
     from ..core.world.files import load_world
-    out = [('imports', _resident_mib())]
-    planner_module._warm_blocks()          # (what the first large map's planner loads)
-    out.append(("the loops' versions for bricks and pages", _resident_mib()))
-    spec = load_world(world)
-    out.append(('map read', _resident_mib()))
-    planner = planner_module.Planner(spec, PlannerConfig())
-    out.append(('planner made', _resident_mib()))
+    out = [('imports', _resident_mib(), None)]
+
+    def step(name, run):
+        t0 = time.perf_counter()
+        got = run()
+        out.append((name, _resident_mib(), time.perf_counter() - t0))
+        return got
+
+    # (what the first large map's planner loads)
+    step("the loops' versions for bricks and pages", planner_module._warm_blocks)
+    spec = step('map read', lambda: load_world(world))
+    planner = step('planner made', lambda: planner_module.Planner(spec, PlannerConfig()))
     hi = [int(round(v)) for v in spec.bounds_max]
-    planner.plan((2, 2, 1), (hi[0] - 2, hi[1] - 2, 1))
-    out.append(('planned', _resident_mib()))
+    step('planned', lambda: planner.plan((2, 2, 1), (hi[0] - 2, hi[1] - 2, 1)))
     grids = planner.collision.voxel_grids
-    out.append(('(the occupancy', sum(g.nbytes for g in grids) / 2 ** 20))
+    out.append(('(the occupancy', sum(g.nbytes for g in grids) / 2 ** 20, None))
     memory = planner._graphs.memory
     if memory is not None and memory.paged:
-        out.append(('the page table', memory.free[0].nbytes / 2 ** 20))
-        out.append(('pages written', memory.pages_used()))
+        out.append(('the page table', memory.free[0].nbytes / 2 ** 20, None))
+        out.append(('pages written', memory.pages_used(), None))
     return out
 
 
@@ -229,8 +234,9 @@ def main(argv=None) -> int:
                              'map, in this process')
     args = parser.parse_args(argv)
     if args.stages:
-        print('; '.join(f'{k} {v:,.1f} MiB' if k != 'pages written' else f'{k} {v:,})'
-                        for k, v in stages(args.stages)))
+        print('; '.join(
+            (f'{k} {v:,})' if k == 'pages written' else f'{k} {v:,.1f} MiB')
+            + ('' if t is None else f' ({t:.2f} s)') for k, v, t in stages(args.stages)))
         return 0
     if args.dense_against_blocks:
         got = dense_against_blocks(args.dense_against_blocks, args.n)
