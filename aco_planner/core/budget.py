@@ -22,8 +22,8 @@ import os
 import numpy as np
 
 from . import blocks
-from .blocks import BRICK, brick_bytes, paged_pages
-from .collision.voxelgrid import MAX_BRICKS
+from .blocks import brick_bytes, BRICK_SHIFT, bricks_of, paged_pages
+from .collision.voxelgrid import lattice_cells, MAX_BRICKS
 from .grid.workspace import Grid
 from .world.spec import Box, Cylinder, Sphere, Voxels
 
@@ -87,17 +87,21 @@ def estimate(spec, config, robot_radius=None) -> dict:
     boxes, lattice, voxel_only = 0, 0, True
     for obs in spec.obstacles:
         if isinstance(obs, Voxels):
-            c = np.asarray(obs.centers, float).reshape(-1, 3)
-            if len(c) == 0:
+            if len(np.asarray(obs.centers).reshape(-1, 3)) == 0:
                 continue
-            span_cells = np.ptp(c, axis=0) / obs.size + 3
-            cells = math.prod(int(v) for v in span_cells)
+            try:                                   # (the box VoxelGrid.from_centers builds)
+                idx, _, shape = lattice_cells(obs.centers, float(obs.size))
+            except ValueError:                     # off one lattice: a box a voxel
+                boxes += len(obs.centers)
+                continue
+            cells = math.prod(int(v) for v in shape)
             if cells <= blocks.dense_max_cells():
                 lattice += 5 * cells                           # uint8 + int32 summed table
-            elif math.prod(-(-int(v) // BRICK) for v in span_cells) <= MAX_BRICKS:
-                lattice += brick_bytes(span_cells.astype(np.int64), _bricks_used(c, obs.size))
+            elif bricks_of(shape) <= MAX_BRICKS:
+                used = len(np.unique(idx >> BRICK_SHIFT, axis=0))
+                lattice += brick_bytes(shape, used)
             else:
-                boxes += len(c)
+                boxes += len(idx)
         elif isinstance(obs, (Box, Sphere, Cylinder)):
             boxes += 1
             voxel_only = False
@@ -140,14 +144,6 @@ def search_capacity(need: dict, config) -> int:
     if not math.isfinite(left):
         left = 2 ** 36
     return int(max(left, min_pool_bytes(config)) // PAGED_BYTES_PER_POINT)
-
-
-def _bricks_used(centers, size) -> int:
-    """Return the bricks of the lattice box that the voxel centres occupy."""
-    phase = centers[0] - size * np.round(centers[0] / size)     # as VoxelGrid.from_centers
-    k = np.round((centers - phase) / size).astype(np.int64)
-    b = (k - k.min(axis=0) + 1) // BRICK
-    return len(np.unique(b, axis=0))
 
 
 def check(spec, config, robot_radius=None) -> dict:

@@ -27,7 +27,7 @@ import threading
 import numpy as np
 
 from .. import blocks
-from ..blocks import (box_empty, BRICK, brick_occupancy, dense_crop, is_bricks, occ_at,
+from ..blocks import (box_empty, brick_occupancy, bricks_of, dense_crop, is_bricks, occ_at,
                       occ_dims, occupied_cells)
 from ..compiled import njit
 
@@ -71,27 +71,17 @@ class VoxelGrid:
     @classmethod
     def from_centers(cls, centers, size: float) -> 'VoxelGrid':
         """Build the bitmap; raise ValueError when the centres are not on one lattice."""
-        c = np.asarray(centers, dtype=float).reshape(-1, 3)
         size = float(size)
-        if len(c) == 0:
+        if len(np.asarray(centers).reshape(-1, 3)) == 0:
             return cls(np.zeros((1, 1, 1), np.uint8), np.zeros(3), size)
-        phase = c[0] - size * np.round(c[0] / size)
-        k = (c - phase) / size
-        ki = np.round(k)
-        if np.max(np.abs(k - ki)) > LATTICE_TOL:
-            raise ValueError('voxel centres are not on one lattice')
-        ki = ki.astype(np.int64)
-        lo = ki.min(axis=0) - 1
-        shape = ki.max(axis=0) - lo + 2
-        idx = ki - lo
-        cells = math.prod(int(s) for s in shape)
-        if cells > blocks.dense_max_cells():
-            if math.prod(-(-int(s) // BRICK) for s in shape) > MAX_BRICKS:
+        idx, origin, shape = lattice_cells(centers, size)
+        if math.prod(int(s) for s in shape) > blocks.dense_max_cells():
+            if bricks_of(shape) > MAX_BRICKS:
                 raise ValueError(f'voxel bitmap of {tuple(shape)} cells is too large')
-            return cls(brick_occupancy(idx, shape), phase + size * lo, size)
+            return cls(brick_occupancy(idx, shape), origin, size)
         occ = np.zeros(tuple(int(s) for s in shape), dtype=np.uint8)
         occ[idx[:, 0], idx[:, 1], idx[:, 2]] = 1
-        return cls(occ, phase + size * lo, size)
+        return cls(occ, origin, size)
 
     @property
     def shape(self) -> tuple:
@@ -187,6 +177,27 @@ class VoxelGrid:
         """Return whether the ball of ``radius`` at (x, y, z) [m] is free (one point)."""
         return _point_free(float(x), float(y), float(z), float(radius), self.occ, self.origin,
                            self.size)
+
+
+def lattice_cells(centers, size: float):
+    """
+    Return ``(idx, origin, shape)`` of voxel centres on one lattice of cells ``size``.
+
+    ``idx`` (N, 3) the cells in a box of ``shape`` cells whose cell (0, 0, 0) is centred at
+    ``origin`` [m], a free cell of margin on each side; ValueError when the centres are not
+    on one lattice (or there are none).
+    """
+    c = np.asarray(centers, dtype=float).reshape(-1, 3)
+    if len(c) == 0:
+        raise ValueError('no voxel centres')
+    phase = c[0] - size * np.round(c[0] / size)
+    k = (c - phase) / size
+    ki = np.round(k)
+    if np.max(np.abs(k - ki)) > LATTICE_TOL:
+        raise ValueError('voxel centres are not on one lattice')
+    ki = ki.astype(np.int64)
+    lo = ki.min(axis=0) - 1
+    return ki - lo, phase + size * lo, ki.max(axis=0) - lo + 2
 
 
 @njit(cache=True)

@@ -42,7 +42,6 @@ class Decisions(NamedTuple):
 
     world: SearchWorld
     lazy: bool                  # decided as the searches reach them (one voxel bitmap)
-    kept: bool                  # on the arrays of the planner's SearchMemory
     memory: object              # the SearchMemory whose arrays the searches use (or None)
     pts: np.ndarray             # (batch: every region point [m]; lazy: None)
     offs: np.ndarray            # the window's offsets
@@ -119,7 +118,7 @@ def decide_collisions(grid, region, collision, window, memory, start_idx, goal_i
                                                    zip(region.lo, region.hi))]).reshape(-1)
     world = SearchWorld(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, reach,
                         masks, pen_local, float(pen_w))
-    return Decisions(world, lazy, kept, memory, pts, offs, window_masks)
+    return Decisions(world, lazy, memory, pts, offs, window_masks)
 
 
 class GridRoute:

@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from ..blocks import dims3, ld, ld3, overflow_of, points_of, st, st3
+from ..blocks import dims3, ld, ld3, overflowed, points_of, st, st3
 from ..collision.cell_masks import cube_mask, mask_hits, move_masks, stencil_hits
 from ..compiled import monotonic, njit
 
@@ -240,8 +240,8 @@ def search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, re
     nx, ny, nz = dims3(free3)
     n = nx * ny * nz
     with_pen = pen.shape[0] == n
-    with_h = _points(h_state) == n
-    with_other = _points(o_state) == n
+    with_h = points_of(h_state) == n          # (0: the stand-in for no other search)
+    with_other = points_of(o_state) == n
     cube = np.zeros(max(masks.shape[1], 1), dtype=np.int64)
     ti, tj, tk = towards // (ny * nz), (towards // nz) % ny, towards % nz
     popped = 0
@@ -252,7 +252,7 @@ def search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, re
             return heap_k, heap_d, heap_v, size, order, count, SEARCH_TIMED_OUT
         if heap_k[0] > bound:
             return heap_k, heap_d, heap_v, size, order, count, SEARCH_DONE
-        if _full(state):                  # (a write was dropped: nothing after it holds)
+        if overflowed(state):             # (a write was dropped: nothing after it holds)
             return heap_k, heap_d, heap_v, size, order, count, SEARCH_FULL
         if count == stop_at:
             return heap_k, heap_d, heap_v, size, order, count, SEARCH_SLICED
@@ -326,18 +326,6 @@ def search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, re
         if v == pause_at:
             return heap_k, heap_d, heap_v, size, order, count, SEARCH_PAUSED
     return heap_k, heap_d, heap_v, size, order, count, SEARCH_DONE
-
-
-@njit(cache=True)
-def _points(a):
-    """Return the points of a search's per-point array (0: the stand-in for none)."""
-    return points_of(a)
-
-
-@njit(cache=True)
-def _full(a):
-    """Whether a paged search array found its pages used up (never for a numpy array)."""
-    return overflow_of(a)
 
 
 @njit(cache=True)
