@@ -77,13 +77,13 @@ aco_planner:
     frame_id: 'map'
     # world YAML, MovingAI .3dmap or OctoMap .bt/.ot file (an OctoMap takes resolution and robot_radius from these parameters); a bare name (no "/", no suffix) is a bundled world of config/worlds; empty: no world until a world topic delivers one
     world_file: 'paper_terrain'
-    # lower corner of the planning volume for topic worlds [m]
+    # lower corner of the planning volume for topic worlds [m]; each coordinate within +-1e7, and the grid it makes at resolution within max_memory_mb
     bounds_min: [0.0, 0.0, 0.0]
-    # upper corner of the planning volume for topic worlds [m]
+    # upper corner of the planning volume for topic worlds [m]; each coordinate within +-1e7, and the grid it makes at resolution within max_memory_mb
     bounds_max: [20.0, 20.0, 20.0]
-    # grid spacing of topic worlds and OctoMap files [m]
+    # grid spacing of topic worlds and OctoMap files [m]; the grid it makes over the bounds must fit max_memory_mb
     resolution: 1.0
-    # robot radius for topic worlds and OctoMap files [m]
+    # robot radius for topic worlds and OctoMap files [m]; at most the diagonal of the planning volume (topic worlds) or of the file's bounds
     robot_radius: 0.0
     # edge of the cells of occupied_cells [m] (0: resolution)
     cell_size: 0.0
@@ -125,3 +125,9 @@ aco_planner:
     publish_markers: true
     # ~/markers: a voxel world of more cells is drawn in cubes of 2^k cells, each shown where any of its cells is occupied (planning always uses the cells)
     max_marker_cubes: 20000
+    # refuse OccupancyGrid maps of more cells (width x height; 16 M: a 4000 x 4000 map) or whose occupied runs along the rows (each one box of the collision world) are more than max_markers_per_array
+    max_map_cells: 16000000
+    # refuse world files bigger than this [MiB] (regular files only: no devices, FIFOs, sockets or directories); read and built off the executor
+    max_world_file_mb: 512
+    # refuse ComputePathThroughPoses goals with more goals than this (UNKNOWN, with the reason); all legs share one max_planning_time
+    max_poses: 1000

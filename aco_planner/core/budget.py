@@ -38,6 +38,11 @@ PAGED_POOL_PER_GRID_POINT = 4
 PAGED_BYTES_PER_POINT = 36      # SearchMemory.BYTES_PER_POINT: the decisions and three searches
 FCL_BYTES_PER_BOX = 700                 # an FCL box object with its transform (measured)
 MEMORY_SHARE = 0.75                     # max_memory_mb 0: this share of the machine's memory
+# the most grid points a world may have: flat indices and their products stay far inside
+# int64 (a 40000 x 40000 x 2000 map has 3.2e12)
+MAX_POINTS = 2 ** 46
+# the moves whose capsule stencils a voxel world keeps (the point, its 26 grid edges)
+STENCIL_MOVES = 27
 
 
 class WorldTooLarge(ValueError):
@@ -79,12 +84,15 @@ def estimate(spec, config, robot_radius=None) -> dict:
     points = Grid(spec.bounds_min, spec.bounds_max, spec.resolution).size   # (no arrays)
     radius = float(spec.robot_radius if robot_radius is None else robot_radius)
     out = {}
+    if points > MAX_POINTS:
+        out['grid points past the planner\'s flat indices'] = math.inf
+        return out
     if points <= config.max_grid_points:
         out['grid'] = points                    # the free-point mask of the planes (bool)
     margin = radius + 2.0 * spec.resolution
     span = np.asarray(spec.bounds_max, float) - np.asarray(spec.bounds_min, float)
     table_cells = math.prod(int(math.ceil((s + 2 * margin) / spec.resolution)) for s in span)
-    boxes, lattice, voxel_only = 0, 0, True
+    boxes, lattice, voxel_only, stencils = 0, 0, True, 0
     for obs in spec.obstacles:
         if isinstance(obs, Voxels):
             if len(np.asarray(obs.centers).reshape(-1, 3)) == 0:
@@ -95,6 +103,7 @@ def estimate(spec, config, robot_radius=None) -> dict:
                 boxes += len(obs.centers)
                 continue
             cells = math.prod(int(v) for v in shape)
+            stencils = max(stencils, stencil_bytes(radius, spec.resolution, float(obs.size)))
             if cells <= blocks.dense_max_cells():
                 lattice += 5 * cells                           # uint8 + int32 summed table
             elif bricks_of(shape) <= MAX_BRICKS:
@@ -109,6 +118,7 @@ def estimate(spec, config, robot_radius=None) -> dict:
             voxel_only = False
     if lattice:
         out['voxel bitmaps and their summed tables'] = lattice
+        out['move stencils'] = stencils
     if boxes:
         out['FCL boxes and the box-count table'] = (FCL_BYTES_PER_BOX * boxes
                                                     + 4 * table_cells)    # uint32, in place
@@ -121,6 +131,19 @@ def estimate(spec, config, robot_radius=None) -> dict:
     if config.clearance > 0:
         out['clearance field'] = 4 * points
     return out
+
+
+def stencil_bytes(radius: float, spacing: float, size: float) -> float:
+    """
+    Return the bytes [B] of the capsule stencils of a voxel world's moves (an upper bound).
+
+    Each of ``STENCIL_MOVES`` moves of a grid of ``spacing`` keeps the lattice cells (edge
+    ``size``) that its capsule of ``radius`` touches, 24 bytes a cell, and visits the box
+    around it once to find them: a robot radius of many cells costs the cube of it.
+    """
+    rho = radius / size + 1.0
+    span = 2.0 * rho + math.sqrt(3.0) * spacing / size + 1.0
+    return 24.0 * STENCIL_MOVES * span ** 3
 
 
 def min_pool_bytes(config) -> int:
@@ -151,9 +174,14 @@ def check(spec, config, robot_radius=None) -> dict:
     need = estimate(spec, config, robot_radius)
     total = sum(need.values()) / 2 ** 20
     limit = limit_mb(config.max_memory_mb)
+    grid = Grid(spec.bounds_min, spec.bounds_max, spec.resolution)
+    shape = ' x '.join(map(str, grid.shape))
+    if grid.size > MAX_POINTS:
+        raise WorldTooLarge(
+            f'{spec.source}: a world of {shape} grid points at resolution {spec.resolution} m '
+            f'has more than the {MAX_POINTS:.3g} grid points the planner addresses; raise the '
+            'resolution or shrink the bounds')
     if total > limit:
-        grid = Grid(spec.bounds_min, spec.bounds_max, spec.resolution)
-        shape = ' x '.join(map(str, grid.shape))
         parts = ', '.join(f'{k} {v / 2 ** 20:,.0f} MiB' for k, v in need.items())
         raise WorldTooLarge(
             f'{spec.source}: a world of {shape} grid points at resolution {spec.resolution} m '

@@ -55,9 +55,11 @@ class PlannerConfig:
                    lo=0, hi=2 ** 63 - 1)
     rho: float = _p(0.7, 'pheromone evaporation rate of Eq. 2 (the paper: 0.7)', lo=0.0,
                     hi=1.0, lo_open=True, hi_open=True)
-    tau0: float = _p(1.0, 'initial pheromone on every point', lo=0.0, lo_open=True)
-    q_max: float = _p(10.0, 'upper end of the fuzzy Q universe [0, q_max]', lo=0.0, lo_open=True)
-    q_fixed: float = _p(5.0, 'the fixed Q of the conventional ACO', lo=0.0, lo_open=True)
+    tau0: float = _p(1.0, 'initial pheromone on every point', lo=0.0, lo_open=True, hi=1e6)
+    q_max: float = _p(10.0, 'upper end of the fuzzy Q universe [0, q_max]', lo=0.0, lo_open=True,
+                    hi=1e6)
+    q_fixed: float = _p(5.0, 'the fixed Q of the conventional ACO', lo=0.0, lo_open=True,
+                      hi=1e6)
     fuzzy_nc_points: Tuple[float, float, float] = _p(
         (0.0, 0.5, 1.0), 'breakpoints of the NC S/M/B triangles as fractions of [0, iterations]')
     fuzzy_d_points: Tuple[float, float, float] = _p(
@@ -119,19 +121,20 @@ class PlannerConfig:
     clearance: float = _p(0.0, 'preferred distance from every obstacle beyond robot_radius [m]: '
                           'paths keep it where the map has room and go closer, down to '
                           'robot_radius, only where it has not (0: paths as short as the '
-                          'graph allows; beyond the paper)', lo=0.0)
+                          'graph allows; beyond the paper)', lo=0.0, hi=1000.0)
     clearance_weight: float = _p(2.0, 'how much length a path trades for clearance: a stretch '
                                  'at robot_radius from an obstacle costs 1 + this times its '
                                  'length, falling to 1 at robot_radius + clearance (2: a '
                                  'detour of up to twice the stretch to keep clearance)',
-                                 lo=0.0)
+                                 lo=0.0, hi=1000.0)
     max_memory_mb: int = _p(0, 'most memory a world may need [MiB], estimated before it is '
                             'loaded (a bigger one is refused with what it would take); 0: '
                             "three quarters of the machine's memory (or of the process's "
-                            'address-space limit)', lo=0)
+                            'address-space limit)', lo=0, hi=2 ** 24)
     max_grid_points: int = _p(4_000_000, 'most grid points of the region one plan builds; on '
                               'a voxel world, most grid points its searches settle (the '
-                              'planes need the whole world grid within it)', lo=1)
+                              'planes need the whole world grid within it)', lo=1,
+                              hi=10 ** 10)
 
     def __post_init__(self):
         """Validate every field against its type and range or choices."""
@@ -162,34 +165,42 @@ def validate_fields(cfg):
             try:
                 value = tuple(float(v) for v in value)
             except (TypeError, ValueError):
-                raise ValueError(f'{f.name} must be 3 numbers, got {value!r}') from None
+                raise ValueError(f'{f.name} must be 3 numbers, got {_shown(value)}') from None
             if len(value) != 3 or not all(math.isfinite(v) for v in value):
                 raise ValueError(f'{f.name} must be 3 finite numbers, got {list(value)}')
             if f.name.startswith('fuzzy_') and not (
                     0.0 <= value[0] <= value[1] <= value[2] <= 1.0 and value[0] < value[2]):
                 raise ValueError(f'{f.name} must be 3 fractions 0 <= f0 <= f1 <= f2 <= 1 '
                                  f'with f0 < f2, got {list(value)}')
+            for v in value:
+                check_range(f.name, v, meta)
             object.__setattr__(cfg, f.name, value)
         elif isinstance(f.default, bool):
             if not isinstance(value, bool):
-                raise ValueError(f'{f.name} must be true or false, got {value!r}')
+                raise ValueError(f'{f.name} must be true or false, got {_shown(value)}')
         elif isinstance(f.default, str):
             if not isinstance(value, str):
-                raise ValueError(f'{f.name} must be a string, got {value!r}')
+                raise ValueError(f'{f.name} must be a string, got {_shown(value)}')
             if meta['choices'] is not None and value not in meta['choices']:
                 raise ValueError(f'{f.name} must be one of {list(meta["choices"])}, '
-                                 f'got {value!r}')
+                                 f'got {_shown(value)}')
         elif isinstance(f.default, int):
             if isinstance(value, bool) or not isinstance(value, int):
-                raise ValueError(f'{f.name} must be an integer, got {value!r}')
+                raise ValueError(f'{f.name} must be an integer, got {_shown(value)}')
             check_range(f.name, value, meta)
         else:
             if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ValueError(f'{f.name} must be a number, got {value!r}')
+                raise ValueError(f'{f.name} must be a number, got {_shown(value)}')
             if not math.isfinite(value):
-                raise ValueError(f'{f.name} must be finite, got {value!r}')
+                raise ValueError(f'{f.name} must be finite, got {_shown(value)}')
             object.__setattr__(cfg, f.name, float(value))
             check_range(f.name, float(value), meta)
+
+
+def _shown(value, most=60) -> str:
+    """Return ``repr(value)``, cut to ``most`` characters (a refused value is echoed short)."""
+    text = repr(value)
+    return text if len(text) <= most else text[:most - 3] + '...'
 
 
 def check_range(name, value, meta):
@@ -197,10 +208,10 @@ def check_range(name, value, meta):
     lo, hi = meta.get('lo'), meta.get('hi')
     if lo is not None and (value <= lo if meta.get('lo_open') else value < lo):
         raise ValueError(f'{name} must be {">" if meta.get("lo_open") else ">="} {lo}, '
-                         f'got {value!r}')
+                         f'got {_shown(value)}')
     if hi is not None and (value >= hi if meta.get('hi_open') else value > hi):
         raise ValueError(f'{name} must be {"<" if meta.get("hi_open") else "<="} {hi}, '
-                         f'got {value!r}')
+                         f'got {_shown(value)}')
 
 
 def schema(cls=PlannerConfig):

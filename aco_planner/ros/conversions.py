@@ -257,13 +257,16 @@ def _marker_obstacles(m: Marker):
 
 # ------------------------------------------------------------------ OccupancyGrid
 def grid_to_obstacles(msg, frame_id: str, height: float, threshold: int,
-                      unknown_occupied: bool):
+                      unknown_occupied: bool, max_cells: int = 16_000_000,
+                      max_boxes: int = 100_000):
     """
     Return the occupied cells of a 2D OccupancyGrid as boxes extruded to ``height``.
 
     Runs of occupied cells along a row become one box.  The boxes stand on the map origin's
     z and follow its yaw.  Raises ConversionError on a frame other than ``frame_id``,
-    ``width x height != len(data)``, a resolution <= 0, values outside -1..100, NaN.
+    ``width x height != len(data)``, a resolution <= 0, values outside -1..100, NaN, more
+    than ``max_cells`` cells or more than ``max_boxes`` runs (each a box of the collision
+    world), before any box is made.
     """
     info = msg.info
     if msg.header.frame_id != frame_id:
@@ -272,6 +275,9 @@ def grid_to_obstacles(msg, frame_id: str, height: float, threshold: int,
     if not math.isfinite(res) or res <= 0:
         raise ConversionError(f'resolution must be > 0, got {res}')
     w, h = int(info.width), int(info.height)
+    if w * h > max_cells or len(msg.data) > max_cells:
+        raise ConversionError(f'{w} x {h} = {w * h} cells, more than max_map_cells = '
+                              f'{max_cells}')
     data = np.asarray(msg.data, dtype=np.int16)
     if w * h != len(data):
         raise ConversionError(f'width x height = {w} x {h} = {w * h} but data has {len(data)} '
@@ -286,6 +292,11 @@ def grid_to_obstacles(msg, frame_id: str, height: float, threshold: int,
     if unknown_occupied:
         occ |= grid < 0
     rot = rpy_to_matrix((0.0, 0.0, yaw))
+    runs = int(np.count_nonzero(np.diff(occ.astype(np.int8), axis=1, prepend=0,
+                                        append=0) == 1))
+    if runs > max_boxes:
+        raise ConversionError(f'{runs} runs of occupied cells along the rows (a box each), '
+                              f'more than max_markers_per_array = {max_boxes}')
     boxes = []
     for row in range(h):
         line = occ[row]

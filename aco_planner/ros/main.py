@@ -18,6 +18,7 @@ import os
 import signal
 import sys
 import threading
+import time
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
@@ -31,6 +32,13 @@ from ..core.warmup import warm_up
 FINAL_SPIN_S = 0.3
 # the longest a stop request waits for the executor's wait to return
 SPIN_STEP_S = 0.1
+# at a stop, the executor spins on this long at most for the requests and goals in flight to
+# be answered (a plan stops within an iteration of the cancel); past ANSWER_GRACE_S the ones
+# still waiting on a plan that does not stop are answered as shut down
+DRAIN_S = 3.0
+ANSWER_GRACE_S = 2.0
+# after the last answer, the executor spins this long more so that the results go out
+FLUSH_S = 0.3
 # a compile still running after this long is a first start (numba's cache on disk is empty
 # or stale): the process says so, rather than be silent for a minute
 COMPILE_NOTICE_S = 2.0
@@ -136,6 +144,35 @@ def spin(node, executor, stop):
             executor.spin_once(timeout_sec=0.05)
 
 
+def drain(node, executor):
+    """
+    Spin until every GetPlan request and action goal in flight has its answer (at a stop).
+
+    The running plan is cancelled already (``node.shutdown_plans``): it ends within an
+    iteration, each goal then ends ABORTED ("the node is shutting down") and its result goes
+    out.  A plan that does not stop within ``ANSWER_GRACE_S`` (inside a compiled loop) is
+    abandoned: the requests and goals waiting on it are answered as shut down.
+    """
+    t0 = time.monotonic()
+    abandoned = False
+
+    def in_flight():
+        goals = node.actions.in_flight if node.actions is not None else 0
+        return goals + node.plans.jobs_waiting
+
+    try:
+        while in_flight() and time.monotonic() - t0 < DRAIN_S:
+            if not abandoned and time.monotonic() - t0 > ANSWER_GRACE_S:
+                node.plans.abandon_waiting()
+                abandoned = True
+            executor.spin_once(timeout_sec=0.05)
+        end = time.monotonic() + FLUSH_S
+        while time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.05)
+    except Exception:  # noqa: BLE001 - the context is gone: nothing more can go out
+        pass
+
+
 def main(args=None) -> int:
     """
     Run the node until SIGINT, SIGTERM, the shutdown transition or shutdown; return 0.
@@ -175,8 +212,10 @@ def main(args=None) -> int:
         if node is not None:
             node.shutdown_plans()                   # cancel: a running plan ends at once
             if executor is not None:
-                executor.shutdown(timeout_sec=2.0)  # no new callbacks
-            node.plans.wait_idle(3.0)               # the running ones end (rclpy does not
+                if rclpy.ok():
+                    drain(node, executor)           # every request and goal answered
+                executor.shutdown(timeout_sec=1.0)  # no new callbacks
+            node.plans.wait_idle(1.0)               # the running ones end (rclpy does not
             node.destroy_node()                     # wait for them), then destroy
         rclpy.try_shutdown()
     if abandoned:

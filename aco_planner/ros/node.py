@@ -32,6 +32,7 @@ from nav_msgs.srv import GetPlan
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Float64MultiArray
@@ -106,9 +107,11 @@ class AcoPlannerNode(LifecycleNode):
         self._timer = None
         self._subscriptions_made = []
         self.actions = None                       # the Nav2 actions (nav2_msgs installed)
+        self._reverting = threading.local()       # a world_file set back after its load failed
         self.world_inputs = WorldInputs(self.get_logger(),
                                         lambda: (self.planner_cfg, self.node_cfg),
-                                        self._on_new_world, self._on_world_refused)
+                                        self._on_new_world, self._on_world_refused,
+                                        self._on_file_failed)
 
         self._io_group = MutuallyExclusiveCallbackGroup()
         self._plan_group = ReentrantCallbackGroup()
@@ -164,7 +167,9 @@ class AcoPlannerNode(LifecycleNode):
             try:
                 self.world_inputs.set_world(
                     self.world_inputs.load_world_file(self.node_cfg), 'file')
+                self.world_inputs.loaded_file = self.node_cfg.world_file
             except WorldError as exc:
+                self._on_world_refused(str(exc))
                 self.get_logger().error(f'world_file not loaded: {exc}' + (
                     '' if self.managed else '; waiting for world topics'))
                 if self.managed:
@@ -245,6 +250,11 @@ class AcoPlannerNode(LifecycleNode):
             return SetParametersResult(successful=False, reason=f'{type(exc).__name__}: {exc}')
 
     def _set_parameters(self, params):
+        if getattr(self._reverting, 'value', None) is not None:
+            # world_file set back to the file in use after a load failed: nothing to load
+            change = self.parameters.validate(params, self.planner_cfg, self.node_cfg)
+            self.planner_cfg, self.node_cfg = change.planner_cfg, change.node_cfg
+            return SetParametersResult(successful=True)
         for p in params:
             if p.name in STARTUP_ONLY and p.value != getattr(self.node_cfg, p.name):
                 return SetParametersResult(successful=False, reason=(
@@ -308,6 +318,18 @@ class AcoPlannerNode(LifecycleNode):
         """Return the planner of the world in use (built on first use), or None."""
         w = self.world_inputs.snapshot
         return None if w is None else self.world_inputs.planner_for(w)
+
+    def _on_file_failed(self, name: str, previous):
+        """Set ``world_file`` back to ``previous``, its value before ``name`` failed to load."""
+        if previous is None or previous == name or self.node_cfg.world_file != name:
+            return                                # not a world_file change, or changed again
+        back = previous
+        self._reverting.value = back
+        try:
+            self.set_parameters([Parameter('world_file', value=back)])
+        finally:
+            self._reverting.value = None
+        self.get_logger().warning(f'world_file set back to {back!r}: {name!r} was not loaded')
 
     def _on_world_refused(self, why: str):
         """Say on /diagnostics that a world was refused for its size (the old one stays)."""
@@ -427,6 +449,7 @@ class AcoPlannerNode(LifecycleNode):
     def destroy_node(self):
         """Cancel the running plan, join the planning and publisher threads, then destroy."""
         self.plans.shutdown()
+        self.world_inputs.builder.close()
         if self.actions is not None:
             self.actions.destroy()
         return super().destroy_node()

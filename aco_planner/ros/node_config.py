@@ -9,6 +9,7 @@ planner's :class:`~aco_planner.core.params.PlannerConfig`.  :func:`params_yaml` 
 """
 
 from dataclasses import dataclass
+import math
 from typing import Tuple
 
 from ..core.params import param, PlannerConfig, schema, validate_fields
@@ -33,20 +34,28 @@ class NodeConfig:
                          'parameters); a bare name (no "/", no suffix) is a bundled world of '
                          'config/worlds; empty: no world until a world topic delivers one')
     bounds_min: Tuple[float, float, float] = _p(
-        (0.0, 0.0, 0.0), 'lower corner of the planning volume for topic worlds [m]')
+        (0.0, 0.0, 0.0), 'lower corner of the planning volume for topic worlds [m]; each '
+        'coordinate within +-1e7, and the grid it makes at resolution within max_memory_mb',
+        lo=-1e7, hi=1e7)
     bounds_max: Tuple[float, float, float] = _p(
-        (20.0, 20.0, 20.0), 'upper corner of the planning volume for topic worlds [m]')
-    resolution: float = _p(1.0, 'grid spacing of topic worlds and OctoMap files [m]', lo=0.0,
-                           lo_open=True)
-    robot_radius: float = _p(0.0, 'robot radius for topic worlds and OctoMap files [m]', lo=0.0)
-    cell_size: float = _p(0.0, 'edge of the cells of occupied_cells [m] (0: resolution)', lo=0.0)
+        (20.0, 20.0, 20.0), 'upper corner of the planning volume for topic worlds [m]; each '
+        'coordinate within +-1e7, and the grid it makes at resolution within max_memory_mb',
+        lo=-1e7, hi=1e7)
+    resolution: float = _p(1.0, 'grid spacing of topic worlds and OctoMap files [m]; the '
+                           'grid it makes over the bounds must fit max_memory_mb', lo=0.0,
+                           lo_open=True, hi=1e4)
+    robot_radius: float = _p(0.0, 'robot radius for topic worlds and OctoMap files [m]; at most '
+                             "the diagonal of the planning volume (topic worlds) or of the "
+                             "file's bounds", lo=0.0, hi=1e4)
+    cell_size: float = _p(0.0, 'edge of the cells of occupied_cells [m] (0: resolution)', lo=0.0,
+                          hi=1e4)
     cloud_cells: str = _p('auto', 'how occupied_cells points are read: uniform (each one cell of '
                           'cell_size), octree (the centres of OctoMap leaves as octomap_server '
                           'publishes them: a pruned leaf fills its 2^k x 2^k x 2^k cells), auto '
                           '(octree when every point is such a centre and pruned leaves are '
                           'among them)', choices=('auto', 'uniform', 'octree'))
     map_height: float = _p(2.0, 'height to which the 2D map is extruded [m]', lo=0.0,
-                           lo_open=True)
+                           lo_open=True, hi=1e4)
     map_occupied_threshold: int = _p(65, 'OccupancyGrid values >= this are occupied', lo=0,
                                      hi=100)
     map_unknown_is_occupied: bool = _p(False, 'treat unknown (-1) map cells as occupied')
@@ -58,8 +67,9 @@ class NodeConfig:
     start_source: str = _p('topic', 'start of timer replanning: the start_pose topic or the '
                            'start parameter', choices=('topic', 'parameter'))
     start: Tuple[float, float, float] = _p((0.0, 10.0, 0.0), 'start [m] when start_source is '
-                                           'parameter')
-    replan_period: float = _p(1.0, 'timer replanning period [s] (0: no timer)', lo=0.0)
+                                           'parameter', lo=-1e7, hi=1e7)
+    replan_period: float = _p(1.0, 'timer replanning period [s] (0: no timer)', lo=0.0,
+                              hi=86400.0)
     planner_id: str = _p('GridBased', "the planner id the Nav2 actions answer to (a goal's "
                          'empty planner_id too; another id: INVALID_PLANNER); GridBased is '
                          "the id of Nav2's default planner, which a stock behaviour tree asks "
@@ -82,14 +92,26 @@ class NodeConfig:
     max_points_per_cloud: int = _p(1_000_000, 'refuse occupied_cells clouds with more points '
                                    '(or more cells once pruned leaves are expanded), and '
                                    'obstacle MarkerArrays whose voxel cube lists (one edge, not '
-                                   'rotated) hold more cubes', lo=1)
+                                   'rotated) hold more cubes', lo=1,
+                                   hi=10 ** 8)
     max_markers_per_array: int = _p(100_000, 'refuse obstacle MarkerArrays with more markers '
                                     '(the points of sphere lists and of other cube lists '
-                                    'counted)', lo=1)
+                                    'counted)', lo=1, hi=10 ** 7)
     publish_markers: bool = _p(True, 'publish ~/markers (obstacles, path, start and goal)')
     max_marker_cubes: int = _p(20_000, '~/markers: a voxel world of more cells is drawn in '
                                'cubes of 2^k cells, each shown where any of its cells is '
-                               'occupied (planning always uses the cells)', lo=1)
+                               'occupied (planning always uses the cells)', lo=1,
+                               hi=10 ** 7)
+    max_map_cells: int = _p(16_000_000, 'refuse OccupancyGrid maps of more cells (width x '
+                            'height; 16 M: a 4000 x 4000 map) or whose occupied runs along the '
+                            'rows (each one box of the collision world) are more than '
+                            'max_markers_per_array', lo=1, hi=10 ** 9)
+    max_world_file_mb: int = _p(512, 'refuse world files bigger than this [MiB] (regular files '
+                                'only: no devices, FIFOs, sockets or directories); read and '
+                                'built off the executor', lo=1, hi=65536)
+    max_poses: int = _p(1000, 'refuse ComputePathThroughPoses goals with more goals than this '
+                        '(UNKNOWN, with the reason); all legs share one max_planning_time',
+                        lo=1, hi=100000)
 
     def __post_init__(self):
         """Validate every field, and the bounds as a box."""
@@ -100,6 +122,10 @@ class NodeConfig:
             if not self.bounds_max[a] > self.bounds_min[a]:
                 raise ValueError(f'bounds_max[{a}] must be > bounds_min[{a}] '
                                  f'({self.bounds_min[a]}), got {self.bounds_max[a]}')
+        diagonal = math.dist(self.bounds_min, self.bounds_max)
+        if self.robot_radius > diagonal:
+            raise ValueError(f'robot_radius must be <= {diagonal:.6g}, the diagonal of the '
+                             f'planning volume bounds_min..bounds_max, got {self.robot_radius}')
 
     replace = PlannerConfig.replace
     to_dict = PlannerConfig.to_dict

@@ -15,7 +15,14 @@ import rclpy
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 
 from .node_config import NodeConfig
+from ..core import budget
 from ..core.params import PlannerConfig, PRESETS, schema
+from ..core.world.spec import WorldSpec
+
+# the parameters that make the planning volume of topic worlds: a change is checked against
+# the world budget before it is taken (nothing is allocated)
+VOLUME_PARAMS = frozenset({'bounds_min', 'bounds_max', 'resolution', 'robot_radius',
+                           'max_memory_mb', 'max_grid_points'})
 
 
 def descriptor(name, default, description, meta) -> ParameterDescriptor:
@@ -29,7 +36,7 @@ def descriptor(name, default, description, meta) -> ParameterDescriptor:
                                     f'{lo if lo is not None else "-inf"}, '
                                     f'{hi if hi is not None else "inf"}'
                                     f'{")" if meta.get("hi_open") else "]"}')
-        if lo is not None and hi is not None and not isinstance(default, bool):
+        if (lo is not None and hi is not None and not isinstance(default, (bool, tuple))):
             if isinstance(default, int):
                 d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
             else:
@@ -146,4 +153,22 @@ class ParameterHandler:
         changed = frozenset(k for k, v in changes.items()
                             if v != getattr(node_cfg if self.names[k][0] is NodeConfig
                                             else planner_cfg, k))
+        if changed & VOLUME_PARAMS:
+            check_volume(pcfg, ncfg)
         return ParameterChange(pcfg, ncfg, changed)
+
+
+def check_volume(pcfg: PlannerConfig, ncfg: NodeConfig):
+    """
+    Refuse (:class:`ParameterRefused`) a planning volume whose grid the budget cannot hold.
+
+    The empty world of ``bounds_min``..``bounds_max`` at ``resolution`` with ``robot_radius``:
+    what it alone needs (:func:`~aco_planner.core.budget.check`), before anything is made.
+    """
+    spec = WorldSpec(bounds_min=ncfg.bounds_min, bounds_max=ncfg.bounds_max,
+                     resolution=ncfg.resolution, robot_radius=ncfg.robot_radius,
+                     frame_id=ncfg.frame_id, source='the planning volume')
+    try:
+        budget.check(spec, pcfg)
+    except budget.WorldTooLarge as exc:
+        raise ParameterRefused(str(exc)) from None

@@ -9,15 +9,21 @@ tree's ComputePathToPose node can call it:
 - Each failure answers Nav2's code for it (the action's own constants, by name);
   ``planning_time`` is the time from the goal's turn to its answer.
 - Through poses: one path through every goal in order, each leg planned by the colony from
-  the end of the last, all legs within one ``max_planning_time``; published whole on
-  ``plan``; an empty list of goals: NO_VIAPOINTS_GIVEN.
+  the end of the last, all legs within one ``max_planning_time`` (one deadline for the goal:
+  a leg that would start past it ends the goal TIMEOUT, with how many legs were planned);
+  published whole on ``plan``; an empty list of goals: NO_VIAPOINTS_GIVEN; more than
+  ``max_poses`` goals: UNKNOWN with the reason, before any is read.
 - Cancel: the colony stops after its current iteration and the goal ends CANCELED.
 - Preempt, as Nav2's simple action server: a new goal of an action ends the goal of that
   action that runs or waits (ABORTED, error_msg "preempted by a newer goal") and runs next.
   Every goal ends exactly once; /diagnostics says what happened (CANCELED, PREEMPTED).
 
 Goals are planned one at a time with GetPlan's requests and the timer (the plan service's
-lock, on its planning thread); a waiting goal holds no executor thread.
+lock, on its planning thread); a waiting goal holds no executor thread.  The goal, cancel and
+result services keep ``SERVICE_DEPTH`` requests (rclpy's default keeps 10: a burst of goals
+lost most of their responses), so that every goal of a storm gets its response and every
+accepted goal its result.  At a shutdown every goal still running or waiting ends ABORTED
+("the node is shutting down") before the process exits (:meth:`PlanActions.in_flight`).
 """
 
 import math
@@ -28,16 +34,20 @@ from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticStatus
 from nav_msgs.msg import Odometry
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from . import conversions as conv
 from .current_pose import CurrentPose, NoCurrentPose
 from .plan_report import STATUS_CODE
+from .plan_service import PlanFailure
 
 try:            # rosdep's nav2_msgs, or scripts/build_interfaces.sh's on the PyPI wheels
     from nav2_msgs.action import ComputePathThroughPoses, ComputePathToPose
 except ImportError:                     # pragma: no cover - depends on the install
     ComputePathThroughPoses = ComputePathToPose = None
 
+# requests each action service keeps while the executor takes them (goals, cancels, results)
+SERVICE_DEPTH = 1000
 PREEMPTED = 'preempted'
 CANCELED = 'canceled'
 SHUTDOWN = 'shut down'
@@ -90,14 +100,17 @@ class PlanActions:
         self._lock = threading.Lock()
         self._latest = {}                 # action -> the _Goal that runs or waits
         self._goals = {}                  # goal id -> _Goal
+        self._in_flight = 0               # goals accepted and not ended yet
         cfg = node.node_cfg
+        deep = QoSProfile(depth=SERVICE_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
         self.servers = [
             ActionServer(node, action, name,
                          execute_callback=self._execute,
                          goal_callback=self._on_goal,
                          handle_accepted_callback=lambda h, a=action: self._accepted(h, a),
                          cancel_callback=self._on_cancel,
-                         callback_group=group)
+                         callback_group=group, goal_service_qos_profile=deep,
+                         result_service_qos_profile=deep, cancel_service_qos_profile=deep)
             for action, name in ((ComputePathToPose, cfg.compute_path_to_pose_action),
                                  (ComputePathThroughPoses,
                                   cfg.compute_path_through_poses_action))]
@@ -110,6 +123,12 @@ class PlanActions:
         return [self.node.resolve_service_name(name) for name in
                 (self.node.node_cfg.compute_path_to_pose_action,
                  self.node.node_cfg.compute_path_through_poses_action)]
+
+    @property
+    def in_flight(self) -> int:
+        """Return the goals accepted and not ended yet (running or waiting their turn)."""
+        with self._lock:
+            return self._in_flight
 
     def destroy(self):
         """Destroy the action servers."""
@@ -137,11 +156,19 @@ class PlanActions:
             old = self._latest.get(action)
             self._latest[action] = goal
             self._goals[bytes(handle.goal_id.uuid)] = goal
+            self._in_flight += 1
         if old is not None:
             old.preempted = True          # ends after its current iteration, or at its turn
         handle.execute()
 
     async def _execute(self, handle):
+        try:
+            return await self._execute_goal(handle)
+        finally:
+            with self._lock:
+                self._in_flight -= 1
+
+    async def _execute_goal(self, handle):
         with self._lock:
             goal = self._goals.pop(bytes(handle.goal_id.uuid))
         Result = goal.action.Result
@@ -205,6 +232,9 @@ class PlanActions:
         if goal.action is ComputePathToPose:
             targets = [request.goal]
         else:
+            if len(request.goals) > node_cfg.max_poses:
+                raise _Failure('UNKNOWN', f'goals holds {len(request.goals)} poses, more than '
+                               f'max_poses = {node_cfg.max_poses}')
             targets = list(request.goals)
             if not targets:
                 raise _Failure('NO_VIAPOINTS_GIVEN', 'goals is empty')
@@ -219,6 +249,9 @@ class PlanActions:
         limit = self.node.planner_cfg.max_planning_time
         for i, (target, p) in enumerate(zip(targets, points)):
             left = limit - (time.monotonic() - t0)
+            if left <= 0.0:                      # one deadline for the whole goal
+                raise _Failure('TIMEOUT', f'max_planning_time ({limit:g} s) reached after {i} '
+                               f'of {len(points)} legs')
             cfg = self.node.planner_cfg
             if len(points) > 1:
                 # the legs share the time limit: each gets the time left over the legs left
@@ -228,12 +261,13 @@ class PlanActions:
                                            publish=len(points) == 1)
             if goal.stop_reason():           # the plan service has said so
                 raise _Failure(goal.stop_reason().upper(), goal.stop_reason(), reported=True)
-            if result is None or not result.ok:
-                code = 'UNKNOWN' if result is None else STATUS_CODE[result.status]
+            if not result.ok:
+                failure = isinstance(result, PlanFailure)
+                code = result.code if failure else STATUS_CODE[result.status]
                 code = code if code in _NAV2_CODES else 'UNKNOWN'
                 leg = '' if len(points) == 1 else f'leg {i} (to goals[{i}]): '
-                raise _Failure(code, leg + (result.error or code if result is not None
-                                            else 'no world to plan on'), reported=True)
+                raise _Failure(code, leg + (result.why if failure else result.error or code),
+                               reported=True)
             if result.status.value == 'TIMEOUT':
                 messages.append(f'leg {i}: time limit reached, best path so far'
                                 if len(points) > 1 else 'time limit reached, best path so far')

@@ -2,17 +2,22 @@
 The plan service of the node: admission, the planning thread, the answer, what follows it.
 
 One plan runs at a time under a lock; up to ``max_queue`` more requests wait their turn and
-further ones are refused.  An idle planner plans in the executor thread that took the request;
-a request that must wait goes to a planning thread, and its callback waits without holding an
-executor thread.  The answer goes out first (sent again when Fast DDS drops it); the
+further ones are refused.  Every plan (GetPlan's, the actions' goals) runs on the planning
+thread, a daemon thread of its own, and its callback waits without holding an executor
+thread: the executor keeps taking requests, goals, cancels and parameter calls while a plan
+runs, and a plan that does not stop at a shutdown is abandoned, never joined.  A plan whose
+world is still being built waits for it at most ``max_planning_time`` and then answers
+TIMEOUT with the reason (:meth:`~aco_planner.ros.world_inputs.WorldInputs.planner_for`).
+The answer goes out first (sent again when Fast DDS drops it); the
 convergence, diagnostics and markers that follow it go out from the publisher thread
 (:class:`~aco_planner.ros.plan_report.Outbox`).  While the node is not active (a managed
 node before ``activate`` or after ``deactivate``) every request is refused with the code
 ``INACTIVE``.
 """
 
-from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
 import math
+import queue
 import threading
 import time
 
@@ -25,7 +30,17 @@ from rclpy.task import Future
 from . import conversions as conv
 from .plan_report import diagnostic_values, failure_values, Outbox, STATUS_CODE, summary, xyz
 from .resend import retrying_send
+from .world_inputs import WorldNotReady, WorldSuperseded
 from ..core.problem import Problem
+
+
+@dataclass(frozen=True)
+class PlanFailure:
+    """A plan that ended before the colony ran: Nav2's code name and why."""
+
+    code: str
+    why: str
+    ok = False
 
 
 class PlanService:
@@ -46,7 +61,11 @@ class PlanService:
         self._queue_cond = threading.Condition()
         self._pending = 0
         self._in_flight = 0                        # requests taken and not answered yet
-        self._planning = ThreadPoolExecutor(max_workers=1, thread_name_prefix='aco_plan')
+        self._jobs = queue.Queue()                 # the planning thread's jobs
+        self._waiting = set()                      # futures of jobs not answered yet
+        self._waiting_lock = threading.Lock()
+        self._planning = threading.Thread(target=self._plan_loop, name='aco_plan', daemon=True)
+        self._planning.start()
         self._after_answer = {}
         self._last_pheromone = None                # (revision, array) for warm starts
         self._timer_state = None                   # (goal, start, revision) of the timer
@@ -117,35 +136,65 @@ class PlanService:
 
     async def in_plan_thread(self, job):
         """
-        Return ``job()`` run under the plan lock (the action servers' goals).
+        Return ``job()`` run on the planning thread under the plan lock.
 
-        As for GetPlan: an idle planner runs it right here, in the executor thread; a job
-        that must wait goes to the planning thread and holds no executor thread.  An
-        exception of ``job`` is raised here; a shutdown before its turn raises
-        :class:`RuntimeError`.
+        The coroutine holds no executor thread while it waits.  An exception of ``job`` is
+        raised here; a shutdown before its turn, or one that abandons it
+        (:meth:`abandon_waiting`), raises :class:`RuntimeError`.
         """
         if self.cancel.is_set():
             raise RuntimeError('shutting down')
-        if self.lock.acquire(blocking=False):
-            try:
-                return job()
-            finally:
-                self.lock.release()
         done = Future()
-
-        def run():
-            try:
-                with self.lock:
-                    done.set_result((job(), None))
-            except BaseException as exc:  # noqa: BLE001 - handed to the waiting coroutine
-                done.set_result((None, exc))
-            finally:
-                self._wake.trigger()
-        self._planning.submit(run)        # RuntimeError once shutting down
+        with self._waiting_lock:
+            self._waiting.add(done)
+        self._jobs.put((job, done))
         value, exc = await done
         if exc is not None:
             raise exc
         return value
+
+    def _settle(self, done, value, exc):
+        """Give ``done`` its outcome once (a job abandoned at shutdown is settled already)."""
+        with self._waiting_lock:
+            if done not in self._waiting:
+                return
+            self._waiting.discard(done)
+            done.set_result((value, exc))
+        self._wake.trigger()
+
+    def _plan_loop(self):
+        while True:
+            item = self._jobs.get()
+            if item is None:
+                return
+            job, done = item
+            try:
+                with self.lock:
+                    value = job()
+                self._settle(done, value, None)
+            except BaseException as exc:  # noqa: BLE001 - handed to the waiting coroutine
+                self._settle(done, None, exc)
+
+    def abandon_waiting(self) -> int:
+        """
+        Settle every job not answered yet with a shutdown error; return how many.
+
+        The last step of a shutdown whose running plan did not stop in time (a plan cannot be
+        interrupted inside a compiled loop): its waiting callbacks answer, the goals abort.
+        """
+        with self._waiting_lock:
+            waiting, self._waiting = list(self._waiting), set()
+        for done in waiting:
+            done.set_result((None, RuntimeError('shutting down')))
+        if waiting:
+            self._wake.trigger()
+        return len(waiting)
+
+    @property
+    def jobs_waiting(self) -> int:
+        """Return the plans (GetPlan's, the goals') taken and not answered yet."""
+        with self._waiting_lock:
+            return len(self._waiting)
 
     def _answer_sent(self, response):
         """Hand the publications that follow an answer to the publisher thread."""
@@ -252,24 +301,38 @@ class PlanService:
         through poses, published whole by their caller).
         """
         node = self.node
-        world = node.world_inputs.snapshot
-        if world is None:
-            return self.fail('UNKNOWN', 'no world: set world_file or publish occupied_cells, '
-                             'obstacles or map', start, goal), None
-        self.log.debug(f'planning {xyz(start)} -> {xyz(goal)} on world revision '
-                       f'{world.revision}')
-        try:
-            planner = node.world_inputs.planner_for(world)
-        except ValueError as exc:
-            return self.fail('UNKNOWN', f'world revision {world.revision} unusable: {exc}',
-                             start, goal), None
+        t0 = time.monotonic()
+        cfg = node.planner_cfg if cfg is None else cfg
+        should_stop = (self.cancel.is_set if stop is None else
+                       (lambda: self.cancel.is_set() or bool(stop())))
+        while True:
+            world = node.world_inputs.snapshot
+            if world is None:
+                return self._failed('UNKNOWN', 'no world: set world_file or publish '
+                                    'occupied_cells, obstacles or map', start, goal)
+            self.log.debug(f'planning {xyz(start)} -> {xyz(goal)} on world revision '
+                           f'{world.revision}')
+            try:
+                planner = node.world_inputs.planner_for(
+                    world, timeout=max(cfg.max_planning_time - (time.monotonic() - t0), 0.0),
+                    should_stop=should_stop)
+                break
+            except WorldSuperseded:
+                continue                            # a newer world came: plan on it
+            except WorldNotReady as exc:
+                if should_stop():
+                    return self.empty_path(), PlanFailure('UNKNOWN', str(exc))
+                return self._failed('TIMEOUT', str(exc), start, goal)
+            except ValueError as exc:
+                return self._failed('UNKNOWN', f'world revision {world.revision} unusable: '
+                                    f'{exc}', start, goal)
+        waited = time.monotonic() - t0
+        if waited > 0.01:       # the world's build took part of the time limit
+            cfg = cfg.replace(max_planning_time=max(cfg.max_planning_time - waited, 1e-3))
         init = None
         last = self._last_pheromone
         if warm and last is not None and last[0] == world.revision:
             init = last[1]
-        cfg = node.planner_cfg if cfg is None else cfg
-        should_stop = (self.cancel.is_set if stop is None else
-                       (lambda: self.cancel.is_set() or bool(stop())))
         result = planner.solve(Problem(start, goal, float(tolerance)), cfg,
                                initial_pheromone=init, should_stop=should_stop,
                                report=False)
@@ -317,6 +380,10 @@ class PlanService:
         return path, result
 
     # ------------------------------------------------------------------ failures
+    def _failed(self, code, why, start=None, goal=None):
+        """Report a failure before the colony ran; return (empty path, PlanFailure)."""
+        return self.fail(code, why, start, goal), PlanFailure(code, why)
+
     def fail(self, code, why, start=None, goal=None) -> Path:
         """Report a failure; return the empty path that answers it."""
         self.report_failure(code, why, start, goal)
@@ -350,8 +417,15 @@ class PlanService:
         """Wait until the publications queued by finished plans are out."""
         return self.outbox.flush(timeout)
 
-    def shutdown(self):
-        """Cancel the running plan, then join the planning and publisher threads."""
+    def shutdown(self, timeout=2.0):
+        """
+        Cancel the running plan, end the planning thread, close the publisher thread.
+
+        The planning thread is joined at most ``timeout`` seconds (a daemon: a plan that does
+        not stop in time is abandoned); jobs still waiting are settled with a shutdown error.
+        """
         self.cancel.set()
-        self._planning.shutdown(wait=True, cancel_futures=True)
+        self._jobs.put(None)
+        self._planning.join(timeout)
+        self.abandon_waiting()
         self.outbox.close()

@@ -230,6 +230,67 @@ class PlanClient:
             return None
         return future.result()
 
+    def storm(self, action, name, goals, rate=100.0, cancel_share=1 / 3, seed=0,
+              timeout=60.0):
+        """
+        Send ``goals`` at ``rate`` per second, cancel a share of the accepted ones at random.
+
+        The client's action queues are ``depth`` 1000 (a burst must not be lost on this
+        side).  Returns the counts: goals sent, goal responses, accepted, results (of the
+        accepted), cancels asked, the results by status, and the longest wait [s] from a
+        goal to its response.
+        """
+        import random
+        from rclpy.action import ActionClient
+        deep = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        client = ActionClient(self.node, action, name, goal_service_qos_profile=deep,
+                              result_service_qos_profile=deep,
+                              cancel_service_qos_profile=deep)
+        rng = random.Random(seed)
+        try:
+            if not self.wait_until(client.server_is_ready, 30.0):
+                raise RuntimeError(f'no action server at {name}')
+            sent, handles, results, cancels, waits = [], {}, {}, 0, []
+            t0 = time.perf_counter()
+            i = 0
+            deadline = None
+            while True:
+                now = time.perf_counter()
+                while i < len(goals) and now - t0 >= i / rate:
+                    sent.append((client.send_goal_async(goals[i]), now))
+                    i += 1
+                for k, (future, at) in enumerate(sent):
+                    if k in handles or not future.done():
+                        continue
+                    handle = future.result()
+                    handles[k] = handle
+                    waits.append(now - at)
+                    if handle.accepted:
+                        results[k] = handle.get_result_async()
+                        if rng.random() < cancel_share:
+                            handle.cancel_goal_async()
+                            cancels += 1
+                done = len(handles) == len(goals) and all(f.done() for f in results.values())
+                if done:
+                    break
+                if i == len(goals) and deadline is None:
+                    deadline = now + timeout
+                if deadline is not None and now > deadline:
+                    break
+                self.executor.spin_once(timeout_sec=0.002)
+            statuses = {}
+            for f in results.values():
+                if f.done():
+                    st = int(f.result().status)
+                    statuses[st] = statuses.get(st, 0) + 1
+            return {'goals': len(goals), 'responses': len(handles),
+                    'accepted': len(results),
+                    'results': sum(f.done() for f in results.values()),
+                    'cancels': cancels, 'statuses': statuses,
+                    'response_wait_max_s': max(waits) if waits else None}
+        finally:
+            client.destroy()
+
     def diagnostics(self):
         """Return the received DiagnosticArray messages, deserialised."""
         return [deserialize_message(raw, DiagnosticArray)

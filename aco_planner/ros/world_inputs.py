@@ -11,16 +11,18 @@ touches.  It needs no node: a logger and a function returning the current config
 
 from dataclasses import dataclass
 import threading
+import time
 from typing import Callable, Optional, Tuple
 
 import numpy as np
 
 from . import conversions as conv
 from .node_config import NodeConfig
+from .world_builder import WorldBuilder
 from ..core import budget
 from ..core.params import PlannerConfig
 from ..core.planner import Planner
-from ..core.world.files import load_world
+from ..core.world.files import check_regular, load_world
 from ..core.world.mapfiles import changed_cells, occupied_cells
 from ..core.world.spec import Voxels, world_file_path, WorldError, WorldSpec
 
@@ -65,6 +67,23 @@ class CachedPlanner:
     planner: Planner
 
 
+class WorldNotReady(Exception):
+    """The planner of a world is still being built (or the wait for it was stopped)."""
+
+
+class WorldSuperseded(Exception):
+    """A newer world came before this one's planner was built: plan on the newer one."""
+
+
+class _Build:
+    """The build of one revision's planner: done, and its planner or its error."""
+
+    def __init__(self):
+        self.done = threading.Event()
+        self.planner = None
+        self.error = None
+
+
 class WorldInputs:
     """
     The world in use and the inputs it comes from.
@@ -77,11 +96,17 @@ class WorldInputs:
 
     def __init__(self, logger, configs: Callable[[], Tuple[PlannerConfig, NodeConfig]],
                  on_world: Optional[Callable[[WorldSnapshot], None]] = None,
-                 on_refused: Optional[Callable[[str], None]] = None):
+                 on_refused: Optional[Callable[[str], None]] = None,
+                 on_file_failed: Optional[Callable[[str, Optional[str]], None]] = None):
         self.log = logger
         self.configs = configs
         self.on_world = on_world
-        self.on_refused = on_refused              # a world refused for its size: why
+        self.on_refused = on_refused              # a world refused (its size, its file): why
+        self.on_file_failed = on_file_failed      # world_file (its name) could not be loaded
+        self.builder = WorldBuilder(logger)       # file loads and planner builds, off the executor
+        self.loaded_file = ''                     # the world_file whose world is (was) in use
+        self._file_token = 0                      # the newest world_file load asked for
+        self._builds = {}                         # revision -> _Build of its planner
         self.lock = threading.Lock()
         self.snapshot: Optional[WorldSnapshot] = None
         self.revision = 0
@@ -103,33 +128,84 @@ class WorldInputs:
         """
         Read ``ncfg.world_file`` (WorldError names the file and field when it is bad).
 
-        A world that would need more memory than ``max_memory_mb`` is a WorldError too, so
-        that a parameter change to it is refused and the world in use stays.
+        Regular files of at most ``max_world_file_mb`` only; a world that would need more
+        memory than ``max_memory_mb`` is a WorldError too, so that the world in use stays.
         """
         path = world_file_path(ncfg.world_file)
+        cap = int(ncfg.max_world_file_mb) * 2 ** 20
         if path.suffix.lower() in ('.bt', '.ot'):
             # an OctoMap holds cells, not a plan's settings: those come from the parameters
             spec = load_world(path, resolution=ncfg.resolution, robot_radius=ncfg.robot_radius,
-                              unknown_is_occupied=ncfg.octomap_unknown_is_occupied)
+                              unknown_is_occupied=ncfg.octomap_unknown_is_occupied,
+                              max_bytes=cap)
         else:
-            spec = load_world(path)
+            spec = load_world(path, max_bytes=cap)
         if spec.frame_id != ncfg.frame_id:
-            raise WorldError(f"{path}: field 'frame_id': {spec.frame_id!r} is not the "
+            raise WorldError(f"{path}: field 'frame_id': the file's frame is not the "
                              f"node's frame_id {ncfg.frame_id!r}")
         try:
             budget.check(spec, self.configs()[0])
         except budget.WorldTooLarge as exc:
-            self._refused(exc)
             raise WorldError(str(exc)) from None
         return spec
+
+    def check_world_file(self, ncfg: NodeConfig):
+        """
+        Refuse (WorldError) a ``world_file`` that is not a regular file within the size cap.
+
+        Only ``stat``, in the parameter callback: the file is read and built afterwards, off
+        the executor (:meth:`load_file_async`).
+        """
+        what = 'OctoMap file' if ncfg.world_file.lower().endswith(('.bt', '.ot')) else \
+            'world file'
+        check_regular(world_file_path(ncfg.world_file), int(ncfg.max_world_file_mb) * 2 ** 20,
+                      what)
+
+    def load_file_async(self, ncfg: NodeConfig, previous: Optional[str] = None):
+        """
+        Load and build ``ncfg.world_file`` on the builder's thread, then use it.
+
+        A file that cannot be used is logged, said on /diagnostics (``on_refused``) and handed
+        to ``on_file_failed(name, previous)`` (the node sets ``world_file`` back to
+        ``previous``, its value before the change); the world in use stays.  A
+        later call supersedes an earlier one still loading.
+        """
+        with self.lock:
+            self._file_token += 1
+            token = self._file_token
+
+        def job():
+            try:
+                spec = self.load_world_file(ncfg)
+                planner = Planner(spec, self.configs()[0])
+            except (WorldError, ValueError) as exc:
+                if token == self._file_token:
+                    self.log.error(f'world_file {ncfg.world_file!r} not loaded, the world in '
+                                   f'use kept: {exc}')
+                    self._refused(exc)
+                    if self.on_file_failed is not None:
+                        self.on_file_failed(ncfg.world_file, previous)
+                return
+            if token == self._file_token:
+                self.loaded_file = ncfg.world_file
+                self.set_world(spec, 'file', planner=planner)
+        self.builder.submit(job)
+
+    @property
+    def loading(self) -> bool:
+        """Return whether a world file or a planner is being built."""
+        return self.builder.busy
 
     def _refused(self, exc):
         if self.on_refused is not None:
             self.on_refused(str(exc))
 
-    def set_world(self, spec: WorldSpec, source: str, stamp: str = '', changed=None):
+    def set_world(self, spec: WorldSpec, source: str, stamp: str = '', changed=None,
+                  planner: Optional[Planner] = None):
         """
-        Use ``spec`` from ``source``; a file world's planner is built at once.
+        Use ``spec`` from ``source``; a file world's planner is built at once (or given).
+
+        A topic world's planner is built on the builder's thread, starting now.
 
         A world that would need more memory than ``max_memory_mb`` is refused before anything
         is built (:func:`~aco_planner.core.budget.check`): the old world stays, the reason is
@@ -142,10 +218,9 @@ class WorldInputs:
             self.log.error(f'world from {source} refused, the previous one kept: {exc}')
             self._refused(exc)
             return exc
-        planner = None
-        if source == 'file':
+        if source == 'file' and planner is None:
             # loaded once: build the collision world and Allowed sets now, not on the first
-            # request (topic worlds, which may change often, are built on their first plan)
+            # request (topic worlds are built on the builder's thread)
             try:
                 planner = Planner(spec, pcfg)
             except ValueError as exc:
@@ -162,8 +237,12 @@ class WorldInputs:
             if planner is not None:
                 self._planner = CachedPlanner(self.revision, planner)
             self.snapshot = snapshot
+            # builds of older worlds nobody waits for any more
+            self._builds = {r: b for r, b in self._builds.items() if not b.done.is_set()}
         self.log.info(f'world revision {snapshot.revision} from {source}: '
                       f'{len(spec.obstacles)} obstacle entries')
+        if planner is None:
+            self._schedule(snapshot)
         if self.on_world is not None:
             self.on_world(snapshot)
         return snapshot
@@ -177,6 +256,8 @@ class WorldInputs:
             self.snapshot = None
             self._planner = None
             self._delta = None
+            self._file_token += 1                # a file still loading is not used
+        self.loaded_file = ''
         self.log.info(f'world revision {self.revision}: no world until a world topic '
                       'delivers one')
         return None
@@ -193,19 +274,35 @@ class WorldInputs:
         """Forget the planner built for the world in use (it is built again on the next plan)."""
         with self.lock:
             self._planner = None
+            self._builds = {}
 
-    def planner_for(self, snapshot: WorldSnapshot) -> Planner:
-        """
-        Return the planner of ``snapshot``, built on first use (keeping unaffected graphs).
-
-        The cache is read and written under the world's lock; the planner is built outside it
-        (a world message is taken meanwhile) and kept only when no newer world's planner was
-        kept in the meantime.
-        """
+    def _schedule(self, snapshot: WorldSnapshot) -> _Build:
+        """Return the build of ``snapshot``'s planner, submitted to the builder if new."""
         with self.lock:
-            cached, delta = self._planner, self._delta
-        if cached is not None and cached.revision == snapshot.revision:
-            return cached.planner
+            build = self._builds.get(snapshot.revision)
+            if build is not None:
+                return build
+            build = self._builds[snapshot.revision] = _Build()
+
+        def job():
+            try:
+                current = self.snapshot
+                if current is not None and current.revision > snapshot.revision:
+                    build.error = WorldSuperseded(f'world revision {snapshot.revision} was '
+                                                  f'replaced by {current.revision}')
+                    return
+                build.planner = self._build_planner(snapshot)
+            except Exception as exc:  # noqa: BLE001 - handed to the plan that waits
+                build.error = exc
+            finally:
+                build.done.set()
+        self.builder.submit(job)
+        return build
+
+    def _build_planner(self, snapshot: WorldSnapshot) -> Planner:
+        """Build ``snapshot``'s planner, keeping the previous one's unaffected graphs."""
+        with self.lock:
+            delta = self._delta
         pcfg, _ = self.configs()
         planner = Planner(snapshot.spec, pcfg, precompute=False)
         if delta is not None and delta.revision == snapshot.revision:
@@ -216,6 +313,36 @@ class WorldInputs:
             if self._planner is None or self._planner.revision < snapshot.revision:
                 self._planner = CachedPlanner(snapshot.revision, planner)
         return planner
+
+    def planner_for(self, snapshot: WorldSnapshot, timeout: Optional[float] = None,
+                    should_stop: Optional[Callable[[], bool]] = None) -> Planner:
+        """
+        Return the planner of ``snapshot``, built on the builder's thread.
+
+        Waits for the build at most ``timeout`` seconds (None: until it is done) and while
+        ``should_stop()`` is false; otherwise raises :class:`WorldNotReady` (the build goes on,
+        and the next plan uses it).  :class:`WorldSuperseded` when a newer world came first;
+        ValueError when the world cannot be used.
+        """
+        with self.lock:
+            cached = self._planner
+        if cached is not None and cached.revision == snapshot.revision:
+            return cached.planner
+        build = self._schedule(snapshot)
+        t0 = time.monotonic()
+        while not build.done.wait(0.02):
+            waited = time.monotonic() - t0
+            if should_stop is not None and should_stop():
+                raise WorldNotReady(f'stopped while world revision {snapshot.revision} was '
+                                    'being built')
+            if timeout is not None and waited >= timeout:
+                raise WorldNotReady(
+                    f'world revision {snapshot.revision} from {snapshot.source} is still being '
+                    f'built after {waited:.2f} s (max_planning_time); it is used as soon as '
+                    'it is built: plan again')
+        if build.error is not None:
+            raise build.error
+        return build.planner
 
     # ------------------------------------------------------------------ topics
     def topic_spec(self, obstacles, ncfg: NodeConfig) -> WorldSpec:
@@ -257,7 +384,8 @@ class WorldInputs:
     def map_obstacles(msg, ncfg: NodeConfig):
         """Convert a map with the settings ``ncfg`` (ConversionError)."""
         return conv.grid_to_obstacles(msg, ncfg.frame_id, ncfg.map_height,
-                                      ncfg.map_occupied_threshold, ncfg.map_unknown_is_occupied)
+                                      ncfg.map_occupied_threshold, ncfg.map_unknown_is_occupied,
+                                      ncfg.max_map_cells, ncfg.max_markers_per_array)
 
     def take_topic_world(self, source, msg, obstacles, stamp):
         """Use a converted world message, unless it equals the world in use."""
@@ -339,8 +467,8 @@ class WorldInputs:
                               'stays in use until the file is loaded')
             if not new.world_file:
                 return _nothing if source != 'file' else (lambda: self.replace_world(None))
-            spec = self.load_world_file(new)
-            return lambda: self.set_world(spec, 'file')
+            self.check_world_file(new)             # stat only: read and built off the executor
+            return lambda: self.load_file_async(new, old.world_file)
         world_params = changed & WORLD_PARAMS - {'max_grid_points'}
         if not world_params or source == 'none':
             return _nothing
@@ -348,8 +476,8 @@ class WorldInputs:
             name = str(world_file_path(new.world_file))
             octomap = name.lower().endswith(('.bt', '.ot'))
             if octomap and world_params & OCTOMAP_PARAMS:
-                spec = self.load_world_file(new)
-                return lambda: self.set_world(spec, 'file')
+                self.check_world_file(new)
+                return lambda: self.load_file_async(new)
             self.log.warning(
                 f'{", ".join(sorted(world_params))}: the world in use comes from the file '
                 f'{name}, whose own values win; the parameter applies to topic worlds'
@@ -377,14 +505,17 @@ class WorldInputs:
         if source not in ('file', 'none') or self.topic_msgs:
             self.log.warning(f'frame_id {old.frame_id!r} -> {new.frame_id!r}: the world from '
                              f'{source} is in the old frame and is dropped')
-        spec = (self.load_world_file(new) if new.world_file and source in ('file', 'none')
-                else None)
+        reload = bool(new.world_file) and source in ('file', 'none')
+        if reload:
+            self.check_world_file(new)
 
         def new_frame():
             self.topic_obstacles.clear()
             self.topic_msgs.clear()
             self.marker_obstacles = {}
-            self.replace_world(spec)
+            self.replace_world(None)
+            if reload:
+                self.load_file_async(new, old.world_file)
         return new_frame
 
 

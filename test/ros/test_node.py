@@ -310,12 +310,16 @@ def test_a_map_too_big_for_max_memory_mb_is_refused_and_the_world_stays(harness,
     huge.write_text('voxel 40000 40000 2000\n10 10 0\n10 11 0\n')
     h = harness(max_memory_mb=1024)
     revision = h.node.world_revision
-    res = h.node.set_parameters([Parameter('world_file', value=str(huge))])[0]
-    assert not res.successful and 'max_memory_mb' in res.reason and 'huge.3dmap' in res.reason
-    assert h.node.world_revision == revision and h.node.world_source == 'file'
+    # read and built off the executor: taken, then refused once the file is read, and
+    # world_file set back to the file in use
+    assert h.node.set_parameters([Parameter('world_file', value=str(huge))])[0].successful
     assert h.client.wait_until(lambda: any(
         s.name == 'aco_planner: world' and 'huge.3dmap' in s.message
-        for d in h.client.diagnostics() for s in d.status), 5.0)
+        and 'max_memory_mb' in s.message for d in h.client.diagnostics() for s in d.status),
+        10.0)
+    assert h.client.wait_until(
+        lambda: h.node.get_parameter('world_file').value == 'paper_terrain', 5.0)
+    assert h.node.world_revision == revision and h.node.world_source == 'file'
     path, diag = h.plan([0, 10, 0], [20, 8, 0])          # the paper world still plans
     assert path.poses and diag['status'] == 'EXACT'
 
@@ -462,7 +466,11 @@ def test_plans_on_a_movingai_map_world_file(harness, tmp_path):
     assert diag['layering'] in ('planes', 'geodesic') and int(diag['region_points']) > 0
     bad = tmp_path / 'bad.3dmap'
     bad.write_text('voxel 7 5 3\n3 9 1\n')
-    assert not h.node.set_parameters([Parameter('world_file', value=str(bad))])[0].successful
+    revision = h.node.world_revision
+    assert h.node.set_parameters([Parameter('world_file', value=str(bad))])[0].successful
+    assert h.client.wait_until(
+        lambda: h.node.get_parameter('world_file').value == str(path), 10.0)
+    assert h.node.world_revision == revision
 
 
 def test_messages_that_change_nothing_keep_the_world(harness):
@@ -516,11 +524,16 @@ def test_plans_on_an_octomap_world_file_with_the_parameters(harness, tmp_path):
     assert_free(spec, path_points(path))
     rev = h.node.world_revision                       # a new radius re-reads the file
     assert h.node.set_parameters([Parameter('robot_radius', value=0.3)])[0].successful
+    h.wait_world(rev)
     assert h.node.world_revision == rev + 1 and h.node.world_spec.robot_radius == 0.3
     cut = tmp_path / 'cut.bt'
     cut.write_bytes(bt.read_bytes()[:50])
-    res = h.node.set_parameters([Parameter('world_file', value=str(cut))])[0]
-    assert not res.successful and str(cut) in res.reason
+    assert h.node.set_parameters([Parameter('world_file', value=str(cut))])[0].successful
+    assert h.client.wait_until(lambda: any(
+        s.name == 'aco_planner: world' and str(cut) in s.message
+        for d in h.client.diagnostics() for s in d.status), 10.0)
+    assert h.client.wait_until(
+        lambda: h.node.get_parameter('world_file').value == str(bt), 5.0)
 
 
 def test_map_and_cloud_parameters_convert_the_last_message_again(harness):
@@ -799,8 +812,10 @@ def test_a_large_mostly_empty_map_loads_in_bricks_and_plans(harness, tmp_path):
                for y in (y0, y0 + 1) for z in range(150)]
     big.write_text('voxel 2000 2000 200\n' + ''.join(f'{x} {y} {z}\n' for x, y, z in pillars))
     h = harness(max_planning_time=60.0)
+    revision = h.node.world_revision
     res = h.node.set_parameters([Parameter('world_file', value=str(big))])[0]
     assert res.successful, res.reason
+    h.wait_world(revision, 120.0)                     # read and built off the executor
     planner = h.node.planner()
     assert planner.collision.voxel_grids[0].bricked
     path, diag = h.plan([2, 2, 1], [1997, 1997, 1])

@@ -12,6 +12,7 @@ in increasing axis order.  Candidate k of node n is ``nbr[n, k]`` (-1 when off t
 """
 
 from dataclasses import dataclass
+import math
 from typing import Optional
 
 import numpy as np
@@ -37,7 +38,7 @@ class Grid:
         span = np.asarray(bounds_max, dtype=float) - self.origin
         shape = np.floor(span / self.resolution + 1e-9).astype(int) + 1
         self.shape = tuple(int(s) for s in shape)
-        self.size = int(np.prod(shape))
+        self.size = math.prod(self.shape)          # (Python ints: no int64 wrap)
         if max_points is not None and self.size > max_points:
             raise ValueError(f'the grid has {self.size} points {self.shape}, more than '
                              f'max_grid_points = {max_points}; raise the resolution')

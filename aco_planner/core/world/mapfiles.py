@@ -31,26 +31,22 @@ import warnings
 
 import numpy as np
 
+from .reading import check_regular, MAX_FILE_BYTES, read_regular
 from .spec import Voxels, WorldError, WorldSpec
 
 
 def _read_lines(path: Path, what: str) -> List[str]:
     try:
-        return path.read_text(encoding='ascii').splitlines()
-    except UnicodeDecodeError as exc:
-        raise WorldError(f'{path}: not a {what} file (not ASCII text)') from exc
-    except OSError as exc:
-        raise WorldError(f'{path}: cannot read the {what} file: {exc.strerror or exc}') from exc
+        return read_regular(path, MAX_FILE_BYTES, f'{what} file').decode('ascii').splitlines()
+    except UnicodeDecodeError:
+        raise WorldError(f'{path}: not a {what} file (not ASCII text)') from None
 
 
 _INT_BYTES = b' \t\r\n0123456789+-'                 # what lines of integers hold
 
 
-def _read_ascii(path: Path, what: str) -> bytes:
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise WorldError(f'{path}: cannot read the {what} file: {exc.strerror or exc}') from exc
+def _read_ascii(path: Path, what: str, max_bytes: int = MAX_FILE_BYTES) -> bytes:
+    data = read_regular(path, max_bytes, f'{what} file')
     if data and np.frombuffer(data, dtype=np.uint8).max() > 127:
         raise WorldError(f'{path}: not a {what} file (not ASCII text)')
     return data
@@ -102,10 +98,11 @@ def _ints(path, number, words, count, what):
         return [int(w) for w in words]
     except ValueError:
         raise WorldError(f'{path}:{number}: expected {count} integers ({what}), '
-                         f'got {" ".join(words)!r}') from None
+                         'got a field that is not an integer') from None
 
 
-def load_3dmap(path, *, robot_radius: float = 0.0, frame_id: str = 'map') -> WorldSpec:
+def load_3dmap(path, *, robot_radius: float = 0.0, frame_id: str = 'map',
+               max_bytes: int = MAX_FILE_BYTES) -> WorldSpec:
     r"""
     Read a MovingAI ``.3dmap`` into a world of unit voxels.
 
@@ -120,17 +117,17 @@ def load_3dmap(path, *, robot_radius: float = 0.0, frame_id: str = 'map') -> Wor
 
     """
     path = Path(path)
-    data = _read_ascii(path, '.3dmap')
+    data = _read_ascii(path, '.3dmap', max_bytes)
     first, _, body_bytes = data.partition(b'\n')
     first = first.decode('ascii')
     if not data.strip():
         raise WorldError(f'{path}:1: empty file, expected the header "voxel X Y Z"')
     head = first.split()
     if not head or head[0] != 'voxel':
-        raise WorldError(f'{path}:1: expected the header "voxel X Y Z", got {first[:60]!r}')
+        raise WorldError(f'{path}:1: expected the header "voxel X Y Z"')
     dims = np.array(_ints(path, 1, head[1:], 3, 'the dimensions X Y Z'))
     if np.any(dims < 1):
-        raise WorldError(f'{path}:1: the dimensions must be >= 1, got {dims.tolist()}')
+        raise WorldError(f'{path}:1: the dimensions must be >= 1')
     rows = _voxel_rows(body_bytes, dims)
     if rows is None:   # the slow path names the line of what the fast one could not read
         lines = body_bytes.decode('ascii').splitlines()
@@ -140,8 +137,8 @@ def load_3dmap(path, *, robot_radius: float = 0.0, frame_id: str = 'map') -> Wor
         for i, (n, w) in enumerate(body):
             rows[i] = _ints(path, n, w, 3, 'a voxel x y z')
             if np.any((rows[i] < 0) | (rows[i] >= dims)):
-                raise WorldError(f'{path}:{n}: voxel {rows[i].tolist()} lies outside the '
-                                 f'dimensions {dims.tolist()}') from None
+                raise WorldError(f'{path}:{n}: the voxel lies outside the dimensions of '
+                                 'line 1') from None
     obstacles = (Voxels(centers=rows.astype(float), size=1.0),) if len(rows) else ()
     return WorldSpec(bounds_min=(0.0, 0.0, 0.0),
                      bounds_max=tuple(float(d - 1) for d in dims), resolution=1.0,
@@ -180,10 +177,10 @@ def load_3dscen(path) -> List[Scenario]:
         try:
             length, ratio = float(w[6]), float(w[7])
         except ValueError:
-            raise WorldError(f'{path}:{n}: the optimal length and the ratio must be numbers, '
-                             f'got {w[6]!r} {w[7]!r}') from None
+            raise WorldError(f'{path}:{n}: the optimal length and the ratio must be '
+                             'numbers') from None
         if not (np.isfinite(length) and length >= 0):
-            raise WorldError(f'{path}:{n}: the optimal length must be >= 0, got {w[6]!r}')
+            raise WorldError(f'{path}:{n}: the optimal length must be a number >= 0')
         out.append(Scenario(line=n, start=tuple(float(v) for v in ints[:3]),
                             goal=tuple(float(v) for v in ints[3:]), optimal_length=length,
                             heuristic_ratio=ratio))
@@ -206,7 +203,7 @@ def save_3dmap(spec: WorldSpec, path) -> None:
 
 
 def load_octomap(path, *, unknown_is_occupied: bool = False, frame_id: str = 'map',
-                 max_cells: int = 200_000_000) -> WorldSpec:
+                 max_cells: int = 200_000_000, max_bytes=None) -> WorldSpec:
     """
     Read an OctoMap ``.bt`` or ``.ot`` file into a world of voxels of the tree's resolution.
 
@@ -220,8 +217,7 @@ def load_octomap(path, *, unknown_is_occupied: bool = False, frame_id: str = 'ma
         import octomap
     except ImportError as exc:                   # pragma: no cover - pinned in requirements
         raise WorldError(f'{path}: reading OctoMap files needs octomap-python') from exc
-    if not path.is_file():
-        raise WorldError(f'{path}: cannot read the OctoMap file: no such file')
+    check_regular(path, MAX_FILE_BYTES if max_bytes is None else max_bytes, 'OctoMap file')
     name = str(path).encode()
     if path.suffix.lower() == '.bt':
         tree = octomap.OcTree(0.1)
@@ -232,7 +228,7 @@ def load_octomap(path, *, unknown_is_occupied: bool = False, frame_id: str = 'ma
         try:
             tree = octomap.OcTree.read(name)
         except (OSError, ValueError, TypeError) as exc:
-            raise WorldError(f'{path}: not an OctoMap tree (.ot): {exc}') from None
+            raise WorldError(f'{path}: not an OctoMap tree (.ot): {type(exc).__name__}') from None
     e = float(tree.getResolution())
     if tree.size() == 0:
         raise WorldError(f'{path}: the OctoMap tree is empty')

@@ -26,6 +26,7 @@ Every error is a :class:`WorldError` whose message names the file and the field.
 from dataclasses import dataclass, field, replace
 import math
 from pathlib import Path
+import re
 from typing import Optional, Tuple, Union
 
 import numpy as np
@@ -145,6 +146,26 @@ _OBSTACLE_KEYS = {
 }
 
 
+_IDENTIFIER = re.compile(r'[A-Za-z_][A-Za-z0-9_]{0,63}')
+
+
+def _kind_of(value) -> str:
+    """Name a value by its YAML kind only (a message never quotes the file)."""
+    return {dict: 'a mapping', list: 'a list', str: 'a string', bool: 'a boolean',
+            type(None): 'nothing', int: 'a number', float: 'a number'}.get(type(value),
+                                                                             'another value')
+
+
+def _unknown_keys(keys) -> str:
+    """Name unknown keys that are plain identifiers, count the others (never quote them)."""
+    plain = sorted(k for k in keys if isinstance(k, str) and _IDENTIFIER.fullmatch(k))
+    others = len(keys) - len(plain)
+    parts = [f'unknown key(s) {plain}'] if plain else []
+    if others:
+        parts.append(f'{others} unknown key(s) that are not plain identifiers (not shown)')
+    return '; '.join(parts)
+
+
 class _Reader:
     """Typed field access that raises WorldError naming the source and the field."""
 
@@ -156,28 +177,28 @@ class _Reader:
 
     def number(self, value, where, *, positive=False, non_negative=False):
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            self.fail(where, f'expected a number, got {type(value).__name__} {value!r}')
+            self.fail(where, f'expected a number, got {_kind_of(value)}')
         value = float(value)
         if not math.isfinite(value):
-            self.fail(where, f'must be finite, got {value}')
+            self.fail(where, 'must be finite')
         if positive and value <= 0.0:
-            self.fail(where, f'must be > 0, got {value}')
+            self.fail(where, 'must be > 0')
         if non_negative and value < 0.0:
-            self.fail(where, f'must be >= 0, got {value}')
+            self.fail(where, 'must be >= 0')
         return value
 
     def vector(self, value, where, n, **kw):
         if not isinstance(value, (list, tuple)) or len(value) != n:
-            self.fail(where, f'expected a list of {n} numbers, got {value!r}')
+            self.fail(where, f'expected a list of {n} numbers, got {_kind_of(value)}')
         return tuple(self.number(v, f'{where}[{i}]', **kw) for i, v in enumerate(value))
 
     def mapping(self, value, where, required, optional):
         if not isinstance(value, dict):
             self.fail(where, f'expected a mapping, got {type(value).__name__}')
         keys = set(value)
-        unknown = sorted(str(k) for k in keys - required - optional)
+        unknown = keys - required - optional
         if unknown:
-            self.fail(where, f'unknown key(s) {unknown}; allowed: {sorted(required | optional)}')
+            self.fail(where, f'{_unknown_keys(unknown)}; allowed: {sorted(required | optional)}')
         missing = sorted(required - keys)
         if missing:
             self.fail(where, f'missing key(s) {missing}')
@@ -216,18 +237,19 @@ def parse_world(data, source: str = '<world>') -> WorldSpec:
     bmax = rd.vector(bounds['max'], 'bounds.max', 3)
     for a in range(3):
         if bmax[a] <= bmin[a]:
-            rd.fail(f'bounds.max[{a}]', f'must be > bounds.min[{a}] ({bmin[a]}), got {bmax[a]}')
+            rd.fail(f'bounds.max[{a}]', f'must be > bounds.min[{a}]')
     resolution = rd.number(data['resolution'], 'resolution', positive=True)
     radius = rd.number(data.get('robot_radius', 0.0), 'robot_radius', non_negative=True)
+    _check_radius(rd, radius, bmin, bmax)
     frame_id = data.get('frame_id', 'map')
     if not isinstance(frame_id, str) or not frame_id:
-        rd.fail('frame_id', f'expected a non-empty string, got {frame_id!r}')
+        rd.fail('frame_id', f'expected a non-empty string, got {_kind_of(frame_id)}')
     ends = {}
     for key in ('start', 'goal'):
         if data.get(key) is not None:
             p = rd.vector(data[key], key, 3)
             if not all(bmin[a] - 1e-9 <= p[a] <= bmax[a] + 1e-9 for a in range(3)):
-                rd.fail(key, f'{list(p)} lies outside the bounds {list(bmin)}..{list(bmax)}')
+                rd.fail(key, 'lies outside the bounds')
             ends[key] = p
     raw_obstacles = data.get('obstacles') or []
     if not isinstance(raw_obstacles, list):
@@ -239,12 +261,19 @@ def parse_world(data, source: str = '<world>') -> WorldSpec:
                      goal=ends.get('goal'), obstacles=obstacles, source=source)
 
 
+def _check_radius(rd: _Reader, radius, bmin, bmax):
+    """A robot wider than the planning volume's diagonal fits nowhere in it: refused."""
+    diagonal = math.dist(bmin, bmax)
+    if radius > diagonal:
+        rd.fail('robot_radius', f'must be <= the diagonal of the bounds ({diagonal:.6g} m)')
+
+
 def _parse_obstacle(rd: _Reader, o, where: str) -> Obstacle:
     if not isinstance(o, dict):
         rd.fail(where, f'expected a mapping, got {type(o).__name__}')
     kind = o.get('type')
-    if kind not in _OBSTACLE_KEYS:
-        rd.fail(f'{where}.type', f'expected one of {sorted(_OBSTACLE_KEYS)}, got {kind!r}')
+    if not isinstance(kind, str) or kind not in _OBSTACLE_KEYS:
+        rd.fail(f'{where}.type', f'expected one of {sorted(_OBSTACLE_KEYS)}')
     required, optional = _OBSTACLE_KEYS[kind]
     rd.mapping(o, where, required, optional)
     if kind == 'box':
@@ -272,8 +301,8 @@ def _parse_obstacle(rd: _Reader, o, where: str) -> Obstacle:
                         sigma=rd.number(p['sigma'], f'{pw}.sigma', positive=True))
             # the collision world bounds the terrain by its curvature height / sigma^2
             if peak.sigma ** 2 == 0.0 or not math.isfinite(peak.height / peak.sigma ** 2):
-                rd.fail(f'{pw}.sigma', f'too small for height {peak.height}: the curvature '
-                        f'height / sigma^2 is not a finite number')
+                rd.fail(f'{pw}.sigma', 'too small for the height: the curvature '
+                        'height / sigma^2 is not a finite number')
             peaks.append(peak)
         if not math.isfinite(sum(p.height for p in peaks)):
             rd.fail(f'{where}.peaks', 'the sum of the peak heights is not a finite number')
@@ -323,8 +352,8 @@ def with_overrides(spec: WorldSpec, *, resolution=None, robot_radius=None, bound
     out = replace(spec, **changes)
     for a in range(3):
         if out.bounds_max[a] <= out.bounds_min[a]:
-            rd.fail(f'bounds.max[{a}]', f'must be > bounds.min[{a}] ({out.bounds_min[a]}), '
-                                        f'got {out.bounds_max[a]}')
+            rd.fail(f'bounds.max[{a}]', f'must be > bounds.min[{a}]')
+    _check_radius(rd, out.robot_radius, out.bounds_min, out.bounds_max)
     for key in ('start', 'goal'):
         p = getattr(out, key)
         if p is not None and not out.contains(p):

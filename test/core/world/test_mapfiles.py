@@ -43,8 +43,8 @@ def test_read_back_equal(tmp_path):
     ('voxel 3 0 3\n', 1, 'must be >= 1'),
     ('voxel 3 3 3\n0 0 0\n1 1\n', 3, 'expected 3 integers (a voxel'),
     ('voxel 3 3 3\n0 0 0\n1 1 1 1\n', 3, 'got 4 field(s)'),
-    ('voxel 3 3 3\n0 0 0\n\n1 1.5 1\n', 4, "got '1 1.5 1'"),
-    ('voxel 3 3 3\n0 0 0\n2 3 0\n', 3, 'lies outside the dimensions [3, 3, 3]'),
+    ('voxel 3 3 3\n0 0 0\n\n1 1.5 1\n', 4, 'got a field that is not an integer'),
+    ('voxel 3 3 3\n0 0 0\n2 3 0\n', 3, 'lies outside the dimensions of line 1'),
     ('voxel 3 3 3\n-1 0 0\n', 2, 'lies outside'),
 ])
 def test_malformed_map_names_file_and_line(tmp_path, text, line, words):
@@ -263,7 +263,7 @@ def test_the_vectorised_reader_equals_the_line_by_line_one(tmp_path):
     assert np.array_equal(got, rows.astype(float))
     for body, words in (('1 0 0 1\n1 1\n', ':2: expected 3 integers'),
                         ('1 0 0\n1 1 1e1\n', ':3: expected 3 integers'),
-                        ('1 0 0\n1 1 +1\n0 0 40\n', ':4: voxel [0, 0, 40] lies outside')):
+                        ('1 0 0\n1 1 +1\n0 0 40\n', ':4: the voxel lies outside')):
         bad = tmp_path / 'bad.3dmap'
         bad.write_text('voxel 40 30 20\n' + body)
         with pytest.raises(WorldError, match=re.escape(words)):
