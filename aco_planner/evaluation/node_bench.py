@@ -8,7 +8,10 @@ reports in ``/diagnostics``.  Prints the medians and the overhead (round trip mi
 time) of each.  Then, on plans that run to a 5 s limit, ``--cancels`` goals cancelled after
 1 s: the time from the cancel request to the CANCELED result beside one colony iteration's
 time; and ``--mixed`` goals sent in the order success, cancel, preempt (plans of 0.3 s):
-how each ended.  A measurement, not a test.
+how each ended.  Then ``--storm`` goals at ``--storm-rate`` per second, a third cancelled
+at random: goal responses and results (nothing may be lost); and ComputePathThroughPoses
+with ``--through`` goals under a 5 s limit: the time its answer took against the one
+deadline, and how long a GetPlan sent meanwhile waited.  A measurement, not a test.
 """
 
 import argparse
@@ -32,6 +35,9 @@ def main(argv=None) -> int:
     parser.add_argument('--params-file', default=str(ROOT / 'config' / 'aco_planner.yaml'))
     parser.add_argument('--cancels', type=int, default=10)
     parser.add_argument('--mixed', type=int, default=100)
+    parser.add_argument('--storm', type=int, default=200)
+    parser.add_argument('--storm-rate', type=float, default=100.0)
+    parser.add_argument('--through', type=int, default=1000)
     parser.add_argument('--json', action='store_true')
     args = parser.parse_args(argv)
 
@@ -49,6 +55,8 @@ def main(argv=None) -> int:
             if out is not None and nav2 is not None:
                 out.update(_cancels(client, args))
                 out.update(_mixed(client, args))
+                out.update(_storm(client, args))
+                out.update(_through(client, args))
         finally:
             client.close()
             rclpy.try_shutdown()
@@ -75,6 +83,16 @@ def main(argv=None) -> int:
               + ', '.join(f'{k} {v}' for k, v in out['mixed_ends'].items())
               + f"; /diagnostics statuses {out['mixed_diagnostics']}; each ended exactly "
               f"once: {out['mixed_each_once']}")
+    if 'storm_goals' in out:
+        print(f"storm: {out['storm_goals']} goals at {out['storm_rate']:g}/s, "
+              f"{out['storm_cancels']} cancelled: {out['storm_responses']} goal responses, "
+              f"{out['storm_results']} results of {out['storm_accepted']} accepted "
+              f"(statuses {out['storm_statuses']}); longest wait for a response "
+              f"{out['storm_response_wait_max_s']:.3f} s")
+        print(f"ComputePathThroughPoses of {out['through_goals']} goals, max_planning_time "
+              f"{out['through_limit_s']:g} s: answered in {out['through_answer_s']:.2f} s "
+              f"({out['through_code']}: {out['through_msg']}); a GetPlan sent 0.5 s after "
+              f"it answered in {out['through_getplan_s']:.2f} s")
     return 0
 
 
@@ -206,6 +224,46 @@ def _mixed(client, args):
     statuses = len(client.received['/diagnostics']) - before
     return {'mixed': args.mixed, 'mixed_ends': ends, 'mixed_diagnostics': statuses,
             'mixed_each_once': once and statuses == args.mixed}
+
+
+def _storm(client, args):
+    """``--storm`` goals at ``--storm-rate``/s, a third cancelled: nothing may be lost."""
+    _set(client, max_planning_time=0.3)
+    goals = [_goal(START, GOAL) for _ in range(args.storm)]
+    got = client.storm(_ToPose, ACTION, goals, rate=args.storm_rate, cancel_share=1 / 3,
+                       seed=0)
+    return {'storm_rate': args.storm_rate, **{f'storm_{k}': v for k, v in got.items()}}
+
+
+def _through(client, args):
+    """ThroughPoses of ``--through`` goals under 5 s, and a GetPlan sent meanwhile."""
+    from nav2_msgs.action import ComputePathThroughPoses
+    limit = 5.0
+    _set(client, max_planning_time=limit, max_poses=max(args.through, 1))
+    rng = random.Random(0)
+    goal = ComputePathThroughPoses.Goal(use_start=True, start=_goal(START, GOAL).start)
+    for _ in range(args.through):
+        pose = _goal(START, (rng.uniform(1, 19), rng.uniform(1, 19), 0.0)).goal
+        goal.goals.append(pose)
+    name = '/aco_planner/compute_path_through_poses'
+    assert client.wait_for_action(ComputePathThroughPoses, name, 10.0)
+    t0 = time.perf_counter()
+    handle = client.send_goal(ComputePathThroughPoses, name, goal)
+    result = handle.get_result_async()
+    client.spin_for(0.5)
+    t1 = time.perf_counter()
+    path, _ = client.call(START, GOAL, timeout=60.0)
+    getplan = time.perf_counter() - t1
+    client.wait_until(result.done, 60.0)
+    answer = time.perf_counter() - t0
+    res = result.result().result
+    codes = {v: k for k, v in vars(ComputePathThroughPoses.Result).items()
+             if k.isupper() and isinstance(v, int)}
+    return {'through_goals': args.through, 'through_limit_s': limit,
+            'through_answer_s': answer, 'through_code': codes.get(res.error_code,
+                                                                  res.error_code),
+            'through_msg': res.error_msg[:80], 'through_getplan_s': getplan,
+            'through_getplan_answered': path is not None}
 
 
 START, GOAL = (0, 10, 0), (20, 8, 0)

@@ -227,3 +227,21 @@ def test_every_goal_ends_exactly_once(slow):
     for kind, status in zip(kinds, statuses):
         assert status == (GoalStatus.STATUS_CANCELED if kind == 'cancel'
                           else GoalStatus.STATUS_ABORTED), json.dumps(statuses)
+
+
+def test_a_storm_of_goals_gets_every_response_and_result(fast):
+    """100 goals at 100 per second, a third cancelled at random: nothing lost."""
+    client, name = fast
+    goals = [to_pose((7, 3, 3)) for _ in range(100)]
+    got = client.storm(ToPose, name, goals, rate=100.0, cancel_share=1 / 3, seed=1)
+    assert got['responses'] == 100 and got['accepted'] == 100, got
+    assert got['results'] == got['accepted'], got
+
+
+def test_through_poses_past_max_poses_is_refused(fast):
+    client, _ = fast
+    _, through_name = names('aco_planner')
+    handle = client.send_goal(ThroughPoses, through_name, through([(7, 3, 3)] * 1001))
+    status, result = client.goal_result(handle)
+    assert status == GoalStatus.STATUS_ABORTED
+    assert result.error_code == ThroughPoses.Result.UNKNOWN and 'max_poses' in result.error_msg
