@@ -85,7 +85,7 @@ def estimate(spec, config, robot_radius=None) -> dict:
     radius = float(spec.robot_radius if robot_radius is None else robot_radius)
     out = {}
     if points > MAX_POINTS:
-        out['grid points past the planner\'s flat indices'] = math.inf
+        out['grid points past the flat indices'] = math.inf
         return out
     if points <= config.max_grid_points:
         out['grid'] = points                    # the free-point mask of the planes (bool)

@@ -56,10 +56,10 @@ class PlannerConfig:
     rho: float = _p(0.7, 'pheromone evaporation rate of Eq. 2 (the paper: 0.7)', lo=0.0,
                     hi=1.0, lo_open=True, hi_open=True)
     tau0: float = _p(1.0, 'initial pheromone on every point', lo=0.0, lo_open=True, hi=1e6)
-    q_max: float = _p(10.0, 'upper end of the fuzzy Q universe [0, q_max]', lo=0.0, lo_open=True,
-                    hi=1e6)
-    q_fixed: float = _p(5.0, 'the fixed Q of the conventional ACO', lo=0.0, lo_open=True,
-                      hi=1e6)
+    q_max: float = _p(10.0, 'upper end of the fuzzy Q universe [0, q_max]', lo=0.0,
+                      lo_open=True, hi=1e6)
+    q_fixed: float = _p(5.0, 'the fixed Q of the conventional ACO', lo=0.0,
+                        lo_open=True, hi=1e6)
     fuzzy_nc_points: Tuple[float, float, float] = _p(
         (0.0, 0.5, 1.0), 'breakpoints of the NC S/M/B triangles as fractions of [0, iterations]')
     fuzzy_d_points: Tuple[float, float, float] = _p(

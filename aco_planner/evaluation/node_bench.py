@@ -236,7 +236,7 @@ def _storm(client, args):
 
 
 def _through(client, args):
-    """ThroughPoses of ``--through`` goals under 5 s, and a GetPlan sent meanwhile."""
+    """Send ThroughPoses of ``--through`` goals under 5 s, and a GetPlan meanwhile."""
     from nav2_msgs.action import ComputePathThroughPoses
     limit = 5.0
     _set(client, max_planning_time=limit, max_poses=max(args.through, 1))

@@ -45,7 +45,7 @@ class NodeConfig:
                            'grid it makes over the bounds must fit max_memory_mb', lo=0.0,
                            lo_open=True, hi=1e4)
     robot_radius: float = _p(0.0, 'robot radius for topic worlds and OctoMap files [m]; at most '
-                             "the diagonal of the planning volume (topic worlds) or of the "
+                             'the diagonal of the planning volume (topic worlds) or of the '
                              "file's bounds", lo=0.0, hi=1e4)
     cell_size: float = _p(0.0, 'edge of the cells of occupied_cells [m] (0: resolution)', lo=0.0,
                           hi=1e4)

@@ -37,10 +37,18 @@ def _goal(p):
 def client():
     ctx = Context()
     rclpy.init(context=ctx)
-    c = PlanClient(node_name='shutdown_client', context=ctx)
+    c = PlanClient(node_name='shutdown_client', context=ctx,
+                   record=('/plan', '/diagnostics', '/aco_planner/markers'))
     yield c
     c.close()
     rclpy.shutdown(context=ctx)
+
+
+def _publish_world(client):
+    """Publish a one-cell cloud; wait until the node has taken it (its world's markers)."""
+    pub = client.node.create_publisher(PointCloud2, '/occupied_cells', LATCHED)
+    pub.publish(points_to_cloud([[5, 5, 5]], 'map'))
+    assert client.wait_until(lambda: client.received['/aco_planner/markers'], 30.0)
 
 
 def _sigint_with_a_goal(client, node, log, before=None):
@@ -75,13 +83,8 @@ def test_sigint_during_a_world_build_that_never_ends(client, tmp_path):
     args = ['-p', "world_file:=''", '-p', 'replan_period:=0.0', '-p', 'max_planning_time:=30.0']
     command = [sys.executable, str(ROOT / 'test' / 'stuck_build_node.py')]
 
-    def publish_world():
-        pub = client.node.create_publisher(PointCloud2, '/occupied_cells', LATCHED)
-        pub.publish(points_to_cloud([[5, 5, 5]], 'map'))
-        client.spin_for(1.0)
-
     with NodeProcess(args, command=command, log_path=log) as node:
-        got, code = _sigint_with_a_goal(client, node, log, publish_world)
+        got, code = _sigint_with_a_goal(client, node, log, lambda: _publish_world(client))
     assert got.status == GoalStatus.STATUS_ABORTED
     assert 'shutting down' in got.result.error_msg
     assert code == 0, log.read_text()
@@ -93,9 +96,7 @@ def test_getplan_on_a_stuck_build_answers_timeout(client, tmp_path):
     command = [sys.executable, str(ROOT / 'test' / 'stuck_build_node.py')]
     with NodeProcess(args, command=command, log_path=log) as node:
         assert client.wait_for_service(60.0), log.read_text()
-        pub = client.node.create_publisher(PointCloud2, '/occupied_cells', LATCHED)
-        pub.publish(points_to_cloud([[5, 5, 5]], 'map'))
-        client.spin_for(1.0)
+        _publish_world(client)
         path, _ = client.call([0, 10, 0], [20, 8, 0], timeout=30.0)
         assert path is not None and not path.poses            # answered, not hung
         code, _ = node.stop(timeout=5.0)

@@ -24,7 +24,7 @@ __all__ = ['check_regular', 'load_world', 'MAX_FILE_BYTES', 'read_regular']
 
 
 def _yaml_error(path, exc) -> WorldError:
-    """A YAML error by where it is, never by what the file holds there."""
+    """Return the WorldError of a YAML error: where it is, never what the file holds."""
     mark = getattr(exc, 'problem_mark', None) or getattr(exc, 'context_mark', None)
     if mark is not None:
         return WorldError(f'{path}: not valid YAML: a syntax error at line {mark.line + 1}, '

@@ -151,9 +151,9 @@ _IDENTIFIER = re.compile(r'[A-Za-z_][A-Za-z0-9_]{0,63}')
 
 def _kind_of(value) -> str:
     """Name a value by its YAML kind only (a message never quotes the file)."""
-    return {dict: 'a mapping', list: 'a list', str: 'a string', bool: 'a boolean',
-            type(None): 'nothing', int: 'a number', float: 'a number'}.get(type(value),
-                                                                             'another value')
+    kinds = {dict: 'a mapping', list: 'a list', str: 'a string', bool: 'a boolean',
+             type(None): 'nothing', int: 'a number', float: 'a number'}
+    return kinds.get(type(value), 'another value')
 
 
 def _unknown_keys(keys) -> str:
@@ -262,7 +262,7 @@ def parse_world(data, source: str = '<world>') -> WorldSpec:
 
 
 def _check_radius(rd: _Reader, radius, bmin, bmax):
-    """A robot wider than the planning volume's diagonal fits nowhere in it: refused."""
+    """Refuse a robot wider than the diagonal of the bounds: it fits nowhere in them."""
     diagonal = math.dist(bmin, bmax)
     if radius > diagonal:
         rd.fail('robot_radius', f'must be <= the diagonal of the bounds ({diagonal:.6g} m)')
