@@ -379,6 +379,7 @@ def check_parameter(node, name, value):
     """Set one parameter; accepted iff the schema accepts it, else the old value stays."""
     from rclpy.parameter import Parameter
     from ..ros.node import STARTUP_ONLY
+    from ..ros.parameters import VOLUME_PARAMS
     from ..ros.parameters import coerce as _coerce
     try:
         param = Parameter(name, value=value)
@@ -402,9 +403,10 @@ def check_parameter(node, name, value):
     assert result.reason, 'a refusal without a reason'
     assert node.get_parameter(name).value == old_value
     assert (node.planner_cfg, node.node_cfg) == old_cfg
-    # the schema accepts, yet refused: the world file could not be (re)loaded, or a
-    # startup-only parameter
-    assert not schema_ok or name in ('world_file', 'frame_id') + STARTUP_ONLY, \
+    # the schema accepts, yet refused: the world file could not be (re)loaded, a
+    # startup-only parameter, or a planning volume the world budget cannot hold
+    assert not schema_ok or name in ('world_file', 'frame_id') + STARTUP_ONLY or (
+        name in VOLUME_PARAMS and 'grid points' in result.reason), \
         (name, value, result.reason)
     return 'refused'
 

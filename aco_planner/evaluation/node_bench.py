@@ -11,7 +11,10 @@ time; and ``--mixed`` goals sent in the order success, cancel, preempt (plans of
 how each ended.  Then ``--storm`` goals at ``--storm-rate`` per second, a third cancelled
 at random: goal responses and results (nothing may be lost); and ComputePathThroughPoses
 with ``--through`` goals under a 5 s limit: the time its answer took against the one
-deadline, and how long a GetPlan sent meanwhile waited.  A measurement, not a test.
+deadline, and how long a GetPlan sent meanwhile waited.  Last, ``--big-markers`` cube
+markers (a collision box each) as the world: how long the first GetPlan took to answer
+while that world is built, a get_parameters round trip meanwhile, and the exit code and
+time of SIGINT with the build still running.  A measurement, not a test.
 """
 
 import argparse
@@ -38,6 +41,7 @@ def main(argv=None) -> int:
     parser.add_argument('--storm', type=int, default=200)
     parser.add_argument('--storm-rate', type=float, default=100.0)
     parser.add_argument('--through', type=int, default=1000)
+    parser.add_argument('--big-markers', type=int, default=100_000)
     parser.add_argument('--json', action='store_true')
     args = parser.parse_args(argv)
 
@@ -47,7 +51,7 @@ def main(argv=None) -> int:
 
     env = use_ros_env(int(os.environ.get('ROS_DOMAIN_ID', random.randint(100, 199))))
     with NodeProcess(['--params-file', args.params_file,
-                      '-p', 'replan_period:=0.0'], env=env):
+                      '-p', 'replan_period:=0.0'], env=env) as node:
         rclpy.init()
         client = PlanClient(record=('/diagnostics',))
         try:
@@ -57,6 +61,10 @@ def main(argv=None) -> int:
                 out.update(_mixed(client, args))
                 out.update(_storm(client, args))
                 out.update(_through(client, args))
+            if out is not None and args.big_markers:
+                out.update(_big_world(client, args))
+                code, seconds = node.stop(timeout=10.0)
+                out.update({'big_sigint_exit_code': code, 'big_sigint_exit_s': seconds})
         finally:
             client.close()
             rclpy.try_shutdown()
@@ -93,6 +101,12 @@ def main(argv=None) -> int:
               f"{out['through_limit_s']:g} s: answered in {out['through_answer_s']:.2f} s "
               f"({out['through_code']}: {out['through_msg']}); a GetPlan sent 0.5 s after "
               f"it answered in {out['through_getplan_s']:.2f} s")
+    if 'big_markers' in out:
+        print(f"{out['big_markers']} cube markers as the world: the first GetPlan answered in "
+              f"{out['big_getplan_s']:.2f} s ({out['big_getplan_code']}, max_planning_time "
+              f"{out['big_limit_s']:g} s); get_parameters meanwhile "
+              f"{1e3 * out['big_get_parameters_s']:.0f} ms; SIGINT with the build running: "
+              f"exit code {out['big_sigint_exit_code']} in {out['big_sigint_exit_s']:.2f} s")
     return 0
 
 
@@ -264,6 +278,53 @@ def _through(client, args):
                                                                   res.error_code),
             'through_msg': res.error_msg[:80], 'through_getplan_s': getplan,
             'through_getplan_answered': path is not None}
+
+
+def _big_world(client, args):
+    """``--big-markers`` cubes as the world: GetPlan and get_parameters while it builds."""
+    from ..ros.ros_client import diag_values
+    from rcl_interfaces.srv import GetParameters
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from visualization_msgs.msg import Marker, MarkerArray
+    limit = 5.0
+    _set(client, max_planning_time=limit, max_markers_per_array=max(args.big_markers, 1))
+    rng = random.Random(0)
+    msg = MarkerArray()
+    for i in range(args.big_markers):
+        m = Marker(ns='bench', id=i, type=Marker.CUBE, action=Marker.ADD)
+        m.header.frame_id = 'map'
+        m.pose.position.x, m.pose.position.y, m.pose.position.z = (
+            rng.uniform(2, 18), rng.uniform(0, 20), rng.uniform(2, 18))
+        m.pose.orientation.w = 1.0
+        m.scale.x = m.scale.y = m.scale.z = 0.05
+        msg.markers.append(m)
+    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    pub = client.node.create_publisher(MarkerArray, '/obstacles', latched)
+    pub.publish(msg)
+    # the first GetPlan on the new world: calls until one is answered on it (the node
+    # converts the array first; calls before that plan on the world before)
+    end = time.perf_counter() + 120.0
+    while time.perf_counter() < end:
+        before = len(client.received['/diagnostics'])
+        t0 = time.perf_counter()
+        path, _ = client.call(START, GOAL, timeout=120.0)
+        getplan = time.perf_counter() - t0
+        client.wait_for('/diagnostics', before + 1, 10.0)
+        values = diag_values(client.diagnostics()[-1])
+        if values.get('world_source') == 'obstacles':
+            break
+        client.spin_for(0.05)
+    code = values.get('error_code', '?')
+    srv = client.node.create_client(GetParameters, '/aco_planner/get_parameters')
+    assert client.wait_until(srv.service_is_ready, 10.0)
+    t0 = time.perf_counter()
+    future = srv.call_async(GetParameters.Request(names=['max_planning_time']))
+    client.wait_until(future.done, 60.0)
+    params = time.perf_counter() - t0
+    return {'big_markers': args.big_markers, 'big_limit_s': limit, 'big_getplan_s': getplan,
+            'big_getplan_code': code, 'big_getplan_answered': path is not None,
+            'big_get_parameters_s': params}
 
 
 START, GOAL = (0, 10, 0), (20, 8, 0)
