@@ -253,11 +253,13 @@ def _through(client, args):
     """Send ThroughPoses of ``--through`` goals under 5 s, and a GetPlan meanwhile."""
     from nav2_msgs.action import ComputePathThroughPoses
     limit = 5.0
-    _set(client, max_planning_time=limit, max_poses=max(args.through, 1))
+    # the colony's own stops again (the cancels ran to the limit)
+    _set(client, max_planning_time=limit, max_poses=max(args.through, 1), iterations=100,
+         stall_iterations=15, stop_at_optimum=True)
     rng = random.Random(0)
     goal = ComputePathThroughPoses.Goal(use_start=True, start=_goal(START, GOAL).start)
-    for _ in range(args.through):
-        pose = _goal(START, (rng.uniform(1, 19), rng.uniform(1, 19), 0.0)).goal
+    for _ in range(args.through):          # above the paper world's hills
+        pose = _goal(START, (rng.uniform(1, 19), rng.uniform(1, 19), rng.uniform(17, 20))).goal
         goal.goals.append(pose)
     name = '/aco_planner/compute_path_through_poses'
     assert client.wait_for_action(ComputePathThroughPoses, name, 10.0)
