@@ -42,6 +42,9 @@ def main(argv=None) -> int:
     parser.add_argument('--storm-rate', type=float, default=100.0)
     parser.add_argument('--through', type=int, default=1000)
     parser.add_argument('--big-markers', type=int, default=100_000)
+    parser.add_argument('--package', default=None, metavar='DIR',
+                        help="run the node of another checkout (its directory): the same "
+                        "measurements of an earlier version, for a before and after")
     parser.add_argument('--json', action='store_true')
     args = parser.parse_args(argv)
 
@@ -51,7 +54,7 @@ def main(argv=None) -> int:
 
     env = use_ros_env(int(os.environ.get('ROS_DOMAIN_ID', random.randint(100, 199))))
     with NodeProcess(['--params-file', args.params_file,
-                      '-p', 'replan_period:=0.0'], env=env) as node:
+                      '-p', 'replan_period:=0.0'], env=env, cwd=args.package) as node:
         rclpy.init()
         client = PlanClient(record=('/diagnostics',))
         try:
@@ -169,8 +172,8 @@ def _overheads(client, args):
     return out
 
 
-def _set(client, **params):
-    """Set the node's parameters through its set_parameters service."""
+def _set(client, strict=True, **params):
+    """Set the node's parameters through its set_parameters service (all, if ``strict``)."""
     from rcl_interfaces.srv import SetParameters
     from rclpy.parameter import Parameter
     srv = client.node.create_client(SetParameters, '/aco_planner/set_parameters')
@@ -178,7 +181,7 @@ def _set(client, **params):
     future = srv.call_async(SetParameters.Request(parameters=[
         Parameter(k, value=v).to_parameter_msg() for k, v in params.items()]))
     assert client.wait_until(future.done, 10.0)
-    assert all(r.successful for r in future.result().results), future.result()
+    assert not strict or all(r.successful for r in future.result().results), future.result()
     client.node.destroy_client(srv)
 
 
@@ -254,8 +257,9 @@ def _through(client, args):
     from nav2_msgs.action import ComputePathThroughPoses
     limit = 5.0
     # the colony's own stops again (the cancels ran to the limit)
-    _set(client, max_planning_time=limit, max_poses=max(args.through, 1), iterations=100,
-         stall_iterations=15, stop_at_optimum=True)
+    _set(client, max_planning_time=limit, iterations=100, stall_iterations=15,
+         stop_at_optimum=True)
+    _set(client, strict=False, max_poses=max(args.through, 1))     # (an earlier version: none)
     rng = random.Random(0)
     goal = ComputePathThroughPoses.Goal(use_start=True, start=_goal(START, GOAL).start)
     for _ in range(args.through):          # above the paper world's hills

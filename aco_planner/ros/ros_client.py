@@ -53,15 +53,17 @@ class NodeProcess:
     """
     The node as its own process; a context manager that stops it with SIGINT.
 
-    ``command`` defaults to ``python -m aco_planner node``; ``ros_args`` follow
+    ``command`` defaults to ``python -m aco_planner node``, run in ``cwd`` (default: this
+    checkout; another checkout's directory runs its node); ``ros_args`` follow
     ``--ros-args``.  The process output goes to ``log_path``.
     """
 
-    def __init__(self, ros_args=(), command=None, log_path=None, env=None):
+    def __init__(self, ros_args=(), command=None, log_path=None, env=None, cwd=None):
         self.command = list(command or [sys.executable, '-m', 'aco_planner', 'node'])
         self.args = ['--ros-args', *ros_args] if ros_args else []
         self.log_path = log_path
         self.env = env or ros_env()
+        self.cwd = str(cwd or FsPath(__file__).resolve().parents[2])
         self.proc = None
         self._log = None
 
@@ -71,7 +73,7 @@ class NodeProcess:
                      else subprocess.DEVNULL)
         self.proc = subprocess.Popen(self.command + self.args, env=self.env, stdout=self._log,
                                      stderr=subprocess.STDOUT,
-                                     cwd=str(FsPath(__file__).resolve().parents[2]))
+                                     cwd=self.cwd)
         return self
 
     def stop(self, timeout=5.0):
