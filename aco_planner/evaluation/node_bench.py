@@ -43,8 +43,8 @@ def main(argv=None) -> int:
     parser.add_argument('--through', type=int, default=1000)
     parser.add_argument('--big-markers', type=int, default=100_000)
     parser.add_argument('--package', default=None, metavar='DIR',
-                        help="run the node of another checkout (its directory): the same "
-                        "measurements of an earlier version, for a before and after")
+                        help='run the node of another checkout (its directory): the same '
+                        'measurements of an earlier version, for a before and after')
     parser.add_argument('--json', action='store_true')
     args = parser.parse_args(argv)
 

@@ -167,7 +167,6 @@ class AcoPlannerNode(LifecycleNode):
             try:
                 self.world_inputs.set_world(
                     self.world_inputs.load_world_file(self.node_cfg), 'file')
-                self.world_inputs.loaded_file = self.node_cfg.world_file
             except WorldError as exc:
                 self._on_world_refused(str(exc))
                 self.get_logger().error(f'world_file not loaded: {exc}' + (

@@ -320,7 +320,14 @@ class PlanService:
             except WorldSuperseded:
                 continue                            # a newer world came: plan on it
             except WorldNotReady as exc:
-                if should_stop():
+                why = stop() if stop is not None else ''
+                if why:                             # a goal cancelled or preempted meanwhile
+                    self.report_failure('CANCELED' if why == 'canceled' else 'PREEMPTED',
+                                        f'the goal was {why} while world revision '
+                                        f'{world.revision} was being built', start, goal,
+                                        level=DiagnosticStatus.WARN)
+                    return self.empty_path(), PlanFailure('UNKNOWN', str(exc))
+                if self.cancel.is_set():            # shutting down: nothing to report
                     return self.empty_path(), PlanFailure('UNKNOWN', str(exc))
                 return self._failed('TIMEOUT', str(exc), start, goal)
             except ValueError as exc:

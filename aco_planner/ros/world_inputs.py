@@ -104,7 +104,6 @@ class WorldInputs:
         self.on_refused = on_refused              # a world refused (its size, its file): why
         self.on_file_failed = on_file_failed      # world_file (its name) could not be loaded
         self.builder = WorldBuilder(logger)       # file loads and planner builds, off the executor
-        self.loaded_file = ''                     # the world_file whose world is (was) in use
         self._file_token = 0                      # the newest world_file load asked for
         self._builds = {}                         # revision -> _Build of its planner
         self.lock = threading.Lock()
@@ -187,7 +186,6 @@ class WorldInputs:
                         self.on_file_failed(ncfg.world_file, previous)
                 return
             if token == self._file_token:
-                self.loaded_file = ncfg.world_file
                 self.set_world(spec, 'file', planner=planner)
         self.builder.submit(job)
 
@@ -257,7 +255,6 @@ class WorldInputs:
             self._planner = None
             self._delta = None
             self._file_token += 1                # a file still loading is not used
-        self.loaded_file = ''
         self.log.info(f'world revision {self.revision}: no world until a world topic '
                       'delivers one')
         return None
