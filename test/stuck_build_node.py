@@ -11,10 +11,10 @@ import threading
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))   # run as a script, from test/
 
-from aco_planner.ros import world_inputs  # noqa: E402
+from aco_planner.ros import world_builder  # noqa: E402
 from aco_planner.ros.main import main  # noqa: E402
 
-_real = world_inputs.Planner
+_real = world_builder.Planner
 
 
 def _stuck(spec, config=None, *, precompute=True, **kwargs):
@@ -23,7 +23,7 @@ def _stuck(spec, config=None, *, precompute=True, **kwargs):
     return _real(spec, config, precompute=precompute, **kwargs)
 
 
-world_inputs.Planner = _stuck
+world_builder.Planner = _stuck
 
 if __name__ == '__main__':
     sys.exit(main())

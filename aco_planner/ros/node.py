@@ -32,7 +32,6 @@ from nav_msgs.srv import GetPlan
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
-from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Float64MultiArray
@@ -107,11 +106,10 @@ class AcoPlannerNode(LifecycleNode):
         self._timer = None
         self._subscriptions_made = []
         self.actions = None                       # the Nav2 actions (nav2_msgs installed)
-        self._reverting = threading.local()       # a world_file set back after its load failed
         self.world_inputs = WorldInputs(self.get_logger(),
                                         lambda: (self.planner_cfg, self.node_cfg),
                                         self._on_new_world, self._on_world_refused,
-                                        self._on_file_failed)
+                                        self.parameters.set_back_world_file)
 
         self._io_group = MutuallyExclusiveCallbackGroup()
         self._plan_group = ReentrantCallbackGroup()
@@ -249,8 +247,8 @@ class AcoPlannerNode(LifecycleNode):
             return SetParametersResult(successful=False, reason=f'{type(exc).__name__}: {exc}')
 
     def _set_parameters(self, params):
-        if getattr(self._reverting, 'value', None) is not None:
-            # world_file set back to the file in use after a load failed: nothing to load
+        if self.parameters.setting_back():
+            # world_file set back after its file failed to load: nothing to load
             change = self.parameters.validate(params, self.planner_cfg, self.node_cfg)
             self.planner_cfg, self.node_cfg = change.planner_cfg, change.node_cfg
             return SetParametersResult(successful=True)
@@ -317,18 +315,6 @@ class AcoPlannerNode(LifecycleNode):
         """Return the planner of the world in use (built on first use), or None."""
         w = self.world_inputs.snapshot
         return None if w is None else self.world_inputs.planner_for(w)
-
-    def _on_file_failed(self, name: str, previous):
-        """Set ``world_file`` back to ``previous``, its value before ``name`` failed to load."""
-        if previous is None or previous == name or self.node_cfg.world_file != name:
-            return                                # not a world_file change, or changed again
-        back = previous
-        self._reverting.value = back
-        try:
-            self.set_parameters([Parameter('world_file', value=back)])
-        finally:
-            self._reverting.value = None
-        self.get_logger().warning(f'world_file set back to {back!r}: {name!r} was not loaded')
 
     def _on_world_refused(self, why: str):
         """Say on /diagnostics that a world was refused for its size (the old one stays)."""

@@ -7,6 +7,7 @@ the node; a refused change leaves every value as it was.
 """
 
 from dataclasses import dataclass, fields
+import threading
 from typing import FrozenSet
 
 import numpy as np
@@ -83,6 +84,7 @@ class ParameterHandler:
     def __init__(self, node):
         self.node = node
         self.names = {}
+        self._setting_back = threading.local()     # world_file set back in this thread
         for cls in (PlannerConfig, NodeConfig):
             for name, default, description, meta in schema(cls):
                 desc = descriptor(name, default, description, meta)
@@ -129,6 +131,28 @@ class ParameterHandler:
                             name, value=ros_value(self.names[name][1]))])
                 configs.append(cls(**good))
         return configs
+
+    def set_back_world_file(self, name: str, previous):
+        """
+        Set ``world_file`` back to ``previous``, its value before ``name`` failed to load.
+
+        Nothing when the change was not one of ``world_file`` or it changed again meanwhile.
+        The node's callback sees :meth:`setting_back` and takes the value without loading.
+        """
+        if previous is None or previous == name or \
+                self.node.get_parameter('world_file').value != name:
+            return
+        self._setting_back.on = True
+        try:
+            self.node.set_parameters([rclpy.parameter.Parameter('world_file', value=previous)])
+        finally:
+            self._setting_back.on = False
+        self.node.get_logger().warning(f'world_file set back to {previous!r}: {name!r} was '
+                                       'not loaded')
+
+    def setting_back(self) -> bool:
+        """Return whether this thread is setting ``world_file`` back (no load follows)."""
+        return getattr(self._setting_back, 'on', False)
 
     def validate(self, params, planner_cfg: PlannerConfig,
                  node_cfg: NodeConfig) -> ParameterChange:

@@ -30,7 +30,7 @@ from rclpy.task import Future
 from . import conversions as conv
 from .plan_report import diagnostic_values, failure_values, Outbox, STATUS_CODE, summary, xyz
 from .resend import retrying_send
-from .world_inputs import WorldNotReady, WorldSuperseded
+from .world_builder import WorldNotReady, WorldSuperseded
 from ..core.problem import Problem
 
 

@@ -11,14 +11,13 @@ touches.  It needs no node: a logger and a function returning the current config
 
 from dataclasses import dataclass
 import threading
-import time
 from typing import Callable, Optional, Tuple
 
 import numpy as np
 
 from . import conversions as conv
 from .node_config import NodeConfig
-from .world_builder import WorldBuilder
+from .world_builder import Planners, WorldBuilder
 from ..core import budget
 from ..core.params import PlannerConfig
 from ..core.planner import Planner
@@ -49,41 +48,6 @@ class WorldSnapshot:
     stamp: str = ''
 
 
-@dataclass(frozen=True)
-class WorldDelta:
-    """The cells in which revision ``revision`` differs from the world of ``previous``."""
-
-    revision: int
-    previous: Planner
-    changed: np.ndarray
-    cell: float
-
-
-@dataclass(frozen=True)
-class CachedPlanner:
-    """The planner built for one world revision."""
-
-    revision: int
-    planner: Planner
-
-
-class WorldNotReady(Exception):
-    """The planner of a world is still being built (or the wait for it was stopped)."""
-
-
-class WorldSuperseded(Exception):
-    """A newer world came before this one's planner was built: plan on the newer one."""
-
-
-class _Build:
-    """The build of one revision's planner: done, and its planner or its error."""
-
-    def __init__(self):
-        self.done = threading.Event()
-        self.planner = None
-        self.error = None
-
-
 class WorldInputs:
     """
     The world in use and the inputs it comes from.
@@ -105,7 +69,6 @@ class WorldInputs:
         self.on_file_failed = on_file_failed      # world_file (its name) could not be loaded
         self.builder = WorldBuilder(logger)       # file loads and planner builds, off the executor
         self._file_token = 0                      # the newest world_file load asked for
-        self._builds = {}                         # revision -> _Build of its planner
         self.lock = threading.Lock()
         self.snapshot: Optional[WorldSnapshot] = None
         self.revision = 0
@@ -113,8 +76,8 @@ class WorldInputs:
         self.topic_msgs = {}                      # source -> its last message, to convert again
         self.topic_stamps = {}                    # source -> header stamp of its message
         self.marker_obstacles = {}                # (ns, id) -> obstacles
-        self._planner: Optional[CachedPlanner] = None
-        self._delta: Optional[WorldDelta] = None
+        # each revision's planner, built on the builder's thread
+        self.planners = Planners(self.builder, configs, logger, lambda: self.snapshot)
 
     @property
     def source(self) -> str:
@@ -227,20 +190,13 @@ class WorldInputs:
             self.revision += 1
             snapshot = WorldSnapshot(spec, self.revision, source, stamp)
             # cells that differ from the previous world: its planner's unaffected graphs are
-            # taken over by the next one (see planner_for)
-            previous = self._planner
-            self._delta = (None if changed is None or previous is None else
-                           WorldDelta(self.revision, previous.planner, changed,
-                                      spec.obstacles[0].size))
-            if planner is not None:
-                self._planner = CachedPlanner(self.revision, planner)
+            # taken over by the next one
+            self.planners.new_world(snapshot, changed, planner)
             self.snapshot = snapshot
-            # builds of older worlds nobody waits for any more
-            self._builds = {r: b for r, b in self._builds.items() if not b.done.is_set()}
         self.log.info(f'world revision {snapshot.revision} from {source}: '
                       f'{len(spec.obstacles)} obstacle entries')
         if planner is None:
-            self._schedule(snapshot)
+            self.planners.schedule(snapshot)
         if self.on_world is not None:
             self.on_world(snapshot)
         return snapshot
@@ -252,8 +208,7 @@ class WorldInputs:
         with self.lock:
             self.revision += 1
             self.snapshot = None
-            self._planner = None
-            self._delta = None
+            self.planners.forget()
             self._file_token += 1                # a file still loading is not used
         self.log.info(f'world revision {self.revision}: no world until a world topic '
                       'delivers one')
@@ -269,77 +224,12 @@ class WorldInputs:
 
     def drop_planner(self):
         """Forget the planner built for the world in use (it is built again on the next plan)."""
-        with self.lock:
-            self._planner = None
-            self._builds = {}
-
-    def _schedule(self, snapshot: WorldSnapshot) -> _Build:
-        """Return the build of ``snapshot``'s planner, submitted to the builder if new."""
-        with self.lock:
-            build = self._builds.get(snapshot.revision)
-            if build is not None:
-                return build
-            build = self._builds[snapshot.revision] = _Build()
-
-        def job():
-            try:
-                current = self.snapshot
-                if current is not None and current.revision > snapshot.revision:
-                    build.error = WorldSuperseded(f'world revision {snapshot.revision} was '
-                                                  f'replaced by {current.revision}')
-                    return
-                build.planner = self._build_planner(snapshot)
-            except Exception as exc:  # noqa: BLE001 - handed to the plan that waits
-                build.error = exc
-            finally:
-                build.done.set()
-        self.builder.submit(job)
-        return build
-
-    def _build_planner(self, snapshot: WorldSnapshot) -> Planner:
-        """Build ``snapshot``'s planner, keeping the previous one's unaffected graphs."""
-        with self.lock:
-            delta = self._delta
-        pcfg, _ = self.configs()
-        planner = Planner(snapshot.spec, pcfg, precompute=False)
-        if delta is not None and delta.revision == snapshot.revision:
-            kept = planner.adopt(delta.previous, delta.changed, cell=delta.cell)
-            self.log.debug(f'world revision {snapshot.revision}: {len(delta.changed)} cells '
-                           f'changed, {kept} cached graph(s) kept')
-        with self.lock:
-            if self._planner is None or self._planner.revision < snapshot.revision:
-                self._planner = CachedPlanner(snapshot.revision, planner)
-        return planner
+        self.planners.drop()
 
     def planner_for(self, snapshot: WorldSnapshot, timeout: Optional[float] = None,
                     should_stop: Optional[Callable[[], bool]] = None) -> Planner:
-        """
-        Return the planner of ``snapshot``, built on the builder's thread.
-
-        Waits for the build at most ``timeout`` seconds (None: until it is done) and while
-        ``should_stop()`` is false; otherwise raises :class:`WorldNotReady` (the build goes on,
-        and the next plan uses it).  :class:`WorldSuperseded` when a newer world came first;
-        ValueError when the world cannot be used.
-        """
-        with self.lock:
-            cached = self._planner
-        if cached is not None and cached.revision == snapshot.revision:
-            return cached.planner
-        build = self._schedule(snapshot)
-        t0 = time.monotonic()
-        while not build.done.wait(0.02):
-            waited = time.monotonic() - t0
-            if should_stop is not None and should_stop():
-                raise WorldNotReady(f'stopped while world revision {snapshot.revision} was '
-                                    'being built')
-            if timeout is not None and waited >= timeout:
-                raise WorldNotReady(
-                    f'world revision {snapshot.revision} from {snapshot.source} is still being '
-                    f'built after {waited:.2f} s (max_planning_time); it is used as soon as '
-                    'it is built: plan again')
-        if build.error is not None:
-            raise build.error
-        return build.planner
+        """Return the planner of ``snapshot`` (:meth:`Planners.get`: waits at most ``timeout``)."""
+        return self.planners.get(snapshot, timeout, should_stop)
 
     # ------------------------------------------------------------------ topics
     def topic_spec(self, obstacles, ncfg: NodeConfig) -> WorldSpec:

@@ -11,7 +11,7 @@ import threading
 
 from aco_planner.core.world.files import load_world
 from aco_planner.core.world.spec import WorldError
-from aco_planner.ros import world_inputs
+from aco_planner.ros import world_builder, world_inputs
 from aco_planner.ros.conversions import points_to_cloud
 from nav_msgs.msg import OccupancyGrid
 from node_harness import harness_fixture, NodeHarness
@@ -187,13 +187,13 @@ def test_occupancy_grids_past_their_caps_are_dropped(harness):
 
 def test_a_plan_on_a_world_still_being_built_answers_timeout(harness, monkeypatch):
     release = threading.Event()
-    real = world_inputs.Planner
+    real = world_builder.Planner
 
     def slow(*args, **kwargs):
         assert release.wait(30.0)
         return real(*args, **kwargs)
     h = harness(world_file='', max_planning_time=0.2)
-    monkeypatch.setattr(world_inputs, 'Planner', slow)
+    monkeypatch.setattr(world_builder, 'Planner', slow)
     h.publish_and_wait('occupied_cells', type(points_to_cloud([[5, 5, 5]], 'map')),
                        points_to_cloud([[5, 5, 5]], 'map'))
     empty, diag = h.plan([0, 10, 0], [20, 8, 0])
