@@ -26,8 +26,11 @@ class Managed(NodeHarness):
 
     def _call(self, client, request, timeout=60.0):
         deadline = time.monotonic() + timeout
-        while not client.service_is_ready():
-            assert time.monotonic() < deadline, 'lifecycle service not ready'
+        # ready once discovered; past 10 s the request goes out anyway and its answer
+        # decides: in the full suite (many nodes of this name made and destroyed in one
+        # process) service_is_ready stayed false for a whole minute once, on a live node
+        ready_by = time.monotonic() + 10.0
+        while not client.service_is_ready() and time.monotonic() < ready_by:
             self.client.executor.spin_once(timeout_sec=0.05)
         future = client.call_async(request)
         while not future.done():
