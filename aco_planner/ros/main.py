@@ -161,6 +161,8 @@ def drain(node, executor):
         return goals + node.plans.jobs_waiting
 
     try:
+        if not in_flight():
+            return                                  # nothing to answer: no flush either
         while in_flight() and time.monotonic() - t0 < DRAIN_S:
             if not abandoned and time.monotonic() - t0 > ANSWER_GRACE_S:
                 node.plans.abandon_waiting()
