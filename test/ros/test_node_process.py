@@ -154,8 +154,13 @@ def test_signals_end_the_installed_node_cleanly(installed, client, tmp_path, nam
             assert client.wait_for_service(60.0), log.read_text()
         if when == 'planning':
             req = client_request([0, 3, 3], [8, 3, 3])
-            client.client.call_async(req)
-            assert client.wait_until(lambda: 'planning ' in log.read_text(), 30.0)
+            # a request sent just after discovery can be lost (the service's reader not yet
+            # matched to this client's writer): sent again until the node says it plans
+            for _ in range(6):
+                client.client.call_async(req)
+                if client.wait_until(lambda: 'planning ' in log.read_text(), 5.0):
+                    break
+            assert 'planning ' in log.read_text(), log.read_text()
         for sig in SIGNALS[name]:
             node.proc.send_signal(sig)
         code = node.proc.wait(timeout=30)
