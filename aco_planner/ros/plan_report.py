@@ -9,11 +9,11 @@ a result.  :class:`Outbox` is the publisher thread: the publications that follow
 """
 
 import math
-import queue
 import threading
 
 from diagnostic_msgs.msg import DiagnosticStatus
 
+from .job_thread import JobThread
 from ..core.result import PlanStatus
 
 # Nav2's ComputePathToPose error codes (nav2_msgs jazzy; ComputePathThroughPoses has the same
@@ -99,7 +99,7 @@ def failure_values(code, why, world_source, world_revision, start=None, goal=Non
     return values
 
 
-class Outbox:
+class Outbox(JobThread):
     """
     The publisher thread: runs the jobs put into it, in order, one at a time.
 
@@ -108,36 +108,18 @@ class Outbox:
     """
 
     def __init__(self, log, cancel: threading.Event):
-        self.log = log
+        super().__init__('aco_publisher', log, 'publication')
         self.cancel = cancel
-        self._jobs = queue.Queue()
-        self._thread = threading.Thread(target=self._loop, name='aco_publisher', daemon=True)
-        self._thread.start()
 
-    def put(self, job):
-        """Queue a publication (a callable of no argument)."""
-        self._jobs.put(job)
+    def skip(self, job) -> bool:
+        """Drop the publications still queued once shutting down."""
+        return self.cancel.is_set()
 
-    def flush(self, timeout=5.0) -> bool:
-        """Wait until the publications queued so far are out."""
-        done = threading.Event()
-        self._jobs.put(done.set)
-        return done.wait(timeout)
+    def failed(self, exc):
+        """Log a failed publication (unless shutting down)."""
+        if not self.cancel.is_set():
+            self.log.warning(f'publication failed: {exc}')
 
     def close(self, timeout=2.0):
         """End the thread after the jobs queued so far."""
-        self._jobs.put(None)
-        self._thread.join(timeout=timeout)
-
-    def _loop(self):
-        while True:
-            job = self._jobs.get()
-            if job is None:
-                return
-            if self.cancel.is_set() and getattr(job, '__name__', '') != 'set':
-                continue                     # shutting down: publications are dropped
-            try:
-                job()
-            except Exception as exc:  # noqa: BLE001 - a failed publication is only logged
-                if not self.cancel.is_set():
-                    self.log.warning(f'publication failed: {exc}')
+        super().close(timeout)

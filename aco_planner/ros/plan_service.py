@@ -17,7 +17,6 @@ node before ``activate`` or after ``deactivate``) every request is refused with 
 
 from dataclasses import dataclass
 import math
-import queue
 import threading
 import time
 
@@ -28,6 +27,7 @@ import numpy as np
 from rclpy.task import Future
 
 from . import conversions as conv
+from .job_thread import JobThread
 from .plan_report import diagnostic_values, failure_values, Outbox, STATUS_CODE, summary, xyz
 from .resend import retrying_send
 from .world_builder import WorldNotReady, WorldSuperseded
@@ -61,11 +61,9 @@ class PlanService:
         self._queue_cond = threading.Condition()
         self._pending = 0
         self._in_flight = 0                        # requests taken and not answered yet
-        self._jobs = queue.Queue()                 # the planning thread's jobs
+        self._planning = JobThread('aco_plan', self.log, 'plan')   # every plan runs here
         self._waiting = set()                      # futures of jobs not answered yet
         self._waiting_lock = threading.Lock()
-        self._planning = threading.Thread(target=self._plan_loop, name='aco_plan', daemon=True)
-        self._planning.start()
         self._after_answer = {}
         self._last_pheromone = None                # (revision, array) for warm starts
         self._timer_state = None                   # (goal, start, revision) of the timer
@@ -147,7 +145,7 @@ class PlanService:
         done = Future()
         with self._waiting_lock:
             self._waiting.add(done)
-        self._jobs.put((job, done))
+        self._planning.put(lambda: self._run(job, done))
         value, exc = await done
         if exc is not None:
             raise exc
@@ -162,18 +160,14 @@ class PlanService:
             done.set_result((value, exc))
         self._wake.trigger()
 
-    def _plan_loop(self):
-        while True:
-            item = self._jobs.get()
-            if item is None:
-                return
-            job, done = item
-            try:
-                with self.lock:
-                    value = job()
-                self._settle(done, value, None)
-            except BaseException as exc:  # noqa: BLE001 - handed to the waiting coroutine
-                self._settle(done, None, exc)
+    def _run(self, job, done):
+        """Run ``job`` under the plan lock (on the planning thread); settle ``done``."""
+        try:
+            with self.lock:
+                value = job()
+            self._settle(done, value, None)
+        except BaseException as exc:  # noqa: BLE001 - handed to the waiting coroutine
+            self._settle(done, None, exc)
 
     def abandon_waiting(self) -> int:
         """
@@ -432,7 +426,6 @@ class PlanService:
         not stop in time is abandoned); jobs still waiting are settled with a shutdown error.
         """
         self.cancel.set()
-        self._jobs.put(None)
-        self._planning.join(timeout)
+        self._planning.close(timeout)
         self.abandon_waiting()
         self.outbox.close()

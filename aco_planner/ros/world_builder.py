@@ -12,54 +12,25 @@ shutdown never waits for it.
 """
 
 from dataclasses import dataclass
-import queue
 import threading
 import time
 from typing import Callable, Optional
 
 import numpy as np
 
+from .job_thread import JobThread
 from ..core.planner import Planner
 
 
-class WorldBuilder:
-    """Runs world jobs in order on one daemon thread; ``busy`` while one runs."""
+class WorldBuilder(JobThread):
+    """The builder's daemon thread: world files and planners, one job at a time."""
 
     def __init__(self, log):
-        self.log = log
-        self._jobs = queue.Queue()
-        self._running = threading.Event()
-        self._closed = False
-        self._thread = threading.Thread(target=self._run, name='aco_world', daemon=True)
-        self._thread.start()
-
-    @property
-    def busy(self) -> bool:
-        """Return whether a job runs or waits."""
-        return self._running.is_set() or not self._jobs.empty()
+        super().__init__('aco_world', log, 'world build')
 
     def submit(self, job):
-        """Run ``job()`` on the builder's thread after the jobs before it (dropped once closed)."""
-        if not self._closed:
-            self._jobs.put(job)
-
-    def close(self):
-        """Take no more jobs; the running one is abandoned (the thread is a daemon)."""
-        self._closed = True
-        self._jobs.put(None)
-
-    def _run(self):
-        while True:
-            job = self._jobs.get()
-            if job is None:
-                return
-            self._running.set()
-            try:
-                job()
-            except Exception as exc:  # noqa: BLE001 - a world job never ends the thread
-                self.log.error(f'world build failed: {type(exc).__name__}: {exc}')
-            finally:
-                self._running.clear()
+        """Run ``job()`` on the builder's thread after the jobs before it."""
+        self.put(job)
 
 
 @dataclass(frozen=True)
