@@ -21,7 +21,7 @@ Examples
 import math
 import threading
 import time
-from typing import Optional
+from typing import Optional, Sequence
 
 import numpy as np
 
@@ -34,6 +34,7 @@ from .grid.workspace import AXES, build_axis_allowed, Grid
 from .layering.graphs import GeodesicGraphs
 from .layering.plan_graph import AXIS_NAMES, Geodesic, LayeringError, Planes
 from .layering.planes import LayeredGraph
+from .objective import Objective, Term
 from .params import PlannerConfig
 from .problem import Problem
 from .result import Pheromone, PlanResult, PlanStatus
@@ -63,11 +64,15 @@ class Planner:
         Overrides the world's robot radius [m].
     precompute : bool
         Build the planes' Allowed sets of the world's own start/goal at load.
+    terms : sequence of :class:`~aco_planner.core.objective.Term`, optional
+        Cost terms beyond the settings' own (the preferred clearance) that every plan's
+        objective adds (:meth:`objective`).
 
     """
 
     def __init__(self, spec: WorldSpec, config: Optional[PlannerConfig] = None, *,
-                 robot_radius: Optional[float] = None, precompute: bool = True):
+                 robot_radius: Optional[float] = None, precompute: bool = True,
+                 terms: Sequence[Term] = ()):
         t0 = time.perf_counter()
         self.spec = spec
         self.config = config or PlannerConfig()
@@ -75,6 +80,8 @@ class Planner:
         self.grid = Grid(spec.bounds_min, spec.bounds_max, spec.resolution)
         self.collision = CollisionWorld(spec, robot_radius=robot_radius)
         self.clearance = WorldClearance(self.collision, self.grid)
+        self.terms = tuple(terms)
+        self._objectives = {}
         self._point_free = None
         self._allowed = {}
         self._lock = threading.Lock()
@@ -123,9 +130,27 @@ class Planner:
         with self._lock:
             return frozenset(self._geodesic)
 
-    def shortcut(self, path, deadline=np.inf, cost=None):
+    def shortcut(self, path, deadline=np.inf, objective=None):
         """Return ``path`` shortened by line of sight on this world (:func:`shorten`)."""
-        return shorten(path, self.collision, self.grid.resolution, deadline, cost)
+        return shorten(path, self.collision, self.grid.resolution, deadline, objective)
+
+    def objective(self, cfg: Optional[PlannerConfig] = None) -> Objective:
+        """
+        Return the objective of the settings ``cfg`` on this world (kept per settings).
+
+        The preferred clearance's term when ``clearance`` and ``clearance_weight`` are > 0,
+        and the planner's own ``terms``; none: every cost is the length.
+        """
+        cfg = cfg or self.config
+        key = (cfg.clearance, cfg.clearance_weight)
+        with self._lock:
+            got = self._objectives.get(key)
+            if got is None:
+                if len(self._objectives) >= 4:
+                    self._objectives.pop(next(iter(self._objectives)))
+                got = self._objectives[key] = Objective.of(self.grid, cfg, self.clearance,
+                                                           self.terms)
+        return got
 
     # ------------------------------------------------------------------ building blocks
     @property
@@ -171,14 +196,14 @@ class Planner:
         return self._graphs.first_region(s_idx, g_idx, cfg)
 
     def geodesic_graph(self, s_idx, g_idx, cfg: PlannerConfig, deadline: float = np.inf,
-                       pen=None):
+                       objective=None):
         """
         Return ``(graph, region, error)`` of the geodesic layering between two grid indices.
 
         :meth:`GeodesicGraphs.graph`: built in a region (the whole world on a voxel world),
         kept for the next plans; ``error`` a :class:`LayeringError` when there is no graph.
         """
-        return self._graphs.graph(s_idx, g_idx, cfg, deadline, pen)
+        return self._graphs.graph(s_idx, g_idx, cfg, deadline, objective)
 
     @property
     def _geodesic(self) -> dict:
@@ -249,18 +274,16 @@ class Planner:
                 layering=cfg.layering)
         join_s, join_g = math.dist(s_pt, start), math.dist(goal, g_pt)
         joins = join_s + join_g
-        pen = cost = None
-        if cfg.clearance > 0 and cfg.clearance_weight > 0:
-            # the preferred clearance: every edge's length becomes a cost (the joins too)
+        objective = self.objective(cfg)
+        if objective.weighted:
+            # every edge's length becomes a cost (the joins too); the field made on first use
             t1 = time.perf_counter()
-            pen = self.clearance.penalty(cfg.clearance)
-            cost = self.clearance.cost(cfg.clearance, cfg.clearance_weight)
-            joins = float(cost(np.array([start, g_pt]),
-                               np.array([s_pt, goal])).sum())
+            joins = float(objective.segment_costs(np.array([start, g_pt]),
+                                                  np.array([s_pt, goal])).sum())
             phases['clearance'] = time.perf_counter() - t1
 
         t1 = time.perf_counter()
-        lay, errors, sweep = self._layering(s_idx, g_idx, cfg, deadline, pen)
+        lay, errors, sweep = self._layering(s_idx, g_idx, cfg, deadline, objective)
         phases['build'] = time.perf_counter() - t1
         why = errors[-1] if lay is None and errors else None
         if why is not None and (why.status is PlanStatus.TIMEOUT or (
@@ -271,7 +294,7 @@ class Planner:
                 return fail(PlanStatus.TIMEOUT, str(why), layering='geodesic')
             path = dedupe(np.vstack([start, why.route, goal]))
             if cfg.shortcut:
-                path = self.shortcut(path, _shortcut_deadline(t0, cfg), cost)
+                path = self.shortcut(path, _shortcut_deadline(t0, cfg), objective)
             return PlanResult(
                 status=why.status, variant=cfg.variant, path=path, length=path_length(path),
                 seed=cfg.seed, ants=cfg.ants, planning_time_s=time.perf_counter() - t0,
@@ -307,13 +330,13 @@ class Planner:
         graph_length = path_length(path)
         if cfg.shortcut:
             t1 = time.perf_counter()
-            path = self.shortcut(path, _shortcut_deadline(t0, cfg), cost)
+            path = self.shortcut(path, _shortcut_deadline(t0, cfg), objective)
             phases['shortcut'] = time.perf_counter() - t1
         res = PlanResult(status=sol.status, path=path, length=path_length(path),
                          optimum=optimum, planning_time_s=time.perf_counter() - t0,
                          phase_times_s=phases, path_source=sol.source,
                          graph_length=graph_length, **base)
-        if cost is not None:
+        if objective.weighted:
             # the path in the graph, in the graph's costs: the run's best or the optimum
             in_graph = (run.best_length if sol.source == 'aco' and run is not None
                         else lay.optimum)
@@ -332,9 +355,10 @@ class Planner:
 
         :meth:`WorldClearance.fill <aco_planner.core.collision.clearance.WorldClearance.fill>`.
         """
-        return self.clearance.fill(res, cfg or self.config)
+        cfg = cfg or self.config
+        return self.clearance.fill(res, cfg, self.objective(cfg))
 
-    def _layering(self, s_idx, g_idx, cfg: PlannerConfig, deadline: float, pen=None):
+    def _layering(self, s_idx, g_idx, cfg: PlannerConfig, deadline: float, objective=None):
         """
         Return ``(layering, errors, sweep axis)``: the plan's graph with its exact optimum.
 
@@ -342,8 +366,8 @@ class Planner:
         built already, or the world grid not much bigger than the geodesic region would be
         and its obstacles not all voxels, which the geodesic layering checks only where its
         searches go) and hold a path; the geodesic layering otherwise.  ``layering`` is None
-        when none could be built; ``errors`` (:class:`LayeringError`) say why.  ``pen``: the
-        clearance penalty that makes the edges' lengths costs.
+        when none could be built; ``errors`` (:class:`LayeringError`) say why.  ``objective``:
+        the edges' costs.
         """
         lay, errors, sweep = None, [], ''
         fits = self.grid.size <= cfg.max_grid_points
@@ -354,11 +378,11 @@ class Planner:
                     and self.grid.size <= AUTO_PLANES_RATIO
                     * self.first_region(s_idx, g_idx, cfg).size)))
         if use_planes:
-            lay, why, sweep = _planes_candidate(self, s_idx, g_idx, cfg, fits, pen)
+            lay, why, sweep = _planes_candidate(self, s_idx, g_idx, cfg, fits, objective)
             if lay is None:
                 errors.append(why)
         if cfg.layering == 'geodesic' or (cfg.layering == 'auto' and lay is None):
-            graph, region, why = self.geodesic_graph(s_idx, g_idx, cfg, deadline, pen)
+            graph, region, why = self.geodesic_graph(s_idx, g_idx, cfg, deadline, objective)
             if graph is not None:
                 ctg, choice = graph.cost_to_go()
                 lay = Geodesic(graph, ctg, choice)
@@ -377,7 +401,7 @@ def _planes_cached(planner: Planner, s_idx, g_idx, cfg) -> bool:
         return bool(axes) and (axes[0], int(cfg.max_lateral_step)) in planner._allowed
 
 
-def _planes_candidate(planner: Planner, s_idx, g_idx, cfg, fits, pen=None):
+def _planes_candidate(planner: Planner, s_idx, g_idx, cfg, fits, objective=None):
     """Return ``(layering, None, axis)`` for the paper's planes, or ``(None, why, axis)``."""
     if not fits:
         return None, LayeringError(
@@ -393,7 +417,7 @@ def _planes_candidate(planner: Planner, s_idx, g_idx, cfg, fits, pen=None):
             f'perpendicular to {cfg.sweep_axis}; use sweep_axis auto'), ''
     axis = axes[0]
     graph = LayeredGraph.build(planner.grid, planner.allowed(axis, cfg.max_lateral_step),
-                               s_idx, g_idx, pen, cfg.clearance_weight)
+                               s_idx, g_idx, objective)
     ctg, choice = graph.cost_to_go()
     lay = Planes(graph, ctg, choice, axis)
     if not np.isfinite(lay.optimum):

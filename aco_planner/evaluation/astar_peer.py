@@ -20,6 +20,7 @@ import numpy as np
 
 from ..core.collision.voxelgrid import capsule_hits
 from ..core.compiled import njit
+from ..core.objective import LENGTHS, move_cost
 from ..core.smoothing.shortcut import shortcut_path, shortcut_path_voxels
 
 _OFFS = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1)
@@ -61,19 +62,18 @@ def _euclid(i, j, k, gi, gj, gk):
 
 @njit(cache=True)
 def _astar(free, g, parent, seen, closed, stamp, offs, cost, box_ptr, box_cells, s, t,
-           any_angle, sight, pen, pen_w):
+           any_angle, sight, costs):
     """
     Return the A* path from flat index s to t on ``free`` (3D uint8), or an empty one.
 
     With ``any_angle``, Theta* (Nash et al. 2007, basic): a point reached from v takes v's
     parent as its own when that parent sees it (``sight`` = radius, voxel bitmap, its origin
     and size, the grid's origin and resolution: the exact segment test), with the
-    Euclidean length and heuristic; ``cost`` is then in cells.  With a clearance penalty
-    ``pen`` (one value a grid point; empty: none) a move costs its length times
-    1 + ``pen_w`` (pen[v] + pen[w]) / 2, the planner's edge cost.
+    Euclidean length and heuristic; ``cost`` is then in cells.  ``costs``: the planner's
+    objective on this grid (:class:`~aco_planner.core.objective.Costs`; ``LENGTHS``: none),
+    a move's cost :func:`~aco_planner.core.objective.move_cost` of its length.
     """
     nx, ny, nz = free.shape
-    with_pen = pen.shape[0] == nx * ny * nz
     ti, tj, tk = t // (ny * nz), (t // nz) % ny, t % nz
     r, occ, vorigin, vsize, gorigin, res = sight
     cap = 1024
@@ -130,9 +130,7 @@ def _astar(free, g, parent, seen, closed, stamp, offs, cost, box_ptr, box_cells,
             w = (a * ny + b) * nz + c
             if closed[w] == stamp:
                 continue
-            nd = gv + cost[e]
-            if with_pen:
-                nd = gv + cost[e] * (1.0 + pen_w * 0.5 * (pen[v] + pen[w]))
+            nd = gv + move_cost(costs, v, w, cost[e])
             via = v
             if any_angle and pv >= 0 and not capsule_hits(
                     gorigin[0] + res * pi, gorigin[1] + res * pj, gorigin[2] + res * pk,
@@ -247,18 +245,15 @@ class AStarShortcut:
         i = np.rint((np.asarray(p, float) - self.origin) / self.res).astype(np.int64)
         return int(np.ravel_multi_index(tuple(i), self.dims))
 
-    def _search(self, start, goal, any_angle, pen=None, pen_w=0.0):
+    def _search(self, start, goal, any_angle, costs=LENGTHS):
         """Return the grid points [m] of the A* (or Theta*) path, (N, 3); empty when none."""
         self._stamp += 1
         v = self._vox
         sight = (float(self.collision.radius), v.occ, np.asarray(v.origin, float),
                  float(v.size), self.origin, self.res)
-        pen = (np.zeros(0, np.float32) if pen is None
-               else np.ascontiguousarray(pen, dtype=np.float32).reshape(-1))
         flat = _astar(self.free, self._g, self._parent, self._seen, self._closed, self._stamp,
                       _OFFS, _COST if any_angle else _COST * self.res, _BOX_PTR, _BOX_CELLS,
-                      self._flat(start), self._flat(goal), any_angle, sight, pen,
-                      float(pen_w))
+                      self._flat(start), self._flat(goal), any_angle, sight, costs)
         if len(flat) == 0:
             return np.zeros((0, 3))
         return self.origin + self.res * np.stack(np.unravel_index(flat, self.dims), axis=1)
@@ -273,20 +268,21 @@ class AStarShortcut:
                           v.origin, v.size)
         return pts, short
 
-    def plan_cost(self, start, goal, pen, pen_w, cost):
+    def plan_cost(self, start, goal, objective):
         """
-        Return ``(grid_path, shortened)`` under a preferred clearance: the same-cost peer.
+        Return ``(grid_path, shortened)`` under the planner's ``objective``: the same-cost peer.
 
-        The A* on the planner's edge cost (``pen``, the clearance penalty on this grid, and
-        its weight), then the planner's own cost-aware shortcut (``cost(p0, p1)``: no step
-        raises the path's cost), as a Nav2 Smac user with a cost penalty would run.
+        The A* on the planner's edge cost (:meth:`Objective.costs
+        <aco_planner.core.objective.Objective.costs>` of the same grid), then the planner's
+        own cost-aware shortcut (no step raises the path's cost), as a Nav2 Smac user with a
+        cost penalty would run.
         """
-        pts = self._search(start, goal, False, pen, pen_w)
+        pts = self._search(start, goal, False, objective.costs())
         if len(pts) == 0:
             return pts, pts
         r = float(self.collision.radius)
         short = shortcut_path(pts, lambda a, b: self._vox.segments_free(a, b, r),
-                              1e-3 * self.res, cost=cost)
+                              1e-3 * self.res, cost=objective.segment_costs)
         return pts, short
 
     def any_angle(self, start, goal):

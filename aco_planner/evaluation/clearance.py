@@ -69,9 +69,10 @@ def run(spec, queries, clearance, weights, weight, config=None, progress=True):
     cfg = config or PlannerConfig()
     planner = Planner(spec, cfg)
     peer = AStarShortcut(spec, robot_radius=spec.robot_radius)
-    pen = planner.clearance.penalty(clearance)            # (made once, before the timing)
-    cost = planner.clearance.cost(clearance, weight)
-    peer.plan_cost(queries[0][0], queries[0][1], pen, weight, cost)    # compiled
+    # the objective of the peer's costs (its field made once, before the timing)
+    objective = planner.objective(cfg.replace(clearance=clearance, clearance_weight=weight))
+    cost = objective.segment_costs
+    peer.plan_cost(queries[0][0], queries[0][1], objective)    # compiled
     for w in weights:
         planner.plan(queries[0][0], queries[0][1],
                      cfg.replace(clearance=clearance, clearance_weight=w))
@@ -93,7 +94,7 @@ def run(spec, queries, clearance, weights, weight, config=None, progress=True):
         if row['peer'] is not None:
             row['peer']['plan_s'] = time.perf_counter() - t
         t = time.perf_counter()
-        _, short = peer.plan_cost(a, b, pen, weight, cost)
+        _, short = peer.plan_cost(a, b, objective)
         row['peer_cost'] = _figures(planner, short, clearance, cost)
         if row['peer_cost'] is not None:
             row['peer_cost']['plan_s'] = time.perf_counter() - t

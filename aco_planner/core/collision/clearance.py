@@ -6,15 +6,15 @@ nearest obstacle surface carries the penalty
 
     pen(d) = min(1, (r + c - d) / c) ** 2   for d < r + c,   0 beyond,
 
-1 at the robot radius (and closer), falling to 0 at r + c.  A move of length L between
-grid points a and b costs L (1 + w (pen(a) + pen(b)) / 2), w the ``clearance_weight``: a
-stretch that runs at the robot radius costs (1 + w) times its length, so the planner takes a
-detour of up to w times such a stretch to keep c from the obstacles, and goes closer only
-where the map leaves no room.  :func:`penalty_field` is pen on every point of the world grid,
+1 at the robot radius (and closer), falling to 0 at r + c.  The objective's clearance term
+(:mod:`aco_planner.core.objective`) makes a move of length L between grid points a and b cost
+L (1 + w (pen(a) + pen(b)) / 2), w the ``clearance_weight``: a stretch that runs at the
+robot radius costs (1 + w) times its length, so the planner takes a detour of up to w times
+such a stretch to keep c from the obstacles, and goes closer only where the map leaves no
+room.  :func:`penalty_field` is pen on every point of the world grid,
 exact where it is not 0: each obstacle writes the grid points within r + c of it (voxels and
 terrain samples by a compiled pass, primitives by their own distance functions), so its cost
-follows the obstacles' surface, not the map's volume.  :func:`segment_costs` integrates the
-same cost along any segment (the shortcut's test), :class:`ClearanceReport` measures a
+follows the obstacles' surface, not the map's volume.  :class:`ClearanceReport` measures a
 path's exact distance from the obstacles (``min_clearance``, ``share_within_clearance``).
 """
 
@@ -32,11 +32,11 @@ from ..world.spec import Box, Cylinder, Sphere, Terrain, Voxels
 # for its distance: within that spacing of the exact distance to its surface
 TERRAIN_SAMPLE_SHARE = 0.25
 TERRAIN_SAMPLE_MAX = 0.1
-SEGMENT_STEP_SHARE = 0.25         # segment_costs: a sample every quarter of a grid step
 # penalty_field writes each cell's or sample's window of grid points (a few ns a point) unless
 # that costs more than the exact distance of every grid point by the k-d trees (about this
 # many window points' time a grid point): a wide clearance on a fine map stays bounded
 DISTANCE_QUERY_COST = 10000.0
+SEGMENT_STEP_SHARE = 0.25         # a path's clearance: a sample every quarter of a grid step
 
 
 def penalty(d, radius: float, clearance: float):
@@ -205,55 +205,6 @@ def _raster_boxes(centres, half, origin, res, shape, r, c, pen):
                             pen[i, j, k] = v
 
 
-def segment_costs(p0, p1, pen, grid, weight: float) -> np.ndarray:
-    """
-    Return the cost of each segment p0[i]-p1[i] [m]: its length times 1 + w mean(pen).
-
-    pen is read by trilinear interpolation of the grid's field at a sample every quarter of
-    a grid step (the midpoints of equal pieces); on a lattice edge the mean is the same
-    cost the graph gives it to within the interpolation.
-    """
-    p0 = np.ascontiguousarray(p0, dtype=float).reshape(-1, 3)
-    p1 = np.ascontiguousarray(p1, dtype=float).reshape(-1, 3)
-    return _segment_costs(p0, p1, pen, np.asarray(grid.origin, float), float(grid.resolution),
-                          float(weight), SEGMENT_STEP_SHARE * float(grid.resolution))
-
-
-@njit(cache=True)
-def _segment_costs(p0, p1, pen, origin, res, weight, step):
-    nx, ny, nz = pen.shape
-    out = np.empty(p0.shape[0])
-    for s in range(p0.shape[0]):
-        dx, dy, dz = p1[s, 0] - p0[s, 0], p1[s, 1] - p0[s, 1], p1[s, 2] - p0[s, 2]
-        length = math.sqrt(dx * dx + dy * dy + dz * dz)
-        pieces = max(int(math.ceil(length / step)), 1)
-        total = 0.0
-        for q in range(pieces):
-            t = (q + 0.5) / pieces
-            total += _trilinear(pen, nx, ny, nz, (p0[s, 0] + t * dx - origin[0]) / res,
-                                (p0[s, 1] + t * dy - origin[1]) / res,
-                                (p0[s, 2] + t * dz - origin[2]) / res)
-        out[s] = length * (1.0 + weight * total / pieces)
-    return out
-
-
-@njit(cache=True, inline='always')
-def _trilinear(f, nx, ny, nz, x, y, z):
-    x = min(max(x, 0.0), nx - 1.0)
-    y = min(max(y, 0.0), ny - 1.0)
-    z = min(max(z, 0.0), nz - 1.0)
-    i = min(int(x), max(nx - 2, 0))
-    j = min(int(y), max(ny - 2, 0))
-    k = min(int(z), max(nz - 2, 0))
-    fx, fy, fz = x - i, y - j, z - k
-    i1, j1, k1 = min(i + 1, nx - 1), min(j + 1, ny - 1), min(k + 1, nz - 1)
-    c00 = f[i, j, k] * (1 - fx) + f[i1, j, k] * fx
-    c10 = f[i, j1, k] * (1 - fx) + f[i1, j1, k] * fx
-    c01 = f[i, j, k1] * (1 - fx) + f[i1, j, k1] * fx
-    c11 = f[i, j1, k1] * (1 - fx) + f[i1, j1, k1] * fx
-    return (c00 * (1 - fy) + c10 * fy) * (1 - fz) + (c01 * (1 - fy) + c11 * fy) * fz
-
-
 class ClearanceReport:
     """
     A world's exact distance from its obstacles' surfaces, for the clearance of paths.
@@ -365,8 +316,7 @@ class WorldClearance:
     A loaded world's clearance: its penalty field per preferred clearance, its report.
 
     ``penalty(c)`` computes the field once per clearance (the last few kept) and
-    ``report`` measures paths; ``cost(c, w)`` is the segments' cost function of the
-    shortcut.
+    ``report`` measures paths.
     """
 
     KEPT = 2
@@ -390,26 +340,22 @@ class WorldClearance:
                     self._fields.pop(next(iter(self._fields)))
         return got
 
-    def cost(self, clearance: float, weight: float):
-        """Return the segments' cost function of this clearance and weight: (p0, p1) -> costs."""
-        pen = self.penalty(clearance)
-        return lambda p0, p1: segment_costs(p0, p1, pen, self.grid, weight)
-
-    def fill(self, res, cfg):
+    def fill(self, res, cfg, objective=None):
         """
         Fill a plan result's clearance figures (a path's); return it.
 
         ``min_clearance`` [m] from the obstacles' surfaces and ``share_within_clearance`` of
-        the path's length closer than robot_radius + ``cfg.clearance``; with a clearance,
-        ``cost``, the path's cost along it.  A result that has them already is left alone.
+        the path's length closer than robot_radius + ``cfg.clearance``; under an
+        ``objective`` with terms, ``cost``, the path's cost along it
+        (:meth:`~aco_planner.core.objective.Objective.path_cost`).  A result that has them
+        already is left alone.
         """
         if not res.ok or np.isfinite(res.min_clearance):
             return res
         t1 = time.perf_counter()
         res.min_clearance, res.share_within_clearance = self.report.path(
             res.path, self.collision.radius, cfg.clearance)
-        if cfg.clearance > 0 and cfg.clearance_weight > 0:
-            cost = self.cost(cfg.clearance, cfg.clearance_weight)
-            res.cost = float(cost(res.path[:-1], res.path[1:]).sum())
+        if objective is not None and objective.weighted:
+            res.cost = objective.path_cost(res.path)
         res.phase_times_s['report'] = time.perf_counter() - t1
         return res

@@ -156,8 +156,8 @@ class GeodesicGraph:
     @classmethod
     def build(cls, grid: Grid, region: Region, collision, start_idx, goal_idx, window: int,
               slack: float, deadline: float = np.inf, limit: int = 2 ** 62,
-              memory: SearchMemory = None, extra: float = 0.0, soft=None, pen=None,
-              pen_w: float = 0.0) -> 'Build':
+              memory: SearchMemory = None, extra: float = 0.0, soft=None,
+              objective=None) -> 'Build':
         """
         Build the graph between grid indices ``start_idx`` and ``goal_idx`` in ``region``.
 
@@ -175,17 +175,16 @@ class GeodesicGraph:
         plans before, and no new memory.  The two searches that look for the shortest grid
         route have until ``soft`` (default: ``RACE_SHARE`` of the time to ``deadline``); if
         they have not met by then, a weighted A* (``QUICK_WEIGHT``) looks for a route in the
-        time that is left: ``timed_out``, with that ``route``.  ``pen`` (the world grid's
-        clearance penalty, :func:`~aco_planner.core.collision.clearance.penalty_field`) and
-        ``pen_w`` make every edge's length a cost: the searches, phi, the corridor and the
-        Allowed rows' ``dist`` are then costs.
+        time that is left: ``timed_out``, with that ``route``.  ``objective`` (an
+        :class:`~aco_planner.core.objective.Objective`; default: lengths) gives every edge its
+        cost: the searches, phi, the corridor and the Allowed rows' ``dist`` are costs.
 
         The steps: the collision decisions (:func:`decide_collisions`), the shortest grid route
         (:class:`GridRoute`), the corridor, the Allowed rows (:func:`rows_on_voxels` where the
         searches decided the collisions, :func:`rows_in_batch` otherwise).
         """
         decided = decide_collisions(grid, region, collision, window, memory, start_idx,
-                                    goal_idx, pen, pen_w)
+                                    goal_idx, objective)
         b = GridRoute(grid, region, collision, start_idx, goal_idx, decided, memory)
         early = b.search(deadline, soft, limit)
         if early is not None:
@@ -221,15 +220,14 @@ class GeodesicGraph:
         if rows is None:
             return Build(None, total, hold, b.route(), timed_out=True)
         dist = (grid.resolution * offset_lengths(window))[rows.e_off]   # (one pass over edges)
-        if b.world.pen.shape[0]:
-            # the edges' costs: the length times 1 + w (pen(P) + pen(Q)) / 2
-            pen_nodes = b.world.pen[nodes]
-            src = np.repeat(pen_nodes, np.diff(rows.indptr))
-            dist *= 1.0 + (0.5 * b.world.pen_w) * (src + pen_nodes[rows.e_dst])
         # (the nodes' flat indices are the world grid's when the searches ran on all of it)
         region = rows.region
         grid_flat = nodes if whole else np.ravel_multi_index(
             tuple((rows.coords + region.lo).T), grid.shape)
+        if objective is not None and objective.weighted:
+            # the edges' costs (the objective's): P's row to its Allowed points
+            dist = objective.edge_costs(dist, np.repeat(grid_flat, np.diff(rows.indptr)),
+                                        grid_flat[rows.e_dst])
         graph = cls(points=grid.point(rows.coords + region.lo), grid_flat=grid_flat,
                     coords=rows.coords, phi=phi, indptr=rows.indptr, indices=rows.e_dst,
                     dist=dist, start_node=rows.start_node, goal_node=rows.goal_node,

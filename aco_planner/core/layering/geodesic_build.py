@@ -18,6 +18,7 @@ from .allowed_rows import (as26_index, kept_window_masks, node_box, window_offse
                            window_rows_voxels)
 from ..blocks import gather, is_paged, scatter
 from ..grid.region import Region
+from ..objective import LENGTHS
 from ..search.kernels import (backtrack, BLOCKED, edge_bits, EDGE_WORD, flat_box, FREE,
                               grid_pairs, HALF_26, kept_search_masks, OFFSETS_26, SEARCH_DONE,
                               SEARCH_FULL, SEARCH_MET, SEARCH_PAUSED, SEARCH_SLICED,
@@ -48,8 +49,8 @@ class Decisions(NamedTuple):
     window_masks: tuple         # (lazy) the Allowed rows' kept masks
 
 
-def decide_collisions(grid, region, collision, window, memory, start_idx, goal_idx, pen=None,
-                      pen_w=0.0) -> Decisions:
+def decide_collisions(grid, region, collision, window, memory, start_idx, goal_idx,
+                      objective=None) -> Decisions:
     """
     Return the free points and grid edges of ``region``, or the means to decide them lazily.
 
@@ -109,15 +110,9 @@ def decide_collisions(grid, region, collision, window, memory, start_idx, goal_i
         ok = collision.pairs_free(pts, src, dst, clear)
         bits = edge_bits(src, dst, direction, ok, n)
         checked[:] = (np.int64(1) << 26) - 1
-    if pen is None:
-        pen_local = np.zeros(0, dtype=np.float32)
-    elif region.size == grid.size:
-        pen_local = pen.reshape(-1)
-    else:
-        pen_local = np.ascontiguousarray(pen[tuple(slice(int(a), int(b) + 1) for a, b in
-                                                   zip(region.lo, region.hi))]).reshape(-1)
+    costs = LENGTHS if objective is None else objective.costs(region)
     world = SearchWorld(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, reach,
-                        masks, pen_local, float(pen_w))
+                        masks, costs)
     return Decisions(world, lazy, memory, pts, offs, window_masks)
 
 
@@ -189,7 +184,7 @@ class GridRoute:
                                weight=QUICK_WEIGHT)
             if got == SEARCH_PAUSED:
                 route = self.points(backtrack(quick.dist, quick.state, w.bits, self.s_flat,
-                                              self.g_flat, self.dims, res, w.pen, w.pen_w))
+                                              self.g_flat, self.dims, res, w.costs))
                 return Build(None, np.inf, None, route, timed_out=True, weighted=True)
             if got == SEARCH_DONE:       # it ran out of points: no route exists
                 return Build(None, np.inf, None)
@@ -214,15 +209,15 @@ class GridRoute:
         if self.outcome == SEARCH_PAUSED:        # the lead settled its target: its own route
             lead = self.ends[self.first]
             flat = backtrack(lead.dist, lead.state, bits, self.targets[1 - self.first],
-                             self.targets[self.first], dims, res, self.world.pen,
-                             self.world.pen_w)      # source -> target
+                             self.targets[self.first], dims, res,
+                             self.world.costs)      # source -> target
             return self.points(flat[::-1] if self.first == 0 else flat)
         if meet[0] >= 0.0:           # the two searches met: the route through the meeting
-            pen, pen_w = self.world.pen, self.world.pen_w
+            costs = self.world.costs
             half_g = backtrack(self.ends[0].dist, self.ends[0].state, bits, self.g_flat,
-                               int(meet[1]), dims, res, pen, pen_w)
+                               int(meet[1]), dims, res, costs)
             half_s = backtrack(self.ends[1].dist, self.ends[1].state, bits, self.s_flat,
-                               int(meet[2]), dims, res, pen, pen_w)
+                               int(meet[2]), dims, res, costs)
             return self.points(np.concatenate([half_s, half_g[::-1][int(meet[1] == meet[2]):]]))
         return None
 

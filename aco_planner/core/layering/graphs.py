@@ -73,7 +73,8 @@ class GeodesicGraphs:
             ellipse_region(g, g.point(s_idx), g.point(g_idx),
                            (1.0 + cfg.geodesic_slack) * free_space))
 
-    def graph(self, s_idx, g_idx, cfg: PlannerConfig, deadline: float = np.inf, pen=None):
+    def graph(self, s_idx, g_idx, cfg: PlannerConfig, deadline: float = np.inf,
+              objective=None):
         """
         Return ``(graph, region, error)`` of the geodesic layering between two grid indices.
 
@@ -90,14 +91,14 @@ class GeodesicGraphs:
         or TIMEOUT when the clock passed ``deadline`` (a ``time.perf_counter()`` value)
         during the build; its ``route`` is then the points [m] of the last grid route the
         searches found (where they met, or in a smaller region before the one that timed
-        out).  Results that timed out are not kept.  ``pen``: the world grid's clearance
-        penalty (``cfg.clearance`` > 0), which makes the edges' lengths costs.
+        out).  Results that timed out are not kept.  ``objective``: the edges' costs
+        (:class:`~aco_planner.core.objective.Objective`; default: lengths).
         """
         window = cfg.max_lateral_step if cfg.max_lateral_step >= 1 else 2
-        pen_w = float(cfg.clearance_weight) if pen is not None else 0.0
         key = (tuple(int(v) for v in s_idx), tuple(int(v) for v in g_idx), window,
                cfg.geodesic_slack, cfg.geodesic_extra, cfg.region_margin, cfg.max_grid_points,
-               float(cfg.clearance) if pen is not None else 0.0, pen_w)
+               () if objective is None else objective.key,
+               0.0 if objective is None else objective.reach)
         budget = KEPT_EDGES_PER_POINT * cfg.max_grid_points
         with self._lock:
             got = self.kept.get(key)
@@ -138,7 +139,7 @@ class GeodesicGraphs:
                                             cfg.geodesic_slack, deadline,
                                             limit=cfg.max_grid_points if lazy else 2 ** 62,
                                             memory=memory, extra=cfg.geodesic_extra,
-                                            pen=pen, pen_w=pen_w)
+                                            objective=objective)
                 full = memory is not None and memory.overflowed
             finally:
                 if memory is not None:
@@ -198,9 +199,9 @@ class GeodesicGraphs:
             if graph is None:
                 continue
             lo, hi = graph.extent.bounds(self.grid)
-            # (a graph of costs reads the obstacles within the clearance too)
+            # (a graph of costs reads the obstacles within its objective's reach too)
             pad = (self.collision.radius + self.grid.resolution * (key[2] + 1) + 0.5 * cell
-                   + key[7])
+                   + key[8])
             if not np.any(np.all((changed_points >= lo - pad) & (changed_points <= hi + pad),
                                  axis=1)):
                 with self._lock:

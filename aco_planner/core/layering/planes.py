@@ -40,8 +40,9 @@ class LayeredGraph:
     window : int
         ``max_lateral_step`` of the Allowed sets (-1: whole plane, candidate k is node k).
     scale : ndarray (T, Nl, K) or None
-        With a clearance penalty: 1 + w (pen(P) + pen(Q)) / 2 of every edge, so that its
-        cost is ``dist`` times it (:mod:`aco_planner.core.collision.clearance`).
+        Under an objective with terms, every edge's cost over its length
+        (:meth:`~aco_planner.core.objective.Objective.edge_factors`): its cost is ``dist``
+        times it.
 
     """
 
@@ -67,14 +68,14 @@ class LayeredGraph:
         return int(self.mask.sum())
 
     @classmethod
-    def build(cls, grid: Grid, allowed: AxisAllowed, start_idx, goal_idx, pen=None,
-              pen_w: float = 0.0) -> 'LayeredGraph':
+    def build(cls, grid: Grid, allowed: AxisAllowed, start_idx, goal_idx,
+              objective=None) -> 'LayeredGraph':
         """
         Build the graph from the start's plane to the goal's along ``allowed.axis``.
 
         ``start_idx`` and ``goal_idx`` are grid indices (i, j, k) on different planes;
-        ``pen`` (the world grid's clearance penalty) and ``pen_w`` make the edges' lengths
-        costs.
+        ``objective`` (an :class:`~aco_planner.core.objective.Objective`; default:
+        lengths) makes the edges' lengths costs.
         """
         a = allowed.axis
         b, c = lateral_axes(a)
@@ -105,9 +106,8 @@ class LayeredGraph:
         points = grid.point(idx)
         grid_flat = np.ravel_multi_index(tuple(np.moveaxis(idx, -1, 0)), grid.shape)
         scale = None
-        if pen is not None:
-            p = pen.reshape(-1)[grid_flat]                      # (T + 1, Nl)
-            scale = 1.0 + (0.5 * pen_w) * (p[:-1, :, None] + p[1:][:, nbr])
+        if objective is not None and objective.weighted:
+            scale = objective.edge_factors(grid_flat[:-1, :, None], grid_flat[1:][:, nbr])
         return cls(mask=mask, nbr=nbr, dist=allowed.dist, points=points,
                    grid_flat=grid_flat, start_node=start_node, goal_node=goal_node,
                    lateral_shape=(grid.shape[b], nc), window=allowed.window, scale=scale)

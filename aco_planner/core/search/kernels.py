@@ -17,6 +17,7 @@ import numpy as np
 from ..blocks import dims3, ld, ld3, overflowed, points_of, st, st3
 from ..collision.cell_masks import cube_mask, mask_hits, move_masks, stencil_hits
 from ..compiled import monotonic, njit
+from ..objective import move_cost
 
 # the 13 offsets of one half of the 26-neighbourhood (the other half is their negation)
 HALF_26 = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1)
@@ -197,7 +198,7 @@ NO_MEET = np.full(3, -1.0)                              # search_resume: no othe
 
 @njit(cache=True)
 def search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, reach, masks,
-                  pen, pen_w, res, dist, state, heap_k, heap_d, heap_v, size, order, count,
+                  costs, res, dist, state, heap_k, heap_d, heap_v, size, order, count,
                   pause_at, towards, bound, deadline, limit, h_dist, h_state, budget, o_dist,
                   o_state, meet, side, weight):
     """
@@ -233,13 +234,12 @@ def search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, re
     ``weight`` times the shortest; 1 is the exact search.  Edges not in
     ``checked`` yet are decided on first use from the voxel cells of each move (``reach``
     and ``masks`` from :func:`search_masks`, or ``reach`` -1: ``stencil_hits``).  With a
-    clearance penalty ``pen`` (one value a point; an empty array: none) an edge of length L
-    between v and w costs L (1 + ``pen_w`` (pen[v] + pen[w]) / 2): the distances are costs,
-    and the octile heuristic, a lower bound of the length, stays consistent.
+    objective's ``costs`` (:class:`~aco_planner.core.objective.Costs` of the region) an edge
+    costs :func:`~aco_planner.core.objective.move_cost`: the distances are costs, and the
+    octile heuristic, a lower bound of the length, stays a lower bound of the cost.
     """
     nx, ny, nz = dims3(free3)
     n = nx * ny * nz
-    with_pen = pen.shape[0] == n
     with_h = points_of(h_state) == n          # (0: the stand-in for no other search)
     with_other = points_of(o_state) == n
     cube = np.zeros(max(masks.shape[1], 1), dtype=np.int64)
@@ -287,10 +287,7 @@ def search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, re
                 continue
             a, b, c = i + OFFSETS_26_NB[e, 0], j + OFFSETS_26_NB[e, 1], k + OFFSETS_26_NB[e, 2]
             w = (a * ny + b) * nz + c
-            if with_pen:
-                nd = d + res * STEPS_26[e] * (1.0 + pen_w * 0.5 * (pen[v] + pen[w]))
-            else:
-                nd = d + res * STEPS_26[e]
+            nd = d + move_cost(costs, v, w, res * STEPS_26[e])
             if with_other and ld(o_state, w) == SETTLED:
                 _meet(meet, nd + ld(o_dist, w), v, w, side)
             sw = ld(state, w)
@@ -391,10 +388,9 @@ def _meet(meet, length, mine, theirs, side):
 
 
 @njit(cache=True)
-def backtrack(dist, state, bits, source, target, shape, res, pen, pen_w):
+def backtrack(dist, state, bits, source, target, shape, res, costs):
     """Return the grid route source -> target of a search's settled distances (flat)."""
     nx, ny, nz = shape
-    with_pen = pen.shape[0] == nx * ny * nz
     out = [target]
     v = target
     while v != source:
@@ -408,9 +404,7 @@ def backtrack(dist, state, bits, source, target, shape, res, pen, pen_w):
                 continue
             a, b, c = i + OFFSETS_26_NB[e, 0], j + OFFSETS_26_NB[e, 1], k + OFFSETS_26_NB[e, 2]
             w = (a * ny + b) * nz + c
-            step = res * STEPS_26[e]
-            if with_pen:
-                step *= 1.0 + pen_w * 0.5 * (pen[v] + pen[w])
+            step = move_cost(costs, v, w, res * STEPS_26[e])
             if ld(state, w) == SETTLED and (abs(ld(dist, w) + step - ld(dist, v))
                                             <= 1e-9 * max(ld(dist, v), 1.0)):
                 pick = w

@@ -19,6 +19,7 @@ from .kernels import (EDGE_WORD, NO_BOUND, NO_MEET, NO_STATE, OPEN, rekey_heap, 
 from .. import blocks
 from ..blocks import gather, ld, PAGE, paged_array, paged_pages, scatter
 from ..compiled import njit
+from ..objective import Costs
 
 
 class SearchWorld(NamedTuple):
@@ -30,9 +31,8 @@ class SearchWorld(NamedTuple):
     world of one voxel bitmap, ``occ`` the bitmap and ``ptr``, ``cells``, ``boxes``, ``base``,
     ``m``, ``sat`` the moves' stencils (:meth:`VoxelGrid.stencils`), ``reach`` and ``masks``
     the search's kept masks, so that the searches decide what they reach; elsewhere
-    placeholders (every point and edge decided before).  ``pen`` and ``pen_w``: the
-    clearance penalty of every point and its weight, the edges' costs
-    (:mod:`aco_planner.core.collision.clearance`; an empty ``pen``: lengths).
+    placeholders (every point and edge decided before).  ``costs``: the objective on the
+    region's points (:class:`~aco_planner.core.objective.Costs`), the edges' costs.
     """
 
     free3: np.ndarray
@@ -47,8 +47,7 @@ class SearchWorld(NamedTuple):
     sat: np.ndarray
     reach: int
     masks: np.ndarray
-    pen: np.ndarray             # the clearance penalty of every point (empty: none)
-    pen_w: float                # its weight (clearance_weight)
+    costs: Costs                # the objective on the region's points
 
 
 def sparse_zeros(n, dtype=np.float64, resident=False) -> np.ndarray:

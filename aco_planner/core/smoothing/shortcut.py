@@ -21,8 +21,8 @@ whenever the input is.  :func:`shortcut_path_voxels` is the same simplifier as o
 call on a voxel bitmap (no Python work per segment), with ``PASSES`` passes where
 :func:`shortcut_path`, which calls the world's check for every step, makes ``FCL_PASSES``.
 
-Under a cost (a preferred clearance, :mod:`aco_planner.core.collision.clearance`),
-:func:`shortcut_path` takes ``cost(p0, p1)``, the cost of segments: a straight segment
+Under an objective with terms (:mod:`aco_planner.core.objective`: a preferred clearance),
+:func:`shortcut_path` takes its ``cost(p0, p1)``, the cost of segments: a straight segment
 replaces a stretch of the path only if it costs no more than the stretch (the greedy step),
 and a corner is cut only where the cut costs no more than the two pieces it replaces, so
 that the shortcut does not pull the path back onto the wall it keeps away from.
@@ -65,7 +65,7 @@ def path_length(path) -> float:
     return float(_steps(path).sum()) if len(path) > 1 else 0.0
 
 
-def shorten(path, collision, resolution: float, deadline=np.inf, cost=None):
+def shorten(path, collision, resolution: float, deadline=np.inf, objective=None):
     """
     Return ``path`` shortened by line of sight on the world ``collision`` checks.
 
@@ -75,13 +75,14 @@ def shorten(path, collision, resolution: float, deadline=np.inf, cost=None):
     reference agrees with) with the robot radius.  Corners are cut while a cut saves more
     than a thousandth of the grid ``resolution``.  Past ``deadline`` (a
     ``time.perf_counter()`` value) the simplifier stops where it is (the compiled one reads
-    the clock every 64 tests of its greedy step, every 8 corners).  Under a ``cost`` (a
-    preferred clearance) no step raises the path's cost: the batched simplifier with that
-    cost, on every world.
+    the clock every 64 tests of its greedy step, every 8 corners).  Under an ``objective``
+    with terms (:class:`~aco_planner.core.objective.Objective`) no step raises the path's
+    cost: the batched simplifier with its segment costs, on every world.
     """
     min_gain = 1e-3 * resolution
     vox = collision.sole_voxel_grid()
-    if cost is not None:
+    if objective is not None and objective.weighted:
+        cost = objective.segment_costs
         free = (collision.segments_free if vox is None else
                 (lambda a, b: vox.segments_free(a, b, collision.radius + SHORTCUT_MARGIN)))
         return shortcut_path(path, free, min_gain, deadline=deadline, cost=cost)

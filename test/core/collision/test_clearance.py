@@ -4,8 +4,9 @@ import math
 
 from aco_planner.core.collision.checker import CollisionWorld
 from aco_planner.core.collision.clearance import (ClearanceReport, penalty, penalty_field,
-                                                  primitive_distance, segment_costs)
+                                                  primitive_distance)
 from aco_planner.core.grid.workspace import Grid
+from aco_planner.core.objective import Objective, Term
 from aco_planner.core.params import PlannerConfig
 from aco_planner.core.planner import Planner
 from aco_planner.core.smoothing.shortcut import shortcut_path
@@ -73,11 +74,24 @@ def test_voxel_distances_are_exact_among_many_cubes():
     np.testing.assert_allclose(report.distances(pts), want, atol=1e-12)
 
 
+class FieldTerm(Term):
+    """A term of a given field and weight."""
+
+    def __init__(self, f, weight):
+        self.f, self.weight = f, weight
+
+    key = ('field',)
+
+    def field(self, grid):
+        return self.f
+
+
 def test_segment_costs_integrate_the_penalty():
     grid = Grid((0, 0, 0), (4, 4, 4), 1.0)
     pen = np.zeros(grid.shape, dtype=np.float32)
     pen[2, :, :] = 1.0                              # a plane of full penalty at x = 2
-    c = segment_costs([[0, 1, 1], [0, 1, 1]], [[4, 1, 1], [0, 3, 1]], pen, grid, 2.0)
+    objective = Objective(grid, [FieldTerm(pen, 2.0)])
+    c = objective.segment_costs([[0, 1, 1], [0, 1, 1]], [[4, 1, 1], [0, 3, 1]])
     # along x the trilinear penalty is a hat of width 2 cells and height 1 (mean 0.25)
     assert c[0] == pytest.approx(4.0 * (1.0 + 2.0 * 0.25), rel=1e-9)
     assert c[1] == pytest.approx(2.0)               # away from it: its length
@@ -113,8 +127,8 @@ def test_a_preferred_clearance_keeps_the_path_away_and_costs_some_length(layerin
     assert plain.length < kept.length < 1.2 * plain.length
     assert math.isnan(plain.cost) and kept.cost > kept.length     # a cost only with clearance
     # the same cost measured on the plain path is higher: the planner traded length for it
-    cost = pl.clearance.cost(0.75, 4.0)
-    assert cost(plain.path[:-1], plain.path[1:]).sum() > kept.cost
+    objective = pl.objective(PlannerConfig(clearance=0.75, clearance_weight=4.0))
+    assert objective.path_cost(plain.path) > kept.cost
 
 
 def test_clearance_zero_or_weight_zero_plans_as_today():
@@ -148,8 +162,8 @@ def test_the_planes_edges_cost_their_penalty():
     flat = np.ravel_multi_index(tuple(idx.T), pl.grid.shape)
     steps = np.linalg.norm(np.diff(r.path[1:-1], axis=0), axis=1)
     in_graph = float((steps * (1 + (pen[flat[:-1]] + pen[flat[1:]]))).sum())
-    joins = segment_costs(r.path[[0, -2]], r.path[[1, -1]], pl.clearance.penalty(0.75),
-                          pl.grid, 2.0).sum()
+    joins = pl.objective(pl.config.replace(clearance=0.75, clearance_weight=2.0)) \
+        .segment_costs(r.path[[0, -2]], r.path[[1, -1]]).sum()
     assert r.optimum == pytest.approx(in_graph + joins, rel=1e-9)
 
 
@@ -157,7 +171,7 @@ def test_the_shortcut_under_a_cost_never_raises_it():
     rng = np.random.default_rng(5)
     spec = corridor_world()
     pl = Planner(spec)
-    cost = pl.clearance.cost(0.75, 2.0)
+    cost = pl.objective(PlannerConfig(clearance=0.75, clearance_weight=2.0)).segment_costs
     for _ in range(5):
         r = pl.plan([0.5, rng.uniform(2.1, 3.9), 1.5], [11.5, rng.uniform(2.1, 3.9), 1.5],
                     PlannerConfig(clearance=0.75, clearance_weight=2.0, shortcut=False))
