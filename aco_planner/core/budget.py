@@ -25,7 +25,7 @@ from . import blocks
 from .blocks import brick_bytes, BRICK_SHIFT, bricks_of, paged_pages
 from .collision.voxelgrid import lattice_cells, MAX_BRICKS
 from .grid.workspace import Grid
-from .world.spec import Box, Cylinder, Sphere, Voxels
+from .world.obstacles import families
 
 # the geodesic searches' arrays per grid point: the points' and edges' decisions (9 bytes),
 # three searches' distances and states (27), the corridor's node of every point (8 of
@@ -92,30 +92,26 @@ def estimate(spec, config, robot_radius=None) -> dict:
     margin = radius + 2.0 * spec.resolution
     span = np.asarray(spec.bounds_max, float) - np.asarray(spec.bounds_min, float)
     table_cells = math.prod(int(math.ceil((s + 2 * margin) / spec.resolution)) for s in span)
-    boxes, lattice, voxel_only, stencils = 0, 0, True, 0
-    for obs in spec.obstacles:
-        if isinstance(obs, Voxels):
-            if len(np.asarray(obs.centers).reshape(-1, 3)) == 0:
-                continue
-            try:                                   # (the box VoxelGrid.from_centers builds)
-                idx, _, shape = lattice_cells(obs.centers, float(obs.size))
-            except ValueError:                     # off one lattice: a box a voxel
-                boxes += len(obs.centers)
-                continue
-            cells = math.prod(int(v) for v in shape)
-            stencils = max(stencils, stencil_bytes(radius, spec.resolution, float(obs.size)))
-            if cells <= blocks.dense_max_cells():
-                lattice += 5 * cells                           # uint8 + int32 summed table
-            elif bricks_of(shape) <= MAX_BRICKS:
-                used = len(np.unique(idx >> BRICK_SHIFT, axis=0))
-                lattice += brick_bytes(shape, used)
-            else:
-                boxes += len(idx)
-        elif isinstance(obs, (Box, Sphere, Cylinder)):
-            boxes += 1
-            voxel_only = False
+    fam = families(spec.obstacles)
+    boxes, lattice, stencils = len(fam.solids), 0, 0     # a solid is one FCL object
+    voxel_only = not (fam.solids or fam.surfaces)
+    for obs in fam.cells:
+        if len(obs.centres()) == 0:
+            continue
+        try:                                   # (the box VoxelGrid.from_centers builds)
+            idx, _, shape = lattice_cells(obs.centers, float(obs.size))
+        except ValueError:                     # off one lattice: a box a voxel
+            boxes += len(obs.centers)
+            continue
+        cells = math.prod(int(v) for v in shape)
+        stencils = max(stencils, stencil_bytes(radius, spec.resolution, float(obs.size)))
+        if cells <= blocks.dense_max_cells():
+            lattice += 5 * cells                           # uint8 + int32 summed table
+        elif bricks_of(shape) <= MAX_BRICKS:
+            used = len(np.unique(idx >> BRICK_SHIFT, axis=0))
+            lattice += brick_bytes(shape, used)
         else:
-            voxel_only = False
+            boxes += len(idx)
     if lattice:
         out['voxel bitmaps and their summed tables'] = lattice
         out['move stencils'] = stencils

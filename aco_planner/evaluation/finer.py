@@ -24,6 +24,7 @@ larger queries are skipped), a few seconds per query at F = 3.
 import numpy as np
 
 from .astar_peer import AStarShortcut
+from ..core.world.obstacles import unit_cells_only
 from ..core.world.spec import Voxels, WorldSpec
 
 MAX_POINTS = 40_000_000       # grid points of one fine crop (about 1 GB of the peer's arrays)
@@ -53,9 +54,8 @@ def finer_reference(spec, start, goal, factor=3, pad=10, max_points=MAX_POINTS):
     ``goal`` grid points of it.  Each path is an (N, 3) array, empty when no route joins them
     inside the crop; None when the fine crop would have more than ``max_points`` points.
     """
-    if spec.resolution != 1.0 or np.any(np.asarray(spec.bounds_min) % 1.0) or any(
-            not isinstance(o, Voxels) or o.size != 1.0 or np.any(o.centers % 1.0)
-            for o in spec.obstacles):
+    if (spec.resolution != 1.0 or np.any(np.asarray(spec.bounds_min) % 1.0)
+            or not unit_cells_only(spec.obstacles)):
         raise ValueError('the finer reference needs a world of unit voxels on the unit grid '
                          f'(a MovingAI map); {spec.source} is not one')
     if factor < 1 or factor % 2 == 0:

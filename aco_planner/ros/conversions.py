@@ -17,7 +17,7 @@ from sensor_msgs.msg import PointCloud2, PointField
 from std_msgs.msg import Float64MultiArray
 from visualization_msgs.msg import Marker, MarkerArray
 
-from ..core.collision.checker import rpy_to_matrix
+from ..core.world.obstacles import rpy_to_matrix
 from ..core.world.spec import Box, Cylinder, Sphere, Voxels
 
 

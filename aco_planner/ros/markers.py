@@ -13,7 +13,10 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from .conversions import rpy_to_quaternion
 from ..core.collision.terrain import TerrainField
-from ..core.world.spec import Box, Cylinder, Sphere, Terrain, Voxels
+from ..core.world.obstacles import families
+
+# a solid's marker shape (core.world.obstacles.MarkerShape) as a Marker type
+SHAPES = {'cube': Marker.CUBE, 'sphere': Marker.SPHERE, 'cylinder': Marker.CYLINDER}
 
 
 class MarkerPublisher:
@@ -39,7 +42,7 @@ class MarkerPublisher:
             if cached is None or cached[0] is not spec or cached[1:3] != (frame, cap):
                 bmin, bmax = np.asarray(spec.bounds_min), np.asarray(spec.bounds_max)
                 fields_ = [TerrainField(o, bmin[:2], bmax[:2], spec.resolution)
-                           for o in spec.obstacles if isinstance(o, Terrain)]
+                           for o in families(spec.obstacles).surfaces]
                 cached = (spec, frame, cap, obstacle_markers(spec, fields_, frame, self.now(),
                                                              cap))
                 self._cached = cached
@@ -141,30 +144,20 @@ def obstacle_markers(spec, terrains, frame_id, stamp, max_cubes: int = 20_000):
     """
     out = []
     grey = (0.6, 0.6, 0.65, 0.8)
-    mid = 0
-    for obs in spec.obstacles:
-        if isinstance(obs, Box):
-            m = _marker('obstacles', mid, Marker.CUBE, frame_id, stamp, grey)
-            _set_pose(m, obs.center, obs.rpy)
-            m.scale.x, m.scale.y, m.scale.z = (float(v) for v in obs.size)
-        elif isinstance(obs, Sphere):
-            m = _marker('obstacles', mid, Marker.SPHERE, frame_id, stamp, grey)
-            _set_pose(m, obs.center)
-            m.scale.x = m.scale.y = m.scale.z = 2.0 * obs.radius
-        elif isinstance(obs, Cylinder):
-            m = _marker('obstacles', mid, Marker.CYLINDER, frame_id, stamp, grey)
-            _set_pose(m, obs.center, obs.rpy)
-            m.scale.x = m.scale.y = 2.0 * obs.radius
-            m.scale.z = obs.height
-        elif isinstance(obs, Voxels):
-            m = _marker('obstacles', mid, Marker.CUBE_LIST, frame_id, stamp, grey)
-            centers, edge = display_cubes(obs.centers, obs.size, max_cubes)
-            m.scale.x = m.scale.y = m.scale.z = edge
-            m.points = [Point(x=x, y=y, z=z) for x, y, z in centers.tolist()]
-        elif isinstance(obs, Terrain):
-            continue
+    fam = families(spec.obstacles)
+    for obs in fam.solids:                      # each solid gives its own shape
+        shape = obs.marker()
+        m = _marker('obstacles', len(out), SHAPES[shape.shape], frame_id, stamp, grey)
+        _set_pose(m, shape.center, shape.rpy)
+        m.scale.x, m.scale.y, m.scale.z = (float(v) for v in shape.scale)
         out.append(m)
-        mid += 1
+    for obs in fam.cells:
+        m = _marker('obstacles', len(out), Marker.CUBE_LIST, frame_id, stamp, grey)
+        centers, edge = display_cubes(obs.centers, obs.size, max_cubes)
+        m.scale.x = m.scale.y = m.scale.z = edge
+        m.points = [Point(x=x, y=y, z=z) for x, y, z in centers.tolist()]
+        out.append(m)
+    mid = len(out)
     for field in terrains:
         m = _marker('terrain', mid, Marker.TRIANGLE_LIST, frame_id, stamp, (0.45, 0.6, 0.35, 1))
         m.scale.x = m.scale.y = m.scale.z = 1.0

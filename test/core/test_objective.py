@@ -1,13 +1,12 @@
 """The objective owns the cost of a move: a new term, given to it alone, reaches every part."""
 
-import numpy as np
-import pytest
-
 from aco_planner.core.grid.workspace import Grid
 from aco_planner.core.objective import Costs, LENGTHS, Objective, Term
 from aco_planner.core.params import PlannerConfig
 from aco_planner.core.planner import Planner
 from aco_planner.core.world.spec import parse_world
+import numpy as np
+import pytest
 
 
 class Altitude(Term):

@@ -37,19 +37,10 @@ from .prescreens import Bins, BoxCountTable, BoxShape, SphereShape
 from .terrain import spacing_for_radius, TerrainField
 from .voxelgrid import LATTICE_TOL, VoxelGrid
 from ..world.mapfiles import leaf_cells
-from ..world.spec import Box, Cylinder, Sphere, Terrain, Voxels, WorldSpec
+from ..world.obstacles import families
+from ..world.spec import WorldSpec
 
 REFERENCE_CONTACT = 1e-5    # [m] segments_free_reference: fcl.distance of a real contact
-
-
-def rpy_to_matrix(rpy):
-    """Return the rotation matrix of roll, pitch, yaw [rad] (R = Rz(yaw) Ry(pitch) Rx(roll))."""
-    r, p, y = rpy
-    cr, sr, cp, sp, cy, sy = (math.cos(r), math.sin(r), math.cos(p), math.sin(p),
-                              math.cos(y), math.sin(y))
-    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-                     [-sp, cp * sr, cp * cr]])
 
 
 def _segment_rotations(d):
@@ -104,46 +95,43 @@ class CollisionWorld:
         self.terrains = []
         terrain_objects, prim_objects, prim_boxes = [], [], []
         voxel_objects, voxel_boxes = [], []
-        self._shapes = []          # (FCL object, aabb lo, aabb hi, analytic classifier)
+        self._shapes = []          # (FCL object, aabb lo, aabb hi, analytic classifier or None)
         self.voxel_grids = []      # VoxelGrid of every voxel obstacle on a lattice
         self._lazy_voxels = []     # their obstacles, as FCL boxes only when the reference asks
-        obstacles = list(spec.obstacles)
-        voxels = [o for o in obstacles if isinstance(o, Voxels)]
-        merged = _one_lattice(voxels) if len(voxels) > 1 else None
+        fam = families(spec.obstacles)
+        cells = list(fam.cells)
+        merged = _one_lattice(cells) if len(cells) > 1 else None
         if merged is not None:
             # voxels of several sizes (the depths of an OctoMap) on the lattice of the
             # smallest: one bitmap of its cells, the same volume
             self.voxel_grids.append(merged)
-            self._lazy_voxels.extend(voxels)
-            obstacles = [o for o in obstacles if not isinstance(o, Voxels)]
-        for obs in obstacles:
-            if isinstance(obs, Terrain):
-                lo_xy, hi_xy = bmin[:2] - margin, bmax[:2] + margin
-                # a radius is checked against the raised mesh alone: a finer lattice keeps
-                # its raise small (with radius 0 the terrain's own test decides)
-                s = (spacing_for_radius(obs, lo_xy, hi_xy, spacing) if self.radius > 0.0
-                     else spacing)
-                field = TerrainField(obs, lo_xy, hi_xy, s)
-                self.terrains.append(field)
-                prisms = _terrain_prisms(field, z_low=min(bmin[2], 0.0) - margin,
-                                         z_cut=bmin[2] - self.radius - 1e-9)
-                terrain_objects.extend(prisms)
+            self._lazy_voxels.extend(cells)
+            cells = []
+        for obs in fam.surfaces:
+            lo_xy, hi_xy = bmin[:2] - margin, bmax[:2] + margin
+            # a radius is checked against the raised mesh alone: a finer lattice keeps
+            # its raise small (with radius 0 the terrain's own test decides)
+            s = (spacing_for_radius(obs, lo_xy, hi_xy, spacing) if self.radius > 0.0
+                 else spacing)
+            field = TerrainField(obs, lo_xy, hi_xy, s)
+            self.terrains.append(field)
+            terrain_objects.extend(_terrain_prisms(field, z_low=min(bmin[2], 0.0) - margin,
+                                                   z_cut=bmin[2] - self.radius - 1e-9))
+        for obs in cells:
+            try:       # on a lattice: the exact bitmap test, FCL boxes only for the reference
+                self.voxel_grids.append(VoxelGrid.from_centers(obs.centers, obs.size))
+                self._lazy_voxels.append(obs)
                 continue
-            if isinstance(obs, Voxels):
-                try:   # on a lattice: the exact bitmap test, FCL boxes only for the reference
-                    self.voxel_grids.append(VoxelGrid.from_centers(obs.centers, obs.size))
-                    self._lazy_voxels.append(obs)
-                    continue
-                except ValueError:
-                    pass
-            for obj, lo, hi, shape in _primitive_objects(obs):
-                if shape is None:
-                    voxel_objects.append(obj)
-                    voxel_boxes.append((lo, hi))
-                else:
-                    prim_objects.append(obj)
-                    prim_boxes.append((lo, hi))
-                    self._shapes.append((obj, lo, hi, shape))
+            except ValueError:
+                pass
+            for obj, lo, hi in _cell_objects(obs):
+                voxel_objects.append(obj)
+                voxel_boxes.append((lo, hi))
+        for obs in fam.solids:
+            obj, lo, hi, shape = _solid_object(obs)
+            prim_objects.append(obj)
+            prim_boxes.append((lo, hi))
+            self._shapes.append((obj, lo, hi, shape))      # (shape None: FCL alone)
         # every FCL object of the world (voxels on a lattice: see `objects`)
         self._objects = terrain_objects + prim_objects + voxel_objects
         self._terrain_objects = terrain_objects
@@ -166,7 +154,7 @@ class CollisionWorld:
         """Return every FCL object of the world (voxel boxes built on first use)."""
         if self._lazy_voxels:
             for obs in self._lazy_voxels:
-                self._objects.extend(obj for obj, *_ in _primitive_objects(obs))
+                self._objects.extend(obj for obj, *_ in _cell_objects(obs))
             self._lazy_voxels = []
         return self._objects
 
@@ -252,9 +240,12 @@ class CollisionWorld:
                 cand = cand[free[cand]]
                 if len(cand) == 0:
                     continue
-                verdict = shape.classify(p0[cand], p1[cand], r)
-                free[cand[verdict > 0]] = False
-                unsure = cand[verdict == 0]
+                if shape is None:
+                    unsure = cand
+                else:
+                    verdict = shape.classify(p0[cand], p1[cand], r)
+                    free[cand[verdict > 0]] = False
+                    unsure = cand[verdict == 0]
                 for n, capsule in zip(unsure, self._swept_objects(p0, p1, unsure)):
                     if fcl.collide(capsule, obj, self._request, fcl.CollisionResult()):
                         free[n] = False
@@ -414,34 +405,25 @@ def _manager(objects):
     return m
 
 
-def _primitive_objects(obs):
-    """Yield (FCL object, aabb_min, aabb_max, classifier or None) for a non-terrain obstacle."""
-    if isinstance(obs, Sphere):
-        c = np.asarray(obs.center, float)
-        yield (fcl.CollisionObject(fcl.Sphere(obs.radius), fcl.Transform(c)),
-               c - obs.radius, c + obs.radius, SphereShape(c, obs.radius))
-    elif isinstance(obs, (Box, Cylinder)):
-        c = np.asarray(obs.center, float)
-        rot = rpy_to_matrix(obs.rpy)
-        if isinstance(obs, Box):
-            half = 0.5 * np.asarray(obs.size, float)
-            geom = fcl.Box(*obs.size)
-            shape = BoxShape(c, rot, half, half)
-        else:
-            half = np.array([obs.radius, obs.radius, 0.5 * obs.height])
-            geom = fcl.Cylinder(obs.radius, obs.height)
-            inner = np.array([obs.radius / math.sqrt(2.0)] * 2 + [0.5 * obs.height])
-            shape = BoxShape(c, rot, half, inner, cylinder=True)
-        ext = np.abs(rot) @ half
-        yield fcl.CollisionObject(geom, fcl.Transform(rot, c)), c - ext, c + ext, shape
-    elif isinstance(obs, Voxels):
-        half = 0.5 * obs.size
-        geom = fcl.Box(obs.size, obs.size, obs.size)
-        for c in obs.centers:
-            obj = fcl.CollisionObject(geom, fcl.Transform(np.asarray(c, float)))
-            yield obj, c - half, c + half, None
-    else:  # pragma: no cover - parse_world admits no other type
-        raise TypeError(f'unknown obstacle {obs!r}')
+def _solid_object(obs):
+    """Return (FCL object, aabb_min, aabb_max, classifier or None) of a solid obstacle."""
+    geom, rot, centre = obs.fcl_geometry()
+    lo, hi = obs.bounds()
+    pre = obs.prescreen()
+    shape = None
+    if pre is not None and pre.kind == 'sphere':
+        shape = SphereShape(pre.center, pre.radius)
+    elif pre is not None and pre.kind == 'box':
+        shape = BoxShape(pre.center, pre.rotation, pre.half, pre.inner, cylinder=pre.cylinder)
+    return fcl.CollisionObject(geom, fcl.Transform(rot, centre)), lo, hi, shape
+
+
+def _cell_objects(obs):
+    """Yield (FCL object, aabb_min, aabb_max) of every cell of a cells obstacle (FCL boxes)."""
+    half = 0.5 * obs.size
+    geom = fcl.Box(obs.size, obs.size, obs.size)
+    for c in obs.centres():
+        yield fcl.CollisionObject(geom, fcl.Transform(c)), c - half, c + half
 
 
 def _terrain_prisms(field, z_low: float, z_cut: float):

@@ -24,9 +24,8 @@ import time
 
 import numpy as np
 
-from .checker import rpy_to_matrix
 from ..compiled import njit
-from ..world.spec import Box, Cylinder, Sphere, Terrain, Voxels
+from ..world.obstacles import families
 
 # the terrain is sampled at this share of the grid spacing (and at most TERRAIN_SAMPLE_MAX)
 # for its distance: within that spacing of the exact distance to its surface
@@ -74,21 +73,25 @@ def penalty_field(collision, grid, clearance: float, report=None) -> np.ndarray:
         idx = vox.cells()
         centres = vox.origin + vox.size * idx
         _raster_boxes(centres, 0.5 * vox.size, origin, res, shape, r, c, pen)
-    for obs in collision.spec.obstacles:
-        if isinstance(obs, Terrain):
-            _terrain_penalty(obs, grid, r, c, pen)
-        elif isinstance(obs, Voxels) and not any(obs is v for v in collision.lattice_voxels):
-            _raster_boxes(np.asarray(obs.centers, float).reshape(-1, 3), 0.5 * obs.size,
-                          origin, res, shape, r, c, pen)
-        elif isinstance(obs, (Box, Sphere, Cylinder)):
-            lo, hi = _aabb(obs)
-            sub = _sub_grid(grid, lo - band, hi + band)
-            if sub is None:
-                continue
-            sl, pts = sub
-            d = primitive_distance(obs, pts.reshape(-1, 3)).reshape(pts.shape[:3])
-            np.maximum(pen[sl], penalty(d, r, c).astype(np.float32), out=pen[sl])
+    fam = families(collision.spec.obstacles)
+    for obs in fam.surfaces:
+        _terrain_penalty(obs, grid, r, c, pen)
+    for obs in _loose_cells(collision, fam):
+        _raster_boxes(obs.centres(), 0.5 * obs.size, origin, res, shape, r, c, pen)
+    for obs in fam.solids:
+        lo, hi = obs.bounds()
+        sub = _sub_grid(grid, lo - band, hi + band)
+        if sub is None:
+            continue
+        sl, pts = sub
+        d = obs.distance(pts.reshape(-1, 3)).reshape(pts.shape[:3])
+        np.maximum(pen[sl], penalty(d, r, c).astype(np.float32), out=pen[sl])
     return pen
+
+
+def _loose_cells(collision, fam):
+    """Return the cells obstacles that no voxel bitmap of ``collision`` holds."""
+    return [o for o in fam.cells if not any(o is v for v in collision.lattice_voxels)]
 
 
 def _window_work(collision, grid, band) -> float:
@@ -97,11 +100,9 @@ def _window_work(collision, grid, band) -> float:
     boxes = sum(vox.count for vox in collision.voxel_grids)
     spacing = _terrain_spacing(grid)
     extent = np.asarray(grid.shape[:2], float) * grid.resolution + 2.0 * band
-    for obs in collision.spec.obstacles:
-        if isinstance(obs, Terrain):
-            boxes += float(np.prod(extent / spacing + 1.0))
-        elif isinstance(obs, Voxels) and not any(obs is v for v in collision.lattice_voxels):
-            boxes += len(obs.centers)
+    fam = families(collision.spec.obstacles)
+    boxes += len(fam.surfaces) * float(np.prod(extent / spacing + 1.0))
+    boxes += sum(len(o.centers) for o in _loose_cells(collision, fam))
     return boxes * window
 
 
@@ -113,31 +114,6 @@ def _penalty_by_distances(report, r, c, chunk=200_000) -> np.ndarray:
     for a in range(0, len(pts), chunk):
         pen[a:a + chunk] = penalty(report.distances(pts[a:a + chunk]), r, c)
     return pen.reshape(grid.shape)
-
-
-def primitive_distance(obs, pts) -> np.ndarray:
-    """Return the exact distance [m] from points (N, 3) to a box, sphere or cylinder (0 inside)."""
-    pts = np.asarray(pts, dtype=float).reshape(-1, 3)
-    c = np.asarray(obs.center, dtype=float)
-    if isinstance(obs, Sphere):
-        return np.maximum(np.linalg.norm(pts - c, axis=1) - obs.radius, 0.0)
-    local = np.abs((pts - c) @ rpy_to_matrix(obs.rpy))
-    if isinstance(obs, Box):
-        gap = np.maximum(local - 0.5 * np.asarray(obs.size, float), 0.0)
-        return np.linalg.norm(gap, axis=1)
-    radial = np.maximum(np.hypot(local[:, 0], local[:, 1]) - obs.radius, 0.0)
-    axial = np.maximum(local[:, 2] - 0.5 * obs.height, 0.0)
-    return np.hypot(radial, axial)
-
-
-def _aabb(obs):
-    c = np.asarray(obs.center, dtype=float)
-    if isinstance(obs, Sphere):
-        return c - obs.radius, c + obs.radius
-    half = (0.5 * np.asarray(obs.size, float) if isinstance(obs, Box)
-            else np.array([obs.radius, obs.radius, 0.5 * obs.height]))
-    ext = np.abs(rpy_to_matrix(obs.rpy)) @ half
-    return c - ext, c + ext
 
 
 def _sub_grid(grid, lo, hi):
@@ -153,16 +129,6 @@ def _sub_grid(grid, lo, hi):
     return sl, pts
 
 
-def terrain_samples(terrain: Terrain, lo_xy, hi_xy, spacing: float) -> np.ndarray:
-    """Return points (N, 3) of the terrain's surface on a lattice of ``spacing`` [m]."""
-    nx = int(math.ceil((hi_xy[0] - lo_xy[0]) / spacing - 1e-9)) + 1
-    ny = int(math.ceil((hi_xy[1] - lo_xy[1]) / spacing - 1e-9)) + 1
-    xs = lo_xy[0] + spacing * np.arange(nx)
-    ys = lo_xy[1] + spacing * np.arange(ny)
-    x, y = np.meshgrid(xs, ys, indexing='ij')
-    return np.stack([x.ravel(), y.ravel(), terrain.height(x, y).ravel()], axis=1)
-
-
 def _terrain_spacing(grid) -> float:
     return min(TERRAIN_SAMPLE_SHARE * grid.resolution, TERRAIN_SAMPLE_MAX)
 
@@ -172,7 +138,7 @@ def _terrain_penalty(terrain, grid, r, c, pen):
     band = r + c
     lo = np.asarray(grid.origin, float)[:2] - band
     hi = np.asarray(grid.point(np.asarray(grid.shape) - 1), float)[:2] + band
-    samples = terrain_samples(terrain, lo, hi, _terrain_spacing(grid))
+    samples = terrain.samples(lo, hi, _terrain_spacing(grid))
     _raster_boxes(samples, 0.0, np.asarray(grid.origin, float),
                   float(grid.resolution), np.asarray(grid.shape, np.int64), r, c, pen)
     pts = grid.all_points()
@@ -228,20 +194,18 @@ class ClearanceReport:
             centres = vox.origin + vox.size * vox.cells()
             if len(centres):
                 parts.append(('cubes', cKDTree(centres), centres, 0.5 * vox.size))
-        for obs in self.collision.spec.obstacles:
-            if isinstance(obs, Terrain):
-                band = 4.0 * self.grid.resolution
-                lo = np.asarray(self.grid.origin, float)[:2] - band
-                hi = np.asarray(self.grid.point(np.asarray(self.grid.shape) - 1))[:2] + band
-                samples = terrain_samples(obs, lo, hi, _terrain_spacing(self.grid))
-                parts.append(('terrain', cKDTree(samples), obs))
-            elif isinstance(obs, Voxels) and not any(
-                    obs is v for v in self.collision.lattice_voxels):
-                centres = np.asarray(obs.centers, float).reshape(-1, 3)
-                if len(centres):
-                    parts.append(('cubes', cKDTree(centres), centres, 0.5 * obs.size))
-            elif isinstance(obs, (Box, Sphere, Cylinder)):
-                parts.append(('primitive', obs))
+        fam = families(self.collision.spec.obstacles)
+        for obs in fam.surfaces:
+            band = 4.0 * self.grid.resolution
+            lo = np.asarray(self.grid.origin, float)[:2] - band
+            hi = np.asarray(self.grid.point(np.asarray(self.grid.shape) - 1))[:2] + band
+            samples = obs.samples(lo, hi, _terrain_spacing(self.grid))
+            parts.append(('terrain', cKDTree(samples), obs))
+        for obs in _loose_cells(self.collision, fam):
+            centres = obs.centres()
+            if len(centres):
+                parts.append(('cubes', cKDTree(centres), centres, 0.5 * obs.size))
+        parts.extend(('solid', obs) for obs in fam.solids)
         return parts
 
     def distances(self, points) -> np.ndarray:
@@ -252,8 +216,8 @@ class ClearanceReport:
                 self._parts = self._build()
         out = np.full(len(pts), np.inf)
         for part in self._parts:
-            if part[0] == 'primitive':
-                d = primitive_distance(part[1], pts)
+            if part[0] == 'solid':
+                d = part[1].distance(pts)
             elif part[0] == 'terrain':
                 d, _ = part[1].query(pts)
                 h = part[2].height(pts[:, 0], pts[:, 1])

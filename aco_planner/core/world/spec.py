@@ -31,82 +31,16 @@ from typing import Optional, Tuple, Union
 
 import numpy as np
 
-Vec3 = Tuple[float, float, float]
+from .obstacles import Box, Cylinder, Peak, Sphere, Terrain, Vec3, Voxels
+
+# (the obstacles live in obstacles.py; their names stay importable from here)
+__all__ = ['Box', 'bundled_world_path', 'Cylinder', 'Obstacle', 'parse_world', 'Peak', 'Sphere',
+           'Terrain', 'Vec3', 'Voxels', 'with_overrides', 'world_file_path', 'WorldError',
+           'WorldSpec']
 
 
 class WorldError(ValueError):
     """A world description that cannot be used; the message names the source and field."""
-
-
-@dataclass(frozen=True)
-class Box:
-    """An oriented box: centre [m], edge lengths [m], roll-pitch-yaw [rad]."""
-
-    center: Vec3
-    size: Vec3
-    rpy: Vec3 = (0.0, 0.0, 0.0)
-
-
-@dataclass(frozen=True)
-class Sphere:
-    """A sphere: centre [m] and radius [m]."""
-
-    center: Vec3
-    radius: float
-
-
-@dataclass(frozen=True)
-class Cylinder:
-    """A cylinder along its local z axis: centre [m], radius [m], height [m], rpy [rad]."""
-
-    center: Vec3
-    radius: float
-    height: float
-    rpy: Vec3 = (0.0, 0.0, 0.0)
-
-
-@dataclass(frozen=True)
-class Peak:
-    """One Gaussian peak of a terrain: centre (x, y) [m], height [m], sigma [m]."""
-
-    center: Tuple[float, float]
-    height: float
-    sigma: float
-
-
-@dataclass(frozen=True)
-class Terrain:
-    """A Gaussian-peak terrain; heights below ``floor`` [m] are taken as 0."""
-
-    peaks: Tuple[Peak, ...]
-    floor: float = 0.5
-
-    def height(self, x, y):
-        """Return h(x, y) [m] for scalars or arrays (the floor applied)."""
-        x = np.asarray(x, dtype=float)
-        y = np.asarray(y, dtype=float)
-        h = np.zeros(np.broadcast(x, y).shape)
-        for p in self.peaks:
-            r2 = (x - p.center[0]) ** 2 + (y - p.center[1]) ** 2
-            h = h + p.height * np.exp(-r2 / (2.0 * p.sigma ** 2))
-        return np.where(h < self.floor, 0.0, h)
-
-
-@dataclass(frozen=True)
-class Voxels:
-    """Occupied cubic cells: their centres [m] (an (N, 3) array) and edge length [m]."""
-
-    centers: np.ndarray
-    size: float
-
-    def __eq__(self, other):
-        """Compare by value (the centres are an array)."""
-        return (isinstance(other, Voxels) and self.size == other.size
-                and np.array_equal(self.centers, other.centers))
-
-    def __hash__(self):
-        """Hash by edge length and cell count."""
-        return hash((self.size, len(self.centers)))
 
 
 Obstacle = Union[Box, Sphere, Cylinder, Terrain, Voxels]

@@ -3,8 +3,7 @@
 import math
 
 from aco_planner.core.collision.checker import CollisionWorld
-from aco_planner.core.collision.clearance import (ClearanceReport, penalty, penalty_field,
-                                                  primitive_distance)
+from aco_planner.core.collision.clearance import ClearanceReport, penalty, penalty_field
 from aco_planner.core.grid.workspace import Grid
 from aco_planner.core.objective import Objective, Term
 from aco_planner.core.params import PlannerConfig
@@ -31,12 +30,12 @@ def primitives_world(radius=0.2):
                                   rpy=(0.4, 0.0, 0.0))))
 
 
-def test_primitive_distances_equal_fcls():
+def test_solid_distances_equal_fcls():
     spec = primitives_world()
     world = CollisionWorld(spec)
     pts = np.random.default_rng(1).uniform([0, 0, 0], [8, 6, 4], (300, 3))
     for obs, obj in zip(spec.obstacles, world.objects):
-        got = primitive_distance(obs, pts)
+        got = obs.distance(pts)
         want = [fcl_distance(obj, p) for p in pts]
         np.testing.assert_allclose(got, want, atol=2e-6)
 
