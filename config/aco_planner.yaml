@@ -13,8 +13,6 @@ aco_planner:
     stall_iterations: 15
     # stop once the best path is as short as the exact optimum of the same graph, which every plan computes (beyond the paper; the paper preset turns it off)
     stop_at_optimum: true
-    # time limit of one plan [s]; on expiry the best path so far is returned with status TIMEOUT
-    max_planning_time: 5.0
     # seed of the numpy.random.Generator that draws every random number
     seed: 0
     # pheromone evaporation rate of Eq. 2 (the paper: 0.7)
@@ -35,6 +33,16 @@ aco_planner:
     d_max_factor: 10.0
     # the improved ACO's distance factor: sum, the paper's D = 1 - PL / sum(PL), or max, D = 1 - PL / max(PL) (beyond the paper: D spans [0, 1] whatever the Allowed set size)
     distance_factor: 'sum'
+    # pheromone floor as a fraction of the largest pheromone, as in MAX-MIN ant systems (0: off, as in the paper)
+    tau_min_ratio: 0.02
+    # extra deposit on the best-so-far path, in units of one ant's deposit (0: off, as in the paper)
+    elitist_weight: 0.0
+    # improve each iteration's best ant to the shortest path within local_search_radius cells of it before the deposit (beyond the paper)
+    local_search: true
+    # half-width of the local search corridor [cells], every axis
+    local_search_radius: 2
+    # most corridor rounds per local search (each recentres on the improved path)
+    local_search_rounds: 20
     # Allowed-set window: the lateral offset in cells from one plane to the next (-1: the whole plane, as the paper reads)
     max_lateral_step: 2
     # axis perpendicular to the planes: x (the paper), y, z, or auto (the axis along which start and goal differ most)
@@ -49,22 +57,14 @@ aco_planner:
     region_margin: 4
     # drop from the Allowed sets the points from which the goal cannot be reached (beyond the paper: no ant dead-ends)
     prune_dead_ends: true
-    # pheromone floor as a fraction of the largest pheromone, as in MAX-MIN ant systems (0: off, as in the paper)
-    tau_min_ratio: 0.02
-    # extra deposit on the best-so-far path, in units of one ant's deposit (0: off, as in the paper)
-    elitist_weight: 0.0
-    # improve each iteration's best ant to the shortest path within local_search_radius cells of it before the deposit (beyond the paper)
-    local_search: true
-    # half-width of the local search corridor [cells], every axis
-    local_search_radius: 2
-    # most corridor rounds per local search (each recentres on the improved path)
-    local_search_rounds: 20
-    # shorten the final path by exact line-of-sight shortcuts with the robot radius (the result then leaves the layered graph; the paper preset turns it off)
-    shortcut: true
     # preferred distance from every obstacle beyond robot_radius [m]: paths keep it where the map has room and go closer, down to robot_radius, only where it has not (0: paths as short as the graph allows; beyond the paper)
     clearance: 0.0
     # how much length a path trades for clearance: a stretch at robot_radius from an obstacle costs 1 + this times its length, falling to 1 at robot_radius + clearance (2: a detour of up to twice the stretch to keep clearance)
     clearance_weight: 2.0
+    # shorten the final path by exact line-of-sight shortcuts with the robot radius (the result then leaves the layered graph; the paper preset turns it off)
+    shortcut: true
+    # time limit of one plan [s]; on expiry the best path so far is returned with status TIMEOUT
+    max_planning_time: 5.0
     # most memory a world may need [MiB], estimated before it is loaded (a bigger one is refused with what it would take); 0: three quarters of the machine's memory (or of the process's address-space limit)
     max_memory_mb: 0
     # most grid points of the region one plan builds; on a voxel world, most grid points its searches settle (the planes need the whole world grid within it)

@@ -16,6 +16,7 @@ a ``MemoryError`` traceback or a swapping machine; :func:`search_capacity` gives
 arrays' pools what the limit leaves.
 """
 
+from dataclasses import dataclass
 import math
 import os
 
@@ -25,6 +26,7 @@ from . import blocks
 from .blocks import brick_bytes, BRICK_SHIFT, bricks_of, paged_pages
 from .collision.voxelgrid import lattice_cells, MAX_BRICKS
 from .grid.workspace import Grid
+from .schema import param as _p, Section
 from .world.obstacles import families
 
 # the geodesic searches' arrays per grid point: the points' and edges' decisions (9 bytes),
@@ -47,6 +49,25 @@ STENCIL_MOVES = 27
 
 class WorldTooLarge(ValueError):
     """A world whose structures would need more memory than the limit allows."""
+
+
+@dataclass(frozen=True)
+class LimitSettings(Section):
+    """What one plan may take: time, memory, grid points."""
+
+    title = 'Limits'
+
+    max_planning_time: float = _p(5.0, 'time limit of one plan [s]; on expiry the best path so '
+                                  'far is returned with status TIMEOUT', lo=0.0, lo_open=True,
+                                  hi=86400.0)
+    max_memory_mb: int = _p(0, 'most memory a world may need [MiB], estimated before it is '
+                            'loaded (a bigger one is refused with what it would take); 0: '
+                            "three quarters of the machine's memory (or of the process's "
+                            'address-space limit)', lo=0, hi=2 ** 24)
+    max_grid_points: int = _p(4_000_000, 'most grid points of the region one plan builds; on '
+                              'a voxel world, most grid points its searches settle (the '
+                              'planes need the whole world grid within it)', lo=1,
+                              hi=10 ** 10)
 
 
 def machine_memory_mb() -> float:
@@ -87,7 +108,7 @@ def estimate(spec, config, robot_radius=None) -> dict:
     if points > MAX_POINTS:
         out['grid points past the flat indices'] = math.inf
         return out
-    if points <= config.max_grid_points:
+    if points <= config.limits.max_grid_points:
         out['grid'] = points                    # the free-point mask of the planes (bool)
     margin = radius + 2.0 * spec.resolution
     span = np.asarray(spec.bounds_max, float) - np.asarray(spec.bounds_min, float)
@@ -119,12 +140,12 @@ def estimate(spec, config, robot_radius=None) -> dict:
         out['FCL boxes and the box-count table'] = (FCL_BYTES_PER_BOX * boxes
                                                     + 4 * table_cells)    # uint32, in place
     searched = points if voxel_only and spec.obstacles else min(points,
-                                                                config.max_grid_points)
+                                                                config.limits.max_grid_points)
     if searched > blocks.dense_max_points():
         out['geodesic searches'] = 4 * paged_pages(searched) + min_pool_bytes(config)
     else:
         out['geodesic searches'] = SEARCH_BYTES_PER_POINT * searched
-    if config.clearance > 0:
+    if config.objective.clearance > 0:
         out['clearance field'] = 4 * points
     return out
 
@@ -144,7 +165,7 @@ def stencil_bytes(radius: float, spacing: float, size: float) -> float:
 
 def min_pool_bytes(config) -> int:
     """Return the least memory [B] the paged search arrays' pools are given."""
-    return (PAGED_POOL_PER_GRID_POINT * int(config.max_grid_points)
+    return (PAGED_POOL_PER_GRID_POINT * int(config.limits.max_grid_points)
             * PAGED_BYTES_PER_POINT)
 
 
@@ -158,7 +179,7 @@ def search_capacity(need: dict, config) -> int:
     """
     others = sum(v for k, v in need.items() if k != 'geodesic searches')
     # (never more than the machine could hold: a mapping past memory and swap is refused)
-    limit = min(limit_mb(config.max_memory_mb), limit_mb(0))
+    limit = min(limit_mb(config.limits.max_memory_mb), limit_mb(0))
     left = limit * 2 ** 20 - others
     if not math.isfinite(left):
         left = 2 ** 36
@@ -169,7 +190,7 @@ def check(spec, config, robot_radius=None) -> dict:
     """Return :func:`estimate`, or raise :class:`WorldTooLarge` past ``max_memory_mb``."""
     need = estimate(spec, config, robot_radius)
     total = sum(need.values()) / 2 ** 20
-    limit = limit_mb(config.max_memory_mb)
+    limit = limit_mb(config.limits.max_memory_mb)
     grid = Grid(spec.bounds_min, spec.bounds_max, spec.resolution)
     shape = ' x '.join(map(str, grid.shape))
     if grid.size > MAX_POINTS:

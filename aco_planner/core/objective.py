@@ -24,15 +24,34 @@ depends on a move's direction (a climb penalty) changes :func:`move_cost`,
 :meth:`Objective.edge_costs` and :func:`_segment_costs`, all in this module.
 """
 
+from dataclasses import dataclass
 import math
 from typing import NamedTuple, Sequence
 
 import numpy as np
 
 from .compiled import njit
+from .schema import param as _p, Section
 
 SEGMENT_STEP_SHARE = 0.25         # segment costs: a sample every quarter of a grid step
 NO_FIELD = np.zeros(0, dtype=np.float32)
+
+
+@dataclass(frozen=True)
+class ObjectiveSettings(Section):
+    """The objective's own terms: the preferred clearance and its weight."""
+
+    title = 'Objective'
+
+    clearance: float = _p(0.0, 'preferred distance from every obstacle beyond robot_radius [m]: '
+                          'paths keep it where the map has room and go closer, down to '
+                          'robot_radius, only where it has not (0: paths as short as the '
+                          'graph allows; beyond the paper)', lo=0.0, hi=1000.0)
+    clearance_weight: float = _p(2.0, 'how much length a path trades for clearance: a stretch '
+                                 'at robot_radius from an obstacle costs 1 + this times its '
+                                 'length, falling to 1 at robot_radius + clearance (2: a '
+                                 'detour of up to twice the stretch to keep clearance)',
+                                 lo=0.0, hi=1000.0)
 
 
 class Costs(NamedTuple):
@@ -122,7 +141,8 @@ class Objective:
         self._field = None
 
     @classmethod
-    def of(cls, grid, cfg, world_clearance, extra: Sequence[Term] = ()) -> 'Objective':
+    def of(cls, grid, cfg: 'ObjectiveSettings', world_clearance,
+           extra: Sequence[Term] = ()) -> 'Objective':
         """Return the objective of the settings ``cfg``: the clearance term when it is on."""
         terms = list(extra)
         if cfg.clearance > 0 and cfg.clearance_weight > 0:

@@ -90,16 +90,16 @@ class Planner:
             _warm_blocks()                     # (a large map's: at its load, not its plan)
         self._graphs = GeodesicGraphs(self.grid, self.collision, self._lock,
                                       capacity=budget.search_capacity(need, self.config))
-        if self.config.layering != 'planes':
+        if self.config.graph.layering != 'planes':
             self._graphs.map_memory()          # a small voxel world's: mapped at load
         if (precompute and spec.start is not None and spec.goal is not None
-                and self.grid.size <= self.config.max_grid_points
-                and (self.config.layering == 'planes' or (
-                    self.config.layering == 'auto'
+                and self.grid.size <= self.config.limits.max_grid_points
+                and (self.config.graph.layering == 'planes' or (
+                    self.config.graph.layering == 'auto'
                     and self.collision.sole_voxel_grid() is None))):
             axis = self._axis_order(np.asarray(spec.start), np.asarray(spec.goal),
-                                    self.config.sweep_axis)[0]
-            self.allowed(axis, self.config.max_lateral_step)
+                                    self.config.graph.sweep_axis)[0]
+            self.allowed(axis, self.config.graph.max_lateral_step)
         self.load_time_s = time.perf_counter() - t0
 
     def adopt(self, previous: 'Planner', changed_points, cell: float = 0.0) -> int:
@@ -142,14 +142,14 @@ class Planner:
         and the planner's own ``terms``; none: every cost is the length.
         """
         cfg = cfg or self.config
-        key = (cfg.clearance, cfg.clearance_weight)
+        key = (cfg.objective.clearance, cfg.objective.clearance_weight)
         with self._lock:
             got = self._objectives.get(key)
             if got is None:
                 if len(self._objectives) >= 4:
                     self._objectives.pop(next(iter(self._objectives)))
-                got = self._objectives[key] = Objective.of(self.grid, cfg, self.clearance,
-                                                           self.terms)
+                got = self._objectives[key] = Objective.of(self.grid, cfg.objective,
+                                                           self.clearance, self.terms)
         return got
 
     # ------------------------------------------------------------------ building blocks
@@ -234,7 +234,7 @@ class Planner:
 
         The phases: the ends checked and snapped to free grid points; the graph of the
         layering built with its exact optimum (:meth:`_layering`); the solver that
-        ``config.variant`` names run on it (:mod:`aco_planner.core.solvers`); the path
+        ``config.solver.variant`` names run on it (:mod:`aco_planner.core.solvers`); the path
         shortened.  ``initial_pheromone`` (a previous result's ``pheromone``, a
         :class:`Pheromone`, or an array of the grid's shape) warm-starts the colony;
         ``should_stop()``, polled after every iteration, ends the run early like the time limit
@@ -247,19 +247,20 @@ class Planner:
         return self.report(res, cfg) if report else res
 
     def _solve(self, problem, cfg, initial_pheromone, should_stop) -> PlanResult:
-        solver = solver_for(cfg.variant)
+        solver = solver_for(cfg.solver.variant)
         t0 = time.perf_counter()
-        deadline = t0 + cfg.max_planning_time
+        deadline = t0 + cfg.limits.max_planning_time
         phases = {}
 
         def fail(status, why, **extra):
-            fields = {'variant': cfg.variant, 'seed': cfg.seed, 'ants': cfg.ants, **extra}
+            fields = {'variant': cfg.solver.variant, 'seed': cfg.colony.seed,
+                      'ants': cfg.colony.ants, **extra}
             return PlanResult(status=status, error=why, phase_times_s=phases,
                               planning_time_s=time.perf_counter() - t0, **fields)
 
         try:
             start, goal, s_idx, g_idx = plan_ends(
-                self.spec, self.grid, self.collision, problem, cfg.max_grid_points,
+                self.spec, self.grid, self.collision, problem, cfg.limits.max_grid_points,
                 self._point_free)
         except EndsRefused as exc:
             return fail(exc.status, str(exc))
@@ -268,10 +269,10 @@ class Planner:
             path = dedupe(np.array([start, s_pt, goal]))
             length = path_length(path)
             return PlanResult(
-                status=PlanStatus.EXACT, variant=cfg.variant, path=path, length=length,
-                optimum=length, seed=cfg.seed, ants=cfg.ants,
+                status=PlanStatus.EXACT, variant=cfg.solver.variant, path=path, length=length,
+                optimum=length, seed=cfg.colony.seed, ants=cfg.colony.ants,
                 planning_time_s=time.perf_counter() - t0, phase_times_s=phases,
-                layering=cfg.layering)
+                layering=cfg.graph.layering)
         join_s, join_g = math.dist(s_pt, start), math.dist(goal, g_pt)
         joins = join_s + join_g
         objective = self.objective(cfg)
@@ -293,20 +294,22 @@ class Planner:
             if why.route is None or len(why.route) == 0:
                 return fail(PlanStatus.TIMEOUT, str(why), layering='geodesic')
             path = dedupe(np.vstack([start, why.route, goal]))
-            if cfg.shortcut:
+            if cfg.smoothing.shortcut:
                 path = self.shortcut(path, _shortcut_deadline(t0, cfg), objective)
             return PlanResult(
-                status=why.status, variant=cfg.variant, path=path, length=path_length(path),
-                seed=cfg.seed, ants=cfg.ants, planning_time_s=time.perf_counter() - t0,
+                status=why.status, variant=cfg.solver.variant, path=path, length=path_length(path),
+                seed=cfg.colony.seed, ants=cfg.colony.ants,
+                planning_time_s=time.perf_counter() - t0,
                 phase_times_s=phases, layering='geodesic', path_source='grid',
                 error=str(why))
         if lay is None:
             # the last layering tried says whether it proved that no route exists
             # (NO_VALID_PATH) or could not be built (TOO_LARGE)
-            return fail(errors[-1].status, '; '.join(map(str, errors)), layering=cfg.layering,
+            return fail(errors[-1].status, '; '.join(map(str, errors)),
+                        layering=cfg.graph.layering,
                         sweep_axis=sweep)
         optimum = lay.optimum + joins
-        base = {'variant': cfg.variant, 'seed': cfg.seed, 'ants': cfg.ants,
+        base = {'variant': cfg.solver.variant, 'seed': cfg.colony.seed, 'ants': cfg.colony.ants,
                 'sweep_axis': lay.sweep_axis, 'allowed_edges': lay.edge_count,
                 'layering': lay.name, 'region': lay.region_bounds(self.grid),
                 'region_points': lay.region_points}
@@ -328,7 +331,7 @@ class Planner:
             return res
         path = dedupe(np.vstack([start, lay.path_points(sol.nodes), goal]))
         graph_length = path_length(path)
-        if cfg.shortcut:
+        if cfg.smoothing.shortcut:
             t1 = time.perf_counter()
             path = self.shortcut(path, _shortcut_deadline(t0, cfg), objective)
             phases['shortcut'] = time.perf_counter() - t1
@@ -345,7 +348,8 @@ class Planner:
             _fill_run(res, run, joins)
             if run.pheromone is not None:
                 res.pheromone = Pheromone(self.grid.shape,
-                                          initial_pheromone if init is not None else cfg.tau0,
+                                          initial_pheromone if init is not None
+                                          else cfg.colony.tau0,
                                           lay.grid_flat, run.pheromone)
         return res
 
@@ -356,7 +360,7 @@ class Planner:
         :meth:`WorldClearance.fill <aco_planner.core.collision.clearance.WorldClearance.fill>`.
         """
         cfg = cfg or self.config
-        return self.clearance.fill(res, cfg, self.objective(cfg))
+        return self.clearance.fill(res, cfg.objective, self.objective(cfg))
 
     def _layering(self, s_idx, g_idx, cfg: PlannerConfig, deadline: float, objective=None):
         """
@@ -370,9 +374,9 @@ class Planner:
         the edges' costs.
         """
         lay, errors, sweep = None, [], ''
-        fits = self.grid.size <= cfg.max_grid_points
-        use_planes = cfg.layering == 'planes' or (
-            cfg.layering == 'auto' and fits and (
+        fits = self.grid.size <= cfg.limits.max_grid_points
+        use_planes = cfg.graph.layering == 'planes' or (
+            cfg.graph.layering == 'auto' and fits and (
                 _planes_cached(self, s_idx, g_idx, cfg)
                 or (self.collision.sole_voxel_grid() is None
                     and self.grid.size <= AUTO_PLANES_RATIO
@@ -381,7 +385,7 @@ class Planner:
             lay, why, sweep = _planes_candidate(self, s_idx, g_idx, cfg, fits, objective)
             if lay is None:
                 errors.append(why)
-        if cfg.layering == 'geodesic' or (cfg.layering == 'auto' and lay is None):
+        if cfg.graph.layering == 'geodesic' or (cfg.graph.layering == 'auto' and lay is None):
             graph, region, why = self.geodesic_graph(s_idx, g_idx, cfg, deadline, objective)
             if graph is not None:
                 ctg, choice = graph.cost_to_go()
@@ -395,10 +399,10 @@ def _planes_cached(planner: Planner, s_idx, g_idx, cfg) -> bool:
     """Return whether the planes' Allowed sets of this plan's sweep axis are built."""
     if not planner._allowed:
         return False
-    axes = [a for a in planner._axis_order(s_idx, g_idx, cfg.sweep_axis)
+    axes = [a for a in planner._axis_order(s_idx, g_idx, cfg.graph.sweep_axis)
             if s_idx[a] != g_idx[a]]
     with planner._lock:
-        return bool(axes) and (axes[0], int(cfg.max_lateral_step)) in planner._allowed
+        return bool(axes) and (axes[0], int(cfg.graph.max_lateral_step)) in planner._allowed
 
 
 def _planes_candidate(planner: Planner, s_idx, g_idx, cfg, fits, objective=None):
@@ -406,24 +410,25 @@ def _planes_candidate(planner: Planner, s_idx, g_idx, cfg, fits, objective=None)
     if not fits:
         return None, LayeringError(
             PlanStatus.TOO_LARGE, f'the planes need the whole world grid: {planner.grid.size} '
-            f'points {planner.grid.shape}, more than max_grid_points = {cfg.max_grid_points}; '
+            f'points {planner.grid.shape}, more than max_grid_points = '
+            f'{cfg.limits.max_grid_points}; '
             f'use layering geodesic or raise the resolution'), ''
 
-    axes = [a for a in planner._axis_order(s_idx, g_idx, cfg.sweep_axis)
+    axes = [a for a in planner._axis_order(s_idx, g_idx, cfg.graph.sweep_axis)
             if s_idx[a] != g_idx[a]]
     if not axes:
         return None, LayeringError(
             PlanStatus.NO_VALID_PATH, f'start and goal lie on the same plane '
-            f'perpendicular to {cfg.sweep_axis}; use sweep_axis auto'), ''
+            f'perpendicular to {cfg.graph.sweep_axis}; use sweep_axis auto'), ''
     axis = axes[0]
-    graph = LayeredGraph.build(planner.grid, planner.allowed(axis, cfg.max_lateral_step),
+    graph = LayeredGraph.build(planner.grid, planner.allowed(axis, cfg.graph.max_lateral_step),
                                s_idx, g_idx, objective)
     ctg, choice = graph.cost_to_go()
     lay = Planes(graph, ctg, choice, axis)
     if not np.isfinite(lay.optimum):
         return None, LayeringError(
             PlanStatus.NO_VALID_PATH, f'no collision-free path through the planes along '
-            f'{AXIS_NAMES[axis]} (max_lateral_step {cfg.max_lateral_step})'), \
+            f'{AXIS_NAMES[axis]} (max_lateral_step {cfg.graph.max_lateral_step})'), \
             AXIS_NAMES[axis]
     return lay, None, AXIS_NAMES[axis]
 
@@ -436,7 +441,7 @@ def _shortcut_deadline(t0, cfg) -> float:
     limit, within the 10 % + 50 ms that ``max_planning_time`` promises, so a plan whose ants
     used the whole limit still has its path shortened as far as that time goes.
     """
-    limit = cfg.max_planning_time
+    limit = cfg.limits.max_planning_time
     return t0 + limit + SHORTCUT_GRACE[0] * limit + SHORTCUT_GRACE[1]
 
 

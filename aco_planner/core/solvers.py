@@ -26,15 +26,15 @@ from typing import Callable, Dict, Optional
 import numpy as np
 
 from .method.colony import AcoRun, line_distance, run_aco
-from .params import PlannerConfig
 from .result import PlanStatus
+from .schema import param as _p, Section
 
 
 @dataclass(frozen=True)
 class SolveTask:
     """What a solver is given besides the graph: the settings and the request's terms."""
 
-    config: PlannerConfig
+    config: object                     # the PlannerConfig: its sections
     start: np.ndarray                  # [m], the request's own (not snapped)
     goal: np.ndarray
     deadline: float                    # time.perf_counter() value
@@ -97,10 +97,10 @@ class ColonySolver(Solver):
         if time.perf_counter() > task.deadline:
             return Solution(layering.exact_nodes(), PlanStatus.TIMEOUT, 'exact')
         cfg = task.config
-        layering.prepare(cfg)
+        layering.prepare(cfg.graph)
         graph = layering.graph
         pl = line_distance(graph.points, task.start, task.goal) if self.improved else None
-        run = run_aco(graph, cfg, int(cfg.seed), improved=self.improved, pl=pl,
+        run = run_aco(graph, cfg.colony, int(cfg.colony.seed), improved=self.improved, pl=pl,
                       straight=float(np.linalg.norm(task.goal - task.start)),
                       deadline=task.deadline, extra_nodes=task.extra_nodes,
                       initial_pheromone=task.initial_pheromone,
@@ -115,6 +115,18 @@ class ColonySolver(Solver):
 
 SOLVERS: Dict[str, Solver] = {s.name: s for s in (
     ExactSolver(), ColonySolver(improved=True), ColonySolver(improved=False))}
+
+
+@dataclass(frozen=True)
+class SolverSettings(Section):
+    """Which registered solver answers a plan (:data:`SOLVERS`)."""
+
+    title = 'Solver'
+
+    variant: str = _p('improved', 'planner: improved (fuzzy ACO, Eq. 1 with the distance factor '
+                      'and Eq. 2 with fuzzy Q), conventional (no distance factor, fixed Q) or '
+                      'exact (shortest path of the layered graph by dynamic programming)',
+                      choices=tuple(SOLVERS))
 
 
 def solver_for(name: str) -> Solver:

@@ -12,13 +12,14 @@ from dataclasses import dataclass
 import math
 from typing import Tuple
 
-from ..core.params import param, PlannerConfig, schema, validate_fields
+from ..core.params import PlannerConfig
+from ..core.schema import param, schema, Section, validate_fields
 
 _p = param
 
 
 @dataclass(frozen=True)
-class NodeConfig:
+class NodeConfig(Section):
     """Settings of the ROS 2 node: world inputs, planning volume, timer, queue, caps."""
 
     preset: str = _p('default', 'planner preset applied at startup under the parameters given '
@@ -127,9 +128,6 @@ class NodeConfig:
             raise ValueError(f'robot_radius must be <= {diagonal:.6g}, the diagonal of the '
                              f'planning volume bounds_min..bounds_max, got {self.robot_radius}')
 
-    replace = PlannerConfig.replace
-    to_dict = PlannerConfig.to_dict
-
 
 def params_yaml(node_name='aco_planner') -> str:
     """Return the ROS parameters file of every parameter at its default, with descriptions."""
@@ -170,10 +168,17 @@ def params_markdown() -> str:
            'and the schema agree. The node declares each as a ROS parameter with this',
            'description and range; the CLI has one option per planner parameter',
            '(`--max-lateral-step`, ...).', '']
-    for cls, title in ((PlannerConfig, 'Planner (`PlannerConfig`: the node, the CLI, Python)'),
-                       (NodeConfig, 'Node (`NodeConfig`: the ROS 2 node only)')):
-        out += [f'## {title}', '', '| name | default | range | description |',
-                '| --- | --- | --- | --- |']
+    parts = [('## Planner (`PlannerConfig`: the node, the CLI, Python)', None)]
+    parts += [(f'### {cls.title} (`{cls.__name__}`, `cfg.{name}`)', cls)
+              for name, cls in PlannerConfig.SECTIONS]
+    parts += [('## Node (`NodeConfig`: the ROS 2 node only)', NodeConfig)]
+    for title, cls in parts:
+        out += [title, '']
+        if cls is None:
+            out += ['Each section belongs to the room of the core that reads it; the names '
+                    'are flat.', '']
+            continue
+        out += ['| name | default | range | description |', '| --- | --- | --- | --- |']
         for name, default, description, meta in schema(cls):
             value = list(default) if isinstance(default, tuple) else default
             text = json.dumps(value)

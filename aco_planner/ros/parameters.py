@@ -6,7 +6,7 @@ As Nav2's ParameterHandler does, a change is first validated into new configurat
 the node; a refused change leaves every value as it was.
 """
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 import threading
 from typing import FrozenSet
 
@@ -115,7 +115,7 @@ class ParameterHandler:
                                  for k, v in preset.items()])
         configs = []
         for cls in (PlannerConfig, NodeConfig):
-            own = {f.name: values[f.name] for f in fields(cls)}
+            own = {name: values[name] for name, *_ in schema(cls)}
             try:
                 configs.append(cls(**own))
             except ValueError:

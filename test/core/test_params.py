@@ -1,6 +1,15 @@
 """The parameter schema: validation names the bad value; presets differ where documented."""
 
+import dataclasses
+import pickle
+
+from aco_planner.core.budget import LimitSettings
+from aco_planner.core.layering.settings import LayeringSettings
+from aco_planner.core.method.settings import ColonySettings
+from aco_planner.core.objective import ObjectiveSettings
 from aco_planner.core.params import PlannerConfig, PRESETS, schema
+from aco_planner.core.smoothing.settings import SmoothingSettings
+from aco_planner.core.solvers import SolverSettings
 import pytest
 
 
@@ -28,6 +37,40 @@ def test_validation_names_the_parameter(changes, words):
 def test_every_field_has_a_description():
     names = [name for name, _, description, _ in schema() if description]
     assert len(names) == len(list(schema())) >= 20
+
+
+def test_the_settings_are_sections_owned_by_their_rooms():
+    cfg = PlannerConfig(ants=7, layering='planes', clearance=0.5, max_grid_points=1000)
+    kinds = {name: type(getattr(cfg, name)) for name, _ in PlannerConfig.SECTIONS}
+    assert kinds == {'solver': SolverSettings, 'colony': ColonySettings,
+                     'graph': LayeringSettings, 'objective': ObjectiveSettings,
+                     'smoothing': SmoothingSettings, 'limits': LimitSettings}
+    # flat names route to their section and read back
+    assert cfg.colony.ants == cfg.ants == 7 and cfg.graph.layering == 'planes'
+    assert cfg.objective.clearance == 0.5 and cfg.limits.max_grid_points == 1000
+    # every flat name is in exactly one section, in the schema's order
+    names = [n for n, *_ in schema()]
+    assert len(names) == len(set(names)) == len(PlannerConfig.OWNER)
+    assert list(cfg.to_dict()) == names
+    # a section replaced whole, or one setting of it; the rest kept
+    other = cfg.replace(colony=ColonySettings(ants=3), rho=0.5)
+    assert other.ants == 3 and other.rho == 0.5 and other.graph == cfg.graph
+    assert cfg.replace(seed=4) != cfg and cfg.replace(seed=4).replace(seed=0) == cfg
+    assert pickle.loads(pickle.dumps(cfg)) == cfg and hash(cfg) == hash(cfg.replace())
+
+
+def test_settings_are_frozen_and_unknown_names_refused():
+    cfg = PlannerConfig()
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        cfg.ants = 3
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        cfg.colony.ants = 3
+    with pytest.raises(ValueError, match=r"unknown setting\(s\) \['antz'\]"):
+        PlannerConfig(antz=3)
+    with pytest.raises(ValueError, match='colony must be a ColonySettings'):
+        PlannerConfig(colony=LayeringSettings())
+    with pytest.raises(AttributeError, match='no setting'):
+        getattr(cfg, 'antz')
 
 
 def test_paper_preset_is_the_paper():

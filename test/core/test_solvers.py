@@ -1,7 +1,7 @@
 """The solver seam (core/solvers.py) and the problem type (core/problem.py)."""
 
 from aco_planner.core import solvers
-from aco_planner.core.params import PlannerConfig
+from aco_planner.core.params import PlannerConfig, schema
 from aco_planner.core.planner import Planner
 from aco_planner.core.problem import Problem
 from aco_planner.core.result import PlanStatus
@@ -20,8 +20,8 @@ def planner():
 
 def test_every_variant_has_a_solver():
     """The schema's variant choices and the solvers agree, and an unknown name is refused."""
-    field = PlannerConfig.__dataclass_fields__['variant']
-    assert set(field.metadata['choices']) == set(solvers.SOLVERS)
+    meta = {name: m for name, _, _, m in schema()}['variant']
+    assert set(meta['choices']) == set(solvers.SOLVERS)
     with pytest.raises(ValueError, match="no solver 'rrt'.*conventional"):
         solvers.solver_for('rrt')
 

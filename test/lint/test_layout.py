@@ -67,10 +67,10 @@ def test_imports_run_one_way(path):
 
 
 # the core's rooms, lowest first: a room imports only rooms of its rank or below
-CORE_RANKS = {'compiled': 0, 'blocks': 0, 'params': 0, 'problem': 0, 'result': 0, 'world': 1,
+CORE_RANKS = {'compiled': 0, 'blocks': 0, 'schema': 0, 'problem': 0, 'result': 0, 'world': 1,
               'collision': 2, 'grid': 3, 'budget': 3, 'objective': 3, 'search': 4, 'method': 5,
               'layering': 6,
-              'smoothing': 7, 'solvers': 7, 'planner': 8, 'warmup': 8}
+              'smoothing': 7, 'solvers': 7, 'params': 8, 'planner': 8, 'warmup': 8}
 
 
 def room_of(module: str):

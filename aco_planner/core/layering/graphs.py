@@ -16,7 +16,6 @@ import numpy as np
 from .geodesic import GeodesicGraph
 from .plan_graph import LayeringError
 from ..grid.region import box_region, ellipse_region, Region
-from ..params import PlannerConfig
 from ..result import PlanStatus
 from ..search.state import SearchMemory
 
@@ -60,7 +59,7 @@ class GeodesicGraphs:
                 self.collision.radius) is not None
         return self._lazy
 
-    def first_region(self, s_idx, g_idx, cfg: PlannerConfig) -> Region:
+    def first_region(self, s_idx, g_idx, cfg) -> Region:
         """
         Return the first region of the geodesic layering between two grid indices.
 
@@ -69,11 +68,11 @@ class GeodesicGraphs:
         """
         g = self.grid
         free_space = _octile_length(s_idx, g_idx) * g.resolution
-        return box_region(g, s_idx, g_idx, max(int(cfg.region_margin), 1)).union(
+        return box_region(g, s_idx, g_idx, max(int(cfg.graph.region_margin), 1)).union(
             ellipse_region(g, g.point(s_idx), g.point(g_idx),
-                           (1.0 + cfg.geodesic_slack) * free_space))
+                           (1.0 + cfg.graph.geodesic_slack) * free_space))
 
-    def graph(self, s_idx, g_idx, cfg: PlannerConfig, deadline: float = np.inf,
+    def graph(self, s_idx, g_idx, cfg, deadline: float = np.inf,
               objective=None):
         """
         Return ``(graph, region, error)`` of the geodesic layering between two grid indices.
@@ -94,12 +93,13 @@ class GeodesicGraphs:
         out).  Results that timed out are not kept.  ``objective``: the edges' costs
         (:class:`~aco_planner.core.objective.Objective`; default: lengths).
         """
-        window = cfg.max_lateral_step if cfg.max_lateral_step >= 1 else 2
+        lay, limits = cfg.graph, cfg.limits
+        window = lay.max_lateral_step if lay.max_lateral_step >= 1 else 2
         key = (tuple(int(v) for v in s_idx), tuple(int(v) for v in g_idx), window,
-               cfg.geodesic_slack, cfg.geodesic_extra, cfg.region_margin, cfg.max_grid_points,
+               lay.geodesic_slack, lay.geodesic_extra, lay.region_margin, limits.max_grid_points,
                () if objective is None else objective.key,
                0.0 if objective is None else objective.reach)
-        budget = KEPT_EDGES_PER_POINT * cfg.max_grid_points
+        budget = KEPT_EDGES_PER_POINT * cfg.limits.max_grid_points
         with self._lock:
             got = self.kept.get(key)
             if got is None:
@@ -110,7 +110,7 @@ class GeodesicGraphs:
             return got
         g = self.grid
         world = Region(np.zeros(3, dtype=np.int64), np.asarray(g.shape, dtype=np.int64) - 1)
-        margin = max(int(cfg.region_margin), 1)
+        margin = max(int(cfg.graph.region_margin), 1)
         # on a voxel world, where the searches decide collisions as they go, the region is
         # the whole world (max_grid_points bounds the points the searches settle), on the
         # arrays of the world's SearchMemory: its memory follows the points touched, and the
@@ -120,13 +120,13 @@ class GeodesicGraphs:
         region = world if lazy else self.first_region(s_idx, g_idx, cfg)
         route = None                        # the last grid route found, for a time limit
         while True:
-            if not lazy and region.size > cfg.max_grid_points:
+            if not lazy and region.size > cfg.limits.max_grid_points:
                 out = (None, region, LayeringError(
                     PlanStatus.TOO_LARGE, f'the region {list(region.shape)} has {region.size} '
-                    f'grid points, more than max_grid_points = {cfg.max_grid_points}'))
+                    f'grid points, more than max_grid_points = {cfg.limits.max_grid_points}'))
                 break
             try:
-                memory = self.take_memory(cfg.max_grid_points) if lazy else None
+                memory = self.take_memory(cfg.limits.max_grid_points) if lazy else None
                 if lazy and memory is None:   # another plan holds the world's: its own
                     memory = SearchMemory(g.size, shape=g.shape, capacity=self.capacity)
                     memory.take()
@@ -136,9 +136,9 @@ class GeodesicGraphs:
                     f'({exc.strerror or exc}); lower max_memory_mb or raise the resolution')
             try:
                 built = GeodesicGraph.build(g, region, self.collision, s_idx, g_idx, window,
-                                            cfg.geodesic_slack, deadline,
-                                            limit=cfg.max_grid_points if lazy else 2 ** 62,
-                                            memory=memory, extra=cfg.geodesic_extra,
+                                            cfg.graph.geodesic_slack, deadline,
+                                            limit=cfg.limits.max_grid_points if lazy else 2 ** 62,
+                                            memory=memory, extra=cfg.graph.geodesic_extra,
                                             objective=objective)
                 full = memory is not None and memory.overflowed
             finally:
@@ -155,7 +155,7 @@ class GeodesicGraphs:
                          'had not met by half of the time)' if built.weighted else
                          '; the answer is the shortest grid route the searches found')
                 return None, region, LayeringError(
-                    PlanStatus.TIMEOUT, f'max_planning_time {cfg.max_planning_time} s ran out '
+                    PlanStatus.TIMEOUT, f'max_planning_time {limits.max_planning_time} s ran out '
                     f'while building the graph in the region {list(region.shape)}{known}',
                     route=route)
             if built.too_large:
@@ -164,7 +164,7 @@ class GeodesicGraphs:
                 what = (f'the searches filled the {memory.capacity:,} grid points that '
                         f'max_memory_mb leaves their paged arrays' if full else
                         f'the searches would settle more than max_grid_points = '
-                        f'{cfg.max_grid_points} grid points')
+                        f'{cfg.limits.max_grid_points} grid points')
                 out = (None, region, LayeringError(PlanStatus.TOO_LARGE, what + known,
                                                    route=route))
                 break

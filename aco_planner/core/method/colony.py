@@ -40,8 +40,8 @@ import numpy as np
 from .colony_loops import (AT_OPTIMUM, BEST_COUNT, BEST_ITER, colony, ColonyRows, ColonyRules,
                            ColonyState, DEAD, distance_factor_rows, ITERATIONS, TIMED_OUT)
 from .fuzzy import FuzzyQ
+from .settings import ColonySettings
 from ..compiled import njit
-from ..params import PlannerConfig
 
 
 @dataclass
@@ -145,7 +145,7 @@ def _line_distance_rows(points, a, u):
     return out
 
 
-def fuzzy_q(config: PlannerConfig, straight: float) -> FuzzyQ:
+def fuzzy_q(config: ColonySettings, straight: float) -> FuzzyQ:
     """Return the fuzzy Q controller of a plan: d's universe [L, d_max_factor L]."""
     return FuzzyQ(nc_max=config.iterations, d_min=straight,
                   d_max=max(straight * config.d_max_factor, straight + 1e-9),
@@ -166,7 +166,7 @@ def walk_seeds(seed: int, n: int) -> np.ndarray:
     return seeds
 
 
-def run_aco(graph, config: PlannerConfig, rng, *, improved: bool, pl: Optional[np.ndarray],
+def run_aco(graph, config: ColonySettings, rng, *, improved: bool, pl: Optional[np.ndarray],
             straight: float, deadline: float = float('inf'), extra_nodes: int = 0,
             initial_pheromone: Optional[np.ndarray] = None, should_stop=None,
             optimum: Optional[float] = None) -> AcoRun:
@@ -187,7 +187,7 @@ def run_aco(graph, config: PlannerConfig, rng, *, improved: bool, pl: Optional[n
     graph : LayeredGraph or GeodesicGraph
         The Allowed sets of the plan (already pruned of dead ends when that option is on);
         the colony walks its :meth:`colony_graph`.
-    config : PlannerConfig
+    config : ColonySettings
         Ants, iterations, rho, Q, fuzzy breakpoints, stopping, options.
     rng : int or numpy.random.Generator
         The plan's seed, or its Generator: one walk seed an iteration is drawn from it (for
