@@ -37,7 +37,7 @@ from .layering.planes import LayeredGraph
 from .objective import Objective, Term
 from .params import PlannerConfig
 from .problem import Problem
-from .result import Pheromone, PlanResult, PlanStatus
+from .result import PlanResult, PlanStatus
 from .smoothing.shortcut import dedupe, path_length, shorten
 from .solvers import solver_for, SolveTask
 from .world.spec import Voxels, WorldSpec
@@ -233,7 +233,7 @@ class Planner:
         Answer ``problem`` with the settings ``config`` (default: the planner's).
 
         The phases: the ends checked and snapped to free grid points; the graph of the
-        layering built with its exact optimum (:meth:`_layering`); the solver that
+        layering built with its exact optimum (:meth:`layering`); the solver that
         ``config.solver.variant`` names run on it (:mod:`aco_planner.core.solvers`); the path
         shortened.  ``initial_pheromone`` (a previous result's ``pheromone``, a
         :class:`Pheromone`, or an array of the grid's shape) warm-starts the colony;
@@ -251,12 +251,11 @@ class Planner:
         t0 = time.perf_counter()
         deadline = t0 + cfg.limits.max_planning_time
         phases = {}
+        named = {'variant': cfg.solver.variant, 'seed': cfg.colony.seed, 'ants': cfg.colony.ants}
 
         def fail(status, why, **extra):
-            fields = {'variant': cfg.solver.variant, 'seed': cfg.colony.seed,
-                      'ants': cfg.colony.ants, **extra}
             return PlanResult(status=status, error=why, phase_times_s=phases,
-                              planning_time_s=time.perf_counter() - t0, **fields)
+                              planning_time_s=time.perf_counter() - t0, **named, **extra)
 
         try:
             start, goal, s_idx, g_idx = plan_ends(
@@ -268,11 +267,9 @@ class Planner:
         if np.array_equal(s_idx, g_idx):
             path = dedupe(np.array([start, s_pt, goal]))
             length = path_length(path)
-            return PlanResult(
-                status=PlanStatus.EXACT, variant=cfg.solver.variant, path=path, length=length,
-                optimum=length, seed=cfg.colony.seed, ants=cfg.colony.ants,
-                planning_time_s=time.perf_counter() - t0, phase_times_s=phases,
-                layering=cfg.graph.layering)
+            return PlanResult(status=PlanStatus.EXACT, path=path, length=length, optimum=length,
+                              planning_time_s=time.perf_counter() - t0, phase_times_s=phases,
+                              layering=cfg.graph.layering, **named)
         join_s, join_g = math.dist(s_pt, start), math.dist(goal, g_pt)
         joins = join_s + join_g
         objective = self.objective(cfg)
@@ -282,75 +279,42 @@ class Planner:
             joins = float(objective.segment_costs(np.array([start, g_pt]),
                                                   np.array([s_pt, goal])).sum())
             phases['clearance'] = time.perf_counter() - t1
-
-        t1 = time.perf_counter()
-        lay, errors, sweep = self._layering(s_idx, g_idx, cfg, deadline, objective)
-        phases['build'] = time.perf_counter() - t1
-        why = errors[-1] if lay is None and errors else None
-        if why is not None and (why.status is PlanStatus.TIMEOUT or (
-                why.status is PlanStatus.TOO_LARGE and why.route is not None)):
-            # the time limit ran out building, or the searches reached max_grid_points: the
-            # grid route they found, shortened, if they found one
-            if why.route is None or len(why.route) == 0:
-                return fail(PlanStatus.TIMEOUT, str(why), layering='geodesic')
-            path = dedupe(np.vstack([start, why.route, goal]))
-            if cfg.smoothing.shortcut:
-                path = self.shortcut(path, _shortcut_deadline(t0, cfg), objective)
-            return PlanResult(
-                status=why.status, variant=cfg.solver.variant, path=path, length=path_length(path),
-                seed=cfg.colony.seed, ants=cfg.colony.ants,
-                planning_time_s=time.perf_counter() - t0,
-                phase_times_s=phases, layering='geodesic', path_source='grid',
-                error=str(why))
-        if lay is None:
-            # the last layering tried says whether it proved that no route exists
-            # (NO_VALID_PATH) or could not be built (TOO_LARGE)
-            return fail(errors[-1].status, '; '.join(map(str, errors)),
-                        layering=cfg.graph.layering,
-                        sweep_axis=sweep)
-        optimum = lay.optimum + joins
-        base = {'variant': cfg.solver.variant, 'seed': cfg.colony.seed, 'ants': cfg.colony.ants,
-                'sweep_axis': lay.sweep_axis, 'allowed_edges': lay.edge_count,
-                'layering': lay.name, 'region': lay.region_bounds(self.grid),
-                'region_points': lay.region_points}
-
-        init = _pheromone_on(initial_pheromone, self.grid.shape, lay.grid_flat)
-        t1 = time.perf_counter()
-        sol = solver.solve(lay, SolveTask(
-            cfg, start, goal, deadline, extra_nodes=int(join_s > 0) + int(join_g > 0),
-            initial_pheromone=init, should_stop=should_stop))
-        if sol.run is not None:
-            phases['aco'] = time.perf_counter() - t1
-        run = sol.run
-        if sol.nodes is None:
-            res = fail(sol.status, f'no ant reached the goal in {run.iterations} iterations '
-                       f'({run.dead_ants} dead ends; the exact optimum of the graph is '
-                       f'{optimum:.3f} m)', **base)
-            _fill_run(res, run, joins)
-            res.optimum = optimum
+        task = SolveTask(problem, self, objective, cfg, start, goal, s_idx, g_idx, deadline,
+                         joins=joins, extra_nodes=int(join_s > 0) + int(join_g > 0),
+                         initial_pheromone=initial_pheromone, should_stop=should_stop,
+                         phases=phases)
+        sol = solver.solve(task)
+        lay = sol.layering
+        base = dict(named) if lay is None else {
+            **named, 'sweep_axis': lay.sweep_axis, 'allowed_edges': lay.edge_count,
+            'layering': lay.name, 'region': lay.region_bounds(self.grid),
+            'region_points': lay.region_points}
+        if sol.path is None:
+            res = fail(sol.status, sol.error, **({
+                'layering': sol.layering_name, 'sweep_axis': sol.sweep_axis} if lay is None
+                else base))
+            if sol.run is not None:
+                _fill_run(res, sol.run, joins)
+            if lay is not None:
+                res.optimum = lay.optimum + joins
             return res
-        path = dedupe(np.vstack([start, lay.path_points(sol.nodes), goal]))
+        path = dedupe(np.vstack([start, sol.path, goal]))
         graph_length = path_length(path)
         if cfg.smoothing.shortcut:
             t1 = time.perf_counter()
             path = self.shortcut(path, _shortcut_deadline(t0, cfg), objective)
             phases['shortcut'] = time.perf_counter() - t1
         res = PlanResult(status=sol.status, path=path, length=path_length(path),
-                         optimum=optimum, planning_time_s=time.perf_counter() - t0,
-                         phase_times_s=phases, path_source=sol.source,
-                         graph_length=graph_length, **base)
-        if objective.weighted:
-            # the path in the graph, in the graph's costs: the run's best or the optimum
-            in_graph = (run.best_length if sol.source == 'aco' and run is not None
-                        else lay.optimum)
-            res.graph_cost = float(in_graph) + joins
-        if run is not None:
-            _fill_run(res, run, joins)
-            if run.pheromone is not None:
-                res.pheromone = Pheromone(self.grid.shape,
-                                          initial_pheromone if init is not None
-                                          else cfg.colony.tau0,
-                                          lay.grid_flat, run.pheromone)
+                         planning_time_s=time.perf_counter() - t0, phase_times_s=phases,
+                         path_source=sol.source, error=sol.error,
+                         **(base if lay is not None else {**base, 'layering': sol.layering_name}))
+        if lay is not None:
+            res.optimum, res.graph_length = lay.optimum + joins, graph_length
+        if objective.weighted and np.isfinite(sol.graph_cost):
+            res.graph_cost = float(sol.graph_cost) + joins     # the path in the graph's costs
+        if sol.run is not None:
+            _fill_run(res, sol.run, joins)
+        res.pheromone = sol.pheromone
         return res
 
     def report(self, res: PlanResult, cfg: Optional[PlannerConfig] = None) -> PlanResult:
@@ -362,7 +326,7 @@ class Planner:
         cfg = cfg or self.config
         return self.clearance.fill(res, cfg.objective, self.objective(cfg))
 
-    def _layering(self, s_idx, g_idx, cfg: PlannerConfig, deadline: float, objective=None):
+    def layering(self, s_idx, g_idx, cfg: PlannerConfig, deadline: float, objective=None):
         """
         Return ``(layering, errors, sweep axis)``: the plan's graph with its exact optimum.
 
@@ -443,15 +407,6 @@ def _shortcut_deadline(t0, cfg) -> float:
     """
     limit = cfg.limits.max_planning_time
     return t0 + limit + SHORTCUT_GRACE[0] * limit + SHORTCUT_GRACE[1]
-
-
-def _pheromone_on(initial, shape, grid_flat):
-    """Return a warm start's pheromone at the graph's grid points (None: no warm start)."""
-    if isinstance(initial, Pheromone):
-        return initial.at(grid_flat) if initial.shape == shape else None
-    if initial is not None and np.shape(initial) == shape:
-        return np.asarray(initial, float).reshape(-1)[grid_flat]
-    return None
 
 
 def _fill_run(res, run, joins):

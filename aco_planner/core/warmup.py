@@ -18,6 +18,7 @@ from .collision.clearance import penalty_field
 from .collision.terrain import TerrainField
 from .params import PlannerConfig
 from .planner import Planner
+from .solvers import SOLVERS
 from .world.spec import Box, Peak, Terrain, Voxels, WorldSpec
 
 _WARM = False                                       # warm_up() has run in this process
@@ -43,7 +44,7 @@ def warm_up() -> float:
                              resolution=1.0, robot_radius=radius, obstacles=obstacles)
             planner = Planner(spec, PlannerConfig(layering='geodesic', iterations=3,
                                                   max_planning_time=600.0))
-            for variant in ('improved', 'conventional'):
+            for variant in SOLVERS:                       # every registered solver
                 planner.plan((0.0, 0.0, 1.0), (5.0, 0.0, 1.0),
                              planner.config.replace(variant=variant))
             planner.plan((0.0, 0.0, 1.0), (5.0, 0.0, 1.0),      # the planes' rows too

@@ -30,32 +30,64 @@ def test_the_planner_runs_the_solver_its_variant_names(planner, monkeypatch):
     """A solver put under a name is what Planner.solve runs; its answer becomes the result."""
     seen = []
 
-    class Reverse(solvers.Solver):
+    class Reverse(solvers.GraphSolver):
         name = 'exact'
 
-        def solve(self, layering, task):
-            seen.append((layering.name, task.config.variant, task.deadline > 0))
-            return solvers.Solution(layering.exact_nodes(), PlanStatus.TIMEOUT, 'exact')
+        def on_graph(self, lay, task):
+            seen.append((lay.name, task.config.variant, task.deadline > 0,
+                         task.objective.weighted))
+            return solvers.Solution(lay.path_points(lay.exact_nodes()), PlanStatus.TIMEOUT,
+                                    'exact')
 
     monkeypatch.setitem(solvers.SOLVERS, 'exact', Reverse())
     r = planner.plan([0.5, 3.5, 2], [7.5, 3.5, 2], planner.config.replace(variant='exact'))
-    assert seen == [('geodesic', 'exact', True)]
+    assert seen == [('geodesic', 'exact', True, False)]
     assert r.status is PlanStatus.TIMEOUT and r.path_source == 'exact'
     assert r.length == pytest.approx(r.optimum)
+
+
+class Straight(solvers.Solver):
+    """A solver that builds nothing: the straight segment between the ends, if it is free."""
+
+    name = 'straight'
+
+    def solve(self, task):
+        a, b = task.world.grid.point(task.s_idx), task.world.grid.point(task.g_idx)
+        if task.world.collision.segments_free([a], [b])[0]:
+            return solvers.Solution(np.array([a, b]), PlanStatus.EXACT, 'straight')
+        return solvers.Solution(None, PlanStatus.NO_VALID_PATH, 'straight',
+                                error='the straight segment is blocked')
+
+
+def test_a_solver_that_builds_no_graph_is_one_registration(planner, monkeypatch):
+    """Registered once: a valid variant, run by the planner, its answer the result."""
+    with pytest.raises(ValueError, match='variant must be one of'):
+        PlannerConfig(variant='straight')
+    monkeypatch.setitem(solvers.SOLVERS, 'straight', None)   # (taken out again after the test)
+    solvers.register(Straight())
+    cfg = planner.config.replace(variant='straight')
+    assert 'straight' in {n: m for n, _, _, m in schema()}['variant']['choices']
+    free = planner.plan([0, 4, 2], [8, 4, 2], cfg)
+    assert free.ok and free.path_source == 'straight' and len(free.path) == 2
+    assert free.layering == '' and free.optimum is None      # no graph was built
+    blocked = planner.plan([0.5, 0.5, 2], [7.5, 0.5, 2], cfg)
+    assert blocked.status is PlanStatus.NO_VALID_PATH and 'blocked' in blocked.error
 
 
 def test_colony_with_no_time_left_answers_the_exact_path(planner):
     """Past the deadline before the colony starts: the graph's exact path, TIMEOUT."""
     a, b = np.array([0.5, 3.5, 2.0]), np.array([7.5, 3.5, 2.0])
-    graph, _, _ = planner.geodesic_graph(planner.snap(a), planner.snap(b), planner.config)
-    from aco_planner.core.layering.plan_graph import Geodesic
-    lay = Geodesic(graph, *graph.cost_to_go())
-    task = solvers.SolveTask(planner.config, a, b, deadline=0.0)
-    sol = solvers.SOLVERS['improved'].solve(lay, task)
+    s, g = planner.snap(a), planner.snap(b)
+
+    def task(deadline):
+        return solvers.SolveTask(Problem(a, b), planner, planner.objective(), planner.config,
+                                 a, b, s, g, deadline)
+
+    sol = solvers.SOLVERS['improved'].solve(task(0.0))
     assert sol.status is PlanStatus.TIMEOUT and sol.source == 'exact' and sol.run is None
-    assert np.array_equal(sol.nodes, lay.exact_nodes())
-    ran = solvers.SOLVERS['conventional'].solve(lay, solvers.SolveTask(
-        planner.config, a, b, deadline=float('inf')))
+    np.testing.assert_array_equal(sol.path, sol.layering.path_points(
+        sol.layering.exact_nodes()))
+    ran = solvers.SOLVERS['conventional'].solve(task(float('inf')))
     assert ran.status is PlanStatus.EXACT and ran.source == 'aco' and ran.run.iterations > 0
 
 

@@ -166,7 +166,26 @@ def walk_seeds(seed: int, n: int) -> np.ndarray:
     return seeds
 
 
-def run_aco(graph, config: ColonySettings, rng, *, improved: bool, pl: Optional[np.ndarray],
+@dataclass(frozen=True)
+class ColonyVariant:
+    """
+    One variant of the ACO: whether Eq. 1 has the distance factor D, Eq. 2 fuzzy Q.
+
+    ``IMPROVED`` (both: the paper's method) and ``CONVENTIONAL`` (neither: eta = 1 / d and a
+    fixed Q) are the registered colony solvers of :mod:`aco_planner.core.solvers`.
+    """
+
+    name: str
+    distance_factor: bool
+    fuzzy_q: bool
+
+
+IMPROVED = ColonyVariant('improved', distance_factor=True, fuzzy_q=True)
+CONVENTIONAL = ColonyVariant('conventional', distance_factor=False, fuzzy_q=False)
+
+
+def run_aco(graph, config: ColonySettings, rng, *, variant: ColonyVariant = IMPROVED,
+            pl: Optional[np.ndarray] = None,
             straight: float, deadline: float = float('inf'), extra_nodes: int = 0,
             initial_pheromone: Optional[np.ndarray] = None, should_stop=None,
             optimum: Optional[float] = None) -> AcoRun:
@@ -192,10 +211,11 @@ def run_aco(graph, config: ColonySettings, rng, *, improved: bool, pl: Optional[
     rng : int or numpy.random.Generator
         The plan's seed, or its Generator: one walk seed an iteration is drawn from it (for
         a seed, :func:`walk_seeds`, the same numbers).
-    improved : bool
-        Eq. 1 with D and fuzzy Q (True), or the conventional ACO (False).
+    variant : ColonyVariant
+        Eq. 1 with D or without, Eq. 2 with fuzzy Q or a fixed Q (``IMPROVED``,
+        ``CONVENTIONAL``).
     pl : ndarray or None
-        Distance of every node to L, in the graph's node shape (needed when ``improved``).
+        Distance of every node to L, in the graph's node shape (needed with D).
     straight : float
         The straight-line distance start-goal [m]: the lower end of the d universe.
     deadline : float
@@ -214,8 +234,8 @@ def run_aco(graph, config: ColonySettings, rng, *, improved: bool, pl: Optional[
     rows = graph.colony_graph()
     ants = config.ants
     rho = config.rho
-    fuzzy = fuzzy_q(config, straight)     # (unused by the conventional variant)
-    if improved:
+    fuzzy = fuzzy_q(config, straight)     # (unused without fuzzy Q)
+    if variant.distance_factor:
         eta = distance_factor_rows(rows, np.reshape(pl, -1), config.distance_factor)
         eta /= rows.dist                       # D / d (in place: one array an edge, not two)
     else:
@@ -245,7 +265,7 @@ def run_aco(graph, config: ColonySettings, rng, *, improved: bool, pl: Optional[
     g = ColonyRows(rows.indptr, rows.indices, rows.dist, eta, int(rows.start), int(rows.goal),
                    rows.coords, rows.cell_node, rank)
     rules = ColonyRules(
-        n_iter=n_iter, ants=int(ants), cap=cap, rho=float(rho), improved=bool(improved),
+        n_iter=n_iter, ants=int(ants), cap=cap, rho=float(rho), fuzzy_q=bool(variant.fuzzy_q),
         q_fixed=float(config.q_fixed), fz=fuzzy.kernel_args,
         ls_rounds=int(config.local_search_rounds) if config.local_search else 0,
         ls_radius=int(config.local_search_radius), extra_nodes=int(extra_nodes),

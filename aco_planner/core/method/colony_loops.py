@@ -192,7 +192,7 @@ class ColonyRules(NamedTuple):
     ants: int
     cap: int                    # most points of a walk
     rho: float                  # Eq. 2's evaporation
-    improved: bool              # fuzzy Q (True) or q_fixed
+    fuzzy_q: bool               # Eq. 2 with fuzzy Q (True) or q_fixed
     q_fixed: float
     fz: tuple                   # the fuzzy controller's kernel arguments (q_values)
     ls_rounds: int              # local search rounds (0: off)
@@ -238,7 +238,7 @@ def colony(g, rules, state, first, last):
     indptr, indices, dist, eta = g.indptr, g.indices, g.dist, g.eta
     start, goal = g.start, g.goal
     n_iter, ants, cap, rho = rules.n_iter, rules.ants, rules.cap, rules.rho
-    improved, q_fixed, fz = rules.improved, rules.q_fixed, rules.fz
+    fuzzy, q_fixed, fz = rules.fuzzy_q, rules.q_fixed, rules.fz
     ls_rounds, extra_nodes, deadline = rules.ls_rounds, rules.extra_nodes, rules.deadline
     elitist, floor_ratio, stall = rules.elitist, rules.floor_ratio, rules.stall
     optimum = rules.optimum
@@ -285,7 +285,7 @@ def colony(g, rules, state, first, last):
                 counts[j] = nodes.shape[0]
                 lengths[j] = cur
             lens = lengths[live]
-            if improved:
+            if fuzzy:
                 q = q_values(np.full(live.shape[0], float(it)), lens, *fz)
             else:
                 q = np.full(live.shape[0], q_fixed)
@@ -309,7 +309,7 @@ def colony(g, rules, state, first, last):
             hist_mean[it - 1] = np.nan
         n_best = counters[BEST_COUNT]
         if n_best > 0 and elitist > 0.0:
-            if improved:
+            if fuzzy:
                 q_best = q_values(np.full(1, float(it)), np.full(1, best_len[0]), *fz)[0]
             else:
                 q_best = q_fixed

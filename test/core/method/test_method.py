@@ -22,7 +22,8 @@ import math
 from aco_planner.core.grid.region import Region
 from aco_planner.core.layering.geodesic import GeodesicGraph
 from aco_planner.core.layering.planes import LayeredGraph
-from aco_planner.core.method.colony import fuzzy_q, line_distance, run_aco
+from aco_planner.core.method.colony import (CONVENTIONAL, fuzzy_q, IMPROVED, line_distance,
+                                            run_aco)
 from aco_planner.core.method.fuzzy import FuzzyQ
 from aco_planner.core.params import PlannerConfig
 from aco_planner.core.planner import Planner
@@ -95,11 +96,13 @@ def run(layering, cfg, improved):
     """Run one ACO on the hand-built graph; return the run, tau before, candidates' taus."""
     if layering == 'planes':
         graph, tau, pl = planes_graph()
-        out = run_aco(graph, cfg, np.random.default_rng(cfg.seed), improved=improved, pl=pl,
+        out = run_aco(graph, cfg, np.random.default_rng(cfg.seed),
+                      variant=IMPROVED if improved else CONVENTIONAL, pl=pl,
                       straight=STRAIGHT, initial_pheromone=tau)
         return out, tau, (lambda t: t[1]), (lambda nodes: int(nodes[1]))
     graph, tau, pl = geodesic_graph()
-    out = run_aco(graph, cfg, np.random.default_rng(cfg.seed), improved=improved,
+    out = run_aco(graph, cfg, np.random.default_rng(cfg.seed),
+                  variant=IMPROVED if improved else CONVENTIONAL,
                   pl=pl, straight=STRAIGHT, initial_pheromone=tau)
     return out, tau, (lambda t: t[1:5]), (lambda nodes: int(nodes[1]) - 1)
 
@@ -171,7 +174,7 @@ def test_evaporation_alone_where_no_ant_passed(layering):
     if layering == 'planes':
         graph, tau, pl = planes_graph()
         tau[1, 3] = 0.0
-        out = run_aco(graph, cfg, np.random.default_rng(3), improved=True, pl=pl,
+        out = run_aco(graph, cfg, np.random.default_rng(3), variant=IMPROVED, pl=pl,
                       straight=STRAIGHT, initial_pheromone=tau)
         untouched = out.pheromone[1, 3]
         other = out.pheromone[0, 0]                              # a node off every walk
@@ -179,7 +182,7 @@ def test_evaporation_alone_where_no_ant_passed(layering):
     else:
         graph, tau, pl = geodesic_graph()
         tau[4] = 0.0
-        out = run_aco(graph, cfg, np.random.default_rng(3), improved=True, pl=pl,
+        out = run_aco(graph, cfg, np.random.default_rng(3), variant=IMPROVED, pl=pl,
                       straight=STRAIGHT, initial_pheromone=tau)
         untouched = out.pheromone[4]
         other, other_before = None, None
@@ -196,12 +199,12 @@ def test_stall_stop_counts_iterations(layering, stall):
     if layering == 'planes':
         graph, tau, pl = planes_graph()
         graph.mask[0, 1, :] = [False, True, False, False]
-        out = run_aco(graph, cfg, np.random.default_rng(0), improved=True, pl=pl,
+        out = run_aco(graph, cfg, np.random.default_rng(0), variant=IMPROVED, pl=pl,
                       straight=STRAIGHT, initial_pheromone=tau)
     else:
         graph, tau, pl = geodesic_graph()
         tau[[1, 3, 4]] = 0.0                                    # only C_1 can be chosen
-        out = run_aco(graph, cfg, np.random.default_rng(0), improved=True, pl=pl,
+        out = run_aco(graph, cfg, np.random.default_rng(0), variant=IMPROVED, pl=pl,
                       straight=STRAIGHT, initial_pheromone=tau)
     assert out.best_iteration == 1
     assert out.iterations == 1 + stall
@@ -335,7 +338,7 @@ def test_should_stop_after_each_iteration_gives_the_run_of_that_many_iterations(
         polls.append(1)
         return len(polls) >= 3
 
-    kw = {'improved': False, 'pl': pl, 'straight': STRAIGHT, 'initial_pheromone': tau}
+    kw = {'variant': CONVENTIONAL, 'pl': pl, 'straight': STRAIGHT, 'initial_pheromone': tau}
     stopped = run_aco(graph, cfg, np.random.default_rng(4), should_stop=after_three,
                       **kw)
     three = run_aco(graph, cfg.replace(iterations=3), np.random.default_rng(4), **kw)
@@ -362,7 +365,7 @@ def test_a_seed_gives_the_run_of_its_generator():
     """run_aco with the seed (the kept walk seeds) equals it with the Generator."""
     graph, tau, pl = geodesic_graph()
     cfg = config(ants=7, iterations=6, seed=9)
-    kw = {'improved': True, 'pl': pl, 'straight': STRAIGHT, 'initial_pheromone': tau}
+    kw = {'variant': IMPROVED, 'pl': pl, 'straight': STRAIGHT, 'initial_pheromone': tau}
     by_seed = run_aco(graph, cfg, 9, **kw)
     by_rng = run_aco(graph, cfg, np.random.default_rng(9), **kw)
     np.testing.assert_array_equal(by_seed.pheromone, by_rng.pheromone)
