@@ -337,26 +337,31 @@ class Planner:
         when none could be built; ``errors`` (:class:`LayeringError`) say why.  ``objective``:
         the edges' costs.
         """
-        lay, errors, sweep = None, [], ''
-        fits = self.grid.size <= cfg.limits.max_grid_points
-        use_planes = cfg.graph.layering == 'planes' or (
-            cfg.graph.layering == 'auto' and fits and (
-                _planes_cached(self, s_idx, g_idx, cfg)
-                or (self.collision.sole_voxel_grid() is None
-                    and self.grid.size <= AUTO_PLANES_RATIO
-                    * self.first_region(s_idx, g_idx, cfg).size)))
-        if use_planes:
-            lay, why, sweep = _planes_candidate(self, s_idx, g_idx, cfg, fits, objective)
-            if lay is None:
-                errors.append(why)
-        if cfg.graph.layering == 'geodesic' or (cfg.graph.layering == 'auto' and lay is None):
-            graph, region, why = self.geodesic_graph(s_idx, g_idx, cfg, deadline, objective)
-            if graph is not None:
-                ctg, choice = graph.cost_to_go()
-                lay = Geodesic(graph, ctg, choice)
-            else:
-                errors.append(why)
-        return lay, errors, sweep
+        return _choose_layering(self, s_idx, g_idx, cfg, deadline, objective)
+
+
+def _choose_layering(planner: Planner, s_idx, g_idx, cfg, deadline, objective):
+    """Return :meth:`Planner.layering`'s ``(layering, errors, sweep axis)``."""
+    lay, errors, sweep = None, [], ''
+    fits = planner.grid.size <= cfg.limits.max_grid_points
+    use_planes = cfg.graph.layering == 'planes' or (
+        cfg.graph.layering == 'auto' and fits and (
+            _planes_cached(planner, s_idx, g_idx, cfg)
+            or (planner.collision.sole_voxel_grid() is None
+                and planner.grid.size <= AUTO_PLANES_RATIO
+                * planner.first_region(s_idx, g_idx, cfg).size)))
+    if use_planes:
+        lay, why, sweep = _planes_candidate(planner, s_idx, g_idx, cfg, fits, objective)
+        if lay is None:
+            errors.append(why)
+    if cfg.graph.layering == 'geodesic' or (cfg.graph.layering == 'auto' and lay is None):
+        graph, region, why = planner.geodesic_graph(s_idx, g_idx, cfg, deadline, objective)
+        if graph is not None:
+            ctg, choice = graph.cost_to_go()
+            lay = Geodesic(graph, ctg, choice)
+        else:
+            errors.append(why)
+    return lay, errors, sweep
 
 
 def _planes_cached(planner: Planner, s_idx, g_idx, cfg) -> bool:

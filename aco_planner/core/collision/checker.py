@@ -34,7 +34,7 @@ import fcl
 import numpy as np
 
 from .prescreens import Bins, BoxCountTable, BoxShape, SphereShape
-from .terrain import spacing_for_radius, TerrainField
+from .terrain import spacing_for_radius, terrain_prisms, TerrainField
 from .voxelgrid import LATTICE_TOL, VoxelGrid
 from ..world.mapfiles import leaf_cells
 from ..world.obstacles import families
@@ -115,8 +115,8 @@ class CollisionWorld:
                  else spacing)
             field = TerrainField(obs, lo_xy, hi_xy, s)
             self.terrains.append(field)
-            terrain_objects.extend(_terrain_prisms(field, z_low=min(bmin[2], 0.0) - margin,
-                                                   z_cut=bmin[2] - self.radius - 1e-9))
+            terrain_objects.extend(terrain_prisms(field, z_low=min(bmin[2], 0.0) - margin,
+                                                  z_cut=bmin[2] - self.radius - 1e-9))
         for obs in cells:
             try:       # on a lattice: the exact bitmap test, FCL boxes only for the reference
                 self.voxel_grids.append(VoxelGrid.from_centers(obs.centers, obs.size))
@@ -333,23 +333,8 @@ class CollisionWorld:
 
     # ------------------------------------------------------------------ internals
     def _swept_objects(self, p0, p1, idx):
-        """Yield one FCL object per segment p0[idx]-p1[idx], reusing cached geometries."""
-        d = p1[idx] - p0[idx]
-        length = np.linalg.norm(d, axis=1)
-        unit = d / np.where(length > 0, length, 1.0)[:, None]
-        unit[length == 0] = (0.0, 0.0, 1.0)
-        quats = _segment_rotations(unit)
-        centres = 0.5 * (p0[idx] + p1[idx])
-        for n in range(len(idx)):
-            key = round(float(length[n]), 9)
-            obj = self._capsules.get(key)
-            if obj is None:
-                geom = fcl.Capsule(self.radius, key) if key > 0 else fcl.Sphere(self.radius)
-                obj = fcl.CollisionObject(geom, fcl.Transform())
-                if len(self._capsules) < 4096:
-                    self._capsules[key] = obj
-            obj.setTransform(fcl.Transform(quats[n], centres[n]))
-            yield obj
+        """Yield one FCL object per segment p0[idx]-p1[idx] (:func:`_swept_objects`)."""
+        return _swept_objects(self.radius, self._capsules, p0, p1, idx)
 
     def _fcl_hits(self, p0, p1, manager):
         hits = np.zeros(len(p0), dtype=bool)
@@ -360,6 +345,26 @@ class CollisionWorld:
             manager.collide(obj, data, fcl.defaultCollisionCallback)
             hits[n] = data.result.is_collision
         return hits
+
+
+def _swept_objects(radius, capsules, p0, p1, idx):
+    """Yield one FCL object per segment p0[idx]-p1[idx], reusing ``capsules`` geometries."""
+    d = p1[idx] - p0[idx]
+    length = np.linalg.norm(d, axis=1)
+    unit = d / np.where(length > 0, length, 1.0)[:, None]
+    unit[length == 0] = (0.0, 0.0, 1.0)
+    quats = _segment_rotations(unit)
+    centres = 0.5 * (p0[idx] + p1[idx])
+    for n in range(len(idx)):
+        key = round(float(length[n]), 9)
+        obj = capsules.get(key)
+        if obj is None:
+            geom = fcl.Capsule(radius, key) if key > 0 else fcl.Sphere(radius)
+            obj = fcl.CollisionObject(geom, fcl.Transform())
+            if len(capsules) < 4096:
+                capsules[key] = obj
+        obj.setTransform(fcl.Transform(quats[n], centres[n]))
+        yield obj
 
 
 MAX_MERGED_CELLS = 20_000_000   # voxels of several sizes merged into one bitmap up to this
@@ -424,26 +429,3 @@ def _cell_objects(obs):
     geom = fcl.Box(obs.size, obs.size, obs.size)
     for c in obs.centres():
         yield fcl.CollisionObject(geom, fcl.Transform(c)), c - half, c + half
-
-
-def _terrain_prisms(field, z_low: float, z_cut: float):
-    """Return FCL convex prisms from ``z_low`` up to each triangle of ``field`` above ``z_cut``."""
-    out = []
-    hh = field.heights
-    s = field.spacing
-    x0, y0 = field.origin
-    faces = np.array([3, 0, 2, 1, 3, 3, 4, 5, 4, 0, 1, 4, 3, 4, 1, 2, 5, 4, 4, 2, 0, 3, 5])
-    for i in range(field.shape[0] - 1):
-        for j in range(field.shape[1] - 1):
-            corners = {(0, 0): hh[i, j], (1, 0): hh[i + 1, j], (0, 1): hh[i, j + 1],
-                       (1, 1): hh[i + 1, j + 1]}
-            for tri in (((0, 0), (1, 0), (1, 1)), ((0, 0), (1, 1), (0, 1))):
-                tops = [corners[c] for c in tri]
-                if max(tops) <= z_cut:
-                    continue
-                xy = [(x0 + (i + a) * s, y0 + (j + b) * s) for a, b in tri]
-                verts = np.array([[x, y, z_low] for x, y in xy]
-                                 + [[x, y, h] for (x, y), h in zip(xy, tops)])
-                out.append(fcl.CollisionObject(fcl.Convex(verts, 5, faces),
-                                               fcl.Transform()))
-    return out

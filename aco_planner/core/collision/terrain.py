@@ -31,6 +31,7 @@ interpolant of g at T's vertices); the lattice's right triangles of leg s have R
 
 import math
 
+import fcl
 import numpy as np
 
 from .prescreens import RangeMax2D
@@ -307,3 +308,26 @@ def _below_surface(p0, p1, c, a, s, floor, tol, max_depth, out):
             stack_t[top + 1, 0], stack_t[top + 1, 1] = tm, tb
             stack_f[top + 1, 0], stack_f[top + 1, 1], stack_d[top + 1] = fm, fb, depth + 1
             top += 2
+
+
+def terrain_prisms(field, z_low: float, z_cut: float):
+    """Return FCL convex prisms from ``z_low`` up to each triangle of ``field`` above ``z_cut``."""
+    out = []
+    hh = field.heights
+    s = field.spacing
+    x0, y0 = field.origin
+    faces = np.array([3, 0, 2, 1, 3, 3, 4, 5, 4, 0, 1, 4, 3, 4, 1, 2, 5, 4, 4, 2, 0, 3, 5])
+    for i in range(field.shape[0] - 1):
+        for j in range(field.shape[1] - 1):
+            corners = {(0, 0): hh[i, j], (1, 0): hh[i + 1, j], (0, 1): hh[i, j + 1],
+                       (1, 1): hh[i + 1, j + 1]}
+            for tri in (((0, 0), (1, 0), (1, 1)), ((0, 0), (1, 1), (0, 1))):
+                tops = [corners[c] for c in tri]
+                if max(tops) <= z_cut:
+                    continue
+                xy = [(x0 + (i + a) * s, y0 + (j + b) * s) for a, b in tri]
+                verts = np.array([[x, y, z_low] for x, y in xy]
+                                 + [[x, y, h] for (x, y), h in zip(xy, tops)])
+                out.append(fcl.CollisionObject(fcl.Convex(verts, 5, faces),
+                                               fcl.Transform()))
+    return out

@@ -125,25 +125,10 @@ class GeodesicGraphs:
                     PlanStatus.TOO_LARGE, f'the region {list(region.shape)} has {region.size} '
                     f'grid points, more than max_grid_points = {cfg.limits.max_grid_points}'))
                 break
-            try:
-                memory = self.take_memory(cfg.limits.max_grid_points) if lazy else None
-                if lazy and memory is None:   # another plan holds the world's: its own
-                    memory = SearchMemory(g.size, shape=g.shape, capacity=self.capacity)
-                    memory.take()
-            except OSError as exc:            # (the system refused the arrays' mapping)
-                return None, region, LayeringError(
-                    PlanStatus.TOO_LARGE, f"the searches' arrays could not be mapped "
-                    f'({exc.strerror or exc}); lower max_memory_mb or raise the resolution')
-            try:
-                built = GeodesicGraph.build(g, region, self.collision, s_idx, g_idx, window,
-                                            cfg.graph.geodesic_slack, deadline,
-                                            limit=cfg.limits.max_grid_points if lazy else 2 ** 62,
-                                            memory=memory, extra=cfg.graph.geodesic_extra,
-                                            objective=objective)
-                full = memory is not None and memory.overflowed
-            finally:
-                if memory is not None:
-                    memory.release()
+            built, full, capacity = self._build_in(region, s_idx, g_idx, window, cfg, deadline,
+                                                   lazy, objective)
+            if isinstance(built, LayeringError):
+                return None, region, built
             if built.graph is not None:
                 out = (built.graph, region, None)
                 break
@@ -161,7 +146,7 @@ class GeodesicGraphs:
             if built.too_large:
                 known = ('' if route is None else
                          '; the answer is the grid route the searches found')
-                what = (f'the searches filled the {memory.capacity:,} grid points that '
+                what = (f'the searches filled the {capacity:,} grid points that '
                         f'max_memory_mb leaves their paged arrays' if full else
                         f'the searches would settle more than max_grid_points = '
                         f'{cfg.limits.max_grid_points} grid points')
@@ -182,6 +167,35 @@ class GeodesicGraphs:
             self.kept[key] = out
             self._evict(budget, keep_newest=True)
         return out
+
+    def _build_in(self, region, s_idx, g_idx, window, cfg, deadline, lazy, objective):
+        """
+        Build the graph in ``region`` (:meth:`GeodesicGraph.build`) on the searches' arrays.
+
+        Returns ``(Build, whether the paged arrays overflowed, their capacity)``, or a
+        :class:`LayeringError` first when the arrays could not be mapped.
+        """
+        g = self.grid
+        try:
+            memory = self.take_memory(cfg.limits.max_grid_points) if lazy else None
+            if lazy and memory is None:   # another plan holds the world's: its own
+                memory = SearchMemory(g.size, shape=g.shape, capacity=self.capacity)
+                memory.take()
+        except OSError as exc:            # (the system refused the arrays' mapping)
+            return LayeringError(
+                PlanStatus.TOO_LARGE, f"the searches' arrays could not be mapped "
+                f'({exc.strerror or exc}); lower max_memory_mb or raise the resolution'), False, 0
+        try:
+            built = GeodesicGraph.build(g, region, self.collision, s_idx, g_idx, window,
+                                        cfg.graph.geodesic_slack, deadline,
+                                        limit=cfg.limits.max_grid_points if lazy else 2 ** 62,
+                                        memory=memory, extra=cfg.graph.geodesic_extra,
+                                        objective=objective)
+            full = memory is not None and memory.overflowed
+        finally:
+            if memory is not None:
+                memory.release()
+        return built, full, (0 if memory is None else memory.capacity)
 
     def adopt(self, previous: 'GeodesicGraphs', changed_points, cell: float) -> int:
         """

@@ -153,6 +153,20 @@ def fuzzy_q(config: ColonySettings, straight: float) -> FuzzyQ:
                   d_points=config.fuzzy_d_points, q_points=config.fuzzy_q_points)
 
 
+def _iterate(g, rules, state, n_iter, should_stop):
+    """Run the colony's iterations: all in one call, one a call when ``should_stop`` is asked."""
+    counters = state.counters
+    step = n_iter if should_stop is None else 1
+    first = 1
+    while first <= n_iter:
+        if colony(g, rules, state, first, min(first + step - 1, n_iter)):
+            break
+        first = int(counters[ITERATIONS]) + 1
+        if should_stop is not None and should_stop():
+            counters[TIMED_OUT] = first <= n_iter
+            break
+
+
 @functools.lru_cache(maxsize=8)
 def walk_seeds(seed: int, n: int) -> np.ndarray:
     """
@@ -272,16 +286,7 @@ def run_aco(graph, config: ColonySettings, rng, *, variant: ColonyVariant = IMPR
         elitist=float(config.elitist_weight), floor_ratio=float(config.tau_min_ratio),
         stall=int(config.stall_iterations), optimum=stop_opt, deadline=float(deadline))
     state = ColonyState(tau, seeds, *work, best, best_len, counters, hist_best, hist_mean)
-    # every iteration in one call; one a call when should_stop() is asked after each
-    step = n_iter if should_stop is None else 1
-    first = 1
-    while first <= n_iter:
-        if colony(g, rules, state, first, min(first + step - 1, n_iter)):
-            break
-        first = int(counters[ITERATIONS]) + 1
-        if should_stop is not None and should_stop():
-            counters[TIMED_OUT] = first <= n_iter
-            break
+    _iterate(g, rules, state, n_iter, should_stop)
     done, n_best = int(counters[ITERATIONS]), int(counters[BEST_COUNT])
     nodes = best[:n_best].copy() if n_best else None
     if nodes is not None and rows.layer_width:

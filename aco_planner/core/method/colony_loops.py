@@ -71,15 +71,15 @@ def dag_cost_to_go(order, indptr, indices, dist, goal, allowed, ctg, choice):
 
 
 @njit(cache=True)
-def walk_ants(indptr, indices, dist, eta, tau, start, goal, seed, ants, max_steps,
-              visited, counts, lengths, alive):
+def walk_ants(g, tau, seed, ants, max_steps, visited, counts, lengths, alive):
     """
-    Walk ``ants`` ants from start to goal by Eq. 1's roulette: weight eta[e] * tau[to].
+    Walk ``ants`` ants over ``g`` (:class:`ColonyRows`) by Eq. 1's roulette: eta[e] tau[to].
 
     ``visited[a, :counts[a]]`` are the nodes of ant a; ``alive[a]`` is False for an ant that
     met an empty Allowed set or ran past ``max_steps``.  The roulette's uniform numbers come
     from numba's generator seeded with ``seed`` (drawn from the plan's numpy Generator).
     """
+    indptr, indices, dist, eta, start, goal = g.indptr, g.indices, g.dist, g.eta, g.start, g.goal
     np.random.seed(seed)
     for a in range(ants):
         cur = start
@@ -116,8 +116,7 @@ def walk_ants(indptr, indices, dist, eta, tau, start, goal, seed, ants, max_step
 
 
 @njit(cache=True)
-def corridor_dp(path, radius, coords, cell_node, order_rank, indptr, indices, dist,
-                start, goal, allowed, ctg, choice):
+def corridor_dp(path, radius, g, allowed, ctg, choice):
     """
     Local search: the shortest path of the graph within ``radius`` cells of ``path``.
 
@@ -129,6 +128,8 @@ def corridor_dp(path, radius, coords, cell_node, order_rank, indptr, indices, di
     arrays that the call leaves as it found them, so that a call costs what it marks, not
     the size of the graph.
     """
+    coords, cell_node, order_rank = g.coords, g.cell_node, g.rank
+    indptr, indices, dist, start, goal = g.indptr, g.indices, g.dist, g.start, g.goal
     nx, ny, nz = cell_node.shape
     side = 2 * radius + 1
     sel = np.empty(min(path.shape[0] * side * side * side, coords.shape[0]), dtype=np.int64)
@@ -235,8 +236,6 @@ def colony(g, rules, state, first, last):
     ``state``'s arrays (:class:`ColonyState`), so that the caller can ask between two calls
     whether to go on.
     """
-    indptr, indices, dist, eta = g.indptr, g.indices, g.dist, g.eta
-    start, goal = g.start, g.goal
     n_iter, ants, cap, rho = rules.n_iter, rules.ants, rules.cap, rules.rho
     fuzzy, q_fixed, fz = rules.fuzzy_q, rules.q_fixed, rules.fz
     ls_rounds, extra_nodes, deadline = rules.ls_rounds, rules.extra_nodes, rules.deadline
@@ -253,8 +252,7 @@ def colony(g, rules, state, first, last):
         if monotonic() > deadline:
             counters[TIMED_OUT] = 1
             return True
-        walk_ants(indptr, indices, dist, eta, tau, start, goal, seeds[it - 1], ants, cap,
-                  visited, counts, lengths, alive)
+        walk_ants(g, tau, seeds[it - 1], ants, cap, visited, counts, lengths, alive)
         live = np.flatnonzero(alive)
         counters[DEAD] += ants - live.shape[0]
         for i in range(tau.shape[0]):
@@ -270,10 +268,8 @@ def colony(g, rules, state, first, last):
                 for _ in range(ls_rounds):
                     if monotonic() > deadline:
                         break
-                    new_nodes, new_len = corridor_dp(nodes, rules.ls_radius, g.coords,
-                                                     g.cell_node, g.rank, indptr, indices, dist,
-                                                     start, goal, state.work_a, state.work_c,
-                                                     state.work_ch)
+                    new_nodes, new_len = corridor_dp(nodes, rules.ls_radius, g, state.work_a,
+                                                     state.work_c, state.work_ch)
                     if not new_len < cur - 1e-9:
                         break
                     nodes, cur = new_nodes, new_len
