@@ -13,6 +13,7 @@ from pathlib import Path as FsPath
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -298,12 +299,25 @@ class PlanClient:
         return [deserialize_message(raw, DiagnosticArray)
                 for _, raw in self.received.get('/diagnostics', [])]
 
-    def close(self):
-        """Destroy the client node."""
-        for client in self._action_clients.values():
-            client.destroy()
-        self.executor.remove_node(self.node)
-        self.node.destroy_node()
+    def close(self, timeout: float = 10.0) -> bool:
+        """
+        Destroy the client node; return whether the middleware let go within ``timeout``.
+
+        Fast DDS has been seen to block for good in a publisher's destruction once its peer
+        process was gone (``rcl_publisher_fini``): the handles are destroyed on a daemon
+        thread, and when it does not end in time they are left to the process's exit (do
+        not shut the context down then).
+        """
+        def destroy():
+            for client in self._action_clients.values():
+                client.destroy()
+            self.executor.remove_node(self.node)
+            self.node.destroy_node()
+
+        worker = threading.Thread(target=destroy, name='plan_client_close', daemon=True)
+        worker.start()
+        worker.join(timeout)
+        return not worker.is_alive()
 
 
 def diag_values(msg: DiagnosticArray) -> dict:

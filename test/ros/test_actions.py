@@ -62,8 +62,8 @@ def node_fixture(args, name, tmp_path_factory, node_name='aco_planner'):
         assert client.wait_for_publishers(['/plan', '/diagnostics'])
         yield client, to_pose_name
         code, _ = node.stop()
-    client.close()
-    rclpy.shutdown(context=ctx)
+    if client.close():                 # (else its handles are left to the exit)
+        rclpy.shutdown(context=ctx)
     text = log.read_text()
     assert code == 0, text
     assert 'Traceback' not in text and 'rror' not in text.replace('TF_ERROR', ''), text

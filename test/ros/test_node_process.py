@@ -66,8 +66,8 @@ def client():
     rclpy.init(context=ctx)
     c = PlanClient(record=('/plan', '/diagnostics'), context=ctx)
     yield c
-    c.close()
-    rclpy.shutdown(context=ctx)
+    if c.close():                 # (else its handles are left to the exit)
+        rclpy.shutdown(context=ctx)
 
 
 def test_installed_executable_with_params_file_and_rosbag(installed, client, tmp_path):

@@ -40,8 +40,8 @@ def client():
     c = PlanClient(node_name='shutdown_client', context=ctx,
                    record=('/plan', '/diagnostics', '/aco_planner/markers'))
     yield c
-    c.close()
-    rclpy.shutdown(context=ctx)
+    if c.close():                 # (else its handles are left to the exit)
+        rclpy.shutdown(context=ctx)
 
 
 def _publish_world(client):
