@@ -1,6 +1,9 @@
 """
 One daemon thread that runs the callables put into it, in order, one at a time.
 
+:class:`PlanningThread` is the planning thread's kind: a coroutine awaits a job's outcome
+without holding an executor thread, and a shutdown can settle every job still waiting.
+
 The node's three workers are such threads: the planning thread (every plan), the world
 builder (world files and planners) and the publisher thread (what follows an answer).  A
 daemon is never joined at the interpreter's exit, so a job that does not end (a plan inside a
@@ -9,6 +12,8 @@ compiled loop) never holds the process; a job that fails is logged, never raised
 
 import queue
 import threading
+
+from rclpy.task import Future
 
 
 class JobThread:
@@ -78,3 +83,78 @@ class _Marker:
 
     def __call__(self):
         self.fn()
+
+
+class PlanningThread(JobThread):
+    """
+    The planning thread: jobs under one plan lock, their outcomes awaited by coroutines.
+
+    ``wake`` (a guard condition of the executor) is triggered when an outcome is ready;
+    ``cancel`` is the node's shutdown flag (no job is taken once it is set).
+    """
+
+    def __init__(self, log, wake, cancel: threading.Event):
+        super().__init__('aco_plan', log, 'plan')
+        self.lock = threading.Lock()               # one plan at a time
+        self.cancel = cancel
+        self._wake = wake
+        self._waiting = set()                      # futures of jobs not answered yet
+        self._waiting_lock = threading.Lock()
+
+    async def run(self, job):
+        """
+        Return ``job()`` run on this thread under the plan lock.
+
+        The coroutine holds no executor thread while it waits.  An exception of ``job`` is
+        raised here; a shutdown before its turn, or one that abandons it (:meth:`abandon`),
+        raises :class:`RuntimeError`.
+        """
+        if self.cancel.is_set():
+            raise RuntimeError('shutting down')
+        done = Future()
+        with self._waiting_lock:
+            self._waiting.add(done)
+        self.put(lambda: self._run(job, done))
+        value, exc = await done
+        if exc is not None:
+            raise exc
+        return value
+
+    def _settle(self, done, value, exc):
+        """Give ``done`` its outcome once (a job abandoned at shutdown is settled already)."""
+        with self._waiting_lock:
+            if done not in self._waiting:
+                return
+            self._waiting.discard(done)
+            done.set_result((value, exc))
+        self._wake.trigger()
+
+    def _run(self, job, done):
+        """Run ``job`` under the plan lock; settle ``done``."""
+        try:
+            with self.lock:
+                value = job()
+            self._settle(done, value, None)
+        except BaseException as exc:  # noqa: BLE001 - handed to the waiting coroutine
+            self._settle(done, None, exc)
+
+    def abandon(self) -> int:
+        """
+        Settle every job not answered yet with a shutdown error; return how many.
+
+        The last step of a shutdown whose running plan did not stop in time (a plan cannot be
+        interrupted inside a compiled loop): its waiting callbacks answer, the goals abort.
+        """
+        with self._waiting_lock:
+            waiting, self._waiting = list(self._waiting), set()
+        for done in waiting:
+            done.set_result((None, RuntimeError('shutting down')))
+        if waiting:
+            self._wake.trigger()
+        return len(waiting)
+
+    @property
+    def waiting(self) -> int:
+        """Return the jobs taken and not answered yet."""
+        with self._waiting_lock:
+            return len(self._waiting)

@@ -43,7 +43,7 @@ from .lifecycle_guard import guard_change_state
 from .markers import MarkerPublisher
 from .parameters import ParameterHandler, ParameterRefused
 from .plan_report import failure_values
-from .plan_service import PlanService
+from .plan_service import PlanPorts, PlanService
 from .world_inputs import WorldInputs, WorldSnapshot
 from ..core.planner import Planner
 from ..core.warmup import warm_up
@@ -84,11 +84,7 @@ class AcoPlannerNode(LifecycleNode):
     and ``on_start`` take a message as its subscription does; ``make_plan(request,
     response)`` answers a GetPlan request in the calling thread; ``world`` is the world
     snapshot in use, ``planner()`` its planner; ``handled_count``, ``busy`` and ``pending``
-    tell what has been dealt with.
-
-    Over 300 lines because rclpy makes the lifecycle transitions, the subscriptions' and
-    the parameters' callbacks methods of the node; each is a few lines that hand the work
-    to a room (``parameters``, ``world_inputs``, ``plans``, ``markers``).
+    tell what has been dealt with.  The plan service takes :class:`PlanPorts`, not the node.
     """
 
     def __init__(self, **kwargs):
@@ -129,7 +125,7 @@ class AcoPlannerNode(LifecycleNode):
             lambda: self.plans.cancel.is_set())
         # a plan done on the planning thread wakes the executor to send its answer
         wake = self.create_guard_condition(lambda: None, callback_group=self._plan_group)
-        self.plans = PlanService(self, wake)
+        self.plans = PlanService(_plan_ports(self), wake)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         guard_change_state(self)
         if not self.managed:
@@ -438,3 +434,14 @@ class AcoPlannerNode(LifecycleNode):
         if self.actions is not None:
             self.actions.destroy()
         return super().destroy_node()
+
+
+def _plan_ports(node: AcoPlannerNode) -> PlanPorts:
+    """Return the ports the plan service takes from ``node`` (its publishers made first)."""
+    return PlanPorts(
+        log=node.get_logger(), settings=lambda: (node.planner_cfg, node.node_cfg),
+        active=node.is_active, state=node.state_label,
+        world=lambda: (node.world_source, node.world_revision),
+        world_inputs=node.world_inputs, count=node.count,
+        now=lambda: node.get_clock().now().to_msg(), plan_pub=node.plan_pub,
+        conv_pub=node.conv_pub, diag_pub=node.diag_pub, markers=node.markers)

@@ -24,10 +24,9 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import Quaternion
 from nav_msgs.msg import Path
 import numpy as np
-from rclpy.task import Future
 
 from . import conversions as conv
-from .job_thread import JobThread
+from .job_thread import PlanningThread
 from .plan_report import diagnostic_values, failure_values, Outbox, STATUS_CODE, summary, xyz
 from .resend import retrying_send
 from .world_builder import WorldNotReady, WorldSuperseded
@@ -43,27 +42,42 @@ class PlanFailure:
     ok = False
 
 
+class PlanPorts:
+    """
+    The few things the plan service takes from its node (live values through callables).
+
+    ``settings()`` the current ``(PlannerConfig, NodeConfig)``, ``active()`` and ``state()``
+    the lifecycle's, ``world()`` the world's ``(source, revision)``, ``world_inputs`` the
+    snapshot and planners, ``count(name)`` the node's counters, ``now()`` a stamp; the
+    publishers of ``/plan``, ``~/convergence`` and ``/diagnostics``, and ``markers`` (a
+    :class:`~aco_planner.ros.markers.MarkerPublisher`).
+    """
+
+    def __init__(self, *, log, settings, active, state, world, world_inputs, count, now,
+                 plan_pub, conv_pub, diag_pub, markers):
+        self.log, self._settings, self.active, self.state = log, settings, active, state
+        self._world, self.world_inputs, self.count, self.now = world, world_inputs, count, now
+        self.plan_pub, self.conv_pub, self.diag_pub = plan_pub, conv_pub, diag_pub
+        self.markers = markers
+
+    planner_cfg = property(lambda self: self._settings()[0])
+    node_cfg = property(lambda self: self._settings()[1])
+    world_source = property(lambda self: self._world()[0])
+    world_revision = property(lambda self: self._world()[1])
+
+
 class PlanService:
-    """
-    Serves GetPlan for ``node`` and runs its plans (the timer's too).
+    """Serves GetPlan, runs the node's plans (the timer's too) through its PlanPorts."""
 
-    The node provides ``planner_cfg``, ``node_cfg``, ``world_inputs``, the publishers
-    ``plan_pub``, ``diag_pub`` and ``conv_pub``, ``markers`` (a MarkerPublisher),
-    ``count(name)``, ``is_active()`` and ``state_label()``.
-    """
-
-    def __init__(self, node, wake):
-        self.node = node
-        self.log = node.get_logger()
-        self._wake = wake                          # a guard condition of the plan group
-        self.lock = threading.Lock()               # one plan at a time
+    def __init__(self, io: 'PlanPorts', wake):
+        self.io = io
+        self.log = io.log
         self.cancel = threading.Event()            # set at shutdown: running plans stop
+        self._planning = PlanningThread(self.log, wake, self.cancel)   # every plan runs here
+        self.lock = self._planning.lock            # one plan at a time
         self._queue_cond = threading.Condition()
         self._pending = 0
         self._in_flight = 0                        # requests taken and not answered yet
-        self._planning = JobThread('aco_plan', self.log, 'plan')   # every plan runs here
-        self._waiting = set()                      # futures of jobs not answered yet
-        self._waiting_lock = threading.Lock()
         self._after_answer = {}
         self._last_pheromone = None                # (revision, array) for warm starts
         self._timer_state = None                   # (goal, start, revision) of the timer
@@ -84,14 +98,14 @@ class PlanService:
     # ------------------------------------------------------------------ admission
     def _admit(self) -> bool:
         """Count a request in, or answer it at once (inactive, or max_queue waiting)."""
-        if not self.node.is_active():
-            self.report_failure('INACTIVE', f'the node is {self.node.state_label()}, not '
+        if not self.io.active():
+            self.report_failure('INACTIVE', f'the node is {self.io.state()}, not '
                                 'active: activate it (lifecycle) to plan')
             return False
         with self._queue_cond:
-            if self._pending > self.node.node_cfg.max_queue:
+            if self._pending > self.io.node_cfg.max_queue:
                 why = (f'planner busy: {self._pending} requests running or waiting, max_queue '
-                       f'= {self.node.node_cfg.max_queue}')
+                       f'= {self.io.node_cfg.max_queue}')
                 self.report_failure('UNKNOWN', why)
                 return False
             self._pending += 1
@@ -133,62 +147,17 @@ class PlanService:
         return response
 
     async def in_plan_thread(self, job):
-        """
-        Return ``job()`` run on the planning thread under the plan lock.
-
-        The coroutine holds no executor thread while it waits.  An exception of ``job`` is
-        raised here; a shutdown before its turn, or one that abandons it
-        (:meth:`abandon_waiting`), raises :class:`RuntimeError`.
-        """
-        if self.cancel.is_set():
-            raise RuntimeError('shutting down')
-        done = Future()
-        with self._waiting_lock:
-            self._waiting.add(done)
-        self._planning.put(lambda: self._run(job, done))
-        value, exc = await done
-        if exc is not None:
-            raise exc
-        return value
-
-    def _settle(self, done, value, exc):
-        """Give ``done`` its outcome once (a job abandoned at shutdown is settled already)."""
-        with self._waiting_lock:
-            if done not in self._waiting:
-                return
-            self._waiting.discard(done)
-            done.set_result((value, exc))
-        self._wake.trigger()
-
-    def _run(self, job, done):
-        """Run ``job`` under the plan lock (on the planning thread); settle ``done``."""
-        try:
-            with self.lock:
-                value = job()
-            self._settle(done, value, None)
-        except BaseException as exc:  # noqa: BLE001 - handed to the waiting coroutine
-            self._settle(done, None, exc)
+        """Return ``job()`` run on the planning thread under the plan lock (PlanningThread.run)."""
+        return await self._planning.run(job)
 
     def abandon_waiting(self) -> int:
-        """
-        Settle every job not answered yet with a shutdown error; return how many.
-
-        The last step of a shutdown whose running plan did not stop in time (a plan cannot be
-        interrupted inside a compiled loop): its waiting callbacks answer, the goals abort.
-        """
-        with self._waiting_lock:
-            waiting, self._waiting = list(self._waiting), set()
-        for done in waiting:
-            done.set_result((None, RuntimeError('shutting down')))
-        if waiting:
-            self._wake.trigger()
-        return len(waiting)
+        """Settle every plan not answered yet with a shutdown error (PlanningThread.abandon)."""
+        return self._planning.abandon()
 
     @property
     def jobs_waiting(self) -> int:
         """Return the plans (GetPlan's, the goals') taken and not answered yet."""
-        with self._waiting_lock:
-            return len(self._waiting)
+        return self._planning.waiting
 
     def _answer_sent(self, response):
         """Hand the publications that follow an answer to the publisher thread."""
@@ -227,14 +196,14 @@ class PlanService:
             return self.empty_path()
 
     def _plan_request(self, request, after=None) -> Path:
-        node = self.node
+        io = self.io
         try:
-            start = conv.pose_position(request.start, node.node_cfg.frame_id, orientation=False)
+            start = conv.pose_position(request.start, io.node_cfg.frame_id, orientation=False)
         except conv.ConversionError as exc:
             code = 'TF_ERROR' if isinstance(exc, conv.FrameError) else 'START_OUTSIDE_MAP'
             return self.fail(code, f'start: {exc}')
         try:
-            goal = conv.pose_position(request.goal, node.node_cfg.frame_id, orientation=True)
+            goal = conv.pose_position(request.goal, io.node_cfg.frame_id, orientation=True)
         except conv.ConversionError as exc:
             code = ('TF_ERROR' if isinstance(exc, conv.FrameError) else
                     'GOAL_OUTSIDE_MAP' if isinstance(exc, conv.PositionError) else 'UNKNOWN')
@@ -257,18 +226,18 @@ class PlanService:
         """
         if not self.lock.acquire(blocking=False):
             return                                   # a plan runs: try again next tick
-        node = self.node
+        io = self.io
         try:
             if goal_msg is None:
                 return
-            if node.node_cfg.start_source == 'parameter':
-                start = np.asarray(node.node_cfg.start, float)
+            if io.node_cfg.start_source == 'parameter':
+                start = np.asarray(io.node_cfg.start, float)
             elif start_msg is not None:
                 start = conv.point_of(start_msg.pose.position)
             else:
                 return
             goal = conv.point_of(goal_msg.pose.position)
-            key = (tuple(goal), tuple(start), node.world_revision)
+            key = (tuple(goal), tuple(start), io.world_revision)
             if key == self._timer_state:
                 return                               # nothing changed since the last plan
             self._timer_state = key
@@ -294,20 +263,20 @@ class PlanService:
         planner settings; ``publish`` false keeps the path off ``plan`` (the legs of a path
         through poses, published whole by their caller).
         """
-        node = self.node
+        io = self.io
         t0 = time.monotonic()
-        cfg = node.planner_cfg if cfg is None else cfg
+        cfg = io.planner_cfg if cfg is None else cfg
         should_stop = (self.cancel.is_set if stop is None else
                        (lambda: self.cancel.is_set() or bool(stop())))
         while True:
-            world = node.world_inputs.snapshot
+            world = io.world_inputs.snapshot
             if world is None:
                 return self._failed('UNKNOWN', 'no world: set world_file or publish '
                                     'occupied_cells, obstacles or map', start, goal)
             self.log.debug(f'planning {xyz(start)} -> {xyz(goal)} on world revision '
                            f'{world.revision}')
             try:
-                planner = node.world_inputs.planner_for(
+                planner = io.world_inputs.planner_for(
                     world, timeout=max(cfg.max_planning_time - (time.monotonic() - t0), 0.0),
                     should_stop=should_stop)
                 break
@@ -337,7 +306,7 @@ class PlanService:
         result = planner.solve(Problem(start, goal, float(tolerance)), cfg,
                                initial_pheromone=init, should_stop=should_stop,
                                report=False)
-        node.count('plans')
+        io.count('plans')
         why = stop() if stop is not None else ''
         if why:
             self.report_failure('CANCELED' if why == 'canceled' else 'PREEMPTED',
@@ -348,31 +317,31 @@ class PlanService:
         if result.pheromone is not None:
             self._last_pheromone = (world.revision, result.pheromone)
         code = STATUS_CODE[result.status]
-        stamp = node.get_clock().now().to_msg()
-        frame = node.node_cfg.frame_id
+        stamp = io.now()
+        frame = io.node_cfg.frame_id
         path = (conv.path_to_msg(result.path, frame, stamp, goal_orientation)
                 if result.ok else self.empty_path())
         if result.ok and publish and not self.cancel.is_set():
-            node.plan_pub.publish(path)
+            io.plan_pub.publish(path)
         level, message = summary(result, code)
         if level == DiagnosticStatus.ERROR:
             self.log.warning(f'plan failed: {message}')
-        markers = node.node_cfg.publish_markers
+        markers = io.node_cfg.publish_markers
         warm_start = init is not None
 
         def publish_rest():
             planner.report(result, cfg)            # the path's clearance, after the answer
             values = diagnostic_values(result, code, world, warm_start, start, goal)
-            node.conv_pub.publish(conv.convergence_msg(result.history_best))
-            node.diag_pub.publish(conv.diagnostics_msg(stamp, level, message, values))
+            io.conv_pub.publish(conv.convergence_msg(result.history_best))
+            io.diag_pub.publish(conv.diagnostics_msg(stamp, level, message, values))
             if markers:
                 shade = None
                 if result.ok:       # the path coloured by its clearance
                     shade = (planner.clearance.report.distances(result.path),
                              planner.collision.radius,
                              planner.collision.radius + cfg.clearance)
-                node.markers.publish(world.spec, result.path if result.ok else None, start,
-                                     goal, shade)
+                io.markers.publish(world.spec, result.path if result.ok else None, start,
+                                   goal, shade)
         # the answer goes out first; convergence, diagnostics and markers follow it
         if after is not None:
             after.append(publish_rest)
@@ -397,21 +366,20 @@ class PlanService:
 
         ``value``: the code's value where it is not ComputePathToPose's.
         """
-        node = self.node
+        io = self.io
         if level == DiagnosticStatus.ERROR:
             self.log.warning(f'plan failed: {code}: {why}')
         else:
             self.log.info(f'plan ended: {code}: {why}')
-        values = failure_values(code, why, node.world_source, node.world_revision, start, goal,
+        values = failure_values(code, why, io.world_source, io.world_revision, start, goal,
                                 value)
-        node.diag_pub.publish(conv.diagnostics_msg(node.get_clock().now().to_msg(), level,
-                                                   f'{code}: {why}', values))
+        io.diag_pub.publish(conv.diagnostics_msg(io.now(), level, f'{code}: {why}', values))
 
     def empty_path(self) -> Path:
         """Return an empty path in the node's frame, stamped now."""
         p = Path()
-        p.header.frame_id = self.node.node_cfg.frame_id
-        p.header.stamp = self.node.get_clock().now().to_msg()
+        p.header.frame_id = self.io.node_cfg.frame_id
+        p.header.stamp = self.io.now()
         return p
 
     def flush(self, timeout=5.0) -> bool:

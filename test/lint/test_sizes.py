@@ -12,7 +12,7 @@ from paths import ROOT
 PKG = ROOT / 'aco_planner'
 MODULE_LINES, CLASS_LINES, FUNCTION_LINES, KERNEL_LINES, PARAMETERS = 450, 300, 100, 160, 12
 # what is still over a limit, at its size today: it may shrink, never grow (the compiled
-# searches take their arrays one by one; the node's three rooms still take the node whole)
+# searches take their arrays one by one; the node and two of its rooms are still too long)
 KNOWN = {
     'parameters core/search/kernels.py:search_resume': 35,
     'parameters core/layering/allowed_rows.py:window_rows_voxels': 17,
@@ -20,8 +20,8 @@ KNOWN = {
     'parameters core/layering/geodesic.py:build': 13,
     'parameters core/search/state.py:resume': 13,
     'parameters evaluation/astar_peer.py:_astar': 15,
-    'class ros/node.py:AcoPlannerNode': 362,
-    'class ros/plan_service.py:PlanService': 386,
+    'class ros/node.py:AcoPlannerNode': 358,
+    'class ros/plan_service.py:PlanService': 331,
     'class ros/world_inputs.py:WorldInputs': 356,
 }
 
