@@ -255,7 +255,7 @@ class Planner:
 
         def fail(status, why, **extra):
             return PlanResult(status=status, error=why, phase_times_s=phases,
-                              planning_time_s=time.perf_counter() - t0, **named, **extra)
+                              planning_time_s=time.perf_counter() - t0, **{**named, **extra})
 
         try:
             start, goal, s_idx, g_idx = plan_ends(

@@ -115,3 +115,17 @@ def test_a_bad_tolerance_is_refused_by_name(tol):
 def test_a_bad_start_is_a_status_not_an_exception(planner, start, words):
     r = planner.solve(Problem(start, [7.5, 3.5, 2]))
     assert r.status is PlanStatus.INVALID_START and words in r.error
+
+
+def test_a_graph_solver_finding_no_path_keeps_the_graphs_figures(planner, monkeypatch):
+    """No path on a built graph: the solver's status and reason, the graph's optimum kept."""
+    class Nothing(solvers.GraphSolver):
+        name = 'nothing'
+
+        def on_graph(self, lay, task):
+            return solvers.Solution(None, PlanStatus.NO_VALID_PATH, 'aco', error='no ant')
+
+    monkeypatch.setitem(solvers.SOLVERS, 'nothing', Nothing())
+    r = planner.plan([0.5, 3.5, 2], [7.5, 3.5, 2], planner.config.replace(variant='nothing'))
+    assert r.status is PlanStatus.NO_VALID_PATH and r.error == 'no ant' and not r.ok
+    assert r.layering == 'geodesic' and r.variant == 'nothing' and r.optimum > 7.0
