@@ -134,10 +134,10 @@ class Objective:
 
     def __init__(self, grid, terms: Sequence[Term] = ()):
         self.grid = grid
-        self.terms = tuple(t for t in terms if t.weight > 0)
-        for t in self.terms:
-            if not (math.isfinite(t.weight) and t.weight > 0):
-                raise ValueError(f'a term weight must be finite and > 0, got {t.weight}')
+        for t in terms:
+            if not (math.isfinite(t.weight) and t.weight >= 0):
+                raise ValueError(f'a term weight must be finite and >= 0, got {t.weight}')
+        self.terms = tuple(t for t in terms if t.weight > 0)     # weight 0: no term
         self._field = None
 
     @classmethod

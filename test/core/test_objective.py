@@ -98,3 +98,14 @@ def test_a_term_that_gives_a_bad_field_is_refused():
     objective = Objective(Grid((0, 0, 0), (4, 4, 4), 1.0), [Negative(1.0)])
     with pytest.raises(ValueError, match='field >= 0'):
         objective.costs()
+
+
+@pytest.mark.parametrize('weight', [float('nan'), float('inf'), -1.0])
+def test_a_bad_term_weight_is_refused(weight):
+    with pytest.raises(ValueError, match='finite and >= 0'):
+        Objective(Grid((0, 0, 0), (4, 4, 4), 1.0), [Altitude(weight)])
+
+
+def test_a_term_of_weight_zero_is_no_term():
+    objective = Objective(Grid((0, 0, 0), (4, 4, 4), 1.0), [Altitude(0.0)])
+    assert objective.terms == () and objective.costs() is LENGTHS
