@@ -342,7 +342,7 @@ def check_request(node, req, margin=None):
     start = np.array([req.start.pose.position.x, req.start.pose.position.y,
                       req.start.pose.position.z])
     assert np.allclose(pts[0], start)
-    cw = CollisionWorld(node.world_spec)
+    cw = CollisionWorld(node.world.spec)
     assert cw.segments_free_reference(pts[:-1], pts[1:]).all(), 'the answer collides'
     return 'planned'
 
@@ -378,7 +378,7 @@ _param = st.one_of(st.tuples(st.sampled_from(_names), _param_value),
 def check_parameter(node, name, value):
     """Set one parameter; accepted iff the schema accepts it, else the old value stays."""
     from rclpy.parameter import Parameter
-    from ..ros.node import STARTUP_ONLY
+    from ..ros.parameters import STARTUP_ONLY
     from ..ros.parameters import VOLUME_PARAMS
     from ..ros.parameters import coerce as _coerce
     try:

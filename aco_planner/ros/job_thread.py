@@ -12,8 +12,53 @@ compiled loop) never holds the process; a job that fails is logged, never raised
 
 import queue
 import threading
+from typing import Callable
 
 from rclpy.task import Future
+
+
+class Counts:
+    """Thread-safe counts by name (what a node has dealt with)."""
+
+    def __init__(self):
+        self._lock = threading.Lock()
+        self._counts = {}
+
+    def add(self, name: str):
+        """Count one more ``name``."""
+        with self._lock:
+            self._counts[name] = self._counts.get(name, 0) + 1
+
+    def get(self, name: str) -> int:
+        """Return how many ``name`` were counted."""
+        with self._lock:
+            return self._counts.get(name, 0)
+
+
+class ReplanTimer:
+    """
+    A node's replanning timer, made and destroyed with the lifecycle.
+
+    ``start`` makes it with the period ``period()`` returns (none for 0), ``stop`` destroys
+    it; ``callback`` runs in the callback group ``group``.
+    """
+
+    def __init__(self, node, period: Callable[[], float], callback, group):
+        self._node, self._period, self._callback, self._group = node, period, callback, group
+        self._timer = None
+
+    def start(self):
+        """(Re)make the timer with the current period."""
+        self.stop()
+        if self._period() > 0:
+            self._timer = self._node.create_timer(self._period(), self._callback,
+                                                  callback_group=self._group)
+
+    def stop(self):
+        """Destroy the timer, if there is one."""
+        if self._timer is not None:
+            self._node.destroy_timer(self._timer)
+            self._timer = None
 
 
 class JobThread:

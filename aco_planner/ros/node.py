@@ -3,7 +3,9 @@ The rclpy node ``aco_planner``: world inputs in, GetPlan and timer replanning, P
 
 A thin node that wires its rooms together: the parameters
 (:mod:`aco_planner.ros.parameters`), the world inputs (:mod:`aco_planner.ros.world_inputs`)
-and the plan service (:mod:`aco_planner.ros.plan_service`); messages are converted by
+and what a parameter change does to them (:mod:`aco_planner.ros.world_changes`), the poses
+(:mod:`aco_planner.ros.pose_inputs`), the plan service (:mod:`aco_planner.ros.plan_service`)
+and the Nav2 actions (:mod:`aco_planner.ros.plan_actions`); messages are converted by
 :mod:`aco_planner.ros.conversions` and plans made by the core.
 
 It is a lifecycle node.  With ``managed`` false (the default) it configures and activates
@@ -25,11 +27,12 @@ snapshot; the plan in progress keeps the one it started with.
 import threading
 from typing import Optional
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import OccupancyGrid, Odometry, Path
 from nav_msgs.srv import GetPlan
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.action import ActionServer
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -39,19 +42,21 @@ from visualization_msgs.msg import MarkerArray
 
 from . import conversions as conv
 from . import plan_actions
+from .current_pose import CurrentPose
+from .job_thread import Counts, ReplanTimer
 from .lifecycle_guard import guard_change_state
 from .markers import MarkerPublisher
 from .parameters import ParameterHandler, ParameterRefused
-from .plan_report import failure_values
+from .plan_report import world_refused_msg
 from .plan_service import PlanPorts, PlanService
+from .pose_inputs import PoseInputs
+from .world_changes import world_action
 from .world_inputs import WorldInputs, WorldSnapshot
 from ..core.planner import Planner
 from ..core.warmup import warm_up
-from ..core.world.spec import WorldError, WorldSpec
+from ..core.world.spec import WorldError
 
 NODE_NAME = 'aco_planner'
-STARTUP_ONLY = ('preset', 'managed', 'compute_path_to_pose_action',    # read at startup only
-                'compute_path_through_poses_action', 'odom_topic')
 
 
 def _guarded(callback):
@@ -93,23 +98,24 @@ class AcoPlannerNode(LifecycleNode):
         self.planner_cfg, self.node_cfg = self.parameters.initial_configs()
         self.managed = bool(self.node_cfg.managed)
         self.internal_errors = 0                  # exceptions caught at a callback's edge
-        self._handled = {}                        # callback name -> calls that returned
-        self._handled_lock = threading.Lock()
+        self._handled = Counts()                  # callback name -> calls that returned
+        self.count = self._handled.add            # count one call of a name (handled_count)
         self._active = False
         self._configured = False
         self.finished = threading.Event()         # set by the shutdown transition
-        self._goal = self._start_pose = None      # PoseStamped of goal_pose, start_pose
-        self._timer = None
         self._subscriptions_made = []
-        self.actions = None                       # the Nav2 actions (nav2_msgs installed)
+        self.poses = PoseInputs(self.get_logger(),
+                                lambda: (self.node_cfg.frame_id, self.node_cfg.odom_topic),
+                                CurrentPose(self) if plan_actions.available() else None)
         self.world_inputs = WorldInputs(self.get_logger(),
                                         lambda: (self.planner_cfg, self.node_cfg),
                                         self._on_new_world, self._on_world_refused,
                                         self.parameters.set_back_world_file)
 
-        self._io_group = MutuallyExclusiveCallbackGroup()
-        self._plan_group = ReentrantCallbackGroup()
-        self._timer_group = MutuallyExclusiveCallbackGroup()
+        self.io_group = MutuallyExclusiveCallbackGroup()
+        self.plan_group = ReentrantCallbackGroup()
+        self.timer = ReplanTimer(self, lambda: self.node_cfg.replan_period, self.on_timer,
+                                 MutuallyExclusiveCallbackGroup())
         plan_qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                               durability=DurabilityPolicy.VOLATILE)
         self.plan_pub = self.create_lifecycle_publisher(Path, 'plan', plan_qos)
@@ -124,7 +130,7 @@ class AcoPlannerNode(LifecycleNode):
             lambda: self.get_clock().now().to_msg(), self.get_logger(),
             lambda: self.plans.cancel.is_set())
         # a plan done on the planning thread wakes the executor to send its answer
-        wake = self.create_guard_condition(lambda: None, callback_group=self._plan_group)
+        wake = self.create_guard_condition(lambda: None, callback_group=self.plan_group)
         self.plans = PlanService(_plan_ports(self), wake)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         guard_change_state(self)
@@ -134,18 +140,9 @@ class AcoPlannerNode(LifecycleNode):
         # advertised once an unmanaged node serves (a client that sees it can plan); a
         # managed node's answers INACTIVE until it is activated
         service = self.create_service(GetPlan, '~/make_plan', self.plans.serve,
-                                      callback_group=self._plan_group)
+                                      callback_group=self.plan_group)
         self.plans.attach(service)
-        if plan_actions.available():
-            self.actions = plan_actions.PlanActions(self, self.plans, self._plan_group,
-                                                    self._io_group)
-            served = ', actions ' + ', '.join(self.actions.names())
-        else:
-            served = ''
-            self.get_logger().warning(
-                'nav2_msgs not found: the Nav2 actions ComputePathToPose and '
-                'ComputePathThroughPoses are off (ROS 2 from apt: rosdep install nav2_msgs; '
-                'PyPI wheels: source scripts/ros_env.sh); GetPlan serves')
+        self.actions, served = _serve_actions(self)
         self.get_logger().info(
             f'{"waiting for configure (managed)" if self.managed else "ready"}: service '
             f'{self.resolve_service_name("~/make_plan")}{served}, world {self.world_source}')
@@ -178,7 +175,7 @@ class AcoPlannerNode(LifecycleNode):
                 (PoseStamped, 'goal_pose', self.on_goal, 10),
                 (PoseStamped, 'start_pose', self.on_start, 10)):
             self._subscriptions_made.append(self.create_subscription(
-                kind, topic, callback, qos, callback_group=self._io_group))
+                kind, topic, callback, qos, callback_group=self.io_group))
         self._configured = True
         return super().on_configure(state)
 
@@ -186,7 +183,7 @@ class AcoPlannerNode(LifecycleNode):
         """Publish and serve: the publishers, the replanning timer, GetPlan."""
         result = super().on_activate(state)
         self._active = True
-        self._make_timer()
+        self.timer.start()
         snapshot = self.world_inputs.snapshot
         if snapshot is not None:
             self._on_new_world(snapshot)          # its markers, now that they can go out
@@ -195,7 +192,7 @@ class AcoPlannerNode(LifecycleNode):
     def on_deactivate(self, state) -> TransitionCallbackReturn:
         """Stop the timer and the publishers; GetPlan answers INACTIVE."""
         self._active = False
-        self._destroy_timer()
+        self.timer.stop()
         return super().on_deactivate(state)
 
     def on_cleanup(self, state) -> TransitionCallbackReturn:
@@ -206,7 +203,7 @@ class AcoPlannerNode(LifecycleNode):
     def on_shutdown(self, state) -> TransitionCallbackReturn:
         """Stop everything; the process ends once the transition is answered."""
         self._active = False
-        self._destroy_timer()
+        self.timer.stop()
         self.plans.cancel.set()
         if self._configured:
             self._unconfigure()
@@ -218,10 +215,7 @@ class AcoPlannerNode(LifecycleNode):
             self.destroy_subscription(sub)
         self._subscriptions_made = []
         self._configured = False
-        with self.world_inputs.lock:
-            self._goal = self._start_pose = None
-        if self.actions is not None:
-            self.actions.current_pose.forget()
+        self.poses.forget()
         self.plans.forget_timer()
         self.world_inputs.clear()
 
@@ -248,16 +242,10 @@ class AcoPlannerNode(LifecycleNode):
             change = self.parameters.validate(params, self.planner_cfg, self.node_cfg)
             self.planner_cfg, self.node_cfg = change.planner_cfg, change.node_cfg
             return SetParametersResult(successful=True)
-        for p in params:
-            if p.name in STARTUP_ONLY and p.value != getattr(self.node_cfg, p.name):
-                return SetParametersResult(successful=False, reason=(
-                    f'{p.name} applies at startup only' + (
-                        '; set the planner parameters themselves' if p.name == 'preset'
-                        else '')))
         try:
             change = self.parameters.validate(params, self.planner_cfg, self.node_cfg)
-            action = (self.world_inputs.world_action(change.changed, self.node_cfg,
-                                                     change.node_cfg)
+            action = (world_action(self.world_inputs, change.changed, self.node_cfg,
+                                   change.node_cfg)
                       if self._configured else (lambda: None))
         except ParameterRefused as exc:
             self.get_logger().warning(f'parameter change refused: {exc}')
@@ -270,19 +258,8 @@ class AcoPlannerNode(LifecycleNode):
         if 'max_grid_points' in change.changed:
             self.world_inputs.drop_planner()
         if self.node_cfg.replan_period != old_period and self._active:
-            self._make_timer()
+            self.timer.start()
         return SetParametersResult(successful=True)
-
-    def _make_timer(self):
-        self._destroy_timer()
-        if self.node_cfg.replan_period > 0:
-            self._timer = self.create_timer(self.node_cfg.replan_period, self.on_timer,
-                                            callback_group=self._timer_group)
-
-    def _destroy_timer(self):
-        if self._timer is not None:
-            self.destroy_timer(self._timer)
-            self._timer = None
 
     # ------------------------------------------------------------------ world inputs
     @property
@@ -294,12 +271,6 @@ class AcoPlannerNode(LifecycleNode):
     def world_source(self) -> str:
         """Return where the world in use came from (file, occupied_cells, obstacles, map)."""
         return self.world_inputs.source
-
-    @property
-    def world_spec(self) -> Optional[WorldSpec]:
-        """Return the world in use (None before any)."""
-        w = self.world_inputs.snapshot
-        return None if w is None else w.spec
 
     @property
     def world_revision(self) -> int:
@@ -314,11 +285,8 @@ class AcoPlannerNode(LifecycleNode):
 
     def _on_world_refused(self, why: str):
         """Say on /diagnostics that a world was refused for its size (the old one stays)."""
-        values = failure_values('UNKNOWN', why, self.world_source, self.world_revision)
-        self.diag_pub.publish(conv.diagnostics_msg(self.get_clock().now().to_msg(),
-                                                   DiagnosticStatus.ERROR,
-                                                   f'world refused: {why}', values,
-                                                   name='aco_planner: world'))
+        self.diag_pub.publish(world_refused_msg(self.get_clock().now().to_msg(), why,
+                                                self.world_source, self.world_revision))
 
     def _on_new_world(self, snapshot):
         if self.node_cfg.publish_markers and self._active:
@@ -347,36 +315,17 @@ class AcoPlannerNode(LifecycleNode):
     @_guarded
     def on_goal(self, msg: PoseStamped):
         """Take a goal_pose for timer replanning."""
-        self._on_pose('goal_pose', msg)
+        self.poses.take('goal_pose', msg)
 
     @_guarded
     def on_start(self, msg: PoseStamped):
         """Take a start_pose for timer replanning."""
-        self._on_pose('start_pose', msg)
+        self.poses.take('start_pose', msg)
 
     @_guarded
     def on_odom(self, msg: Odometry):
         """Take an odometry message: the robot's current pose for the Nav2 actions."""
-        try:
-            conv.point_of(msg.pose.pose.position)
-        except conv.ConversionError as exc:
-            self.get_logger().warning(f'{self.node_cfg.odom_topic}: pose ignored: {exc}')
-            return
-        self.actions.current_pose.take('odometry', msg.header, msg.pose.pose)
-
-    def _on_pose(self, topic, msg):
-        try:
-            conv.pose_position(msg, self.node_cfg.frame_id, orientation=topic == 'goal_pose')
-        except conv.ConversionError as exc:
-            self.get_logger().warning(f'{topic}: pose ignored: {exc}')
-            return
-        with self.world_inputs.lock:
-            if topic == 'goal_pose':
-                self._goal = msg
-            else:
-                self._start_pose = msg
-        if topic == 'start_pose' and self.actions is not None:
-            self.actions.current_pose.take('start_pose', msg.header, msg.pose)
+        self.poses.take_odometry(msg)
 
     # ------------------------------------------------------------------ planning
     def make_plan(self, request, response):
@@ -386,17 +335,11 @@ class AcoPlannerNode(LifecycleNode):
     def on_timer(self):
         """Replan to the last goal_pose when the goal, the start or the world changed."""
         try:
-            with self.world_inputs.lock:
-                goal_msg, start_msg = self._goal, self._start_pose
+            goal_msg, start_msg = self.poses.latest()
             if self._active:
                 self.plans.replan(goal_msg, start_msg)
         finally:
             self.count('on_timer')
-
-    def count(self, name):
-        """Count one call of ``name`` (see :meth:`handled_count`)."""
-        with self._handled_lock:
-            self._handled[name] = self._handled.get(name, 0) + 1
 
     def handled_count(self, name) -> int:
         """
@@ -406,8 +349,7 @@ class AcoPlannerNode(LifecycleNode):
         ``on_start``, ``on_timer``: counted once it returns, message taken or dropped) or
         ``plans`` (plans run, by the service or the timer).
         """
-        with self._handled_lock:
-            return self._handled.get(name, 0)
+        return self._handled.get(name)
 
     @property
     def busy(self) -> bool:
@@ -445,3 +387,21 @@ def _plan_ports(node: AcoPlannerNode) -> PlanPorts:
         world_inputs=node.world_inputs, count=node.count,
         now=lambda: node.get_clock().now().to_msg(), plan_pub=node.plan_pub,
         conv_pub=node.conv_pub, diag_pub=node.diag_pub, markers=node.markers)
+
+
+def _serve_actions(node):
+    """Serve the Nav2 actions where nav2_msgs is installed: return (PlanActions, log text)."""
+    if not plan_actions.available():
+        node.get_logger().warning(
+            'nav2_msgs not found: the Nav2 actions ComputePathToPose and '
+            'ComputePathThroughPoses are off (ROS 2 from apt: rosdep install nav2_msgs; '
+            'PyPI wheels: source scripts/ros_env.sh); GetPlan serves')
+        return None, ''
+    actions = plan_actions.PlanActions(
+        node.plans.io, node.plans, node.poses.current_pose,
+        lambda action, name, **kw: ActionServer(node, action, name,
+                                                callback_group=node.plan_group, **kw))
+    if node.node_cfg.odom_topic:
+        node.create_subscription(Odometry, node.node_cfg.odom_topic, node.on_odom, 10,
+                                 callback_group=node.io_group)
+    return actions, ', actions ' + ', '.join(map(node.resolve_service_name, actions.names()))

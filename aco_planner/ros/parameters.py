@@ -22,6 +22,9 @@ from ..core.world.spec import WorldSpec
 
 # the parameters that make the planning volume of topic worlds: a change is checked against
 # the world budget before it is taken (nothing is allocated)
+# read at startup only: a later change is refused
+STARTUP_ONLY = ('preset', 'managed', 'compute_path_to_pose_action',
+                'compute_path_through_poses_action', 'odom_topic')
 VOLUME_PARAMS = frozenset({'bounds_min', 'bounds_max', 'resolution', 'robot_radius',
                            'max_memory_mb', 'max_grid_points'})
 
@@ -160,13 +163,14 @@ class ParameterHandler:
         Return the configurations that ``params`` make from the current ones.
 
         Raises :class:`ParameterRefused` when a value is invalid or the change applies at
-        startup only (``preset``).  Names outside the schema are ignored.
+        startup only (:data:`STARTUP_ONLY`).  Names outside the schema are ignored.
         """
         changes = {p.name: coerce(self.names[p.name][1], p.value) for p in params
                    if p.name in self.names}
-        if 'preset' in changes and changes['preset'] != node_cfg.preset:
-            raise ParameterRefused('preset applies at startup only; set the planner '
-                                   'parameters themselves')
+        for name in STARTUP_ONLY:
+            if name in changes and changes[name] != getattr(node_cfg, name):
+                raise ParameterRefused(f'{name} applies at startup only' + (
+                    '; set the planner parameters themselves' if name == 'preset' else ''))
         try:
             pcfg = planner_cfg.replace(**{k: v for k, v in changes.items()
                                           if self.names[k][0] is PlannerConfig})

@@ -32,8 +32,7 @@ import time
 
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticStatus
-from nav_msgs.msg import Odometry
-from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.action import CancelResponse, GoalResponse
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from . import conversions as conv
@@ -86,43 +85,37 @@ class _Failure(Exception):
 
 class PlanActions:
     """
-    The two action servers of ``node``, planning through its plan service ``plans``.
+    The two action servers of a node, planning through its plan service ``plans``.
 
-    ``group`` is the callback group of the goals (reentrant), ``io_group`` that of the
-    odometry subscription (``odom_topic``) that feeds :attr:`current_pose`.
+    It takes the plan service's ports ``io`` (:class:`~aco_planner.ros.plan_service.PlanPorts`),
+    the robot's ``current_pose`` (for ``use_start`` false) and ``make_server(action, name,
+    **callbacks and QoS)``, which returns an rclpy ``ActionServer`` of the node in the goals'
+    callback group (reentrant).
     """
 
-    def __init__(self, node, plans, group, io_group):
-        self.node = node
+    def __init__(self, io, plans, current_pose: CurrentPose, make_server):
+        self.io = io
         self.plans = plans
-        self.log = node.get_logger()
-        self.current_pose = CurrentPose(node)
+        self.log = io.log
+        self.current_pose = current_pose
         self._lock = threading.Lock()
         self._latest = {}                 # action -> the _Goal that runs or waits
         self._goals = {}                  # goal id -> _Goal
         self._in_flight = 0               # goals accepted and not ended yet
-        cfg = node.node_cfg
         deep = QoSProfile(depth=SERVICE_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
         self.servers = [
-            ActionServer(node, action, name,
-                         execute_callback=self._execute,
-                         goal_callback=self._on_goal,
-                         handle_accepted_callback=lambda h, a=action: self._accepted(h, a),
-                         cancel_callback=self._on_cancel,
-                         callback_group=group, goal_service_qos_profile=deep,
-                         result_service_qos_profile=deep, cancel_service_qos_profile=deep)
-            for action, name in ((ComputePathToPose, cfg.compute_path_to_pose_action),
-                                 (ComputePathThroughPoses,
-                                  cfg.compute_path_through_poses_action))]
-        self._odom = (node.create_subscription(Odometry, cfg.odom_topic, node.on_odom, 10,
-                                               callback_group=io_group)
-                      if cfg.odom_topic else None)
+            make_server(action, name, execute_callback=self._execute,
+                        goal_callback=self._on_goal,
+                        handle_accepted_callback=lambda h, a=action: self._accepted(h, a),
+                        cancel_callback=self._on_cancel, goal_service_qos_profile=deep,
+                        result_service_qos_profile=deep, cancel_service_qos_profile=deep)
+            for action, name in zip((ComputePathToPose, ComputePathThroughPoses),
+                                    self.names())]
 
     def names(self):
-        """Return the resolved names of the action servers."""
-        return [self.node.resolve_service_name(name) for name in
-                (self.node.node_cfg.compute_path_to_pose_action,
-                 self.node.node_cfg.compute_path_through_poses_action)]
+        """Return the names of the action servers (to pose, through poses), as configured."""
+        cfg = self.io.node_cfg
+        return [cfg.compute_path_to_pose_action, cfg.compute_path_through_poses_action]
 
     @property
     def in_flight(self) -> int:
@@ -135,15 +128,11 @@ class PlanActions:
         for server in self.servers:
             server.destroy()
         self.servers = []
-        if self._odom is not None:
-            self.node.destroy_subscription(self._odom)
-            self._odom = None
 
     # ------------------------------------------------------------------ goal states
     def _on_goal(self, request):
-        if not self.node.is_active() or self.plans.cancel.is_set():
-            self.log.warning(f'goal rejected: the node is {self.node.state_label()}, not '
-                             'active')
+        if not self.io.active() or self.plans.cancel.is_set():
+            self.log.warning(f'goal rejected: the node is {self.io.state()}, not active')
             return GoalResponse.REJECT
         return GoalResponse.ACCEPT
 
@@ -196,7 +185,7 @@ class PlanActions:
             handle.succeed()
         else:
             handle.abort()
-        self.node.count('goals')
+        self.io.count('goals')
         return result
 
     # ------------------------------------------------------------------ planning
@@ -222,7 +211,7 @@ class PlanActions:
     def _plan_goal(self, goal, t0):
         """Return (Path, (code name, message)) for a goal; :class:`_Failure` before a plan."""
         request = goal.handle.request
-        node_cfg = self.node.node_cfg
+        node_cfg = self.io.node_cfg
         if goal.stop_reason():
             raise _Failure(goal.stop_reason().upper(), f'{goal.stop_reason()} before its turn')
         if request.planner_id not in ('', node_cfg.planner_id):
@@ -246,13 +235,13 @@ class PlanActions:
             except conv.ConversionError as exc:
                 raise _Failure(_code_of(exc, 'GOAL_OUTSIDE_MAP'), f'{where}: {exc}') from None
         poses, messages = [], []
-        limit = self.node.planner_cfg.max_planning_time
+        limit = self.io.planner_cfg.max_planning_time
         for i, (target, p) in enumerate(zip(targets, points)):
             left = limit - (time.monotonic() - t0)
             if left <= 0.0:                      # one deadline for the whole goal
                 raise _Failure('TIMEOUT', f'max_planning_time ({limit:g} s) reached after {i} '
                                f'of {len(points)} legs')
-            cfg = self.node.planner_cfg
+            cfg = self.io.planner_cfg
             if len(points) > 1:
                 # the legs share the time limit: each gets the time left over the legs left
                 cfg = cfg.replace(max_planning_time=max(left / (len(points) - i), 1e-3))
@@ -275,7 +264,7 @@ class PlanActions:
             start = p
         path.poses = poses
         if len(points) > 1 and not self.plans.cancel.is_set():
-            self.node.plan_pub.publish(path)
+            self.io.plan_pub.publish(path)
         return path, ('NONE', '; '.join(messages))
 
     def _start(self, request, node_cfg):

@@ -13,6 +13,7 @@ import threading
 
 from diagnostic_msgs.msg import DiagnosticStatus
 
+from . import conversions as conv
 from .job_thread import JobThread
 from ..core.result import PlanStatus
 
@@ -97,6 +98,13 @@ def failure_values(code, why, world_source, world_revision, start=None, goal=Non
         if p is not None:
             values[key] = xyz(p)
     return values
+
+
+def world_refused_msg(stamp, why, world_source, world_revision):
+    """Return the /diagnostics message that says a world was refused (the old one stays)."""
+    values = failure_values('UNKNOWN', why, world_source, world_revision)
+    return conv.diagnostics_msg(stamp, DiagnosticStatus.ERROR, f'world refused: {why}', values,
+                                name='aco_planner: world')
 
 
 class Outbox(JobThread):

@@ -3,8 +3,7 @@ The world a node plans on: a world file or the last world message, and its revis
 
 :class:`WorldInputs` keeps the world in use as an immutable :class:`WorldSnapshot` (a plan in
 progress keeps the one it started with), the last message of each world topic (to convert
-again when a parameter that its conversion reads changes), the rules of what a parameter
-change does to the world (:meth:`WorldInputs.world_action`), and the lattice difference
+again when a parameter that its conversion reads changes), and the lattice difference
 between two voxel worlds, which lets the next planner keep the graphs that no changed cell
 touches.  It needs no node: a logger and a function returning the current configurations.
 """
@@ -24,18 +23,6 @@ from ..core.planner import Planner
 from ..core.world.files import check_regular, load_world
 from ..core.world.mapfiles import changed_cells, occupied_cells
 from ..core.world.spec import Voxels, world_file_path, WorldError, WorldSpec
-
-# parameters whose change rebuilds the world from its source
-WORLD_PARAMS = frozenset({'frame_id', 'world_file', 'bounds_min', 'bounds_max', 'resolution',
-                          'robot_radius', 'cell_size', 'cloud_cells', 'map_height',
-                          'map_occupied_threshold', 'map_unknown_is_occupied',
-                          'max_grid_points', 'octomap_unknown_is_occupied'})
-# the parameters that each conversion reads (a change converts the last message again)
-CLOUD_PARAMS = frozenset({'cell_size', 'cloud_cells', 'resolution', 'bounds_min',
-                          'bounds_max', 'robot_radius'})
-MAP_PARAMS = frozenset({'map_height', 'map_occupied_threshold', 'map_unknown_is_occupied'})
-SPEC_PARAMS = frozenset({'bounds_min', 'bounds_max', 'resolution', 'robot_radius'})
-OCTOMAP_PARAMS = frozenset({'resolution', 'robot_radius', 'octomap_unknown_is_occupied'})
 
 
 @dataclass(frozen=True)
@@ -335,80 +322,6 @@ class WorldInputs:
         self.topic_obstacles['obstacles'] = [o for obs in state.values() for o in obs]
         self.rebuild_topic_world('obstacles', stamp)
 
-    # ------------------------------------------------------------------ parameter changes
-    def world_action(self, changed, old: NodeConfig, new: NodeConfig) -> Callable[[], None]:
-        """
-        Decide what a parameter change does to the world; return it as a function to run.
-
-        Validates against the source in use only, and raises (WorldError, ConversionError)
-        to refuse the change.  A change that does not apply to the world in use is a warning
-        that names the source whose values win, and changes nothing.  The function runs
-        once the node uses the new configurations.
-        """
-        source = self.source
-        if 'frame_id' in changed:
-            return self._frame_action(source, old, new)
-        if 'world_file' in changed:
-            if source not in ('file', 'none'):
-                self.log.info(f'world_file {new.world_file!r} set; the world from {source} '
-                              'stays in use until the file is loaded')
-            if not new.world_file:
-                return _nothing if source != 'file' else (lambda: self.replace_world(None))
-            self.check_world_file(new)             # stat only: read and built off the executor
-            return lambda: self.load_file_async(new, old.world_file)
-        world_params = changed & WORLD_PARAMS - {'max_grid_points'}
-        if not world_params or source == 'none':
-            return _nothing
-        if source == 'file':
-            name = str(world_file_path(new.world_file))
-            octomap = name.lower().endswith(('.bt', '.ot'))
-            if octomap and world_params & OCTOMAP_PARAMS:
-                self.check_world_file(new)
-                return lambda: self.load_file_async(new)
-            self.log.warning(
-                f'{", ".join(sorted(world_params))}: the world in use comes from the file '
-                f'{name}, whose own values win; the parameter applies to topic worlds'
-                + (' and OctoMap files' if not octomap else ''))
-            return _nothing
-        # a topic world: convert its last message again with the new settings, then rebuild
-        msg = self.topic_msgs.get(source)
-        if source == 'occupied_cells' and msg is not None and world_params & CLOUD_PARAMS:
-            obstacles = self.cloud_obstacles(msg, new)
-        elif source == 'map' and msg is not None and world_params & MAP_PARAMS:
-            obstacles = self.map_obstacles(msg, new)
-        else:
-            obstacles = None
-        if obstacles is None and not world_params & SPEC_PARAMS:
-            return _nothing
-
-        def rebuild():
-            if obstacles is not None:
-                self.topic_obstacles[source] = obstacles
-            self.rebuild_topic_world(source)
-        return rebuild
-
-    def _frame_action(self, source, old: NodeConfig, new: NodeConfig):
-        # topic worlds arrived in the old frame: they are dropped, not reinterpreted
-        if source not in ('file', 'none') or self.topic_msgs:
-            self.log.warning(f'frame_id {old.frame_id!r} -> {new.frame_id!r}: the world from '
-                             f'{source} is in the old frame and is dropped')
-        reload = bool(new.world_file) and source in ('file', 'none')
-        if reload:
-            self.check_world_file(new)
-
-        def new_frame():
-            self.topic_obstacles.clear()
-            self.topic_msgs.clear()
-            self.marker_obstacles = {}
-            self.replace_world(None)
-            if reload:
-                self.load_file_async(new, old.world_file)
-        return new_frame
-
 
 def _stamp(t) -> str:
     return f'{t.sec}.{t.nanosec:09d}'
-
-
-def _nothing():
-    """Leave the world as it is (a parameter change that does not touch it)."""

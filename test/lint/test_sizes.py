@@ -20,9 +20,7 @@ KNOWN = {
     'parameters core/layering/geodesic.py:build': 13,
     'parameters core/search/state.py:resume': 13,
     'parameters evaluation/astar_peer.py:_astar': 15,
-    'class ros/node.py:AcoPlannerNode': 358,
     'class ros/plan_service.py:PlanService': 331,
-    'class ros/world_inputs.py:WorldInputs': 356,
 }
 
 
