@@ -129,7 +129,7 @@ def test_a_world_file_is_read_off_the_executor(harness, tmp_path, monkeypatch):
     assert h.node.world_revision == revision and h.node.world_inputs.loading
     release.set()
     h.wait_world(revision, 30.0)
-    assert h.node.world_spec.source.endswith('one_box.yaml')
+    assert h.node.world.spec.source.endswith('one_box.yaml')
 
 
 @pytest.mark.parametrize('name, value, why', [

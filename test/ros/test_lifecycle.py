@@ -99,7 +99,7 @@ def test_every_transition_and_a_plan_in_every_state(managed):
 
     assert m.transition(Transition.TRANSITION_CLEANUP)
     assert m.state() == 'unconfigured' and m.node.world_source == 'none'   # world dropped
-    assert m.node.world_spec is None
+    assert m.node.world is None
     assert_refused(m, 'unconfigured')
 
     assert m.transition(Transition.TRANSITION_CONFIGURE)            # configured again

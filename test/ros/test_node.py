@@ -129,7 +129,7 @@ def test_world_from_markers_with_delete(harness):
     h = harness(world_file='')
     ma = message_from_yaml(EXAMPLES / 'obstacles.yaml', MarkerArray)
     h.wait_world(h.publish('obstacles', MarkerArray, ma))
-    spec = h.node.world_spec
+    spec = h.node.world.spec
     assert len(spec.obstacles) == 3 + 1 + 2      # CUBE_LIST -> one voxels entry, SPHERE_LIST -> 2
     path, diag = h.plan([0, 10, 10], [20, 10, 10])
     assert diag['world_source'] == 'obstacles' and path.poses
@@ -138,10 +138,10 @@ def test_world_from_markers_with_delete(harness):
         [[0, 10, 10]], [[20, 10, 10]])[0]        # the straight line would hit them
     h.wait_world(h.publish('obstacles', MarkerArray,
                            message_from_yaml(EXAMPLES / 'obstacles_delete.yaml', MarkerArray)))
-    assert len(h.node.world_spec.obstacles) == 5
+    assert len(h.node.world.spec.obstacles) == 5
     clear = MarkerArray(markers=[Marker(action=Marker.DELETEALL)])
     h.wait_world(h.publish('obstacles', MarkerArray, clear))
-    assert h.node.world_spec.obstacles == ()
+    assert h.node.world.spec.obstacles == ()
     _, diag = h.plan([0, 10, 10], [20, 10, 10])
     assert float(diag['length']) == pytest.approx(20.0)
 
@@ -506,7 +506,7 @@ def test_a_cloud_changed_far_from_a_route_keeps_its_graph(harness, phase):
     newer = h.node.planner()
     assert not keys & newer.cached_graphs()
     path, diag = h.plan([0, 10, 10], [20, 10, 10])
-    assert_free(h.node.world_spec, path_points(path))
+    assert_free(h.node.world.spec, path_points(path))
 
 
 def test_plans_on_an_octomap_world_file_with_the_parameters(harness, tmp_path):
@@ -519,13 +519,13 @@ def test_plans_on_an_octomap_world_file_with_the_parameters(harness, tmp_path):
     save_octomap(np.vstack([wall[~hole], corners]), 0.05, bt)
     h = harness(world_file=str(bt), resolution=0.1, robot_radius=0.05)
     path, diag = h.plan([0.3, 0.3, 0.5], [1.7, 0.3, 0.5])
-    spec = h.node.world_spec
+    spec = h.node.world.spec
     assert diag['status'] == 'EXACT' and spec.resolution == 0.1 and spec.robot_radius == 0.05
     assert_free(spec, path_points(path))
     rev = h.node.world_revision                       # a new radius re-reads the file
     assert h.node.set_parameters([Parameter('robot_radius', value=0.3)])[0].successful
     h.wait_world(rev)
-    assert h.node.world_revision == rev + 1 and h.node.world_spec.robot_radius == 0.3
+    assert h.node.world_revision == rev + 1 and h.node.world.spec.robot_radius == 0.3
     cut = tmp_path / 'cut.bt'
     cut.write_bytes(bt.read_bytes()[:50])
     assert h.node.set_parameters([Parameter('world_file', value=str(cut))])[0].successful
@@ -539,16 +539,16 @@ def test_plans_on_an_octomap_world_file_with_the_parameters(harness, tmp_path):
 def test_map_and_cloud_parameters_convert_the_last_message_again(harness):
     h = harness(world_file='', bounds_max=[19.0, 19.0, 4.0], map_height=2.0)
     h.node.on_map(message_from_yaml(EXAMPLES / 'map.yaml', OccupancyGrid))
-    low = h.node.world_spec
+    low = h.node.world.spec
     assert h.node.set_parameters([Parameter('map_height', value=3.5)])[0].successful
-    high = h.node.world_spec
+    high = h.node.world.spec
     assert high is not low and h.node.world_source == 'map'
     assert max(o.center[2] + o.size[2] / 2 for o in high.obstacles) == pytest.approx(3.5)
     # a cloud, then a bigger cell size: the same centres, cubes of the new edge
     h.node.on_cloud(points_to_cloud([[5, 5, 1], [6, 5, 1]], 'map'))
-    assert h.node.world_spec.obstacles[0].size == 1.0
+    assert h.node.world.spec.obstacles[0].size == 1.0
     assert h.node.set_parameters([Parameter('cell_size', value=3.0)])[0].successful
-    assert h.node.world_spec.obstacles[0].size == 3.0
+    assert h.node.world.spec.obstacles[0].size == 3.0
 
 
 def test_world_file_emptied_at_run_time_means_no_world(harness):
@@ -580,7 +580,7 @@ def test_parameters_that_do_not_apply_change_nothing(harness):
     for name, value in (('robot_radius', 3.0), ('resolution', 0.5)):
         assert h.node.set_parameters([Parameter(name, value=value)])[0].successful
         assert h.node.world_revision == rev and h.node.world_source == 'file'
-    assert h.node.world_spec.robot_radius == 0.0
+    assert h.node.world.spec.robot_radius == 0.0
 
 
 def test_plans_never_take_the_threads_of_parameters_and_topics(harness):
@@ -622,18 +622,18 @@ def test_pruned_octomap_leaves_in_a_cloud_fill_their_blocks(harness):
     leaves = [[12.0, y, z] for y in (4.0, 12.0, 20.0) for z in (4.0, 12.0, 20.0)]
     h.wait_world(h.publish('occupied_cells', PointCloud2,
                            points_to_cloud(leaves + [[2.5, 2.5, 2.5]], 'map')))
-    voxels = h.node.world_spec.obstacles[0]
+    voxels = h.node.world.spec.obstacles[0]
     assert len(voxels.centers) == 8 * 21 * 21 + 1   # the cells within a cell of the volume
     sealed, diag = h.plan([0, 10, 10], [20, 10, 10])
     assert not sealed.poses and diag['error_code'] == 'NO_VALID_PATH'
     # read as one cell a point (the old reading), the slab is nine cubes with room around them
     assert h.node.set_parameters([Parameter('cloud_cells', value='uniform')])[0].successful
-    assert len(h.node.world_spec.obstacles[0].centers) == 10
+    assert len(h.node.world.spec.obstacles[0].centers) == 10
     path, diag = h.plan([0, 10, 10], [20, 10, 10])
     assert path.poses and diag['world_source'] == 'occupied_cells'
     # octree forced on a cloud with a point that is no leaf centre: refused, world kept
     h.node.on_cloud(points_to_cloud(leaves + [[3.2, 2.5, 2.5]], 'map'))
-    assert len(h.node.world_spec.obstacles[0].centers) == 10
+    assert len(h.node.world.spec.obstacles[0].centers) == 10
     res = h.node.set_parameters([Parameter('cloud_cells', value='octree')])[0]
     assert not res.successful and 'not centres of OctoMap leaves' in res.reason
 
@@ -665,7 +665,7 @@ def test_octomap_server_cloud_and_vis_array_give_the_scan_itself(harness, tmp_pa
         assert diag['status'] == 'EXACT'
         assert diag['world_source'] == ('occupied_cells' if feed == 'cloud' else 'obstacles')
         pts = path_points(path)
-        assert_free(h.node.world_spec, pts)
+        assert_free(h.node.world.spec, pts)
         crossing = pts[np.argmin(np.abs(pts[:, 0] - 1.0))]
         assert abs(crossing[1] - 1.0) < 0.3                             # through the hole
         lengths.append(float(diag['length']))
@@ -691,7 +691,7 @@ def test_map_cells_64_free_65_occupied_and_unknown(harness, unknown, boxes):
     h = harness(world_file='', bounds_max=[4.0, 1.0, 2.0], map_height=2.0,
                 map_unknown_is_occupied=unknown)
     h.publish_and_wait('map', OccupancyGrid, _row_map([64, 65, -1, 100], 4))
-    got = [(o.center, o.size) for o in h.node.world_spec.obstacles]
+    got = [(o.center, o.size) for o in h.node.world.spec.obstacles]
     assert len(got) == len(boxes)
     for (c, s), (want_c, want_s) in zip(got, boxes):
         assert c == pytest.approx(want_c) and s == pytest.approx(want_s)
@@ -702,7 +702,7 @@ def test_marker_radii_and_types_as_written_here(harness):
     h = harness(world_file='')
     h.publish_and_wait('obstacles', MarkerArray,
                        message_from_yaml(EXAMPLES / 'obstacles.yaml', MarkerArray))
-    got = h.node.world_spec.obstacles
+    got = h.node.world.spec.obstacles
     want = EXAMPLE_MARKERS.obstacles
     assert [type(o) for o in got] == [type(o) for o in want]
     for a, b in zip(got, want):
@@ -728,7 +728,7 @@ def test_a_big_endian_cloud_is_decoded(harness):
     cloud.point_step, cloud.row_step = 12, 24
     cloud.data = struct.pack('>6f', *pts.reshape(-1))
     h.publish_and_wait('occupied_cells', PointCloud2, cloud)
-    (voxels,) = h.node.world_spec.obstacles
+    (voxels,) = h.node.world.spec.obstacles
     np.testing.assert_array_equal(voxels.centers, pts)
 
 
