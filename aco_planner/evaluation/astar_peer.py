@@ -61,10 +61,12 @@ def _euclid(i, j, k, gi, gj, gk):
 
 
 @njit(cache=True)
-def _astar(free, g, parent, seen, closed, stamp, offs, cost, box_ptr, box_cells, s, t,
-           any_angle, sight, costs):
+def _astar(free, work, offs, cost, box_ptr, box_cells, s, t, any_angle, sight, costs):
     """
     Return the A* path from flat index s to t on ``free`` (3D uint8), or an empty one.
+
+    ``work``: the per-point arrays ``(g, parent, seen, closed)`` kept between searches and
+    this search's ``stamp`` (a point's ``seen`` or ``closed`` entry equal to it is current).
 
     With ``any_angle``, Theta* (Nash et al. 2007, basic): a point reached from v takes v's
     parent as its own when that parent sees it (``sight`` = radius, voxel bitmap, its origin
@@ -73,6 +75,7 @@ def _astar(free, g, parent, seen, closed, stamp, offs, cost, box_ptr, box_cells,
     objective on this grid (:class:`~aco_planner.core.objective.Costs`; ``LENGTHS``: none),
     a move's cost :func:`~aco_planner.core.objective.move_cost` of its length.
     """
+    g, parent, seen, closed, stamp = work
     nx, ny, nz = free.shape
     ti, tj, tk = t // (ny * nz), (t // nz) % ny, t % nz
     r, occ, vorigin, vsize, gorigin, res = sight
@@ -251,9 +254,10 @@ class AStarShortcut:
         v = self._vox
         sight = (float(self.collision.radius), v.occ, np.asarray(v.origin, float),
                  float(v.size), self.origin, self.res)
-        flat = _astar(self.free, self._g, self._parent, self._seen, self._closed, self._stamp,
-                      _OFFS, _COST if any_angle else _COST * self.res, _BOX_PTR, _BOX_CELLS,
-                      self._flat(start), self._flat(goal), any_angle, sight, costs)
+        work = (self._g, self._parent, self._seen, self._closed, int(self._stamp))
+        flat = _astar(self.free, work, _OFFS, _COST if any_angle else _COST * self.res,
+                      _BOX_PTR, _BOX_CELLS, self._flat(start), self._flat(goal), any_angle,
+                      sight, costs)
         if len(flat) == 0:
             return np.zeros((0, 3))
         return self.origin + self.res * np.stack(np.unravel_index(flat, self.dims), axis=1)

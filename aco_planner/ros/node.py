@@ -216,7 +216,7 @@ class AcoPlannerNode(LifecycleNode):
         self._subscriptions_made = []
         self._configured = False
         self.poses.forget()
-        self.plans.forget_timer()
+        self.plans.timer.forget()
         self.world_inputs.clear()
 
     def is_active(self) -> bool:
@@ -337,7 +337,7 @@ class AcoPlannerNode(LifecycleNode):
         try:
             goal_msg, start_msg = self.poses.latest()
             if self._active:
-                self.plans.replan(goal_msg, start_msg)
+                self.plans.timer.replan(goal_msg, start_msg)
         finally:
             self.count('on_timer')
 

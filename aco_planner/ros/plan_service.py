@@ -80,7 +80,7 @@ class PlanService:
         self._in_flight = 0                        # requests taken and not answered yet
         self._after_answer = {}
         self._last_pheromone = None                # (revision, array) for warm starts
-        self._timer_state = None                   # (goal, start, revision) of the timer
+        self.timer = TimerPlans(self)              # the replanning timer's plans
         self.outbox = Outbox(self.log, self.cancel)    # publications that follow an answer
 
     def attach(self, service):
@@ -214,42 +214,6 @@ class PlanService:
             tol = 0.0
         path, _ = self.plan(start, goal, request.goal.pose.orientation, tol, after=after)
         return path
-
-    # ------------------------------------------------------------------ timer
-    def replan(self, goal_msg, start_msg):
-        """
-        Plan for the timer: to ``goal_msg`` from ``start_msg`` or the ``start`` parameter.
-
-        Skipped while a plan runs (the next tick tries again), without a goal or start, and
-        when goal, start and world are those of the last timer plan; warm-started from that
-        plan's pheromone when the world is unchanged.
-        """
-        if not self.lock.acquire(blocking=False):
-            return                                   # a plan runs: try again next tick
-        io = self.io
-        try:
-            if goal_msg is None:
-                return
-            if io.node_cfg.start_source == 'parameter':
-                start = np.asarray(io.node_cfg.start, float)
-            elif start_msg is not None:
-                start = conv.point_of(start_msg.pose.position)
-            else:
-                return
-            goal = conv.point_of(goal_msg.pose.position)
-            key = (tuple(goal), tuple(start), io.world_revision)
-            if key == self._timer_state:
-                return                               # nothing changed since the last plan
-            self._timer_state = key
-            self.plan(start, goal, goal_msg.pose.orientation, 0.0, warm=True)
-        except Exception as exc:  # noqa: BLE001 - the timer never takes the node down
-            self.log.error(f'replanning failed: {type(exc).__name__}: {exc}')
-        finally:
-            self.lock.release()
-
-    def forget_timer(self):
-        """Forget the last timer plan (the next tick plans again)."""
-        self._timer_state = None
 
     # ------------------------------------------------------------------ one plan
     def plan(self, start, goal, goal_orientation: Quaternion, tolerance, warm=False,
@@ -397,3 +361,47 @@ class PlanService:
         self._planning.close(timeout)
         self.abandon_waiting()
         self.outbox.close()
+
+
+class TimerPlans:
+    """The replanning timer's plans, made through a :class:`PlanService` ``plans``."""
+
+    def __init__(self, plans: PlanService):
+        self.plans = plans
+        self._state = None                         # (goal, start, revision) of the last plan
+
+    def replan(self, goal_msg, start_msg):
+        """
+        Plan for the timer: to ``goal_msg`` from ``start_msg`` or the ``start`` parameter.
+
+        Skipped while a plan runs (the next tick tries again), without a goal or start, and
+        when goal, start and world are those of the last timer plan; warm-started from that
+        plan's pheromone when the world is unchanged.
+        """
+        plans = self.plans
+        if not plans.lock.acquire(blocking=False):
+            return                                   # a plan runs: try again next tick
+        io = plans.io
+        try:
+            if goal_msg is None:
+                return
+            if io.node_cfg.start_source == 'parameter':
+                start = np.asarray(io.node_cfg.start, float)
+            elif start_msg is not None:
+                start = conv.point_of(start_msg.pose.position)
+            else:
+                return
+            goal = conv.point_of(goal_msg.pose.position)
+            key = (tuple(goal), tuple(start), io.world_revision)
+            if key == self._state:
+                return                               # nothing changed since the last plan
+            self._state = key
+            plans.plan(start, goal, goal_msg.pose.orientation, 0.0, warm=True)
+        except Exception as exc:  # noqa: BLE001 - the timer never takes the node down
+            plans.log.error(f'replanning failed: {type(exc).__name__}: {exc}')
+        finally:
+            plans.lock.release()
+
+    def forget(self):
+        """Forget the last timer plan (the next tick plans again)."""
+        self._state = None

@@ -11,17 +11,8 @@ from paths import ROOT
 
 PKG = ROOT / 'aco_planner'
 MODULE_LINES, CLASS_LINES, FUNCTION_LINES, KERNEL_LINES, PARAMETERS = 450, 300, 100, 160, 12
-# what is still over a limit, at its size today: it may shrink, never grow (the compiled
-# searches take their arrays one by one; the node and two of its rooms are still too long)
-KNOWN = {
-    'parameters core/search/kernels.py:search_resume': 35,
-    'parameters core/layering/allowed_rows.py:window_rows_voxels': 17,
-    'parameters core/search/kernels.py:_expand_bits': 14,
-    'parameters core/layering/geodesic.py:build': 13,
-    'parameters core/search/state.py:resume': 13,
-    'parameters evaluation/astar_peer.py:_astar': 15,
-    'class ros/plan_service.py:PlanService': 331,
-}
+# what is still over a limit, at its size: it may shrink, never grow (none is, today)
+KNOWN = {}
 
 
 def sizes(path: Path, rel: str):

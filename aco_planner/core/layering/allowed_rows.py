@@ -108,13 +108,13 @@ def _window_target(p, i, j, k, o, offs, local3, phi):
 
 
 @njit(cache=True)
-def window_rows_voxels(coords, local3, phi, offs, as26, bits, occ, ptr, cells, boxes, base, m,
-                       sat, reach, masks, deadline=np.inf, grow_s_per_edge=0.0):
+def window_rows_voxels(coords, local3, phi, offs, as26, bits, vox, deadline, grow_s_per_edge):
     """
     Allowed(P) of every node as compressed rows, each move checked by its voxel cells.
 
-    ``coords`` index ``local3`` (1 + the node of every point of a box, 0 elsewhere), ``base``
-    is the cell of the box's first point and ``bits[p]`` node p's grid edge bits.
+    ``coords`` index ``local3`` (1 + the node of every point of a box, 0 elsewhere) and
+    ``bits[p]`` is node p's grid edge bits; ``vox`` the voxel world's ``(occ, ptr, cells,
+    boxes, base, m, sat, reach, masks)`` (``base`` the cell of the box's first point).
 
     The same edges as :func:`window_pairs` followed by the collision check, in one pass
     (window move o is stencil move 27 + o; with ``reach`` >= 0, row o of ``masks`` against
@@ -125,6 +125,7 @@ def window_rows_voxels(coords, local3, phi, offs, as26, bits, occ, ptr, cells, b
     each edge so far).  A node at least a window from the region's faces reads its targets
     at fixed flat distances, without bounds checks.
     """
+    occ, ptr, cells, boxes, base, m, sat, reach, masks = vox
     nx, ny, nz = local3.shape
     local = local3.ravel()
     n_nodes = coords.shape[0]

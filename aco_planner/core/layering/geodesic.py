@@ -33,6 +33,7 @@ compressed rows, in :mod:`aco_planner.core.method.colony_loops`.
 """
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -45,6 +46,20 @@ from ..method.colony import ColonyGraph
 from ..method.colony_loops import dag_cost_to_go
 from ..search.kernels import SEARCH_DONE, SEARCH_FULL
 from ..search.state import corridor_bound, corridor_nodes, SearchMemory
+
+
+class Corridor(NamedTuple):
+    """
+    The corridor a geodesic graph spans.
+
+    ``window``: the grid steps of a move; ``slack``: routes up to (1 + slack) times the
+    shortest; ``extra``: grid steps added to the bound
+    (:func:`~aco_planner.core.search.state.corridor_bound`).
+    """
+
+    window: int
+    slack: float
+    extra: float = 0.0
 
 
 @dataclass
@@ -154,12 +169,13 @@ class GeodesicGraph:
 
     # ------------------------------------------------------------------ building
     @classmethod
-    def build(cls, grid: Grid, region: Region, collision, start_idx, goal_idx, window: int,
-              slack: float, deadline: float = np.inf, limit: int = 2 ** 62,
-              memory: SearchMemory = None, extra: float = 0.0, soft=None,
-              objective=None) -> 'Build':
+    def build(cls, grid: Grid, region: Region, collision, start_idx, goal_idx,
+              corridor: Corridor, deadline: float = np.inf, limit: int = 2 ** 62,
+              memory: SearchMemory = None, soft=None, objective=None) -> 'Build':
         """
         Build the graph between grid indices ``start_idx`` and ``goal_idx`` in ``region``.
+
+        ``corridor`` (:class:`Corridor`): its window, slack and extra.
 
         Returns a :class:`Build`: its ``graph`` is None when no route joins them inside the
         region (``total`` inf), when ``hold``, the box of every route no longer than the
@@ -183,6 +199,7 @@ class GeodesicGraph:
         (:class:`GridRoute`), the corridor, the Allowed rows (:func:`rows_on_voxels` where the
         searches decided the collisions, :func:`rows_in_batch` otherwise).
         """
+        window, slack, extra = corridor
         decided = decide_collisions(grid, region, collision, window, memory, start_idx,
                                     goal_idx, objective)
         b = GridRoute(grid, region, collision, start_idx, goal_idx, decided, memory)

@@ -252,8 +252,9 @@ def rows_on_voxels(b: GridRoute, nodes, phi, window, deadline) -> Optional[Allow
     wreach, wmasks = b.dec.window_masks
     indptr, e_dst, e_off, done = window_rows_voxels(
         coords, cell_node.reshape(box.shape), phi, b.dec.offs, as26_index(window),
-        gather(w.bits, nodes), w.occ, w.ptr, w.cells, w.boxes, w.base + w.m * lo, w.m, w.sat,
-        wreach, wmasks, deadline, GROW_S_PER_EDGE)
+        gather(w.bits, nodes),
+        (w.occ, w.ptr, w.cells, w.boxes, w.base + w.m * lo, w.m, w.sat, wreach, wmasks),
+        float(deadline), GROW_S_PER_EDGE)
     if not done or time.perf_counter() + TAIL_S_PER_EDGE * len(e_dst) > deadline:
         return None
     start_node, goal_node = int(start_node), int(goal_node)
@@ -311,7 +312,7 @@ def race(ends, targets, world, res, deadline, limit, meet, turn=4096, lead=3):
         for i in (0, 1):
             outcome = ends[i].resume(world, res, targets[i], targets[i], np.inf, deadline,
                                      limit, budget=turn * (lead if i == 0 else 1),
-                                     other=ends[1 - i], meet=meet, side=i)
+                                     race=(ends[1 - i], meet, i))
             if outcome != SEARCH_SLICED:
                 return i, outcome
 

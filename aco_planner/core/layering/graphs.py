@@ -13,7 +13,7 @@ import weakref
 
 import numpy as np
 
-from .geodesic import GeodesicGraph
+from .geodesic import Corridor, GeodesicGraph
 from .plan_graph import LayeringError
 from ..grid.region import box_region, ellipse_region, Region
 from ..result import PlanStatus
@@ -186,11 +186,11 @@ class GeodesicGraphs:
                 PlanStatus.TOO_LARGE, f"the searches' arrays could not be mapped "
                 f'({exc.strerror or exc}); lower max_memory_mb or raise the resolution'), False, 0
         try:
-            built = GeodesicGraph.build(g, region, self.collision, s_idx, g_idx, window,
-                                        cfg.graph.geodesic_slack, deadline,
+            corridor = Corridor(window, cfg.graph.geodesic_slack, cfg.graph.geodesic_extra)
+            built = GeodesicGraph.build(g, region, self.collision, s_idx, g_idx, corridor,
+                                        deadline,
                                         limit=cfg.limits.max_grid_points if lazy else 2 ** 62,
-                                        memory=memory, extra=cfg.graph.geodesic_extra,
-                                        objective=objective)
+                                        memory=memory, objective=objective)
             full = memory is not None and memory.overflowed
         finally:
             if memory is not None:

@@ -108,15 +108,15 @@ def _point_free(v, free3, occ, ptr, cells, boxes, base, m, sat):
 
 
 @njit(cache=True)
-def _expand_bits(v, free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, reach, masks,
-                 cube):
+def _expand_bits(v, world, cube):
     """
     Decide the unchecked grid edges of point v with the voxel cells, both ways.
 
-    With ``reach`` >= 0 the cells come from one occupancy mask of the cube around v's cell
-    (``masks``: :func:`search_masks`; ``cube`` its work words), otherwise from each move's
-    cells.
+    ``world`` is a :class:`~aco_planner.core.search.state.SearchWorld`.  With its ``reach``
+    >= 0 the cells come from one occupancy mask of the cube around v's cell (``masks``:
+    :func:`search_masks`; ``cube`` its work words), otherwise from each move's cells.
     """
+    free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, reach, masks, _ = world
     nx, ny, nz = dims3(free3)
     k = v % nz
     j = (v // nz) % ny
@@ -197,16 +197,18 @@ NO_MEET = np.full(3, -1.0)                              # search_resume: no othe
 
 
 @njit(cache=True)
-def search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, reach, masks,
-                  costs, res, dist, state, heap_k, heap_d, heap_v, size, order, count,
-                  pause_at, towards, bound, deadline, limit, h_dist, h_state, budget, o_dist,
-                  o_state, meet, side, weight):
+def search_resume(world, res, search, stops, h, other):
     """
     Go on with a shortest-distance search (binary heap) over the grid edges.
 
-    The state (``dist`` and ``state`` per point, the heap of keys, distances and points, its
-    ``size``, the settled points ``order[:count]``) comes from
-    :class:`~aco_planner.core.search.state.Search`.
+    Its arguments are bundles: ``world`` the region's
+    :class:`~aco_planner.core.search.state.SearchWorld` (its last field the objective's
+    ``costs``), ``res`` the grid step [m]; ``search`` the state ``(dist, state, heap_k,
+    heap_d, heap_v, size, order, count)`` (``dist`` and ``state`` per point, the heap of keys,
+    distances and points, its ``size``, the settled points ``order[:count]``) of a
+    :class:`~aco_planner.core.search.state.Search`; ``stops`` ``(pause_at, towards, bound,
+    deadline, limit, budget, weight)``; ``h`` ``(h_dist, h_state)``; ``other`` ``(o_dist,
+    o_state, meet, side)``.
     ``towards`` >= 0: an A* toward that flat point (key d + octile), pruned to the points of
     key <= ``bound``; with a consistent heuristic every settled point has its exact
     distance, so an A* that goes on past ``towards`` with a finite bound settles exactly
@@ -238,6 +240,11 @@ def search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, re
     costs :func:`~aco_planner.core.objective.move_cost`: the distances are costs, and the
     octile heuristic, a lower bound of the length, stays a lower bound of the cost.
     """
+    free3, checked, bits, _, _, _, _, _, _, _, _, masks, costs = world
+    dist, state, heap_k, heap_d, heap_v, size, order, count = search
+    pause_at, towards, bound, deadline, limit, budget, weight = stops
+    h_dist, h_state = h
+    o_dist, o_state, meet, side = other
     nx, ny, nz = dims3(free3)
     n = nx * ny * nz
     with_h = points_of(h_state) == n          # (0: the stand-in for no other search)
@@ -274,8 +281,7 @@ def search_resume(free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, re
         order[count] = v
         count += 1
         if ld(checked, v) != ALL_26:
-            _expand_bits(v, free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, reach,
-                         masks, cube)
+            _expand_bits(v, world, cube)
         bv = ld(bits, v)
         k = v % nz
         j = (v // nz) % ny

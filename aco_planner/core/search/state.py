@@ -151,24 +151,27 @@ class Search:
             h.state, bound)
 
     def resume(self, world, res, pause_at, towards, bound, deadline, limit, h=None,
-               budget=-1, other=None, meet=NO_MEET, side=0, weight=1.0) -> int:
+               budget=-1, race=None, weight=1.0) -> int:
         """
         Run :func:`search_resume` on ``world`` (the region's collision arrays) from here.
 
         ``h``: another :class:`Search` whose settled distances prune this one; ``budget`` >= 0:
-        return ``SEARCH_SLICED`` after settling that many more points; ``other``: the search
-        from the other end, ``meet`` and ``side`` as :func:`search_resume` has them;
-        ``weight`` > 1: a weighted A* (a route soon, not the shortest).
-        Returns the outcome (``SEARCH_*``).
+        return ``SEARCH_SLICED`` after settling that many more points; ``race``: ``(other,
+        meet, side)``, the search from the other end and ``meet`` and ``side`` as
+        :func:`search_resume` has them; ``weight`` > 1: a weighted A* (a route soon, not the
+        shortest).  Returns the outcome (``SEARCH_*``).
         """
         h_dist, h_state = self.none if h is None else (h.dist, h.state)
+        other, meet, side = (None, NO_MEET, 0) if race is None else race
         o_dist, o_state = self.none if other is None else (other.dist, other.state)
+        # the scalars' types fixed, so that one compiled search serves every call
+        stops = (int(pause_at), int(towards), float(bound), float(deadline), int(limit),
+                 int(budget), float(weight))
         (self.heap_k, self.heap_d, self.heap_v, self.size, self.order, self.count,
-         outcome) = search_resume(*world, res, self.dist, self.state, self.heap_k,
-                                  self.heap_d, self.heap_v, self.size, self.order,
-                                  self.count, pause_at, towards, bound, deadline, limit,
-                                  h_dist, h_state, budget, o_dist, o_state, meet, side,
-                                  float(weight))
+         outcome) = search_resume(
+            world, float(res), (self.dist, self.state, self.heap_k, self.heap_d, self.heap_v,
+                                int(self.size), self.order, int(self.count)),
+            stops, (h_dist, h_state), (o_dist, o_state, meet, int(side)))
         return int(outcome)
 
 

@@ -249,8 +249,8 @@ def test_a_time_limit_spent_building_still_answers_the_exact_path(monkeypatch):
     from aco_planner.core.layering.geodesic import GeodesicGraph
     real = GeodesicGraph.build.__func__
 
-    def build(cls, grid, region, collision, s_idx, g_idx, window, slack, deadline, **kw):
-        return real(cls, grid, region, collision, s_idx, g_idx, window, slack, np.inf, **kw)
+    def build(cls, grid, region, collision, s_idx, g_idx, corridor, deadline, **kw):
+        return real(cls, grid, region, collision, s_idx, g_idx, corridor, np.inf, **kw)
 
     monkeypatch.setattr(GeodesicGraph, 'build', classmethod(build))
     pl = Planner(u_world(), graph_config(layering='geodesic', max_planning_time=1e-6))
