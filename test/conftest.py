@@ -21,6 +21,10 @@ def _ros_environment():
     os.environ.setdefault('AMENT_PREFIX_PATH', sys.prefix)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     os.environ.setdefault('ROS_DOMAIN_ID', str(random.randint(100, 199)))
+    # loopback UDP, not Fast DDS's shared memory: the tests kill node processes, and a peer
+    # killed while it held a shared-memory port's lock was seen to block a client's destroy
+    # for good, inside the middleware and with the GIL held (no Python-level timeout helps)
+    os.environ.setdefault('FASTDDS_BUILTIN_TRANSPORTS', 'UDPv4')
 
 
 _ros_environment()
