@@ -288,7 +288,7 @@ class Planner:
         base = dict(named) if lay is None else {
             **named, 'sweep_axis': lay.sweep_axis, 'allowed_edges': lay.edge_count,
             'layering': lay.name, 'region': lay.region_bounds(self.grid),
-            'region_points': lay.region_points}
+            'region_points': lay.region_points, 'tube': lay.tube}
         if sol.path is None:
             res = fail(sol.status, sol.error, **({
                 'layering': sol.layering_name, 'sweep_axis': sol.sweep_axis} if lay is None

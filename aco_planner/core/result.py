@@ -140,6 +140,8 @@ class PlanResult:
     layering: str = ''
     region: Optional[List[List[float]]] = None      # [[x, y, z] min, [x, y, z] max] [m]
     region_points: int = 0
+    tube: float = 0.0               # geodesic: the tube's radius [cells] the graph was cut to
+    #                                 (0: the whole corridor); ``optimum`` is that graph's
     path_source: str = ''           # 'aco' (the best ant), 'exact' (the graph's optimum),
     #                                 'grid' (a grid search's route: a time limit) or ''
     graph_length: float = float('nan')  # the path in the graph, before the shortcut [m]
@@ -200,6 +202,7 @@ class PlanResult:
             'layering': self.layering,
             'region': self.region,
             'region_points': int(self.region_points),
+            'tube': float(self.tube),
             'path_source': self.path_source,
             'seed': int(self.seed),
             'error': self.error,

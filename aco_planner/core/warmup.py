@@ -16,6 +16,7 @@ import numpy as np
 from .collision.checker import CollisionWorld
 from .collision.clearance import penalty_field
 from .collision.terrain import TerrainField
+from .layering.tube import build_tube
 from .params import PlannerConfig
 from .planner import Planner
 from .solvers import SOLVERS
@@ -53,6 +54,7 @@ def warm_up() -> float:
                 planner.plan((0.0, 0.0, 1.0), (5.0, 0.0, 1.0),
                              planner.config.replace(layering=layering, clearance=0.5))
             planner.collision.segments_free([[0.0, 0.0, 1.0]], [[5.0, 5.0, 1.0]])
+    build_tube([np.array([[0.0, 0.0, 0.0], [3.0, 2.0, 1.0]])], (5, 5, 2), 1.0)   # the tube's
     terrain = Terrain(peaks=(Peak(center=(2.0, 2.0), height=1.0, sigma=1.0),))
     field = TerrainField(terrain, (0.0, 0.0), (5.0, 5.0), 1.0)   # its compiled segment test
     field.segments_below_surface([[0.0, 2.0, 0.0]], [[5.0, 2.0, 1.0]])

@@ -126,9 +126,9 @@ def tile_map(map_path, reps, out_dir, pairs=300, seed=0):
 def _stats(values):
     v = np.asarray([x for x in values if x is not None and np.isfinite(x)], dtype=float)
     if len(v) == 0:
-        return {'median': None, 'p95': None, 'max': None}
-    return {'median': float(np.median(v)), 'p95': float(np.percentile(v, 95)),
-            'max': float(v.max())}
+        return {'median': None, 'p90': None, 'p95': None, 'max': None}
+    return {'median': float(np.median(v)), 'p90': float(np.percentile(v, 90)),
+            'p95': float(np.percentile(v, 95)), 'max': float(v.max())}
 
 
 def _progress(done, total, width=30):
@@ -281,11 +281,12 @@ def render(report) -> str:
         return '-' if v is None else format(v, spec)
 
     def row(name, stats, spec='.3f'):
-        return (f"| {name} | {f(stats['median'], spec)} | {f(stats['p95'], spec)} | "
-                f"{f(stats['max'], spec)} |")
+        return (f"| {name} | {f(stats['median'], spec)} | {f(stats['p90'], spec)} | "
+                f"{f(stats['p95'], spec)} | {f(stats['max'], spec)} |")
     lines = [f"# MovingAI {report['map']}: {report['scenarios']} scenarios (seed "
              f"{report['seed']}), whole map {report['dims']} with {report['voxels']} voxels",
-             '', '| figure | median | 95th percentile | max |', '|---|---|---|---|',
+             '', '| figure | median | 90th percentile | 95th percentile | max |',
+             '|---|---|---|---|---|',
              row('length / published optimum', report['ratio']),
              row("ACO gap to its graph's exact optimum (before the shortcut) [%]",
                  report['gap_percent'], '.2f'),

@@ -2,7 +2,9 @@
 ``python -m aco_planner scale``: large, mostly empty outdoor maps, planned corner to corner.
 
 Writes ``.3dmap`` files of an open area with pillars of 2 x 2 cells (1 m cells, random
-heights up to 0.9 of the map's, a fixed seed; ``ground1500`` on a ground plane), then plans
+heights up to 0.9 of the map's, a fixed seed, ``--seed`` another; ``ground1500`` on a ground
+plane; ``pillars4000`` and ``pillars12000`` with pillars 20 to 250 and 20 to 360 cells
+high), then plans
 each from corner to corner with ``python -m aco_planner plan`` in a process of its own
 under an address-space limit
 (``ulimit -v``, ``--limit-gb``), and reports per map: the exit code and the plan's status,
@@ -13,7 +15,8 @@ the planner refuses must be refused by the world budget's one line (exit 2), nev
 traceback.
 
 ``--package DIR`` runs another checkout's planner in the child (its ``PYTHONPATH``), so that
-the same command measures before and after a change.  ``--dense-against-blocks MAP.3dmap``
+the same command measures before and after a change; ``--param NAME=VALUE`` plans with a
+parameter other than its default (e.g. ``geodesic_tube=0``: the whole corridor).  ``--dense-against-blocks MAP.3dmap``
 instead plans scenarios of a MovingAI map both ways in one process (the same paths, the time
 ratio): what the sizes below which a world stays dense are chosen by; ``--stages MAP`` the
 resident memory after each step of one plan in this process.
@@ -30,11 +33,14 @@ import time
 
 import numpy as np
 
-# name -> (X, Y, Z, pillars, a ground plane at z = 0)
+# name -> (X, Y, Z, pillars, a ground plane at z = 0[, the pillars' least and largest
+# height in cells: default 1 to 0.91 Z])
 MAPS = {
     'open1500': (1500, 1500, 150, 800, False),
     'ground1500': (1500, 1500, 150, 800, True),
     'open4000': (4000, 4000, 300, 800, False),
+    'pillars4000': (4000, 4000, 300, 800, False, 20, 250),
+    'pillars12000': (12000, 12000, 400, 2000, False, 20, 360),
     'open40000': (40000, 40000, 2000, 8, False),
 }
 
@@ -44,13 +50,18 @@ MAPS = {
 OCTOMAP_MAX_CELLS = 32_767
 
 
-def pillar_cells(dims, pillars, seed=0, ground=False) -> np.ndarray:
-    """Return the occupied cells (N, 3) of pillars of 2 x 2 cells standing on z = 0."""
+def pillar_cells(dims, pillars, seed=0, ground=False, heights=None) -> np.ndarray:
+    """
+    Return the occupied cells (N, 3) of pillars of 2 x 2 cells standing on z = 0.
+
+    ``heights``: the least and the largest height in cells (default 1 to 0.91 of the map's).
+    """
     x_n, y_n, z_n = dims
     rng = np.random.default_rng(seed)
     xs = rng.integers(4, x_n - 6, pillars)
     ys = rng.integers(4, y_n - 6, pillars)
-    hs = rng.integers(1, max(int(0.91 * z_n), 2), pillars)
+    lo, hi = heights if heights else (1, max(int(0.91 * z_n), 2) - 1)
+    hs = rng.integers(lo, hi + 1, pillars)
     parts = [np.stack([np.full(h, x + dx), np.full(h, y + dy), np.arange(h)], axis=1)
              for x, y, h in zip(xs, ys, hs) for dx in (0, 1) for dy in (0, 1)]
     if ground:
@@ -232,7 +243,17 @@ def main(argv=None) -> int:
     parser.add_argument('--stages', metavar='MAP', default=None,
                         help='instead: the resident memory after each step of one plan on a '
                              'map, in this process')
+    parser.add_argument('--seed', type=int, default=0, help="the pillars' seed (default 0)")
+    parser.add_argument('--param', action='append', default=[], metavar='NAME=VALUE',
+                        help='a planner parameter other than its default (repeatable), e.g. '
+                             '--param geodesic_tube=0')
     args = parser.parse_args(argv)
+    args.flags = []
+    for item in args.param:
+        name, sep, value = item.partition('=')
+        if not sep:
+            parser.error(f'--param {item!r}: expected NAME=VALUE')
+        args.flags += ['--' + name.replace('_', '-'), value]
     if args.stages:
         print('; '.join(
             (f'{k} {v:,})' if k == 'pages written' else f'{k} {v:,.1f} MiB')
@@ -250,13 +271,15 @@ def main(argv=None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     rows = {}
     for name in args.maps:
-        x_n, y_n, z_n, pillars, ground = MAPS[name]
+        x_n, y_n, z_n, pillars, ground, *heights = MAPS[name]
         world = out / f'{name}.3dmap'
-        cells = pillar_cells((x_n, y_n, z_n), pillars, ground=ground)
+        cells = pillar_cells((x_n, y_n, z_n), pillars, seed=args.seed, ground=ground,
+                             heights=heights)
+        world = out / f'{name}-{args.seed}.3dmap' if args.seed else world
         if not world.is_file():
             write_map(world, (x_n, y_n, z_n), cells)
         start, goal = (2, 2, 1), (x_n - 3, y_n - 3, 1)
-        runs = [(name, world, start, goal, ())]
+        runs = [(name, world, start, goal, tuple(args.flags))]
         if args.octomap and max(x_n, y_n, z_n) <= OCTOMAP_MAX_CELLS:
             bt = out / f'{name}.bt'
             if not bt.is_file():

@@ -14,7 +14,8 @@ import numpy as np
 
 from ..collision.cell_masks import cube_mask, move_masks, stencil_hits
 from ..compiled import monotonic, njit
-from ..search.kernels import flat_box, HALF_26, kept_masks
+from ..search.kernels import cube_empty, flat_box, HALF_26, kept_masks
+from ..search.state import sparse_zeros
 
 
 @functools.lru_cache(maxsize=8)
@@ -41,7 +42,6 @@ def as26_index(window: int) -> np.ndarray:
     return np.array([_index26(o) for o in window_offsets(window)], dtype=np.int64)
 
 
-@njit(cache=True)
 def node_box(nodes, shape, s_loc, g_loc):
     """
     Return the box of flat points ``nodes`` of ``shape``: the rows' grid.
@@ -49,14 +49,25 @@ def node_box(nodes, shape, s_loc, g_loc):
     ``(coords, lo, box_shape, cell_node, start_node, goal_node)``: each node's grid index
     relative to ``lo``, the box's smallest index and shape, 1 + the node at every point of
     the box (0: none), and the nodes at local grid indices ``s_loc`` and ``g_loc`` (-1: none).
+    ``cell_node`` is zero-filled (:func:`~aco_planner.core.search.state.sparse_zeros`): its
+    memory follows the nodes, not the box (a long diagonal route's box is mostly empty).
     """
-    ny, nz = shape[1], shape[2]
-    n = nodes.shape[0]
+    shape = np.asarray(shape, dtype=np.int64)
     lo, hi = shape.copy(), np.zeros(3, dtype=np.int64)
     flat_box(nodes, shape, lo, hi)
     box_shape = hi - lo + 1
+    cell_node = sparse_zeros(int(np.prod(box_shape)), np.int64)
+    coords, ends = _fill_box(nodes, shape, lo, box_shape, cell_node, np.asarray(s_loc),
+                             np.asarray(g_loc))
+    return coords, lo, box_shape, cell_node, ends[0], ends[1]
+
+
+@njit(cache=True)
+def _fill_box(nodes, shape, lo, box_shape, cell_node, s_loc, g_loc):
+    """Write each node's box coordinates and ``cell_node``; return them and the ends' nodes."""
+    ny, nz = shape[1], shape[2]
+    n = nodes.shape[0]
     coords = np.empty((n, 3), dtype=np.int64)
-    cell_node = np.zeros(box_shape[0] * box_shape[1] * box_shape[2], dtype=np.int64)
     for t in range(n):
         v = nodes[t]
         coords[t, 0] = v // (ny * nz) - lo[0]
@@ -65,11 +76,12 @@ def node_box(nodes, shape, s_loc, g_loc):
         cell_node[(coords[t, 0] * box_shape[1] + coords[t, 1]) * box_shape[2]
                   + coords[t, 2]] = t + 1
     ends = np.full(2, -1, dtype=np.int64)
-    for e, p in enumerate((s_loc, g_loc)):
+    for e in range(2):
+        p = s_loc if e == 0 else g_loc
         a, b, c = p[0] - lo[0], p[1] - lo[1], p[2] - lo[2]
         if 0 <= a < box_shape[0] and 0 <= b < box_shape[1] and 0 <= c < box_shape[2]:
             ends[e] = cell_node[(a * box_shape[1] + b) * box_shape[2] + c] - 1
-    return coords, lo, box_shape, cell_node, ends[0], ends[1]
+    return coords, ends
 
 
 def kept_window_masks(ptr, cells, n_offs):
@@ -153,6 +165,7 @@ def window_rows_voxels(coords, local3, phi, offs, as26, bits, vox, deadline, gro
         below = phi[p] - 1e-12
         bp = bits[p]
         have_cube = False
+        empty = False
         for o in range(n_offs):
             if inner:
                 q = local[flat + delta[o]] - 1
@@ -168,11 +181,13 @@ def window_rows_voxels(coords, local3, phi, offs, as26, bits, vox, deadline, gro
                     continue
             elif reach >= 0:
                 if not have_cube:
-                    cube_mask(base[0] + m * i, base[1] + m * j, base[2] + m * k, reach, occ,
-                              cube)
+                    ci, cj, ck = base[0] + m * i, base[1] + m * j, base[2] + m * k
+                    empty = cube_empty(occ, sat, ci, cj, ck, reach)
+                    if not empty:
+                        cube_mask(ci, cj, ck, reach, occ, cube)
                     have_cube = True
                 hit = False
-                for w in range(words):
+                for w in range(0 if empty else words):   # (empty: no occupied cell near)
                     if cube[w] & masks[o, w]:
                         hit = True
                         break

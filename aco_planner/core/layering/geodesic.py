@@ -40,6 +40,7 @@ import numpy as np
 from .allowed_rows import offset_lengths
 from .geodesic_build import (Build, decide_collisions, GridRoute, rows_in_batch,
                              rows_on_voxels)
+from .tube import tube_budget
 from ..grid.region import ellipse_region, Region
 from ..grid.workspace import Grid
 from ..method.colony import ColonyGraph
@@ -60,6 +61,7 @@ class Corridor(NamedTuple):
     window: int
     slack: float
     extra: float = 0.0
+    tube: float = 0.0           # cells; 0: the whole corridor (:mod:`.tube`)
 
 
 @dataclass
@@ -97,6 +99,9 @@ class GeodesicGraph:
         region).
     searched : int
         The number of grid points the searches settled.
+    tube : float
+        The radius [cells] of the tube around the route the graph was cut to
+        (:mod:`aco_planner.core.layering.tube`; 0: the whole corridor).
 
     """
 
@@ -114,6 +119,7 @@ class GeodesicGraph:
     order: np.ndarray
     extent: Region = None
     searched: int = 0
+    tube: float = 0.0
 
     def __post_init__(self):
         if self.extent is None:
@@ -199,7 +205,7 @@ class GeodesicGraph:
         (:class:`GridRoute`), the corridor, the Allowed rows (:func:`rows_on_voxels` where the
         searches decided the collisions, :func:`rows_in_batch` otherwise).
         """
-        window, slack, extra = corridor
+        window, slack, extra = corridor.window, corridor.slack, corridor.extra
         decided = decide_collisions(grid, region, collision, window, memory, start_idx,
                                     goal_idx, objective)
         b = GridRoute(grid, region, collision, start_idx, goal_idx, decided, memory)
@@ -214,13 +220,20 @@ class GeodesicGraph:
         if hold is not None and not region.contains(hold):
             return Build(None, total, hold, b.route())
         bound = corridor_bound(total, slack, extra * grid.resolution)
-        outcome = b.lead.resume(b.world, b.res, -1, b.target, bound, deadline, limit)
+        raced = int(b.ends[0].count + b.ends[1].count)
+        cap = limit if corridor.tube <= 0 else min(limit, tube_budget(total / grid.resolution,
+                                                                      corridor.tube))
+        outcome = b.lead.resume(b.world, b.res, -1, b.target, bound, deadline, cap)
         other = b.ends[1 - b.first]
         if outcome == SEARCH_DONE:
             # the other end's distances only where d + d_lead can stay within the bound: the
             # other search of the race goes on as that Dijkstra (what it settled is exact)
             other.rekey(b.lead, bound)
-            outcome = other.resume(b.world, b.res, -1, -1, bound, deadline, limit, h=b.lead)
+            outcome = other.resume(b.world, b.res, -1, -1, bound, deadline, cap, h=b.lead)
+        tubed = (outcome == SEARCH_FULL and cap < limit
+                 and max(b.lead.count, other.count) >= cap)
+        if tubed:             # the corridor holds more than the tube: both again inside it
+            outcome = b.in_tube(bound, deadline, limit, corridor.tube)
         if outcome == SEARCH_FULL:
             return Build(None, total, hold, b.route(), too_large=True)
         if outcome != SEARCH_DONE:
@@ -250,5 +263,6 @@ class GeodesicGraph:
                     dist=dist, start_node=rows.start_node, goal_node=rows.goal_node,
                     region=region, cell_node=rows.cell_node.reshape(region.shape),
                     order=np.argsort(phi, kind='stable'), extent=rows.extent,
-                    searched=int(b.ends[0].count + b.ends[1].count))
+                    searched=int(b.ends[0].count + b.ends[1].count) + (raced if tubed else 0),
+                    tube=float(corridor.tube) if tubed else 0.0)
         return Build(graph, total, hold)

@@ -16,6 +16,7 @@ import numpy as np
 
 from .allowed_rows import (as26_index, kept_window_masks, node_box, window_offsets, window_pairs,
                            window_rows_voxels)
+from .tube import build_tube, sight_line
 from ..blocks import gather, is_paged, scatter
 from ..grid.region import Region
 from ..objective import LENGTHS
@@ -147,6 +148,7 @@ class GridRoute:
         self.first = 0
         self.outcome = None
         self.total = np.inf
+        self.tube = None                                # (mask, shift) once cut to a tube
 
     @property
     def lead(self):
@@ -197,6 +199,30 @@ class GridRoute:
         self.total = (self.lead.at(self.target) if outcome == SEARCH_PAUSED
                       else float(meet[0]))
         return None
+
+    def in_tube(self, bound, deadline, limit, radius):
+        """
+        Search the corridor again inside the tube around the race's route; return the outcome.
+
+        The tube (:mod:`aco_planner.core.layering.tube`) holds the points within ``radius``
+        cells of the grid route and of its line of sight.  Both searches start
+        again, the lead as the A* with the corridor's ``bound``, then the other as the
+        Dijkstra that the lead's distances prune, as the corridor's first searches do.
+        """
+        route = self.route()
+        origin = self.grid.point(self.region.lo)
+        cut = sight_line(route, self.collision.segments_free)
+        lines = [(route - origin) / self.res, (np.asarray(cut, float) - origin) / self.res]
+        self.tube = build_tube(lines, self.shape, radius)
+        for e in self.ends:
+            e.restart()
+        w, res, lead = self.world, self.res, self.lead
+        outcome = lead.resume(w, res, -1, self.target, bound, deadline, limit, tube=self.tube)
+        if outcome == SEARCH_DONE:
+            other = self.ends[1 - self.first]
+            outcome = other.resume(w, res, -1, -1, bound, deadline, limit, h=lead,
+                                   tube=self.tube)
+        return outcome
 
     def route(self):
         """

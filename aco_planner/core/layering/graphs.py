@@ -96,7 +96,8 @@ class GeodesicGraphs:
         lay, limits = cfg.graph, cfg.limits
         window = lay.max_lateral_step if lay.max_lateral_step >= 1 else 2
         key = (tuple(int(v) for v in s_idx), tuple(int(v) for v in g_idx), window,
-               lay.geodesic_slack, lay.geodesic_extra, lay.region_margin, limits.max_grid_points,
+               lay.geodesic_slack, lay.geodesic_extra, lay.geodesic_tube, lay.region_margin,
+               limits.max_grid_points,
                () if objective is None else objective.key,
                0.0 if objective is None else objective.reach)
         budget = KEPT_EDGES_PER_POINT * cfg.limits.max_grid_points
@@ -186,7 +187,8 @@ class GeodesicGraphs:
                 PlanStatus.TOO_LARGE, f"the searches' arrays could not be mapped "
                 f'({exc.strerror or exc}); lower max_memory_mb or raise the resolution'), False, 0
         try:
-            corridor = Corridor(window, cfg.graph.geodesic_slack, cfg.graph.geodesic_extra)
+            corridor = Corridor(window, cfg.graph.geodesic_slack, cfg.graph.geodesic_extra,
+                                cfg.graph.geodesic_tube)
             built = GeodesicGraph.build(g, region, self.collision, s_idx, g_idx, corridor,
                                         deadline,
                                         limit=cfg.limits.max_grid_points if lazy else 2 ** 62,
@@ -215,7 +217,7 @@ class GeodesicGraphs:
             lo, hi = graph.extent.bounds(self.grid)
             # (a graph of costs reads the obstacles within its objective's reach too)
             pad = (self.collision.radius + self.grid.resolution * (key[2] + 1) + 0.5 * cell
-                   + key[8])
+                   + key[-1])         # (key[-1]: the objective's reach)
             if not np.any(np.all((changed_points >= lo - pad) & (changed_points <= hi + pad),
                                  axis=1)):
                 with self._lock:

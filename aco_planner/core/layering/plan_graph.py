@@ -29,6 +29,7 @@ class Layering:
 
     name = ''
     sweep_axis = ''
+    tube = 0.0                  # the geodesic tube's radius [cells] (0: none)
 
     def __init__(self, graph, ctg, choice, optimum):
         self.graph, self.ctg, self.choice = graph, ctg, choice
@@ -73,6 +74,7 @@ class Geodesic(Layering):
     def __init__(self, graph: GeodesicGraph, ctg, choice):
         super().__init__(graph, ctg, choice, ctg[graph.start_node])
         self.region_points = graph.searched or graph.region.size
+        self.tube = graph.tube
 
     def region_bounds(self, grid):
         lo, hi = self.graph.extent.bounds(grid)

@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from ..blocks import dims3, ld, ld3, overflowed, points_of, st, st3
+from ..blocks import box_empty, dims3, ld, ld3, occ_dims, overflowed, points_of, st, st3
 from ..collision.cell_masks import cube_mask, mask_hits, move_masks, stencil_hits
 from ..compiled import monotonic, njit
 from ..objective import move_cost
@@ -30,6 +30,8 @@ ALL_26 = (1 << 26) - 1
 EDGE_WORD = np.int32                                    # per point: 26 edge bits fit in 32
 NO_BOUND = np.zeros(0)                                  # search_resume: no h_other
 NO_STATE = np.zeros(0, dtype=np.uint8)
+# search_resume: every point reached
+NO_TUBE = (np.ones((1, 1, 1), dtype=np.uint8), 62, np.zeros(3, dtype=np.int64))
 # a point's free3 entry; zero is "not decided yet", so that a zero-filled array serves and
 # its memory follows the points the searches touch
 UNDECIDED, FREE, BLOCKED = 0, 1, 2
@@ -108,6 +110,17 @@ def _point_free(v, free3, occ, ptr, cells, boxes, base, m, sat):
 
 
 @njit(cache=True)
+def cube_empty(occ, sat, ci, cj, ck, reach):
+    """Whether the cells of the cube [-reach, reach]^3 around (ci, cj, ck) are proven free."""
+    nx, ny, nz = occ_dims(occ)
+    a0, a1, a2 = max(ci - reach, 0), max(cj - reach, 0), max(ck - reach, 0)
+    b0, b1, b2 = min(ci + reach + 1, nx), min(cj + reach + 1, ny), min(ck + reach + 1, nz)
+    if a0 >= b0 or a1 >= b1 or a2 >= b2:
+        return True                                  # (all outside the occupancy: free)
+    return box_empty(occ, sat, a0, a1, a2, b0, b1, b2)
+
+
+@njit(cache=True)
 def _expand_bits(v, world, cube):
     """
     Decide the unchecked grid edges of point v with the voxel cells, both ways.
@@ -122,11 +135,15 @@ def _expand_bits(v, world, cube):
     j = (v // nz) % ny
     i = v // (ny * nz)
     use_mask = reach >= 0
+    empty = False                 # True: the cube around v's cell is proven free
     if use_mask:
-        cube_mask(base[0] + m * i, base[1] + m * j, base[2] + m * k, reach, occ, cube)
+        ci, cj, ck = base[0] + m * i, base[1] + m * j, base[2] + m * k
+        empty = cube_empty(occ, sat, ci, cj, ck, reach)
+        if not empty:
+            cube_mask(ci, cj, ck, reach, occ, cube)
         f = ld3(free3, i, j, k)
         if f == UNDECIDED:
-            f = BLOCKED if mask_hits(cube, masks, 0) else FREE
+            f = BLOCKED if not empty and mask_hits(cube, masks, 0) else FREE
             st3(free3, i, j, k, f)
         here = f == FREE
     else:
@@ -145,9 +162,9 @@ def _expand_bits(v, world, cube):
             if use_mask:
                 f = ld3(free3, a, b, c)
                 if f == UNDECIDED:
-                    f = BLOCKED if mask_hits(cube, masks, 27 + e) else FREE
+                    f = BLOCKED if not empty and mask_hits(cube, masks, 27 + e) else FREE
                     st3(free3, a, b, c, f)
-                ok = here and f == FREE and not mask_hits(cube, masks, 1 + e)
+                ok = here and f == FREE and (empty or not mask_hits(cube, masks, 1 + e))
             elif here and _point_free(w, free3, occ, ptr, cells, boxes, base, m, sat):
                 ok = not stencil_hits(i, j, k, 1 + e, ptr, cells, boxes, base, m, sat, occ)
         cv |= np.int64(1) << e
@@ -197,7 +214,7 @@ NO_MEET = np.full(3, -1.0)                              # search_resume: no othe
 
 
 @njit(cache=True)
-def search_resume(world, res, search, stops, h, other):
+def search_resume(world, res, search, stops, h, other, tube):
     """
     Go on with a shortest-distance search (binary heap) over the grid edges.
 
@@ -208,7 +225,8 @@ def search_resume(world, res, search, stops, h, other):
     distances and points, its ``size``, the settled points ``order[:count]``) of a
     :class:`~aco_planner.core.search.state.Search`; ``stops`` ``(pause_at, towards, bound,
     deadline, limit, budget, weight)``; ``h`` ``(h_dist, h_state)``; ``other`` ``(o_dist,
-    o_state, meet, side)``.
+    o_state, meet, side)``; ``tube`` ``(mask, shift, lo)``: a point (i, j, k) is reached only
+    where ``mask[(i - lo[0]) >> shift, ...]`` is set (``NO_TUBE``: everywhere).
     ``towards`` >= 0: an A* toward that flat point (key d + octile), pruned to the points of
     key <= ``bound``; with a consistent heuristic every settled point has its exact
     distance, so an A* that goes on past ``towards`` with a finite bound settles exactly
@@ -245,6 +263,8 @@ def search_resume(world, res, search, stops, h, other):
     pause_at, towards, bound, deadline, limit, budget, weight = stops
     h_dist, h_state = h
     o_dist, o_state, meet, side = other
+    tube_mask, tube_shift, tube_lo = tube
+    tx, ty, tz = tube_mask.shape
     nx, ny, nz = dims3(free3)
     n = nx * ny * nz
     with_h = points_of(h_state) == n          # (0: the stand-in for no other search)
@@ -273,7 +293,7 @@ def search_resume(world, res, search, stops, h, other):
                        heap_v[size])
         if ld(state, v) == SETTLED or d > ld(dist, v):
             continue
-        if count == limit:
+        if count >= limit:
             return heap_k, heap_d, heap_v, size, order, count, SEARCH_FULL
         st(state, v, SETTLED)
         if count == order.shape[0]:
@@ -292,6 +312,11 @@ def search_resume(world, res, search, stops, h, other):
             if not (bv >> e) & 1:
                 continue
             a, b, c = i + OFFSETS_26_NB[e, 0], j + OFFSETS_26_NB[e, 1], k + OFFSETS_26_NB[e, 2]
+            ta, tb, tc = ((a - tube_lo[0]) >> tube_shift, (b - tube_lo[1]) >> tube_shift,
+                          (c - tube_lo[2]) >> tube_shift)
+            if (ta < 0 or ta >= tx or tb < 0 or tb >= ty or tc < 0 or tc >= tz
+                    or tube_mask[ta, tb, tc] == 0):
+                continue                      # outside the tube
             w = (a * ny + b) * nz + c
             nd = d + move_cost(costs, v, w, res * STEPS_26[e])
             if with_other and ld(o_state, w) == SETTLED:

@@ -14,8 +14,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .kernels import (EDGE_WORD, NO_BOUND, NO_MEET, NO_STATE, OPEN, rekey_heap, search_resume,
-                      SETTLED, UNSEEN)
+from .kernels import (EDGE_WORD, NO_BOUND, NO_MEET, NO_STATE, NO_TUBE, OPEN, rekey_heap,
+                      search_resume, SETTLED, UNSEEN)
 from .. import blocks
 from ..blocks import gather, ld, PAGE, paged_array, paged_pages, scatter
 from ..compiled import njit
@@ -107,14 +107,23 @@ class Search:
         self.dist, self.state = arrays if arrays is not None else (
             sparse_zeros(n), sparse_zeros(n, np.uint8))
         self.none = none
-        scatter(self.state, source, OPEN)
+        self.source = source
+        self._seed()
+
+    def _seed(self):
+        scatter(self.state, self.source, OPEN)
         self.heap_k = np.zeros(64)
         self.heap_d = np.zeros(64)
         self.heap_v = np.zeros(64, dtype=np.int64)
-        self.heap_v[0] = source
+        self.heap_v[0] = self.source
         self.size = 1
         self.order = np.zeros(1024, dtype=np.int64)
         self.count = 0
+
+    def restart(self):
+        """Forget everything searched (:meth:`reset`) and start again from the source."""
+        self.reset()
+        self._seed()
 
     def settled(self) -> np.ndarray:
         """Return the settled points, in the order settled."""
@@ -151,7 +160,7 @@ class Search:
             h.state, bound)
 
     def resume(self, world, res, pause_at, towards, bound, deadline, limit, h=None,
-               budget=-1, race=None, weight=1.0) -> int:
+               budget=-1, race=None, weight=1.0, tube=NO_TUBE) -> int:
         """
         Run :func:`search_resume` on ``world`` (the region's collision arrays) from here.
 
@@ -159,7 +168,9 @@ class Search:
         return ``SEARCH_SLICED`` after settling that many more points; ``race``: ``(other,
         meet, side)``, the search from the other end and ``meet`` and ``side`` as
         :func:`search_resume` has them; ``weight`` > 1: a weighted A* (a route soon, not the
-        shortest).  Returns the outcome (``SEARCH_*``).
+        shortest); ``tube``: the ``(mask, shift, lo)`` of the points it may reach
+        (default all: :func:`~aco_planner.core.layering.tube.build_tube`).
+        Returns the outcome (``SEARCH_*``).
         """
         h_dist, h_state = self.none if h is None else (h.dist, h.state)
         other, meet, side = (None, NO_MEET, 0) if race is None else race
@@ -171,7 +182,8 @@ class Search:
          outcome) = search_resume(
             world, float(res), (self.dist, self.state, self.heap_k, self.heap_d, self.heap_v,
                                 int(self.size), self.order, int(self.count)),
-            stops, (h_dist, h_state), (o_dist, o_state, meet, int(side)))
+            stops, (h_dist, h_state), (o_dist, o_state, meet, int(side)),
+            (tube[0], int(tube[1]), tube[2]))
         return int(outcome)
 
 

@@ -686,14 +686,15 @@ def test_the_race_s_other_search_goes_on_to_the_corridor_and_leaves_no_trace(mon
 def test_an_extra_length_bounds_the_corridor_where_the_slack_would_widen_it():
     # an empty voxel world (one voxel far off the route): along x, a route that strays d cells
     # to the side is 2 d (sqrt 2 - 1) longer; 9 % of a 58-cell route (5.2 cells) lets the
-    # corridor spread 6 cells to each side, geodesic_extra 2 cells keeps 2
+    # corridor spread 6 cells to each side, geodesic_extra 2 cells keeps 2 (the whole corridor:
+    # no tube, test_tube.py)
     spec = WorldSpec(bounds_min=(0.0, 0.0, 0.0), bounds_max=(59.0, 20.0, 20.0), resolution=1.0,
                      obstacles=(Voxels(np.array([[59.0, 20.0, 20.0]]), 1.0),),
                      start=(0.0, 10.0, 10.0), goal=(58.0, 10.0, 10.0))
     spread = {}
     for extra in (0.0, 2.0):
         pl = Planner(spec, graph_config(layering='geodesic', geodesic_slack=0.09,
-                                        geodesic_extra=extra))
+                                        geodesic_extra=extra, geodesic_tube=0.0))
         r = pl.plan()
         assert r.status is PlanStatus.EXACT and r.length == pytest.approx(58.0)
         graph = next(iter(pl._geodesic.values()))[0]

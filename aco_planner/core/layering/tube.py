@@ -1,0 +1,153 @@
+"""
+The tube of a geodesic build: the grid points near the route the race found (beyond the paper).
+
+On a grid, ties make the points of shortest routes a volume, not a line: between two points
+the octile-shortest routes fill a parallelepiped whose width grows with the route's length,
+so the corridor of routes at most ``geodesic_extra`` cells longer than the shortest holds
+millions of points on a long route over open ground (every one of them searched twice and
+given Allowed rows).  With ``geodesic_tube`` r > 0, once a build's corridor searches have
+settled as many points as a tube of radius r cells around the race's route holds, they
+start again inside that tube: the points within r cells of the race's grid route or of its
+line of sight (:func:`sight_line`), kept as a superset in blocks of 2^shift cells over the
+box of the route (:func:`tube_mask`).  The grid route lies in the tube, so the shortest
+route and the corridor's bound are the same; the graph is the corridor's within the tube,
+and the plan's ``optimum`` is that graph's (the result says ``tube``).  A build whose
+corridor is smaller than the tube never sees it.
+"""
+
+import math
+
+import numpy as np
+
+from ..compiled import njit
+
+MAX_BLOCKS = 1 << 25                    # the mask's bytes at most (blocks of 2^shift cells)
+
+
+def tube_shift(shape) -> int:
+    """Return the block size's exponent: the smallest whose mask of ``shape`` fits MAX_BLOCKS."""
+    n = float(np.prod(np.asarray(shape, float)))
+    shift = 0
+    while n / float(1 << (3 * shift)) > MAX_BLOCKS:
+        shift += 1
+    return shift
+
+
+@njit(cache=True)
+def _stamp(mask, p, reach, shift):
+    """Set the blocks whose centre lies within ``reach`` cells of point ``p`` (cells)."""
+    bs = float(1 << shift)
+    lo = np.empty(3, dtype=np.int64)
+    hi = np.empty(3, dtype=np.int64)
+    for a in range(3):
+        lo[a] = max(int(math.floor((p[a] - reach) / bs)), 0)
+        hi[a] = min(int(math.floor((p[a] + reach) / bs)), mask.shape[a] - 1)
+    r2 = reach * reach
+    for i in range(lo[0], hi[0] + 1):
+        di = (i + 0.5) * bs - 0.5 - p[0]
+        for j in range(lo[1], hi[1] + 1):
+            dj = (j + 0.5) * bs - 0.5 - p[1]
+            for k in range(lo[2], hi[2] + 1):
+                dk = (k + 0.5) * bs - 0.5 - p[2]
+                if di * di + dj * dj + dk * dk <= r2:
+                    mask[i, j, k] = 1
+
+
+@njit(cache=True)
+def tube_mask(polylines, starts, lo, dims, radius, shift):
+    """
+    Return the blocks (uint8, 1: in the tube) within ``radius`` cells of the polylines.
+
+    ``polylines`` holds the points (region-local grid coordinates, float) of every polyline
+    one after the other, ``starts`` the index of each one's first point (and their end);
+    block (i, j, k) covers the cells from ``lo`` + 2^shift (i, j, k), ``dims`` blocks along
+    each axis.  A block is set when any cell of it may lie within ``radius`` of a segment:
+    its centre within radius + the block's half diagonal of a point sampled every half block
+    along it.
+    """
+    bs = 1 << shift
+    mask = np.zeros((dims[0], dims[1], dims[2]), dtype=np.uint8)
+    reach = radius + bs * math.sqrt(3.0) / 2.0 + bs / 4.0
+    p = np.empty(3)
+    for line in range(starts.shape[0] - 1):
+        first, end = starts[line], starts[line + 1]
+        for q in range(first, end):
+            nxt = q + 1 if q + 1 < end else q
+            a, b = polylines[q], polylines[nxt]
+            length = math.sqrt((b[0] - a[0]) ** 2 + (b[1] - a[1]) ** 2 + (b[2] - a[2]) ** 2)
+            steps = int(math.ceil(length / (bs / 2.0))) + 1
+            for t in range(steps + 1):
+                f = t / steps
+                for c in range(3):
+                    p[c] = a[c] + (b[c] - a[c]) * f - lo[c]
+                _stamp(mask, p, reach, shift)
+    return mask
+
+
+def sight_line(route, segments_free) -> np.ndarray:
+    """
+    Return the corners of ``route`` (N, 3) [m] that a taut string through it keeps.
+
+    From each corner, the farthest later point whose segment ``segments_free(p0, p1)`` (the
+    world's batched check) passes, found by doubling then bisection: a few checks a corner.
+    The tube's axis, not a path: a segment that the bisection skips over is never used.
+    """
+    route = np.asarray(route, dtype=float)
+    n = len(route)
+    out, i = [0], 0
+
+    def free(j):
+        return bool(segments_free(route[i:i + 1], route[j:j + 1])[0])
+
+    while i < n - 1:
+        good, step = i + 1, 1
+        while good + step < n and free(good + step):
+            good += step
+            step *= 2
+        bad = min(good + step, n)              # (n: past the end)
+        while bad - good > 1:
+            mid = (good + bad) // 2
+            if free(mid):
+                good = mid
+            else:
+                bad = mid
+        out.append(good)
+        i = good
+    return route[out]
+
+
+def build_tube(lines, shape, radius) -> tuple:
+    """
+    Return the ``(mask, shift, lo)`` of the tube of ``radius`` cells around ``lines``.
+
+    ``lines``: polylines (each (N, 3), region-local grid coordinates) in a region of
+    ``shape``.  The mask covers the box of the lines grown by the radius (cut to the
+    region), in blocks as small as :data:`MAX_BLOCKS` allows.
+    """
+    lines = [np.asarray(x, dtype=np.float64).reshape(-1, 3) for x in lines if len(x)]
+    pts = np.concatenate(lines) if lines else np.zeros((1, 3))
+    shape = np.asarray(shape, dtype=np.int64)
+    pad = int(math.ceil(radius)) + 1
+    lo = np.clip(np.floor(pts.min(axis=0)).astype(np.int64) - pad, 0, shape - 1)
+    hi = np.clip(np.ceil(pts.max(axis=0)).astype(np.int64) + pad, 0, shape - 1)
+    shift = tube_shift(hi - lo + 1)
+    dims = ((hi - lo) >> shift) + 1
+    starts = np.cumsum([0] + [len(x) for x in lines]).astype(np.int64)
+    mask = tube_mask(pts, starts, lo, dims, float(radius), shift)
+    return mask, shift, lo
+
+
+def tube_budget(route_cells: float, radius: float) -> int:
+    """
+    Return the points a corridor may settle before the build cuts it to the tube.
+
+    The points of a tube of ``radius`` cells around a route of ``route_cells`` cells (a
+    cylinder and its two half balls), at least 4,096.
+    """
+    r = float(radius)
+    return max(int(math.pi * r * r * route_cells + 4.0 / 3.0 * math.pi * r ** 3), 4096)
+
+
+def tube_points(tube) -> int:
+    """Return how many grid points the blocks of a tube ``(mask, shift, lo)`` hold (at most)."""
+    return int(np.count_nonzero(tube[0])) << (3 * tube[1])

@@ -1,0 +1,103 @@
+"""The geodesic tube: a wide corridor cut to the points near the race's route."""
+
+import math
+
+from aco_planner.core.layering.tube import (build_tube, MAX_BLOCKS, sight_line, tube_budget,
+                                            tube_points, tube_shift)
+from aco_planner.core.params import PlannerConfig
+from aco_planner.core.planner import Planner
+from aco_planner.core.result import PlanStatus
+from aco_planner.core.world.spec import Voxels, WorldSpec
+import numpy as np
+import pytest
+
+
+def open_field(pillars=((30, 12), (61, 22), (90, 30))):
+    """Return an open voxel field of 120 x 48 x 8 cells with a few pillars of 2 x 2 cells."""
+    cells = [(x + dx, y + dy, z) for x, y in pillars for dx in (0, 1) for dy in (0, 1)
+             for z in range(6)]
+    return WorldSpec(bounds_min=(0.0, 0.0, 0.0), bounds_max=(119.0, 47.0, 7.0),
+                     resolution=1.0, obstacles=(Voxels(np.asarray(cells, float), 1.0),))
+
+
+def plan(spec, tube, start=(1.0, 1.0, 1.0), goal=(118.0, 40.0, 5.0)):
+    cfg = PlannerConfig(layering='geodesic', geodesic_tube=tube, shortcut=False,
+                        max_planning_time=60.0)
+    pl = Planner(spec, cfg)
+    return pl, pl.plan(start, goal)
+
+
+def test_a_wide_corridor_is_cut_to_the_tube():
+    # between two corners of an open field the octile-shortest routes fill a wide slab: the
+    # corridor holds more points than a tube of 2 cells holds, so the build cuts it
+    spec = open_field()
+    _, whole = plan(spec, 0.0)
+    pl, cut = plan(spec, 2.0)
+    assert whole.status is PlanStatus.EXACT and cut.status is PlanStatus.EXACT
+    assert whole.tube == 0.0 and cut.tube == 2.0 and cut.to_dict()['tube'] == 2.0
+    assert cut.allowed_edges < whole.allowed_edges / 2
+    # the tube holds a shortest grid route: the same bound, an optimum of a subgraph
+    assert cut.optimum >= whole.optimum - 1e-9
+    assert cut.length <= 1.02 * whole.length
+    free = pl.collision.segments_free_reference(cut.path[:-1], cut.path[1:])
+    assert free.all()
+
+
+def test_a_corridor_smaller_than_the_tube_is_the_whole_corridor():
+    spec = open_field()
+    _, whole = plan(spec, 0.0, goal=(20.0, 3.0, 2.0))
+    _, wide = plan(spec, 40.0, goal=(20.0, 3.0, 2.0))
+    assert wide.tube == 0.0
+    assert wide.optimum == whole.optimum and wide.allowed_edges == whole.allowed_edges
+    assert np.array_equal(wide.path, whole.path)
+
+
+def test_the_tube_holds_every_cell_near_its_lines_and_none_far():
+    shape = (200, 90, 40)
+    lines = [np.array([[3.0, 4.0, 2.0], [150.0, 60.0, 30.0], [190.0, 80.0, 10.0]]),
+             np.array([[3.0, 4.0, 2.0], [190.0, 80.0, 10.0]])]
+    radius = 3.0
+    tube = build_tube(lines, shape, radius)
+    mask, shift, lo = tube
+    bs = 1 << shift
+    rng = np.random.default_rng(1)
+    cells = rng.integers(0, shape, size=(20000, 3))
+    d = np.full(len(cells), np.inf)
+    for line in lines:
+        for a, b in zip(line[:-1], line[1:]):
+            t = np.clip(((cells - a) @ (b - a)) / ((b - a) @ (b - a)), 0.0, 1.0)
+            d = np.minimum(d, np.linalg.norm(cells - (a + t[:, None] * (b - a)), axis=1))
+    at = (cells - lo) >> shift
+    held = ((at >= 0) & (at < mask.shape)).all(axis=1)
+    inside = np.zeros(len(cells), bool)
+    inside[held] = mask[tuple(at[held].T)] == 1
+    assert inside[d <= radius].all()                        # a superset of the tube
+    far = d > radius + bs * math.sqrt(3.0) + bs / 2.0
+    assert not inside[far].any()                            # of bounded width
+    assert tube_points(tube) < np.prod(shape) / 4
+
+
+def test_the_tube_blocks_stay_few_on_any_map():
+    for shape in ((50, 50, 10), (4000, 4000, 300), (40000, 40000, 2000)):
+        shift = tube_shift(shape)
+        blocks = np.prod([-(-s // (1 << shift)) for s in shape])
+        assert blocks <= MAX_BLOCKS and (shift == 0 or blocks > MAX_BLOCKS / 8 ** 2)
+
+
+@pytest.mark.parametrize('cells, radius, least', [(10.0, 1.0, 4096), (1000.0, 5.0, 78539)])
+def test_the_budget_is_the_tube_s_volume(cells, radius, least):
+    assert tube_budget(cells, radius) >= least
+
+
+def test_the_sight_line_keeps_the_ends_and_sees_along_each_segment():
+    spec = open_field()
+    pl = Planner(spec, PlannerConfig(layering='geodesic'))
+    # a staircase round the pillar at (30, 12): in cells, along x then up y
+    route = np.array([[x, 13.0, 2.0] for x in range(20, 29)]
+                     + [[28.0, y, 2.0] for y in range(13, 20)]
+                     + [[x, 19.0, 2.0] for x in range(28, 40)], dtype=float)
+    line = sight_line(route, pl.collision.segments_free)
+    assert np.array_equal(line[0], route[0]) and np.array_equal(line[-1], route[-1])
+    assert 2 <= len(line) < len(route) / 4
+    assert pl.collision.segments_free(line[:-1], line[1:]).all()
+    assert len(sight_line(route[:1], pl.collision.segments_free)) == 1
