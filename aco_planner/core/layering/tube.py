@@ -12,7 +12,7 @@ line of sight (:func:`sight_line`), kept as a superset in blocks of 2^shift cell
 box of the route (:func:`tube_mask`).  The grid route lies in the tube, so the shortest
 route and the corridor's bound are the same; the graph is the corridor's within the tube,
 and the plan's ``optimum`` is that graph's (the result says ``tube``).  A build whose
-corridor is smaller than the tube never sees it.
+corridor is smaller than the tube (or than :data:`MIN_POINTS`) never sees it.
 """
 
 import math
@@ -22,6 +22,10 @@ import numpy as np
 from ..compiled import njit
 
 MAX_BLOCKS = 1 << 25                    # the mask's bytes at most (blocks of 2^shift cells)
+# a corridor of fewer points is kept whole, whatever the tube would hold: it is cheap (the
+# largest of 100 Complex scenarios settles 60,010 points, race included) and the graph the
+# paper's colony searches is then the whole corridor's (test/data/golden.json unchanged)
+MIN_POINTS = 1 << 17
 
 
 def tube_shift(shape) -> int:
@@ -142,10 +146,10 @@ def tube_budget(route_cells: float, radius: float) -> int:
     Return the points a corridor may settle before the build cuts it to the tube.
 
     The points of a tube of ``radius`` cells around a route of ``route_cells`` cells (a
-    cylinder and its two half balls), at least 4,096.
+    cylinder and its two half balls), at least :data:`MIN_POINTS`.
     """
     r = float(radius)
-    return max(int(math.pi * r * r * route_cells + 4.0 / 3.0 * math.pi * r ** 3), 4096)
+    return max(int(math.pi * r * r * route_cells + 4.0 / 3.0 * math.pi * r ** 3), MIN_POINTS)
 
 
 def tube_points(tube) -> int:

@@ -2,14 +2,14 @@
 
 import math
 
-from aco_planner.core.layering.tube import (build_tube, MAX_BLOCKS, sight_line, tube_budget,
-                                            tube_points, tube_shift)
+from aco_planner.core.layering import tube as tube_module
+from aco_planner.core.layering.tube import (build_tube, MAX_BLOCKS, MIN_POINTS, sight_line,
+                                            tube_budget, tube_points, tube_shift)
 from aco_planner.core.params import PlannerConfig
 from aco_planner.core.planner import Planner
 from aco_planner.core.result import PlanStatus
 from aco_planner.core.world.spec import Voxels, WorldSpec
 import numpy as np
-import pytest
 
 
 def open_field(pillars=((30, 12), (61, 22), (90, 30))):
@@ -27,9 +27,11 @@ def plan(spec, tube, start=(1.0, 1.0, 1.0), goal=(118.0, 40.0, 5.0)):
     return pl, pl.plan(start, goal)
 
 
-def test_a_wide_corridor_is_cut_to_the_tube():
+def test_a_wide_corridor_is_cut_to_the_tube(monkeypatch):
     # between two corners of an open field the octile-shortest routes fill a wide slab: the
-    # corridor holds more points than a tube of 2 cells holds, so the build cuts it
+    # corridor holds more points than a tube of 2 cells holds, so the build cuts it (a field
+    # this small is below MIN_POINTS: the floor is lowered to the tube's own volume)
+    monkeypatch.setattr(tube_module, 'MIN_POINTS', 0)
     spec = open_field()
     _, whole = plan(spec, 0.0)
     pl, cut = plan(spec, 2.0)
@@ -43,7 +45,17 @@ def test_a_wide_corridor_is_cut_to_the_tube():
     assert free.all()
 
 
-def test_a_corridor_smaller_than_the_tube_is_the_whole_corridor():
+def test_a_corridor_below_the_floor_stays_whole():
+    # the same field at the default floor: its corridor holds fewer than MIN_POINTS points
+    spec = open_field()
+    _, whole = plan(spec, 0.0)
+    _, kept = plan(spec, 2.0)
+    assert kept.tube == 0.0 and kept.region_points < MIN_POINTS
+    assert kept.optimum == whole.optimum and np.array_equal(kept.path, whole.path)
+
+
+def test_a_corridor_smaller_than_the_tube_is_the_whole_corridor(monkeypatch):
+    monkeypatch.setattr(tube_module, 'MIN_POINTS', 0)
     spec = open_field()
     _, whole = plan(spec, 0.0, goal=(20.0, 3.0, 2.0))
     _, wide = plan(spec, 40.0, goal=(20.0, 3.0, 2.0))
@@ -84,9 +96,10 @@ def test_the_tube_blocks_stay_few_on_any_map():
         assert blocks <= MAX_BLOCKS and (shift == 0 or blocks > MAX_BLOCKS / 8 ** 2)
 
 
-@pytest.mark.parametrize('cells, radius, least', [(10.0, 1.0, 4096), (1000.0, 5.0, 78539)])
-def test_the_budget_is_the_tube_s_volume(cells, radius, least):
-    assert tube_budget(cells, radius) >= least
+def test_the_budget_is_the_tube_s_volume_above_the_floor(monkeypatch):
+    assert tube_budget(10.0, 1.0) == MIN_POINTS
+    monkeypatch.setattr(tube_module, 'MIN_POINTS', 0)
+    assert tube_budget(1000.0, 5.0) == int(math.pi * 25 * 1000 + 4 / 3 * math.pi * 125)
 
 
 def test_the_sight_line_keeps_the_ends_and_sees_along_each_segment():
