@@ -17,9 +17,10 @@ traceback.
 ``--package DIR`` runs another checkout's planner in the child (its ``PYTHONPATH``), so that
 the same command measures before and after a change; ``--param NAME=VALUE`` plans with a
 parameter other than its default (``geodesic_tube=0``: the whole corridor).
-``--dense-against-blocks MAP.3dmap`` instead plans scenarios of a MovingAI map both ways in one process (the same paths, the time
-ratio): what the sizes below which a world stays dense are chosen by; ``--stages MAP`` the
-resident memory after each step of one plan in this process.
+``--dense-against-blocks MAP.3dmap`` instead plans scenarios of a MovingAI map both ways in
+one process (the same paths, the time ratio): what the sizes below which a world stays dense
+are chosen by; ``--stages MAP`` the resident memory after each step of one plan in this
+process.
 """
 
 import argparse
