@@ -36,10 +36,11 @@ class LayeringSettings(Section):
                                hi=100000.0)
     geodesic_tube: float = _p(3.0, 'geodesic layering: once the corridor holds more points '
                               'than a tube of this radius in cells around the shortest grid '
-                              'route and its line-of-sight shortcut, keep only the tube, so '
-                              'that a long route over open ground costs in proportion to its '
-                              'length (0: the whole corridor; the exact optimum is then that '
-                              "of the tube's graph; beyond the paper)", lo=0.0, hi=100000.0)
+                              'route and its line of sight (and more than 2^17), keep only '
+                              'the tube, so that a long route over open ground costs in '
+                              'proportion to its length; the exact optimum is then the '
+                              "tube's graph's, and the result's tube says so (0: always the "
+                              'whole corridor; beyond the paper)', lo=0.0, hi=100000.0)
     region_margin: int = _p(4, 'geodesic layering: grid cells around the start-goal box of the '
                             'first region (doubled while the region holds no route; grown to '
                             'hold every route no longer than the best)', lo=0, hi=100000)
