@@ -4,7 +4,7 @@
 Writes ``.3dmap`` files of an open area with pillars of 2 x 2 cells (1 m cells, random
 heights up to 0.9 of the map's, a fixed seed, ``--seed`` another; ``ground1500`` on a ground
 plane; ``pillars4000`` and ``pillars12000`` with pillars 20 to 250 and 20 to 360 cells
-high), then plans
+high, planned to a goal off the diagonal: ``GOALS``), then plans
 each from corner to corner with ``python -m aco_planner plan`` in a process of its own
 under an address-space limit
 (``ulimit -v``, ``--limit-gb``), and reports per map: the exit code and the plan's status,
@@ -44,6 +44,11 @@ MAPS = {
     'pillars12000': (12000, 12000, 400, 2000, False, 20, 360),
     'open40000': (40000, 40000, 2000, 8, False),
 }
+
+
+# the goal where it is not the far corner (2, 2, 1) -> (X - 3, Y - 3, 1): a route off the
+# diagonal, along which the 26-connected shortest routes are many (a wide corridor)
+GOALS = {'pillars4000': (3900, 3800, 5), 'pillars12000': (11700, 11400, 5)}
 
 
 # an OcTree's keys are 16 bits: at 1 m cells it holds coordinates below 32,768 m (a leaf
@@ -279,7 +284,7 @@ def main(argv=None) -> int:
         world = out / f'{name}-{args.seed}.3dmap' if args.seed else world
         if not world.is_file():
             write_map(world, (x_n, y_n, z_n), cells)
-        start, goal = (2, 2, 1), (x_n - 3, y_n - 3, 1)
+        start, goal = (2, 2, 1), GOALS.get(name, (x_n - 3, y_n - 3, 1))
         runs = [(name, world, start, goal, tuple(args.flags))]
         if args.octomap and max(x_n, y_n, z_n) <= OCTOMAP_MAX_CELLS:
             bt = out / f'{name}.bt'
