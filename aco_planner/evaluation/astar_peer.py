@@ -23,14 +23,14 @@ from ..core.compiled import njit
 from ..core.objective import LENGTHS, move_cost
 from ..core.smoothing.shortcut import shortcut_path, shortcut_path_voxels
 
-_OFFS = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1)
-                  if (i, j, k) != (0, 0, 0)], dtype=np.int64)
+OFFS = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1)
+                 if (i, j, k) != (0, 0, 0)], dtype=np.int64)
 
 
 def _box_cells():
     """Per move, the voxels of its bounding box other than the start (relative offsets)."""
     ptr, cells = [0], []
-    for off in _OFFS:
+    for off in OFFS:
         rng = [range(min(0, o), max(0, o) + 1) for o in off]
         for c in ((a, b, d) for a in rng[0] for b in rng[1] for d in rng[2]):
             if c != (0, 0, 0):
@@ -39,12 +39,13 @@ def _box_cells():
     return np.array(ptr, dtype=np.int64), np.array(cells, dtype=np.int64)
 
 
-_BOX_PTR, _BOX_CELLS = _box_cells()
-_COST = np.linalg.norm(_OFFS, axis=1)
+BOX_PTR, BOX_CELLS = _box_cells()
+COST = np.linalg.norm(OFFS, axis=1)
 
 
 @njit(cache=True)
-def _octile(i, j, k, gi, gj, gk):
+def octile(i, j, k, gi, gj, gk):
+    """Return the 26-connected free-space distance [cells] between two grid points."""
     a, b, c = abs(i - gi), abs(j - gj), abs(k - gk)
     if a < b:
         a, b = b, a
@@ -88,7 +89,7 @@ def _astar(free, work, offs, cost, box_ptr, box_cells, s, t, any_angle, sight, c
     seen[s] = stamp
     parent[s] = -1
     si, sj, sk = s // (ny * nz), (s // nz) % ny, s % nz
-    hf[0], hg[0], hv[0] = _octile(si, sj, sk, ti, tj, tk), 0.0, s
+    hf[0], hg[0], hv[0] = octile(si, sj, sk, ti, tj, tk), 0.0, s
     size = 1
     found = False
     while size > 0:
@@ -147,7 +148,7 @@ def _astar(free, work, offs, cost, box_ptr, box_cells, s, t, any_angle, sight, c
             g[w] = nd
             parent[w] = via
             key = nd + (_euclid(a, b, c, ti, tj, tk) if any_angle else
-                        _octile(a, b, c, ti, tj, tk))
+                        octile(a, b, c, ti, tj, tk))
             if size == hf.shape[0]:
                 hf = np.concatenate((hf, np.empty(size)))
                 hg = np.concatenate((hg, np.empty(size)))
@@ -178,7 +179,7 @@ def _astar(free, work, offs, cost, box_ptr, box_cells, s, t, any_angle, sight, c
 
 
 @njit(cache=True)
-def _shortcut(pts, r, occ, origin, e):
+def sight_shortcut(pts, r, occ, origin, e):
     """Greedy line of sight: keep a vertex only where the straight segment stops seeing."""
     n = pts.shape[0]
     keep = np.zeros(n, dtype=np.bool_)
@@ -255,8 +256,8 @@ class AStarShortcut:
         sight = (float(self.collision.radius), v.occ, np.asarray(v.origin, float),
                  float(v.size), self.origin, self.res)
         work = (self._g, self._parent, self._seen, self._closed, int(self._stamp))
-        flat = _astar(self.free, work, _OFFS, _COST if any_angle else _COST * self.res,
-                      _BOX_PTR, _BOX_CELLS, self._flat(start), self._flat(goal), any_angle,
+        flat = _astar(self.free, work, OFFS, COST if any_angle else COST * self.res,
+                      BOX_PTR, BOX_CELLS, self._flat(start), self._flat(goal), any_angle,
                       sight, costs)
         if len(flat) == 0:
             return np.zeros((0, 3))
@@ -268,8 +269,8 @@ class AStarShortcut:
         if len(pts) == 0:
             return pts, pts
         v = self._vox
-        short = _shortcut(np.ascontiguousarray(pts), float(self.collision.radius), v.occ,
-                          v.origin, v.size)
+        short = sight_shortcut(np.ascontiguousarray(pts), float(self.collision.radius),
+                               v.occ, v.origin, v.size)
         return pts, short
 
     def plan_cost(self, start, goal, objective):

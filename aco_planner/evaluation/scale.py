@@ -16,7 +16,9 @@ traceback.
 
 ``--package DIR`` runs another checkout's planner in the child (its ``PYTHONPATH``), so that
 the same command measures before and after a change; ``--param NAME=VALUE`` plans with a
-parameter other than its default (``geodesic_tube=0``: the whole corridor).
+parameter other than its default (``geodesic_tube=0``: the whole corridor); ``--peer`` also
+plans each map with the sparse compiled A* + shortcut
+(:mod:`aco_planner.evaluation.sparse_peer`) in a child of its own, and reports the ratios.
 ``--dense-against-blocks MAP.3dmap`` instead plans scenarios of a MovingAI map both ways in
 one process (the same paths, the time ratio): what the sizes below which a world stays dense
 are chosen by; ``--stages MAP`` the resident memory after each step of one plan in this
@@ -139,6 +141,27 @@ def _peak_of_one(world, start, goal, limit_gb, package, extra=()):
     return json.loads(got.stdout)
 
 
+def run_peer(world: Path, start, goal, limit_gb: float, timeout=1800.0) -> dict:
+    """Plan with the sparse A* + shortcut peer in a child under ``limit_gb``; its figures."""
+    code = ('import json, sys; from aco_planner.evaluation.sparse_peer import peer_figures; '
+            'print(json.dumps(peer_figures(*json.loads(sys.argv[1]))))')
+    arg = json.dumps([str(Path(world).resolve()), list(map(float, start)),
+                      list(map(float, goal))])
+    env = dict(os.environ)
+    env['PYTHONPATH'] = str(Path(__file__).resolve().parents[2])
+    limit = int(limit_gb * 2 ** 30)
+
+    def cap():
+        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+    got = subprocess.run([sys.executable, '-c', code, arg], capture_output=True, text=True,
+                         env=env, preexec_fn=cap, timeout=timeout)
+    if got.returncode != 0:
+        tail = got.stderr.strip().splitlines()[-1:] or ['']
+        return {'peer_error': f'exit {got.returncode}: {tail[0][:300]}'}
+    return {'peer_' + k if not k.startswith('peer_') else k: v
+            for k, v in json.loads(got.stdout).items()}
+
+
 def collision_free(world: Path, path) -> bool:
     """Return whether every segment of ``path`` is free in the map (exact voxel test)."""
     from ..core.collision.checker import CollisionWorld
@@ -250,6 +273,10 @@ def main(argv=None) -> int:
                         help='instead: the resident memory after each step of one plan on a '
                              'map, in this process')
     parser.add_argument('--seed', type=int, default=0, help="the pillars' seed (default 0)")
+    parser.add_argument('--peer', action='store_true',
+                        help='also plan each map with the sparse compiled A* + shortcut '
+                             '(evaluation/sparse_peer.py), in a child of its own: the time and '
+                             'length ratios')
     parser.add_argument('--param', action='append', default=[], metavar='NAME=VALUE',
                         help='a planner parameter other than its default (repeatable), e.g. '
                              '--param geodesic_tube=0')
@@ -306,6 +333,11 @@ def main(argv=None) -> int:
                            straight=float(np.linalg.norm(np.subtract(goal, start))))
                 row['collision_free'] = (collision_free(path, plan['path'])
                                          if plan['path'] else None)
+            if args.peer and not label.endswith('.bt'):
+                row.update(run_peer(path, start, goal, args.limit_gb))
+                if 'peer_s' in row and plan is not None and row['peer_found']:
+                    row['time_ratio'] = plan['planning_time_s'] / row['peer_s']
+                    row['length_ratio'] = plan['length'] / row['peer_length']
             rows[label] = row
             if not args.json:
                 print(_line(label, MAPS[name], row, args.limit_gb), flush=True)
@@ -319,6 +351,13 @@ def _line(name, size, row, limit_gb) -> str:
     head = (f'{name}: {dims} cells ({row["occupied"]:,} occupied), ulimit -v {limit_gb:g} GiB: '
             f'exit {row["exit"]}, {row["wall_s"]:.1f} s in all, peak resident '
             f'{row["peak_rss_mib"]:,.0f} MiB')
+    if 'time_ratio' in row:
+        head += (f'; peer (sparse A* + shortcut) {1000 * row["peer_s"]:.0f} ms, '
+                 f'{row["peer_length"]:.1f} m, peak {row["peer_peak_rss_mib"]:,.0f} MiB: '
+                 f'planning / peer {row["time_ratio"]:.1f}, length / peer '
+                 f'{row["length_ratio"]:.4f}')
+    elif 'peer_error' in row:
+        head += f'; peer {row["peer_error"]}'
     if row.get('collision_free') is not None:
         return (head + f'; {row["status"]}, planning {1000 * row["planning_s"]:.0f} ms, '
                 f'length {row["length"]:.1f} m (straight line {row["straight"]:.1f} m), '
