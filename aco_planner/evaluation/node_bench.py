@@ -42,6 +42,11 @@ def main(argv=None) -> int:
     parser.add_argument('--storm-rate', type=float, default=100.0)
     parser.add_argument('--through', type=int, default=1000)
     parser.add_argument('--big-markers', type=int, default=100_000)
+    parser.add_argument('--big-map', default=None, metavar='MAP.3dmap',
+                        help='last, set world_file to this large map and plan corner to '
+                        'corner on it (to 97.5 %% and 95 %% of its x and y, z 5) under a 20 s '
+                        'limit: get_parameters round trips, a goal cancelled and a second '
+                        'GetPlan while that plan runs')
     parser.add_argument('--package', default=None, metavar='DIR',
                         help='run the node of another checkout (its directory): the same '
                         'measurements of an earlier version, for a before and after')
@@ -64,6 +69,8 @@ def main(argv=None) -> int:
                 out.update(_mixed(client, args))
                 out.update(_storm(client, args))
                 out.update(_through(client, args))
+            if out is not None and args.big_map:
+                out.update(_big_map(client, args))
             if out is not None and args.big_markers:
                 out.update(_big_world(client, args))
                 code, seconds = node.stop(timeout=10.0)
@@ -104,6 +111,16 @@ def main(argv=None) -> int:
               f"{out['through_limit_s']:g} s: answered in {out['through_answer_s']:.2f} s "
               f"({out['through_code']}: {out['through_msg']}); a GetPlan sent 0.5 s after "
               f"it answered in {out['through_getplan_s']:.2f} s")
+    if 'map_plan_s' in out:
+        print(f"{out['map']}: world loaded in {out['map_load_s']:.1f} s; a "
+              f"{out['map_limit_s']:g} s plan answered in {out['map_plan_s']:.2f} s "
+              f"({out['map_plan_code']}); while it ran, {out['map_get_parameters']} "
+              'get_parameters round trips: median '
+              f"{1e3 * out['map_get_parameters_s_median']:.0f} ms, max "
+              f"{1e3 * out['map_get_parameters_s_max']:.0f} ms; a goal cancelled 1 s in: cancel "
+              f"answered in {1e3 * out['map_cancel_response_s']:.0f} ms, its result "
+              f"({out['map_cancel_status']}) {out['map_cancel_result_s']:.2f} s after the "
+              f"cancel; a short GetPlan sent 1 s in answered {out['map_second_s']:.2f} s later")
     if 'big_markers' in out:
         print(f"{out['big_markers']} cube markers as the world: the first GetPlan answered in "
               f"{out['big_getplan_s']:.2f} s ({out['big_getplan_code']}, max_planning_time "
@@ -331,6 +348,83 @@ def _big_world(client, args):
     return {'big_markers': args.big_markers, 'big_limit_s': limit, 'big_getplan_s': getplan,
             'big_getplan_code': code, 'big_getplan_answered': path is not None,
             'big_get_parameters_s': params}
+
+
+def _big_map(client, args):
+    """``--big-map``: a large map as the world; what answers while one long plan runs."""
+    from ..ros.ros_client import diag_values
+    from nav_msgs.srv import GetPlan
+    from rcl_interfaces.srv import GetParameters
+    with open(args.big_map, encoding='ascii') as f:
+        dims = [int(v) for v in f.readline().split()[1:4]]     # 'voxel X Y Z'
+    start, goal = (2, 2, 1), (int(0.975 * dims[0]), int(0.95 * dims[1]), 5)
+    near = (12, 12, 1)
+    limit = 20.0
+    t0 = time.perf_counter()
+    _set(client, world_file=str(FsPath(args.big_map).resolve()), max_planning_time=limit)
+    while True:                 # short plans until one is on the map (loaded off the executor)
+        before = len(client.received['/diagnostics'])
+        path, _ = client.call(start, near, timeout=120.0)
+        client.wait_for('/diagnostics', before + 1, 10.0)
+        source = diag_values(client.diagnostics()[-1]).get('world_source')
+        if source == 'file' and path is not None and path.poses and \
+                abs(path.poses[-1].pose.position.x - near[0]) < 1e-6:
+            break
+        if time.perf_counter() - t0 > 300.0:
+            return {}
+    load = time.perf_counter() - t0
+
+    def request(a, b):
+        req = GetPlan.Request()
+        for pose, p in ((req.start, a), (req.goal, b)):
+            pose.header.frame_id = 'map'
+            pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = map(float, p)
+            pose.pose.orientation.w = 1.0
+        return req
+    params = client.node.create_client(GetParameters, '/aco_planner/get_parameters')
+    assert client.wait_until(params.service_is_ready, 10.0)
+    before = len(client.received['/diagnostics'])
+    t_plan = time.perf_counter()
+    long_plan = client.client.call_async(request(start, goal))
+    client.spin_for(1.0)
+    handle = client.send_goal(_ToPose, ACTION, _goal(start, goal)) if nav2 else None
+    t_second = time.perf_counter()
+    second = client.client.call_async(request(start, near))
+    cancel = {}
+    if handle is not None:
+        t_cancel = time.perf_counter()
+        future = handle.cancel_goal_async()
+        client.wait_until(future.done, 10.0)
+        cancel['response'] = time.perf_counter() - t_cancel
+        result = handle.get_result_async()
+    trips, ends = [], {}
+    while not (long_plan.done() and second.done() and (handle is None or result.done())):
+        if time.perf_counter() - t_plan > 4 * limit:
+            break
+        t1 = time.perf_counter()
+        future = params.call_async(GetParameters.Request(names=['max_planning_time']))
+        client.wait_until(future.done, 30.0)
+        if not long_plan.done():
+            trips.append(time.perf_counter() - t1)
+        for name, f, t in (('plan', long_plan, t_plan), ('second', second, t_second)):
+            if f.done() and name not in ends:
+                ends[name] = time.perf_counter() - t
+        if handle is not None and result.done() and 'cancel' not in ends:
+            ends['cancel'] = time.perf_counter() - t_cancel
+        client.spin_for(0.2)
+    client.wait_for('/diagnostics', before + 1, 10.0)
+    codes = [diag_values(m).get('error_code', '?') for m in client.diagnostics()[before:]]
+    return {'map': FsPath(args.big_map).name, 'map_load_s': load, 'map_limit_s': limit,
+            'map_plan_s': ends.get('plan', float('nan')),
+            'map_plan_code': codes[0] if codes else '?',
+            'map_get_parameters': len(trips),
+            'map_get_parameters_s_median': statistics.median(trips) if trips else float('nan'),
+            'map_get_parameters_s_max': max(trips) if trips else float('nan'),
+            'map_cancel_response_s': cancel.get('response', float('nan')),
+            'map_cancel_status': (result.result().status if handle is not None
+                                  and result.done() else None),
+            'map_cancel_result_s': ends.get('cancel', float('nan')) - cancel.get('response', 0),
+            'map_second_s': ends.get('second', float('nan'))}
 
 
 START, GOAL = (0, 10, 0), (20, 8, 0)
