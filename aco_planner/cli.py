@@ -151,7 +151,7 @@ def cmd_plan(args) -> int:
     from .core.budget import WorldTooLarge
     from .core.planner import Planner
     from .core.problem import Problem
-    from .core.warmup import warm_up
+    from .core.warmup import warm_for, warm_up
     cfg = config_from_args(args)
     spec = _load(args.world, args)
     try:
@@ -162,6 +162,7 @@ def cmd_plan(args) -> int:
     # the compiled loops are loaded once per process, as the node does at startup, so that
     # planning_time_s and max_planning_time count the plan, not numba's loading
     warm_up()
+    warm_for(planner)
     try:
         problem = Problem(args.start, args.goal, args.goal_tolerance)
     except ValueError as exc:

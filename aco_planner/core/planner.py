@@ -40,13 +40,12 @@ from .problem import Problem
 from .result import PlanResult, PlanStatus
 from .smoothing.shortcut import dedupe, path_length, shorten
 from .solvers import solver_for, SolveTask
-from .world.spec import Voxels, WorldSpec
+from .world.spec import WorldSpec
 
 # layering auto: the planes are tried when the world grid has at most this many times the
 # points of the geodesic layering's first region (or their Allowed sets are built already)
 AUTO_PLANES_RATIO = 8.0
 SHORTCUT_GRACE = (0.08, 0.02)         # the shortcut's time beyond the limit: 8 % + 20 ms
-_BLOCKS_WARM = threading.Event()      # the loops' versions for bricks and pages are compiled
 
 
 class Planner:
@@ -85,9 +84,6 @@ class Planner:
         self._point_free = None
         self._allowed = {}
         self._lock = threading.Lock()
-        if (any(v.bricked for v in self.collision.voxel_grids)
-                or self.grid.size > blocks.dense_max_points()):
-            _warm_blocks()                     # (a large map's: at its load, not its plan)
         self._graphs = GeodesicGraphs(self.grid, self.collision, self._lock,
                                       capacity=budget.search_capacity(need, self.config))
         if self.config.graph.layering != 'planes':
@@ -153,6 +149,17 @@ class Planner:
         return got
 
     # ------------------------------------------------------------------ building blocks
+    @property
+    def uses_blocks(self) -> bool:
+        """
+        Return whether this world runs the loops' versions for bricks and pages (a large map).
+
+        :func:`aco_planner.core.warmup.warm_for` compiles them, once a process, before the
+        first plan on such a world.
+        """
+        return (any(v.bricked for v in self.collision.voxel_grids)
+                or self.grid.size > blocks.dense_max_points())
+
     @property
     def point_free(self) -> np.ndarray:
         """Return whether each point of the world grid is free (computed on first use)."""
@@ -420,27 +427,3 @@ def _fill_run(res, run, joins):
     res.history_best = [v + joins for v in run.history_best]
     res.history_mean = [v + joins for v in run.history_mean]
     res.dead_ants = run.dead_ants
-
-
-def _warm_blocks():
-    """
-    Compile, or load from numba's cache, the loops' versions for bricks and paged arrays.
-
-    Once per process, when the first world that uses them is loaded (a large map): a plan on
-    a small world built as a large one is (:func:`~aco_planner.core.blocks.forced`), so that
-    the first plan on the map is not charged for it, and a process that never loads a large
-    map never holds them.
-    """
-    if _BLOCKS_WARM.is_set():
-        return
-    _BLOCKS_WARM.set()                    # (the small world below comes back here)
-    cells = np.array([[2.0, y, z] for y in range(5) for z in range(3) if (y, z) != (4, 1)])
-    with blocks.forced():
-        for radius in (0.0, 0.3):
-            spec = WorldSpec(bounds_min=(0.0, 0.0, 0.0), bounds_max=(5.0, 5.0, 2.0),
-                             resolution=1.0, robot_radius=radius,
-                             obstacles=(Voxels(cells, 1.0),))
-            small = Planner(spec, PlannerConfig(layering='geodesic', iterations=3,
-                                                max_planning_time=600.0))
-            small.plan((0.0, 0.0, 1.0), (5.0, 0.0, 1.0))
-            small.collision.segments_free([[0.0, 0.0, 1.0]], [[5.0, 5.0, 1.0]])

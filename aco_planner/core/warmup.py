@@ -6,13 +6,18 @@ and tests a segment against a terrain's own function, so that numba compiles, or
 its cache on disk, every compiled loop a plan runs.  (The loops' versions for a large map's
 bricks and paged arrays are compiled when the first such map is loaded, by the planner.)
 The node calls it at startup, the benchmarks before they time anything, the tests once
-before they start.
+before they start.  :func:`warm_for` does the same for the loops' versions of a large map's
+bricks and paged arrays, once a process, when the first planner on such a map is made: the
+caller that makes it (the node's world builder, ``plan``, the benchmarks) calls it, beside
+the planner, which knows nothing of warming up.
 """
 
+import threading
 import time
 
 import numpy as np
 
+from . import blocks
 from .collision.checker import CollisionWorld
 from .collision.clearance import penalty_field
 from .collision.terrain import TerrainField
@@ -23,6 +28,7 @@ from .solvers import SOLVERS
 from .world.spec import Box, Peak, Terrain, Voxels, WorldSpec
 
 _WARM = False                                       # warm_up() has run in this process
+_BLOCKS_WARM = threading.Event()      # the loops' versions for bricks and pages are compiled
 
 
 def warm_up() -> float:
@@ -62,4 +68,39 @@ def warm_up() -> float:
                      obstacles=(terrain,))
     penalty_field(CollisionWorld(spec), Planner(spec, precompute=False).grid, 0.5)
     _WARM = True
+    return time.perf_counter() - t0
+
+
+def warm_for(planner: Planner) -> float:
+    """
+    Compile what a plan on ``planner``'s world needs beyond :func:`warm_up`; return seconds.
+
+    A large map's (:attr:`Planner.uses_blocks`): :func:`warm_blocks`.  Others: nothing.
+    """
+    return warm_blocks() if planner.uses_blocks else 0.0
+
+
+def warm_blocks() -> float:
+    """
+    Compile, or load from numba's cache, the loops' versions for bricks and paged arrays.
+
+    Once per process, with the first planner on a world that uses them (a large map): a plan
+    on a small world built as a large one is (:func:`~aco_planner.core.blocks.forced`), so
+    that the first plan on the map is not charged for it, and a process that never loads a
+    large map never holds them.  Returns the seconds it took (0 when done already).
+    """
+    if _BLOCKS_WARM.is_set():
+        return 0.0
+    _BLOCKS_WARM.set()
+    t0 = time.perf_counter()
+    cells = np.array([[2.0, y, z] for y in range(5) for z in range(3) if (y, z) != (4, 1)])
+    with blocks.forced():
+        for radius in (0.0, 0.3):
+            spec = WorldSpec(bounds_min=(0.0, 0.0, 0.0), bounds_max=(5.0, 5.0, 2.0),
+                             resolution=1.0, robot_radius=radius,
+                             obstacles=(Voxels(cells, 1.0),))
+            small = Planner(spec, PlannerConfig(layering='geodesic', iterations=3,
+                                                max_planning_time=600.0))
+            small.plan((0.0, 0.0, 1.0), (5.0, 0.0, 1.0))
+            small.collision.segments_free([[0.0, 0.0, 1.0]], [[5.0, 5.0, 1.0]])
     return time.perf_counter() - t0

@@ -52,7 +52,7 @@ from .finer import finer_reference
 from ..core.params import PlannerConfig
 from ..core.planner import Planner
 from ..core.problem import Problem
-from ..core.warmup import warm_up
+from ..core.warmup import warm_for, warm_up
 from ..core.world.mapfiles import load_3dmap, load_3dscen
 
 
@@ -188,6 +188,7 @@ def run(map_path, scen_path=None, n=100, seed=0, peer=True, config=None, progres
     t0 = time.perf_counter()
     spec = load_3dmap(map_path)
     planner = Planner(spec, cfg)
+    warm_for(planner)                               # (a large map's loops, with its load)
     load_s = time.perf_counter() - t0
     chosen = sample_scenarios(load_3dscen(scen_path), n, seed)
     peer_obj = ref_obj = None

@@ -182,12 +182,13 @@ def dense_against_blocks(map_path, n=40, seed=0) -> dict:
     from ..core import blocks
     from ..core.params import PlannerConfig
     from ..core.planner import Planner
-    from ..core.warmup import warm_up
+    from ..core.warmup import warm_blocks, warm_up
     from ..core.world.mapfiles import load_3dmap, load_3dscen
     warm_up()
     spec = load_3dmap(map_path)
     queries = sample_scenarios(load_3dscen(str(map_path) + '.3dscen'), n, seed)
     dense = Planner(spec, PlannerConfig())
+    warm_blocks()
     with blocks.forced():
         paged = Planner(spec, PlannerConfig())
     ratios, same = [], 0
@@ -226,6 +227,7 @@ def stages(world) -> list:
     """
     from ..core import planner as planner_module
     from ..core.params import PlannerConfig
+    from ..core.warmup import warm_blocks
     from ..core.world.files import load_world
     out = [('imports', _resident_mib(), None)]
 
@@ -236,7 +238,7 @@ def stages(world) -> list:
         return got
 
     # (what the first large map's planner loads)
-    step("the loops' versions for bricks and pages", planner_module._warm_blocks)
+    step("the loops' versions for bricks and pages", warm_blocks)
     spec = step('map read', lambda: load_world(world))
     planner = step('planner made', lambda: planner_module.Planner(spec, PlannerConfig()))
     hi = [int(round(v)) for v in spec.bounds_max]

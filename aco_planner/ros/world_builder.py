@@ -20,6 +20,7 @@ import numpy as np
 
 from .job_thread import JobThread
 from ..core.planner import Planner
+from ..core.warmup import warm_for
 
 
 class WorldBuilder(JobThread):
@@ -146,6 +147,7 @@ class Planners:
             delta = self._delta
         pcfg, _ = self.configs()
         planner = Planner(snapshot.spec, pcfg, precompute=False)
+        warm_for(planner)                   # (a large map's loops: before its first plan)
         if delta is not None and delta.revision == snapshot.revision:
             kept = planner.adopt(delta.previous, delta.changed, cell=delta.cell)
             self.log.debug(f'world revision {snapshot.revision}: {len(delta.changed)} cells '
