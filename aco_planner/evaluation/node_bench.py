@@ -65,10 +65,10 @@ def main(argv=None) -> int:
         try:
             out = _overheads(client, args)
             if out is not None and nav2 is not None:
-                out.update(_cancels(client, args))
-                out.update(_mixed(client, args))
-                out.update(_storm(client, args))
-                out.update(_through(client, args))
+                for count, scenario in ((args.cancels, _cancels), (args.mixed, _mixed),
+                                        (args.storm, _storm), (args.through, _through)):
+                    if count > 0:                        # (0: that scenario is skipped)
+                        out.update(scenario(client, args))
             if out is not None and args.big_map:
                 out.update(_big_map(client, args))
             if out is not None and args.big_markers:
@@ -82,7 +82,13 @@ def main(argv=None) -> int:
         return 1
     if args.json:
         print(json.dumps(out, indent=2))
-        return 0
+    else:
+        _print(out)
+    return 0
+
+
+def _print(out):
+    """Print the figures of :func:`main` as sentences."""
     print(f"{out['calls']} calls of each on the paper world, node in its own process:")
     for kind, label in (('getplan', 'GetPlan'), ('action', 'ComputePathToPose')):
         if f'{kind}_round_trip_ms_median' not in out:
@@ -97,6 +103,7 @@ def main(argv=None) -> int:
               f"{out['cancel_to_end_ms_max']:.1f} ms; one colony iteration "
               f"{out['iteration_ms_median']:.1f} ms (median), "
               f"{out['iteration_ms_max']:.1f} ms (max)")
+    if 'mixed_ends' in out:
         print(f"{out['mixed']} goals in turn success / cancel / preempt: "
               + ', '.join(f'{k} {v}' for k, v in out['mixed_ends'].items())
               + f"; /diagnostics statuses {out['mixed_diagnostics']}; each ended exactly "
@@ -107,6 +114,7 @@ def main(argv=None) -> int:
               f"{out['storm_results']} results of {out['storm_accepted']} accepted "
               f"(statuses {out['storm_statuses']}); longest wait for a response "
               f"{out['storm_response_wait_max_s']:.3f} s")
+    if 'through_goals' in out:
         print(f"ComputePathThroughPoses of {out['through_goals']} goals, max_planning_time "
               f"{out['through_limit_s']:g} s: answered in {out['through_answer_s']:.2f} s "
               f"({out['through_code']}: {out['through_msg']}); a GetPlan sent 0.5 s after "
@@ -114,7 +122,8 @@ def main(argv=None) -> int:
     if 'map_plan_s' in out:
         print(f"{out['map']}: world loaded in {out['map_load_s']:.1f} s; a "
               f"{out['map_limit_s']:g} s plan answered in {out['map_plan_s']:.2f} s "
-              f"({out['map_plan_code']}); while it ran, {out['map_get_parameters']} "
+              f"({out['map_plan_poses']} poses; /diagnostics said {out['map_codes']}); while "
+              f"it ran, {out['map_get_parameters']} "
               'get_parameters round trips: median '
               f"{1e3 * out['map_get_parameters_s_median']:.0f} ms, max "
               f"{1e3 * out['map_get_parameters_s_max']:.0f} ms; a goal cancelled 1 s in: cancel "
@@ -127,7 +136,6 @@ def main(argv=None) -> int:
               f"{out['big_limit_s']:g} s); get_parameters meanwhile "
               f"{1e3 * out['big_get_parameters_s']:.0f} ms; SIGINT with the build running: "
               f"exit code {out['big_sigint_exit_code']} in {out['big_sigint_exit_s']:.2f} s")
-    return 0
 
 
 try:
@@ -385,11 +393,17 @@ def _big_map(client, args):
     assert client.wait_until(params.service_is_ready, 10.0)
     before = len(client.received['/diagnostics'])
     t_plan = time.perf_counter()
+    ends = {}
+
+    def ended(name, t):
+        return lambda _: ends.setdefault(name, time.perf_counter() - t)
     long_plan = client.client.call_async(request(start, goal))
+    long_plan.add_done_callback(ended('plan', t_plan))
     client.spin_for(1.0)
     handle = client.send_goal(_ToPose, ACTION, _goal(start, goal)) if nav2 else None
     t_second = time.perf_counter()
     second = client.client.call_async(request(start, near))
+    second.add_done_callback(ended('second', t_second))
     cancel = {}
     if handle is not None:
         t_cancel = time.perf_counter()
@@ -397,7 +411,8 @@ def _big_map(client, args):
         client.wait_until(future.done, 10.0)
         cancel['response'] = time.perf_counter() - t_cancel
         result = handle.get_result_async()
-    trips, ends = [], {}
+        result.add_done_callback(ended('cancel', t_cancel))
+    trips = []
     while not (long_plan.done() and second.done() and (handle is None or result.done())):
         if time.perf_counter() - t_plan > 4 * limit:
             break
@@ -406,17 +421,14 @@ def _big_map(client, args):
         client.wait_until(future.done, 30.0)
         if not long_plan.done():
             trips.append(time.perf_counter() - t1)
-        for name, f, t in (('plan', long_plan, t_plan), ('second', second, t_second)):
-            if f.done() and name not in ends:
-                ends[name] = time.perf_counter() - t
-        if handle is not None and result.done() and 'cancel' not in ends:
-            ends['cancel'] = time.perf_counter() - t_cancel
         client.spin_for(0.2)
-    client.wait_for('/diagnostics', before + 1, 10.0)
+    client.wait_for('/diagnostics', before + 3, 10.0)
     codes = [diag_values(m).get('error_code', '?') for m in client.diagnostics()[before:]]
+    plan = long_plan.result().plan if long_plan.done() else None
     return {'map': FsPath(args.big_map).name, 'map_load_s': load, 'map_limit_s': limit,
             'map_plan_s': ends.get('plan', float('nan')),
-            'map_plan_code': codes[0] if codes else '?',
+            'map_plan_poses': len(plan.poses) if plan is not None else None,
+            'map_codes': codes,
             'map_get_parameters': len(trips),
             'map_get_parameters_s_median': statistics.median(trips) if trips else float('nan'),
             'map_get_parameters_s_max': max(trips) if trips else float('nan'),

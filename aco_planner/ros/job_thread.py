@@ -145,21 +145,26 @@ class PlanningThread(JobThread):
         self._wake = wake
         self._waiting = set()                      # futures of jobs not answered yet
         self._waiting_lock = threading.Lock()
+        self._tickets = {}                         # ticket -> [future, started] of a job
 
-    async def run(self, job):
+    async def run(self, job, ticket=None):
         """
         Return ``job()`` run on this thread under the plan lock.
 
         The coroutine holds no executor thread while it waits.  An exception of ``job`` is
         raised here; a shutdown before its turn, or one that abandons it (:meth:`abandon`),
-        raises :class:`RuntimeError`.
+        raises :class:`RuntimeError`.  A job with a ``ticket`` (a hashable) can be answered
+        before its turn (:meth:`answer_before_turn`); it is then never run.
         """
         if self.cancel.is_set():
             raise RuntimeError('shutting down')
         done = Future()
+        entry = [done, False]                      # (its future, whether it started)
         with self._waiting_lock:
             self._waiting.add(done)
-        self.put(lambda: self._run(job, done))
+            if ticket is not None:
+                self._tickets[ticket] = entry
+        self.put(lambda: self._run(job, entry, ticket))
         value, exc = await done
         if exc is not None:
             raise exc
@@ -174,14 +179,36 @@ class PlanningThread(JobThread):
             done.set_result((value, exc))
         self._wake.trigger()
 
-    def _run(self, job, done):
-        """Run ``job`` under the plan lock; settle ``done``."""
+    def _run(self, job, entry, ticket=None):
+        """Run ``job`` under the plan lock unless it was answered already; settle its future."""
+        done = entry[0]
         try:
             with self.lock:
+                with self._waiting_lock:
+                    self._tickets.pop(ticket, None)
+                    if done not in self._waiting:  # answered before its turn, or abandoned
+                        return
+                    entry[1] = True
                 value = job()
             self._settle(done, value, None)
         except BaseException as exc:  # noqa: BLE001 - handed to the waiting coroutine
             self._settle(done, None, exc)
+
+    def answer_before_turn(self, ticket, value) -> bool:
+        """
+        Answer the job of ``ticket`` with ``value`` if it has not started; return whether.
+
+        A cancelled goal waiting behind a long plan ends now, not when its turn comes; its
+        job is then skipped.
+        """
+        with self._waiting_lock:
+            entry = self._tickets.pop(ticket, None)
+            if entry is None or entry[1] or entry[0] not in self._waiting:
+                return False
+            self._waiting.discard(entry[0])
+            entry[0].set_result((value, None))
+        self._wake.trigger()
+        return True
 
     def abandon(self) -> int:
         """

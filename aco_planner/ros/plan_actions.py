@@ -74,6 +74,21 @@ class _Goal:
         return ''
 
 
+_BEFORE_TURN = object()          # a goal's answer when it is cancelled before its turn
+
+
+def _wait_for_cancel_state(handle, timeout=1.0):
+    """
+    Wait (briefly) until the handle is CANCELING.
+
+    A goal answered before its turn is settled from the cancel callback, which returns
+    before rclpy moves the goal to CANCELING.
+    """
+    deadline = time.monotonic() + timeout
+    while not handle.is_cancel_requested and time.monotonic() < deadline:
+        time.sleep(0.001)
+
+
 class _Failure(Exception):
     """A goal's answer without a path: Nav2's code name, why, and whether /diagnostics has it."""
 
@@ -137,6 +152,9 @@ class PlanActions:
         return GoalResponse.ACCEPT
 
     def _on_cancel(self, handle):
+        # a goal still waiting for its turn ends now (its plan is never run), not after the
+        # plans before it
+        self.plans.answer_before_turn(bytes(handle.goal_id.uuid), _BEFORE_TURN)
         return CancelResponse.ACCEPT
 
     def _accepted(self, handle, action):
@@ -162,7 +180,14 @@ class PlanActions:
             goal = self._goals.pop(bytes(handle.goal_id.uuid))
         Result = goal.action.Result
         try:
-            result = await self.plans.in_plan_thread(lambda: self._answer(goal))
+            result = await self.plans.in_plan_thread(lambda: self._answer(goal),
+                                                     bytes(handle.goal_id.uuid))
+            if result is _BEFORE_TURN:             # cancelled while it waited for its turn
+                _wait_for_cancel_state(handle)
+                self.plans.report_failure('CANCELED', 'canceled before its turn',
+                                          value=getattr(Result, 'CANCELED', Result.UNKNOWN),
+                                          level=DiagnosticStatus.WARN)
+                result = Result(error_msg='canceled before its turn')
         except Exception as exc:  # noqa: BLE001 - a goal never takes the node down
             result = Result(error_code=Result.UNKNOWN, error_msg=(
                 'the node is shutting down' if isinstance(exc, RuntimeError)

@@ -146,9 +146,13 @@ class PlanService:
         self._after_answer[id(response)] = after
         return response
 
-    async def in_plan_thread(self, job):
+    async def in_plan_thread(self, job, ticket=None):
         """Return ``job()`` run on the planning thread under the plan lock (PlanningThread.run)."""
-        return await self._planning.run(job)
+        return await self._planning.run(job, ticket)
+
+    def answer_before_turn(self, ticket, value) -> bool:
+        """Answer a job still waiting for its turn (PlanningThread.answer_before_turn)."""
+        return self._planning.answer_before_turn(ticket, value)
 
     def abandon_waiting(self) -> int:
         """Settle every plan not answered yet with a shutdown error (PlanningThread.abandon)."""

@@ -245,3 +245,24 @@ def test_through_poses_past_max_poses_is_refused(fast):
     status, result = client.goal_result(handle)
     assert status == GoalStatus.STATUS_ABORTED
     assert result.error_code == ThroughPoses.Result.UNKNOWN and 'max_poses' in result.error_msg
+
+
+def test_a_goal_cancelled_before_its_turn_ends_before_the_plan_ahead_of_it(slow):
+    """A goal queued behind a plan of 4 s ends CANCELED when cancelled, not after that plan."""
+    from nav_msgs.srv import GetPlan
+    client, name = slow
+    service = client.node.create_client(GetPlan, '/aco_slow/make_plan')
+    assert client.wait_until(service.service_is_ready, 30.0)
+    req = GetPlan.Request(start=pose((0, 3, 3)), goal=pose((8, 3, 3)))
+    ahead = service.call_async(req)                # runs to its 4 s limit
+    client.spin_for(0.5)
+    handle = client.send_goal(ToPose, name, to_pose((8, 5, 5)))
+    assert handle.accepted and not ahead.done()
+    response = client.cancel_goal(handle)
+    assert response is not None and len(response.goals_canceling) == 1
+    status, result = client.goal_result(handle, 10.0)
+    assert status == GoalStatus.STATUS_CANCELED and not result.path.poses
+    assert not ahead.done()                        # the plan ahead of it still runs
+    assert client.wait_until(ahead.done, 10.0) and ahead.result().plan.poses
+    assert client.wait_until(lambda: any('before its turn' in s.message for s in
+                                         stop_diagnostics(client, 'CANCELED')))
