@@ -207,9 +207,18 @@ class PlanClient:
         return self._action_clients[key]
 
     def wait_for_action(self, action, name, timeout=30.0) -> bool:
-        """Spin until the action server at ``name`` is ready; return whether it is."""
+        """
+        Spin until the action server at ``name`` is ready; return whether it is.
+
+        Ready says that the server's readers matched this client's writers; its answers'
+        writers may not have matched this client's readers yet (a goal's response sent then
+        is lost, and the goal never answers here): a moment more of discovery follows.
+        """
         client = self.action_client(action, name)
-        return self.wait_until(client.server_is_ready, timeout)
+        if not self.wait_until(client.server_is_ready, timeout):
+            return False
+        self.spin_for(0.5)
+        return True
 
     def send_goal(self, action, name, goal, timeout=30.0):
         """Send ``goal``; return its ClientGoalHandle (``accepted`` says whether), or None."""

@@ -8,6 +8,7 @@ from aco_planner.core.params import PlannerConfig
 from aco_planner.core.planner import Planner
 from aco_planner.core.result import PlanStatus
 from aco_planner.core.search.state import SearchMemory
+from aco_planner.core.warmup import warm_for
 from aco_planner.core.world.spec import Voxels, WorldSpec
 import numpy as np
 import pytest
@@ -134,6 +135,7 @@ def test_plans_on_bricks_and_paged_arrays_equal_the_dense_plans(radius):
 
     def plans():
         planner = Planner(spec, cfg, robot_radius=radius)
+        warm_for(planner)              # (a large map's loops, as the planner's maker does)
         return planner, [planner.plan(s, g) for s, g in queries]
 
     dense_planner, dense = plans()
