@@ -61,6 +61,53 @@ def _euclid(i, j, k, gi, gj, gk):
     return math.sqrt((i - gi) ** 2 + (j - gj) ** 2 + (k - gk) ** 2)
 
 
+@njit(cache=True, inline='always')
+def heap_pop(hf, hg, hv, size):
+    """
+    Drop the first entry of the heap of keys ``hf``, g values and points; return its size.
+
+    The smallest key first; among equal keys the larger g (the tie-break of both peers).
+    """
+    size -= 1
+    if size > 0:                                  # sift the last element down
+        lf, lg, lv = hf[size], hg[size], hv[size]
+        i = 0
+        while True:
+            c = 2 * i + 1
+            if c >= size:
+                break
+            if c + 1 < size and (hf[c + 1] < hf[c] or
+                                 (hf[c + 1] == hf[c] and hg[c + 1] > hg[c])):
+                c += 1
+            if hf[c] < lf or (hf[c] == lf and hg[c] > lg):
+                hf[i], hg[i], hv[i] = hf[c], hg[c], hv[c]
+                i = c
+            else:
+                break
+        hf[i], hg[i], hv[i] = lf, lg, lv
+    return size
+
+
+@njit(cache=True, inline='always')
+def heap_push(hf, hg, hv, size, key, g, v):
+    """Add (key, g, point) to the heap; return its arrays (doubled when full) and size."""
+    if size == hf.shape[0]:
+        hf = np.concatenate((hf, np.empty(size)))
+        hg = np.concatenate((hg, np.empty(size)))
+        hv = np.concatenate((hv, np.empty(size, dtype=np.int64)))
+    i = size
+    size += 1
+    while i > 0:                                  # sift up
+        par = (i - 1) // 2
+        if hf[par] > key or (hf[par] == key and hg[par] < g):
+            hf[i], hg[i], hv[i] = hf[par], hg[par], hv[par]
+            i = par
+        else:
+            break
+    hf[i], hg[i], hv[i] = key, g, v
+    return hf, hg, hv, size
+
+
 @njit(cache=True)
 def _astar(free, work, offs, cost, box_ptr, box_cells, s, t, any_angle, sight, costs):
     """
@@ -94,23 +141,7 @@ def _astar(free, work, offs, cost, box_ptr, box_cells, s, t, any_angle, sight, c
     found = False
     while size > 0:
         gv, v = hg[0], hv[0]
-        size -= 1
-        if size > 0:                                  # pop: sift the last element down
-            lf, lg, lv = hf[size], hg[size], hv[size]
-            i = 0
-            while True:
-                c = 2 * i + 1
-                if c >= size:
-                    break
-                if c + 1 < size and (hf[c + 1] < hf[c] or
-                                     (hf[c + 1] == hf[c] and hg[c + 1] > hg[c])):
-                    c += 1
-                if hf[c] < lf or (hf[c] == lf and hg[c] > lg):
-                    hf[i], hg[i], hv[i] = hf[c], hg[c], hv[c]
-                    i = c
-                else:
-                    break
-            hf[i], hg[i], hv[i] = lf, lg, lv
+        size = heap_pop(hf, hg, hv, size)
         if closed[v] == stamp or gv > g[v]:
             continue
         closed[v] = stamp
@@ -149,20 +180,7 @@ def _astar(free, work, offs, cost, box_ptr, box_cells, s, t, any_angle, sight, c
             parent[w] = via
             key = nd + (_euclid(a, b, c, ti, tj, tk) if any_angle else
                         octile(a, b, c, ti, tj, tk))
-            if size == hf.shape[0]:
-                hf = np.concatenate((hf, np.empty(size)))
-                hg = np.concatenate((hg, np.empty(size)))
-                hv = np.concatenate((hv, np.empty(size, dtype=np.int64)))
-            i2 = size
-            size += 1
-            while i2 > 0:
-                par = (i2 - 1) // 2
-                if hf[par] > key or (hf[par] == key and hg[par] < nd):
-                    hf[i2], hg[i2], hv[i2] = hf[par], hg[par], hv[par]
-                    i2 = par
-                else:
-                    break
-            hf[i2], hg[i2], hv[i2] = key, nd, w
+            hf, hg, hv, size = heap_push(hf, hg, hv, size, key, nd, w)
     if not found:
         return np.empty(0, dtype=np.int64)
     n = 1

@@ -19,7 +19,8 @@ import time
 
 import numpy as np
 
-from .astar_peer import BOX_CELLS, BOX_PTR, COST, octile, OFFS, sight_shortcut
+from .astar_peer import (BOX_CELLS, BOX_PTR, COST, heap_pop, heap_push, octile, OFFS,
+                         sight_shortcut)
 from ..core.blocks import occ_at, occ_dims
 from ..core.compiled import njit
 from ..core.search.kernels import cube_empty
@@ -91,23 +92,7 @@ def _sparse_astar(occ, sat, lo, dims, s, t):
     found = False
     while size > 0:
         gv, v = hg[0], hv[0]
-        size -= 1
-        if size > 0:                                  # pop: sift the last element down
-            lf, lg, lv = hf[size], hg[size], hv[size]
-            i = 0
-            while True:
-                c = 2 * i + 1
-                if c >= size:
-                    break
-                if c + 1 < size and (hf[c + 1] < hf[c] or
-                                     (hf[c + 1] == hf[c] and hg[c + 1] > hg[c])):
-                    c += 1
-                if hf[c] < lf or (hf[c] == lf and hg[c] > lg):
-                    hf[i], hg[i], hv[i] = hf[c], hg[c], hv[c]
-                    i = c
-                else:
-                    break
-            hf[i], hg[i], hv[i] = lf, lg, lv
+        size = heap_pop(hf, hg, hv, size)
         hv_slot = _slot(keys, v, bits)
         if closed[hv_slot] or gv > g[hv_slot]:
             continue
@@ -151,20 +136,7 @@ def _sparse_astar(occ, sat, lo, dims, s, t):
             g[q] = nd
             parent[q] = v
             key = nd + octile(a, b, c, ti, tj, tk)
-            if size == hf.shape[0]:
-                hf = np.concatenate((hf, np.empty(size)))
-                hg = np.concatenate((hg, np.empty(size)))
-                hv = np.concatenate((hv, np.empty(size, dtype=np.int64)))
-            i2 = size
-            size += 1
-            while i2 > 0:
-                par = (i2 - 1) // 2
-                if hf[par] > key or (hf[par] == key and hg[par] < nd):
-                    hf[i2], hg[i2], hv[i2] = hf[par], hg[par], hv[par]
-                    i2 = par
-                else:
-                    break
-            hf[i2], hg[i2], hv[i2] = key, nd, w
+            hf, hg, hv, size = heap_push(hf, hg, hv, size, key, nd, w)
     if not found:
         return np.empty(0, dtype=np.int64), n_closed
     n = 1
