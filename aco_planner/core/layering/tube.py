@@ -150,8 +150,3 @@ def tube_budget(route_cells: float, radius: float) -> int:
     """
     r = float(radius)
     return max(int(math.pi * r * r * route_cells + 4.0 / 3.0 * math.pi * r ** 3), MIN_POINTS)
-
-
-def tube_points(tube) -> int:
-    """Return how many grid points the blocks of a tube ``(mask, shift, lo)`` hold (at most)."""
-    return int(np.count_nonzero(tube[0])) << (3 * tube[1])

@@ -4,7 +4,7 @@ import math
 
 from aco_planner.core.layering import tube as tube_module
 from aco_planner.core.layering.tube import (build_tube, MAX_BLOCKS, MIN_POINTS, sight_line,
-                                            tube_budget, tube_points, tube_shift)
+                                            tube_budget, tube_shift)
 from aco_planner.core.params import PlannerConfig
 from aco_planner.core.planner import Planner
 from aco_planner.core.result import PlanStatus
@@ -86,7 +86,7 @@ def test_the_tube_holds_every_cell_near_its_lines_and_none_far():
     assert inside[d <= radius].all()                        # a superset of the tube
     far = d > radius + bs * math.sqrt(3.0) + bs / 2.0
     assert not inside[far].any()                            # of bounded width
-    assert tube_points(tube) < np.prod(shape) / 4
+    assert np.count_nonzero(mask) << (3 * shift) < np.prod(shape) / 4   # the blocks' cells
 
 
 def test_the_tube_blocks_stay_few_on_any_map():
