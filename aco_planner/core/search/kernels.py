@@ -8,6 +8,36 @@ is an A* with the octile heuristic or a bounded Dijkstra on a binary heap over f
 that looks at the clock every 1,024 points and can pause at a point and go on from there
 (:class:`~aco_planner.core.search.state.Search` holds its state, on per-point arrays that start
 as zeros); :func:`backtrack` reads a route off its distances.
+
+The rules of :func:`search_resume` (its arguments name them): ``towards`` >= 0: an A* toward
+that flat point (key d + octile), pruned to the points of key <= ``bound``; with a
+consistent heuristic every settled point has its exact distance, so an A* that goes on past
+``towards`` with a finite bound settles exactly the points w of d(w) + octile(w, towards) <=
+bound. ``towards`` < 0: a Dijkstra (key d) that keeps only points w with d(w) + h(w) <=
+``bound``, h(w) the distance that another search settled (``h_dist``, ``h_state``; a point
+it did not settle is not kept): exactly the points of routes of at most ``bound`` through
+that search's source, since every point of a shortest route to one of them is one too;
+without it (pass ``NO_BOUND`` and ``NO_STATE``; no defaults: numba keys an omitted array
+argument by its identity, so a default would compile the search again in every process) d(w)
+<= bound. Settling ``pause_at`` (expanded first) returns ``SEARCH_PAUSED``; an empty heap or
+a key past ``bound`` ``SEARCH_DONE``; ``limit`` settled points ``SEARCH_FULL``; the clock
+past ``deadline`` (looked at every 1,024 points) ``SEARCH_TIMED_OUT``; ``budget`` >= 0 more
+settled points ``SEARCH_SLICED`` (so that two searches can take turns). With the distances
+and states of the search from the other end (``o_dist``, ``o_state``; else ``NO_BOUND``,
+``NO_STATE``), every edge from a settled point to one the other search settled is a route:
+``meet`` holds the shortest one's length and its two points (the one of the search from the
+goal first; ``side`` 0: this is that search, 1: the one from the start), and once the
+smallest key reaches that length no shorter route exists (a shorter one would pass an open
+point of smaller key): ``SEARCH_MET``. Among keys that tie, the point of the larger distance
+comes first (as the A* peer does). Returns the heap, its size, the settled points, their
+count and the outcome. ``weight`` > 1 makes the A* a weighted one (key d + ``weight``
+octile): its settled distances are then those of the routes it found, not the shortest, and
+its route to ``towards`` is at most ``weight`` times the shortest; 1 is the exact search.
+Edges not in ``checked`` yet are decided on first use from the voxel cells of each move
+(``reach`` and ``masks`` from :func:`search_masks`, or ``reach`` -1: ``stencil_hits``). With
+a objective's ``costs`` (:class:`~aco_planner.core.objective.Costs` of the region) an edge
+costs :func:`~aco_planner.core.objective.move_cost`: the distances are costs, and the octile
+heuristic, a lower bound of the length, stays a lower bound of the cost.
 """
 
 import math
@@ -227,36 +257,7 @@ def search_resume(world, res, search, stops, h, other, tube):
     deadline, limit, budget, weight)``; ``h`` ``(h_dist, h_state)``; ``other`` ``(o_dist,
     o_state, meet, side)``; ``tube`` ``(mask, shift, lo)``: a point (i, j, k) is reached only
     where ``mask[(i - lo[0]) >> shift, ...]`` is set (``NO_TUBE``: everywhere).
-    ``towards`` >= 0: an A* toward that flat point (key d + octile), pruned to the points of
-    key <= ``bound``; with a consistent heuristic every settled point has its exact
-    distance, so an A* that goes on past ``towards`` with a finite bound settles exactly
-    the points w of d(w) + octile(w, towards) <= bound.  ``towards`` < 0: a Dijkstra (key
-    d) that keeps only points w with d(w) + h(w) <= ``bound``, h(w) the distance that
-    another search settled (``h_dist``, ``h_state``; a point it did not settle is not kept):
-    exactly the points of routes of at most ``bound`` through that search's source, since
-    every point of a shortest route to one of them is one too; without it (pass
-    ``NO_BOUND`` and ``NO_STATE``; no defaults: numba keys an omitted array argument by its
-    identity, so a default would compile the search again in every process) d(w) <= bound.
-    Settling ``pause_at`` (expanded first) returns ``SEARCH_PAUSED``; an empty heap or a key
-    past ``bound`` ``SEARCH_DONE``; ``limit`` settled points ``SEARCH_FULL``; the clock past
-    ``deadline`` (looked at every 1,024 points) ``SEARCH_TIMED_OUT``; ``budget`` >= 0 more
-    settled points ``SEARCH_SLICED`` (so that two searches can take turns).  With the
-    distances and states of the search from the other end (``o_dist``, ``o_state``; else
-    ``NO_BOUND``, ``NO_STATE``), every edge from a settled point to one the other search
-    settled is a route: ``meet`` holds the shortest one's length and its two points (the
-    one of the search from the goal first; ``side`` 0: this is that search, 1: the one from
-    the start), and once the smallest key reaches that length no shorter route exists (a
-    shorter one would pass an open point of smaller key): ``SEARCH_MET``.  Among keys
-    that tie, the point of the larger distance comes first (as the A* peer does).  Returns
-    the heap, its size, the settled points, their count and the outcome.  ``weight`` > 1
-    makes the A* a weighted one (key d + ``weight`` octile): its settled distances are then
-    those of the routes it found, not the shortest, and its route to ``towards`` is at most
-    ``weight`` times the shortest; 1 is the exact search.  Edges not in
-    ``checked`` yet are decided on first use from the voxel cells of each move (``reach``
-    and ``masks`` from :func:`search_masks`, or ``reach`` -1: ``stencil_hits``).  With a
-    objective's ``costs`` (:class:`~aco_planner.core.objective.Costs` of the region) an edge
-    costs :func:`~aco_planner.core.objective.move_cost`: the distances are costs, and the
-    octile heuristic, a lower bound of the length, stays a lower bound of the cost.
+    What ``towards``, ``bound``, ``h``, ``other``, ``weight`` and the outcomes mean: the module's.
     """
     free3, checked, bits, _, _, _, _, _, _, _, _, masks, costs = world
     dist, state, heap_k, heap_d, heap_v, size, order, count = search
