@@ -65,6 +65,10 @@ aco_planner:
     clearance_weight: 2.0
     # shorten the final path by exact line-of-sight shortcuts with the robot radius (the result then leaves the layered graph; the paper preset turns it off)
     shortcut: true
+    # smallest turn radius of the path [m]: each corner becomes a circular arc at least this wide, collision-free with the robot radius; where one does not fit (a tight passage) it is as wide as fits and the result says the smallest achieved, turn_radius_min (0: corners kept; beyond the paper)
+    min_turn_radius: 0.0
+    # largest distance between two poses of the dense path [m] (what the node publishes and answers): the corners kept, each segment cut into equal pieces no longer than this; -1: the world's resolution; 0: the corners only
+    path_spacing: -1.0
     # time limit of one plan [s]; on expiry the best path so far is returned with status TIMEOUT
     max_planning_time: 5.0
     # most memory a world may need [MiB], estimated before it is loaded (a bigger one is refused with what it would take); 0: three quarters of the machine's memory (or of the process's address-space limit)
@@ -107,7 +111,7 @@ aco_planner:
     start: [0.0, 10.0, 0.0]
     # timer replanning period [s] (0: no timer)
     replan_period: 1.0
-    # the planner id the Nav2 actions answer to (a goal's empty planner_id too; another id: INVALID_PLANNER); GridBased is the id of Nav2's default planner, which a stock behaviour tree asks for
+    # the planner id the Nav2 actions answer to with the configured variant (a goal's empty planner_id too); a variant's name (improved, conventional, exact) plans that variant for the goal; another id: INVALID_PLANNER.  GridBased is the id of Nav2's default planner, which a stock behaviour tree asks for
     planner_id: 'GridBased'
     # name of the nav2_msgs ComputePathToPose action server (compute_path_to_pose: the name Nav2's behaviour trees call); read at startup
     compute_path_to_pose_action: '~/compute_path_to_pose'

@@ -38,6 +38,7 @@ from .objective import Objective, Term
 from .params import PlannerConfig
 from .problem import Problem
 from .result import PlanResult, PlanStatus
+from .smoothing.finish import finish_path
 from .smoothing.shortcut import dedupe, path_length, shorten
 from .solvers import solver_for, SolveTask
 from .world.spec import WorldSpec
@@ -307,11 +308,13 @@ class Planner:
             return res
         path = dedupe(np.vstack([start, sol.path, goal]))
         graph_length = path_length(path)
-        if cfg.smoothing.shortcut:
-            t1 = time.perf_counter()
-            path = self.shortcut(path, _shortcut_deadline(t0, cfg), objective)
-            phases['shortcut'] = time.perf_counter() - t1
+        done = finish_path(path, self.collision, self.grid.resolution, cfg,
+                           _shortcut_deadline(t0, cfg), objective, self.clearance.report.distances)
+        phases.update(done.phases)
+        path = done.path
         res = PlanResult(status=sol.status, path=path, length=path_length(path),
+                         dense_path=done.dense, path_spacing=done.spacing,
+                         turn_radius_min=done.turn_radius_min,
                          planning_time_s=time.perf_counter() - t0, phase_times_s=phases,
                          path_source=sol.source, error=sol.error,
                          **(base if lay is not None else {**base, 'layering': sol.layering_name}))

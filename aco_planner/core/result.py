@@ -122,7 +122,12 @@ class PlanResult:
 
     status: PlanStatus
     variant: str
-    path: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    path: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))    # the corners [m]
+    # the path at path_spacing: its corners kept, its segments cut into equal pieces; what
+    # the node sends (empty: the path itself)
+    dense_path: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)), repr=False)
+    path_spacing: float = 0.0           # [m] the dense path's largest spacing (0: the corners)
+    turn_radius_min: float = float('nan')   # [m] with min_turn_radius: the smallest achieved
     length: float = float('nan')
     iterations: int = 0
     best_iteration: int = 0
@@ -157,6 +162,11 @@ class PlanResult:
         return self.status.has_path and len(self.path) > 0
 
     @property
+    def dense(self) -> np.ndarray:
+        """Return the dense path (the path itself when none was made)."""
+        return self.dense_path if len(self.dense_path) else self.path
+
+    @property
     def gap_percent(self) -> Optional[float]:
         """Return the gap to the layered optimum in percent (None without both)."""
         return self._gap(self.cost if np.isfinite(self.cost) else self.length)
@@ -181,6 +191,10 @@ class PlanResult:
             'status': self.status.value,
             'variant': self.variant,
             'path': [[float(c) for c in p] for p in self.path],
+            'path_spacing': float(self.path_spacing),
+            'dense_path': [[float(c) for c in p] for p in self.dense],
+            'turn_radius_min': (None if not self.turn_radius_min == self.turn_radius_min
+                                else float(self.turn_radius_min)),
             'length': num(self.length),
             'iterations': int(self.iterations),
             'best_iteration': int(self.best_iteration),

@@ -10,7 +10,7 @@ import math
 from typing import Optional
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import Point, PoseStamped
+from geometry_msgs.msg import Point, PoseStamped, Quaternion
 from nav_msgs.msg import Path
 import numpy as np
 from sensor_msgs.msg import PointCloud2, PointField
@@ -316,26 +316,32 @@ def path_to_msg(path, frame_id: str, stamp, goal_orientation=None) -> Path:
     """
     Return a nav_msgs/Path; each pose faces the next point, the last one the goal's way.
 
-    Orientation along a segment: yaw about z, then pitch, so that x points along the path.
+    Orientation along a segment: yaw about z, then pitch, so that x points along the path
+    (roll 0); computed for all poses at once.
     """
     msg = Path()
     msg.header.frame_id = frame_id
     msg.header.stamp = stamp
     pts = np.asarray(path, dtype=float).reshape(-1, 3)
-    for i, p in enumerate(pts):
+    if len(pts) == 0:
+        return msg
+    nxt = np.minimum(np.arange(len(pts)) + 1, len(pts) - 1)
+    d = pts[nxt] - pts[np.maximum(nxt - 1, 0)]          # the last pose: its incoming segment
+    yaw = np.arctan2(d[:, 1], d[:, 0]) / 2.0
+    pitch = -np.arctan2(d[:, 2], np.hypot(d[:, 0], d[:, 1])) / 2.0
+    cp, sp, cy, sy = np.cos(pitch), np.sin(pitch), np.cos(yaw), np.sin(yaw)
+    quats = np.stack([-sp * sy, sp * cy, cp * sy, cp * cy], axis=1).tolist()   # roll 0
+    header = msg.header
+    poses = []
+    for (x, y, z), (qx, qy, qz, qw) in zip(pts.tolist(), quats):
         ps = PoseStamped()
-        ps.header = msg.header
-        ps.pose.position = Point(x=float(p[0]), y=float(p[1]), z=float(p[2]))
-        if i == len(pts) - 1 and goal_orientation is not None:
-            ps.pose.orientation = goal_orientation
-        else:
-            d = pts[min(i + 1, len(pts) - 1)] - pts[max(i + 1, 1) - 1]
-            yaw = math.atan2(d[1], d[0])
-            pitch = -math.atan2(d[2], math.hypot(d[0], d[1]))
-            x, y, z, w = rpy_to_quaternion(0.0, pitch, yaw)
-            ps.pose.orientation.x, ps.pose.orientation.y = x, y
-            ps.pose.orientation.z, ps.pose.orientation.w = z, w
-        msg.poses.append(ps)
+        ps.header = header
+        ps.pose.position = Point(x=x, y=y, z=z)
+        ps.pose.orientation = Quaternion(x=qx, y=qy, z=qz, w=qw)
+        poses.append(ps)
+    if goal_orientation is not None:
+        poses[-1].pose.orientation = goal_orientation
+    msg.poses = poses
     return msg
 
 
@@ -349,7 +355,7 @@ def _fmt(v):
     if v is None:
         return ''
     if isinstance(v, float):
-        return '' if not math.isfinite(v) else f'{v:.6g}'
+        return '' if math.isnan(v) else f'{v:.6g}'         # inf: 'inf'
     return str(v)
 
 

@@ -4,8 +4,9 @@ The rclpy node ``aco_planner``: world inputs in, GetPlan and timer replanning, P
 A thin node that wires its rooms together: the parameters
 (:mod:`aco_planner.ros.parameters`), the world inputs (:mod:`aco_planner.ros.world_inputs`)
 and what a parameter change does to them (:mod:`aco_planner.ros.world_changes`), the poses
-(:mod:`aco_planner.ros.pose_inputs`), the plan service (:mod:`aco_planner.ros.plan_service`)
-and the Nav2 actions (:mod:`aco_planner.ros.plan_actions`); messages are converted by
+(:mod:`aco_planner.ros.pose_inputs`), the plan service (:mod:`aco_planner.ros.plan_service`),
+the Nav2 actions (:mod:`aco_planner.ros.plan_actions`) and IsPathValid
+(:mod:`aco_planner.ros.path_validity`); messages are converted by
 :mod:`aco_planner.ros.conversions` and plans made by the core.
 
 It is a lifecycle node.  With ``managed`` false (the default) it configures and activates
@@ -41,7 +42,7 @@ from std_msgs.msg import Float64MultiArray
 from visualization_msgs.msg import MarkerArray
 
 from . import conversions as conv
-from . import plan_actions
+from . import path_validity, plan_actions
 from .current_pose import CurrentPose
 from .job_thread import Counts, ReplanTimer
 from .lifecycle_guard import guard_change_state
@@ -143,6 +144,7 @@ class AcoPlannerNode(LifecycleNode):
                                       callback_group=self.plan_group)
         self.plans.attach(service)
         self.actions, served = _serve_actions(self)
+        served += _serve_path_validity(self)
         self.get_logger().info(
             f'{"waiting for configure (managed)" if self.managed else "ready"}: service '
             f'{self.resolve_service_name("~/make_plan")}{served}, world {self.world_source}')
@@ -387,6 +389,16 @@ def _plan_ports(node: AcoPlannerNode) -> PlanPorts:
         world_inputs=node.world_inputs, count=node.count,
         now=lambda: node.get_clock().now().to_msg(), plan_pub=node.plan_pub,
         conv_pub=node.conv_pub, diag_pub=node.diag_pub, markers=node.markers)
+
+
+def _serve_path_validity(node) -> str:
+    """Serve Nav2's IsPathValid where nav2_msgs is installed; return the log's text."""
+    if not path_validity.available():
+        return ''
+    checks = path_validity.PathValidity(node.plans.io)
+    node.create_service(path_validity.IsPathValid, '~/is_path_valid', checks.serve,
+                        callback_group=node.plan_group)
+    return ', ' + node.resolve_service_name('~/is_path_valid')
 
 
 def _serve_actions(node):

@@ -71,10 +71,11 @@ class NodeConfig(Section):
                                            'parameter', lo=-1e7, hi=1e7)
     replan_period: float = _p(1.0, 'timer replanning period [s] (0: no timer)', lo=0.0,
                               hi=86400.0)
-    planner_id: str = _p('GridBased', "the planner id the Nav2 actions answer to (a goal's "
-                         'empty planner_id too; another id: INVALID_PLANNER); GridBased is '
-                         "the id of Nav2's default planner, which a stock behaviour tree asks "
-                         'for')
+    planner_id: str = _p('GridBased', 'the planner id the Nav2 actions answer to with the '
+                         "configured variant (a goal's empty planner_id too); a variant's "
+                         'name (improved, conventional, exact) plans that variant for the '
+                         'goal; another id: INVALID_PLANNER.  GridBased is the id of '
+                         "Nav2's default planner, which a stock behaviour tree asks for")
     compute_path_to_pose_action: str = _p(
         '~/compute_path_to_pose', 'name of the nav2_msgs ComputePathToPose action server '
         "(compute_path_to_pose: the name Nav2's behaviour trees call); read at startup")

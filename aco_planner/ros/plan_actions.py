@@ -4,7 +4,10 @@ Nav2's planner actions: ``ComputePathToPose`` and ``ComputePathThroughPoses`` (n
 The node serves them beside GetPlan, as Nav2's planner server does, so that a Nav2 behaviour
 tree's ComputePathToPose node can call it:
 
-- ``planner_id`` empty or the node's ``planner_id`` parameter; another id: INVALID_PLANNER.
+- ``planner_id`` empty or the node's ``planner_id`` parameter: the configured ``variant``; a
+  variant's name (``improved``, ``conventional``, ``exact``: the solvers registered) plans
+  that variant for this goal, as Nav2's planner server hosts a planner per id; another id:
+  INVALID_PLANNER.
 - ``use_start`` false: the robot's current pose (:mod:`aco_planner.ros.current_pose`).
 - Each failure answers Nav2's code for it (the action's own constants, by name);
   ``planning_time`` is the time from the goal's turn to its answer.
@@ -39,6 +42,7 @@ from . import conversions as conv
 from .current_pose import CurrentPose, NoCurrentPose
 from .plan_report import STATUS_CODE
 from .plan_service import PlanFailure
+from ..core.solvers import SOLVERS
 
 try:            # rosdep's nav2_msgs, or scripts/build_interfaces.sh's on the PyPI wheels
     from nav2_msgs.action import ComputePathThroughPoses, ComputePathToPose
@@ -239,9 +243,7 @@ class PlanActions:
         node_cfg = self.io.node_cfg
         if goal.stop_reason():
             raise _Failure(goal.stop_reason().upper(), f'{goal.stop_reason()} before its turn')
-        if request.planner_id not in ('', node_cfg.planner_id):
-            raise _Failure('INVALID_PLANNER', f'planner_id {request.planner_id!r} is not '
-                           f'{node_cfg.planner_id!r} (or empty)')
+        base = self._planner_of(request.planner_id, node_cfg)
         start = self._start(request, node_cfg)
         if goal.action is ComputePathToPose:
             targets = [request.goal]
@@ -260,13 +262,13 @@ class PlanActions:
             except conv.ConversionError as exc:
                 raise _Failure(_code_of(exc, 'GOAL_OUTSIDE_MAP'), f'{where}: {exc}') from None
         poses, messages = [], []
-        limit = self.io.planner_cfg.max_planning_time
+        limit = base.max_planning_time
         for i, (target, p) in enumerate(zip(targets, points)):
             left = limit - (time.monotonic() - t0)
             if left <= 0.0:                      # one deadline for the whole goal
                 raise _Failure('TIMEOUT', f'max_planning_time ({limit:g} s) reached after {i} '
                                f'of {len(points)} legs')
-            cfg = self.io.planner_cfg
+            cfg = base
             if len(points) > 1:
                 # the legs share the time limit: each gets the time left over the legs left
                 cfg = cfg.replace(max_planning_time=max(left / (len(points) - i), 1e-3))
@@ -291,6 +293,17 @@ class PlanActions:
         if len(points) > 1 and not self.plans.cancel.is_set():
             self.io.plan_pub.publish(path)
         return path, ('NONE', '; '.join(messages))
+
+    def _planner_of(self, planner_id, node_cfg):
+        """Return the planner settings a goal's ``planner_id`` names (INVALID_PLANNER: none)."""
+        cfg = self.io.planner_cfg
+        if planner_id in ('', node_cfg.planner_id):
+            return cfg
+        if planner_id in SOLVERS:
+            return cfg.replace(variant=planner_id)
+        raise _Failure('INVALID_PLANNER', f'planner_id {planner_id!r} is none of '
+                       f'{node_cfg.planner_id!r} (the configured variant, {cfg.variant}), '
+                       f'{", ".join(sorted(SOLVERS))} or empty')
 
     def _start(self, request, node_cfg):
         if request.use_start:

@@ -81,6 +81,8 @@ def diagnostic_values(result, code, world, warm, start, goal):
         'min_clearance': result.min_clearance,
         'share_within_clearance': result.share_within_clearance,
         'cost': result.cost if math.isfinite(result.cost) else result.length,
+        'poses': len(result.dense), 'path_spacing': result.path_spacing,
+        'turn_radius_min': result.turn_radius_min,    # '' without min_turn_radius
     }
 
 

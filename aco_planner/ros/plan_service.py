@@ -287,7 +287,7 @@ class PlanService:
         code = STATUS_CODE[result.status]
         stamp = io.now()
         frame = io.node_cfg.frame_id
-        path = (conv.path_to_msg(result.path, frame, stamp, goal_orientation)
+        path = (conv.path_to_msg(result.dense, frame, stamp, goal_orientation)
                 if result.ok else self.empty_path())
         if result.ok and publish and not self.cancel.is_set():
             io.plan_pub.publish(path)

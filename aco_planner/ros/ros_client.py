@@ -113,6 +113,7 @@ class PlanClient:
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
         self._action_clients = {}
+        self._service_clients = {}
         self.received = {t: [] for t in record}
         types = {'/plan': Path, plan_topic: Path, '/diagnostics': DiagnosticArray,
                  '/aco_planner/convergence': Float64MultiArray,
@@ -172,6 +173,25 @@ class PlanClient:
                 return None, time.perf_counter() - t0
             self.executor.spin_once(timeout_sec=0.01)
         return future.result().plan, time.perf_counter() - t0
+
+    def call_service(self, srv_type, name, request, timeout=30.0):
+        """Call service ``name`` of ``srv_type``; return (response or None on timeout, s)."""
+        key = (srv_type, name)
+        client = self._service_clients.get(key)
+        if client is None:
+            client = self._service_clients[key] = self.node.create_client(srv_type, name)
+            deadline = time.monotonic() + timeout
+            while not client.service_is_ready() and time.monotonic() < deadline:
+                self.executor.spin_once(timeout_sec=0.05)
+        t0 = time.perf_counter()
+        future = client.call_async(request)
+        deadline = time.monotonic() + timeout
+        while not future.done():
+            if time.monotonic() > deadline:
+                client.remove_pending_request(future)
+                return None, time.perf_counter() - t0
+            self.executor.spin_once(timeout_sec=0.01)
+        return future.result(), time.perf_counter() - t0
 
     def spin_for(self, seconds):
         """Spin the client for a while (to receive topics)."""

@@ -11,6 +11,7 @@ find_package(action_msgs REQUIRED)
 rosidl_generate_interfaces(${PROJECT_NAME}
   "action/ComputePathToPose.action"
   "action/ComputePathThroughPoses.action"
+  "srv/IsPathValid.srv"
   DEPENDENCIES builtin_interfaces geometry_msgs nav_msgs action_msgs
 )
 

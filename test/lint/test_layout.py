@@ -69,7 +69,7 @@ def test_imports_run_one_way(path):
 # the core's rooms, lowest first: a room imports only rooms of its rank or below
 CORE_RANKS = {'compiled': 0, 'blocks': 0, 'schema': 0, 'problem': 0, 'result': 0, 'world': 1,
               'collision': 2, 'grid': 3, 'budget': 3, 'objective': 3, 'search': 4, 'method': 5,
-              'layering': 6,
+              'layering': 6, 'validity': 3,
               'smoothing': 7, 'solvers': 7, 'params': 8, 'planner': 8, 'warmup': 8}
 
 
