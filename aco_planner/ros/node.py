@@ -396,8 +396,11 @@ def _serve_path_validity(node) -> str:
     if not path_validity.available():
         return ''
     checks = path_validity.PathValidity(node.plans.io)
-    node.create_service(path_validity.IsPathValid, '~/is_path_valid', checks.serve,
-                        callback_group=node.plan_group)
+    service = node.create_service(path_validity.IsPathValid, '~/is_path_valid', checks.serve,
+                                  callback_group=node.plan_group)
+    if not checks.attach(service):
+        node.get_logger().debug('is_path_valid: requests converted by rclpy (the message '
+                                'layout did not check out)')
     return ', ' + node.resolve_service_name('~/is_path_valid')
 
 

@@ -12,6 +12,8 @@ invalid (the ``IsPathValid`` condition) instead of on a timer alone.  The node s
   when there is none;
 - an empty path is invalid (no index); so is a path in a frame other than ``frame_id`` (an
   empty frame is ``frame_id``), said in the log, and each pose whose own frame is another;
+- the request is read straight into numpy (:mod:`aco_planner.ros.path_reader`: no Python
+  object per pose) where the message layout checks out, with rclpy's conversion otherwise;
 - the answer is made in the service's callback, beside a plan that runs (no plan lock);
   while the world is being built the callback waits for it at most ``max_planning_time``,
   as a plan does, then answers invalid with the reason in the log; a node that is not active
@@ -20,6 +22,7 @@ invalid (the ``IsPathValid`` condition) instead of on a timer alone.  The node s
 
 import numpy as np
 
+from .path_reader import fast_type, path_request, PathRequest
 from ..core.validity import invalid_poses
 
 try:            # rosdep's nav2_msgs, or scripts/build_interfaces.sh's on the PyPI wheels
@@ -33,12 +36,6 @@ def available() -> bool:
     return IsPathValid is not None
 
 
-def _positions(poses) -> np.ndarray:
-    """Return the positions of a list of PoseStamped as an (N, 3) array (NaN kept)."""
-    return np.array([(q.pose.position.x, q.pose.position.y, q.pose.position.z)
-                     for q in poses], dtype=float).reshape(-1, 3)
-
-
 class PathValidity:
     """Answers ``~/is_path_valid`` through the plan service's ports ``io`` (PlanPorts)."""
 
@@ -46,31 +43,43 @@ class PathValidity:
         self.io = io
         self.log = io.log
 
+    def attach(self, service):
+        """Read ``service``'s requests fast where the layout checks out; return whether."""
+        fast = fast_type(IsPathValid)
+        if fast is not None:
+            service.srv_type = fast
+        return fast is not None
+
     def serve(self, request, response):
         """Answer one IsPathValid request; a request never takes the node down."""
         try:
-            valid, bad = self.check(request.path)
+            path = request if isinstance(request, PathRequest) else path_request(request.path)
+            valid, bad = self.check(path)
         except Exception as exc:  # noqa: BLE001
             self.log.error(f'is_path_valid: {type(exc).__name__}: {exc} (answered invalid)')
             valid, bad = False, []
         response.is_valid = bool(valid)
-        response.invalid_pose_indices = [int(i) for i in bad]
+        response.invalid_pose_indices = bad
         self.io.count('is_path_valid')
         return response
 
-    def check(self, path):
-        """Return ``(is_valid, invalid pose indices)`` of a nav_msgs/Path (module docstring)."""
+    def check(self, path: PathRequest):
+        """Return ``(is_valid, invalid pose indices)`` of a path (module docstring)."""
         io = self.io
         cfg = io.node_cfg
+        if path.error:
+            self.log.warning(f'is_path_valid: the request could not be read ({path.error}): '
+                             'invalid')
+            return False, []
         if not io.active():
             self.log.warning(f'is_path_valid: the node is {io.state()}, not active: invalid')
             return False, []
-        if not path.poses:
+        if len(path.positions) == 0:
             self.log.debug('is_path_valid: an empty path is invalid')
             return False, []
-        if path.header.frame_id not in ('', cfg.frame_id):
-            self.log.warning(f'is_path_valid: the path is in frame {path.header.frame_id!r}, '
-                             f'not {cfg.frame_id!r}: invalid')
+        if path.frame_id not in ('', cfg.frame_id):
+            self.log.warning(f'is_path_valid: the path is in frame {path.frame_id!r}, not '
+                             f'{cfg.frame_id!r}: invalid')
             return False, []
         world = io.world_inputs.snapshot
         if world is None:
@@ -81,9 +90,8 @@ class PathValidity:
         except Exception as exc:  # noqa: BLE001 - WorldNotReady, a world unusable
             self.log.warning(f'is_path_valid: {exc}: invalid')
             return False, []
-        bad = np.zeros(len(path.poses), dtype=bool)
-        bad[invalid_poses(_positions(path.poses), planner.spec, planner.collision)] = True
-        frames = {q.header.frame_id for q in path.poses}
-        if frames - {'', cfg.frame_id}:
-            bad |= np.array([q.header.frame_id not in ('', cfg.frame_id) for q in path.poses])
-        return not bad.any(), np.flatnonzero(bad).tolist()
+        bad = np.zeros(len(path.positions), dtype=bool)
+        bad[invalid_poses(path.positions, planner.spec, planner.collision)] = True
+        if path.frames is not None and set(path.frames) - {'', cfg.frame_id}:
+            bad |= np.array([f not in ('', cfg.frame_id) for f in path.frames])
+        return not bad.any(), np.flatnonzero(bad).astype(np.int32).tolist()

@@ -48,6 +48,8 @@ import time
 
 import numpy as np
 
+from .dense import densify
+
 # radius fractions tried at each corner, widest first (0: the corner kept)
 SCALES = (1.0, 0.7, 0.5, 0.35, 0.25, 0.125, 0.0)
 # the corner's outward shifts tried at each radius, in units of its gap g (module docstring)
@@ -283,7 +285,7 @@ def round_corners(path, radius: float, spacing: float, segments_free, distances=
             return False, floor
         if distances is None or clearance <= 0.0:
             return True, floor
-        near = float(np.min(distances(pts)))
+        near = float(np.min(distances(densify(pts, step / 2.0))))
         return near >= min(floor, clearance) - 1e-9, near
 
     base = polygon()
@@ -293,8 +295,8 @@ def round_corners(path, radius: float, spacing: float, segments_free, distances=
             continue
         floor = np.inf
         if distances is not None and clearance > 0.0:
-            floor = float(np.min(distances(base.chords(max(c - 3, 0), min(c + 3, n - 1),
-                                                       step)[0])))
+            window = base.chords(max(c - 3, 0), min(c + 3, n - 1), step)[0]
+            floor = float(np.min(distances(densify(window, step / 2.0))))
         half = min(base.phi[c - 1], MAX_TURN) / 2.0
         for s in SCALES[:-1]:
             gap = s * radius * (1.0 / math.cos(half) - 1.0)
