@@ -40,6 +40,8 @@ DELEGATED = {
                                        "file's function, from the CLI and the node"),
     'clearance': ('.evaluation.clearance', 'a preferred clearance against clearance 0 and a '
                                            'same-cost peer, on a voxel map or the building'),
+    'turns': ('.evaluation.turns', 'the minimum turn radius against the plain path: length, '
+                                   'radius achieved, turning angles, collisions'),
     'scale': ('.evaluation.scale', 'large mostly empty maps planned corner to corner under an '
                                    'address-space limit: memory, time, refusals'),
 }
@@ -201,6 +203,10 @@ def summary(result, source='') -> str:
         gap = result.gap_percent
         lines.append(f'length: {result.length:.3f} m  optimum: {result.optimum:.3f} m  '
                      f'gap: {gap:.2f} %  points: {len(result.path)}')
+        turns = ('' if result.turn_radius_min != result.turn_radius_min else
+                 f'  turn radius at least {result.turn_radius_min:.3f} m')
+        lines.append(f'dense path: {len(result.dense)} poses at most '
+                     f'{result.path_spacing:g} m apart{turns}')
         lines.append(f'iterations: {result.iterations}  best found at: '
                      f'{result.best_iteration}  dead ants: {result.dead_ants}  '
                      f'sweep axis: {result.sweep_axis}  allowed edges: {result.allowed_edges}')

@@ -11,7 +11,8 @@ time; and ``--mixed`` goals sent in the order success, cancel, preempt (plans of
 how each ended.  Then ``--storm`` goals at ``--storm-rate`` per second, a third cancelled
 at random: goal responses and results (nothing may be lost); and ComputePathThroughPoses
 with ``--through`` goals under a 5 s limit: the time its answer took against the one
-deadline, and how long a GetPlan sent meanwhile waited.  Last, ``--big-markers`` cube
+deadline, and how long a GetPlan sent meanwhile waited; IsPathValid of a valid path and of one
+through the hills of ``--valid-poses`` poses.  Last, ``--big-markers`` cube
 markers (a collision box each) as the world: how long the first GetPlan took to answer
 while that world is built, a get_parameters round trip meanwhile, and the exit code and
 time of SIGINT with the build still running.  A measurement, not a test.
@@ -25,6 +26,9 @@ import random
 import statistics
 import sys
 import time
+
+from .node_bench_report import describe
+from .validity_bench import is_path_valid
 
 ROOT = FsPath(__file__).resolve().parents[2]
 
@@ -41,6 +45,8 @@ def main(argv=None) -> int:
     parser.add_argument('--storm', type=int, default=200)
     parser.add_argument('--storm-rate', type=float, default=100.0)
     parser.add_argument('--through', type=int, default=1000)
+    parser.add_argument('--valid-poses', type=int, default=10_000,
+                        help='IsPathValid of paths of this many poses (0: skipped)')
     parser.add_argument('--big-markers', type=int, default=100_000)
     parser.add_argument('--big-map', default=None, metavar='MAP.3dmap',
                         help='last, set world_file to this large map and plan corner to '
@@ -69,6 +75,8 @@ def main(argv=None) -> int:
                                         (args.storm, _storm), (args.through, _through)):
                     if count > 0:                        # (0: that scenario is skipped)
                         out.update(scenario(client, args))
+                if args.valid_poses > 0:
+                    out.update(is_path_valid(client, args, START, GOAL))
             if out is not None and args.big_map:
                 out.update(_big_map(client, args))
             if out is not None and args.big_markers:
@@ -83,59 +91,8 @@ def main(argv=None) -> int:
     if args.json:
         print(json.dumps(out, indent=2))
     else:
-        _print(out)
+        describe(out)
     return 0
-
-
-def _print(out):
-    """Print the figures of :func:`main` as sentences."""
-    print(f"{out['calls']} calls of each on the paper world, node in its own process:")
-    for kind, label in (('getplan', 'GetPlan'), ('action', 'ComputePathToPose')):
-        if f'{kind}_round_trip_ms_median' not in out:
-            continue
-        print(f"{label}: round trip median {out[f'{kind}_round_trip_ms_median']:.2f} ms, "
-              f"core planning median {out[f'{kind}_planning_ms_median']:.2f} ms; overhead "
-              f"(round trip - planning) median {out[f'{kind}_overhead_ms_median']:.2f} ms, "
-              f"90th percentile {out[f'{kind}_overhead_ms_p90']:.2f} ms")
-    if 'cancel_to_end_ms_median' in out:
-        print(f"{out['cancels']} goals cancelled 1 s into a 5 s plan: cancel request to "
-              f"CANCELED result median {out['cancel_to_end_ms_median']:.1f} ms, max "
-              f"{out['cancel_to_end_ms_max']:.1f} ms; one colony iteration "
-              f"{out['iteration_ms_median']:.1f} ms (median), "
-              f"{out['iteration_ms_max']:.1f} ms (max)")
-    if 'mixed_ends' in out:
-        print(f"{out['mixed']} goals in turn success / cancel / preempt: "
-              + ', '.join(f'{k} {v}' for k, v in out['mixed_ends'].items())
-              + f"; /diagnostics statuses {out['mixed_diagnostics']}; each ended exactly "
-              f"once: {out['mixed_each_once']}")
-    if 'storm_goals' in out:
-        print(f"storm: {out['storm_goals']} goals at {out['storm_rate']:g}/s, "
-              f"{out['storm_cancels']} cancelled: {out['storm_responses']} goal responses, "
-              f"{out['storm_results']} results of {out['storm_accepted']} accepted "
-              f"(statuses {out['storm_statuses']}); longest wait for a response "
-              f"{out['storm_response_wait_max_s']:.3f} s")
-    if 'through_goals' in out:
-        print(f"ComputePathThroughPoses of {out['through_goals']} goals, max_planning_time "
-              f"{out['through_limit_s']:g} s: answered in {out['through_answer_s']:.2f} s "
-              f"({out['through_code']}: {out['through_msg']}); a GetPlan sent 0.5 s after "
-              f"it answered in {out['through_getplan_s']:.2f} s")
-    if 'map_plan_s' in out:
-        print(f"{out['map']}: world loaded in {out['map_load_s']:.1f} s; a "
-              f"{out['map_limit_s']:g} s plan answered in {out['map_plan_s']:.2f} s "
-              f"({out['map_plan_poses']} poses; /diagnostics said {out['map_codes']}); while "
-              f"it ran, {out['map_get_parameters']} "
-              'get_parameters round trips: median '
-              f"{1e3 * out['map_get_parameters_s_median']:.0f} ms, max "
-              f"{1e3 * out['map_get_parameters_s_max']:.0f} ms; a goal cancelled 1 s in: cancel "
-              f"answered in {1e3 * out['map_cancel_response_s']:.0f} ms, its result "
-              f"({out['map_cancel_status']}) {out['map_cancel_result_s']:.2f} s after the "
-              f"cancel; a short GetPlan sent 1 s in answered {out['map_second_s']:.2f} s later")
-    if 'big_markers' in out:
-        print(f"{out['big_markers']} cube markers as the world: the first GetPlan answered in "
-              f"{out['big_getplan_s']:.2f} s ({out['big_getplan_code']}, max_planning_time "
-              f"{out['big_limit_s']:g} s); get_parameters meanwhile "
-              f"{1e3 * out['big_get_parameters_s']:.0f} ms; SIGINT with the build running: "
-              f"exit code {out['big_sigint_exit_code']} in {out['big_sigint_exit_s']:.2f} s")
 
 
 try:
