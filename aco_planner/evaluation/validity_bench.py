@@ -2,7 +2,8 @@
 IsPathValid timed through ROS: ``python -m aco_planner node-bench`` (``--valid-poses``).
 
 Two paths of about ``--valid-poses`` poses on the paper world: the node's own plan, made
-dense to that many poses (its corners kept: valid), and a straight line at the ground through the hills (invalid).
+dense to that many poses (its corners kept: valid), and a straight line at the ground
+through the hills (invalid).
 Each is sent ``--calls`` times.  A call's time splits into the client's send (this Python
 client converting the 10,000-pose message to C: a cost of the client, which a C++ behaviour
 tree does not have) and the time from sent to answered (the wire, the node's read and check,
