@@ -54,7 +54,8 @@ def describe(out):
         for kind, label in (('valid', 'a valid path'), ('invalid', 'a path through the hills')):
             print(f"IsPathValid of {label} of {out[f'{kind}_poses']} poses, "
                   f"{out['valid_calls']} calls: answered "
-                  f"{out[f'{kind}_after_send_ms_median']:.1f} ms after it was sent (median; 95th percentile {out[f'{kind}_after_send_ms_p95']:.1f}, max "
+                  f"{out[f'{kind}_after_send_ms_median']:.1f} ms after it was sent (median; "
+                  f"95th percentile {out[f'{kind}_after_send_ms_p95']:.1f}, max "
                   f"{out[f'{kind}_after_send_ms_max']:.1f}); round trip median "
                   f"{out[f'{kind}_round_trip_ms_median']:.1f} ms, of which this Python "
                   f"client's conversion while sending {out[f'{kind}_send_ms_median']:.1f} ms; "
