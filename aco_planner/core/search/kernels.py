@@ -288,14 +288,15 @@ def search_resume(world, res, search, stops, h, other, tube):
             return heap_k, heap_d, heap_v, size, order, count, SEARCH_MET
         d = heap_d[0]
         v = heap_v[0]
+        stale = ld(state, v) == SETTLED or d > ld(dist, v)
+        if not stale and count >= limit:   # (v stays in the heap: a reset finds it there)
+            return heap_k, heap_d, heap_v, size, order, count, SEARCH_FULL
         size -= 1
         if size > 0:                                  # pop: sift the last element down
             _sift_down(heap_k, heap_d, heap_v, 0, size, heap_k[size], heap_d[size],
                        heap_v[size])
-        if ld(state, v) == SETTLED or d > ld(dist, v):
+        if stale:
             continue
-        if count >= limit:
-            return heap_k, heap_d, heap_v, size, order, count, SEARCH_FULL
         st(state, v, SETTLED)
         if count == order.shape[0]:
             order = np.concatenate((order, np.empty(count, dtype=np.int64)))

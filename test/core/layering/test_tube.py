@@ -8,8 +8,11 @@ from aco_planner.core.layering.tube import (build_tube, MAX_BLOCKS, MIN_POINTS, 
 from aco_planner.core.params import PlannerConfig
 from aco_planner.core.planner import Planner
 from aco_planner.core.result import PlanStatus
+from aco_planner.core.world.mapfiles import load_3dmap, load_3dscen
 from aco_planner.core.world.spec import Voxels, WorldSpec
 import numpy as np
+from paths import MOVINGAI
+import pytest
 
 
 def open_field(pillars=((30, 12), (61, 22), (90, 30))):
@@ -114,3 +117,20 @@ def test_the_sight_line_keeps_the_ends_and_sees_along_each_segment():
     assert 2 <= len(line) < len(route) / 4
     assert pl.collision.segments_free(line[:-1], line[1:]).all()
     assert len(sight_line(route[:1], pl.collision.segments_free)) == 1
+
+
+@pytest.mark.skipif(not (MOVINGAI / 'Complex.3dmap').is_file(), reason='no MovingAI maps')
+def test_a_search_cut_at_its_limit_keeps_the_point_it_did_not_settle(monkeypatch):
+    # Complex, scenario line 4043, with the tube's floor lowered so that the corridor is cut:
+    # the corridor search stops at its limit with a point taken off its heap and not
+    # settled; a search that dropped that point left it OPEN with its distance after the
+    # restart inside the tube, which then never reached the start ('the corridor misses
+    # the start or the goal')
+    monkeypatch.setattr(tube_module, 'MIN_POINTS', 1 << 12)
+    spec = load_3dmap(MOVINGAI / 'Complex.3dmap')
+    scen = [s for s in load_3dscen(MOVINGAI / 'Complex.3dmap.3dscen') if s.line == 4043][0]
+    planner = Planner(spec, precompute=False)
+    res = planner.plan(np.asarray(scen.start, float), np.asarray(scen.goal, float))
+    assert res.status is PlanStatus.EXACT and res.tube > 0.0
+    assert res.length <= scen.optimal_length + 1e-6
+    assert planner.collision.segments_free_reference(res.path[:-1], res.path[1:]).all()
