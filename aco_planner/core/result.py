@@ -193,8 +193,7 @@ class PlanResult:
             'path': [[float(c) for c in p] for p in self.path],
             'path_spacing': float(self.path_spacing),
             'dense_path': [[float(c) for c in p] for p in self.dense],
-            'turn_radius_min': (None if not self.turn_radius_min == self.turn_radius_min
-                                else float(self.turn_radius_min)),
+            'turn_radius_min': num(self.turn_radius_min),   # (null: off, or no corner)
             'length': num(self.length),
             'iterations': int(self.iterations),
             'best_iteration': int(self.best_iteration),

@@ -21,6 +21,7 @@ import numpy as np
 from ..core.collision.voxelgrid import capsule_hits
 from ..core.compiled import njit
 from ..core.objective import LENGTHS, move_cost
+from ..core.search.kernels import sift_down
 from ..core.smoothing.shortcut import shortcut_path, shortcut_path_voxels
 
 OFFS = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1)
@@ -69,22 +70,8 @@ def heap_pop(hf, hg, hv, size):
     The smallest key first; among equal keys the larger g (the tie-break of both peers).
     """
     size -= 1
-    if size > 0:                                  # sift the last element down
-        lf, lg, lv = hf[size], hg[size], hv[size]
-        i = 0
-        while True:
-            c = 2 * i + 1
-            if c >= size:
-                break
-            if c + 1 < size and (hf[c + 1] < hf[c] or
-                                 (hf[c + 1] == hf[c] and hg[c + 1] > hg[c])):
-                c += 1
-            if hf[c] < lf or (hf[c] == lf and hg[c] > lg):
-                hf[i], hg[i], hv[i] = hf[c], hg[c], hv[c]
-                i = c
-            else:
-                break
-        hf[i], hg[i], hv[i] = lf, lg, lv
+    if size > 0:                                  # the last element sifted down from the top
+        sift_down(hf, hg, hv, 0, size, hf[size], hg[size], hv[size])
     return size
 
 

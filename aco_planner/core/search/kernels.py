@@ -293,8 +293,8 @@ def search_resume(world, res, search, stops, h, other, tube):
             return heap_k, heap_d, heap_v, size, order, count, SEARCH_FULL
         size -= 1
         if size > 0:                                  # pop: sift the last element down
-            _sift_down(heap_k, heap_d, heap_v, 0, size, heap_k[size], heap_d[size],
-                       heap_v[size])
+            sift_down(heap_k, heap_d, heap_v, 0, size, heap_k[size], heap_d[size],
+                      heap_v[size])
         if stale:
             continue
         st(state, v, SETTLED)
@@ -374,12 +374,12 @@ def rekey_heap(heap_k, heap_d, heap_v, size, dist, state, h_dist, h_state, bound
                 and d + ld(h_dist, v) <= bound)
         heap_k[t] = d if keep else np.inf
     for top in range((size - 2) // 2, -1, -1):       # heapify
-        _sift_down(heap_k, heap_d, heap_v, top, size, heap_k[top], heap_d[top], heap_v[top])
+        sift_down(heap_k, heap_d, heap_v, top, size, heap_k[top], heap_d[top], heap_v[top])
     return heap_k, heap_d, heap_v, size
 
 
 @njit(cache=True, inline='always')
-def _sift_down(heap_k, heap_d, heap_v, i, size, k, d, v):
+def sift_down(heap_k, heap_d, heap_v, i, size, k, d, v):
     """
     Put (k, d, v) at slot i of the heap's first ``size`` entries and sift it down.
 

@@ -14,7 +14,7 @@ import time
 import numpy as np
 
 from .dense import densify
-from .shortcut import SHORTCUT_MARGIN, shorten
+from .shortcut import exact_check, shorten
 from .turns import round_corners
 
 
@@ -32,19 +32,6 @@ class Finished:
 def spacing_of(settings, resolution: float) -> float:
     """Return the dense path's spacing [m]: ``path_spacing``, or ``resolution`` for -1."""
     return resolution if settings.path_spacing < 0 else float(settings.path_spacing)
-
-
-def exact_check(collision):
-    """
-    Return the segment check a finished path is held to: the world's, with the robot radius.
-
-    On a world of voxels on one lattice it keeps ``SHORTCUT_MARGIN`` beyond the radius, as the
-    shortcut does (FCL's reference is unsure that close to a cube).
-    """
-    vox = collision.sole_voxel_grid()
-    if vox is None:
-        return collision.segments_free
-    return lambda a, b: vox.segments_free(a, b, collision.radius + SHORTCUT_MARGIN)
 
 
 def finish_path(path, collision, resolution: float, cfg, deadline=np.inf, objective=None,

@@ -65,6 +65,19 @@ def path_length(path) -> float:
     return float(_steps(path).sum()) if len(path) > 1 else 0.0
 
 
+def exact_check(collision):
+    """
+    Return the segment check a final path is held to: the world's, with the robot radius.
+
+    On a world of voxels on one lattice it keeps ``SHORTCUT_MARGIN`` beyond the radius (FCL's
+    reference is unsure that close to a cube).
+    """
+    vox = collision.sole_voxel_grid()
+    if vox is None:
+        return collision.segments_free
+    return lambda a, b: vox.segments_free(a, b, collision.radius + SHORTCUT_MARGIN)
+
+
 def shorten(path, collision, resolution: float, deadline=np.inf, objective=None):
     """
     Return ``path`` shortened by line of sight on the world ``collision`` checks.
@@ -82,10 +95,8 @@ def shorten(path, collision, resolution: float, deadline=np.inf, objective=None)
     min_gain = 1e-3 * resolution
     vox = collision.sole_voxel_grid()
     if objective is not None and objective.weighted:
-        cost = objective.segment_costs
-        free = (collision.segments_free if vox is None else
-                (lambda a, b: vox.segments_free(a, b, collision.radius + SHORTCUT_MARGIN)))
-        return shortcut_path(path, free, min_gain, deadline=deadline, cost=cost)
+        return shortcut_path(path, exact_check(collision), min_gain, deadline=deadline,
+                             cost=objective.segment_costs)
     if vox is not None:
         return shortcut_path_voxels(path, vox, collision.radius + SHORTCUT_MARGIN, min_gain,
                                     deadline=deadline)
