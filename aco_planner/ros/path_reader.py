@@ -19,6 +19,12 @@ import ctypes
 
 import numpy as np
 
+from ..core.smoothing.dense import MAX_DENSE_POINTS
+
+# a path of more poses is answered invalid before it is read (the node's own paths have at
+# most this many: the dense paths' cap)
+MAX_POSES = MAX_DENSE_POINTS
+
 # nav_msgs/Path in C: Header (Time: int32, uint32; String: char *, size_t, size_t), then the
 # poses' sequence (PoseStamped *, size_t, size_t); a PoseStamped is a Header and a Pose
 # (Point: 3 doubles, Quaternion: 4 doubles): 88 bytes on a 64-bit machine
@@ -44,6 +50,8 @@ def _read(address: int) -> PathRequest:
     frame = ctypes.string_at(frame_data, frame_size).decode() if frame_size else ''
     if count == 0:
         return PathRequest(frame)
+    if count > MAX_POSES:
+        return PathRequest(frame, error=f'{count} poses, more than {MAX_POSES}')
     raw = np.frombuffer((ctypes.c_char * (_POSE.itemsize * count)).from_address(poses),
                         dtype=_POSE, count=count)
     positions = np.stack([raw['x'], raw['y'], raw['z']], axis=1)      # (a copy)
@@ -142,6 +150,9 @@ def fast_type(srv_type):
 
 def path_request(path) -> PathRequest:
     """Return a nav_msgs/Path message as a :class:`PathRequest` (rclpy's conversion taken)."""
+    if len(path.poses) > MAX_POSES:
+        return PathRequest(path.header.frame_id,
+                           error=f'{len(path.poses)} poses, more than {MAX_POSES}')
     positions = np.array([(q.pose.position.x, q.pose.position.y, q.pose.position.z)
                           for q in path.poses], dtype=float).reshape(-1, 3)
     frames = [q.header.frame_id for q in path.poses]

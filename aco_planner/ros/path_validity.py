@@ -12,6 +12,7 @@ invalid (the ``IsPathValid`` condition) instead of on a timer alone.  The node s
   when there is none;
 - an empty path is invalid (no index); so is a path in a frame other than ``frame_id`` (an
   empty frame is ``frame_id``), said in the log, and each pose whose own frame is another;
+  a path of more than ``path_reader.MAX_POSES`` (10^6) poses is invalid without a check;
 - the request is read straight into numpy (:mod:`aco_planner.ros.path_reader`: no Python
   object per pose) where the message layout checks out, with rclpy's conversion otherwise;
 - the answer is made in the service's callback, beside a plan that runs (no plan lock);

@@ -50,3 +50,13 @@ def test_poses_without_frames_give_no_frame_list():
 def test_another_type_is_not_read_fast():
     from nav_msgs.srv import GetPlan
     assert path_reader.fast_type(GetPlan) is None
+
+
+def test_a_path_longer_than_the_cap_is_refused_before_it_is_read(monkeypatch):
+    monkeypatch.setattr(path_reader, 'MAX_POSES', 5)
+    req = request(6)
+    meta = type(IsPathValid.Request)
+    meta.__import_type_support__()
+    for got in (path_reader._round_trip(meta, req), path_reader.path_request(req.path)):
+        assert '6 poses, more than 5' in got.error and len(got.positions) == 0
+    assert not path_reader._round_trip(meta, request(5)).error
