@@ -8,8 +8,8 @@ with the radius over the length without (median, max), the share of queries whos
 corner got the full radius, the smallest ``turn_radius_min``, the largest turning angle at a
 pose over its mean spacing times the radius (1: the radius exactly; the arcs' chords make
 it a little more), whether every dense path is collision-free by the one-by-one FCL
-reference, and the rounding's time (median, 95th percentile, max).  A measurement, not a
-test.
+reference, and the rounding's time (median, 95th percentile, max).  The turning angle is
+also given over the shorter of a pose's two spacings.  A measurement, not a test.
 """
 
 import argparse
@@ -43,15 +43,21 @@ def _queries(args):
         yield name, spec, [(np.asarray(spec.start), np.asarray(spec.goal))]
 
 
-def turn_ratio(path, radius) -> float:
-    """Return the largest turning angle at a pose over (its mean spacing / ``radius``)."""
+def turn_ratio(path, radius):
+    """
+    Return the largest turning angle at a pose over its spacing / ``radius``.
+
+    Two figures: with the mean of the pose's two spacings (the discrete curvature) and with
+    the shorter of them.
+    """
     d = np.diff(path, axis=0)
     length = np.linalg.norm(d, axis=1)
     if len(length) < 2:
-        return 0.0
+        return 0.0, 0.0
     cos = np.einsum('ij,ij->i', d[:-1], d[1:]) / (length[:-1] * length[1:])
-    angle = np.arccos(np.clip(cos, -1.0, 1.0))
-    return float(np.max(angle / (0.5 * (length[:-1] + length[1:]) / radius)))
+    angle = np.arccos(np.clip(cos, -1.0, 1.0)) * radius
+    return (float(np.max(angle / (0.5 * (length[:-1] + length[1:])))),
+            float(np.max(angle / np.minimum(length[:-1], length[1:]))))
 
 
 def _measure(planner, queries, radius):
@@ -64,7 +70,7 @@ def _measure(planner, queries, radius):
         path = turned.dense_path
         rows.append({
             'ratio': turned.length / plain.length, 'rmin': turned.turn_radius_min,
-            'turn': turn_ratio(path, radius),
+            'turn': turn_ratio(path, radius)[0], 'turn_min': turn_ratio(path, radius)[1],
             'free': bool(planner.collision.segments_free_reference(path[:-1], path[1:]).all()),
             'ms': 1e3 * turned.phase_times_s.get('turns', 0.0)})
     return rows
@@ -79,7 +85,7 @@ def main(argv=None) -> int:
     parser.add_argument('--n', type=int, default=20, help='scenarios of --map (default 20)')
     args = parser.parse_args(argv)
     print(f"{'world':<14} {'R [m]':>5} {'n':>3} {'len ratio med/max':>18} {'full R':>6} "
-          f"{'min R':>6} {'turn/(s/R) max':>14} {'free':>5} {'ms med/p95/max':>17}")
+          f"{'min R':>6} {'turn max':>8} {'(short s)':>9} {'free':>5} {'ms med/p95/max':>17}")
     all_free = True
     for name, spec, queries in _queries(args):
         planner = Planner(spec, precompute=False)
@@ -99,7 +105,8 @@ def main(argv=None) -> int:
             print(f'{name:<14} {radius:5g} {len(rows):3d} {statistics.median(ratios):8.3f} / '
                   f'{max(ratios):6.3f} {100 * full:5.0f}% '
                   f"{rmin if math.isfinite(rmin) else float('inf'):6.2f} "
-                  f"{max(r['turn'] for r in rows):14.3f} {str(free):>5} "
+                  f"{max(r['turn'] for r in rows):8.3f} {max(r['turn_min'] for r in rows):9.3f} "
+                  f'{str(free):>5} '
                   f'{statistics.median(ms):5.1f}/{ms[int(round(0.95 * (len(ms) - 1)))]:5.1f}/'
                   f'{ms[-1]:5.1f}')
     return 0 if all_free else 1

@@ -36,7 +36,9 @@ How a corner is rounded, :func:`round_corners`:
    The input's corners are free, so this ends, at worst with the path as it came.
 5. The path sent is then the same curve in equal steps of arc length between the corners
    left sharp (:func:`_uniform`), where that is free too: a pose's two neighbours are then
-   equally far, also where a leg between two arcs is shorter than a step.
+   equally far, also where a leg between two arcs is shorter than a step.  Where it is not,
+   a leg far shorter than the chords beside it becomes one pose where that is free
+   (:func:`_join_short`).
 
 The result says the smallest radius achieved (``turn_radius_min``: 0 where a corner stayed
 a corner, inf for a straight path).
@@ -332,7 +334,48 @@ def round_corners(path, radius: float, spacing: float, segments_free, distances=
         if (np.all((even >= lo) & (even <= hi))
                 and segments_free(even[:-1], even[1:]).all()):
             pts = even
+        else:
+            kept = [base.q[c] for c in range(1, n - 1) if base.sharp(c)]
+            pts = _join_short(pts, kept, segments_free, inside)
     turns = base.phi >= STRAIGHT
     radius_min = float(np.min(base.r[turns])) if turns.any() else math.inf
     rounded = int(np.count_nonzero(turns & (base.t > 1e-12)))
     return Rounded(pts, radius_min, corners, rounded)
+
+
+def _join_short(pts, kept, segments_free, inside, ratio=0.25):
+    """
+    Return ``pts`` with each segment far shorter than both its neighbours made one pose.
+
+    A leg left between two arcs can be a few millimetres long: its two poses then each turn
+    by half a chord's angle over that tiny spacing.  Such a segment (shorter than ``ratio``
+    times both neighbours) becomes one pose: where the chords beside it meet when extended
+    (:func:`_crossing`: outside the curve, away from what the arcs turn round), else its
+    middle, where the two segments to it are free and inside the bounds; the ends and the
+    corners ``kept`` sharp stay where they are.
+    """
+    pts = pts.copy()
+    fixed = np.zeros(len(pts), dtype=bool)
+    fixed[[0, -1]] = True
+    for q in kept:
+        fixed |= np.all(pts == q, axis=1)
+    i = 1
+    while i < len(pts) - 2:
+        seg = np.linalg.norm(pts[i - 1:i + 3][1:] - pts[i - 1:i + 3][:-1], axis=1)
+        if (not fixed[i] and not fixed[i + 1]
+                and seg[1] < ratio * min(seg[0], seg[2])):
+            joined = False
+            for mid in (_crossing(pts, i), 0.5 * (pts[i] + pts[i + 1])):
+                if mid is None:
+                    continue
+                a = np.array([pts[i - 1], mid])
+                b = np.array([mid, pts[i + 2]])
+                if inside(b) and segments_free(a, b).all():
+                    pts = np.vstack([pts[:i], mid[None], pts[i + 2:]])
+                    fixed = np.concatenate([fixed[:i], [False], fixed[i + 2:]])
+                    joined = True
+                    break
+            if joined:
+                continue
+        i += 1
+    return pts
