@@ -121,3 +121,21 @@ def test_the_rounding_keeps_a_preferred_clearance(paper):
                           np.linalg.norm(fine - spec.goal, axis=1)) > 1.5
         return planner.clearance.report.distances(fine[away]).min()
     assert nearest(turned.dense_path) >= min(nearest(plain.dense_path), 0.5) - 0.02
+
+
+def test_a_leg_far_shorter_than_its_neighbours_becomes_one_pose():
+    from aco_planner.core.smoothing.turns import _join_short
+    # two chords of an arc with a 1 cm leg between them
+    path = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.01, 0.0, 0.0], [2.0, 0.5, 0.0],
+                     [3.0, 1.5, 0.0]])
+    anywhere = lambda a, b: np.ones(len(a), dtype=bool)     # noqa: E731
+    joined = _join_short(path, [], anywhere, lambda p: True)
+    assert len(joined) == len(path) - 1
+    np.testing.assert_array_equal(joined[[0, -1]], path[[0, -1]])
+    # the new pose lies where the chords beside the leg meet: on both their lines
+    assert abs(np.cross(joined[1] - path[0], path[1] - path[0])[2]) < 1e-9
+    assert abs(np.cross(joined[1] - path[3], path[2] - path[3])[2]) < 1e-9
+    nothing = lambda a, b: np.zeros(len(a), dtype=bool)     # noqa: E731
+    np.testing.assert_array_equal(_join_short(path, [], nothing, lambda p: True), path)
+    kept = _join_short(path, [path[2]], anywhere, lambda p: True)
+    np.testing.assert_array_equal(kept, path)               # a corner kept stays
