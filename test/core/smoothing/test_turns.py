@@ -11,7 +11,7 @@ from aco_planner.core.world.spec import Box, WorldSpec
 import numpy as np
 from paths import WORLDS
 import pytest
-from test_shortcut import random_voxels
+from random_worlds import random_voxels
 
 
 def turning(path):
