@@ -21,7 +21,7 @@ import numpy as np
 from ..core.collision.voxelgrid import capsule_hits
 from ..core.compiled import njit
 from ..core.objective import LENGTHS, move_cost
-from ..core.search.kernels import sift_down
+from ..core.search.kernels import heap_pop, heap_push
 from ..core.smoothing.shortcut import shortcut_path, shortcut_path_voxels
 
 OFFS = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1)
@@ -60,39 +60,6 @@ def octile(i, j, k, gi, gj, gk):
 @njit(cache=True)
 def _euclid(i, j, k, gi, gj, gk):
     return math.sqrt((i - gi) ** 2 + (j - gj) ** 2 + (k - gk) ** 2)
-
-
-@njit(cache=True, inline='always')
-def heap_pop(hf, hg, hv, size):
-    """
-    Drop the first entry of the heap of keys ``hf``, g values and points; return its size.
-
-    The smallest key first; among equal keys the larger g (the tie-break of both peers).
-    """
-    size -= 1
-    if size > 0:                                  # the last element sifted down from the top
-        sift_down(hf, hg, hv, 0, size, hf[size], hg[size], hv[size])
-    return size
-
-
-@njit(cache=True, inline='always')
-def heap_push(hf, hg, hv, size, key, g, v):
-    """Add (key, g, point) to the heap; return its arrays (doubled when full) and size."""
-    if size == hf.shape[0]:
-        hf = np.concatenate((hf, np.empty(size)))
-        hg = np.concatenate((hg, np.empty(size)))
-        hv = np.concatenate((hv, np.empty(size, dtype=np.int64)))
-    i = size
-    size += 1
-    while i > 0:                                  # sift up
-        par = (i - 1) // 2
-        if hf[par] > key or (hf[par] == key and hg[par] < g):
-            hf[i], hg[i], hv[i] = hf[par], hg[par], hv[par]
-            i = par
-        else:
-            break
-    hf[i], hg[i], hv[i] = key, g, v
-    return hf, hg, hv, size
 
 
 @njit(cache=True)

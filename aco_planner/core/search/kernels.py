@@ -291,10 +291,7 @@ def search_resume(world, res, search, stops, h, other, tube):
         stale = ld(state, v) == SETTLED or d > ld(dist, v)
         if not stale and count >= limit:   # (v stays in the heap: a reset finds it there)
             return heap_k, heap_d, heap_v, size, order, count, SEARCH_FULL
-        size -= 1
-        if size > 0:                                  # pop: sift the last element down
-            sift_down(heap_k, heap_d, heap_v, 0, size, heap_k[size], heap_d[size],
-                      heap_v[size])
+        size = heap_pop(heap_k, heap_d, heap_v, size)
         if stale:
             continue
         st(state, v, SETTLED)
@@ -339,20 +336,7 @@ def search_resume(world, res, search, stops, h, other, tube):
                     continue
             st(dist, w, nd)
             st(state, w, OPEN)
-            if size == heap_k.shape[0]:
-                heap_k = np.concatenate((heap_k, np.empty(size, dtype=np.float64)))
-                heap_d = np.concatenate((heap_d, np.empty(size, dtype=np.float64)))
-                heap_v = np.concatenate((heap_v, np.empty(size, dtype=np.int64)))
-            i2 = size                                 # push: sift up
-            size += 1
-            while i2 > 0:
-                par = (i2 - 1) // 2
-                if heap_k[par] > key or (heap_k[par] == key and heap_d[par] < nd):
-                    heap_k[i2], heap_d[i2], heap_v[i2] = heap_k[par], heap_d[par], heap_v[par]
-                    i2 = par
-                else:
-                    break
-            heap_k[i2], heap_d[i2], heap_v[i2] = key, nd, w
+            heap_k, heap_d, heap_v, size = heap_push(heap_k, heap_d, heap_v, size, key, nd, w)
         if v == pause_at:
             return heap_k, heap_d, heap_v, size, order, count, SEARCH_PAUSED
     return heap_k, heap_d, heap_v, size, order, count, SEARCH_DONE
@@ -398,6 +382,39 @@ def sift_down(heap_k, heap_d, heap_v, i, size, k, d, v):
         else:
             break
     heap_k[i], heap_d[i], heap_v[i] = k, d, v
+
+
+@njit(cache=True, inline='always')
+def heap_pop(hf, hg, hv, size):
+    """
+    Drop the first entry of the heap of keys ``hf``, g values and points; return its size.
+
+    The smallest key first; among equal keys the larger g (the tie-break of the searches and of both peers).
+    """
+    size -= 1
+    if size > 0:                                  # the last element sifted down from the top
+        sift_down(hf, hg, hv, 0, size, hf[size], hg[size], hv[size])
+    return size
+
+
+@njit(cache=True, inline='always')
+def heap_push(hf, hg, hv, size, key, g, v):
+    """Add (key, g, point) to the heap; return its arrays (doubled when full) and size."""
+    if size == hf.shape[0]:
+        hf = np.concatenate((hf, np.empty(size)))
+        hg = np.concatenate((hg, np.empty(size)))
+        hv = np.concatenate((hv, np.empty(size, dtype=np.int64)))
+    i = size
+    size += 1
+    while i > 0:                                  # sift up
+        par = (i - 1) // 2
+        if hf[par] > key or (hf[par] == key and hg[par] < g):
+            hf[i], hg[i], hv[i] = hf[par], hg[par], hv[par]
+            i = par
+        else:
+            break
+    hf[i], hg[i], hv[i] = key, g, v
+    return hf, hg, hv, size
 
 
 @njit(cache=True)
