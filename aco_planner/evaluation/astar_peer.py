@@ -21,7 +21,7 @@ import numpy as np
 from ..core.collision.voxelgrid import capsule_hits
 from ..core.compiled import njit
 from ..core.objective import LENGTHS, move_cost
-from ..core.search.kernels import heap_pop, heap_push
+from ..core.search.heap import heap_pop, heap_push
 from ..core.smoothing.shortcut import shortcut_path, shortcut_path_voxels
 
 OFFS = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1)

@@ -44,6 +44,7 @@ import math
 
 import numpy as np
 
+from .heap import heap_pop, heap_push, sift_down
 from ..blocks import box_empty, dims3, ld, ld3, occ_dims, overflowed, points_of, st, st3
 from ..collision.cell_masks import cube_mask, mask_hits, move_masks, stencil_hits
 from ..compiled import monotonic, njit
@@ -360,61 +361,6 @@ def rekey_heap(heap_k, heap_d, heap_v, size, dist, state, h_dist, h_state, bound
     for top in range((size - 2) // 2, -1, -1):       # heapify
         sift_down(heap_k, heap_d, heap_v, top, size, heap_k[top], heap_d[top], heap_v[top])
     return heap_k, heap_d, heap_v, size
-
-
-@njit(cache=True, inline='always')
-def sift_down(heap_k, heap_d, heap_v, i, size, k, d, v):
-    """
-    Put (k, d, v) at slot i of the heap's first ``size`` entries and sift it down.
-
-    The smaller key first; among equal keys the larger distance (as the A* peer does).
-    """
-    while True:
-        c = 2 * i + 1
-        if c >= size:
-            break
-        if c + 1 < size and (heap_k[c + 1] < heap_k[c] or (
-                heap_k[c + 1] == heap_k[c] and heap_d[c + 1] > heap_d[c])):
-            c += 1
-        if heap_k[c] < k or (heap_k[c] == k and heap_d[c] > d):
-            heap_k[i], heap_d[i], heap_v[i] = heap_k[c], heap_d[c], heap_v[c]
-            i = c
-        else:
-            break
-    heap_k[i], heap_d[i], heap_v[i] = k, d, v
-
-
-@njit(cache=True, inline='always')
-def heap_pop(hf, hg, hv, size):
-    """
-    Drop the first entry of the heap of keys ``hf``, g values and points; return its size.
-
-    The smallest key first; among equal keys the larger g (the tie-break of the searches and of both peers).
-    """
-    size -= 1
-    if size > 0:                                  # the last element sifted down from the top
-        sift_down(hf, hg, hv, 0, size, hf[size], hg[size], hv[size])
-    return size
-
-
-@njit(cache=True, inline='always')
-def heap_push(hf, hg, hv, size, key, g, v):
-    """Add (key, g, point) to the heap; return its arrays (doubled when full) and size."""
-    if size == hf.shape[0]:
-        hf = np.concatenate((hf, np.empty(size)))
-        hg = np.concatenate((hg, np.empty(size)))
-        hv = np.concatenate((hv, np.empty(size, dtype=np.int64)))
-    i = size
-    size += 1
-    while i > 0:                                  # sift up
-        par = (i - 1) // 2
-        if hf[par] > key or (hf[par] == key and hg[par] < g):
-            hf[i], hg[i], hv[i] = hf[par], hg[par], hv[par]
-            i = par
-        else:
-            break
-    hf[i], hg[i], hv[i] = key, g, v
-    return hf, hg, hv, size
 
 
 @njit(cache=True)
