@@ -137,3 +137,5 @@ aco_planner:
     max_world_file_mb: 512
     # refuse ComputePathThroughPoses goals with more goals than this (UNKNOWN, with the reason); all legs share one max_planning_time
     max_poses: 1000
+    # ~/is_path_valid reads each request straight from the C message into numpy where its layout checks out (false: rclpy's conversion, six Python objects a pose); read at startup
+    fast_path_reader: true

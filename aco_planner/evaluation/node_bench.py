@@ -56,6 +56,8 @@ def main(argv=None) -> int:
     parser.add_argument('--package', default=None, metavar='DIR',
                         help='run the node of another checkout (its directory): the same '
                         'measurements of an earlier version, for a before and after')
+    parser.add_argument('--ros-param', action='append', default=[], metavar='NAME:=VALUE',
+                        help="a node parameter beyond the file's (repeatable)")
     parser.add_argument('--json', action='store_true')
     args = parser.parse_args(argv)
 
@@ -64,8 +66,9 @@ def main(argv=None) -> int:
     from ..ros.ros_client import NodeProcess, PlanClient, use_ros_env
 
     env = use_ros_env(int(os.environ.get('ROS_DOMAIN_ID', random.randint(100, 199))))
-    with NodeProcess(['--params-file', args.params_file,
-                      '-p', 'replan_period:=0.0'], env=env, cwd=args.package) as node:
+    extra = [a for p in args.ros_param for a in ('-p', p)]
+    with NodeProcess(['--params-file', args.params_file, '-p', 'replan_period:=0.0'] + extra,
+                     env=env, cwd=args.package) as node:
         rclpy.init()
         client = PlanClient(record=('/diagnostics',))
         try:

@@ -398,7 +398,7 @@ def _serve_path_validity(node) -> str:
     checks = path_validity.PathValidity(node.plans.io)
     service = node.create_service(path_validity.IsPathValid, '~/is_path_valid', checks.serve,
                                   callback_group=node.plan_group)
-    if not checks.attach(service):
+    if node.node_cfg.fast_path_reader and not checks.attach(service):
         node.get_logger().debug('is_path_valid: requests converted by rclpy (the message '
                                 'layout did not check out)')
     return ', ' + node.resolve_service_name('~/is_path_valid')

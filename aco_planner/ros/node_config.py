@@ -114,6 +114,10 @@ class NodeConfig(Section):
     max_poses: int = _p(1000, 'refuse ComputePathThroughPoses goals with more goals than this '
                         '(UNKNOWN, with the reason); all legs share one max_planning_time',
                         lo=1, hi=100000)
+    fast_path_reader: bool = _p(True, '~/is_path_valid reads each request straight from the '
+                                'C message into numpy where its layout checks out (false: '
+                                "rclpy's conversion, six Python objects a pose); read at "
+                                'startup')
 
     def __post_init__(self):
         """Validate every field, and the bounds as a box."""

@@ -24,7 +24,7 @@ from ..core.world.spec import WorldSpec
 # the world budget before it is taken (nothing is allocated)
 # read at startup only: a later change is refused
 STARTUP_ONLY = ('preset', 'managed', 'compute_path_to_pose_action',
-                'compute_path_through_poses_action', 'odom_topic')
+                'compute_path_through_poses_action', 'odom_topic', 'fast_path_reader')
 VOLUME_PARAMS = frozenset({'bounds_min', 'bounds_max', 'resolution', 'robot_radius',
                            'max_memory_mb', 'max_grid_points'})
 

@@ -29,7 +29,9 @@ def paper(tmp_path_factory):
 
 @pytest.fixture(scope='module')
 def turning(tmp_path_factory):
-    args = PAPER + ['-r', '__node:=aco_turn', '-p', 'min_turn_radius:=2.0']
+    # (and IsPathValid's requests through rclpy's own conversion)
+    args = PAPER + ['-r', '__node:=aco_turn', '-p', 'min_turn_radius:=2.0', '-p',
+                    'fast_path_reader:=false']
     yield from node_fixture(args, 'turning', tmp_path_factory, 'aco_turn')
 
 
@@ -118,6 +120,7 @@ def test_min_turn_radius_bounds_the_turning_angle(turning, paper, world):
     cos = np.einsum('ij,ij->i', d[:-1], d[1:]) / (length[:-1] * length[1:])
     angle = np.arccos(np.clip(cos, -1.0, 1.0))
     assert np.all(angle <= 0.5 * (length[:-1] + length[1:]) / 2.0 * 1.1)
+    assert is_valid(client, result.path, 'aco_turn') == (True, [])
     plain, _ = paper[0].call(START, GOAL)
     assert length.sum() <= 1.15 * np.linalg.norm(np.diff(path_points(plain), axis=0),
                                                  axis=1).sum()
