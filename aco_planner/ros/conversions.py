@@ -54,10 +54,10 @@ def quaternion_to_rpy(q):
 
 
 def rpy_to_quaternion(roll, pitch, yaw):
-    """Return (x, y, z, w) of roll, pitch, yaw [rad]."""
-    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
-    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
-    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
+    """Return (x, y, z, w) of roll, pitch, yaw [rad] (numbers, or arrays: one each)."""
+    cr, sr = np.cos(np.divide(roll, 2)), np.sin(np.divide(roll, 2))
+    cp, sp = np.cos(np.divide(pitch, 2)), np.sin(np.divide(pitch, 2))
+    cy, sy = np.cos(np.divide(yaw, 2)), np.sin(np.divide(yaw, 2))
     return (sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy,
             cr * cp * sy - sr * sp * cy, cr * cp * cy + sr * sp * sy)
 
@@ -327,10 +327,9 @@ def path_to_msg(path, frame_id: str, stamp, goal_orientation=None) -> Path:
         return msg
     nxt = np.minimum(np.arange(len(pts)) + 1, len(pts) - 1)
     d = pts[nxt] - pts[np.maximum(nxt - 1, 0)]          # the last pose: its incoming segment
-    yaw = np.arctan2(d[:, 1], d[:, 0]) / 2.0
-    pitch = -np.arctan2(d[:, 2], np.hypot(d[:, 0], d[:, 1])) / 2.0
-    cp, sp, cy, sy = np.cos(pitch), np.sin(pitch), np.cos(yaw), np.sin(yaw)
-    quats = np.stack([-sp * sy, sp * cy, cp * sy, cp * cy], axis=1).tolist()   # roll 0
+    yaw = np.arctan2(d[:, 1], d[:, 0])
+    pitch = -np.arctan2(d[:, 2], np.hypot(d[:, 0], d[:, 1]))
+    quats = np.stack(rpy_to_quaternion(0.0, pitch, yaw), axis=1).tolist()
     header = msg.header
     poses = []
     for (x, y, z), (qx, qy, qz, qw) in zip(pts.tolist(), quats):

@@ -19,6 +19,7 @@ import ctypes
 
 import numpy as np
 
+from .conversions import path_points
 from ..core.smoothing.dense import MAX_DENSE_POINTS
 
 # a path of more poses is answered invalid before it is read (the node's own paths have at
@@ -153,7 +154,6 @@ def path_request(path) -> PathRequest:
     if len(path.poses) > MAX_POSES:
         return PathRequest(path.header.frame_id,
                            error=f'{len(path.poses)} poses, more than {MAX_POSES}')
-    positions = np.array([(q.pose.position.x, q.pose.position.y, q.pose.position.z)
-                          for q in path.poses], dtype=float).reshape(-1, 3)
+    positions = path_points(path)
     frames = [q.header.frame_id for q in path.poses]
     return PathRequest(path.header.frame_id, positions, frames if any(frames) else None)

@@ -51,6 +51,7 @@ import time
 import numpy as np
 
 from .dense import densify
+from .shortcut import dedupe
 
 # radius fractions tried at each corner, widest first (0: the corner kept)
 SCALES = (1.0, 0.7, 0.5, 0.35, 0.25, 0.125, 0.0)
@@ -256,10 +257,7 @@ def round_corners(path, radius: float, spacing: float, segments_free, distances=
     ``deadline`` (``time.perf_counter()``) the corners not reached yet stay corners.
     ``bounds`` ((3,), (3,)) [m]: the box the path stays in.
     """
-    p = np.asarray(path, dtype=float).reshape(-1, 3)
-    keep = np.ones(len(p), dtype=bool)
-    keep[1:] = np.linalg.norm(p[1:] - p[:-1], axis=1) > 1e-12
-    p = p[keep]
+    p = dedupe(np.asarray(path, dtype=float).reshape(-1, 3))
     if len(p) < 3 or radius <= 0.0:
         return Rounded(p.copy(), math.inf)
     lo, hi = ((np.full(3, -np.inf), np.full(3, np.inf)) if bounds is None else
