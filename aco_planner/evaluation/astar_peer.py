@@ -3,8 +3,9 @@ The peer a user would pick instead: a compiled 3D grid A* followed by a line-of-
 
 * A* on the 26-connected grid of the voxel centres with the MovingAI benchmark's rule (a move
   is allowed when every voxel of its bounding box is free: no corner cutting), move costs 1,
-  sqrt(2), sqrt(3), the exact octile heuristic (consistent), ties broken towards the larger g,
-  a binary heap on flat arrays; the cost and state arrays span the whole map and are
+  sqrt(2), sqrt(3), the exact octile heuristic (consistent), ties broken towards the larger g
+  (among keys equal to a relative ``heap.TIE``, as the planner's searches break them), a
+  binary heap on flat arrays; the cost and state arrays span the whole map and are
   allocated once, then reused by every query (a stamp per query marks what is current).
 * The greedy line-of-sight shortcut ("string pulling"): from the last kept vertex, the path
   goes straight on for as long as it sees the next vertex of the A* path, decided by the
@@ -21,7 +22,7 @@ import numpy as np
 from ..core.collision.voxelgrid import capsule_hits
 from ..core.compiled import njit
 from ..core.objective import LENGTHS, move_cost
-from ..core.search.heap import heap_pop, heap_push
+from ..core.search.heap import heap_pop, heap_push, TIE
 from ..core.smoothing.shortcut import shortcut_path, shortcut_path_voxels
 
 OFFS = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1)
@@ -132,8 +133,8 @@ def _astar(free, work, offs, cost, box_ptr, box_cells, s, t, any_angle, sight, c
             seen[w] = stamp
             g[w] = nd
             parent[w] = via
-            key = nd + (_euclid(a, b, c, ti, tj, tk) if any_angle else
-                        octile(a, b, c, ti, tj, tk))
+            key = (nd + _euclid(a, b, c, ti, tj, tk) if any_angle else
+                   nd + octile(a, b, c, ti, tj, tk) - TIE * nd)
             hf, hg, hv, size = heap_push(hf, hg, hv, size, key, nd, w)
     if not found:
         return np.empty(0, dtype=np.int64)

@@ -23,6 +23,7 @@ from .astar_peer import (BOX_CELLS, BOX_PTR, COST, heap_pop, heap_push, octile, 
                          sight_shortcut)
 from ..core.blocks import occ_at, occ_dims
 from ..core.compiled import njit
+from ..core.search.heap import TIE
 from ..core.search.kernels import cube_empty
 
 _GOLDEN = np.uint64(11400714819323198485)               # Fibonacci hashing's multiplier
@@ -135,7 +136,7 @@ def _sparse_astar(occ, sat, lo, dims, s, t):
                 used += 1
             g[q] = nd
             parent[q] = v
-            key = nd + octile(a, b, c, ti, tj, tk)
+            key = nd + octile(a, b, c, ti, tj, tk) - TIE * nd
             hf, hg, hv, size = heap_push(hf, hg, hv, size, key, nd, w)
     if not found:
         return np.empty(0, dtype=np.int64), n_closed

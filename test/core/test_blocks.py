@@ -41,6 +41,43 @@ def test_a_paged_array_reads_and_writes_as_a_dense_one():
     assert not blocks.overflowed(paged)
 
 
+@njit(cache=False)
+def _walk3(a, idx, values, shape):
+    """As _walk, through the accessors by coordinates (ld3, st3, ldc); return what each saw."""
+    ny, nz = shape[1], shape[2]
+    seen = np.empty(idx.shape[0])
+    for t in range(idx.shape[0]):
+        v = idx[t]
+        i, j, k = v // (ny * nz), (v // nz) % ny, v % nz
+        blocks.st3(a, i, j, k, blocks.ldc(a, v, i, j, k) + values[t])
+        seen[t] = blocks.ld3(a, i, j, k) + blocks.ld(a, v)
+    return seen
+
+
+def test_a_3d_paged_array_holds_bricks_and_reads_as_a_dense_one():
+    shape = (300, 41, 70)
+    n = int(np.prod(shape))
+    rng = np.random.default_rng(3)
+    idx = rng.integers(0, n, 4000)
+    values = rng.random(4000)
+    dense = np.zeros(n)
+    expected = np.empty(len(idx))
+    for t, (v, x) in enumerate(zip(idx, values)):
+        dense[v] += x
+        expected[t] = 2 * dense[v]
+    pool = np.zeros((len(np.unique(idx)) + 1, blocks.PAGE))
+    paged = blocks.paged_array(n, np.float64, pool, shape)
+    assert np.array_equal(_walk3(paged, idx, values, np.array(shape)), expected)
+    assert np.array_equal(blocks.gather(paged, np.arange(n)), dense)
+    # a band along a diagonal, two points thick: its pages are its 8 x 8 x 8 bricks
+    band = np.array([(i, i // 8 + d, 5) for i in range(300) for d in (0, 1)])
+    flat = np.ravel_multi_index(band.T, shape)
+    diag = blocks.paged_array(n, np.uint8, np.zeros((100, blocks.PAGE), np.uint8), shape)
+    blocks.scatter(diag, flat, 1)
+    assert blocks.pages_used(diag) == len(np.unique(band >> 3, axis=0)) < 50
+    assert blocks.gather(diag, flat).all()
+
+
 def test_pages_are_taken_on_the_first_non_zero_write_only():
     n = 10 * blocks.PAGE
     paged = blocks.paged_array(n, np.uint8, np.zeros((4, blocks.PAGE), np.uint8))

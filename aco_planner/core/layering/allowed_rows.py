@@ -12,6 +12,8 @@ import functools
 
 import numpy as np
 
+from .. import blocks
+from ..blocks import dims3, ld3, ldc, PAGE, page_shifts, paged_array, st3
 from ..collision.cell_masks import cube_mask, move_masks, stencil_hits
 from ..compiled import monotonic, njit
 from ..search.kernels import cube_empty, flat_box, HALF_26, kept_masks
@@ -50,38 +52,60 @@ def node_box(nodes, shape, s_loc, g_loc):
     relative to ``lo``, the box's smallest index and shape, 1 + the node at every point of
     the box (0: none), and the nodes at local grid indices ``s_loc`` and ``g_loc`` (-1: none).
     ``cell_node`` is zero-filled (:func:`~aco_planner.core.search.state.sparse_zeros`): its
-    memory follows the nodes, not the box (a long diagonal route's box is mostly empty).
+    memory follows the nodes, not the box (a long diagonal route's box is mostly empty); on a
+    box of more than ``blocks.DENSE_MAX_POINTS`` points it is a paged array of that shape
+    (:mod:`aco_planner.core.blocks`), a page for each brick that holds a node, so that its
+    address space follows the nodes too.  Read it with ``ld3`` (or ``ldc`` on
+    :func:`flat_view`).
     """
     shape = np.asarray(shape, dtype=np.int64)
     lo, hi = shape.copy(), np.zeros(3, dtype=np.int64)
     flat_box(nodes, shape, lo, hi)
     box_shape = hi - lo + 1
-    cell_node = sparse_zeros(int(np.prod(box_shape)), np.int64)
-    coords, ends = _fill_box(nodes, shape, lo, box_shape, cell_node, np.asarray(s_loc),
-                             np.asarray(g_loc))
+    coords = _box_coords(nodes, shape, lo)
+    size = int(np.prod(box_shape))
+    if size > blocks.dense_max_points():
+        bricks = coords >> np.array(page_shifts(box_shape), dtype=np.int64)
+        pages = len(np.unique((bricks[:, 0] * (int(bricks[:, 1].max()) + 1) + bricks[:, 1])
+                              * (int(bricks[:, 2].max()) + 1) + bricks[:, 2]))
+        pool = sparse_zeros((pages + 1) * PAGE, np.int64).reshape(pages + 1, PAGE)
+        cell_node = paged_array(size, np.int64, pool, tuple(int(x) for x in box_shape))
+    else:
+        cell_node = sparse_zeros(size, np.int64).reshape(tuple(box_shape))
+    ends = _fill_box(coords, cell_node, np.asarray(s_loc) - lo, np.asarray(g_loc) - lo)
     return coords, lo, box_shape, cell_node, ends[0], ends[1]
 
 
+def flat_view(cell_node):
+    """Return ``cell_node`` (of :func:`node_box`) as the kernels read it by flat index."""
+    return cell_node if blocks.is_paged(cell_node) else cell_node.reshape(-1)
+
+
 @njit(cache=True)
-def _fill_box(nodes, shape, lo, box_shape, cell_node, s_loc, g_loc):
-    """Write each node's box coordinates and ``cell_node``; return them and the ends' nodes."""
+def _box_coords(nodes, shape, lo):
+    """Return each node's grid index in the box whose smallest index is ``lo``."""
     ny, nz = shape[1], shape[2]
-    n = nodes.shape[0]
-    coords = np.empty((n, 3), dtype=np.int64)
-    for t in range(n):
+    coords = np.empty((nodes.shape[0], 3), dtype=np.int64)
+    for t in range(nodes.shape[0]):
         v = nodes[t]
         coords[t, 0] = v // (ny * nz) - lo[0]
         coords[t, 1] = (v // nz) % ny - lo[1]
         coords[t, 2] = v % nz - lo[2]
-        cell_node[(coords[t, 0] * box_shape[1] + coords[t, 1]) * box_shape[2]
-                  + coords[t, 2]] = t + 1
+    return coords
+
+
+@njit(cache=True)
+def _fill_box(coords, cell_node, s_loc, g_loc):
+    """Write ``cell_node`` of the nodes at ``coords``; return the nodes at the two ends."""
+    nx, ny, nz = dims3(cell_node)
+    for t in range(coords.shape[0]):
+        st3(cell_node, coords[t, 0], coords[t, 1], coords[t, 2], t + 1)
     ends = np.full(2, -1, dtype=np.int64)
     for e in range(2):
         p = s_loc if e == 0 else g_loc
-        a, b, c = p[0] - lo[0], p[1] - lo[1], p[2] - lo[2]
-        if 0 <= a < box_shape[0] and 0 <= b < box_shape[1] and 0 <= c < box_shape[2]:
-            ends[e] = cell_node[(a * box_shape[1] + b) * box_shape[2] + c] - 1
-    return coords, ends
+        if 0 <= p[0] < nx and 0 <= p[1] < ny and 0 <= p[2] < nz:
+            ends[e] = ld3(cell_node, p[0], p[1], p[2]) - 1
+    return ends
 
 
 def kept_window_masks(ptr, cells, n_offs):
@@ -120,13 +144,15 @@ def _window_target(p, i, j, k, o, offs, local3, phi):
 
 
 @njit(cache=True)
-def window_rows_voxels(coords, local3, phi, offs, as26, bits, vox, deadline, grow_s_per_edge):
+def window_rows_voxels(coords, local3, local, phi, offs, as26, bits, vox, deadline,
+                       grow_s_per_edge):
     """
     Allowed(P) of every node as compressed rows, each move checked by its voxel cells.
 
-    ``coords`` index ``local3`` (1 + the node of every point of a box, 0 elsewhere) and
-    ``bits[p]`` is node p's grid edge bits; ``vox`` the voxel world's ``(occ, ptr, cells,
-    boxes, base, m, sat, reach, masks)`` (``base`` the cell of the box's first point).
+    ``coords`` index ``local3`` (1 + the node of every point of a box, 0 elsewhere; ``local``
+    the same by flat index: :func:`flat_view`) and ``bits[p]`` is node p's grid edge bits;
+    ``vox`` the voxel world's ``(occ, ptr, cells, boxes, base, m, sat, reach, masks)``
+    (``base`` the cell of the box's first point).
 
     The same edges as :func:`window_pairs` followed by the collision check, in one pass
     (window move o is stencil move 27 + o; with ``reach`` >= 0, row o of ``masks`` against
@@ -138,8 +164,7 @@ def window_rows_voxels(coords, local3, phi, offs, as26, bits, vox, deadline, gro
     at fixed flat distances, without bounds checks.
     """
     occ, ptr, cells, boxes, base, m, sat, reach, masks = vox
-    nx, ny, nz = local3.shape
-    local = local3.ravel()
+    nx, ny, nz = dims3(local3)
     n_nodes = coords.shape[0]
     n_offs = offs.shape[0]
     delta = np.empty(n_offs, dtype=np.int64)
@@ -167,13 +192,13 @@ def window_rows_voxels(coords, local3, phi, offs, as26, bits, vox, deadline, gro
         have_cube = False
         empty = False
         for o in range(n_offs):
+            a, b, c = i + offs[o, 0], j + offs[o, 1], k + offs[o, 2]
             if inner:
-                q = local[flat + delta[o]] - 1
+                q = ldc(local, flat + delta[o], a, b, c) - 1
             else:
-                a, b, c = i + offs[o, 0], j + offs[o, 1], k + offs[o, 2]
                 if a < 0 or a >= nx or b < 0 or b >= ny or c < 0 or c >= nz:
                     continue
-                q = local3[a, b, c] - 1
+                q = ld3(local3, a, b, c) - 1
             if q < 0 or not phi[q] < below:
                 continue
             if as26[o] >= 0:

@@ -40,7 +40,8 @@ import numpy as np
 from .allowed_rows import offset_lengths
 from .geodesic_build import (Build, decide_collisions, GridRoute, rows_in_batch,
                              rows_on_voxels)
-from .tube import tube_budget
+from .tube import MIN_POINTS, tube_budget
+from ..blocks import is_paged
 from ..grid.region import ellipse_region, Region
 from ..grid.workspace import Grid
 from ..method.colony import ColonyGraph
@@ -223,15 +224,19 @@ class GeodesicGraph:
         raced = int(b.ends[0].count + b.ends[1].count)
         cap = limit if corridor.tube <= 0 else min(limit, tube_budget(total / grid.resolution,
                                                                       corridor.tube))
-        outcome = b.lead.resume(b.world, b.res, -1, b.target, bound, deadline, cap)
         other = b.ends[1 - b.first]
+        # a route whose tube holds more than MIN_POINTS is cut to it at once (its corridor
+        # would hold at least as many, the whole tube's worth searched in vain before it)
+        first_tube = corridor.tube > 0 and cap > MIN_POINTS and cap < limit
+        outcome = (SEARCH_FULL if first_tube else
+                   b.lead.resume(b.world, b.res, -1, b.target, bound, deadline, cap))
         if outcome == SEARCH_DONE:
             # the other end's distances only where d + d_lead can stay within the bound: the
             # other search of the race goes on as that Dijkstra (what it settled is exact)
             other.rekey(b.lead, bound)
             outcome = other.resume(b.world, b.res, -1, -1, bound, deadline, cap, h=b.lead)
-        tubed = (outcome == SEARCH_FULL and cap < limit
-                 and max(b.lead.count, other.count) >= cap)
+        tubed = first_tube or (outcome == SEARCH_FULL and cap < limit
+                               and max(b.lead.count, other.count) >= cap)
         if tubed:             # the corridor holds more than the tube: both again inside it
             outcome = b.in_tube(bound, deadline, limit, corridor.tube)
         if outcome == SEARCH_FULL:
@@ -244,6 +249,10 @@ class GeodesicGraph:
         if len(nodes) >= np.iinfo(np.int32).max:         # (the graph's 32-bit node indices)
             return Build(None, total, hold, b.route(), too_large=True)
         phi = phi_search.dists(nodes)
+        # the nodes in phi order, the goal first: the rows an ant walks through one after
+        # another, and those of the exact cost to go, lie near one another in memory
+        by = np.argsort(phi, kind='stable')
+        nodes, phi = nodes[by], phi[by]
         # Allowed(P): window offsets to corridor points of smaller phi with a free segment;
         # the grid edges among them are known from the searches' bits
         rows = (rows_on_voxels if b.dec.lazy else rows_in_batch)(b, nodes, phi, window, deadline)
@@ -261,8 +270,9 @@ class GeodesicGraph:
         graph = cls(points=grid.point(rows.coords + region.lo), grid_flat=grid_flat,
                     coords=rows.coords, phi=phi, indptr=rows.indptr, indices=rows.e_dst,
                     dist=dist, start_node=rows.start_node, goal_node=rows.goal_node,
-                    region=region, cell_node=rows.cell_node.reshape(region.shape),
-                    order=np.argsort(phi, kind='stable'), extent=rows.extent,
+                    region=region, cell_node=rows.cell_node if is_paged(rows.cell_node)
+                    else rows.cell_node.reshape(region.shape),
+                    order=np.arange(len(phi)), extent=rows.extent,
                     searched=int(b.ends[0].count + b.ends[1].count) + (raced if tubed else 0),
                     tube=float(corridor.tube) if tubed else 0.0)
         return Build(graph, total, hold)

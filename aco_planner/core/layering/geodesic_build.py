@@ -14,8 +14,8 @@ from typing import NamedTuple, Optional
 
 import numpy as np
 
-from .allowed_rows import (as26_index, kept_window_masks, node_box, window_offsets, window_pairs,
-                           window_rows_voxels)
+from .allowed_rows import (as26_index, flat_view, kept_window_masks, node_box, window_offsets,
+                           window_pairs, window_rows_voxels)
 from .tube import build_tube, sight_line
 from ..blocks import gather, is_paged, scatter
 from ..grid.region import Region
@@ -277,7 +277,7 @@ def rows_on_voxels(b: GridRoute, nodes, phi, window, deadline) -> Optional[Allow
     box = Region(region.lo + lo, region.lo + lo + box_dims - 1)
     wreach, wmasks = b.dec.window_masks
     indptr, e_dst, e_off, done = window_rows_voxels(
-        coords, cell_node.reshape(box.shape), phi, b.dec.offs, as26_index(window),
+        coords, cell_node, flat_view(cell_node), phi, b.dec.offs, as26_index(window),
         gather(w.bits, nodes),
         (w.occ, w.ptr, w.cells, w.boxes, w.base + w.m * lo, w.m, w.sat, wreach, wmasks),
         float(deadline), GROW_S_PER_EDGE)

@@ -14,6 +14,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .fuzzy import q_values
+from ..blocks import dims3, ld3
 from ..compiled import monotonic, njit
 
 
@@ -81,6 +82,10 @@ def walk_ants(g, tau, seed, ants, max_steps, visited, counts, lengths, alive):
     """
     indptr, indices, dist, eta, start, goal = g.indptr, g.indices, g.dist, g.eta, g.start, g.goal
     np.random.seed(seed)
+    widest = 0
+    for p in range(indptr.shape[0] - 1):
+        widest = max(widest, indptr[p + 1] - indptr[p])
+    weight = np.empty(max(widest, 1))      # one row's eta tau, read once a step
     for a in range(ants):
         cur = start
         visited[a, 0] = cur
@@ -94,7 +99,9 @@ def walk_ants(g, tau, seed, ants, max_steps, visited, counts, lengths, alive):
             lo, hi = indptr[cur], indptr[cur + 1]
             total = 0.0
             for e in range(lo, hi):
-                total += eta[e] * tau[indices[e]]
+                x = eta[e] * tau[indices[e]]
+                weight[e - lo] = x
+                total += x
             if not total > 0.0:
                 ok = False
                 break
@@ -102,7 +109,7 @@ def walk_ants(g, tau, seed, ants, max_steps, visited, counts, lengths, alive):
             acc = 0.0
             pick = hi - 1
             for e in range(lo, hi):
-                acc += eta[e] * tau[indices[e]]
+                acc += weight[e - lo]
                 if acc >= r:
                     pick = e
                     break
@@ -130,7 +137,7 @@ def corridor_dp(path, radius, g, allowed, ctg, choice):
     """
     coords, cell_node, order_rank = g.coords, g.cell_node, g.rank
     indptr, indices, dist, start, goal = g.indptr, g.indices, g.dist, g.start, g.goal
-    nx, ny, nz = cell_node.shape
+    nx, ny, nz = dims3(cell_node)
     side = 2 * radius + 1
     sel = np.empty(min(path.shape[0] * side * side * side, coords.shape[0]), dtype=np.int64)
     ranks = np.empty(sel.shape[0], dtype=np.int64)
@@ -140,7 +147,7 @@ def corridor_dp(path, radius, g, allowed, ctg, choice):
         for i in range(max(cx - radius, 0), min(cx + radius, nx - 1) + 1):
             for j in range(max(cy - radius, 0), min(cy + radius, ny - 1) + 1):
                 for k in range(max(cz - radius, 0), min(cz + radius, nz - 1) + 1):
-                    q = cell_node[i, j, k] - 1
+                    q = ld3(cell_node, i, j, k) - 1
                     if q >= 0 and not allowed[q]:
                         allowed[q] = True
                         sel[at] = q

@@ -10,6 +10,14 @@ import numpy as np
 
 from ..compiled import njit
 
+# An A*'s key is d + h - TIE d.  Over open ground a grid's shortest routes tie by the million
+# (every monotone staircase), and their keys d + h differ by rounding alone, so an exact
+# comparison orders them at random and the search settles the whole slab of them; with the
+# term the point of the larger distance comes first among keys equal to a relative TIE (a
+# rounding error of d is far below it), which walks one route to the target.  A route found
+# so is at most a relative TIE longer than the shortest (TIE d <= TIE L).
+TIE = 2.0 ** -30
+
 
 @njit(cache=True, inline='always')
 def sift_down(heap_k, heap_d, heap_v, i, size, k, d, v):

@@ -10,29 +10,32 @@ that looks at the clock every 1,024 points and can pause at a point and go on fr
 as zeros); :func:`backtrack` reads a route off its distances.
 
 The rules of :func:`search_resume` (its arguments name them): ``towards`` >= 0: an A* toward
-that flat point (key d + octile), pruned to the points of key <= ``bound``; with a
-consistent heuristic every settled point has its exact distance, so an A* that goes on past
-``towards`` with a finite bound settles exactly the points w of d(w) + octile(w, towards) <=
-bound. ``towards`` < 0: a Dijkstra (key d) that keeps only points w with d(w) + h(w) <=
-``bound``, h(w) the distance that another search settled (``h_dist``, ``h_state``; a point
-it did not settle is not kept): exactly the points of routes of at most ``bound`` through
-that search's source, since every point of a shortest route to one of them is one too;
-without it (pass ``NO_BOUND`` and ``NO_STATE``; no defaults: numba keys an omitted array
-argument by its identity, so a default would compile the search again in every process) d(w)
-<= bound. Settling ``pause_at`` (expanded first) returns ``SEARCH_PAUSED``; an empty heap or
-a key past ``bound`` ``SEARCH_DONE``; ``limit`` settled points ``SEARCH_FULL``; the clock
-past ``deadline`` (looked at every 1,024 points) ``SEARCH_TIMED_OUT``; ``budget`` >= 0 more
-settled points ``SEARCH_SLICED`` (so that two searches can take turns). With the distances
-and states of the search from the other end (``o_dist``, ``o_state``; else ``NO_BOUND``,
-``NO_STATE``), every edge from a settled point to one the other search settled is a route:
-``meet`` holds the shortest one's length and its two points (the one of the search from the
-goal first; ``side`` 0: this is that search, 1: the one from the start), and once the
-smallest key reaches that length no shorter route exists (a shorter one would pass an open
-point of smaller key): ``SEARCH_MET``. Among keys that tie, the point of the larger distance
-comes first (as the A* peer does). Returns the heap, its size, the settled points, their
-count and the outcome. ``weight`` > 1 makes the A* a weighted one (key d + ``weight``
-octile): its settled distances are then those of the routes it found, not the shortest, and
-its route to ``towards`` is at most ``weight`` times the shortest; 1 is the exact search.
+that flat point (key d + octile), pruned to the points of key <= ``bound``; with a consistent
+heuristic every settled point has its exact distance, so an A* that goes on past ``towards``
+with a finite bound settles exactly the points w of d(w) + octile(w, towards) <= bound.
+``towards`` < 0: a Dijkstra (key d) that keeps only points w with d(w) + h(w) <= ``bound``,
+h(w) the distance that another search settled (``h_dist``, ``h_state``; a point it did not
+settle is not kept): exactly the points of routes of at most ``bound`` through that search's
+source, since every point of a shortest route to one of them is one too; without it (pass
+``NO_BOUND`` and ``NO_STATE``; no defaults: numba keys an omitted array argument by its
+identity, so a default would compile the search again in every process) d(w) <= bound. Settling
+``pause_at`` (expanded first) returns ``SEARCH_PAUSED``; an empty heap or a key past ``bound``
+``SEARCH_DONE``; ``limit`` settled points ``SEARCH_FULL``; the clock past ``deadline`` (looked
+at every 1,024 points) ``SEARCH_TIMED_OUT``; ``budget`` >= 0 more settled points
+``SEARCH_SLICED`` (so that two searches can take turns). With the distances and states of the
+search from the other end (``o_dist``, ``o_state``; else ``NO_BOUND``, ``NO_STATE``), every
+edge from a settled point to one the other search settled is a route: ``meet`` holds the
+shortest one's length and its two points (the one of the search from the goal first; ``side``
+0: this is that search, 1: the one from the start), and once the smallest key reaches that
+length (less its relative ``TIE``) no shorter route exists (a shorter one would pass an open
+point of smaller key): ``SEARCH_MET``. An A*'s key is d + octile - ``TIE`` d (:mod:`.heap`):
+among keys equal but for rounding, the point of the larger distance comes first (as the A*
+peers do), so that the ties of open ground cost one route, not the slab of all; a distance
+settled so is within a relative ``TIE`` of the exact one. Returns the heap, its size, the
+settled points, their count and the outcome. ``weight`` > 1 makes the A* a weighted one (key d
++ ``weight`` octile): its settled distances are then those of the routes it found, not the
+shortest, and its route to ``towards`` is at most ``weight`` times the shortest; 1 is the exact
+search.
 Edges not in ``checked`` yet are decided on first use from the voxel cells of each move
 (``reach`` and ``masks`` from :func:`search_masks`, or ``reach`` -1: ``stencil_hits``). With
 a objective's ``costs`` (:class:`~aco_planner.core.objective.Costs` of the region) an edge
@@ -44,8 +47,9 @@ import math
 
 import numpy as np
 
-from .heap import heap_pop, heap_push, sift_down
-from ..blocks import box_empty, dims3, ld, ld3, occ_dims, overflowed, points_of, st, st3
+from .heap import heap_pop, heap_push, sift_down, TIE
+from ..blocks import (box_empty, dims3, ld, ld3, ldc, occ_dims, overflowed, points_of, st3,
+                      stc)
 from ..collision.cell_masks import cube_mask, mask_hits, move_masks, stencil_hits
 from ..compiled import monotonic, njit
 from ..objective import move_cost
@@ -62,7 +66,8 @@ EDGE_WORD = np.int32                                    # per point: 26 edge bit
 NO_BOUND = np.zeros(0)                                  # search_resume: no h_other
 NO_STATE = np.zeros(0, dtype=np.uint8)
 # search_resume: every point reached
-NO_TUBE = (np.ones((1, 1, 1), dtype=np.uint8), 62, np.zeros(3, dtype=np.int64))
+NO_TUBE = (np.ones((1, 1, 1), dtype=np.int32), np.ones((2, 1, 1, 1), dtype=np.uint8), 62,
+           np.zeros(3, dtype=np.int64))
 # a point's free3 entry; zero is "not decided yet", so that a zero-filled array serves and
 # its memory follows the points the searches touch
 UNDECIDED, FREE, BLOCKED = 0, 1, 2
@@ -179,8 +184,8 @@ def _expand_bits(v, world, cube):
         here = f == FREE
     else:
         here = _point_free(v, free3, occ, ptr, cells, boxes, base, m, sat)
-    cv = ld(checked, v)
-    bv = ld(bits, v)
+    cv = ldc(checked, v, i, j, k)
+    bv = ldc(bits, v, i, j, k)
     for e in range(26):
         if (cv >> e) & 1:
             continue
@@ -202,11 +207,11 @@ def _expand_bits(v, world, cube):
         if ok:
             bv |= np.int64(1) << e
         if w >= 0:
-            st(checked, w, ld(checked, w) | (np.int64(1) << back))
+            stc(checked, w, a, b, c, ldc(checked, w, a, b, c) | (np.int64(1) << back))
             if ok:
-                st(bits, w, ld(bits, w) | (np.int64(1) << back))
-    st(checked, v, cv)
-    st(bits, v, bv)
+                stc(bits, w, a, b, c, ldc(bits, w, a, b, c) | (np.int64(1) << back))
+    stc(checked, v, i, j, k, cv)
+    stc(bits, v, i, j, k, bv)
 
 
 def search_masks(ptr, cells, m):
@@ -256,8 +261,9 @@ def search_resume(world, res, search, stops, h, other, tube):
     distances and points, its ``size``, the settled points ``order[:count]``) of a
     :class:`~aco_planner.core.search.state.Search`; ``stops`` ``(pause_at, towards, bound,
     deadline, limit, budget, weight)``; ``h`` ``(h_dist, h_state)``; ``other`` ``(o_dist,
-    o_state, meet, side)``; ``tube`` ``(mask, shift, lo)``: a point (i, j, k) is reached only
-    where ``mask[(i - lo[0]) >> shift, ...]`` is set (``NO_TUBE``: everywhere).
+    o_state, meet, side)``; ``tube`` ``(coarse, fine, shift, lo)``: a point is reached only
+    where the tube's two levels set it (:func:`~aco_planner.core.layering.tube.build_tube`;
+    ``NO_TUBE``: everywhere).
     What ``towards``, ``bound``, ``h``, ``other``, ``weight`` and the outcomes mean: the module's.
     """
     free3, checked, bits, _, _, _, _, _, _, _, _, masks, costs = world
@@ -265,14 +271,16 @@ def search_resume(world, res, search, stops, h, other, tube):
     pause_at, towards, bound, deadline, limit, budget, weight = stops
     h_dist, h_state = h
     o_dist, o_state, meet, side = other
-    tube_mask, tube_shift, tube_lo = tube
+    tube_mask, tube_fine, tube_shift, tube_lo = tube
     tx, ty, tz = tube_mask.shape
+    fm = tube_fine.shape[1] - 1               # (a cell's place in its block; NO_TUBE: 0)
     nx, ny, nz = dims3(free3)
     n = nx * ny * nz
     with_h = points_of(h_state) == n          # (0: the stand-in for no other search)
     with_other = points_of(o_state) == n
     cube = np.zeros(max(masks.shape[1], 1), dtype=np.int64)
     ti, tj, tk = towards // (ny * nz), (towards // nz) % ny, towards % nz
+    tie = TIE if towards >= 0 else 0.0
     popped = 0
     stop_at = count + budget if budget >= 0 else -1
     while size > 0:
@@ -285,58 +293,63 @@ def search_resume(world, res, search, stops, h, other, tube):
             return heap_k, heap_d, heap_v, size, order, count, SEARCH_FULL
         if count == stop_at:
             return heap_k, heap_d, heap_v, size, order, count, SEARCH_SLICED
-        if with_other and meet[0] >= 0.0 and heap_k[0] >= meet[0]:
+        if with_other and meet[0] >= 0.0 and heap_k[0] >= meet[0] * (1.0 - tie):
             return heap_k, heap_d, heap_v, size, order, count, SEARCH_MET
         d = heap_d[0]
         v = heap_v[0]
-        stale = ld(state, v) == SETTLED or d > ld(dist, v)
+        k = v % nz
+        j = (v // nz) % ny
+        i = v // (ny * nz)
+        stale = ldc(state, v, i, j, k) == SETTLED or d > ldc(dist, v, i, j, k)
         if not stale and count >= limit:   # (v stays in the heap: a reset finds it there)
             return heap_k, heap_d, heap_v, size, order, count, SEARCH_FULL
         size = heap_pop(heap_k, heap_d, heap_v, size)
         if stale:
             continue
-        st(state, v, SETTLED)
+        stc(state, v, i, j, k, SETTLED)
         if count == order.shape[0]:
             order = np.concatenate((order, np.empty(count, dtype=np.int64)))
         order[count] = v
         count += 1
-        if ld(checked, v) != ALL_26:
+        if ldc(checked, v, i, j, k) != ALL_26:
             _expand_bits(v, world, cube)
-        bv = ld(bits, v)
-        k = v % nz
-        j = (v // nz) % ny
-        i = v // (ny * nz)
-        if with_other and ld(o_state, v) == SETTLED:
-            _meet(meet, d + ld(o_dist, v), v, v, side)
+        bv = ldc(bits, v, i, j, k)
+        if with_other and ldc(o_state, v, i, j, k) == SETTLED:
+            _meet(meet, d + ldc(o_dist, v, i, j, k), v, v, side)
         for e in range(26):
             if not (bv >> e) & 1:
                 continue
             a, b, c = i + OFFSETS_26_NB[e, 0], j + OFFSETS_26_NB[e, 1], k + OFFSETS_26_NB[e, 2]
             ta, tb, tc = ((a - tube_lo[0]) >> tube_shift, (b - tube_lo[1]) >> tube_shift,
                           (c - tube_lo[2]) >> tube_shift)
-            if (ta < 0 or ta >= tx or tb < 0 or tb >= ty or tc < 0 or tc >= tz
-                    or tube_mask[ta, tb, tc] == 0):
+            if ta < 0 or ta >= tx or tb < 0 or tb >= ty or tc < 0 or tc >= tz:
+                continue                      # outside the tube's box
+            blk = tube_mask[ta, tb, tc]
+            if blk == 0 or tube_fine[blk, (a - tube_lo[0]) & fm, (b - tube_lo[1]) & fm,
+                                     (c - tube_lo[2]) & fm] == 0:
                 continue                      # outside the tube
             w = (a * ny + b) * nz + c
             nd = d + move_cost(costs, v, w, res * STEPS_26[e])
-            if with_other and ld(o_state, w) == SETTLED:
-                _meet(meet, nd + ld(o_dist, w), v, w, side)
-            sw = ld(state, w)
-            if sw == SETTLED or (sw == OPEN and not nd < ld(dist, w)):
+            if with_other and ldc(o_state, w, a, b, c) == SETTLED:
+                _meet(meet, nd + ldc(o_dist, w, a, b, c), v, w, side)
+            sw = ldc(state, w, a, b, c)
+            if sw == SETTLED or (sw == OPEN and not nd < ldc(dist, w, a, b, c)):
                 continue                      # (settled: final, even 1 ulp off the new sum)
             if towards >= 0:
                 key = nd + weight * _octile(a, b, c, ti, tj, tk, res)
                 if key > bound:
                     continue
+                key -= tie * nd
             else:
                 key = nd
                 if with_h:
-                    if ld(h_state, w) != SETTLED or not nd + ld(h_dist, w) <= bound:
+                    if (ldc(h_state, w, a, b, c) != SETTLED
+                            or not nd + ldc(h_dist, w, a, b, c) <= bound):
                         continue
                 elif nd > bound:
                     continue
-            st(dist, w, nd)
-            st(state, w, OPEN)
+            stc(dist, w, a, b, c, nd)
+            stc(state, w, a, b, c, OPEN)
             heap_k, heap_d, heap_v, size = heap_push(heap_k, heap_d, heap_v, size, key, nd, w)
         if v == pause_at:
             return heap_k, heap_d, heap_v, size, order, count, SEARCH_PAUSED

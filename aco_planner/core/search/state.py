@@ -17,7 +17,7 @@ import numpy as np
 from .kernels import (EDGE_WORD, NO_BOUND, NO_MEET, NO_STATE, NO_TUBE, OPEN, rekey_heap,
                       search_resume, SETTLED, UNSEEN)
 from .. import blocks
-from ..blocks import gather, ld, PAGE, paged_array, paged_pages, scatter
+from ..blocks import gather, ld, PAGE, page_table_entries, paged_array, paged_pages, scatter
 from ..compiled import njit
 from ..objective import Costs
 
@@ -168,7 +168,7 @@ class Search:
         return ``SEARCH_SLICED`` after settling that many more points; ``race``: ``(other,
         meet, side)``, the search from the other end and ``meet`` and ``side`` as
         :func:`search_resume` has them; ``weight`` > 1: a weighted A* (a route soon, not the
-        shortest); ``tube``: the ``(mask, shift, lo)`` of the points it may reach
+        shortest); ``tube``: the ``(coarse, fine, shift, lo)`` of the points it may reach
         (default all: :func:`~aco_planner.core.layering.tube.build_tube`).
         Returns the outcome (``SEARCH_*``).
         """
@@ -183,7 +183,7 @@ class Search:
             world, float(res), (self.dist, self.state, self.heap_k, self.heap_d, self.heap_v,
                                 int(self.size), self.order, int(self.count)),
             stops, (h_dist, h_state), (o_dist, o_state, meet, int(side)),
-            (tube[0], int(tube[1]), tube[2]))
+            (tube[0], tube[1], int(tube[2]), tube[3]))
         return int(outcome)
 
 
@@ -242,7 +242,10 @@ class SearchMemory:
         """
         pages = min(paged_pages(n), paged_pages(n if capacity is None else capacity)) + 1
         pools = [p.reshape(pages, PAGE) for p in sparse_arrays(pages * PAGE, self.KINDS)]
-        first = paged_array(n, pools[0].dtype, pools[0], shape)
+        shape = (n, 1, 1) if shape is None else tuple(int(x) for x in shape)
+        # (the table's memory follows the entries the searches write, as the pools' do)
+        table = sparse_zeros(page_table_entries(shape), np.int32)
+        first = paged_array(n, pools[0].dtype, pools[0], shape, table=table)
         # one page table and meta: a page taken for one kind is taken for all
         out = [first] + [paged_array(n, p.dtype, p, shape, like=first) for p in pools[1:]]
         return out, (pages - 1) * PAGE

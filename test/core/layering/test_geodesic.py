@@ -483,8 +483,10 @@ def test_every_node_of_the_graph_is_its_own_grid_point(voxels):
     pl = Planner(spec, graph_config(layering='geodesic'))
     assert pl.plan().ok
     for graph, _, _ in pl._geodesic.values():
-        assert len(np.unique(graph.grid_flat)) == graph.node_count
-        assert np.all(np.diff(graph.grid_flat) > 0)                  # sorted, once each
+        assert len(np.unique(graph.grid_flat)) == graph.node_count   # once each
+        # numbered in phi order, the goal first: the order is the topological one
+        assert np.all(np.diff(graph.phi) >= 0) and graph.goal_node == 0
+        assert np.array_equal(graph.order, np.arange(graph.node_count))
 
 
 def test_a_time_limit_in_a_grown_region_answers_the_route_of_the_smaller_one(monkeypatch):

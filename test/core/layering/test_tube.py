@@ -3,8 +3,8 @@
 import math
 
 from aco_planner.core.layering import tube as tube_module
-from aco_planner.core.layering.tube import (build_tube, MAX_BLOCKS, MIN_POINTS, sight_line,
-                                            tube_budget, tube_shift)
+from aco_planner.core.layering.tube import (build_tube, FINE_SHIFT, in_tube, MAX_BLOCKS,
+                                            MIN_POINTS, sight_line, tube_budget, tube_shift)
 from aco_planner.core.params import PlannerConfig
 from aco_planner.core.planner import Planner
 from aco_planner.core.result import PlanStatus
@@ -73,30 +73,31 @@ def test_the_tube_holds_every_cell_near_its_lines_and_none_far():
              np.array([[3.0, 4.0, 2.0], [190.0, 80.0, 10.0]])]
     radius = 3.0
     tube = build_tube(lines, shape, radius)
-    mask, shift, lo = tube
-    bs = 1 << shift
+    coarse, fine, shift, lo = tube
     rng = np.random.default_rng(1)
-    cells = rng.integers(0, shape, size=(20000, 3))
+    # random cells, and every cell of a box round the lines' shared start
+    cells = np.concatenate([rng.integers(0, shape, size=(20000, 3)),
+                            np.indices((12, 12, 10)).reshape(3, -1).T])
     d = np.full(len(cells), np.inf)
     for line in lines:
         for a, b in zip(line[:-1], line[1:]):
             t = np.clip(((cells - a) @ (b - a)) / ((b - a) @ (b - a)), 0.0, 1.0)
             d = np.minimum(d, np.linalg.norm(cells - (a + t[:, None] * (b - a)), axis=1))
-    at = (cells - lo) >> shift
-    held = ((at >= 0) & (at < mask.shape)).all(axis=1)
-    inside = np.zeros(len(cells), bool)
-    inside[held] = mask[tuple(at[held].T)] == 1
-    assert inside[d <= radius].all()                        # a superset of the tube
-    far = d > radius + bs * math.sqrt(3.0) + bs / 2.0
-    assert not inside[far].any()                            # of bounded width
-    assert np.count_nonzero(mask) << (3 * shift) < np.prod(shape) / 4   # the blocks' cells
+    inside = in_tube(tube, cells)
+    assert inside[d <= radius].all()                        # every cell within the radius
+    assert not inside[d > radius + 0.125 + 1e-9].any()      # none beyond an eighth of a cell
+    assert 0 < (d <= radius).sum() < len(cells)
+    # the fine level: a block of bytes for each block the tube meets, no more
+    assert fine.shape[0] - 1 == np.count_nonzero(coarse) < coarse.size / 2
+    assert np.count_nonzero(fine) < np.prod(shape) / 50
+    assert fine.shape[1:] == (1 << shift,) * 3
 
 
 def test_the_tube_blocks_stay_few_on_any_map():
     for shape in ((50, 50, 10), (4000, 4000, 300), (40000, 40000, 2000)):
         shift = tube_shift(shape)
         blocks = np.prod([-(-s // (1 << shift)) for s in shape])
-        assert blocks <= MAX_BLOCKS and (shift == 0 or blocks > MAX_BLOCKS / 8 ** 2)
+        assert blocks <= MAX_BLOCKS and (shift == FINE_SHIFT or blocks > MAX_BLOCKS / 8 ** 2)
 
 
 def test_the_budget_is_the_tube_s_volume_above_the_floor(monkeypatch):
