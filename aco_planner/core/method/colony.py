@@ -277,7 +277,7 @@ def run_aco(graph, config: ColonySettings, rng, *, variant: ColonyVariant = IMPR
     stop_opt = (float(optimum) if config.stop_at_optimum and optimum is not None
                 else float('nan'))
     g = ColonyRows(rows.indptr, rows.indices, rows.dist, eta, int(rows.start), int(rows.goal),
-                   rows.coords, rows.cell_node, rank)
+                   rows.coords, rows.cell_node, rank, np.asarray(rows.order, dtype=np.int64))
     rules = ColonyRules(
         n_iter=n_iter, ants=int(ants), cap=cap, rho=float(rho), fuzzy_q=bool(variant.fuzzy_q),
         q_fixed=float(config.q_fixed), fz=fuzzy.kernel_args,

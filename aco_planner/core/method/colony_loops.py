@@ -154,7 +154,7 @@ def corridor_dp(path, radius, g, allowed, ctg, choice):
                         ranks[at] = order_rank[q]
                         at += 1
     sel = sel[:at]
-    local_order = sel[np.argsort(ranks[:at])]
+    local_order = g.order[np.sort(ranks[:at])]           # (ranks are distinct)
     dag_cost_to_go(local_order, indptr, indices, dist, goal, allowed, ctg, choice)
     best = ctg[start]
     if np.isfinite(best):
@@ -191,6 +191,7 @@ class ColonyRows(NamedTuple):
     coords: np.ndarray          # every node's lattice cell
     cell_node: np.ndarray       # 1 + the node of every cell, 0 where none
     rank: np.ndarray            # every node's place in the topological order (goal first)
+    order: np.ndarray           # the nodes in that order (order[rank[p]] = p)
 
 
 class ColonyRules(NamedTuple):
