@@ -53,7 +53,7 @@ aco_planner:
     geodesic_slack: 0.02
     # geodesic layering: keep at most the routes this many cells longer than the shortest grid route, whatever geodesic_slack allows (0: no limit); the corridor is then as wide for a long route as for a short one, so that a plan costs in proportion to the route (beyond the paper)
     geodesic_extra: 0.5
-    # geodesic layering: once the corridor holds more points than a tube of this radius in cells around the shortest grid route and its line of sight (and more than 2^17), keep only the tube, so that a long route over open ground costs in proportion to its length; the exact optimum is then the tube's graph's, and the result's tube says so (0: always the whole corridor; beyond the paper)
+    # geodesic layering: where the corridor holds more points than a tube of this radius in cells around the shortest grid route and its line of sight (and more than 2^17), keep only the tube, searched at once where the tube itself holds more than 2^17 points, so that a long route over open ground costs in proportion to its length; the exact optimum is then the tube's graph's, and the result's tube says so (0: always the whole corridor; beyond the paper)
     geodesic_tube: 3.0
     # geodesic layering: grid cells around the start-goal box of the first region (doubled while the region holds no route; grown to hold every route no longer than the best)
     region_margin: 4

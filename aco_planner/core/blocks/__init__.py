@@ -4,10 +4,11 @@ Block-sparse arrays over a large grid: memory that follows the occupied and the 
 Two structures stand in for a dense array where a world's box is too large for one:
 
 * a **paged array** (:func:`paged_array`) of per-point values, written by the grid searches:
-  pages of ``PAGE`` consecutive flat indices behind a page table; every table entry starts at
-  page 0, which stays all zeros, and a page is taken from a pool on its first non-zero write.
-  Its address space is the pool's, sized to the memory limit, not the grid: a 4.8 G-point
-  grid's table is 37.5 MB, shared by every array of its searches.  When the pool is used up
+  pages of ``PAGE`` points, a brick of 8 x 8 x 8 of a 3-D array, behind a page table; every
+  table entry starts at page 0, which stays all zeros, and a page is taken from a pool on its
+  first non-zero write.  Its address space is the pool's, sized to the memory limit, and the
+  table's (4 bytes a page of the grid: a 4.8 G-point grid's table is 37.5 MB, shared by every
+  array of its searches, resident where written).  When the pool is used up
   a write is dropped and the arrays' ``overflow`` flag set (:func:`overflowed`), which the
   searches read as their limit;
 * a **brick occupancy** (:func:`brick_occupancy`): cells in bricks of ``BRICK`` ** 3
@@ -23,11 +24,12 @@ array they are plain indexing, so a loop compiled for a dense world is the code 
 (the loops take either; numba compiles one version per kind).  Python code reads them with
 :func:`gather` and writes them with :func:`scatter`.
 
-Why these two: a search touches a thin band of points in the flat order it already computes
-(one shift and one table read a point: no division for a brick's coordinates in the search's
-hot loop), while occupancy is read by cell coordinates around a point, where a brick keeps a
-ground plane or a pillar to the few bricks it meets (a page of flat indices along the last
-axis would hold a piece of the ground in every page).  docs/paper.md ("Scale") says more,
+Why bricks for both: a search touches a band of points along a route, and occupancy is read
+by cell coordinates around a point; a brick holds many points of either in any direction,
+where a page of consecutive flat indices along the last axis holds a few points of a route
+near the ground, or a piece of the ground plane, in every page.  The searches read their
+pages by the coordinates they hold (:func:`ldc`, :func:`stc`), with no division in their
+hot loop.  docs/paper.md ("Scale") says more,
 docs/scale.md has the measurements.
 """
 

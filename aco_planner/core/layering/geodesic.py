@@ -40,7 +40,7 @@ import numpy as np
 from .allowed_rows import offset_lengths
 from .geodesic_build import (Build, decide_collisions, GridRoute, rows_in_batch,
                              rows_on_voxels)
-from .tube import MIN_POINTS, tube_budget
+from . import tube as tubes
 from ..blocks import is_paged
 from ..grid.region import ellipse_region, Region
 from ..grid.workspace import Grid
@@ -48,6 +48,11 @@ from ..method.colony import ColonyGraph
 from ..method.colony_loops import dag_cost_to_go
 from ..search.kernels import SEARCH_DONE, SEARCH_FULL
 from ..search.state import corridor_bound, corridor_nodes, SearchMemory
+
+
+# a route of at least this many tube radii whose tube holds more than tube.MIN_POINTS points
+# is searched inside its tube at once (GeodesicGraph.build)
+FIRST_TUBE_LENGTHS = 100
 
 
 class Corridor(NamedTuple):
@@ -222,12 +227,14 @@ class GeodesicGraph:
             return Build(None, total, hold, b.route())
         bound = corridor_bound(total, slack, extra * grid.resolution)
         raced = int(b.ends[0].count + b.ends[1].count)
-        cap = limit if corridor.tube <= 0 else min(limit, tube_budget(total / grid.resolution,
-                                                                      corridor.tube))
+        cap = limit if corridor.tube <= 0 else min(limit, tubes.tube_budget(total / grid.resolution,
+                                                                            corridor.tube))
         other = b.ends[1 - b.first]
-        # a route whose tube holds more than MIN_POINTS is cut to it at once (its corridor
-        # would hold at least as many, the whole tube's worth searched in vain before it)
-        first_tube = corridor.tube > 0 and cap > MIN_POINTS and cap < limit
+        # a long route whose tube holds more than MIN_POINTS is cut to it at once: over open
+        # ground its corridor is wider than the tube (the grid's ties widen it with the
+        # route's length), and the tube's worth of points would be searched in vain first
+        first_tube = (corridor.tube > 0 and tubes.MIN_POINTS < cap < limit
+                      and total / grid.resolution >= FIRST_TUBE_LENGTHS * corridor.tube)
         outcome = (SEARCH_FULL if first_tube else
                    b.lead.resume(b.world, b.res, -1, b.target, bound, deadline, cap))
         if outcome == SEARCH_DONE:

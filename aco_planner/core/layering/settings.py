@@ -34,11 +34,12 @@ class LayeringSettings(Section):
                                'for a long route as for a short one, so that a plan costs in '
                                'proportion to the route (beyond the paper)', lo=0.0,
                                hi=100000.0)
-    geodesic_tube: float = _p(3.0, 'geodesic layering: once the corridor holds more points '
+    geodesic_tube: float = _p(3.0, 'geodesic layering: where the corridor holds more points '
                               'than a tube of this radius in cells around the shortest grid '
                               'route and its line of sight (and more than 2^17), keep only '
-                              'the tube, so that a long route over open ground costs in '
-                              'proportion to its length; the exact optimum is then the '
+                              'the tube, searched at once where the tube itself holds more '
+                              'than 2^17 points, so that a long route over open ground costs '
+                              'in proportion to its length; the exact optimum is then the '
                               "tube's graph's, and the result's tube says so (0: always the "
                               'whole corridor; beyond the paper)', lo=0.0, hi=100000.0)
     region_margin: int = _p(4, 'geodesic layering: grid cells around the start-goal box of the '

@@ -2,12 +2,13 @@
 
 import math
 
-from aco_planner.core.layering import tube as tube_module
+from aco_planner.core.layering import geodesic, tube as tube_module
 from aco_planner.core.layering.tube import (build_tube, FINE_SHIFT, in_tube, MAX_BLOCKS,
                                             MIN_POINTS, sight_line, tube_budget, tube_shift)
 from aco_planner.core.params import PlannerConfig
 from aco_planner.core.planner import Planner
 from aco_planner.core.result import PlanStatus
+from aco_planner.core.search.state import Search
 from aco_planner.core.world.mapfiles import load_3dmap, load_3dscen
 from aco_planner.core.world.spec import Voxels, WorldSpec
 import numpy as np
@@ -46,6 +47,31 @@ def test_a_wide_corridor_is_cut_to_the_tube(monkeypatch):
     assert cut.length <= 1.02 * whole.length
     free = pl.collision.segments_free_reference(cut.path[:-1], cut.path[1:])
     assert free.all()
+
+
+def test_a_long_route_is_searched_in_its_tube_at_once(monkeypatch):
+    # a route of at least FIRST_TUBE_LENGTHS radii whose tube holds more than the floor: the
+    # corridor's searches run inside the tube from the start, not after a tube's worth of
+    # points searched outside it; the graph is the same
+    monkeypatch.setattr(tube_module, 'MIN_POINTS', 0)
+    spec = open_field()
+    calls = []
+    resume = Search.resume
+
+    def counted(self, *args, **kwargs):
+        calls.append(kwargs.get('tube') is not None)
+        return resume(self, *args, **kwargs)
+
+    monkeypatch.setattr(Search, 'resume', counted)
+    _, after = plan(spec, 2.0)                     # 117 cells: fewer than 100 radii
+    outside = calls.count(False)
+    calls.clear()
+    monkeypatch.setattr(geodesic, 'FIRST_TUBE_LENGTHS', 10)
+    _, first = plan(spec, 2.0)
+    assert after.tube == first.tube == 2.0
+    assert calls.count(False) < outside and calls.count(True) == 2   # the tube's two searches
+    assert first.optimum == after.optimum and first.allowed_edges == after.allowed_edges
+    assert np.array_equal(first.path, after.path)
 
 
 def test_a_corridor_below_the_floor_stays_whole():
