@@ -37,10 +37,10 @@ from typing import NamedTuple
 
 import numpy as np
 
+from . import tube as tubes
 from .allowed_rows import offset_lengths
 from .geodesic_build import (Build, decide_collisions, GridRoute, rows_in_batch,
                              rows_on_voxels)
-from . import tube as tubes
 from ..blocks import is_paged
 from ..grid.region import ellipse_region, Region
 from ..grid.workspace import Grid
@@ -68,6 +68,36 @@ class Corridor(NamedTuple):
     slack: float
     extra: float = 0.0
     tube: float = 0.0           # cells; 0: the whole corridor (:mod:`.tube`)
+
+
+def _corridor_searches(b, corridor: Corridor, total, bound, deadline, limit):
+    """
+    Run the corridor's two searches after the race; return their outcome and whether tubed.
+
+    The lead, resumed with the corridor's ``bound``, then the other end's search as the
+    Dijkstra that the lead's distances prune; past a tube's worth of points (with
+    ``corridor.tube``) both again inside the tube, or there at once on a long route.
+    """
+    cells = total / b.res
+    cap = limit if corridor.tube <= 0 else min(limit, tubes.tube_budget(cells, corridor.tube))
+    other = b.ends[1 - b.first]
+    # a long route whose tube holds more than MIN_POINTS is cut to it at once: over open
+    # ground its corridor is wider than the tube (the grid's ties widen it with the
+    # route's length), and the tube's worth of points would be searched in vain first
+    first_tube = (corridor.tube > 0 and tubes.MIN_POINTS < cap < limit
+                  and cells >= FIRST_TUBE_LENGTHS * corridor.tube)
+    outcome = (SEARCH_FULL if first_tube else
+               b.lead.resume(b.world, b.res, -1, b.target, bound, deadline, cap))
+    if outcome == SEARCH_DONE:
+        # the other end's distances only where d + d_lead can stay within the bound: the
+        # other search of the race goes on as that Dijkstra (what it settled is exact)
+        other.rekey(b.lead, bound)
+        outcome = other.resume(b.world, b.res, -1, -1, bound, deadline, cap, h=b.lead)
+    tubed = first_tube or (outcome == SEARCH_FULL and cap < limit
+                           and max(b.lead.count, other.count) >= cap)
+    if tubed:             # the corridor holds more than the tube: both again inside it
+        outcome = b.in_tube(bound, deadline, limit, corridor.tube)
+    return outcome, tubed
 
 
 @dataclass
@@ -227,25 +257,8 @@ class GeodesicGraph:
             return Build(None, total, hold, b.route())
         bound = corridor_bound(total, slack, extra * grid.resolution)
         raced = int(b.ends[0].count + b.ends[1].count)
-        cap = limit if corridor.tube <= 0 else min(limit, tubes.tube_budget(total / grid.resolution,
-                                                                            corridor.tube))
+        outcome, tubed = _corridor_searches(b, corridor, total, bound, deadline, limit)
         other = b.ends[1 - b.first]
-        # a long route whose tube holds more than MIN_POINTS is cut to it at once: over open
-        # ground its corridor is wider than the tube (the grid's ties widen it with the
-        # route's length), and the tube's worth of points would be searched in vain first
-        first_tube = (corridor.tube > 0 and tubes.MIN_POINTS < cap < limit
-                      and total / grid.resolution >= FIRST_TUBE_LENGTHS * corridor.tube)
-        outcome = (SEARCH_FULL if first_tube else
-                   b.lead.resume(b.world, b.res, -1, b.target, bound, deadline, cap))
-        if outcome == SEARCH_DONE:
-            # the other end's distances only where d + d_lead can stay within the bound: the
-            # other search of the race goes on as that Dijkstra (what it settled is exact)
-            other.rekey(b.lead, bound)
-            outcome = other.resume(b.world, b.res, -1, -1, bound, deadline, cap, h=b.lead)
-        tubed = first_tube or (outcome == SEARCH_FULL and cap < limit
-                               and max(b.lead.count, other.count) >= cap)
-        if tubed:             # the corridor holds more than the tube: both again inside it
-            outcome = b.in_tube(bound, deadline, limit, corridor.tube)
         if outcome == SEARCH_FULL:
             return Build(None, total, hold, b.route(), too_large=True)
         if outcome != SEARCH_DONE:
