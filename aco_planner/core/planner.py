@@ -18,6 +18,7 @@ Examples
 
 """
 
+import errno
 import math
 import threading
 import time
@@ -291,7 +292,14 @@ class Planner:
                          joins=joins, extra_nodes=int(join_s > 0) + int(join_g > 0),
                          initial_pheromone=initial_pheromone, should_stop=should_stop,
                          phases=phases)
-        sol = solver.solve(task)
+        try:
+            sol = solver.solve(task)
+        except (MemoryError, OSError) as exc:
+            if isinstance(exc, OSError) and exc.errno != errno.ENOMEM:
+                raise
+            # (an address-space limit below what the world's budget allowed for)
+            return fail(PlanStatus.TOO_LARGE, f'the plan ran out of memory ({exc}); lower '
+                        'max_memory_mb below the process limit, or raise the limit')
         lay = sol.layering
         base = dict(named) if lay is None else {
             **named, 'sweep_axis': lay.sweep_axis, 'allowed_edges': lay.edge_count,

@@ -99,3 +99,23 @@ def test_the_cli_refuses_a_huge_map_in_one_line(tmp_path):
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and 'Traceback' not in out.stderr
     assert 'huge.3dmap' in lines[0] and 'max_memory_mb' in lines[0]
+
+
+def test_a_plan_that_runs_out_of_address_space_says_so_and_the_next_plan_runs(monkeypatch):
+    # an allocation refused inside a plan (ulimit -v below what the budget allowed for) is
+    # the plan's TOO_LARGE with the reason, not a traceback, and leaves the planner usable
+    from aco_planner.core.layering import allowed_rows
+    cells = np.array([[5.0, y, z] for y in range(8) for z in range(3)])
+    spec = WorldSpec(bounds_min=(0.0, 0.0, 0.0), bounds_max=(12.0, 7.0, 3.0), resolution=1.0,
+                     obstacles=(Voxels(cells, 1.0),))
+    planner = Planner(spec, PlannerConfig(layering='geodesic'))
+    kept = allowed_rows.sparse_zeros
+
+    def refused(*args, **kwargs):
+        raise OSError(12, 'Cannot allocate memory')
+
+    monkeypatch.setattr(allowed_rows, 'sparse_zeros', refused)
+    res = planner.plan((1.0, 1.0, 1.0), (11.0, 6.0, 2.0))
+    assert res.status.name == 'TOO_LARGE' and 'ran out of memory' in res.error
+    monkeypatch.setattr(allowed_rows, 'sparse_zeros', kept)
+    assert planner.plan((1.0, 1.0, 1.0), (11.0, 6.0, 2.0)).ok
