@@ -292,14 +292,9 @@ class Planner:
                          joins=joins, extra_nodes=int(join_s > 0) + int(join_g > 0),
                          initial_pheromone=initial_pheromone, should_stop=should_stop,
                          phases=phases)
-        try:
-            sol = solver.solve(task)
-        except (MemoryError, OSError) as exc:
-            if isinstance(exc, OSError) and exc.errno != errno.ENOMEM:
-                raise
-            # (an address-space limit below what the world's budget allowed for)
-            return fail(PlanStatus.TOO_LARGE, f'the plan ran out of memory ({exc}); lower '
-                        'max_memory_mb below the process limit, or raise the limit')
+        sol, why = _solve_in_memory(solver, task)
+        if sol is None:
+            return fail(PlanStatus.TOO_LARGE, why)
         lay = sol.layering
         base = dict(named) if lay is None else {
             **named, 'sweep_axis': lay.sweep_axis, 'allowed_edges': lay.edge_count,
@@ -356,6 +351,22 @@ class Planner:
         the edges' costs.
         """
         return _choose_layering(self, s_idx, g_idx, cfg, deadline, objective)
+
+
+def _solve_in_memory(solver, task):
+    """
+    Return ``(solver.solve(task), None)``, or ``(None, why)`` when an allocation was refused.
+
+    (An address-space limit below what the world's budget allowed for: the plan's answer
+    is TOO_LARGE with the reason, and the planner stays usable.)
+    """
+    try:
+        return solver.solve(task), None
+    except (MemoryError, OSError) as exc:
+        if isinstance(exc, OSError) and exc.errno != errno.ENOMEM:
+            raise
+        return None, (f'the plan ran out of memory ({exc}); lower max_memory_mb below the '
+                      'process limit, or raise the limit')
 
 
 def _choose_layering(planner: Planner, s_idx, g_idx, cfg, deadline, objective):
