@@ -41,7 +41,7 @@ from .problem import Problem
 from .result import PlanResult, PlanStatus
 from .smoothing.finish import finish_path
 from .smoothing.shortcut import dedupe, path_length, shorten
-from .solvers import solver_for, SolveTask
+from .solvers import Solution, solver_for, SolveTask
 from .world.spec import WorldSpec
 
 # layering auto: the planes are tried when the world grid has at most this many times the
@@ -292,9 +292,7 @@ class Planner:
                          joins=joins, extra_nodes=int(join_s > 0) + int(join_g > 0),
                          initial_pheromone=initial_pheromone, should_stop=should_stop,
                          phases=phases)
-        sol, why = _solve_in_memory(solver, task)
-        if sol is None:
-            return fail(PlanStatus.TOO_LARGE, why)
+        sol = _solve_in_memory(solver, task)
         lay = sol.layering
         base = dict(named) if lay is None else {
             **named, 'sweep_axis': lay.sweep_axis, 'allowed_edges': lay.edge_count,
@@ -353,20 +351,21 @@ class Planner:
         return _choose_layering(self, s_idx, g_idx, cfg, deadline, objective)
 
 
-def _solve_in_memory(solver, task):
+def _solve_in_memory(solver, task) -> Solution:
     """
-    Return ``(solver.solve(task), None)``, or ``(None, why)`` when an allocation was refused.
+    Return ``solver.solve(task)``, or a TOO_LARGE answer that says so if memory was refused.
 
-    (An address-space limit below what the world's budget allowed for: the plan's answer
-    is TOO_LARGE with the reason, and the planner stays usable.)
+    (An address-space limit below what the world's budget allowed for: the planner stays
+    usable.)
     """
     try:
-        return solver.solve(task), None
+        return solver.solve(task)
     except (MemoryError, OSError) as exc:
         if isinstance(exc, OSError) and exc.errno != errno.ENOMEM:
             raise
-        return None, (f'the plan ran out of memory ({exc}); lower max_memory_mb below the '
-                      'process limit, or raise the limit')
+        return Solution(None, PlanStatus.TOO_LARGE, '', error=(
+            f'the plan ran out of memory ({exc}); lower max_memory_mb below the process '
+            'limit, or raise the limit'))
 
 
 def _choose_layering(planner: Planner, s_idx, g_idx, cfg, deadline, objective):
