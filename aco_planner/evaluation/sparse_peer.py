@@ -14,6 +14,7 @@ greedy line-of-sight shortcut.  Radius 0 on a voxel map whose voxels are the gri
 (MovingAI maps, the ``scale`` maps).
 """
 
+import contextlib
 import resource
 import time
 
@@ -21,6 +22,7 @@ import numpy as np
 
 from .astar_peer import (BOX_CELLS, BOX_PTR, COST, heap_pop, heap_push, octile, OFFS,
                          sight_shortcut)
+from ..core import blocks
 from ..core.blocks import occ_at, occ_dims
 from ..core.compiled import njit
 from ..core.search.heap import TIE
@@ -201,16 +203,19 @@ def peer_figures(world, start, goal) -> dict:
     """
     Plan one query with the sparse peer on the map file ``world``; return its figures.
 
-    The peer's loops are compiled (or loaded from numba's cache) on a small map first, as
-    the planner's are before its plan is timed.  ``peer_s`` the query's time (A* and
-    shortcut), ``peer_length`` and ``peer_grid_length`` [m], ``closed`` the points the A*
-    closed, ``peak_rss_mib`` this process's peak resident memory.
+    The peer's loops are compiled (or loaded from numba's cache) on a small map first, for
+    dense occupancy and for bricks, as the planner's are before its plan is timed.
+    ``peer_s`` the query's time (A* and shortcut), ``peer_length`` and ``peer_grid_length``
+    [m], ``closed`` the points the A* closed, ``peak_rss_mib`` this process's peak resident
+    memory.
     """
     from ..core.world.files import load_world
     from ..core.world.spec import Voxels, WorldSpec
     small = WorldSpec(bounds_min=(0.0, 0.0, 0.0), bounds_max=(5.0, 5.0, 2.0), resolution=1.0,
                       obstacles=(Voxels(np.array([[2.0, 2.0, 1.0]]), 1.0),))
-    SparseAStarShortcut(small).plan((0.0, 0.0, 1.0), (5.0, 5.0, 1.0))
+    for kind in (contextlib.nullcontext, blocks.forced):    # dense, then bricks
+        with kind():
+            SparseAStarShortcut(small).plan((0.0, 0.0, 1.0), (5.0, 5.0, 1.0))
     peer = SparseAStarShortcut(load_world(world))
     t0 = time.perf_counter()
     grid_path, short = peer.plan(start, goal)
