@@ -99,20 +99,34 @@ def _fine_masks(polylines, starts, lo, coarse, radius, shift):
                     coarse[i, j, k] = count
     bs = 1 << shift
     fine = np.zeros((count + 1, bs, bs, bs), dtype=np.uint8)
-    p = np.empty(3)
-    for line in range(starts.shape[0] - 1):
-        first, end = starts[line], starts[line + 1]
-        for q in range(first, end):
-            nxt = q + 1 if q + 1 < end else q
-            a, b = polylines[q], polylines[nxt]
-            length = math.sqrt((b[0] - a[0]) ** 2 + (b[1] - a[1]) ** 2 + (b[2] - a[2]) ** 2)
-            steps = int(math.ceil(length * 4.0)) + 1
-            for t in range(steps + 1):
-                f = t / steps
-                for c in range(3):
-                    p[c] = a[c] + (b[c] - a[c]) * f - lo[c]
-                _stamp_cells(coarse, fine, p, radius + 0.125, shift)
+    for p in _samples(polylines, starts, lo, 0.25):
+        _stamp_cells(coarse, fine, p, radius + 0.125, shift)
     return fine
+
+
+@njit(cache=True)
+def _samples(polylines, starts, lo, spacing):
+    """Return points every ``spacing`` cells (or closer) along the polylines, less ``lo``."""
+    out = np.empty((0, 3))
+    for fill in range(2):                    # (count, then write)
+        at = 0
+        for line in range(starts.shape[0] - 1):
+            first, end = starts[line], starts[line + 1]
+            for q in range(first, end):
+                nxt = q + 1 if q + 1 < end else q
+                a, b = polylines[q], polylines[nxt]
+                length = math.sqrt((b[0] - a[0]) ** 2 + (b[1] - a[1]) ** 2
+                                   + (b[2] - a[2]) ** 2)
+                steps = int(math.ceil(length / spacing)) + 1
+                for t in range(steps + 1):
+                    if fill:
+                        f = t / steps
+                        for c in range(3):
+                            out[at, c] = a[c] + (b[c] - a[c]) * f - lo[c]
+                    at += 1
+        if not fill:
+            out = np.empty((at, 3))
+    return out
 
 
 @njit(cache=True)
@@ -130,19 +144,8 @@ def tube_mask(polylines, starts, lo, dims, radius, shift):
     bs = 1 << shift
     mask = np.zeros((dims[0], dims[1], dims[2]), dtype=np.uint8)
     reach = radius + bs * math.sqrt(3.0) / 2.0 + bs / 4.0
-    p = np.empty(3)
-    for line in range(starts.shape[0] - 1):
-        first, end = starts[line], starts[line + 1]
-        for q in range(first, end):
-            nxt = q + 1 if q + 1 < end else q
-            a, b = polylines[q], polylines[nxt]
-            length = math.sqrt((b[0] - a[0]) ** 2 + (b[1] - a[1]) ** 2 + (b[2] - a[2]) ** 2)
-            steps = int(math.ceil(length / (bs / 2.0))) + 1
-            for t in range(steps + 1):
-                f = t / steps
-                for c in range(3):
-                    p[c] = a[c] + (b[c] - a[c]) * f - lo[c]
-                _stamp(mask, p, reach, shift)
+    for p in _samples(polylines, starts, lo, bs / 2.0):
+        _stamp(mask, p, reach, shift)
     return mask
 
 
