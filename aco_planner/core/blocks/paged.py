@@ -29,7 +29,6 @@ PAGE = 1 << PAGE_SHIFT                # points a page of a paged array
 # meta of a paged array: the next free page, the pool's pages, the overflow flag, the shape,
 # the page's brick (log2 of its points along each axis), the page table's bricks along y, z
 NEXT, CAPACITY, OVERFLOW, DIMS, SHIFTS, BY, BZ = 0, 1, 2, 3, 6, 9, 10
-META = 11
 
 
 def paged_pages(n) -> int:
@@ -107,22 +106,8 @@ def gather(a, idx) -> np.ndarray:
     """Return ``a[idx]`` of a numpy or paged array (``idx`` an int array)."""
     if not is_paged(a):
         return a[idx]
-    idx = np.asarray(idx, dtype=np.int64)
-    table, pool, meta = a
-    page, slot = _page_slots(meta, idx)
-    return pool[table[page], slot]
-
-
-def _page_slots(meta, v):
-    """Return the page-table entries and the slots in their pages of flat indices ``v``."""
-    ny, nz = int(meta[DIMS + 1]), int(meta[DIMS + 2])
-    sx, sy, sz = (int(x) for x in meta[SHIFTS:SHIFTS + 3])
-    col, k = np.divmod(v, nz)
-    i, j = np.divmod(col, ny)
-    page = ((i >> sx) * int(meta[BY]) + (j >> sy)) * int(meta[BZ]) + (k >> sz)
-    slot = ((i & ((1 << sx) - 1)) << (sy + sz)) | ((j & ((1 << sy) - 1)) << sz) | (
-        k & ((1 << sz) - 1))
-    return page, slot
+    idx = np.ascontiguousarray(idx, dtype=np.int64)
+    return _gather_paged(a, idx.reshape(-1)).reshape(idx.shape)
 
 
 def scatter(a, idx, value):
@@ -191,6 +176,16 @@ def points_of(a):
         return a.shape[0]
     d = a[2][DIMS:DIMS + 3]
     return int(d[0] * d[1] * d[2])
+
+
+@njit(cache=True)
+def _gather_paged(a, idx):
+    table, pool, meta = a
+    out = np.empty(idx.shape[0], dtype=pool.dtype)
+    for t in range(idx.shape[0]):
+        p, slot = _at(meta, idx[t])
+        out[t] = pool[table[p], slot]
+    return out
 
 
 @njit(cache=True)
