@@ -72,20 +72,18 @@ def dag_cost_to_go(order, indptr, indices, dist, goal, allowed, ctg, choice):
 
 
 @njit(cache=True)
-def walk_ants(g, tau, seed, ants, max_steps, visited, counts, lengths, alive):
+def walk_ants(g, tau, seed, ants, max_steps, visited, counts, lengths, alive, weight):
     """
     Walk ``ants`` ants over ``g`` (:class:`ColonyRows`) by Eq. 1's roulette: eta[e] tau[to].
 
     ``visited[a, :counts[a]]`` are the nodes of ant a; ``alive[a]`` is False for an ant that
     met an empty Allowed set or ran past ``max_steps``.  The roulette's uniform numbers come
     from numba's generator seeded with ``seed`` (drawn from the plan's numpy Generator).
+    ``weight``: a work array of at least the longest row's length (one row's eta tau, read
+    once a step).
     """
     indptr, indices, dist, eta, start, goal = g.indptr, g.indices, g.dist, g.eta, g.start, g.goal
     np.random.seed(seed)
-    widest = 0
-    for p in range(indptr.shape[0] - 1):
-        widest = max(widest, indptr[p + 1] - indptr[p])
-    weight = np.empty(max(widest, 1))      # one row's eta tau, read once a step
     for a in range(ants):
         cur = start
         visited[a, 0] = cur
@@ -256,11 +254,15 @@ def colony(g, rules, state, first, last):
     counts = np.zeros(ants, dtype=np.int64)
     lengths = np.zeros(ants)
     alive = np.zeros(ants, dtype=np.bool_)
+    widest = 0
+    for p in range(g.indptr.shape[0] - 1):
+        widest = max(widest, g.indptr[p + 1] - g.indptr[p])
+    weight = np.empty(max(widest, 1))            # the walks' work row
     for it in range(first, last + 1):
         if monotonic() > deadline:
             counters[TIMED_OUT] = 1
             return True
-        walk_ants(g, tau, seeds[it - 1], ants, cap, visited, counts, lengths, alive)
+        walk_ants(g, tau, seeds[it - 1], ants, cap, visited, counts, lengths, alive, weight)
         live = np.flatnonzero(alive)
         counters[DEAD] += ants - live.shape[0]
         for i in range(tau.shape[0]):

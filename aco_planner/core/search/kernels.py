@@ -157,9 +157,9 @@ def cube_empty(occ, sat, ci, cj, ck, reach):
 
 
 @njit(cache=True)
-def _expand_bits(v, world, cube):
+def _expand_bits(v, i, j, k, world, cube):
     """
-    Decide the unchecked grid edges of point v with the voxel cells, both ways.
+    Decide the unchecked grid edges of point v = (i, j, k) with the voxel cells, both ways.
 
     ``world`` is a :class:`~aco_planner.core.search.state.SearchWorld`.  With its ``reach``
     >= 0 the cells come from one occupancy mask of the cube around v's cell (``masks``:
@@ -167,9 +167,6 @@ def _expand_bits(v, world, cube):
     """
     free3, checked, bits, occ, ptr, cells, boxes, base, m, sat, reach, masks, _ = world
     nx, ny, nz = dims3(free3)
-    k = v % nz
-    j = (v // nz) % ny
-    i = v // (ny * nz)
     use_mask = reach >= 0
     empty = False                 # True: the cube around v's cell is proven free
     if use_mask:
@@ -312,7 +309,7 @@ def search_resume(world, res, search, stops, h, other, tube):
         order[count] = v
         count += 1
         if ldc(checked, v, i, j, k) != ALL_26:
-            _expand_bits(v, world, cube)
+            _expand_bits(v, i, j, k, world, cube)
         bv = ldc(bits, v, i, j, k)
         if with_other and ldc(o_state, v, i, j, k) == SETTLED:
             _meet(meet, d + ldc(o_dist, v, i, j, k), v, v, side)
