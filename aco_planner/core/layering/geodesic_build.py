@@ -324,23 +324,24 @@ def flat_index(idx, shape) -> int:
     return (i * shape[1] + j) * shape[2] + k
 
 
-def race(ends, targets, world, res, deadline, limit, meet, turn=4096, lead=3):
+def race(ends, targets, world, res, deadline, limit, meet, turn=256, most=16384):
     """
     Run the searches ``ends`` toward their ``targets`` in turns of settled points.
 
-    The one from the goal (``ends[0]``, whose distances are phi) settles ``lead`` times
-    ``turn`` points a turn, the one from the start ``turn``.  Returns ``(i, outcome)``: the
-    search that ended first (met: the route in ``meet`` is the shortest; paused at its
-    target: a route; done: none exists) and how, or a time limit or ``limit`` that ended
-    both (``meet`` then holds the route they met on, if any).
+    Both settle ``turn`` points a turn, doubled every round up to ``most``: a search that
+    wanders (from an end in a pocket) settles at most about twice what the other needs, and
+    a long race takes few turns.  Returns ``(i, outcome)``: the search that ended first
+    (met: the route in ``meet`` is the shortest; paused at its target: a route; done: none
+    exists) and how, or a time limit or ``limit`` that ended both (``meet`` then holds the
+    route they met on, if any).  ``ends[0]`` is the one from the goal (its distances are phi).
     """
     while True:
         for i in (0, 1):
             outcome = ends[i].resume(world, res, targets[i], targets[i], np.inf, deadline,
-                                     limit, budget=turn * (lead if i == 0 else 1),
-                                     race=(ends[1 - i], meet, i))
+                                     limit, budget=turn, race=(ends[1 - i], meet, i))
             if outcome != SEARCH_SLICED:
                 return i, outcome
+        turn = min(2 * turn, most)
 
 
 @dataclass

@@ -535,9 +535,10 @@ def test_either_end_may_lead_the_race_and_the_graph_is_the_same(monkeypatch, lea
     assert ref.plan().ok
     want = next(iter(ref._geodesic.values()))[0]
 
-    def race(ends, targets, world, res, deadline, limit, meet, turn=4096):
+    def race(ends, targets, world, res, deadline, limit, meet, turn=256, most=16384):
         if lead == 'met':
-            first, outcome = real(ends, targets, world, res, deadline, limit, meet, turn=4)
+            first, outcome = real(ends, targets, world, res, deadline, limit, meet, turn=4,
+                                  most=4)
             assert outcome == SEARCH_MET
             return first, outcome
         return lead, ends[lead].resume(world, res, targets[lead], targets[lead], np.inf,
@@ -555,6 +556,71 @@ def test_either_end_may_lead_the_race_and_the_graph_is_the_same(monkeypatch, lea
     assert got.start_node == want.start_node and got.goal_node == want.goal_node
 
 
+def pocket_world(start_inside, n=40):
+    """
+    Return a voxel world with one end inside a cup open away from the other end.
+
+    From inside, an A* leaves the cup by its opening at once; from outside, it floods the
+    face of the cup's bottom first (about 8 times the points, measured): which end is the
+    cheap one depends on the query.
+    """
+    c = n / 2
+    boxes = [  # the cup's bottom at x = c - 8, its four sides towards +x
+        {'type': 'box', 'center': [c - 8, c, c], 'size': [0.5, 16.5, 16.5]},
+        {'type': 'box', 'center': [c + 4, c - 8, c], 'size': [24.5, 0.5, 16.5]},
+        {'type': 'box', 'center': [c + 4, c + 8, c], 'size': [24.5, 0.5, 16.5]},
+        {'type': 'box', 'center': [c + 4, c, c - 8], 'size': [24.5, 16.5, 0.5]},
+        {'type': 'box', 'center': [c + 4, c, c + 8], 'size': [24.5, 16.5, 0.5]},
+    ]
+    inside, outside = [c - 6, c, c], [2, c, c]
+    data = {'bounds': {'min': [0, 0, 0], 'max': [n, n, n]}, 'resolution': 1,
+            'robot_radius': 0.0, 'obstacles': boxes,
+            'start': inside if start_inside else outside,
+            'goal': outside if start_inside else inside}
+    spec = parse_world(data)
+    occ = ~Planner(spec, graph_config(layering='geodesic')).point_free
+    centers = np.argwhere(occ).astype(float) + [0.3141, 0.2718, 0.1618]
+    return WorldSpec(bounds_min=spec.bounds_min, bounds_max=spec.bounds_max, resolution=1.0,
+                     robot_radius=0.0, start=spec.start, goal=spec.goal,
+                     obstacles=(Voxels(centers, 1.0),))
+
+
+@pytest.mark.parametrize('start_inside', [True, False])
+def test_the_race_settles_at_most_about_three_times_the_cheaper_search(monkeypatch,
+                                                                       start_inside):
+    # the two searches take even turns that double: whichever end is the cheap one (here
+    # the one inside a cup), the race settles at most the cheap search's points, twice them
+    # for the other and a first turn each; a race that gave one end a head start of more
+    # turns than that would flood the cup's face from the outside first
+    import aco_planner.core.layering.geodesic_build as geodesic_module
+    real = geodesic_module.race
+    spec = pocket_world(start_inside)
+    settled = {}
+
+    def counted(mode):
+        def race(ends, targets, world, res, deadline, limit, meet, **kw):
+            if mode == 'race':
+                out = real(ends, targets, world, res, deadline, limit, meet)
+            else:                                # one end's A* alone, to its target
+                out = mode, ends[mode].resume(world, res, targets[mode], targets[mode],
+                                              np.inf, deadline, limit)
+            settled[mode] = ends[0].count + ends[1].count
+            return out
+        return race
+
+    lengths = []
+    for mode in ('race', 0, 1):
+        monkeypatch.setattr(geodesic_module, 'race', counted(mode))
+        r = Planner(spec, graph_config(layering='geodesic', variant='exact')).plan()
+        assert r.status is PlanStatus.EXACT, r.error
+        lengths.append(r.length)
+    cheap, dear = sorted((settled[0], settled[1]))
+    assert dear > 4 * cheap                              # (the world is as meant)
+    assert settled[0 if start_inside else 1] == dear      # (from outside: the dear one)
+    assert settled['race'] <= 3 * cheap + 2 * 256
+    assert max(lengths) - min(lengths) < 1e-9
+
+
 def test_a_time_limit_after_the_searches_met_answers_the_route_they_met_on(monkeypatch):
     # the two searches have met (a route through the meeting is known) when the clock stops
     # them: the answer is that route, collision-free, from start to goal, with TIMEOUT
@@ -563,9 +629,10 @@ def test_a_time_limit_after_the_searches_met_answers_the_route_they_met_on(monke
     real = geodesic_module.race
     met = []
 
-    def race(ends, targets, world, res, deadline, limit, meet, turn=4096):
+    def race(ends, targets, world, res, deadline, limit, meet, turn=256, most=16384):
         # turns of a few points, so that both searches run before either arrives
-        first, outcome = real(ends, targets, world, res, deadline, limit, meet, turn=4)
+        first, outcome = real(ends, targets, world, res, deadline, limit, meet, turn=4,
+                              most=4)
         met.append(float(meet[0]))
         return first, SEARCH_TIMED_OUT
 
@@ -658,8 +725,8 @@ def test_the_race_s_other_search_goes_on_to_the_corridor_and_leaves_no_trace(mon
     real_race, real_rekey = geodesic_module.race, Search.rekey
     dropped = []
 
-    def race(ends, targets, world, res, deadline, limit, meet, turn=4096):
-        return real_race(ends, targets, world, res, deadline, limit, meet, turn=4)
+    def race(ends, targets, world, res, deadline, limit, meet, turn=256, most=16384):
+        return real_race(ends, targets, world, res, deadline, limit, meet, turn=4, most=4)
 
     def rekey(self, h, bound):
         real_rekey(self, h, bound)
