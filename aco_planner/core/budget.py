@@ -23,7 +23,7 @@ import os
 import numpy as np
 
 from . import blocks
-from .blocks import brick_bytes, BRICK_SHIFT, bricks_of, paged_pages
+from .blocks import brick_bytes, brick_keys, bricks_of, paged_pages
 from .collision.voxelgrid import lattice_cells, MAX_BRICKS
 from .grid.workspace import Grid
 from .schema import param as _p, Section
@@ -129,7 +129,7 @@ def estimate(spec, config, robot_radius=None) -> dict:
         if cells <= blocks.dense_max_cells():
             lattice += 5 * cells                           # uint8 + int32 summed table
         elif bricks_of(shape) <= MAX_BRICKS:
-            used = len(np.unique(idx >> BRICK_SHIFT, axis=0))
+            used = len(np.unique(brick_keys(idx, shape)))
             lattice += brick_bytes(shape, used)
         else:
             boxes += len(idx)

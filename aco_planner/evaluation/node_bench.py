@@ -328,9 +328,19 @@ def _big_map(client, args):
     start, goal = (2, 2, 1), (int(0.975 * dims[0]), int(0.95 * dims[1]), 5)
     near = (12, 12, 1)
     limit = 20.0
+    params = client.node.create_client(GetParameters, '/aco_planner/get_parameters')
+    assert client.wait_until(params.service_is_ready, 10.0)
+
+    def get_parameters():
+        t1 = time.perf_counter()
+        future = params.call_async(GetParameters.Request(names=['max_planning_time']))
+        client.wait_until(future.done, 30.0)
+        return time.perf_counter() - t1
     t0 = time.perf_counter()
     _set(client, world_file=str(FsPath(args.big_map).resolve()), max_planning_time=limit)
+    loading = []
     while True:                 # short plans until one is on the map (loaded off the executor)
+        loading.append(get_parameters())        # (while the world is read and built)
         before = len(client.received['/diagnostics'])
         path, _ = client.call(start, near, timeout=120.0)
         client.wait_for('/diagnostics', before + 1, 10.0)
@@ -349,8 +359,6 @@ def _big_map(client, args):
             pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = map(float, p)
             pose.pose.orientation.w = 1.0
         return req
-    params = client.node.create_client(GetParameters, '/aco_planner/get_parameters')
-    assert client.wait_until(params.service_is_ready, 10.0)
     before = len(client.received['/diagnostics'])
     t_plan = time.perf_counter()
     ends = {}
@@ -376,16 +384,15 @@ def _big_map(client, args):
     while not (long_plan.done() and second.done() and (handle is None or result.done())):
         if time.perf_counter() - t_plan > 4 * limit:
             break
-        t1 = time.perf_counter()
-        future = params.call_async(GetParameters.Request(names=['max_planning_time']))
-        client.wait_until(future.done, 30.0)
+        trip = get_parameters()
         if not long_plan.done():
-            trips.append(time.perf_counter() - t1)
+            trips.append(trip)
         client.spin_for(0.2)
     client.wait_for('/diagnostics', before + 3, 10.0)
     codes = [diag_values(m).get('error_code', '?') for m in client.diagnostics()[before:]]
     plan = long_plan.result().plan if long_plan.done() else None
     return {'map': FsPath(args.big_map).name, 'map_load_s': load, 'map_limit_s': limit,
+            'map_load_get_parameters_s_max': max(loading),
             'map_plan_s': ends.get('plan', float('nan')),
             'map_plan_poses': len(plan.poses) if plan is not None else None,
             'map_codes': codes,

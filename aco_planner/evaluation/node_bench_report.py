@@ -34,7 +34,8 @@ def describe(out):
               f"({out['through_code']}: {out['through_msg']}); a GetPlan sent 0.5 s after "
               f"it answered in {out['through_getplan_s']:.2f} s")
     if 'map_plan_s' in out:
-        print(f"{out['map']}: world loaded in {out['map_load_s']:.1f} s; a "
+        print(f"{out['map']}: world loaded in {out['map_load_s']:.1f} s (get_parameters "
+              f"meanwhile at most {1e3 * out['map_load_get_parameters_s_max']:.0f} ms); a "
               f"{out['map_limit_s']:g} s plan answered in {out['map_plan_s']:.2f} s "
               f"({out['map_plan_poses']} poses; /diagnostics said {out['map_codes']}); while "
               f"it ran, {out['map_get_parameters']} "

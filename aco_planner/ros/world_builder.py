@@ -148,6 +148,8 @@ class Planners:
         pcfg, _ = self.configs()
         planner = Planner(snapshot.spec, pcfg, precompute=False)
         warm_for(planner)                   # (a large map's loops: before its first plan)
+        planner.clearance.report.prepare()  # (the first answer's clearance figures: 1 s on
+        #                                      a million voxels)
         if delta is not None and delta.revision == snapshot.revision:
             kept = planner.adopt(delta.previous, delta.changed, cell=delta.cell)
             self.log.debug(f'world revision {snapshot.revision}: {len(delta.changed)} cells '

@@ -36,14 +36,16 @@ docs/scale.md has the measurements.
 import contextlib
 import threading
 
-from .bricks import (box_empty, BRICK, brick_bytes, BRICK_CELLS, brick_occupancy, BRICK_SHIFT,
-                     bricks_of, dense_crop, is_bricks, occ_at, occ_dims, occupied_cells)
+from .bricks import (box_empty, BRICK, brick_bytes, BRICK_CELLS, brick_keys, brick_occupancy,
+                     BRICK_SHIFT, bricks_of, dense_crop, is_bricks, occ_at, occ_dims,
+                     occupied_cells)
 from .paged import (CAPACITY, DIMS, dims3, gather, get1, is_paged, ld, ld3, ldc, NEXT,
                     OVERFLOW, overflowed, PAGE, PAGE_SHIFT, page_shifts, page_table_entries,
                     paged_array, paged_pages, pages_used, points_of, scatter, st, st3, stc)
 
-__all__ = ['box_empty', 'BRICK', 'BRICK_CELLS', 'BRICK_SHIFT', 'brick_bytes', 'brick_occupancy',
-           'bricks_of', 'CAPACITY', 'dense_crop', 'dense_max_cells', 'dense_max_points',
+__all__ = ['box_empty', 'BRICK', 'BRICK_CELLS', 'BRICK_SHIFT', 'brick_bytes', 'brick_keys',
+           'brick_occupancy', 'bricks_of', 'CAPACITY', 'dense_crop', 'dense_max_cells',
+           'dense_max_points',
            'DIMS', 'dims3', 'forced', 'gather', 'get1', 'is_bricks', 'is_paged', 'ld', 'ld3',
            'ldc', 'NEXT', 'occ_at', 'occ_dims', 'occupied_cells', 'OVERFLOW', 'overflowed',
            'PAGE', 'PAGE_SHIFT', 'page_shifts', 'page_table_entries', 'paged_array',

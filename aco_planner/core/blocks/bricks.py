@@ -117,6 +117,19 @@ if overload is not None:
         return impl
 
 
+def brick_keys(idx, shape) -> np.ndarray:
+    """
+    Return the flat index of the brick of each cell ``idx`` (N, 3) in a lattice box of ``shape``.
+
+    One int64 a cell: ``np.unique`` of them sorts numbers (and lets other threads run), where
+    that of the (N, 3) rows sorts records with the GIL held (a second on 12,000 pillars).
+    """
+    idx = np.asarray(idx, dtype=np.int64).reshape(-1, 3)
+    bdims = -(-np.asarray(shape, dtype=np.int64) // BRICK)
+    bricks = idx >> BRICK_SHIFT
+    return (bricks[:, 0] * bdims[1] + bricks[:, 1]) * bdims[2] + bricks[:, 2]
+
+
 def brick_occupancy(idx, shape):
     """
     Return the brick occupancy of the cells ``idx`` (N, 3) in a lattice box of ``shape``.
@@ -129,9 +142,7 @@ def brick_occupancy(idx, shape):
     idx = np.ascontiguousarray(idx, dtype=np.int64).reshape(-1, 3)
     shape = np.asarray(shape, dtype=np.int64)
     bdims = -(-shape // BRICK)
-    bricks = idx >> BRICK_SHIFT
-    flat_b = (bricks[:, 0] * bdims[1] + bricks[:, 1]) * bdims[2] + bricks[:, 2]
-    used, row = np.unique(flat_b, return_inverse=True)
+    used, row = np.unique(brick_keys(idx, shape), return_inverse=True)
     table = np.zeros(int(np.prod(bdims)), dtype=np.int32)
     table[used] = np.arange(1, len(used) + 1, dtype=np.int32)
     pool = np.zeros((len(used) + 1, BRICK_CELLS), dtype=np.uint8)
@@ -139,7 +150,7 @@ def brick_occupancy(idx, shape):
     off = (((idx[:, 0] & m) << BRICK_SHIFT | (idx[:, 1] & m)) << BRICK_SHIFT) | (idx[:, 2] & m)
     pool[row + 1, off] = 1
     counts = np.zeros(int(np.prod(bdims)), dtype=np.int32)
-    np.add.at(counts, used, pool[1:].sum(axis=1, dtype=np.int32))
+    counts[used] = pool[1:].sum(axis=1, dtype=np.int32)        # (``used``: each brick once)
     csat = np.zeros(tuple(int(b) + 1 for b in bdims), dtype=np.int32)
     csat[1:, 1:, 1:] = counts.reshape(tuple(int(b) for b in bdims))
     for ax in range(3):

@@ -187,6 +187,12 @@ class ClearanceReport:
         self._lock = threading.Lock()
         self._parts = None
 
+    def prepare(self):
+        """Build the k-d trees now (a world builder's thread), not on the first path's report."""
+        with self._lock:
+            if self._parts is None:
+                self._parts = self._build()
+
     def _build(self):
         from scipy.spatial import cKDTree
         parts = []
@@ -208,12 +214,16 @@ class ClearanceReport:
         parts.extend(('solid', obs) for obs in fam.solids)
         return parts
 
-    def distances(self, points) -> np.ndarray:
-        """Return the distance [m] of each point (N, 3) from the nearest obstacle (inf: none)."""
+    def distances(self, points, upto=None) -> np.ndarray:
+        """
+        Return the distance [m] of each point (N, 3) from the nearest obstacle (inf: none).
+
+        With ``upto`` [m], exact where it is at most ``upto`` or the smallest of all, and
+        elsewhere a lower bound above ``upto``: the voxels' exact distances then only near
+        the points that can matter (:func:`_cube_distances`).
+        """
         pts = np.asarray(points, dtype=float).reshape(-1, 3)
-        with self._lock:
-            if self._parts is None:
-                self._parts = self._build()
+        self.prepare()
         out = np.full(len(pts), np.inf)
         for part in self._parts:
             if part[0] == 'solid':
@@ -223,7 +233,7 @@ class ClearanceReport:
                 h = part[2].height(pts[:, 0], pts[:, 1])
                 d = np.where(pts[:, 2] <= h, 0.0, d)
             else:
-                d = _cube_distances(part[1], part[2], part[3], pts)
+                d = _cube_distances(part[1], part[2], part[3], pts, upto=upto)
             np.minimum(out, d, out=out)
         return out
 
@@ -249,8 +259,9 @@ class ClearanceReport:
         first = np.repeat(np.cumsum(pieces) - pieces, pieces)
         t = (np.arange(len(owner)) - first + 0.5) / pieces[owner]
         mids = path[owner] + t[:, None] * seg[owner]
-        d_mid = self.distances(mids)
-        d_min = min(float(d_mid.min()), float(self.distances(path).min()))
+        # (exact where a sample may be within the clearance or the closest of all)
+        d_mid = self.distances(mids, upto=radius + clearance)
+        d_min = min(float(d_mid.min()), float(self.distances(path, upto=0.0).min()))
         total = float(lengths.sum())
         if total <= 0:
             return d_min, 0.0
@@ -258,8 +269,29 @@ class ClearanceReport:
         return d_min, float(close / total)
 
 
-def _cube_distances(tree, centres, half, pts, k=27):
-    """Exact distance from points to the nearest of axis-aligned cubes (half edge ``half``)."""
+def _cube_distances(tree, centres, half, pts, k=27, upto=None):
+    """
+    Exact distance from points to the nearest of axis-aligned cubes (half edge ``half``).
+
+    With ``upto``: exact only at the points whose nearest centre (one query of the tree,
+    bounded by ``reach``: a far point's query ends early) lies within ``cut`` + half sqrt(3),
+    ``cut`` the larger of ``upto`` and the smallest upper bound (that centre's distance -
+    half: its cube holds the ball of radius half); elsewhere that centre's distance (or
+    ``reach``) - half sqrt(3), a lower bound above ``cut`` (the cube lies in the ball of
+    radius half sqrt(3)).  So every distance at most ``upto``, and the smallest, is exact.
+    """
+    if upto is not None and len(pts) and len(centres):
+        diag = half * math.sqrt(3.0)
+        reach = float(upto) + 2.0 * diag
+        dc, _ = tree.query(pts, k=1, distance_upper_bound=reach)
+        cut = max(float(upto), float(dc.min()) - half)
+        if cut + diag >= reach:           # every point far: the nearest one is needed
+            dc, _ = tree.query(pts, k=1)
+            reach = np.inf
+        low = np.where(np.isinf(dc), reach, dc) - diag
+        near = low <= cut
+        low[near] = _cube_distances(tree, centres, half, pts[near], k)
+        return low
     k = min(k, len(centres))
     dc, idx = tree.query(pts, k=k)
     dc, idx = dc.reshape(len(pts), k), idx.reshape(len(pts), k)

@@ -73,6 +73,31 @@ def test_voxel_distances_are_exact_among_many_cubes():
     np.testing.assert_allclose(report.distances(pts), want, atol=1e-12)
 
 
+@pytest.mark.parametrize('density', [3000, 30])
+def test_voxel_distances_up_to_a_bound_are_exact_there_and_bounds_elsewhere(density):
+    # distances(upto): exact at every point within upto of a cube and at the closest point,
+    # elsewhere a lower bound above upto; the path's figures are those of exact distances
+    rng = np.random.default_rng(3)
+    cells = np.unique(rng.integers(0, 30, (density, 3)), axis=0) + 0.5
+    spec = WorldSpec(bounds_min=(0, 0, 0), bounds_max=(30, 30, 30), resolution=1.0,
+                     obstacles=(Voxels(cells, 1.0),))
+    report = ClearanceReport(CollisionWorld(spec), Grid((0, 0, 0), (30, 30, 30), 1.0))
+    pts = rng.uniform(0, 30, (500, 3))
+    gap = np.maximum(np.abs(pts[:, None, :] - cells[None]) - 0.5, 0.0)
+    want = np.sqrt((gap ** 2).sum(axis=2)).min(axis=1)
+    for upto in (0.0, 0.3, 1.5, 100.0):
+        got = report.distances(pts, upto=upto)
+        exact = (want <= upto) | (want == want.min())
+        np.testing.assert_allclose(got[exact], want[exact], atol=1e-12)
+        assert (got[~exact] > upto).all() and (got[~exact] <= want[~exact] + 1e-12).all()
+        assert got.min() == pytest.approx(want.min(), abs=1e-12)
+    path = rng.uniform(0, 30, (6, 3))
+    dense = ClearanceReport(CollisionWorld(spec), Grid((0, 0, 0), (30, 30, 30), 1.0))
+    dense.distances = lambda p, upto=None: ClearanceReport.distances(dense, p)   # exact
+    for c in (0.0, 0.4, 2.0):
+        assert report.path(path, 0.1, c) == pytest.approx(dense.path(path, 0.1, c), abs=1e-12)
+
+
 class FieldTerm(Term):
     """A term of a given field and weight."""
 
