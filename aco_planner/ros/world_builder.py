@@ -23,6 +23,20 @@ from ..core.planner import Planner
 from ..core.warmup import warm_for
 
 
+def prepare(planner: Planner) -> Planner:
+    """
+    Make ``planner`` ready for its first plan on the builder's thread; return it.
+
+    A large map's loops compiled (:func:`~aco_planner.core.warmup.warm_for`: tens of
+    seconds the first time after an install, which a plan would otherwise spend inside its
+    time limit, holding the interpreter) and the k-d trees of the clearance report built (a
+    second on a million voxels, which the first answer's report would take).
+    """
+    warm_for(planner)
+    planner.clearance.report.prepare()
+    return planner
+
+
 class WorldBuilder(JobThread):
     """The builder's daemon thread: world files and planners, one job at a time."""
 
@@ -147,9 +161,7 @@ class Planners:
             delta = self._delta
         pcfg, _ = self.configs()
         planner = Planner(snapshot.spec, pcfg, precompute=False)
-        warm_for(planner)                   # (a large map's loops: before its first plan)
-        planner.clearance.report.prepare()  # (the first answer's clearance figures: 1 s on
-        #                                      a million voxels)
+        prepare(planner)
         if delta is not None and delta.revision == snapshot.revision:
             kept = planner.adopt(delta.previous, delta.changed, cell=delta.cell)
             self.log.debug(f'world revision {snapshot.revision}: {len(delta.changed)} cells '

@@ -16,7 +16,7 @@ import numpy as np
 
 from . import conversions as conv
 from .node_config import NodeConfig
-from .world_builder import Planners, WorldBuilder
+from .world_builder import Planners, prepare, WorldBuilder
 from ..core import budget
 from ..core.params import PlannerConfig
 from ..core.planner import Planner
@@ -126,7 +126,7 @@ class WorldInputs:
         def job():
             try:
                 spec = self.load_world_file(ncfg)
-                planner = Planner(spec, self.configs()[0])
+                planner = prepare(Planner(spec, self.configs()[0]))
             except (WorldError, ValueError) as exc:
                 if token == self._file_token:
                     self.log.error(f'world_file {ncfg.world_file!r} not loaded, the world in '
@@ -170,7 +170,7 @@ class WorldInputs:
             # loaded once: build the collision world and Allowed sets now, not on the first
             # request (topic worlds are built on the builder's thread)
             try:
-                planner = Planner(spec, pcfg)
+                planner = prepare(Planner(spec, pcfg))
             except ValueError as exc:
                 self.log.error(f'world from {spec.source} unusable: {exc}')
         with self.lock:

@@ -132,6 +132,27 @@ def test_a_world_file_is_read_off_the_executor(harness, tmp_path, monkeypatch):
     assert h.node.world.spec.source.endswith('one_box.yaml')
 
 
+def test_a_world_file_s_planner_is_made_ready_on_the_builder_s_thread(harness, monkeypatch):
+    """A world file's large-map loops and clearance trees are ready before its first plan."""
+    from aco_planner.ros import world_builder
+    seen = []
+    real = world_builder.warm_for
+
+    def warm_for(planner):
+        seen.append((planner, threading.current_thread().name,
+                     planner.clearance.report._parts is None))
+        return real(planner)
+    h = harness()
+    monkeypatch.setattr(world_builder, 'warm_for', warm_for)
+    revision = h.node.world_revision
+    assert h.node.set_parameters([Parameter('world_file', value='one_box')])[0].successful
+    h.wait_world(revision, 30.0)
+    planner = h.node.world_inputs.planners._planner.planner
+    assert [s[0] for s in seen] == [planner]
+    assert seen[0][1] != threading.main_thread().name        # (off the executor)
+    assert planner.clearance.report._parts is not None        # (built with the world)
+
+
 @pytest.mark.parametrize('name, value, why', [
     ('robot_radius', 1e6, 'out of range'),                  # the descriptor's range
     ('robot_radius', 40.0, 'diagonal of the planning volume'),
