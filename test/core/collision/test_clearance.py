@@ -61,15 +61,20 @@ def test_the_penalty_field_is_the_penalty_of_the_exact_distance():
         assert pen.max() == pytest.approx(1.0) and (pen == 0).any()
 
 
-def test_voxel_distances_are_exact_among_many_cubes():
-    rng = np.random.default_rng(2)
-    cells = np.unique(rng.integers(0, 30, (3000, 3)), axis=0) + 0.5
+def random_cubes(seed, count):
+    """Return (report, points, their exact distances by brute force) of random unit cubes."""
+    rng = np.random.default_rng(seed)
+    cells = np.unique(rng.integers(0, 30, (count, 3)), axis=0) + 0.5
     spec = WorldSpec(bounds_min=(0, 0, 0), bounds_max=(30, 30, 30), resolution=1.0,
                      obstacles=(Voxels(cells, 1.0),))
     report = ClearanceReport(CollisionWorld(spec), Grid((0, 0, 0), (30, 30, 30), 1.0))
     pts = rng.uniform(0, 30, (500, 3))
     gap = np.maximum(np.abs(pts[:, None, :] - cells[None]) - 0.5, 0.0)
-    want = np.sqrt((gap ** 2).sum(axis=2)).min(axis=1)
+    return report, pts, np.sqrt((gap ** 2).sum(axis=2)).min(axis=1), spec
+
+
+def test_voxel_distances_are_exact_among_many_cubes():
+    report, pts, want, _ = random_cubes(2, 3000)
     np.testing.assert_allclose(report.distances(pts), want, atol=1e-12)
 
 
@@ -77,21 +82,14 @@ def test_voxel_distances_are_exact_among_many_cubes():
 def test_voxel_distances_up_to_a_bound_are_exact_there_and_bounds_elsewhere(density):
     # distances(upto): exact at every point within upto of a cube and at the closest point,
     # elsewhere a lower bound above upto; the path's figures are those of exact distances
-    rng = np.random.default_rng(3)
-    cells = np.unique(rng.integers(0, 30, (density, 3)), axis=0) + 0.5
-    spec = WorldSpec(bounds_min=(0, 0, 0), bounds_max=(30, 30, 30), resolution=1.0,
-                     obstacles=(Voxels(cells, 1.0),))
-    report = ClearanceReport(CollisionWorld(spec), Grid((0, 0, 0), (30, 30, 30), 1.0))
-    pts = rng.uniform(0, 30, (500, 3))
-    gap = np.maximum(np.abs(pts[:, None, :] - cells[None]) - 0.5, 0.0)
-    want = np.sqrt((gap ** 2).sum(axis=2)).min(axis=1)
+    report, pts, want, spec = random_cubes(3, density)
     for upto in (0.0, 0.3, 1.5, 100.0):
         got = report.distances(pts, upto=upto)
         exact = (want <= upto) | (want == want.min())
         np.testing.assert_allclose(got[exact], want[exact], atol=1e-12)
         assert (got[~exact] > upto).all() and (got[~exact] <= want[~exact] + 1e-12).all()
         assert got.min() == pytest.approx(want.min(), abs=1e-12)
-    path = rng.uniform(0, 30, (6, 3))
+    path = np.random.default_rng(4).uniform(0, 30, (6, 3))
     dense = ClearanceReport(CollisionWorld(spec), Grid((0, 0, 0), (30, 30, 30), 1.0))
     dense.distances = lambda p, upto=None: ClearanceReport.distances(dense, p)   # exact
     for c in (0.0, 0.4, 2.0):
