@@ -66,8 +66,9 @@ EDGE_WORD = np.int32                                    # per point: 26 edge bit
 NO_BOUND = np.zeros(0)                                  # search_resume: no h_other
 NO_STATE = np.zeros(0, dtype=np.uint8)
 # search_resume: every point reached
-NO_TUBE = (np.ones((1, 1, 1), dtype=np.int32), np.ones((2, 1, 1, 1), dtype=np.uint8), 62,
-           np.zeros(3, dtype=np.int64))
+NO_TUBE_SHIFT = 62
+NO_TUBE = (np.ones((1, 1, 1), dtype=np.int32), np.ones((2, 1, 1, 1), dtype=np.uint8),
+           NO_TUBE_SHIFT, np.zeros(3, dtype=np.int64))
 # a point's free3 entry; zero is "not decided yet", so that a zero-filled array serves and
 # its memory follows the points the searches touch
 UNDECIDED, FREE, BLOCKED = 0, 1, 2
@@ -271,6 +272,7 @@ def search_resume(world, res, search, stops, h, other, tube):
     tube_mask, tube_fine, tube_shift, tube_lo = tube
     tx, ty, tz = tube_mask.shape
     fm = tube_fine.shape[1] - 1               # (a cell's place in its block; NO_TUBE: 0)
+    with_tube = tube_shift < NO_TUBE_SHIFT    # (NO_TUBE: no lookup an edge)
     nx, ny, nz = dims3(free3)
     n = nx * ny * nz
     with_h = points_of(h_state) == n          # (0: the stand-in for no other search)
@@ -317,14 +319,15 @@ def search_resume(world, res, search, stops, h, other, tube):
             if not (bv >> e) & 1:
                 continue
             a, b, c = i + OFFSETS_26_NB[e, 0], j + OFFSETS_26_NB[e, 1], k + OFFSETS_26_NB[e, 2]
-            ta, tb, tc = ((a - tube_lo[0]) >> tube_shift, (b - tube_lo[1]) >> tube_shift,
-                          (c - tube_lo[2]) >> tube_shift)
-            if ta < 0 or ta >= tx or tb < 0 or tb >= ty or tc < 0 or tc >= tz:
-                continue                      # outside the tube's box
-            blk = tube_mask[ta, tb, tc]
-            if blk == 0 or tube_fine[blk, (a - tube_lo[0]) & fm, (b - tube_lo[1]) & fm,
-                                     (c - tube_lo[2]) & fm] == 0:
-                continue                      # outside the tube
+            if with_tube:
+                ta, tb, tc = ((a - tube_lo[0]) >> tube_shift, (b - tube_lo[1]) >> tube_shift,
+                              (c - tube_lo[2]) >> tube_shift)
+                if ta < 0 or ta >= tx or tb < 0 or tb >= ty or tc < 0 or tc >= tz:
+                    continue                  # outside the tube's box
+                blk = tube_mask[ta, tb, tc]
+                if blk == 0 or tube_fine[blk, (a - tube_lo[0]) & fm, (b - tube_lo[1]) & fm,
+                                         (c - tube_lo[2]) & fm] == 0:
+                    continue                  # outside the tube
             w = (a * ny + b) * nz + c
             nd = d + move_cost(costs, v, w, res * STEPS_26[e])
             if with_other and ldc(o_state, w, a, b, c) == SETTLED:
