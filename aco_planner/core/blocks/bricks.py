@@ -117,16 +117,19 @@ if overload is not None:
         return impl
 
 
-def brick_keys(idx, shape) -> np.ndarray:
+def brick_keys(idx, shape, shifts=(BRICK_SHIFT,) * 3) -> np.ndarray:
     """
     Return the flat index of the brick of each cell ``idx`` (N, 3) in a lattice box of ``shape``.
 
-    One int64 a cell: ``np.unique`` of them sorts numbers (and lets other threads run), where
-    that of the (N, 3) rows sorts records with the GIL held (a second on 12,000 pillars).
+    Bricks of 2^shifts[a] cells along axis a (default: the occupancy's ``BRICK``; a paged
+    array's pages: :func:`~aco_planner.core.blocks.paged.page_shifts`).  One int64 a cell:
+    ``np.unique`` of them sorts numbers (and lets other threads run), where that of the
+    (N, 3) rows sorts records with the GIL held (a second on 12,000 pillars).
     """
     idx = np.asarray(idx, dtype=np.int64).reshape(-1, 3)
-    bdims = -(-np.asarray(shape, dtype=np.int64) // BRICK)
-    bricks = idx >> BRICK_SHIFT
+    shifts = np.asarray(shifts, dtype=np.int64)
+    bdims = -(-np.asarray(shape, dtype=np.int64) >> shifts)
+    bricks = idx >> shifts
     return (bricks[:, 0] * bdims[1] + bricks[:, 1]) * bdims[2] + bricks[:, 2]
 
 

@@ -65,9 +65,7 @@ def node_box(nodes, shape, s_loc, g_loc):
     coords = _box_coords(nodes, shape, lo)
     size = int(np.prod(box_shape))
     if size > blocks.dense_max_points():
-        bricks = coords >> np.array(page_shifts(box_shape), dtype=np.int64)
-        pages = len(np.unique((bricks[:, 0] * (int(bricks[:, 1].max()) + 1) + bricks[:, 1])
-                              * (int(bricks[:, 2].max()) + 1) + bricks[:, 2]))
+        pages = len(np.unique(blocks.brick_keys(coords, box_shape, page_shifts(box_shape))))
         pool = sparse_zeros((pages + 1) * PAGE, np.int64).reshape(pages + 1, PAGE)
         cell_node = paged_array(size, np.int64, pool, tuple(int(x) for x in box_shape))
     else:
