@@ -22,8 +22,11 @@ from .collision.checker import CollisionWorld
 from .collision.clearance import penalty_field
 from .collision.terrain import TerrainField
 from .layering.tube import build_tube
+from .objective import LENGTHS
 from .params import PlannerConfig
 from .planner import Planner
+from .search.kernels import backtrack
+from .search.state import SearchMemory
 from .solvers import SOLVERS
 from .world.spec import Box, Peak, Terrain, Voxels, WorldSpec
 
@@ -103,4 +106,9 @@ def warm_blocks() -> float:
                                                 max_planning_time=600.0))
             small.plan((0.0, 0.0, 1.0), (5.0, 0.0, 1.0))
             small.collision.segments_free([[0.0, 0.0, 1.0]], [[5.0, 5.0, 1.0]])
+        # the route of a search on paged arrays (a long route's tube, a time limit's answer)
+        memory = SearchMemory(27, shape=(3, 3, 3))
+        search = memory.search(0)
+        backtrack(search.dist, search.state, memory.bits, 0, 0, np.array([3, 3, 3]), 1.0,
+                  LENGTHS)
     return time.perf_counter() - t0
