@@ -23,7 +23,7 @@ import os
 import numpy as np
 
 from . import blocks
-from .blocks import brick_bytes, brick_keys, bricks_of, paged_pages
+from .blocks import brick_bytes, brick_keys, bricks_of, page_table_entries, paged_pages
 from .collision.voxelgrid import lattice_cells, MAX_BRICKS
 from .grid.workspace import Grid
 from .schema import param as _p, Section
@@ -102,7 +102,8 @@ def limit_mb(max_memory_mb: float) -> float:
 
 def estimate(spec, config, robot_radius=None) -> dict:
     """Return the bytes [B] each structure of the loaded world would take, by name."""
-    points = Grid(spec.bounds_min, spec.bounds_max, spec.resolution).size   # (no arrays)
+    grid = Grid(spec.bounds_min, spec.bounds_max, spec.resolution)         # (no arrays)
+    points = grid.size
     radius = float(spec.robot_radius if robot_radius is None else robot_radius)
     out = {}
     if points > MAX_POINTS:
@@ -142,7 +143,11 @@ def estimate(spec, config, robot_radius=None) -> dict:
     searched = points if voxel_only and spec.obstacles else min(points,
                                                                 config.limits.max_grid_points)
     if searched > blocks.dense_max_points():
-        out['geodesic searches'] = 4 * paged_pages(searched) + min_pool_bytes(config)
+        # the page table: an int32 per brick of the grid (the searches' region is the whole
+        # grid on a voxel world), a page's worth of points a brick elsewhere
+        table = (page_table_entries(grid.shape) if searched == points
+                 else paged_pages(searched))
+        out['geodesic searches'] = 4 * table + min_pool_bytes(config)
     else:
         out['geodesic searches'] = SEARCH_BYTES_PER_POINT * searched
     if config.objective.clearance > 0:

@@ -57,7 +57,8 @@ def test_a_large_mostly_empty_map_needs_what_its_occupied_bricks_and_page_tables
     cfg = PlannerConfig(max_memory_mb=2048)
     need = budget.estimate(spec, cfg)
     assert 'grid' not in need                      # (the planes' mask: not on such a grid)
-    assert need['geodesic searches'] == (4 * -(-4000 * 4000 * 300 // 512)
+    # the page table: an int32 per brick of 8 x 8 x 8 points of the grid (z padded to 304)
+    assert need['geodesic searches'] == (4 * (4000 // 8) * (4000 // 8) * -(-300 // 8)
                                          + budget.min_pool_bytes(cfg))
     b = blocks.BRICK
     box = [-(-(3978 + 3) // b), -(-(3978 + 3) // b), -(-301 // b)]   # the lattice's, in bricks
