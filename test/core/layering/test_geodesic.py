@@ -47,16 +47,22 @@ def u_world(radius=0.0, voxels=False):
     data = {'bounds': {'min': [0, 0, 0], 'max': [10, 10, 10]}, 'resolution': 1,
             'robot_radius': radius, 'start': [5, 5, 5], 'goal': [9, 5, 5], 'obstacles': boxes}
     spec = parse_world(data)
-    if voxels:
-        # about the same cup as unit voxels, their lattice shifted off the grid by a different
-        # fraction along each axis: no segment between grid points touches a cube exactly
-        # (where FCL's answer varies), and the lattice is still aligned for the voxel cells
-        occ = ~Planner(spec, graph_config(layering='geodesic')).point_free
-        centers = np.argwhere(occ).astype(float) + [0.3141, 0.2718, 0.1618]
-        spec = WorldSpec(bounds_min=spec.bounds_min, bounds_max=spec.bounds_max,
-                         resolution=1.0, robot_radius=radius, start=spec.start, goal=spec.goal,
-                         obstacles=(Voxels(centers, 1.0),))
-    return spec
+    return as_voxels(spec) if voxels else spec
+
+
+def as_voxels(spec):
+    """
+    Return ``spec`` (grid step 1) with its blocked grid points as unit voxels.
+
+    Their lattice is shifted off the grid by a different fraction along each axis: no
+    segment between grid points touches a cube exactly (where FCL's answer varies), and the
+    lattice is still aligned for the voxel cells.
+    """
+    occ = ~Planner(spec, graph_config(layering='geodesic')).point_free
+    centers = np.argwhere(occ).astype(float) + [0.3141, 0.2718, 0.1618]
+    return WorldSpec(bounds_min=spec.bounds_min, bounds_max=spec.bounds_max, resolution=1.0,
+                     robot_radius=spec.robot_radius, start=spec.start, goal=spec.goal,
+                     obstacles=(Voxels(centers, 1.0),))
 
 
 @pytest.mark.parametrize('variant', ['improved', 'conventional', 'exact'])
@@ -577,12 +583,7 @@ def pocket_world(start_inside, n=40):
             'robot_radius': 0.0, 'obstacles': boxes,
             'start': inside if start_inside else outside,
             'goal': outside if start_inside else inside}
-    spec = parse_world(data)
-    occ = ~Planner(spec, graph_config(layering='geodesic')).point_free
-    centers = np.argwhere(occ).astype(float) + [0.3141, 0.2718, 0.1618]
-    return WorldSpec(bounds_min=spec.bounds_min, bounds_max=spec.bounds_max, resolution=1.0,
-                     robot_radius=0.0, start=spec.start, goal=spec.goal,
-                     obstacles=(Voxels(centers, 1.0),))
+    return as_voxels(parse_world(data))
 
 
 @pytest.mark.parametrize('start_inside', [True, False])
