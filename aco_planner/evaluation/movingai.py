@@ -19,8 +19,10 @@ test, and prints, and writes to ``--out`` (``MAP.md``, ``MAP.json``, ``MAP.png``
   (:mod:`aco_planner.evaluation.astar_peer`); its grid lengths equal the published optima
   (checked), and the figures are per query: the ACO's time / the peer's, and the ACO's
   length / the peer's shortened length (median, 95th percentile, max), and the share of
-  queries where the ACO's path is shorter.  Queries alternate between the two, in the same
-  process;
+  queries where the ACO's path is shorter, and the ACO's time split into the build's steps
+  (the race for the shortest grid route, the corridor's searches, the Allowed rows) and
+  what follows it (the colony, the exact optimum, the shortcut), each / the peer's whole
+  query.  Queries alternate between the two, in the same process;
 * with ``--any-angle``, the any-angle reference on the same queries: Theta* on the same grid
   and corner rule (a point takes its predecessor's parent when that sees it), shortened by
   the planner's own shortcut (:meth:`~aco_planner.evaluation.astar_peer.AStarShortcut.
@@ -139,6 +141,22 @@ def _progress(done, total, width=30):
         sys.stderr.write('\n')
 
 
+# a plan's steps as the report splits its time: the geodesic build's three, then the rest
+STAGES = (('route', 'build: the race for the shortest grid route'),
+          ('corridor', "build: the corridor's searches"),
+          ('rows', 'build: the Allowed rows'),
+          ('after', 'after the build: colony, exact optimum, shortcut'))
+
+
+def _stages(phases, plan_s) -> dict:
+    """Return a plan's time [s] by :data:`STAGES` (empty when its graph was not built by it)."""
+    got = {k: phases.get(f'build.{k}') for k, _ in STAGES[:3]}
+    if any(v is None for v in got.values()):
+        return {}
+    got['after'] = plan_s - phases.get('build', 0.0)
+    return got
+
+
 def _query_row(planner, cfg, sc, peer_obj=None, ref_obj=None) -> dict:
     """Plan one scenario (and the peer's, the reference's when given); return its row."""
     t = time.perf_counter()
@@ -154,6 +172,7 @@ def _query_row(planner, cfg, sc, peer_obj=None, ref_obj=None) -> dict:
            'plan_s': plan_s, 'layering': r.layering,
            'region_points': r.region_points, 'allowed_edges': r.allowed_edges,
            'build_s': r.phase_times_s.get('build'),
+           'stages_s': _stages(r.phase_times_s, plan_s),
            'min_clearance': r.min_clearance if r.ok else None,
            'share_within_clearance': r.share_within_clearance if r.ok else None,
            'error': r.error}
@@ -269,6 +288,10 @@ def run(map_path, scen_path=None, n=100, seed=0, peer=True, config=None, progres
                 and abs(r['peer_grid_length'] - r['published']) <= 1e-6 * max(1, r['published'])
                 for r in rows),
             'time_ratio': _stats(r['time_ratio'] for r in rows),
+            # each step's time / the peer's whole query, per query (the steps sum to the
+            # plan's time less the snapping and the build's own bookkeeping)
+            'stage_ratio': {k: _stats(r['stages_s'][k] / r['peer_s'] for r in rows
+                                      if r['stages_s']) for k, _ in STAGES},
             'length_ratio': _stats(r['length_ratio'] for r in with_len),
             'shorter_share': (sum(r['length_ratio'] < 1 - 1e-9 for r in with_len)
                               / max(len(with_len), 1)),
@@ -298,7 +321,10 @@ def render(report) -> str:
     if 'peer' in report:
         pe = report['peer']
         lines += [row(f"peer ({pe['name']}) per query [s]", pe['plan_s']),
-                  row('plan time, ACO / peer (per query)', pe['time_ratio'], '.1f'),
+                  row('plan time, ACO / peer (per query)', pe['time_ratio'], '.1f')]
+        lines += [row(f'- {what} / peer', pe['stage_ratio'][k], '.2f')
+                  for k, what in STAGES if k in pe.get('stage_ratio', {})]
+        lines += [
                   row('length, ACO / peer (per query)', pe['length_ratio'], '.4f')]
     if 'any_angle' in report:
         an = report['any_angle']

@@ -69,6 +69,10 @@ def test_movingai_command_on_a_whole_map(tmp_path):
     assert summary['peer']['grid_equals_published'] == 4
     assert summary['peer']['length_ratio']['median'] is not None
     assert summary['peer']['time_ratio']['median'] > 0
+    # the plan's time split into the build's steps and what follows, each / the peer's
+    stages = summary['peer']['stage_ratio']
+    assert set(stages) == {'route', 'corridor', 'rows', 'after'}
+    assert all(stages[k]['median'] > 0 for k in ('route', 'rows', 'after'))
     # the any-angle reference (Theta* + the planner's shortcut) on the same queries
     assert summary['any_angle']['collision_free_all']
     assert summary['any_angle']['length_to_peer']['median'] is not None
@@ -80,7 +84,10 @@ def test_movingai_command_on_a_whole_map(tmp_path):
     assert summary['finer']['fine_to_coarse']['median'] is not None
     data = json.loads((tmp_path / 'Simple.json').read_text())
     assert len(data['rows']) == 4 and all(r['status'] == 'EXACT' for r in data['rows'])
-    assert '| length / published optimum |' in (tmp_path / 'Simple.md').read_text()
+    assert all(0 < sum(r['stages_s'].values()) <= r['plan_s'] for r in data['rows'])
+    md = (tmp_path / 'Simple.md').read_text()
+    assert '| length / published optimum |' in md
+    assert "| - build: the corridor's searches / peer |" in md
     assert (tmp_path / 'Simple.png').read_bytes()[:4] == b'\x89PNG'
 
 

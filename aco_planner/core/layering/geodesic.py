@@ -33,6 +33,7 @@ compressed rows, in :mod:`aco_planner.core.method.colony_loops`.
 """
 
 from dataclasses import dataclass
+import time
 from typing import NamedTuple
 
 import numpy as np
@@ -135,6 +136,11 @@ class GeodesicGraph:
         region).
     searched : int
         The number of grid points the searches settled.
+    build_times : dict
+        The build's steps [s]: ``route`` (the collision setup and the race for the shortest
+        grid route), ``corridor`` (the corridor's searches and nodes), ``rows`` (the Allowed
+        rows and the graph's arrays); handed once to the plan that built the graph
+        (:meth:`take_build_times`), empty afterwards.
     tube : float
         The radius [cells] of the tube around the route the graph was cut to
         (:mod:`aco_planner.core.layering.tube`; 0: the whole corridor).
@@ -156,13 +162,21 @@ class GeodesicGraph:
     extent: Region = None
     searched: int = 0
     tube: float = 0.0
+    build_times: dict = None
 
     def __post_init__(self):
         if self.extent is None:
             self.extent = self.region
+        if self.build_times is None:
+            self.build_times = {}
         # 32-bit targets (a graph has fewer than 2^31 nodes): the compiled loops see one type,
         # and a graph of tens of millions of edges holds 4 bytes an edge less
         self.indices = np.asarray(self.indices, dtype=np.int32)
+
+    def take_build_times(self) -> dict:
+        """Return :attr:`build_times` and empty it: a graph kept for later plans costs them none."""
+        times, self.build_times = self.build_times, {}
+        return times
 
     @property
     def edge_count(self) -> int:
@@ -242,6 +256,7 @@ class GeodesicGraph:
         searches decided the collisions, :func:`rows_in_batch` otherwise).
         """
         window, slack, extra = corridor.window, corridor.slack, corridor.extra
+        t0 = time.perf_counter()
         decided = decide_collisions(grid, region, collision, window, memory, start_idx,
                                     goal_idx, objective)
         b = GridRoute(grid, region, collision, start_idx, goal_idx, decided, memory)
@@ -256,6 +271,7 @@ class GeodesicGraph:
         if hold is not None and not region.contains(hold):
             return Build(None, total, hold, b.route())
         bound = corridor_bound(total, slack, extra * grid.resolution)
+        t1 = time.perf_counter()
         raced = int(b.ends[0].count + b.ends[1].count)
         outcome, tubed = _corridor_searches(b, corridor, total, bound, deadline, limit)
         other = b.ends[1 - b.first]
@@ -273,6 +289,7 @@ class GeodesicGraph:
         # another, and those of the exact cost to go, lie near one another in memory
         by = np.argsort(phi, kind='stable')
         nodes, phi = nodes[by], phi[by]
+        t2 = time.perf_counter()
         # Allowed(P): window offsets to corridor points of smaller phi with a free segment;
         # the grid edges among them are known from the searches' bits
         rows = (rows_on_voxels if b.dec.lazy else rows_in_batch)(b, nodes, phi, window, deadline)
@@ -295,4 +312,6 @@ class GeodesicGraph:
                     order=np.arange(len(phi)), extent=rows.extent,
                     searched=int(b.ends[0].count + b.ends[1].count) + (raced if tubed else 0),
                     tube=float(corridor.tube) if tubed else 0.0)
+        graph.build_times = {'route': t1 - t0, 'corridor': t2 - t1,
+                             'rows': time.perf_counter() - t2}
         return Build(graph, total, hold)

@@ -46,6 +46,10 @@ class Layering:
     def prepare(self, cfg):
         """Adjust the graph for a colony's run (nothing by default)."""
 
+    def build_times(self) -> dict:
+        """Return the steps [s] of the graph's build, when this plan built it (else none)."""
+        return {}
+
 
 class Planes(Layering):
     """The paper's planes."""
@@ -75,6 +79,10 @@ class Geodesic(Layering):
         super().__init__(graph, ctg, choice, ctg[graph.start_node])
         self.region_points = graph.searched or graph.region.size
         self.tube = graph.tube
+        self._times = graph.take_build_times()
+
+    def build_times(self) -> dict:
+        return dict(self._times)
 
     def region_bounds(self, grid):
         lo, hi = self.graph.extent.bounds(grid)

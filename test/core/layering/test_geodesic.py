@@ -249,6 +249,20 @@ def test_result_names_the_layering_and_region(world_path):
     assert 'build' in d['phase_times_s']
 
 
+@pytest.mark.parametrize('voxels', [False, True])
+def test_the_build_s_steps_are_timed_once_by_the_plan_that_built_the_graph(voxels):
+    spec = u_world(voxels=voxels)
+    planner = Planner(spec)
+    cfg = graph_config(layering='geodesic')
+    steps = ('build.route', 'build.corridor', 'build.rows')
+    first = planner.plan(spec.start, spec.goal, cfg).phase_times_s
+    assert all(first[k] >= 0.0 for k in steps)
+    assert sum(first[k] for k in steps) <= first['build']
+    # the same ends again: the kept graph serves, and no build step is reported for it
+    again = planner.plan(spec.start, spec.goal, cfg).phase_times_s
+    assert 'build' in again and not any(k in again for k in steps)
+
+
 def test_a_time_limit_spent_building_still_answers_the_exact_path(monkeypatch):
     # the build finishes after the limit, past its last look at the clock (here: it never
     # looks): the graph is there, the ants get no time, the answer is its exact path
