@@ -142,19 +142,15 @@ def _progress(done, total, width=30):
 
 
 # a plan's steps as the report splits its time: the geodesic build's three, then the rest
-STAGES = (('route', 'build: the race for the shortest grid route'),
-          ('corridor', "build: the corridor's searches"),
-          ('rows', 'build: the Allowed rows'),
-          ('after', 'after the build: colony, exact optimum, shortcut'))
+STAGES = {'route': 'build: the race for the shortest grid route',
+          'corridor': "build: the corridor's searches", 'rows': 'build: the Allowed rows',
+          'after': 'after the build: colony, exact optimum, shortcut'}
 
 
 def _stages(phases, plan_s) -> dict:
-    """Return a plan's time [s] by :data:`STAGES` (empty when its graph was not built by it)."""
-    got = {k: phases.get(f'build.{k}') for k, _ in STAGES[:3]}
-    if any(v is None for v in got.values()):
-        return {}
-    got['after'] = plan_s - phases.get('build', 0.0)
-    return got
+    """Return a plan's time [s] by :data:`STAGES` (empty where its graph was kept, not built)."""
+    got = {k: phases[f'build.{k}'] for k in STAGES if f'build.{k}' in phases}
+    return {**got, 'after': plan_s - phases['build']} if len(got) == 3 else {}
 
 
 def _query_row(planner, cfg, sc, peer_obj=None, ref_obj=None) -> dict:
@@ -291,7 +287,7 @@ def run(map_path, scen_path=None, n=100, seed=0, peer=True, config=None, progres
             # each step's time / the peer's whole query, per query (the steps sum to the
             # plan's time less the snapping and the build's own bookkeeping)
             'stage_ratio': {k: _stats(r['stages_s'][k] / r['peer_s'] for r in rows
-                                      if r['stages_s']) for k, _ in STAGES},
+                                      if r['stages_s']) for k in STAGES},
             'length_ratio': _stats(r['length_ratio'] for r in with_len),
             'shorter_share': (sum(r['length_ratio'] < 1 - 1e-9 for r in with_len)
                               / max(len(with_len), 1)),
@@ -323,9 +319,8 @@ def render(report) -> str:
         lines += [row(f"peer ({pe['name']}) per query [s]", pe['plan_s']),
                   row('plan time, ACO / peer (per query)', pe['time_ratio'], '.1f')]
         lines += [row(f'- {what} / peer', pe['stage_ratio'][k], '.2f')
-                  for k, what in STAGES if k in pe.get('stage_ratio', {})]
-        lines += [
-                  row('length, ACO / peer (per query)', pe['length_ratio'], '.4f')]
+                  for k, what in STAGES.items() if k in pe.get('stage_ratio', {})]
+        lines.append(row('length, ACO / peer (per query)', pe['length_ratio'], '.4f'))
     if 'any_angle' in report:
         an = report['any_angle']
         lines += [row(f"any-angle reference ({an['name']}) per query [s]", an['plan_s']),

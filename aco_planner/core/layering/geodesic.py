@@ -174,7 +174,7 @@ class GeodesicGraph:
         self.indices = np.asarray(self.indices, dtype=np.int32)
 
     def take_build_times(self) -> dict:
-        """Return :attr:`build_times` and empty it: a graph kept for later plans costs them none."""
+        """Return :attr:`build_times` and empty it: a plan on the kept graph built none."""
         times, self.build_times = self.build_times, {}
         return times
 
