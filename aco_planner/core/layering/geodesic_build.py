@@ -324,24 +324,32 @@ def flat_index(idx, shape) -> int:
     return (i * shape[1] + j) * shape[2] + k
 
 
-def race(ends, targets, world, res, deadline, limit, meet, turn=256, most=16384):
+def race(ends, targets, world, res, deadline, limit, meet, turn=256, most=16384, share=2.0):
     """
     Run the searches ``ends`` toward their ``targets`` in turns of settled points.
 
-    Both settle ``turn`` points a turn, doubled every round up to ``most``: a search that
-    wanders (from an end in a pocket) settles at most about twice what the other needs, and
-    a long race takes few turns.  Returns ``(i, outcome)``: the search that ended first
-    (met: the route in ``meet`` is the shortest; paused at its target: a route; done: none
-    exists) and how, or a time limit or ``limit`` that ended both (``meet`` then holds the
-    route they met on, if any).  ``ends[0]`` is the one from the goal (its distances are phi).
+    A turn settles ``turn`` points, doubled every second turn up to ``most``, and goes to the
+    search whose heap is the smaller (Pohl's cardinality rule: the front that grows slower)
+    while it has settled at most ``share`` times what the other has, plus a turn; else to the
+    other.  A search that wanders (from an end in a pocket) so settles at most about
+    ``share`` times what the other needs, whichever front is the smaller, and a long race
+    takes few turns.  Returns ``(i, outcome)``: the search that ended first (met: the route in
+    ``meet`` is the shortest; paused at its target: a route; done: none exists) and how, or a
+    time limit or ``limit`` that ended both (``meet`` then holds the route they met on, if
+    any).  ``ends[0]`` is the one from the goal (its distances are phi).
     """
+    turns = 0
     while True:
-        for i in (0, 1):
-            outcome = ends[i].resume(world, res, targets[i], targets[i], np.inf, deadline,
-                                     limit, budget=turn, race=(ends[1 - i], meet, i))
-            if outcome != SEARCH_SLICED:
-                return i, outcome
-        turn = min(2 * turn, most)
+        i = 0 if ends[0].size <= ends[1].size else 1
+        if ends[i].count > share * ends[1 - i].count + turn:
+            i = 1 - i
+        outcome = ends[i].resume(world, res, targets[i], targets[i], np.inf, deadline,
+                                 limit, budget=turn, race=(ends[1 - i], meet, i))
+        if outcome != SEARCH_SLICED:
+            return i, outcome
+        turns += 1
+        if turns % 2 == 0:
+            turn = min(2 * turn, most)
 
 
 @dataclass

@@ -603,10 +603,11 @@ def pocket_world(start_inside, n=40):
 @pytest.mark.parametrize('start_inside', [True, False])
 def test_the_race_settles_at_most_about_three_times_the_cheaper_search(monkeypatch,
                                                                        start_inside):
-    # the two searches take even turns that double: whichever end is the cheap one (here
-    # the one inside a cup), the race settles at most the cheap search's points, twice them
-    # for the other and a first turn each; a race that gave one end a head start of more
-    # turns than that would flood the cup's face from the outside first
+    # a turn goes to the smaller front while it has settled at most twice the other's
+    # points: whichever end is the cheap one (here the one inside a cup), the race settles
+    # at most the cheap search's points, twice them for the other and a turn; a race that
+    # gave one end a head start of more turns than that would flood the cup's face from the
+    # outside first
     import aco_planner.core.layering.geodesic_build as geodesic_module
     real = geodesic_module.race
     spec = pocket_world(start_inside)
