@@ -97,15 +97,19 @@ def warm_blocks() -> float:
     _BLOCKS_WARM.set()
     t0 = time.perf_counter()
     cells = np.array([[2.0, y, z] for y in range(5) for z in range(3) if (y, z) != (4, 1)])
+    # the graph's node box paged (a long diagonal route's) and dense (a route whose box is
+    # small beside the map, as along one face of it), each beside bricks and paged searches
+    for boxes in (True, False):
+        with blocks.forced(boxes=boxes):
+            for radius in (0.0, 0.3):
+                spec = WorldSpec(bounds_min=(0.0, 0.0, 0.0), bounds_max=(5.0, 5.0, 2.0),
+                                 resolution=1.0, robot_radius=radius,
+                                 obstacles=(Voxels(cells, 1.0),))
+                small = Planner(spec, PlannerConfig(layering='geodesic', iterations=3,
+                                                    max_planning_time=600.0))
+                small.plan((0.0, 0.0, 1.0), (5.0, 0.0, 1.0))
+                small.collision.segments_free([[0.0, 0.0, 1.0]], [[5.0, 5.0, 1.0]])
     with blocks.forced():
-        for radius in (0.0, 0.3):
-            spec = WorldSpec(bounds_min=(0.0, 0.0, 0.0), bounds_max=(5.0, 5.0, 2.0),
-                             resolution=1.0, robot_radius=radius,
-                             obstacles=(Voxels(cells, 1.0),))
-            small = Planner(spec, PlannerConfig(layering='geodesic', iterations=3,
-                                                max_planning_time=600.0))
-            small.plan((0.0, 0.0, 1.0), (5.0, 0.0, 1.0))
-            small.collision.segments_free([[0.0, 0.0, 1.0]], [[5.0, 5.0, 1.0]])
         # the route of a search on paged arrays (a long route's tube, a time limit's answer)
         memory = SearchMemory(27, shape=(3, 3, 3))
         search = memory.search(0)

@@ -187,6 +187,38 @@ def test_plans_on_bricks_and_paged_arrays_equal_the_dense_plans(radius):
         assert paged_planner.collision.segments_free(b.path[:-1], b.path[1:]).all()
 
 
+def _signatures():
+    """Return the compiled versions of every loop of the package, by name."""
+    import sys
+    from numba.core.registry import CPUDispatcher
+    out = {}
+    for module in list(sys.modules.values()):
+        if getattr(module, '__name__', '').startswith('aco_planner'):
+            for value in vars(module).values():
+                if isinstance(value, CPUDispatcher):
+                    out[f'{value.py_func.__module__}.{value.__name__}'] = len(value.signatures)
+    return out
+
+
+def test_a_large_map_whose_route_box_is_small_plans_on_loops_compiled_beforehand():
+    # on a large map a route along one face has a node box small enough to be dense beside
+    # the bricks and the paged searches: the warm-up compiles that mix too, so that the first
+    # such plan compiles nothing inside its time limit, and it plans as the dense world does
+    spec = _pillars((60, 50, 16), 40, seed=4)
+    query = ((1.0, 1.0, 1.0), (58.0, 48.0, 1.0))
+    dense = Planner(spec).plan(*query)
+    with blocks.forced(boxes=False):
+        planner = Planner(spec)
+        warm_for(planner)
+        before = _signatures()
+        got = planner.plan(*query)
+    assert planner._graphs.memory.paged
+    assert not blocks.is_paged(planner._graphs.kept[next(iter(planner._graphs.kept))][0]
+                               .cell_node)
+    assert _signatures() == before
+    assert got.status == PlanStatus.EXACT and np.array_equal(got.path, dense.path)
+
+
 def test_searches_that_fill_their_pages_end_too_large_and_say_why():
     spec = _pillars((60, 50, 16), 40, seed=4)
     with blocks.forced():

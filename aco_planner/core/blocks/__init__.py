@@ -44,8 +44,8 @@ from .paged import (CAPACITY, DIMS, dims3, gather, get1, is_paged, ld, ld3, ldc,
                     paged_array, paged_pages, pages_used, points_of, scatter, st, st3, stc)
 
 __all__ = ['box_empty', 'BRICK', 'BRICK_CELLS', 'BRICK_SHIFT', 'brick_bytes', 'brick_keys',
-           'brick_occupancy', 'bricks_of', 'CAPACITY', 'dense_crop', 'dense_max_cells',
-           'dense_max_points',
+           'brick_occupancy', 'bricks_of', 'CAPACITY', 'dense_crop', 'dense_max_box_points',
+           'dense_max_cells', 'dense_max_points',
            'DIMS', 'dims3', 'forced', 'gather', 'get1', 'is_bricks', 'is_paged', 'ld', 'ld3',
            'ldc', 'NEXT', 'occ_at', 'occ_dims', 'occupied_cells', 'OVERFLOW', 'overflowed',
            'PAGE', 'PAGE_SHIFT', 'page_shifts', 'page_table_entries', 'paged_array',
@@ -71,17 +71,29 @@ def dense_max_points() -> int:
     return 0 if getattr(_FORCED, 'on', False) else DENSE_MAX_POINTS
 
 
+def dense_max_box_points() -> int:
+    """
+    Return the most points of a graph's node box whose ``cell_node`` is dense.
+
+    0 inside :func:`forced`, unless it keeps the boxes dense (``boxes=False``).
+    """
+    paged = getattr(_FORCED, 'on', False) and getattr(_FORCED, 'boxes', True)
+    return 0 if paged else DENSE_MAX_POINTS
+
+
 @contextlib.contextmanager
-def forced():
+def forced(boxes=True):
     """
     Make every world this thread builds inside use bricks and paged arrays, whatever its size.
 
     For the warm-up (the compiled loops' versions for these kinds) and the tests (the same
-    answers from both kinds); other threads are not affected.
+    answers from both kinds); other threads are not affected.  ``boxes=False`` keeps a
+    graph's node box dense (:func:`dense_max_box_points`), as on a large map whose route's
+    box is small.
     """
-    kept = getattr(_FORCED, 'on', False)
-    _FORCED.on = True
+    kept = getattr(_FORCED, 'on', False), getattr(_FORCED, 'boxes', True)
+    _FORCED.on, _FORCED.boxes = True, boxes
     try:
         yield
     finally:
-        _FORCED.on = kept
+        _FORCED.on, _FORCED.boxes = kept

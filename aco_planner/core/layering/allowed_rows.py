@@ -53,7 +53,7 @@ def node_box(nodes, shape, s_loc, g_loc):
     the box (0: none), and the nodes at local grid indices ``s_loc`` and ``g_loc`` (-1: none).
     ``cell_node`` is zero-filled (:func:`~aco_planner.core.search.state.sparse_zeros`): its
     memory follows the nodes, not the box (a long diagonal route's box is mostly empty); on a
-    box of more than ``blocks.DENSE_MAX_POINTS`` points it is a paged array of that shape
+    box of more than ``blocks.dense_max_box_points()`` points it is a paged array of that shape
     (:mod:`aco_planner.core.blocks`), a page for each brick that holds a node, so that its
     address space follows the nodes too.  Read it with ``ld3`` (or ``ldc`` on
     :func:`flat_view`).
@@ -64,7 +64,7 @@ def node_box(nodes, shape, s_loc, g_loc):
     box_shape = hi - lo + 1
     coords = _box_coords(nodes, shape, lo)
     size = int(np.prod(box_shape))
-    if size > blocks.dense_max_points():
+    if size > blocks.dense_max_box_points():
         pages = len(np.unique(blocks.brick_keys(coords, box_shape, page_shifts(box_shape))))
         pool = sparse_zeros((pages + 1) * PAGE, np.int64).reshape(pages + 1, PAGE)
         cell_node = paged_array(size, np.int64, pool, tuple(int(x) for x in box_shape))
