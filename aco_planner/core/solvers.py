@@ -107,11 +107,10 @@ class GraphSolver(Solver):
         lay, errors, sweep = task.world.layering(task.s_idx, task.g_idx, task.config,
                                                  task.deadline, task.objective)
         task.phases['build'] = time.perf_counter() - t1
-        if lay is not None:
-            # the geodesic build's steps, where this plan built its graph
-            task.phases.update({f'build.{k}': v for k, v in lay.build_times().items()})
         if lay is None:
             return _no_graph(errors, sweep, task.config)
+        # the geodesic build's steps, where this plan built its graph
+        task.phases.update({f'build.{k}': v for k, v in lay.build_times().items()})
         sol = self.on_graph(lay, task)
         sol.layering = lay
         if task.objective.weighted and sol.path is not None and np.isnan(sol.graph_cost):
